@@ -1,0 +1,175 @@
+"""The `flexarm` command line: one function per subcommand, `main(argv=None) -> int`.
+
+Exit codes: 0 success, 1 a failure flexarm detected (FlexarmError), 2 bad input (a spec error or
+a usage error). A user's mistake never shows a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import math
+import operator
+import sys
+
+from . import __version__
+from .errors import FlexarmError, SpecError
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class UsageError(FlexarmError):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse would sys.exit(2); raise so main() returns instead
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _build_parser():
+    parser = _Parser(prog="flexarm", description="Symbolic models and controllers of planar "
+                     "flexible-link arms (Christoforou & Damaren 2000).")
+    parser.add_argument("--version", action="version", version=f"flexarm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    check = sub.add_parser("check", help="validate a spec and summarise the arm")
+    check.add_argument("spec", help="the arm's YAML spec")
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+    check.add_argument("--pose", help="joint angles t1,t2,... in rad (numbers, pi, + - * /); "
+                       "default 0 for the first joint and pi/4 for the others (the straight arm "
+                       "is kinematically singular)")
+    check.set_defaults(run=cmd_check)
+
+    schema = sub.add_parser("schema", help="print the JSON Schema of the spec language")
+    schema.set_defaults(run=cmd_schema)
+    return parser
+
+
+def main(argv=None) -> int:
+    try:
+        args = _build_parser().parse_args(argv)
+        return args.run(args)
+    except SpecError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except UsageError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FlexarmError as exc:
+        print(f"flexarm: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+# -- check ------------------------------------------------------------------------------------
+
+def cmd_check(args) -> int:
+    from . import derive, load_spec
+
+    spec = load_spec(args.spec)
+    model = derive(spec)
+    theta = parse_pose(args.pose, model.nj, model.joint_names)
+    summary = check_summary(model, theta)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_check(model, summary))
+    return EXIT_OK
+
+
+def check_summary(model, theta) -> dict:
+    """The `flexarm check --json` object."""
+    from .model import analysis
+
+    return {
+        "name": model.name,
+        "source": model.spec.source,
+        "spec_sha256": model.spec.sha256,
+        "coordinates": model.coordinate_names,
+        "pose": list(map(float, theta)),
+        "parameters": dict(zip(model.parameter_names, map(float, model.parameter_values))),
+        "base_parameters": [{"name": n, "expression": e, "value": float(v)} for n, e, v in
+                            zip(model.base.names, model.base.expressions,
+                                model.base_parameter_values)],
+        "beams": analysis.beam_frequencies(model),
+        "frequencies_hz": analysis.arm_frequencies(model, theta),
+        "payload_dominance": analysis.payload_dominance(model, theta),
+        "derivation_time_s": sum(model.timings.values()),
+    }
+
+
+def format_check(model, s) -> str:
+    def hz(values):
+        return ", ".join(f"{v:.4g}" for v in values) if values else "(none)"
+
+    lines = [f"{model.name}: {model.nj} joints, {model.ne} elastic coordinates (n = {model.n}); "
+             f"derived in {s['derivation_time_s']:.3f} s",
+             f"  spec {s['source']}  sha256 {s['spec_sha256'][:16]}",
+             "coordinates q:"]
+    lines += [f"  {k:2d}  {name}" for k, name in enumerate(s["coordinates"])]
+    lines.append("rigid-robot parameters (each link about its joint's frame; SI):")
+    lines += [f"  {name:<12} {value: .6g}" for name, value in s["parameters"].items()]
+    lines.append(f"base parameters ({len(s['base_parameters'])} of {len(s['parameters'])}):")
+    lines += [f"  {b['value']: .6g}  = {b['expression']}" for b in s["base_parameters"]]
+    if s["beams"]:
+        lines.append("beam frequencies, clamped with the outboard arm lumped at the tip [Hz]:")
+        for b in s["beams"]:
+            lines.append(f"  {b['name']} ({b['shape']}, {b['modes']} modes; tip {b['tip_mass']:.4g} kg, "
+                         f"{b['tip_inertia']:.4g} kg m^2): {hz(b['frequencies_hz'])}")
+            lines.append(f"  {'':{len(b['name'])}}  exact frequency equation: {hz(b['exact_hz'])}")
+    pose = ", ".join(f"{t:.4g}" for t in s["pose"])
+    lines.append(f"arm natural frequencies at theta = ({pose}) rad [Hz]:")
+    lines.append(f"  joints locked: {hz(s['frequencies_hz']['joints_locked'])}")
+    lines.append(f"  joints free:   {hz(s['frequencies_hz']['joints_free'])}")
+    pd = s["payload_dominance"]
+    lines.append("payload-dominance residual ||M_tt J_t^-1 J_e - M_te|| / ||M_te||: "
+                 + ("n/a (rigid arm)" if model.ne == 0 else
+                    "n/a (J_theta singular at this pose)" if pd is None else f"{pd:.4g}"))
+    return "\n".join(lines)
+
+
+_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+        ast.Div: operator.truediv, ast.USub: operator.neg, ast.UAdd: operator.pos}
+
+
+def _evaluate(node):
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+        return float(node.value)
+    if isinstance(node, ast.Name) and node.id == "pi":
+        return math.pi
+    if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+        return _OPS[type(node.op)](_evaluate(node.left), _evaluate(node.right))
+    if isinstance(node, ast.UnaryOp) and type(node.op) in _OPS:
+        return _OPS[type(node.op)](_evaluate(node.operand))
+    raise ValueError
+
+
+def parse_angle(text: str) -> float:
+    """A number or a small arithmetic expression of numbers and pi, e.g. 7*pi/16."""
+    try:
+        value = _evaluate(ast.parse(text.strip(), mode="eval").body)
+    except (SyntaxError, ValueError, ZeroDivisionError):
+        raise UsageError(f"--pose: cannot read {text!r} as an angle (numbers, pi, + - * /)") from None
+    if not math.isfinite(value):
+        raise UsageError(f"--pose: {text!r} is not finite")
+    return value
+
+
+def parse_pose(text, nj, joint_names):
+    import numpy as np
+
+    if text is None:
+        return np.array([0.0] + [math.pi / 4] * (nj - 1))
+    parts = [p for p in text.split(",")]
+    if len(parts) != nj:
+        raise UsageError(f"--pose: expected {nj} angles ({', '.join(joint_names)}), got {len(parts)}")
+    return np.array([parse_angle(p) for p in parts])
+
+
+# -- schema -----------------------------------------------------------------------------------
+
+def cmd_schema(args) -> int:
+    from .spec import json_schema_text
+
+    sys.stdout.write(json_schema_text())
+    return EXIT_OK

@@ -1,0 +1,14 @@
+"""Domain exceptions of flexarm: the CLI turns these into messages and exit codes."""
+
+
+class FlexarmError(Exception):
+    """Base class of every error flexarm reports to a user without a traceback."""
+
+
+class SpecError(FlexarmError):
+    """A spec (or scenario) file is wrong. Holds every problem found, each a
+    `file:line: key.path: message` string, so a user fixes them all at once."""
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))

@@ -1,0 +1,377 @@
+"""Stage 2: `derive(spec) -> Model`, the equations of motion of the arm (CONVENTIONS section 3).
+
+One formulation (formulation.py) is evaluated on two backends:
+* CasADi SX, built eagerly: the fast path behind `model.numeric()` and the code emitter. Its
+  expression graphs stay linear in the chain's size, so a 33-coordinate arm derives in seconds.
+* sympy, built on first access of a symbolic attribute (`model.M`, `model.C`, ...): the readable
+  closed form, for inspection and for checking the SX path against.
+
+On both, with p = dT/dqd = M qd and T = 1/2 qd^T M qd,
+    h = C qd = (dp/dq) qd - dT/dq,
+    C = 1/2 (Mdot + dp/dq - (dp/dq)^T),   Mdot = sum_k dM/dq_k qd_k,
+which is the Christoffel-symbol matrix C_ij = sum_k Gamma_ijk qd_k, Gamma_ijk = 1/2 (dM_ij/dq_k
++ dM_ik/dq_j - dM_jk/dq_i), contracted with qd before differentiating (n^2 derivatives instead of
+n^3). Mdot - 2C = (dp/dq)^T - dp/dq is skew-symmetric by construction.
+"""
+from __future__ import annotations
+
+import time
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+import sympy as sp
+
+from ..spec import FlexibleBody, Joint, RigidBody, Spec
+from . import formulation as fm
+from .lumping import beam_tip_load, rigid_links
+from .parameters import base_parameters, parameter_names, parameter_values
+from .shapes import beam_integrals, damping_matrix, mode_shapes
+
+BASE_PARAMETER_SAMPLES = 40
+
+
+class Model:
+    """The derived model of one arm. Immutable: nothing here changes after `derive`.
+
+    Sizes: nj joints, ne elastic coordinates, n = nj + ne; q = col(theta, q_e), joints first, then
+    each beam's modes from the base (CONVENTIONS section 3)."""
+
+    def __init__(self, spec: Spec):
+        t0 = time.perf_counter()
+        self.spec = spec
+        self.name = spec.name
+        self.joint_names = [j.name for j in spec.joints]
+        self.beam_names = [b.name for b in spec.beams]
+        self.nj = len(self.joint_names)
+        self.ne = sum(b.modes for b in spec.beams)
+        self.n = self.nj + self.ne
+        self.coordinate_names = [f"theta_{j}" for j in self.joint_names] + [
+            f"q_{b.name}_{k + 1}" for b in spec.beams for k in range(b.modes)]
+
+        # beams: shapes, modal integrals, K and D blocks
+        self.shapes, self.integrals, self.tip_loads = {}, {}, {}
+        self.K = np.zeros((self.n, self.n))
+        self.D = np.zeros((self.n, self.n))
+        self.beam_coords = {}
+        offset = self.nj
+        for beam in spec.beams:
+            load = beam_tip_load(spec, beam)
+            shapes = mode_shapes(beam.flexible.shape, beam.length, beam.modes,
+                                 tip_mass=load.m, tip_inertia=load.Izz, beam_mass=beam.mass)
+            bi = beam_integrals(shapes, beam.mass, beam.flexible.EI)
+            sl = slice(offset, offset + beam.modes)
+            self.K[sl, sl] = bi.Kb
+            self.D[sl, sl] = damping_matrix(bi, beam.flexible.damping_ratio)
+            self.shapes[beam.name], self.integrals[beam.name] = shapes, bi
+            self.tip_loads[beam.name] = load
+            self.beam_coords[beam.name] = tuple(range(sl.start, sl.stop))
+            offset += beam.modes
+        self.B = np.vstack([np.eye(self.nj), np.zeros((self.ne, self.nj))])
+
+        self.parameter_names = parameter_names(self.nj)
+        self.parameter_values = parameter_values(spec)
+        self.timings = {"beams": time.perf_counter() - t0}
+
+        t1 = time.perf_counter()
+        self.sx = _build_sx(self)
+        self.timings["casadi"] = time.perf_counter() - t1
+
+        t2 = time.perf_counter()
+        self.base = _identify_base(self)
+        self.timings["base_parameters"] = time.perf_counter() - t2
+
+    # -- chain descriptions handed to the formulation -------------------------------------
+    def elements(self):
+        """The flexible chain as formulation elements, with the payload as its last rigid body."""
+        out, k = [], 0
+        for entry in self.spec.chain:
+            if isinstance(entry, Joint):
+                out.append(fm.JointElement(k, entry.rotor_inertia))
+                k += 1
+            elif isinstance(entry, RigidBody):
+                out.append(fm.RigidElement(entry.mass, entry.first_moment, entry.first_moment_y,
+                                           entry.inertia, entry.attachment))
+            else:
+                out.append(fm.BeamElement(self.integrals[entry.name], self.beam_coords[entry.name]))
+        p = self.spec.payload
+        out.append(fm.RigidElement(p.mass, p.first_moment, p.first_moment_y, p.inertia, (0.0, 0.0)))
+        return out
+
+    def rigid_elements(self, alpha):
+        """The corresponding rigid robot, its link parameters given by `alpha` (numbers or
+        symbols, in parameter_names order)."""
+        base_reach, links = rigid_links(self.spec)
+        out = [fm.RigidElement(0.0, 0.0, 0.0, 0.0, base_reach)]
+        for i, link in enumerate(links):
+            m, mx, my, izz, rotor = (alpha[5 * i + k] for k in range(5))
+            out += [fm.JointElement(i, rotor), fm.RigidElement(m, mx, my, izz, link.reach)]
+        return out
+
+    @property
+    def ee_offset(self):
+        return tuple(self.spec.end_effector.offset)
+
+    # -- base parameters ------------------------------------------------------------------
+    @property
+    def base_parameter_names(self):
+        return list(self.base.names)
+
+    @property
+    def base_parameter_values(self):
+        return self.base.base_map @ self.parameter_values
+
+    # -- numeric evaluators ---------------------------------------------------------------
+    def numeric(self):
+        """Fast numpy-in, numpy-out evaluators (flexarm.model.numeric.NumericModel)."""
+        from .numeric import NumericModel
+        return NumericModel(self)
+
+    # -- the symbolic (sympy) model, built on first use -----------------------------------
+    @cached_property
+    def symbols(self):
+        """(q, qd) as sympy column matrices, named after the coordinates."""
+        q = sp.Matrix(sp.symbols(self.coordinate_names, real=True))
+        qd = sp.Matrix(sp.symbols([f"{c}_dot" for c in self.coordinate_names], real=True))
+        return q, qd
+
+    @cached_property
+    def _sympy_chain(self):
+        t = time.perf_counter()
+        q, _ = self.symbols
+        kin = fm.chain_kinematics(fm.SympyOps, self.elements(), q, self.n, self.ee_offset)
+        M = fm.mass_matrix(fm.SympyOps, kin, q, self.n)
+        self.timings["sympy_mass_matrix"] = time.perf_counter() - t
+        return kin, M
+
+    @property
+    def M(self):
+        """M(q), n x n."""
+        return self._sympy_chain[1]
+
+    @cached_property
+    def T(self):
+        """Kinetic energy 1/2 qd^T M qd."""
+        _, qd = self.symbols
+        return (qd.T * self.M * qd)[0, 0] / 2
+
+    @cached_property
+    def V(self):
+        """Elastic plus gravity potential energy."""
+        q, _ = self.symbols
+        qe = q[self.nj:, :]
+        elastic = (qe.T * sp.Matrix(self.K[self.nj:, self.nj:]) * qe)[0, 0] / 2 if self.ne else 0
+        kin, _ = self._sympy_chain
+        return elastic + fm.gravity_potential(fm.SympyOps, kin, q, self.spec.gravity)
+
+    @cached_property
+    def _sympy_dynamics(self):
+        t = time.perf_counter()
+        q, qd = self.symbols
+        kin, M = self._sympy_chain
+        C, h = _sympy_coriolis_and_bias(kin, q, qd, self.n)
+        self.timings["sympy_coriolis"] = time.perf_counter() - t
+        return C, h
+
+    @property
+    def C(self):
+        """Coriolis/centrifugal matrix from the Christoffel symbols of M; Mdot - 2C is skew."""
+        return self._sympy_dynamics[0]
+
+    @property
+    def h(self):
+        """Bias vector h(q, qd) = C(q, qd) qd."""
+        return self._sympy_dynamics[1]
+
+    @cached_property
+    def g(self):
+        """Gravity vector dV_g/dq (zero without gravity)."""
+        q, _ = self.symbols
+        kin, _ = self._sympy_chain
+        Vg = fm.gravity_potential(fm.SympyOps, kin, q, self.spec.gravity)
+        return sp.Matrix([Vg]).jacobian(q).T if Vg != 0 else sp.zeros(self.n, 1)
+
+    @cached_property
+    def rho(self):
+        """End-effector pose (x, y, phi)(q)."""
+        kin, _ = self._sympy_chain
+        return fm.rigid_forward_kinematics(fm.SympyOps, kin)
+
+    @cached_property
+    def _sympy_jacobians(self):
+        kin, _ = self._sympy_chain
+        return kin.ee_jacobian[:, :self.nj], kin.ee_jacobian[:, self.nj:]
+
+    @property
+    def J_theta(self):
+        """Rigid Jacobian d rho/d theta (eq. 3), 3 x nj, a function of (theta, q_e)."""
+        return self._sympy_jacobians[0]
+
+    @property
+    def J_e(self):
+        """Elastic Jacobian d rho/d q_e (eq. 3), 3 x ne."""
+        return self._sympy_jacobians[1]
+
+    @cached_property
+    def Jdot_theta(self):
+        """d/dt J_theta(q) = sum_k dJ_theta/dq_k qd_k."""
+        q, qd = self.symbols
+        out = sp.zeros(3, self.nj)
+        for k in range(self.n):
+            out += self.J_theta.diff(q[k]) * qd[k]
+        return out
+
+    @cached_property
+    def F_r(self):
+        """Rigid forward kinematics rho(theta, 0)."""
+        q, _ = self.symbols
+        return self.rho.subs({q[k]: 0 for k in range(self.nj, self.n)})
+
+    @cached_property
+    def rigid_symbols(self):
+        """(theta, thetadot, v, a, alpha) of the rigid robot as sympy column matrices."""
+        names = self.coordinate_names[:self.nj]
+        theta = sp.Matrix(sp.symbols(names, real=True))
+        thetadot = sp.Matrix(sp.symbols([f"{c}_dot" for c in names], real=True))
+        v = sp.Matrix(sp.symbols([f"v_{j}" for j in self.joint_names], real=True))
+        a = sp.Matrix(sp.symbols([f"a_{j}" for j in self.joint_names], real=True))
+        alpha = sp.Matrix(sp.symbols([n.replace(".", "_") for n in self.parameter_names], real=True))
+        return theta, thetadot, v, a, alpha
+
+    @cached_property
+    def _sympy_rigid(self):
+        theta, thetadot, v, a, alpha = self.rigid_symbols
+        kin = fm.chain_kinematics(fm.SympyOps, self.rigid_elements(list(alpha)), theta, self.nj,
+                                  self.ee_offset)
+        Mr = fm.mass_matrix(fm.SympyOps, kin, theta, self.nj)
+        p = Mr * thetadot
+        dp = p.jacobian(theta)
+        Mdot = sp.zeros(self.nj, self.nj)
+        for k in range(self.nj):
+            Mdot += Mr.diff(theta[k]) * thetadot[k]
+        Cr = (Mdot + dp - dp.T) / 2
+        Y = (Mr * a + Cr * v).jacobian(alpha)
+        return Mr, Cr, Y
+
+    @property
+    def M_rigid(self):
+        """M_thetatheta(theta; alpha) of the corresponding rigid robot, linear in alpha."""
+        return self._sympy_rigid[0]
+
+    @property
+    def C_rigid(self):
+        """C_theta(theta, thetadot; alpha) of the rigid robot (Christoffel)."""
+        return self._sympy_rigid[1]
+
+    @property
+    def Y(self):
+        """Regressor Y(theta, thetadot, v, a): M_thetatheta a + C_theta v = Y alpha (eq. 47)."""
+        return self._sympy_rigid[2]
+
+
+def _sympy_coriolis_and_bias(kin, q, qd, n):
+    """C and h of the module docstring, assembled body by body: with w_i = J_i qd, z_i = M_i w_i,
+        Mdot  = sum J_i'^T M_i J_i + J_i^T M_i J_i' + J_i^T M_i' J_i        (' = d/dt),
+        dp/dq = sum [ (dJ_i/dq_k)^T z_i ]_k + J_i^T [ (dM_i/dq_k) w_i ]_k + J_i^T M_i dw_i/dq,
+        dT/dq = sum (dw_i/dq)^T z_i + 1/2 [ w_i^T (dM_i/dq_k) w_i ]_k.
+    Only the small per-body J_i and M_i are differentiated, never the assembled M: for the
+    paper's arm this is ~20x faster than differentiating M itself."""
+    Mdot, dp_dq, dT_dq = sp.zeros(n, n), sp.zeros(n, n), sp.zeros(n, 1)
+    for body in kin.bodies:
+        J, Mi = fm.body_mass_matrix(fm.SympyOps, body, q)
+        w = J * qd
+        z = Mi * w
+        Jdot = sp.zeros(*J.shape)
+        Mi_dot = sp.zeros(*Mi.shape)
+        Z = sp.zeros(n, n)
+        DMW = sp.zeros(Mi.shape[0], n)
+        W = sp.zeros(Mi.shape[0], n)      # dw/dq
+        depends = J.free_symbols | Mi.free_symbols
+        for k in range(n):
+            if q[k] not in depends:
+                continue
+            dJ, dMi = J.diff(q[k]), Mi.diff(q[k])
+            Jdot += dJ * qd[k]
+            Mi_dot += dMi * qd[k]
+            Z[:, k] = dJ.T * z
+            DMW[:, k] = dMi * w
+            W[:, k] = dJ * qd
+        JtM = J.T * Mi
+        Mdot += Jdot.T * Mi * J + JtM * Jdot + J.T * Mi_dot * J
+        dp_dq += Z + J.T * DMW + JtM * W
+        dT_dq += W.T * z + (w.T * DMW).T / 2
+    C = (Mdot + dp_dq - dp_dq.T) / 2
+    h = dp_dq * qd - dT_dq
+    return C, h
+
+
+def derive(spec: Spec) -> Model:
+    """The equations of motion, kinematics and rigid-robot regressor of the arm `spec`."""
+    return Model(spec)
+
+
+class SXModel:
+    """CasADi SX symbols, expressions and Functions of one Model (the fast path)."""
+
+
+def _bias_and_coriolis(M, q, qd):
+    """h = (dp/dq) qd - dT/dq and C = 1/2 (Mdot + dp/dq - dp/dq^T) with p = M qd (module doc)."""
+    p = M @ qd
+    T = 0.5 * ca.dot(qd, p)
+    dp_dq = ca.jacobian(p, q)
+    h = ca.jtimes(p, q, qd) - ca.gradient(T, q)
+    C = 0.5 * (ca.jtimes(M, q, qd) + dp_dq - dp_dq.T)
+    return h, C
+
+
+def _build_sx(model: Model) -> SXModel:
+    sx = SXModel()
+    n, nj = model.n, model.nj
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    kin = fm.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
+    M = fm.mass_matrix(fm.CasadiOps, kin, q, n)
+    h, C = _bias_and_coriolis(M, q, qd)
+    Vg = fm.gravity_potential(fm.CasadiOps, kin, q, model.spec.gravity)
+    g = ca.gradient(Vg, q) if model.spec.has_gravity else ca.SX(n, 1)
+    rho = fm.rigid_forward_kinematics(fm.CasadiOps, kin)
+    J = kin.ee_jacobian
+    J_theta, J_e = J[:, :nj], J[:, nj:]
+    Jdot_theta = ca.jtimes(J_theta, q, qd)
+
+    theta, thetadot = ca.SX.sym("theta", nj), ca.SX.sym("thetadot", nj)
+    v, a = ca.SX.sym("v", nj), ca.SX.sym("a", nj)
+    alpha = ca.SX.sym("alpha", len(model.parameter_names))
+    rkin = fm.chain_kinematics(fm.CasadiOps, model.rigid_elements([alpha[k] for k in range(alpha.numel())]),
+                               theta, nj, model.ee_offset)
+    Mr = fm.mass_matrix(fm.CasadiOps, rkin, theta, nj)
+    _, Cr = _bias_and_coriolis(Mr, theta, thetadot)
+    Y = ca.jacobian(Mr @ a + Cr @ v, alpha)
+
+    sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
+    sx.M, sx.h, sx.C, sx.g, sx.rho = M, h, C, g, rho
+    sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
+    sx.M_rigid, sx.C_rigid, sx.Y = Mr, Cr, Y
+    F = ca.Function
+    sx.functions = {
+        "mass_matrix": F("mass_matrix", [q], [M]),
+        "bias": F("bias", [q, qd], [h]),
+        "coriolis": F("coriolis", [q, qd], [C]),
+        "gravity": F("gravity", [q], [g]),
+        "tip_pose": F("tip_pose", [q], [rho]),
+        "jacobians": F("jacobians", [q], [J_theta, J_e]),
+        "jdot_theta": F("jdot_theta", [q, qd], [Jdot_theta]),
+        "rigid_mass_matrix": F("rigid_mass_matrix", [theta, alpha], [Mr]),
+        "rigid_coriolis": F("rigid_coriolis", [theta, thetadot, alpha], [Cr]),
+        "rigid_regressor": F("rigid_regressor", [theta, thetadot, v, a], [Y]),
+    }
+    return sx
+
+
+def _identify_base(model: Model):
+    rng = np.random.default_rng(20000517)  # fixed: the same spec gives the same base set
+    f = model.sx.functions["rigid_regressor"]
+    nj = model.nj
+    rows = [f(*(rng.uniform(-np.pi, np.pi, nj) for _ in range(4))).full()
+            for _ in range(BASE_PARAMETER_SAMPLES)]
+    return base_parameters(model.parameter_names, np.vstack(rows))

@@ -1,0 +1,240 @@
+"""The planar chain's kinematics and energy, written once over a math backend (sympy or CasADi SX).
+
+The chain is a list of elements from the base: `JointElement` (revolute, rotor inertia),
+`RigidElement` (m, c_x, c_y, I about its frame, attachment of the next frame) and `BeamElement`
+(a beam's modal integrals and its elastic coordinates). Velocities are propagated outwards in
+each body's own frame, so every expression depends on relative angles only, which keeps the
+symbolic expressions small:
+
+    joint j:   J_v <- R(theta_j)^T J_v,  J_w <- J_w + e_j
+    offset o:  J_v <- J_v + [-o_y; o_x] J_w
+    beam tip:  J_v <- R(u'_L)^T (J_v + [-u_L; L] J_w + [0; psi_L^T] E_b),  J_w <- J_w + psi'_L^T E_b
+
+where (J_v, J_w) map qd to the frame origin's velocity (in the frame) and the frame's angular
+rate. With w_i = col(v_b, omega, qd_b) = J_i qd, each body's kinetic energy is 1/2 w_i^T M_i w_i
+and M(q) = sum J_i^T M_i J_i + diag(rotor inertias) (CONVENTIONS section 3).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import sympy as sp
+
+from .shapes import BeamIntegrals
+
+
+@dataclass(frozen=True)
+class JointElement:
+    index: int                # the joint's coordinate index in q
+    rotor_inertia: object     # number or symbol
+
+
+@dataclass(frozen=True)
+class RigidElement:
+    m: object
+    cx: object
+    cy: object
+    inertia: object
+    attach: tuple             # (ox, oy): the next frame's origin in this frame
+
+
+@dataclass(frozen=True)
+class BeamElement:
+    integrals: BeamIntegrals
+    coords: tuple             # indices of this beam's elastic coordinates in q
+
+
+class SympyOps:
+    """Dense sympy matrices."""
+    sin, cos = staticmethod(sp.sin), staticmethod(sp.cos)
+
+    @staticmethod
+    def matrix(rows):
+        return sp.Matrix(rows)
+
+    @staticmethod
+    def zeros(r, c):
+        return sp.zeros(r, c)
+
+    @staticmethod
+    def jacobian(f, x):
+        return f.jacobian(x)
+
+    @staticmethod
+    def vstack(*blocks):
+        return sp.Matrix.vstack(*blocks)
+
+    @staticmethod
+    def size(a):
+        return a.shape
+
+
+class CasadiOps:
+    """Sparse CasADi SX matrices: structural zeros never become operations."""
+    sin, cos = staticmethod(ca.sin), staticmethod(ca.cos)
+
+    @staticmethod
+    def matrix(rows):
+        return ca.vertcat(*[ca.horzcat(*r) for r in rows])
+
+    @staticmethod
+    def zeros(r, c):
+        return ca.SX(r, c)
+
+    @staticmethod
+    def jacobian(f, x):
+        return ca.jacobian(f, x)
+
+    @staticmethod
+    def vstack(*blocks):
+        return ca.vertcat(*blocks)
+
+    @staticmethod
+    def size(a):
+        return a.shape
+
+
+@dataclass
+class BodyState:
+    """One body's frame: velocity maps in its own frame, and world position and angle."""
+    element: object
+    J_v: object   # 2 x n
+    J_w: object   # 1 x n
+    p: object     # 2 x 1, world
+    phi: object   # world angle
+
+
+@dataclass
+class ChainKinematics:
+    bodies: list          # BodyState per rigid or beam element (payload included, it is rigid)
+    rotors: list          # (index, rotor_inertia)
+    ee_position: object   # 2 x 1 world
+    ee_angle: object
+    ee_jacobian: object   # 3 x n world: d(x, y, phi)/dt = J qd
+
+
+def _selector(ops, n, coords, row=None):
+    """E_b (len(coords) x n) or, with `row`, the 1 x n row row^T E_b."""
+    if row is None:
+        return ops.matrix([[1 if j == c else 0 for j in range(n)] for c in coords])
+    out = ops.zeros(1, n)
+    for value, c in zip(row, coords):
+        out[0, c] = value if isinstance(value, int) else float(value)
+    return out
+
+
+def _rotate_t(ops, angle, J):
+    """R(angle)^T J for a 2 x n J."""
+    c, s = ops.cos(angle), ops.sin(angle)
+    return ops.matrix([[c, s], [-s, c]]) @ J
+
+
+def _rotate(ops, angle, v):
+    """R(angle) v."""
+    c, s = ops.cos(angle), ops.sin(angle)
+    return ops.matrix([[c, -s], [s, c]]) @ v
+
+
+def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0)) -> ChainKinematics:
+    """Walk the chain outwards (module docstring). `q` is an n-vector of the backend."""
+    J_v, J_w = ops.zeros(2, n), ops.zeros(1, n)
+    p, phi = ops.matrix([[0], [0]]), 0
+    moving = False   # bodies fixed to the base before the first joint have no velocity
+    bodies, rotors = [], []
+    for el in elements:
+        if isinstance(el, JointElement):
+            rotors.append((el.index, el.rotor_inertia))
+            theta = q[el.index]
+            if moving:
+                J_v = _rotate_t(ops, theta, J_v)
+            J_w = J_w + _selector(ops, n, (el.index,), row=(1,))
+            phi = phi + theta
+            moving = True
+        elif isinstance(el, RigidElement):
+            bodies.append(BodyState(el, J_v, J_w, p, phi))
+            ox, oy = el.attach
+            if moving and (ox != 0 or oy != 0):
+                J_v = J_v + ops.matrix([[-oy], [ox]]) @ J_w
+            p = p + _rotate(ops, phi, ops.matrix([[ox], [oy]]))
+        else:
+            bi = el.integrals
+            bodies.append(BodyState(el, J_v, J_w, p, phi))
+            qb = [q[c] for c in el.coords]
+            u_tip = sum(float(a) * b for a, b in zip(bi.psi_tip, qb))
+            slope = sum(float(a) * b for a, b in zip(bi.slope_tip, qb))
+            J_tip = J_v + ops.matrix([[-u_tip], [bi.length]]) @ J_w \
+                + ops.vstack(ops.zeros(1, n), _selector(ops, n, el.coords, row=bi.psi_tip))
+            J_v = _rotate_t(ops, slope, J_tip)
+            J_w = J_w + _selector(ops, n, el.coords, row=bi.slope_tip)
+            p = p + _rotate(ops, phi, ops.matrix([[bi.length], [u_tip]]))
+            phi = phi + slope
+            moving = True
+    ex, ey = ee_offset
+    J_ee = J_v + ops.matrix([[-ey], [ex]]) @ J_w if (ex or ey) else J_v
+    p_ee = p + _rotate(ops, phi, ops.matrix([[ex], [ey]]))
+    J_world = ops.vstack(_rotate(ops, phi, J_ee), J_w)
+    return ChainKinematics(bodies, rotors, p_ee, phi, J_world)
+
+
+def body_mass_matrix(ops, body: BodyState, q):
+    """(J_i, M_i): w_i = J_i qd and T_i = 1/2 w_i^T M_i w_i, with w_i = col(v_x, v_y, omega[, qd_b])
+    in the body frame. Rigid: M_i = [[m, 0, -c_y], [0, m, c_x], [-c_y, c_x, I]]. Beam
+    (u = psi^T q_b, axial shortening neglected):
+        [[m,        0,  -s^T q_b,              0   ],
+         [0,        m,   S1,                   s^T ],
+         [-s^T q_b, S1,  J0 + q_b^T Mpp q_b,   sx^T],
+         [0,        s,   sx,                   Mpp ]]."""
+    el = body.element
+    n = ops.size(body.J_v)[1]
+    if isinstance(el, RigidElement):
+        J = ops.vstack(body.J_v, body.J_w)
+        Mi = ops.matrix([[el.m, 0, -el.cy], [0, el.m, el.cx], [-el.cy, el.cx, el.inertia]])
+        return J, Mi
+    bi = el.integrals
+    nb = len(el.coords)
+    qb = [q[c] for c in el.coords]
+    s_q = sum(float(a) * b for a, b in zip(bi.s, qb))
+    qMq = sum(float(bi.Mpp[i, j]) * qb[i] * qb[j] for i in range(nb) for j in range(nb))
+    J = ops.vstack(body.J_v, body.J_w, _selector(ops, n, el.coords))
+    rows = [[bi.mass, 0, -s_q] + [0] * nb,
+            [0, bi.mass, bi.S1] + [float(v) for v in bi.s],
+            [-s_q, bi.S1, bi.J0 + qMq] + [float(v) for v in bi.sx]]
+    for i in range(nb):
+        rows.append([0, float(bi.s[i]), float(bi.sx[i])] + [float(v) for v in bi.Mpp[i]])
+    return J, ops.matrix(rows)
+
+
+def mass_matrix(ops, kin: ChainKinematics, q, n):
+    """M(q) = sum_i J_i^T M_i J_i + diag(rotor inertias)."""
+    M = ops.zeros(n, n)
+    for body in kin.bodies:
+        J, Mi = body_mass_matrix(ops, body, q)
+        M = M + J.T @ Mi @ J
+    for index, inertia in kin.rotors:
+        M[index, index] = M[index, index] + inertia
+    return M
+
+
+def gravity_potential(ops, kin: ChainKinematics, q, gravity):
+    """V_g = -g . (sum of world first moments): rigid m p + R c, beam m p + R (S1, s^T q_b)."""
+    gx, gy = gravity
+    if gx == 0 and gy == 0:
+        return 0
+    V = 0
+    for body in kin.bodies:
+        el = body.element
+        if isinstance(el, RigidElement):
+            m, c = el.m, ops.matrix([[el.cx], [el.cy]])
+        else:
+            bi = el.integrals
+            m = bi.mass
+            c = ops.matrix([[bi.S1], [sum(float(a) * q[k] for a, k in zip(bi.s, el.coords))]])
+        first = m * body.p + _rotate(ops, body.phi, c)
+        V = V - (gx * first[0] + gy * first[1])
+    return V
+
+
+def rigid_forward_kinematics(ops, kin: ChainKinematics):
+    """rho = (x, y, phi) of the end effector."""
+    return ops.vstack(kin.ee_position, ops.matrix([[kin.ee_angle]]))

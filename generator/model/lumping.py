@@ -1,0 +1,76 @@
+"""Rigid lumping of consecutive bodies in the straight pose (every beam undeflected, every joint
+angle zero), for the corresponding rigid robot (CONVENTIONS section 4) and for the tip load of
+the clamped_mass shapes (CONVENTIONS section 2)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..spec import FlexibleBody, Joint, RigidBody, Spec
+
+
+@dataclass(frozen=True)
+class Lumped:
+    """Mass m, first moment (mx, my) and inertia Izz about a frame's origin, and `reach`: where
+    the lumped stretch ends (the next joint or the end of the chain) in that frame."""
+    m: float = 0.0
+    mx: float = 0.0
+    my: float = 0.0
+    Izz: float = 0.0
+    reach: tuple = (0.0, 0.0)
+
+
+def _rigid_view(body):
+    """(m, cx, cy, I, attachment) of a body held straight: a uniform beam has c = mL/2, I = mL^2/3."""
+    if isinstance(body, FlexibleBody):
+        L, m = body.length, body.mass
+        return m, m * L / 2.0, 0.0, m * L * L / 3.0, (L, 0.0)
+    return body.mass, body.first_moment, body.first_moment_y, body.inertia, body.attachment
+
+
+def lump(items, payload=None, cross_joints=False) -> Lumped:
+    """Lump the bodies of `items` (chain entries in order) into one rigid body about the frame of
+    the first; stop at a joint unless cross_joints (joints then count at angle zero)."""
+    m = mx = my = inertia = 0.0
+    ox = oy = 0.0
+    for item in items:
+        if isinstance(item, Joint):
+            if not cross_joints:
+                break
+            continue
+        bm, cx, cy, bi, (ax, ay) = _rigid_view(item)
+        # parallel-axis shift of a body whose frame sits at (ox, oy), same orientation
+        m += bm
+        mx += bm * ox + cx
+        my += bm * oy + cy
+        inertia += bi + 2.0 * (ox * cx + oy * cy) + bm * (ox * ox + oy * oy)
+        ox, oy = ox + ax, oy + ay
+    else:
+        if payload is not None:
+            pm = payload.mass
+            m += pm
+            mx += pm * ox + payload.first_moment
+            my += pm * oy + payload.first_moment_y
+            inertia += (payload.inertia + 2.0 * (ox * payload.first_moment + oy * payload.first_moment_y)
+                        + pm * (ox * ox + oy * oy))
+    return Lumped(m, mx, my, inertia, (ox, oy))
+
+
+def rigid_links(spec: Spec):
+    """(base_reach, [Lumped per joint]): the position of joint 1 in the base frame, and each
+    rigid link i about joint i's frame (the last link holds the payload)."""
+    chain = list(spec.chain)
+    joint_positions = [k for k, e in enumerate(chain) if isinstance(e, Joint)]
+    base = lump(chain[:joint_positions[0]])
+    links = []
+    for i, k in enumerate(joint_positions):
+        last = i == len(joint_positions) - 1
+        links.append(lump(chain[k + 1:], payload=spec.payload if last else None))
+    return base.reach, links
+
+
+def beam_tip_load(spec: Spec, beam: FlexibleBody) -> Lumped:
+    """Everything outboard of `beam` lumped rigidly about its tip, joints at zero: its mass and
+    its inertia about the tip (rotor inertias are not included)."""
+    chain = list(spec.chain)
+    k = next(i for i, e in enumerate(chain) if e is beam)
+    return lump(chain[k + 1:], payload=spec.payload, cross_joints=True)

@@ -1,0 +1,20 @@
+# Two flexible links with clamped_mass modes (each beam's modes computed with everything
+# outboard of it as its tip load), moving in the vertical plane.
+name: two_link_flexible
+gravity: [0.0, -9.81]
+chain:
+  - joint: {name: j1, rotor_inertia: 0.2}
+  - body: {name: hub1, length: 0.05, mass: 1.0, first_moment: 0.025, inertia: 0.001}
+  - body:
+      name: link1
+      length: 0.5
+      mass: 0.3
+      flexible: {EI: 60.0, modes: 2, shape: clamped_mass, damping_ratio: 0.02}
+  - joint: {name: j2, rotor_inertia: 0.05}
+  - body: {name: hub2, length: 0.04, mass: 0.6, first_moment: 0.012, inertia: 0.0004}
+  - body:
+      name: link2
+      length: 0.4
+      mass: 0.2
+      flexible: {EI: 30.0, modes: 2, shape: clamped_mass, damping_ratio: 0.02}
+payload: {mass: 2.0, first_moment: 0.1, inertia: 0.01}
