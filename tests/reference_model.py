@@ -188,7 +188,9 @@ class ReferenceModel:
         C = 0.5 * (ca.jtimes(M, q, qd) + dp_dq - dp_dq.T)
         h_scale = ca.norm_fro(C) * ca.norm_2(qd) + ca.norm_fro(M) * ca.dot(qd, qd)
         J = ca.jacobian(rho, q)
-        self._f = ca.Function("ref", [q, qd], [M, h, rho, J, ca.gradient(Vg, q), T, Vg, h_scale])
+        Jdot = ca.jtimes(J, q, qd)
+        self._f = ca.Function("ref", [q, qd], [M, h, rho, J, ca.gradient(Vg, q), T, Vg, h_scale,
+                                                Jdot, V_el])
         self.K = np.zeros((n, n))
         self.D = np.zeros((n, n))
         for sl, Kb, Db in self.beam_blocks:
@@ -197,11 +199,12 @@ class ReferenceModel:
         self.K_from_energy = np.array(ca.Function("K", [q], [ca.hessian(V_el, q)[0]])(np.zeros(n)))
 
     def evaluate(self, q, qd):
-        """dict of M, h, rho, J_theta, J_e, g, T, Vg and h_scale (above) at (q, qd)."""
-        M, h, rho, J, g, T, Vg, hs = (np.array(x) for x in self._f(q, qd))
+        """dict of M, h, rho, J_theta, J_e, Jdot_theta, g, T, V (elastic + gravity), Vg and
+        h_scale (above) at (q, qd)."""
+        M, h, rho, J, g, T, Vg, hs, Jdot, Ve = (np.array(x) for x in self._f(q, qd))
         return {"M": M, "h": h.ravel(), "rho": rho.ravel(), "J_theta": J[:, :self.nj],
                 "J_e": J[:, self.nj:], "g": g.ravel(), "T": T.item(), "Vg": Vg.item(),
-                "h_scale": hs.item()}
+                "h_scale": hs.item(), "Jdot_theta": Jdot[:, :self.nj], "V": Ve.item() + Vg.item()}
 
 
 def _perp(v):

@@ -7,6 +7,7 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from conftest import SPEC_IDS, model_of, random_states, reference_of, relative_error
 from sympy_eval import evaluator
@@ -84,3 +85,26 @@ def test_coriolis_sympy_matches_numeric(name):
         scale = np.linalg.norm(C) * np.linalg.norm(qdv) + np.linalg.norm(
             num.mass_matrix(qv)) * qdv @ qdv
         assert np.linalg.norm(C @ qdv - num.bias(qv, qdv)) <= TOLERANCE * scale
+
+
+@pytest.mark.parametrize("name", SPEC_IDS)
+def test_sympy_energies_jdot_and_rigid_kinematics_match_reference(name):
+    """T, V and Jdot_theta of the sympy model against the reference; F_r(theta) = rho(theta, 0)
+    and the numeric Jdot_theta too. V_g has an arbitrary constant: compared up to V(0)."""
+    m, ref = model_of(name), reference_of(name)
+    q, qd = m.symbols
+    theta = list(q[:m.nj])
+    f = evaluator([sp.Matrix([m.T, m.V]), m.Jdot_theta], [list(q), list(qd)])
+    fr = evaluator([m.F_r], [theta])
+    num = m.numeric()
+    zero = np.zeros(m.n)
+    V0_model, V0_ref = f(zero, zero)[0][1, 0], ref.evaluate(zero, zero)["V"]
+    for qv, qdv in random_states(m, 50, seed=5):
+        (energies, Jdot), want = f(qv, qdv), ref.evaluate(qv, qdv)
+        assert abs(energies[0, 0] - want["T"]) < TOLERANCE * max(abs(want["T"]), 1e-300)
+        scale = max(abs(want["V"]), abs(V0_ref), 1.0)
+        assert abs((energies[1, 0] - V0_model) - (want["V"] - V0_ref)) < TOLERANCE * scale
+        assert relative_error(Jdot, want["Jdot_theta"]) < TOLERANCE
+        assert relative_error(num.jdot_theta(qv, qdv), want["Jdot_theta"]) < TOLERANCE
+        rigid = np.concatenate([qv[:m.nj], np.zeros(m.ne)])
+        assert relative_error(fr(qv[:m.nj])[0].ravel(), ref.evaluate(rigid, zero)["rho"]) < TOLERANCE
