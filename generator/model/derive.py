@@ -245,12 +245,7 @@ class Model:
         kin = fm.chain_kinematics(fm.SympyOps, self.rigid_elements(list(alpha)), theta, self.nj,
                                   self.ee_offset)
         Mr = fm.mass_matrix(fm.SympyOps, kin, theta, self.nj)
-        p = Mr * thetadot
-        dp = p.jacobian(theta)
-        Mdot = sp.zeros(self.nj, self.nj)
-        for k in range(self.nj):
-            Mdot += Mr.diff(theta[k]) * thetadot[k]
-        Cr = (Mdot + dp - dp.T) / 2
+        Cr, _ = _sympy_coriolis_and_bias(kin, theta, thetadot, self.nj)
         Y = (Mr * a + Cr * v).jacobian(alpha)
         return Mr, Cr, Y
 
