@@ -1,10 +1,11 @@
 """Stage 2: `derive(spec) -> Model`, the equations of motion of the arm (CONVENTIONS section 3).
 
-One formulation (formulation.py) is evaluated on two backends:
-* CasADi SX, built eagerly: the fast path behind `model.numeric()` and the code emitter. Its
-  expression graphs stay linear in the chain's size, so a 33-coordinate arm derives in seconds.
+Two formulations of the same chain (formulation.py), on two backends, checked against each other:
+* CasADi SX, built eagerly: T by propagating velocities outwards, then M, h, C by automatic
+  differentiation of T. The fast path behind `model.numeric()` and the code emitter: its graphs
+  grow linearly with the chain, so a 33-coordinate arm derives in seconds.
 * sympy, built on first access of a symbolic attribute (`model.M`, `model.C`, ...): the readable
-  closed form, for inspection and for checking the SX path against.
+  closed form, M = sum J_i^T M_i J_i assembled from each body's Jacobian.
 
 On both, with p = dT/dqd = M qd and T = 1/2 qd^T M qd,
     h = C qd = (dp/dq) qd - dT/dq,
@@ -310,23 +311,36 @@ class SXModel:
     """CasADi SX symbols, expressions and Functions of one Model (the fast path)."""
 
 
-def _bias_and_coriolis(M, q, qd):
-    """h = (dp/dq) qd - dT/dq and C = 1/2 (Mdot + dp/dq - dp/dq^T) with p = M qd (module doc)."""
-    p = M @ qd
-    T = 0.5 * ca.dot(qd, p)
+def lagrangian_terms(T, q, qd):
+    """(M, h, C) from the kinetic energy by AD: with p = dT/dqd, M = dp/dqd,
+    h = (dp/dq) qd - dT/dq and C = 1/2 (Mdot + dp/dq - dp/dq^T) (module docstring)."""
+    p = ca.gradient(T, qd)
+    M = ca.jacobian(p, qd)
     dp_dq = ca.jacobian(p, q)
     h = ca.jtimes(p, q, qd) - ca.gradient(T, q)
     C = 0.5 * (ca.jtimes(M, q, qd) + dp_dq - dp_dq.T)
-    return h, C
+    return M, h, C
+
+
+def inverse_dynamics(T, q, qd, v, a):
+    """M(q) a + C(q, qd) v from T without forming M or C:
+    M a = d(dT/dqd)/dqd . a, and C v = 1/2 [d(M v)/dq qd + d(M qd)/dq v - grad_q(qd^T M v)]."""
+    p = ca.gradient(T, qd)            # = M qd
+    Mv = ca.jtimes(p, qd, v)
+    Ma = ca.jtimes(p, qd, a)
+    Cv = 0.5 * (ca.jtimes(Mv, q, qd) + ca.jtimes(p, q, v) - ca.gradient(ca.dot(qd, Mv), q))
+    return Ma + Cv
 
 
 def _build_sx(model: Model) -> SXModel:
+    """The CasADi path: T by velocity propagation (formulation.kinetic_energy), everything else by
+    AD of it; kinematics by the Jacobian recursion. Independent of the sympy path's assembly of M."""
     sx = SXModel()
     n, nj = model.n, model.nj
     q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    T = fm.kinetic_energy(fm.CasadiOps, model.elements(), q, qd)
+    M, h, C = lagrangian_terms(T, q, qd)
     kin = fm.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
-    M = fm.mass_matrix(fm.CasadiOps, kin, q, n)
-    h, C = _bias_and_coriolis(M, q, qd)
     Vg = fm.gravity_potential(fm.CasadiOps, kin, q, model.spec.gravity)
     g = ca.gradient(Vg, q) if model.spec.has_gravity else ca.SX(n, 1)
     rho = fm.rigid_forward_kinematics(fm.CasadiOps, kin)
@@ -337,16 +351,15 @@ def _build_sx(model: Model) -> SXModel:
     theta, thetadot = ca.SX.sym("theta", nj), ca.SX.sym("thetadot", nj)
     v, a = ca.SX.sym("v", nj), ca.SX.sym("a", nj)
     alpha = ca.SX.sym("alpha", len(model.parameter_names))
-    rkin = fm.chain_kinematics(fm.CasadiOps, model.rigid_elements([alpha[k] for k in range(alpha.numel())]),
-                               theta, nj, model.ee_offset)
-    Mr = fm.mass_matrix(fm.CasadiOps, rkin, theta, nj)
-    _, Cr = _bias_and_coriolis(Mr, theta, thetadot)
-    Y = ca.jacobian(Mr @ a + Cr @ v, alpha)
+    Tr = fm.kinetic_energy(fm.CasadiOps, model.rigid_elements([alpha[k] for k in range(alpha.numel())]),
+                           theta, thetadot)
+    Mr, _, Cr = lagrangian_terms(Tr, theta, thetadot)
+    Y = ca.jacobian(inverse_dynamics(Tr, theta, thetadot, v, a), alpha)
 
     sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
-    sx.M, sx.h, sx.C, sx.g, sx.rho = M, h, C, g, rho
+    sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
     sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
-    sx.M_rigid, sx.C_rigid, sx.Y = Mr, Cr, Y
+    sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.Y = Tr, Mr, Cr, Y
     F = ca.Function
     sx.functions = {
         "mass_matrix": F("mass_matrix", [q], [M]),

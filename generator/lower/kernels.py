@@ -1,0 +1,72 @@
+"""Kernels: language-neutral straight-line programs, the contract between lowering and emission.
+
+A kernel reads dense input arrays and writes dense, row-major output arrays through a list of
+operations on numbered work slots (CasADi's register allocation: a slot is reused once its value
+is dead). Nothing here is text of any target language."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Arg:
+    """A dense array argument: `rows` x `cols`, row-major (cols = 1 for a vector)."""
+    name: str
+    rows: int
+    cols: int = 1
+    doc: str = ""
+    symmetric: bool = False   # outputs only: computed once per pair (i, j), (j, i)
+
+    @property
+    def size(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def shape_text(self) -> str:
+        return f"{self.rows}x{self.cols} row-major" if self.cols > 1 else f"{self.rows}"
+
+
+# Operations (tuples, so kernels stay plain data):
+#   ("input", slot, arg_index, element)     slot = inputs[arg_index][element]
+#   ("const", slot, value)
+#   ("unary", slot, name, a)                name: neg sq twice sqrt sin cos tan exp log fabs inv ...
+#   ("binary", slot, name, a, b)            name: add sub mul div pow atan2 fmin fmax
+#   ("output", arg_index, element, slot)    outputs[arg_index][element] = slot
+@dataclass(frozen=True)
+class Kernel:
+    name: str
+    doc: str
+    inputs: tuple
+    outputs: tuple
+    ops: tuple
+    n_slots: int
+    zero_fill: tuple           # per output: structural zeros to write before the nonzeros
+    unused_inputs: tuple = ()  # input names the computation never reads
+    public: bool = True
+
+    @property
+    def n_operations(self) -> int:
+        """Arithmetic operations (unary and binary), the flop count after CSE."""
+        return sum(1 for op in self.ops if op[0] in ("unary", "binary"))
+
+
+@dataclass(frozen=True)
+class KernelSet:
+    """Everything the emitter needs of one arm, as plain data."""
+    name: str
+    spec_source: str
+    spec_sha256: str
+    nq: int
+    nj: int
+    ne: int
+    np: int
+    coordinate_macros: tuple        # (macro suffix, index), e.g. ("Q_J2", 1), ("MODE_B5_1", 5)
+    parameter_names: tuple
+    parameter_values: tuple
+    joint_names: tuple
+    beam_names: tuple
+    kernels: tuple
+    constants: dict = field(default_factory=dict)   # named numbers for the controller templates
+
+    def kernel(self, name) -> Kernel:
+        return next(k for k in self.kernels if k.name == name)
