@@ -41,6 +41,15 @@ def _build_parser():
                        "is kinematically singular)")
     check.set_defaults(run=cmd_check)
 
+    generate = sub.add_parser("generate", help="emit C99, C++ and Python for an arm")
+    generate.add_argument("spec", help="the arm's YAML spec")
+    generate.add_argument("-o", "--output", required=True, metavar="OUTDIR",
+                          help="output directory (replaced atomically, only once complete)")
+    generate.add_argument("--real", choices=("double", "float"), default="double",
+                          help="floating type of the emitted C (float for single-precision FPUs)")
+    generate.add_argument("-v", "--verbose", action="store_true", help="show each stage")
+    generate.set_defaults(run=cmd_generate)
+
     schema = sub.add_parser("schema", help="print the JSON Schema of the spec language")
     schema.set_defaults(run=cmd_schema)
     return parser
@@ -164,6 +173,27 @@ def parse_pose(text, nj, joint_names):
     if len(parts) != nj:
         raise UsageError(f"--pose: expected {nj} angles ({', '.join(joint_names)}), got {len(parts)}")
     return np.array([parse_angle(p) for p in parts])
+
+
+# -- generate ---------------------------------------------------------------------------------
+
+def cmd_generate(args) -> int:
+    from . import derive, load_spec
+    from .emit import emit
+    from .lower import lower
+    from .progress import Progress
+
+    progress = Progress(args.verbose)
+    spec = load_spec(args.spec)
+    progress.stage(f"loaded {args.spec}")
+    model = derive(spec)
+    progress.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
+    kernels = lower(model, progress=lambda i, n, what: progress.step(i, n, f"lowering {what}"))
+    progress.stage(f"lowered {len(kernels.kernels)} kernels, "
+                   f"{sum(k.n_operations for k in kernels.kernels)} operations")
+    files = emit(kernels, args.output, real=args.real)
+    progress.stage(f"wrote {len(files)} files to {args.output}")
+    return EXIT_OK
 
 
 # -- schema -----------------------------------------------------------------------------------

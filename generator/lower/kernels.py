@@ -16,14 +16,20 @@ class Arg:
     cols: int = 1
     doc: str = ""
     symmetric: bool = False   # outputs only: computed once per pair (i, j), (j, i)
+    dims: tuple = ()          # the sizes by name, e.g. ("NQ", "NQ"), for emitted declarations
 
     @property
     def size(self) -> int:
         return self.rows * self.cols
 
     @property
+    def is_matrix(self) -> bool:
+        """A matrix by its declared dims (J_theta of a one-joint arm is 3 x 1, not a vector)."""
+        return len(self.dims) == 2 if self.dims else self.cols > 1
+
+    @property
     def shape_text(self) -> str:
-        return f"{self.rows}x{self.cols} row-major" if self.cols > 1 else f"{self.rows}"
+        return f"{self.rows}x{self.cols} row-major" if self.is_matrix else f"{self.rows}"
 
 
 # Operations (tuples, so kernels stay plain data):

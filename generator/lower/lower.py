@@ -99,19 +99,20 @@ def ldl_solve(M, b):
     return ca.vertcat(*x), ca.vertcat(*D)
 
 
-def lower(model) -> KernelSet:
+def lower(model, progress=None) -> KernelSet:
+    """progress(done, total, name), if given, is called as each kernel is lowered."""
     sx = model.sx
     n, nj, ne = model.n, model.nj, model.ne
     npar = len(model.parameter_names)
     q, qd, theta, thetadot, v, a = sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a
-    Q = Arg("q", n, doc="generalized coordinates (theta, q_e)")
-    QD = Arg("qd", n, doc="generalized rates")
-    TH = Arg("theta", nj, doc="joint angles")
-    THD = Arg("thetadot", nj, doc="joint rates")
-    V = Arg("v", nj, doc="velocity-like argument")
-    A = Arg("a", nj, doc="acceleration-like argument")
+    Q = Arg("q", n, dims=("NQ",), doc="generalized coordinates (theta, q_e)")
+    QD = Arg("qd", n, dims=("NQ",), doc="generalized rates")
+    TH = Arg("theta", nj, dims=("NJ",), doc="joint angles")
+    THD = Arg("thetadot", nj, dims=("NJ",), doc="joint rates")
+    V = Arg("v", nj, dims=("NJ",), doc="velocity-like argument")
+    A = Arg("a", nj, dims=("NJ",), doc="acceleration-like argument")
     tau = ca.SX.sym("tau", nj)
-    TAU = Arg("tau", nj, doc="joint torques")
+    TAU = Arg("tau", nj, dims=("NJ",), doc="joint torques")
 
     rhs = -sx.h - ca.DM(model.D) @ qd - ca.DM(model.K) @ q - sx.g
     rhs = rhs + ca.vertcat(tau, ca.SX(ne, 1))
@@ -139,36 +140,42 @@ def lower(model) -> KernelSet:
     tip_kin = fm.chain_kinematics(fm.CasadiOps, elements, ca.vertcat(theta, tips), nj + 2 * nb,
                                   model.ee_offset)
 
-    K = lambda *a, **kw: kernel_from_sx(*a, **kw)  # noqa: E731
-    kernels = [
-        K("mass_matrix", "mass matrix M(q)", [(Q, q)], [(Arg("M", n, n, symmetric=True), sx.M)]),
-        K("bias", "bias h = C(q, qd) qd", [(Q, q), (QD, qd)], [(Arg("h", n), sx.h)]),
-        K("coriolis", "Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew)", [(Q, q), (QD, qd)],
-          [(Arg("C", n, n), sx.C)]),
-        K("gravity", "gravity vector g(q)", [(Q, q)], [(Arg("g", n), sx.g)]),
-        K("stiffness", "stiffness matrix K", [], [(Arg("K", n, n), ca.DM(model.K))]),
-        K("damping", "structural damping matrix D", [], [(Arg("D", n, n), ca.DM(model.D))]),
-        K("tip_pose", "end-effector pose rho = (x, y, phi)", [(Q, q)], [(Arg("rho", 3), sx.rho)]),
-        K("jacobians", "rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3)",
-          [(Q, q)], [(Arg("J_theta", 3, nj), sx.J_theta), (Arg("J_e", 3, ne), sx.J_e)]),
-        K("jacobian_dot_theta", "time derivative of J_theta(q) along qd", [(Q, q), (QD, qd)],
-          [(Arg("Jdot_theta", 3, nj), sx.Jdot_theta)]),
-        K("rigid_regressor", "rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v",
-          [(TH, theta), (THD, thetadot), (V, v), (A, a)], [(Arg("Y", nj, npar), sx.Y)]),
-        K("rigid_inverse_dynamics", "M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot",
-          [(TH, theta), (THD, thetadot), (V, v), (A, a)], [(Arg("tau", nj), tau_rigid)]),
-        K("rigid_tip_pose", "rigid forward kinematics F_r(theta)", [(TH, theta)],
-          [(Arg("rho", 3), F_r)]),
-        K("rigid_jacobian", "rigid Jacobian J_theta(theta, 0)", [(TH, theta)],
-          [(Arg("J", 3, nj), J_r)]),
-        K("rigid_jacobian_dot", "d/dt J_theta(theta, 0) along thetadot", [(TH, theta), (THD, thetadot)],
-          [(Arg("Jdot", 3, nj), Jdot_r)]),
-        K("tip_pose_from_beam_tips", "end-effector pose from the joint angles and each beam's tip "
-          "deflection and slope (u_L, u'_L)", [(TH, theta), (Arg("tips", 2 * nb), tips)],
-          [(Arg("rho", 3), fm.rigid_forward_kinematics(fm.CasadiOps, tip_kin))]),
-        K("forward_dynamics_kernel", "qdd and the LDL^T pivots of M", [(Q, q), (QD, qd), (TAU, tau)],
-          [(Arg("qdd", n), qdd), (Arg("pivots", n), pivots)], public=False),
+    specs = [
+        ("mass_matrix", "mass matrix M(q)", [(Q, q)], [(Arg("M", n, n, symmetric=True, dims=("NQ", "NQ")), sx.M)]),
+        ("bias", "bias h = C(q, qd) qd", [(Q, q), (QD, qd)], [(Arg("h", n, dims=("NQ",)), sx.h)]),
+        ("coriolis", "Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew)", [(Q, q), (QD, qd)],
+          [(Arg("C", n, n, dims=("NQ", "NQ")), sx.C)]),
+        ("gravity", "gravity vector g(q)", [(Q, q)], [(Arg("g", n, dims=("NQ",)), sx.g)]),
+        ("stiffness", "stiffness matrix K", [], [(Arg("K", n, n, dims=("NQ", "NQ")), ca.DM(model.K))]),
+        ("damping", "structural damping matrix D", [], [(Arg("D", n, n, dims=("NQ", "NQ")), ca.DM(model.D))]),
+        ("tip_pose", "end-effector pose rho = (x, y, phi)", [(Q, q)], [(Arg("rho", 3, dims=("3",)), sx.rho)]),
+        ("jacobians", "rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3)",
+          [(Q, q)], [(Arg("J_theta", 3, nj, dims=("3", "NJ")), sx.J_theta), (Arg("J_e", 3, ne, dims=("3", "NE")), sx.J_e)]),
+        ("jacobian_dot_theta", "time derivative of J_theta(q) along qd", [(Q, q), (QD, qd)],
+          [(Arg("Jdot_theta", 3, nj, dims=("3", "NJ")), sx.Jdot_theta)]),
+        ("rigid_regressor", "rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v",
+          [(TH, theta), (THD, thetadot), (V, v), (A, a)], [(Arg("Y", nj, npar, dims=("NJ", "NP")), sx.Y)]),
+        ("rigid_inverse_dynamics", "M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot",
+          [(TH, theta), (THD, thetadot), (V, v), (A, a)], [(Arg("tau", nj, dims=("NJ",)), tau_rigid)]),
+        ("rigid_tip_pose", "rigid forward kinematics F_r(theta)", [(TH, theta)],
+          [(Arg("rho", 3, dims=("3",)), F_r)]),
+        ("rigid_jacobian", "rigid Jacobian J_theta(theta, 0)", [(TH, theta)],
+          [(Arg("J", 3, nj, dims=("3", "NJ")), J_r)]),
+        ("rigid_jacobian_dot", "d/dt J_theta(theta, 0) along thetadot", [(TH, theta), (THD, thetadot)],
+          [(Arg("Jdot", 3, nj, dims=("3", "NJ")), Jdot_r)]),
+        ("tip_pose_from_beam_tips", "end-effector pose from the joint angles and each beam's tip "
+          "deflection and slope (u_L, u'_L)", [(TH, theta), (Arg("tips", 2 * nb, dims=("2*NB",)), tips)],
+          [(Arg("rho", 3, dims=("3",)), fm.rigid_forward_kinematics(fm.CasadiOps, tip_kin))]),
+        ("forward_dynamics_kernel", "qdd and the LDL^T pivots of M", [(Q, q), (QD, qd), (TAU, tau)],
+          [(Arg("qdd", n, dims=("NQ",)), qdd), (Arg("pivots", n, dims=("NQ",)), pivots)], False),
     ]
+    kernels = []
+    for i, spec in enumerate(specs):
+        if progress:
+            progress(i, len(specs), spec[0])
+        kernels.append(kernel_from_sx(*spec))
+    if progress:
+        progress(len(specs), len(specs), "")
     macros = [(f"Q_{j.upper()}", i) for i, j in enumerate(model.joint_names)]
     for beam in model.spec.beams:
         for m_, idx in enumerate(model.beam_coords[beam.name]):

@@ -1,0 +1,191 @@
+"""Stage 4: `emit(kernels, outdir)`. Renders the Jinja2 templates of `templates/` with a data-only
+context (strings, numbers, lists) and writes the output directory atomically: everything is
+rendered into a temporary sibling directory, which replaces OUTDIR only once complete.
+
+Output is deterministic: no timestamps, spec order everywhere, `manifest.json` with sorted keys.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import jinja2
+
+from .. import __version__
+from ..errors import FlexarmError
+from .printer import (PY_MATH_NAMES, RealType, c_array_declaration, c_statements, py_statements,
+                      signature_comment)
+
+ROOT = Path(__file__).resolve().parents[2]
+TEMPLATE_DIR = ROOT / "templates"
+RUNTIME_DIR = ROOT / "runtime_c"
+
+# template -> output file ({name} is the spec's name)
+TEMPLATES = {
+    "model.h.jinja": "{name}_model.h",
+    "model.c.jinja": "{name}_model.c",
+    "model.py.jinja": "{name}_model.py",
+    "model.hpp.jinja": "{name}_model.hpp",
+    "CMakeLists.txt.jinja": "CMakeLists.txt",
+}
+# runtime_c/ files the emitted code needs, copied verbatim
+RUNTIME_FILES = ()
+
+
+def environment() -> jinja2.Environment:
+    if not TEMPLATE_DIR.is_dir():
+        raise FlexarmError(f"templates not found at {TEMPLATE_DIR}: install flexarm from its source "
+                           "tree (pip install -e .)")
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+                              undefined=jinja2.StrictUndefined, trim_blocks=True,
+                              lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
+
+
+def _eigen_name(arg) -> str:
+    names = {("NQ",): "VectorQ", ("NQ", "NQ"): "MatrixQ", ("3",): "Vector3", ("3", "NJ"): "Matrix3J",
+             ("3", "NE"): "Matrix3E", ("NJ",): "VectorJ", ("NJ", "NP"): "MatrixJP",
+             ("2*NB",): "VectorTips"}
+    return names[tuple(arg.dims)]
+
+
+def _eigen_types(kernels, real):
+    seen = {}
+    for k in kernels:
+        for arg in k.inputs + k.outputs:
+            seen.setdefault(_eigen_name(arg), arg)
+    out = []
+    for name, arg in seen.items():
+        # Eigen requires column-major storage for compile-time column vectors
+        out.append({"name": name, "rows": arg.rows, "cols": arg.cols,
+                    "options": ", Eigen::RowMajor" if arg.cols != 1 or arg.rows == 1 else ""})
+    return out
+
+
+def _function_context(kernel, prefix, real: RealType):
+    args = [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs]
+    args += [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
+    head = f"void {prefix}_{kernel.name}({', '.join(args) or 'void'})"
+    py_prelude = [f'{a.name} = _vector({a.name}, {a.size}, "{a.name}")' for a in kernel.inputs]
+    returns = [f"_matrix({a.name}, {a.rows}, {a.cols})" if a.is_matrix else f"np.array({a.name})"
+               for a in kernel.outputs]
+    py_return = returns[0] if len(returns) == 1 else "(" + ", ".join(returns) + ")"
+    cpp_args = [f"const {_eigen_name(a)} &{a.name}" for a in kernel.inputs]
+    call_args = [f"{a.name}.data()" for a in kernel.inputs]
+    if len(kernel.outputs) == 1:
+        out = kernel.outputs[0]
+        cpp_return = _eigen_name(out)
+        cpp_body = [f"{cpp_return} {out.name};",
+                    f"{prefix}_{kernel.name}({', '.join(call_args + [out.name + '.data()'])});",
+                    f"return {out.name};"]
+    else:
+        cpp_return = "void"
+        cpp_args += [f"{_eigen_name(a)} &{a.name}" for a in kernel.outputs]
+        cpp_body = [f"{prefix}_{kernel.name}({', '.join(call_args + [a.name + '.data()' for a in kernel.outputs])});"]
+    return {
+        "name": kernel.name,
+        "comment": signature_comment(kernel),
+        "c_prototype": head,
+        "c_definition_head": head if kernel.public else "static " + head,
+        "c_body": c_statements(kernel, real),
+        "py_name": kernel.name if kernel.public else "_" + kernel.name,
+        "py_args": ", ".join(a.name for a in kernel.inputs),
+        "py_prelude": py_prelude,
+        "py_body": py_statements(kernel),
+        "py_return": py_return,
+        "cpp_return": cpp_return,
+        "cpp_args": ", ".join(cpp_args),
+        "cpp_body": cpp_body,
+    }
+
+
+def build_context(ks, real: RealType) -> dict:
+    prefix = ks.name
+    functions = [_function_context(k, prefix, real) for k in ks.kernels]
+    fd = ks.kernel("forward_dynamics_kernel")
+    fd_args = [c_array_declaration(a, prefix.upper(), real, True) for a in fd.inputs] + \
+        [c_array_declaration(fd.outputs[0], prefix.upper(), real, False)]
+    source = Path(ks.spec_source).name
+    return {
+        "name": ks.name,
+        "prefix": prefix,
+        "P": prefix.upper(),
+        "guard": f"{prefix.upper()}_MODEL_H",
+        "banner": f"Generated by flexarm {__version__} from {source} (spec sha256 "
+                  f"{ks.spec_sha256[:16]}). Do not edit: regenerate with `flexarm generate`.",
+        "real": real.name,
+        "zero": real.literal(0.0),
+        "nq": ks.nq, "nj": ks.nj, "ne": ks.ne, "np": ks.np, "nb": len(ks.beam_names),
+        "coordinate_macros": list(ks.coordinate_macros),
+        "parameter_macros": [("P_" + n.upper().replace(".", "_"), i)
+                             for i, n in enumerate(ks.parameter_names)],
+        "parameter_names": list(ks.parameter_names),
+        "parameter_values": [real.literal(v) for v in ks.parameter_values],
+        "py_parameter_values": [repr(float(v)) for v in ks.parameter_values],
+        "functions": [f for f, k in zip(functions, ks.kernels) if k.public],
+        "all_functions": functions,
+        "fd_args": ", ".join(fd_args),
+        "math_names": ", ".join(PY_MATH_NAMES),
+        "eigen_types": _eigen_types([k for k in ks.kernels if k.public], real),
+        "c_sources": [f"{prefix}_model.c"] + [f for f in RUNTIME_FILES if f.endswith(".c")],
+    }
+
+
+def render(ks, real: str = "double") -> dict:
+    """{file name: bytes} of every output file, manifest included."""
+    real_type = RealType(real)
+    context = build_context(ks, real_type)
+    env = environment()
+    files = {}
+    for template, pattern in TEMPLATES.items():
+        files[pattern.format(name=ks.name)] = env.get_template(template).render(context).encode()
+    for runtime in RUNTIME_FILES:
+        files[runtime] = (RUNTIME_DIR / runtime).read_bytes()
+    manifest = {
+        "generator": "flexarm",
+        "version": __version__,
+        "spec": {"name": ks.name, "source": Path(ks.spec_source).name, "sha256": ks.spec_sha256},
+        "real": real,
+        "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())},
+    }
+    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return files
+
+
+def write_atomically(outdir, files: dict):
+    """Write `files` as the whole content of `outdir`, replacing it only when complete. Refuses to
+    replace a non-empty directory that is not a flexarm output (no manifest.json)."""
+    outdir = Path(outdir).absolute()
+    if outdir.exists():
+        if not outdir.is_dir():
+            raise FlexarmError(f"{outdir} exists and is not a directory")
+        if any(outdir.iterdir()) and not (outdir / "manifest.json").is_file():
+            raise FlexarmError(f"{outdir} is not empty and holds no flexarm manifest.json: "
+                               "refusing to replace it")
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-", dir=outdir.parent))
+    try:
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+        os.chmod(tmp, 0o755)
+        if outdir.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=outdir.parent))
+            os.rmdir(old)
+            os.rename(outdir, old)
+            os.rename(tmp, outdir)
+            shutil.rmtree(old)
+        else:
+            os.rename(tmp, outdir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def emit(ks, outdir, real: str = "double") -> dict:
+    """Render and write every file of `ks` into `outdir`; returns {file: bytes}."""
+    files = render(ks, real)
+    write_atomically(outdir, files)
+    return files

@@ -1,0 +1,120 @@
+"""Kernel -> statements of C or Python. The only place that turns operations into expression text;
+the templates around the statements hold everything else."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# unary / binary operation -> expression pattern, per language
+_C_UNARY = {"neg": "-{a}", "sq": "{a}*{a}", "twice": "{two}*{a}", "inv": "{one}/{a}",
+            "assign": "{a}", "sqrt": "sqrt{f}({a})", "sin": "sin{f}({a})", "cos": "cos{f}({a})",
+            "tan": "tan{f}({a})", "exp": "exp{f}({a})", "log": "log{f}({a})", "fabs": "fabs{f}({a})",
+            "atan": "atan{f}({a})", "asin": "asin{f}({a})", "acos": "acos{f}({a})",
+            "sinh": "sinh{f}({a})", "cosh": "cosh{f}({a})", "tanh": "tanh{f}({a})"}
+_C_BINARY = {"add": "{a} + {b}", "sub": "{a} - {b}", "mul": "{a}*{b}", "div": "{a}/{b}",
+             "pow": "pow{f}({a}, {b})", "atan2": "atan2{f}({a}, {b})", "fmin": "fmin{f}({a}, {b})",
+             "fmax": "fmax{f}({a}, {b})"}
+_PY_UNARY = {"neg": "-{a}", "sq": "{a}*{a}", "twice": "2.0*{a}", "inv": "1.0/{a}", "assign": "{a}",
+             "sqrt": "sqrt({a})", "sin": "sin({a})", "cos": "cos({a})", "tan": "tan({a})",
+             "exp": "exp({a})", "log": "log({a})", "fabs": "fabs({a})", "atan": "atan({a})",
+             "asin": "asin({a})", "acos": "acos({a})", "sinh": "sinh({a})", "cosh": "cosh({a})",
+             "tanh": "tanh({a})"}
+_PY_BINARY = {"add": "{a} + {b}", "sub": "{a} - {b}", "mul": "{a}*{b}", "div": "{a}/{b}",
+              "pow": "{a}**{b}", "atan2": "atan2({a}, {b})", "fmin": "min({a}, {b})",
+              "fmax": "max({a}, {b})"}
+PY_MATH_NAMES = ("sqrt", "sin", "cos", "tan", "exp", "log", "fabs", "atan", "asin", "acos",
+                 "sinh", "cosh", "tanh", "atan2")
+
+
+@dataclass(frozen=True)
+class RealType:
+    """The C floating type of emitted code: double, or float for single-precision targets."""
+    name: str = "double"
+
+    @property
+    def math_suffix(self) -> str:
+        return "f" if self.name == "float" else ""
+
+    def literal(self, value: float) -> str:
+        text = repr(float(value))
+        if "e" not in text and "." not in text and "inf" not in text and "nan" not in text:
+            text += ".0"
+        return text + ("f" if self.name == "float" else "")
+
+
+def c_statements(kernel, real: RealType, out_names=None) -> list:
+    """C statements of a kernel body (declarations first). Outputs are written through the
+    output arrays' own names (or `out_names`)."""
+    out_names = out_names or [a.name for a in kernel.outputs]
+    in_names = [a.name for a in kernel.inputs]
+    f, one, two = real.math_suffix, real.literal(1.0), real.literal(2.0)
+    lines = []
+    if kernel.n_slots:
+        slots = [f"w{i}" for i in range(kernel.n_slots)]
+        for start in range(0, len(slots), 12):
+            lines.append(f"{real.name} {', '.join(slots[start:start + 12])};")
+    if any(z and arg.size for z, arg in zip(kernel.zero_fill, kernel.outputs)):
+        lines.append("int i;")
+    lines += [f"(void){name};" for name in kernel.unused_inputs]
+    lines += [f"(void){name};" for arg, name in zip(kernel.outputs, out_names) if arg.size == 0]
+    for zero, arg, name in zip(kernel.zero_fill, kernel.outputs, out_names):
+        if zero and arg.size:
+            lines.append(f"for (i = 0; i < {arg.size}; ++i) {name}[i] = {real.literal(0.0)};")
+    for op in kernel.ops:
+        kind = op[0]
+        if kind == "input":
+            lines.append(f"w{op[1]} = {in_names[op[2]]}[{op[3]}];")
+        elif kind == "const":
+            lines.append(f"w{op[1]} = {real.literal(op[2])};")
+        elif kind == "unary":
+            expr = _C_UNARY[op[2]].format(a=f"w{op[3]}", f=f, one=one, two=two)
+            lines.append(f"w{op[1]} = {expr};")
+        elif kind == "binary":
+            expr = _C_BINARY[op[2]].format(a=f"w{op[3]}", b=f"w{op[4]}", f=f)
+            lines.append(f"w{op[1]} = {expr};")
+        else:
+            lines.append(f"{out_names[op[1]]}[{op[2]}] = w{op[3]};")
+    return lines
+
+
+def py_statements(kernel, out_names=None) -> list:
+    """Python statements of a kernel body, on lists of floats (inputs already converted)."""
+    out_names = out_names or [a.name for a in kernel.outputs]
+    in_names = [a.name for a in kernel.inputs]
+    lines = [f"{name} = [0.0] * {arg.size}" for arg, name in zip(kernel.outputs, out_names)]
+    for op in kernel.ops:
+        kind = op[0]
+        if kind == "input":
+            lines.append(f"w{op[1]} = {in_names[op[2]]}[{op[3]}]")
+        elif kind == "const":
+            lines.append(f"w{op[1]} = {float(op[2])!r}")
+        elif kind == "unary":
+            lines.append(f"w{op[1]} = {_PY_UNARY[op[2]].format(a=f'w{op[3]}')}")
+        elif kind == "binary":
+            lines.append(f"w{op[1]} = {_PY_BINARY[op[2]].format(a=f'w{op[3]}', b=f'w{op[4]}')}")
+        else:
+            lines.append(f"{out_names[op[1]]}[{op[2]}] = w{op[3]}")
+    return lines
+
+
+def c_array_declaration(arg, prefix: str, real: RealType, const: bool) -> str:
+    """`const double q[NAME_NQ]`; a pointer where the array is empty (ISO C has no zero-size
+    arrays: J_e of a rigid arm)."""
+    qualifier = "const " if const else ""
+    if arg.size == 0:
+        return f"{qualifier}{real.name} *{arg.name}"
+    dims = "*".join(d if d.isdigit() else _prefixed(d, prefix) for d in arg.dims) if arg.dims \
+        else str(arg.size)
+    return f"{qualifier}{real.name} {arg.name}[{dims}]"
+
+
+def _prefixed(dim: str, prefix: str) -> str:
+    # "2*NB" -> "2*NAME_NB"
+    parts = dim.split("*")
+    return "*".join(p if p.isdigit() else f"{prefix}_{p}" for p in parts)
+
+
+def signature_comment(kernel) -> str:
+    """One line: inputs and outputs with sizes and storage order."""
+    ins = ", ".join(f"{a.name}[{a.shape_text}]" for a in kernel.inputs) or "none"
+    outs = ", ".join(f"{a.name}[{a.shape_text}]" for a in kernel.outputs)
+    return f"{kernel.doc}. In: {ins}. Out: {outs}."
