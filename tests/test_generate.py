@@ -1,0 +1,102 @@
+"""`flexarm generate`: the file set, deterministic bytes, the manifest, atomic replacement, and
+nothing written for a bad spec."""
+from __future__ import annotations
+
+import hashlib
+import json
+
+import pytest
+
+from conftest import ROOT
+from flexarm.cli import main
+from flexarm.emit import emit as emit_files
+
+PAPER = str(ROOT / "robot_specs" / "canterbury_arm.yaml")
+EXPECTED = {"canterbury_arm_model.h", "canterbury_arm_model.c", "canterbury_arm_model.py",
+            "canterbury_arm_model.hpp", "CMakeLists.txt", "manifest.json"}
+
+
+def _snapshot(directory):
+    return {p.name: p.read_bytes() for p in sorted(directory.iterdir())}
+
+
+def test_generate_writes_the_contract_files(tmp_path):
+    out = tmp_path / "out"
+    assert main(["generate", PAPER, "-o", str(out)]) == 0
+    assert EXPECTED <= set(p.name for p in out.iterdir())
+
+
+def test_output_is_deterministic_and_the_manifest_hashes_it(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["generate", PAPER, "-o", str(a)]) == 0
+    assert main(["generate", PAPER, "-o", str(b)]) == 0
+    assert _snapshot(a) == _snapshot(b)
+    manifest = json.loads((a / "manifest.json").read_text())
+    assert (a / "manifest.json").read_text() == json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    assert manifest["spec"]["sha256"] == hashlib.sha256(open(PAPER, "rb").read()).hexdigest()
+    assert manifest["version"] and manifest["real"] == "double"
+    files = {p.name for p in a.iterdir()} - {"manifest.json"}
+    assert set(manifest["files"]) == files
+    for name, digest in manifest["files"].items():
+        assert hashlib.sha256((a / name).read_bytes()).hexdigest() == digest
+    for name in files:
+        assert b"20" + b"26-" not in (a / name).read_bytes()   # no date stamp anywhere
+
+
+def test_a_bad_spec_exits_2_and_leaves_outdir_as_it_was(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["generate", PAPER, "-o", str(out)]) == 0
+    before = _snapshot(out)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(open(PAPER).read().replace("EI: 37.8, modes: 2", "EI: 37.8, modes: 0", 1))
+    assert main(["generate", str(bad), "-o", str(out)]) == 2
+    assert "chain[2].body.flexible.modes: expected an integer >= 1, got 0" in capsys.readouterr().err
+    assert _snapshot(out) == before
+    fresh = tmp_path / "fresh"
+    assert main(["generate", str(bad), "-o", str(fresh)]) == 2
+    assert not fresh.exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_failure_while_writing_leaves_outdir_as_it_was(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    assert main(["generate", PAPER, "-o", str(out)]) == 0
+    before = _snapshot(out)
+
+    class Boom(Exception):
+        pass
+
+    import pathlib
+    real_write = pathlib.Path.write_bytes
+    calls = []
+
+    def failing_write(self, data):
+        calls.append(self.name)
+        if len(calls) == 3:
+            raise Boom()
+        return real_write(self, data)
+
+    monkeypatch.setattr(pathlib.Path, "write_bytes", failing_write)
+    from flexarm import derive, load_spec
+    from flexarm.lower import lower
+    with pytest.raises(Boom):
+        emit_files(lower(derive(load_spec(PAPER))), out)
+    monkeypatch.undo()
+    assert _snapshot(out) == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_refuses_to_replace_a_foreign_directory(tmp_path, capsys):
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    assert main(["generate", PAPER, "-o", str(foreign)]) == 1
+    assert "refusing to replace" in capsys.readouterr().err
+    assert (foreign / "notes.txt").read_text() == "keep me"
+
+
+def test_verbose_shows_the_stages(tmp_path, capsys):
+    assert main(["generate", PAPER, "-o", str(tmp_path / "o"), "-v"]) == 0
+    err = capsys.readouterr().err
+    for stage in ("loaded", "derived canterbury_arm", "lowered", "wrote"):
+        assert stage in err
