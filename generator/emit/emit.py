@@ -17,6 +17,7 @@ import jinja2
 
 from .. import __version__
 from ..errors import FlexarmError
+from .control import control_context
 from .printer import (PY_MATH_NAMES, RealType, c_array_declaration, c_statements, py_statements,
                       signature_comment)
 
@@ -30,10 +31,14 @@ TEMPLATES = {
     "model.c.jinja": "{name}_model.c",
     "model.py.jinja": "{name}_model.py",
     "model.hpp.jinja": "{name}_model.hpp",
+    "control.h.jinja": "{name}_control.h",
+    "control.c.jinja": "{name}_control.c",
+    "control.py.jinja": "{name}_control.py",
     "CMakeLists.txt.jinja": "CMakeLists.txt",
 }
 # runtime_c/ files the emitted code needs, copied verbatim
-RUNTIME_FILES = ()
+RUNTIME_FILES = ("flexarm_real.h", "flexarm_linalg.h", "flexarm_rk4.h", "flexarm_filter.h",
+                 "flexarm_trajectory.h")
 
 
 def environment() -> jinja2.Environment:
@@ -109,7 +114,8 @@ def build_context(ks, real: RealType) -> dict:
     fd_args = [c_array_declaration(a, prefix.upper(), real, True) for a in fd.inputs] + \
         [c_array_declaration(fd.outputs[0], prefix.upper(), real, False)]
     source = Path(ks.spec_source).name
-    return {
+    context = control_context(ks, real)
+    context.update({
         "name": ks.name,
         "prefix": prefix,
         "P": prefix.upper(),
@@ -130,8 +136,9 @@ def build_context(ks, real: RealType) -> dict:
         "fd_args": ", ".join(fd_args),
         "math_names": ", ".join(PY_MATH_NAMES),
         "eigen_types": _eigen_types([k for k in ks.kernels if k.public], real),
-        "c_sources": [f"{prefix}_model.c"] + [f for f in RUNTIME_FILES if f.endswith(".c")],
-    }
+        "c_sources": [f"{prefix}_model.c", f"{prefix}_control.c"],
+    })
+    return context
 
 
 def render(ks, real: str = "double") -> dict:

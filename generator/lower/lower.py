@@ -15,6 +15,7 @@ import casadi as ca
 
 from ..model import formulation as fm
 from ..model.derive import inverse_dynamics
+from ..model.lumping import rigid_links
 from .kernels import Arg, Kernel, KernelSet
 
 _UNARY = {ca.OP_NEG: "neg", ca.OP_SQ: "sq", ca.OP_TWICE: "twice", ca.OP_SQRT: "sqrt",
@@ -176,6 +177,15 @@ def lower(model, progress=None) -> KernelSet:
         kernels.append(kernel_from_sx(*spec))
     if progress:
         progress(len(specs), len(specs), "")
+    base_reach, links = rigid_links(model.spec)
+    constants = {
+        "base_reach": tuple(base_reach),
+        "link_reaches": tuple(tuple(link.reach) for link in links),
+        "ee_offset": tuple(model.ee_offset),
+        "K": model.K.tolist(),
+        "D": model.D.tolist(),
+        "beam_lengths": tuple(b.length for b in model.spec.beams),
+    }
     macros = [(f"Q_{j.upper()}", i) for i, j in enumerate(model.joint_names)]
     for beam in model.spec.beams:
         for m_, idx in enumerate(model.beam_coords[beam.name]):
@@ -185,4 +195,4 @@ def lower(model, progress=None) -> KernelSet:
                      parameter_names=tuple(model.parameter_names),
                      parameter_values=tuple(float(x) for x in model.parameter_values),
                      joint_names=tuple(model.joint_names), beam_names=tuple(model.beam_names),
-                     kernels=tuple(kernels))
+                     kernels=tuple(kernels), constants=constants)
