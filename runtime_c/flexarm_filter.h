@@ -16,11 +16,17 @@ typedef struct {
 } flexarm_rate_filter;
 
 /* Bilinear transform with pre-warping of the analogue prototype 1 / (s^2 + sqrt(2) s + 1) at
-   cutoff_hz; requires 0 < cutoff_hz < sample_hz / 2. */
+   cutoff_hz; requires 0 < cutoff_hz < sample_hz / 2. On a bad argument f is a pass-through
+   (y = x) and FLEXARM_ERR_BAD_ARGUMENT is returned. */
 static inline int flexarm_butter2_design(flexarm_real cutoff_hz, flexarm_real sample_hz,
                                          flexarm_butter2 *f)
 {
     flexarm_real k, k2, norm, r2 = FLEXARM_SQRT((flexarm_real)2);
+    f->b0 = 1;
+    f->b1 = 0;
+    f->b2 = 0;
+    f->a1 = 0;
+    f->a2 = 0;
     if (!(cutoff_hz > 0) || !(sample_hz > 2 * cutoff_hz) || !isfinite(sample_hz)) {
         return FLEXARM_ERR_BAD_ARGUMENT;
     }

@@ -79,3 +79,112 @@ class CModel:
         fn.restype = ctypes.c_int
         status = fn(*[self._ptr(a) for a in ins + [qdd]])
         return status, qdd
+
+
+def control_structs(ks, real="double"):
+    """ctypes mirrors of NAME_control.h's structs (same field order and sizes)."""
+    from flexarm.emit.control import task_rows
+    R = ctypes.c_double if real == "double" else ctypes.c_float
+    nt, nj, ne1, np_, nj3 = len(task_rows(ks.nj)), ks.nj, max(ks.ne, 1), ks.np, max(ks.nj, 3)
+
+    class Params(ctypes.Structure):
+        _fields_ = [("mode", ctypes.c_int), ("Kp", R * (nt * nt)), ("Kd", R * (nt * nt)),
+                    ("Lambda", R * (nt * nt)), ("mu", R), ("Gamma", R * np_),
+                    ("adapt", ctypes.c_int * np_), ("alpha0", R * np_), ("dt", R),
+                    ("ik_tolerance", R), ("ik_max_iterations", ctypes.c_int),
+                    ("ik_damping", R), ("rcond_min", R)]
+
+    class State(ctypes.Structure):
+        _fields_ = [("alpha_hat", R * np_), ("theta_warm", R * nj), ("q_ed", R * ne1),
+                    ("q_ed_dot", R * ne1), ("tau_ff", R * nj), ("tau_fb", R * nj),
+                    ("s_mu", R * nt), ("error_mu", R * nt), ("steps", ctypes.c_long)]
+
+    class Measurement(ctypes.Structure):
+        _fields_ = [("theta", R * nj), ("thetadot", R * nj), ("rho", R * 3), ("rhodot", R * 3),
+                    ("q_e", R * ne1), ("q_edot", R * ne1)]
+
+    class Desired(ctypes.Structure):
+        _fields_ = [("rho", R * 3), ("rhodot", R * 3), ("rhoddot", R * 3)]
+
+    class Trajectory(ctypes.Structure):
+        _fields_ = [("kind", ctypes.c_int), ("start", R * nj3), ("end", R * nj3),
+                    ("move_time", R), ("rest_time", R), ("moves", ctypes.c_int)]
+
+    return Params, State, Measurement, Desired, Trajectory
+
+
+def set_fields(struct, **values):
+    for name, value in values.items():
+        field = getattr(struct, name)
+        if hasattr(field, "__len__"):
+            flat = np.asarray(value, dtype=float).reshape(-1)
+            for i, v in enumerate(flat):
+                field[i] = type(field[0])(v) if isinstance(field[0], int) else v
+        else:
+            setattr(struct, name, value)
+    return struct
+
+
+def get(field):
+    return np.array(list(field), dtype=float)
+
+
+class CControl:
+    """ctypes access to NAME_control.c (compiled with NAME_model.c and the runtime)."""
+
+    def __init__(self, lib_path, ks, real="double"):
+        self.lib = ctypes.CDLL(str(lib_path))
+        self.ks, self.p = ks, ks.name
+        (self.Params, self.State, self.Measurement, self.Desired,
+         self.Trajectory) = control_structs(ks, real)
+        self.R = ctypes.c_double if real == "double" else ctypes.c_float
+        self.dtype = np.float64 if real == "double" else np.float32
+        for name in ("control_init", "control_step", "inverse_kinematics", "trajectory_point",
+                     "plant_dynamics"):
+            getattr(self.lib, f"{self.p}_{name}").restype = ctypes.c_int
+        getattr(self.lib, f"{self.p}_control_step").argtypes = [
+            ctypes.POINTER(self.Params), ctypes.POINTER(self.State), self.R,
+            ctypes.POINTER(self.Measurement), ctypes.POINTER(self.Desired),
+            ctypes.POINTER(self.R)]
+        getattr(self.lib, f"{self.p}_trajectory_point").argtypes = [
+            ctypes.POINTER(self.Trajectory), self.R, ctypes.POINTER(self.Desired)]
+
+    def array(self, values, n=None):
+        values = np.asarray(values, dtype=float).reshape(-1)
+        arr = (self.R * (n or max(values.size, 1)))()
+        for i, v in enumerate(values):
+            arr[i] = v
+        return arr
+
+    def default_params(self):
+        p = self.Params()
+        getattr(self.lib, f"{self.p}_control_default_params")(ctypes.byref(p))
+        return p
+
+    def init(self, params, theta0):
+        state = self.State()
+        status = getattr(self.lib, f"{self.p}_control_init")(
+            ctypes.byref(params), ctypes.byref(state), self.array(theta0))
+        return status, state
+
+    def step(self, params, state, t, meas, des):
+        tau = (self.R * self.ks.nj)()
+        status = getattr(self.lib, f"{self.p}_control_step")(
+            ctypes.byref(params), ctypes.byref(state), t, ctypes.byref(meas), ctypes.byref(des), tau)
+        return status, get(tau)
+
+    def inverse_kinematics(self, params, rho, warm):
+        theta = (self.R * self.ks.nj)()
+        status = getattr(self.lib, f"{self.p}_inverse_kinematics")(
+            ctypes.byref(params), self.array(rho), self.array(warm), theta)
+        return status, get(theta)
+
+    def trajectory_point(self, traj, t):
+        d = self.Desired()
+        status = getattr(self.lib, f"{self.p}_trajectory_point")(ctypes.byref(traj), t, ctypes.byref(d))
+        return status, d
+
+    def gauges(self, beam, curvature):
+        tip = (self.R * 2)()
+        getattr(self.lib, f"{self.p}_gauges_{beam}")(self.array(curvature), tip)
+        return get(tip)
