@@ -34,13 +34,15 @@ static inline void flexarm_back_and_forth(flexarm_real t, flexarm_real T_move,
                                           flexarm_real *lamd, flexarm_real *lamdd)
 {
     flexarm_real period = T_move + T_rest, s, sd, sdd;
-    int k = (t > 0) ? (int)FLEXARM_FLOOR(t / period) : 0;
-    if (k >= n_moves) {
+    flexarm_real moves_done = (t > 0) ? FLEXARM_FLOOR(t / period) : 0;
+    int k;
+    if (!(moves_done < (flexarm_real)n_moves)) {   /* also keeps the int conversion in range */
         *lam = (n_moves % 2 == 1) ? 1 : 0;
         *lamd = 0;
         *lamdd = 0;
         return;
     }
+    k = (int)moves_done;
     flexarm_quintic(t - (flexarm_real)k * period, T_move, &s, &sd, &sdd);
     if (k % 2 == 0) {
         *lam = s;
