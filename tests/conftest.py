@@ -27,6 +27,11 @@ def reference_of(name: str):
     return ReferenceModel(model_of(name).spec)
 
 
+def pytest_addoption(parser):
+    parser.addoption("--update-generated", action="store_true",
+                     help="rewrite generated/NAME/ for every bundled spec instead of comparing")
+
+
 @pytest.fixture(params=SPEC_IDS)
 def spec_name(request):
     return request.param

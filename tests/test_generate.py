@@ -100,3 +100,16 @@ def test_verbose_shows_the_stages(tmp_path, capsys):
     err = capsys.readouterr().err
     for stage in ("loaded", "derived canterbury_arm", "lowered", "wrote"):
         assert stage in err
+
+
+def test_the_emitted_cmake_project_builds(tmp_path):
+    import shutil
+    import subprocess
+    out = tmp_path / "out"
+    assert main(["generate", PAPER, "-o", str(out)]) == 0
+    assert shutil.which("cmake"), "cmake is needed to build the emitted CMakeLists.txt"
+    subprocess.run(["cmake", "-S", str(out), "-B", str(tmp_path / "build"), "-DCMAKE_BUILD_TYPE=Release"],
+                   check=True, capture_output=True, text=True)
+    subprocess.run(["cmake", "--build", str(tmp_path / "build")], check=True, capture_output=True,
+                   text=True)
+    assert (tmp_path / "build" / "libcanterbury_arm.a").is_file()

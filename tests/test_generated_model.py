@@ -170,3 +170,27 @@ def test_forward_dynamics_reports_bad_input(root):
             assert info.value.code == 1
     status, qdd = c.forward_dynamics(np.full(m.n, 1e300), qd, tau)   # finite but absurd
     assert status in (0, 2, 3) and np.all(np.isfinite(qdd))
+
+
+def test_emitted_c_allocates_nothing_and_has_no_mutable_state():
+    """Every emitted .c/.h in generated/: no allocation or I/O calls, file-scope data only const,
+    and no function calls itself (the emitted kernels are straight-line code)."""
+    import re
+    from conftest import ROOT
+    banned = re.compile(r"\b(malloc|calloc|realloc|free|printf|fprintf|puts|exit|abort|alloca)\s*\(")
+    mutable_static = re.compile(r"^static\s+(?!inline\b|const\b|void\b|int\b)\w+\s+\w+\s*(\[|=|;)", re.M)
+    mutable_global = re.compile(r"^(?!static|extern|typedef|const|#|\s|/|\*|\}|int |void )\w[\w\s\*]*\s\w+\s*(\[[^\]]*\])*\s*(=|;)", re.M)
+    definition = re.compile(r"^(?:static\s+)?(?:int|void)\s+(\w+)\s*\(", re.M)
+    files = sorted((ROOT / "generated").glob("*/*.[ch]"))
+    assert files
+    for path in files:
+        text = path.read_text()
+        assert not banned.search(text), path
+        assert not mutable_static.search(text), path
+        assert not mutable_global.search(text), path
+        bodies = re.split(r"^(?=(?:static\s+)?(?:int|void)\s+\w+\s*\()", text, flags=re.M)
+        for body in bodies:
+            head = definition.match(body)
+            if head and "{" in body:
+                inner = body[body.index("{"):]
+                assert not re.search(rf"\b{head.group(1)}\s*\(", inner), (path, head.group(1))
