@@ -178,8 +178,8 @@ def test_emitted_c_allocates_nothing_and_has_no_mutable_state():
     import re
     from conftest import ROOT
     banned = re.compile(r"\b(malloc|calloc|realloc|free|printf|fprintf|puts|exit|abort|alloca)\s*\(")
-    mutable_static = re.compile(r"^static\s+(?!inline\b|const\b|void\b|int\b)\w+\s+\w+\s*(\[|=|;)", re.M)
-    mutable_global = re.compile(r"^(?!static|extern|typedef|const|#|\s|/|\*|\}|int |void )\w[\w\s\*]*\s\w+\s*(\[[^\]]*\])*\s*(=|;)", re.M)
+    mutable_static = re.compile(r"^static\s+(?!inline\b|const\b)(?:\w+\s+)+\**\w+\s*(\[[^\]]*\])*\s*(=|;)", re.M)
+    mutable_global = re.compile(r"^(?!static|extern|typedef|const|#|\s|/|\*|\})\w[\w\s\*]*\s\**\w+\s*(\[[^\]]*\])*\s*(=|;)", re.M)
     definition = re.compile(r"^(?:static\s+)?(?:int|void)\s+(\w+)\s*\(", re.M)
     files = sorted((ROOT / "generated").glob("*/*.[ch]"))
     assert files
