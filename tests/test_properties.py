@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import SPEC_IDS, model_of, random_states, reference_of, relative_error
+from conftest import SPEC_IDS, model_of, random_states, reference_of
 from sympy_eval import evaluator
 
 # relative to ||Mdot|| + 2 ||C||, the size of what N is made of. The sympy trees are evaluated

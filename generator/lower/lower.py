@@ -14,7 +14,7 @@ import dataclasses
 import casadi as ca
 
 from ..model import formulation as fm
-from ..model.derive import inverse_dynamics
+from ..model.sx import inverse_dynamics
 from ..model.lumping import rigid_links
 from .kernels import Arg, Kernel, KernelSet
 

@@ -1,7 +1,7 @@
 """Stage 2: `derive(spec) -> Model`, the equations of motion of the arm (CONVENTIONS section 3).
 
 Two formulations of the same chain (formulation.py), on two backends, checked against each other:
-* CasADi SX, built eagerly: T by propagating velocities outwards, then M, h, C by automatic
+* CasADi SX (sx.py), built eagerly: T by propagating velocities outwards, then M, h, C by automatic
   differentiation of T. The fast path behind `model.numeric()` and the code emitter: its graphs
   grow linearly with the chain, so a 33-coordinate arm derives in seconds.
 * sympy, built on first access of a symbolic attribute (`model.M`, `model.C`, ...): the readable
@@ -19,16 +19,15 @@ from __future__ import annotations
 import time
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
-import scipy.linalg
 import sympy as sp
 
-from ..spec import FlexibleBody, Joint, RigidBody, Spec
+from ..spec import Joint, RigidBody, Spec
 from . import formulation as fm
 from .lumping import beam_tip_load, rigid_links
 from .parameters import base_parameters, parameter_names, parameter_values
 from .shapes import beam_integrals, damping_matrix, mode_shapes
+from .sx import build_sx
 
 BASE_PARAMETER_SAMPLES = 40
 
@@ -76,7 +75,7 @@ class Model:
         self.timings = {"beams": time.perf_counter() - t0}
 
         t1 = time.perf_counter()
-        self.sx = _build_sx(self)
+        self.sx = build_sx(self)
         self.timings["casadi"] = time.perf_counter() - t1
 
         t2 = time.perf_counter()
@@ -305,75 +304,6 @@ def _sympy_coriolis_and_bias(kin, q, qd, n):
 def derive(spec: Spec) -> Model:
     """The equations of motion, kinematics and rigid-robot regressor of the arm `spec`."""
     return Model(spec)
-
-
-class SXModel:
-    """CasADi SX symbols, expressions and Functions of one Model (the fast path)."""
-
-
-def lagrangian_terms(T, q, qd):
-    """(M, h, C) from the kinetic energy by AD: with p = dT/dqd, M = dp/dqd,
-    h = (dp/dq) qd - dT/dq and C = 1/2 (Mdot + dp/dq - dp/dq^T) (module docstring)."""
-    p = ca.gradient(T, qd)
-    M = ca.jacobian(p, qd)
-    dp_dq = ca.jacobian(p, q)
-    h = ca.jtimes(p, q, qd) - ca.gradient(T, q)
-    C = 0.5 * (ca.jtimes(M, q, qd) + dp_dq - dp_dq.T)
-    return M, h, C
-
-
-def inverse_dynamics(T, q, qd, v, a):
-    """M(q) a + C(q, qd) v from T without forming M or C:
-    M a = d(dT/dqd)/dqd . a, and C v = 1/2 [d(M v)/dq qd + d(M qd)/dq v - grad_q(qd^T M v)]."""
-    p = ca.gradient(T, qd)            # = M qd
-    Mv = ca.jtimes(p, qd, v)
-    Ma = ca.jtimes(p, qd, a)
-    Cv = 0.5 * (ca.jtimes(Mv, q, qd) + ca.jtimes(p, q, v) - ca.gradient(ca.dot(qd, Mv), q))
-    return Ma + Cv
-
-
-def _build_sx(model: Model) -> SXModel:
-    """The CasADi path: T by velocity propagation (formulation.kinetic_energy), everything else by
-    AD of it; kinematics by the Jacobian recursion. Independent of the sympy path's assembly of M."""
-    sx = SXModel()
-    n, nj = model.n, model.nj
-    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
-    T = fm.kinetic_energy(fm.CasadiOps, model.elements(), q, qd)
-    M, h, C = lagrangian_terms(T, q, qd)
-    kin = fm.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
-    Vg = fm.gravity_potential(fm.CasadiOps, kin, q, model.spec.gravity)
-    g = ca.gradient(Vg, q) if model.spec.has_gravity else ca.SX(n, 1)
-    rho = fm.rigid_forward_kinematics(fm.CasadiOps, kin)
-    J = kin.ee_jacobian
-    J_theta, J_e = J[:, :nj], J[:, nj:]
-    Jdot_theta = ca.jtimes(J_theta, q, qd)
-
-    theta, thetadot = ca.SX.sym("theta", nj), ca.SX.sym("thetadot", nj)
-    v, a = ca.SX.sym("v", nj), ca.SX.sym("a", nj)
-    alpha = ca.SX.sym("alpha", len(model.parameter_names))
-    Tr = fm.kinetic_energy(fm.CasadiOps, model.rigid_elements([alpha[k] for k in range(alpha.numel())]),
-                           theta, thetadot)
-    Mr, _, Cr = lagrangian_terms(Tr, theta, thetadot)
-    Y = ca.jacobian(inverse_dynamics(Tr, theta, thetadot, v, a), alpha)
-
-    sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
-    sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
-    sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
-    sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.Y = Tr, Mr, Cr, Y
-    F = ca.Function
-    sx.functions = {
-        "mass_matrix": F("mass_matrix", [q], [M]),
-        "bias": F("bias", [q, qd], [h]),
-        "coriolis": F("coriolis", [q, qd], [C]),
-        "gravity": F("gravity", [q], [g]),
-        "tip_pose": F("tip_pose", [q], [rho]),
-        "jacobians": F("jacobians", [q], [J_theta, J_e]),
-        "jdot_theta": F("jdot_theta", [q, qd], [Jdot_theta]),
-        "rigid_mass_matrix": F("rigid_mass_matrix", [theta, alpha], [Mr]),
-        "rigid_coriolis": F("rigid_coriolis", [theta, thetadot, alpha], [Cr]),
-        "rigid_regressor": F("rigid_regressor", [theta, thetadot, v, a], [Y]),
-    }
-    return sx
 
 
 def _identify_base(model: Model):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..spec import FlexibleBody, Joint, RigidBody, Spec
+from ..spec import FlexibleBody, Joint, Spec
 
 
 @dataclass(frozen=True)
