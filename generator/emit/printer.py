@@ -41,12 +41,32 @@ class RealType:
         return text + ("f" if self.name == "float" else "")
 
 
-def c_statements(kernel, real: RealType, out_names=None) -> list:
-    """C statements of a kernel body (declarations first). Outputs are written through the
-    output arrays' own names (or `out_names`)."""
-    out_names = out_names or [a.name for a in kernel.outputs]
+def _op_statements(kernel, literal, unary, binary, end, fields) -> list:
+    """One statement per operation, the same for every language: `literal` prints a constant,
+    `unary`/`binary` are the pattern tables, `end` closes a statement, `fields` fills patterns."""
     in_names = [a.name for a in kernel.inputs]
-    f, one, two = real.math_suffix, real.literal(1.0), real.literal(2.0)
+    out_names = [a.name for a in kernel.outputs]
+    lines = []
+    for op in kernel.ops:
+        kind = op[0]
+        if kind == "input":
+            rhs = f"{in_names[op[2]]}[{op[3]}]"
+        elif kind == "const":
+            rhs = literal(op[2])
+        elif kind == "unary":
+            rhs = unary[op[2]].format(a=f"w{op[3]}", **fields)
+        elif kind == "binary":
+            rhs = binary[op[2]].format(a=f"w{op[3]}", b=f"w{op[4]}", **fields)
+        else:
+            lines.append(f"{out_names[op[1]]}[{op[2]}] = w{op[3]}{end}")
+            continue
+        lines.append(f"w{op[1]} = {rhs}{end}")
+    return lines
+
+
+def c_statements(kernel, real: RealType) -> list:
+    """C statements of a kernel body, declarations first; outputs are written through the output
+    arrays' own names."""
     lines = []
     if kernel.n_slots:
         slots = [f"w{i}" for i in range(kernel.n_slots)]
@@ -55,45 +75,18 @@ def c_statements(kernel, real: RealType, out_names=None) -> list:
     if any(z and arg.size for z, arg in zip(kernel.zero_fill, kernel.outputs)):
         lines.append("int i;")
     lines += [f"(void){name};" for name in kernel.unused_inputs]
-    lines += [f"(void){name};" for arg, name in zip(kernel.outputs, out_names) if arg.size == 0]
-    for zero, arg, name in zip(kernel.zero_fill, kernel.outputs, out_names):
+    lines += [f"(void){arg.name};" for arg in kernel.outputs if arg.size == 0]
+    for zero, arg in zip(kernel.zero_fill, kernel.outputs):
         if zero and arg.size:
-            lines.append(f"for (i = 0; i < {arg.size}; ++i) {name}[i] = {real.literal(0.0)};")
-    for op in kernel.ops:
-        kind = op[0]
-        if kind == "input":
-            lines.append(f"w{op[1]} = {in_names[op[2]]}[{op[3]}];")
-        elif kind == "const":
-            lines.append(f"w{op[1]} = {real.literal(op[2])};")
-        elif kind == "unary":
-            expr = _C_UNARY[op[2]].format(a=f"w{op[3]}", f=f, one=one, two=two)
-            lines.append(f"w{op[1]} = {expr};")
-        elif kind == "binary":
-            expr = _C_BINARY[op[2]].format(a=f"w{op[3]}", b=f"w{op[4]}", f=f)
-            lines.append(f"w{op[1]} = {expr};")
-        else:
-            lines.append(f"{out_names[op[1]]}[{op[2]}] = w{op[3]};")
-    return lines
+            lines.append(f"for (i = 0; i < {arg.size}; ++i) {arg.name}[i] = {real.literal(0.0)};")
+    fields = {"f": real.math_suffix, "one": real.literal(1.0), "two": real.literal(2.0)}
+    return lines + _op_statements(kernel, real.literal, _C_UNARY, _C_BINARY, ";", fields)
 
 
-def py_statements(kernel, out_names=None) -> list:
+def py_statements(kernel) -> list:
     """Python statements of a kernel body, on lists of floats (inputs already converted)."""
-    out_names = out_names or [a.name for a in kernel.outputs]
-    in_names = [a.name for a in kernel.inputs]
-    lines = [f"{name} = [0.0] * {arg.size}" for arg, name in zip(kernel.outputs, out_names)]
-    for op in kernel.ops:
-        kind = op[0]
-        if kind == "input":
-            lines.append(f"w{op[1]} = {in_names[op[2]]}[{op[3]}]")
-        elif kind == "const":
-            lines.append(f"w{op[1]} = {float(op[2])!r}")
-        elif kind == "unary":
-            lines.append(f"w{op[1]} = {_PY_UNARY[op[2]].format(a=f'w{op[3]}')}")
-        elif kind == "binary":
-            lines.append(f"w{op[1]} = {_PY_BINARY[op[2]].format(a=f'w{op[3]}', b=f'w{op[4]}')}")
-        else:
-            lines.append(f"{out_names[op[1]]}[{op[2]}] = w{op[3]}")
-    return lines
+    lines = [f"{arg.name} = [0.0] * {arg.size}" for arg in kernel.outputs]
+    return lines + _op_statements(kernel, lambda v: repr(float(v)), _PY_UNARY, _PY_BINARY, "", {})
 
 
 def c_array_declaration(arg, prefix: str, real: RealType, const: bool) -> str:
