@@ -24,6 +24,8 @@ class UsageError(FlexarmError):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse would sys.exit(2); raise so main() returns instead
+        if "expected one argument" in message and "--pose" in message:
+            message += " (a pose that starts with '-' needs '=': --pose=-pi/8,pi/4,0)"
         raise UsageError(f"{self.prog}: {message}")
 
 

@@ -80,6 +80,13 @@ def test_bad_pose_exits_2(capsys, pose, message):
     assert message in err and "Traceback" not in err
 
 
+def test_a_negative_pose_is_written_with_equals(capsys):
+    assert main(["check", PAPER, "--pose", "-pi/8,pi/4,0"]) == 2
+    assert "--pose=-pi/8,pi/4,0" in capsys.readouterr().err
+    s = check_json(capsys, PAPER, "--pose=-pi/8,pi/4,0")
+    assert s["pose"][0] == pytest.approx(-math.pi / 8)
+
+
 def test_usage_error_exits_2(capsys):
     assert main(["frobnicate"]) == 2
     assert main([]) == 2
