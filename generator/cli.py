@@ -6,10 +6,8 @@ a usage error). A user's mistake never shows a traceback.
 from __future__ import annotations
 
 import argparse
-import ast
 import json
 import math
-import operator
 import sys
 
 from . import __version__
@@ -139,30 +137,13 @@ def format_check(model, s) -> str:
     return "\n".join(lines)
 
 
-_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-        ast.Div: operator.truediv, ast.USub: operator.neg, ast.UAdd: operator.pos}
-
-
-def _evaluate(node):
-    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
-        return float(node.value)
-    if isinstance(node, ast.Name) and node.id == "pi":
-        return math.pi
-    if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
-        return _OPS[type(node.op)](_evaluate(node.left), _evaluate(node.right))
-    if isinstance(node, ast.UnaryOp) and type(node.op) in _OPS:
-        return _OPS[type(node.op)](_evaluate(node.operand))
-    raise ValueError
-
-
 def parse_angle(text: str) -> float:
     """A number or a small arithmetic expression of numbers and pi, e.g. 7*pi/16."""
-    try:
-        value = _evaluate(ast.parse(text.strip(), mode="eval").body)
-    except (SyntaxError, ValueError, ZeroDivisionError):
-        raise UsageError(f"--pose: cannot read {text!r} as an angle (numbers, pi, + - * /)") from None
-    if not math.isfinite(value):
-        raise UsageError(f"--pose: {text!r} is not finite")
+    from .spec.expressions import number_expression
+
+    value = number_expression(text)
+    if value is None:
+        raise UsageError(f"--pose: cannot read {text!r} as an angle (numbers, pi, + - * /)")
     return value
 
 

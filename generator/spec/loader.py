@@ -15,6 +15,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import SpecError
+from .expressions import number_expression
 from .types import MAX_POLYNOMIAL_MODES, FlexibleBody, Joint, Payload, RigidBody, Spec
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -91,6 +92,7 @@ class _Reader:
         self.problems = problems
         self.chain_nodes = []   # (entry, node, path) of each parsed entry, for semantic checks
         self.chain_keys = None  # the keys of the chain's entries, once a chain list was read
+        self.lines = {}         # key path -> line, for checks made after loading
 
     def mapping(self, node, path):
         if not isinstance(node, yaml.MappingNode):
@@ -117,6 +119,8 @@ class _Reader:
             if key not in fields:
                 self.problems.add(key_node, _join(path, key), _unknown(key, fields, cls.__name__))
         values, ok = {}, True
+        for key, (key_node, _) in items.items():
+            self.lines[_join(path, key)] = key_node.start_mark.line + 1
         for name, f in fields.items():
             if name not in items:
                 if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
@@ -152,6 +156,30 @@ class _Reader:
                 return _BAD
             pair = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
             return _BAD if _BAD in pair else tuple(pair)
+        if kind in ("vector", "names"):
+            if not isinstance(node, yaml.SequenceNode):
+                self.problems.add(node, path, f"expected a list, got {_describe(node)}")
+                return _BAD
+            if kind == "vector":
+                items = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
+            else:
+                items = [self.scalar(n, f"{path}[{i}]", "a name") for i, n in enumerate(node.value)]
+                for i, (n, v) in enumerate(zip(node.value, items)):
+                    if v is not _BAD and not isinstance(v, str):
+                        self.problems.add(n, f"{path}[{i}]", f"expected a name, got {n.value!r}")
+                        items[i] = _BAD
+            return _BAD if _BAD in items else tuple(items)
+        if kind == "matrix":
+            if not isinstance(node, yaml.SequenceNode):
+                self.problems.add(node, path, "expected a list (the diagonal) or a list of rows, "
+                                  f"got {_describe(node)}")
+                return _BAD
+            if all(isinstance(n, yaml.SequenceNode) for n in node.value) and node.value:
+                rows = [tuple(self.number(x, f"{path}[{i}][{j}]") for j, x in enumerate(n.value))
+                        for i, n in enumerate(node.value)]
+                return _BAD if any(_BAD in r for r in rows) else tuple(rows)
+            items = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
+            return _BAD if _BAD in items else tuple(items)
         if kind in ("number", "integer"):
             number = self.number(node, path, integer=(kind == "integer"))
             if number is _BAD:
@@ -186,8 +214,10 @@ class _Reader:
         value = self.scalar(node, path, expected)
         if value is _BAD:
             return _BAD
-        if isinstance(value, str) and node.style is None and FLOAT_TEXT.match(value) and not integer:
-            value = float(value)
+        if isinstance(value, str) and node.style is None and not integer:
+            # PyYAML reads 1e-3 (no dot) as text; angles may be written as 7*pi/16
+            parsed = float(value) if FLOAT_TEXT.match(value) else number_expression(value)
+            value = value if parsed is None else parsed
         if isinstance(value, bool) or not isinstance(value, (int, float)) or (
                 integer and not isinstance(value, int)):
             self.problems.add(node, path, f"expected {expected}, got {node.value!r}")

@@ -1,0 +1,152 @@
+"""Scenario files: the trajectory, the controller and its gains, the sample rate and the sensing
+model of one closed-loop experiment. Validated like specs: every problem at once, file, line, key.
+
+Gains are given per task coordinate either as a list (the diagonal) or as a full matrix (a list of
+rows); parameters to adapt are named as in CONVENTIONS section 4 ("link2.m", "rotor1.I", ...).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import SpecError
+from .loader import _Problems, _Reader  # the same reader as specs
+from .types import spec_field
+
+TRAJECTORIES = ("task_quintic", "joint_quintic")
+MODES = ("fixed", "fixed_full", "adaptive")
+SENSING = ("ideal", "realistic")
+INITIAL = ("zero", "true")
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """Rest-to-rest quintics between two joint configurations: in task space between their rigid
+    images (eq. 52), or the rigid image of the joint quintic (eqs. 53-54); `moves` > 1 goes back
+    and forth with `rest_time` between reversals."""
+    kind: str = spec_field("string", "Trajectory family.", choices=TRAJECTORIES)
+    start: tuple = spec_field("vector", "Start joint angles (rad), one per joint.")
+    end: tuple = spec_field("vector", "End joint angles (rad), one per joint.")
+    move_time: float = spec_field("number", "Duration of one move (s).", exclusive_minimum=0.0)
+    rest_time: float = spec_field("number", "Rest between reversals (s).", 0.0, minimum=0.0)
+    moves: int = spec_field("integer", "Number of moves.", 1, minimum=1, maximum=100000)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    mode: str = spec_field("string", "fixed: eqs. 27 + 20 with eq. 50; fixed_full: with the q_ed "
+                           "estimator of eqs. 12-14; adaptive: eqs. 44-49.", choices=MODES)
+    mu: float = spec_field("number", "The mu of the mu-tip output (eq. 5).", 0.92)
+    Kp: tuple = spec_field("matrix", "Position gain (diagonal list or matrix).", ())
+    Kd: tuple = spec_field("matrix", "Rate gain (diagonal list or matrix).", ())
+    Lambda: tuple = spec_field("matrix", "Filtered-error weight of eq. 29 (adaptive); default I.", ())
+    adapt: tuple = spec_field("names", "Parameters to adapt (adaptive mode).", ())
+    Gamma: tuple = spec_field("vector", "Adaptation gains, one per adapted parameter.", ())
+    initial: str = spec_field("string", "Initial estimates of the adapted parameters.", "zero",
+                              choices=INITIAL)
+
+
+@dataclass(frozen=True)
+class SensingSpec:
+    """ideal: the plant's theta, thetadot, rho, rhodot at the sample instants. realistic: what the
+    paper's rig measured: quantised encoders, rates by differencing through the second-order
+    Butterworth filter, the tip from 3 strain gauges per beam (cubic fit) and forward kinematics."""
+    model: str = spec_field("string", "Sensing model.", "ideal", choices=SENSING)
+    encoder_counts: int = spec_field("integer", "Encoder counts per output revolution.", 65536,
+                                     minimum=16)
+    rate_cutoff_hz: float = spec_field("number", "Butterworth cutoff of the rate filters (Hz).",
+                                       20.0, exclusive_minimum=0.0)
+    curvature_noise: float = spec_field("number", "Std of the gauge curvature noise (1/m).", 0.0,
+                                        minimum=0.0)
+    seed: int = spec_field("integer", "Seed of the gauge noise.", 0, minimum=0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = spec_field("identifier", "Scenario name.")
+    duration: float = spec_field("number", "Simulated time (s).", exclusive_minimum=0.0)
+    trajectory: TrajectorySpec = spec_field("entity", "The desired motion.", entity=TrajectorySpec)
+    controller: ControllerSpec = spec_field("entity", "The controller.", entity=ControllerSpec)
+    sample_rate: float = spec_field("number", "Controller rate (Hz).", 200.0, exclusive_minimum=0.0)
+    substeps: int = spec_field("integer", "Plant RK4 steps per control period.", 10, minimum=1,
+                               maximum=10000)
+    sensing: SensingSpec = spec_field("entity", "The sensing model.", SensingSpec(), entity=SensingSpec)
+    source: str = field(default="<string>", metadata=dict(kind="internal"))
+    lines: tuple = field(default=(), metadata=dict(kind="internal"))   # ((key path, line), ...)
+
+
+def load_scenario(path) -> Scenario:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError([f"{path}: cannot read the scenario: {exc}"]) from None
+    return load_scenario_text(text, str(path))
+
+
+def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
+    import dataclasses
+
+    import yaml
+
+    problems = _Problems(source)
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise SpecError([f"{source}:{mark.line + 1 if mark else 0}: malformed YAML: "
+                         f"{getattr(exc, 'problem', None) or exc}"]) from None
+    finally:
+        loader.dispose()
+    if root is None:
+        raise SpecError([f"{source}:1: the scenario is empty"])
+    reader = _Reader(loader, problems)
+    scenario = reader.entity(Scenario, root, "")
+    problems.raise_if_any()
+    lines = tuple(sorted(reader.lines.items()))
+    return dataclasses.replace(scenario, source=source, lines=lines)
+
+
+def check_against_model(scenario: Scenario, model, task_dimension: int):
+    """The checks that need the arm: sizes of vectors and gains, parameter names, the mode."""
+    lines = dict(scenario.lines)
+    problems = []
+
+    def add(path, message):
+        problems.append(f"{scenario.source}:{lines.get(path, 0)}: {path}: {message}")
+
+    tr, ctl = scenario.trajectory, scenario.controller
+    for key in ("start", "end"):
+        if len(getattr(tr, key)) != model.nj:
+            add(f"trajectory.{key}", f"expected {model.nj} joint angles ({', '.join(model.joint_names)}), "
+                f"got {len(getattr(tr, key))}")
+    for key in ("Kp", "Kd", "Lambda"):
+        value = getattr(ctl, key)
+        if value and not _gain_shape_ok(value, task_dimension):
+            add(f"controller.{key}", f"expected {task_dimension} diagonal values or a "
+                f"{task_dimension}x{task_dimension} matrix")
+    if ctl.mode != "adaptive" and not ctl.Kd:
+        add("controller.Kd", "a fixed-gain controller needs Kd (and Kp)")
+    if ctl.mode == "adaptive":
+        if not ctl.Kd:
+            add("controller.Kd", "the adaptive controller needs Kd")
+        for name in ctl.adapt:
+            if name not in model.parameter_names:
+                add("controller.adapt", f"unknown parameter '{name}': pick from "
+                    f"{', '.join(model.parameter_names)}")
+        if len(ctl.Gamma) != len(ctl.adapt):
+            add("controller.Gamma", f"expected one gain per adapted parameter ({len(ctl.adapt)}), "
+                f"got {len(ctl.Gamma)}")
+        if any(g < 0 for g in ctl.Gamma):
+            add("controller.Gamma", "adaptation gains must be >= 0")
+    if ctl.mode == "fixed_full" and model.ne == 0:
+        add("controller.mode", "fixed_full needs flexible links (this arm is rigid)")
+    if problems:
+        raise SpecError(problems)
+
+
+def _gain_shape_ok(value, n):
+    if all(isinstance(v, float) for v in value):
+        return len(value) == n
+    return len(value) == n and all(len(row) == n for row in value)
