@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from flexarm.emit import emit
+from flexarm.sim.cstructs import control_structs as _structs
+from flexarm.sim.cstructs import fill
 from flexarm.lower import lower
 
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
@@ -82,47 +84,11 @@ class CModel:
 
 
 def control_structs(ks, real="double"):
-    """ctypes mirrors of NAME_control.h's structs (same field order and sizes)."""
-    from flexarm.emit.control import task_rows
-    R = ctypes.c_double if real == "double" else ctypes.c_float
-    nt, nj, ne1, np_, nj3 = len(task_rows(ks.nj)), ks.nj, max(ks.ne, 1), ks.np, max(ks.nj, 3)
-
-    class Params(ctypes.Structure):
-        _fields_ = [("mode", ctypes.c_int), ("Kp", R * (nt * nt)), ("Kd", R * (nt * nt)),
-                    ("Lambda", R * (nt * nt)), ("mu", R), ("Gamma", R * np_),
-                    ("adapt", ctypes.c_int * np_), ("alpha0", R * np_), ("dt", R),
-                    ("ik_tolerance", R), ("ik_max_iterations", ctypes.c_int),
-                    ("ik_damping", R), ("rcond_min", R)]
-
-    class State(ctypes.Structure):
-        _fields_ = [("alpha_hat", R * np_), ("theta_warm", R * nj), ("q_ed", R * ne1),
-                    ("q_ed_dot", R * ne1), ("tau_ff", R * nj), ("tau_fb", R * nj),
-                    ("s_mu", R * nt), ("error_mu", R * nt), ("steps", ctypes.c_long)]
-
-    class Measurement(ctypes.Structure):
-        _fields_ = [("theta", R * nj), ("thetadot", R * nj), ("rho", R * 3), ("rhodot", R * 3),
-                    ("q_e", R * ne1), ("q_edot", R * ne1)]
-
-    class Desired(ctypes.Structure):
-        _fields_ = [("rho", R * 3), ("rhodot", R * 3), ("rhoddot", R * 3)]
-
-    class Trajectory(ctypes.Structure):
-        _fields_ = [("kind", ctypes.c_int), ("start", R * nj3), ("end", R * nj3),
-                    ("move_time", R), ("rest_time", R), ("moves", ctypes.c_int)]
-
-    return Params, State, Measurement, Desired, Trajectory
+    return _structs(ks, real)[:5]
 
 
 def set_fields(struct, **values):
-    for name, value in values.items():
-        field = getattr(struct, name)
-        if hasattr(field, "__len__"):
-            flat = np.asarray(value, dtype=float).reshape(-1)
-            for i, v in enumerate(flat):
-                field[i] = type(field[0])(v) if isinstance(field[0], int) else v
-        else:
-            setattr(struct, name, value)
-    return struct
+    return fill(struct, **values)
 
 
 def get(field):

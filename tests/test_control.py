@@ -10,7 +10,8 @@ import pytest
 
 from codegen import CControl, compile_shared, generate, get, import_module, set_fields
 from conftest import SPEC_IDS, model_of, relative_error
-from flexarm.emit.control import gauge_matrix, task_rows
+from flexarm.emit.control import task_rows
+from flexarm.lower.sensing import gauge_positions
 from flexarm.lower import lower
 
 AGREE = 1e-12
@@ -296,7 +297,7 @@ def test_strain_gauges_reconstruct_a_cubic_exactly(root, name):
     m, ks, c, py = built(name, root)
     for beam in m.spec.beams:
         L = beam.length
-        x, _ = gauge_matrix(L)
+        x = gauge_positions(L)
         c2, c3 = 0.013, -0.021
         curvature = 2 * c2 + 6 * c3 * x
         expected = [c2 * L**2 + c3 * L**3, 2 * c2 * L + 3 * c3 * L**2]

@@ -8,9 +8,9 @@ import numpy as np
 
 from .printer import RealType
 
+from ..lower.sensing import GAUGES_PER_BEAM, POLYNOMIAL_POWERS, gauge_positions, tip_from_curvature
+
 TASK_NAMES = ("x", "y", "phi")
-GAUGES_PER_BEAM = 3          # the paper's rig (section 7.1)
-GAUGE_POLYNOMIAL_POWERS = (2, 3)   # u = c2 x^2 + c3 x^3: third order, n = 3 <= k + 1
 REACH_SLACK = 1e-9           # |cos| of the 2R triangle allowed above 1 by rounding
 
 
@@ -48,16 +48,6 @@ def _ik_geometry(ks, real: RealType):
     return ik, text
 
 
-def gauge_matrix(length: float) -> tuple:
-    """(positions, G): gauges evenly spaced at x_i = i L / (k + 1) and the 2 x k matrix with
-    (u(L), u'(L)) = G kappa, kappa_i = u''(x_i), from the least-squares fit of eq. 51."""
-    x = length * np.arange(1, GAUGES_PER_BEAM + 1) / (GAUGES_PER_BEAM + 1)
-    A = np.column_stack([p * (p - 1) * x ** (p - 2) for p in GAUGE_POLYNOMIAL_POWERS])
-    tip = np.array([[length ** p for p in GAUGE_POLYNOMIAL_POWERS],
-                    [p * length ** (p - 1) for p in GAUGE_POLYNOMIAL_POWERS]])
-    return x, tip @ np.linalg.pinv(A)
-
-
 def control_context(ks, real: RealType) -> dict:
     nj, ne = ks.nj, ks.ne
     rows = task_rows(nj)
@@ -66,7 +56,7 @@ def control_context(ks, real: RealType) -> dict:
     D = np.array(ks.constants["D"])[nj:, nj:]
     beams, gauge_rows, py_positions = [], [], []
     for name, length in zip(ks.beam_names, ks.constants["beam_lengths"]):
-        x, G = gauge_matrix(length)
+        x, G = gauge_positions(length), tip_from_curvature(length)
         terms = [[f"{real.literal(G[r, i])} * curvature[{i}]" for i in range(len(x))] for r in (0, 1)]
         py_terms = [[f"{G[r, i]!r} * c[{i}]" for i in range(len(x))] for r in (0, 1)]
         beams.append({"name": name, "positions_text": ", ".join(f"{v:.6g}" for v in x),
@@ -83,7 +73,7 @@ def control_context(ks, real: RealType) -> dict:
         "task_text": ", ".join(TASK_NAMES[r] for r in rows),
         "redundant": nj > len(rows), "ne1": max(ne, 1), "nj3": max(nj, 3),
         "gauges": GAUGES_PER_BEAM,
-        "gauge_polynomial": " + ".join(f"c{p} x^{p}" for p in GAUGE_POLYNOMIAL_POWERS),
+        "gauge_polynomial": " + ".join(f"c{p} x^{p}" for p in POLYNOMIAL_POWERS),
         "ik": ik, "ik_text": ik_text,
         "K_ee": ", ".join(real.literal(v) for v in K.ravel()) or real.literal(0.0),
         "D_ee": ", ".join(real.literal(v) for v in D.ravel()) or real.literal(0.0),

@@ -17,6 +17,7 @@ from ..model import formulation as fm
 from ..model.sx import inverse_dynamics
 from ..model.lumping import rigid_links
 from .kernels import Arg, Kernel, KernelSet
+from .sensing import gauge_positions
 
 _UNARY = {ca.OP_NEG: "neg", ca.OP_SQ: "sq", ca.OP_TWICE: "twice", ca.OP_SQRT: "sqrt",
           ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan", ca.OP_EXP: "exp",
@@ -185,6 +186,10 @@ def lower(model, progress=None) -> KernelSet:
         "K": model.K.tolist(),
         "D": model.D.tolist(),
         "beam_lengths": tuple(b.length for b in model.spec.beams),
+        # psi_k''(x_i) at each beam's gauges (k x modes), for simulated strain gauges
+        "gauge_psi2": {b.name: model.shapes[b.name].evaluate(gauge_positions(b.length), 2).T.tolist()
+                       for b in model.spec.beams},
+        "beam_coords": {b.name: list(model.beam_coords[b.name]) for b in model.spec.beams},
     }
     macros = [(f"Q_{j.upper()}", i) for i, j in enumerate(model.joint_names)]
     for beam in model.spec.beams:

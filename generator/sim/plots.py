@@ -1,0 +1,161 @@
+"""Figures of a run in the manner of the paper's figures 2-9 (matplotlib, PNG)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .run import Run
+
+TASK = [("x", "m"), ("y", "m"), ("phi", "rad")]
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def rigid_joint_motion(run: Run):
+    """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
+    path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
+    from .backends import python_modules
+    from ..lower import lower
+    ctl, _ = python_modules(lower(run.model), lower(run.model))
+    p = ctl.ControlParams()
+    num = run.model.numeric()
+    theta = np.array(run.setup.theta0, dtype=float)
+    angles, rates = [], []
+    rows = list(ctl.TASK_ROWS)
+    for rho_d, rhodot_d in zip(run["rho_d"], run["rhodot_d"]):
+        status, sol = ctl.inverse_kinematics(p, rho_d, theta)
+        theta = sol if status == 0 else theta
+        J = num.jacobians(np.concatenate([theta, np.zeros(run.model.ne)]))[0][rows]
+        angles.append(theta)
+        rates.append(np.linalg.lstsq(J, rhodot_d[rows], rcond=None)[0])
+    return np.array(angles), np.array(rates)
+
+
+def write_plots(run: Run, directory) -> list:
+    """Write the figures into `directory`; returns their paths."""
+    plt = _pyplot()
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    t, m = run.t, run.model
+    nj = m.nj
+    x = run["x"]
+    theta, thetadot = x[:, :nj], x[:, m.n:m.n + nj]
+    rigid_theta, rigid_rate = rigid_joint_motion(run)
+    title = f"{m.name}, {run.scenario.name}, mu = {run.setup.mu:g}"
+    paths = []
+
+    def save(fig, name):
+        fig.suptitle(title)
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+
+    # Fig. 2: task-space tracking (top) and joint motion against the rigid joint motion (bottom)
+    fig, axes = plt.subplots(2, max(3, nj), figsize=(4 * max(3, nj), 6.5), squeeze=False)
+    for i, (name, unit) in enumerate(TASK):
+        ax = axes[0, i]
+        ax.plot(t, run["rho"][:, i], "-", label="actual")
+        ax.plot(t, run["rho_d"][:, i], "--", label="desired")
+        ax.set(xlabel="time (s)", ylabel=f"{name} ({unit})", title=f"tip {name}")
+        ax.legend(fontsize=8)
+    for j in range(nj):
+        ax = axes[1, j]
+        ax.plot(t, theta[:, j], "-", label="actual")
+        ax.plot(t, rigid_theta[:, j], "--", label="rigid (same tip path)")
+        ax.set(xlabel="time (s)", ylabel=f"theta_{j + 1} (rad)", title=f"joint {m.joint_names[j]}")
+        ax.legend(fontsize=8)
+    for k in range(nj, axes.shape[1]):
+        axes[1, k].axis("off")
+    for k in range(3, axes.shape[1]):
+        axes[0, k].axis("off")
+    save(fig, "tracking.png")
+
+    # Fig. 3 / 7: tracking errors
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    error = run["rho"] - run["rho_d"]
+    for i, (name, unit) in enumerate(TASK):
+        scale, shown = (1e3, "mm") if unit == "m" else (1e3, "mrad")
+        axes[i].plot(t, scale * error[:, i])
+        axes[i].axhline(0.0, color="0.6", lw=0.8)
+        axes[i].set(ylabel=f"{name} error ({shown})")
+    axes[-1].set(xlabel="time (s)")
+    save(fig, "errors.png")
+
+    # Fig. 4: rates, task and joint
+    fig, axes = plt.subplots(2, max(3, nj), figsize=(4 * max(3, nj), 6.5), squeeze=False)
+    for i, (name, unit) in enumerate(TASK):
+        ax = axes[0, i]
+        ax.plot(t, run["rhodot"][:, i], "-", label="actual")
+        ax.plot(t, run["rhodot_d"][:, i], "--", label="desired")
+        ax.set(xlabel="time (s)", ylabel=f"d{name}/dt ({unit}/s)")
+        ax.legend(fontsize=8)
+    for j in range(nj):
+        ax = axes[1, j]
+        ax.plot(t, thetadot[:, j], "-", label="actual")
+        ax.plot(t, rigid_rate[:, j], "--", label="rigid")
+        ax.set(xlabel="time (s)", ylabel=f"thetadot_{j + 1} (rad/s)")
+        ax.legend(fontsize=8)
+    for k in range(nj, axes.shape[1]):
+        axes[1, k].axis("off")
+    for k in range(3, axes.shape[1]):
+        axes[0, k].axis("off")
+    save(fig, "rates.png")
+
+    # Fig. 5: deflection at the outboard end of each flexible link
+    if m.spec.beams:
+        fig, axes = plt.subplots(len(m.spec.beams), 1, figsize=(8, 2.6 * len(m.spec.beams)),
+                                 sharex=True, squeeze=False)
+        for b, beam in enumerate(m.spec.beams):
+            coords = list(m.beam_coords[beam.name])
+            u = x[:, coords] @ m.integrals[beam.name].psi_tip
+            axes[b, 0].plot(t, 1e3 * u)
+            axes[b, 0].set(ylabel=f"{beam.name} tip deflection (mm)")
+        axes[-1, 0].set(xlabel="time (s)")
+        save(fig, "deflections.png")
+
+    # Fig. 9: feedforward against feedback torque
+    fig, axes = plt.subplots(nj, 1, figsize=(8, 2.4 * nj), sharex=True, squeeze=False)
+    for j in range(nj):
+        ax = axes[j, 0]
+        ax.plot(t, run["tau_ff"][:, j], label="feedforward")
+        ax.plot(t, run["tau_fb"][:, j], label="feedback")
+        ax.plot(t, run["tau"][:, j], ":", color="0.3", label="total")
+        ax.set(ylabel=f"tau_{j + 1} (N m)")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set(xlabel="time (s)")
+    save(fig, "torques.png")
+
+    if run.scenario.controller.mode == "adaptive":
+        from .run import cycle_rms_position_error
+        # Fig. 8: parameter estimates (dashed: the arm's values)
+        adapted = [i for i, a in enumerate(run.setup.adapt) if a]
+        cols = 2
+        rows = (len(adapted) + 1) // cols
+        fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True, squeeze=False)
+        for k, i in enumerate(adapted):
+            ax = axes[k // cols, k % cols]
+            ax.plot(t, run["alpha_hat"][:, i])
+            ax.axhline(m.parameter_values[i], ls="--", color="0.5")
+            unit = {"m": "kg", "mx": "kg m", "my": "kg m", "Izz": "kg m^2", "I": "kg m^2"}[
+                m.parameter_names[i].split(".")[1]]
+            ax.set(ylabel=f"{m.parameter_names[i]} ({unit})")
+        for k in range(len(adapted), rows * cols):
+            axes[k // cols, k % cols].axis("off")
+        for ax in axes[-1]:
+            ax.set(xlabel="time (s)")
+        save(fig, "parameters.png")
+        # the adaptive errors over the cycles
+        rms = cycle_rms_position_error(run)
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        ax.bar(np.arange(1, len(rms) + 1), 1e3 * np.array(rms))
+        ax.set(xlabel="move (with the rest after it)", ylabel="RMS position error (mm)")
+        save(fig, "cycles.png")
+    return paths
