@@ -1,0 +1,142 @@
+"""The paper's experiments in closed loop (robot_specs/scenarios/), on the emitted code: both
+backends agree, the fixed-gain run settles below 1 mm, mu orders the residual vibration as the
+paper says, adaptation improves cycle after cycle, and the README's main command works."""
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, model_of, relative_error
+from flexarm import SpecError
+from flexarm.cli import main
+from flexarm.sim.run import metrics, simulate
+from flexarm.spec.scenario import load_scenario, load_scenario_text
+
+PAPER = str(ROOT / "robot_specs" / "canterbury_arm.yaml")
+FIXED = ROOT / "robot_specs" / "scenarios" / "paper_fixed.yaml"
+ADAPTIVE = ROOT / "robot_specs" / "scenarios" / "paper_adaptive.yaml"
+BACKENDS_AGREE = 1e-9
+
+
+@lru_cache(maxsize=None)
+def run(scenario_path, backend="c", mu=None, duration=None):
+    return simulate(model_of("canterbury_arm"), load_scenario(scenario_path), backend, mu=mu,
+                    duration=duration)
+
+
+@pytest.mark.parametrize("scenario,duration", [(FIXED, 3.0), (ADAPTIVE, 2.0)], ids=["fixed", "adaptive"])
+def test_c_and_python_backends_agree(scenario, duration):
+    c, py = run(scenario, "c", duration=duration), run(scenario, "python", duration=duration)
+    assert c.status == 0 and py.status == 0 and len(c.t) == len(py.t) == int(duration * 200)
+    for key in ("tau", "x", "alpha_hat", "rho"):
+        assert relative_error(c[key], py[key]) < BACKENDS_AGREE, key
+
+
+def _realistic(counts, noise):
+    text = FIXED.read_text().replace("sensing: {model: ideal}",
+                                     f"sensing: {{model: realistic, encoder_counts: {counts}, "
+                                     f"curvature_noise: {noise}, seed: 3}}")
+    return load_scenario_text(text, "realistic.yaml")
+
+
+def test_realistic_sensing_backends_agree():
+    """The same sensing pipeline in both backends. Quantisation is discontinuous, so rounding-level
+    differences between the backends eventually flip an encoder count; with a step far below
+    them (2^40 counts per turn) the two runs must agree as closely as with ideal sensing."""
+    m = model_of("canterbury_arm")
+    scenario = _realistic(2**40, 0.001)
+    c, py = simulate(m, scenario, "c", duration=1.5), simulate(m, scenario, "python", duration=1.5)
+    assert c.status == 0 and py.status == 0
+    assert relative_error(c["tau"], py["tau"]) < BACKENDS_AGREE
+    assert relative_error(c["rho_measured"], py["rho_measured"]) < BACKENDS_AGREE
+
+
+def test_realistic_sensing_still_settles_below_a_millimetre():
+    """Quantised encoders, gauge noise, the cubic fit of eq. 51 and filtered differencing (at the
+    default 3 Hz cutoff): the measured tip is off by millimetres during the motion (the cubic
+    cannot follow the second mode), yet the fixed-gain loop settles below 1 mm."""
+    r = simulate(model_of("canterbury_arm"), _realistic(65536, 0.0005), "c", duration=8.0)
+    assert r.status == 0
+    gap = np.abs(r["rho_measured"] - r["rho"])[:, :2].max()
+    assert 1e-4 < gap < 1.5e-2
+    assert max(metrics(r)["residual_error_after_motion"][:2]) < 1e-3
+
+
+def test_fixed_gain_run_settles_below_a_millimetre():
+    r = metrics(run(FIXED))
+    assert r["completed"] and r["steps"] == 1200
+    residual = r["residual_error_after_motion"]
+    assert max(residual[:2]) < 1e-3
+    assert r["final_tracking_error"][0] < residual[0] + 1e-12
+    assert all(v > 0 for v in r["max_tip_deflection"].values())
+
+
+def test_mu_orders_the_residual_vibration_as_the_paper_says():
+    """mu = 0.92 damps the vibration after the motion; at mu = 1 the modes are unobservable from
+    the output and the residual vibration stays; at mu = 0 the tip is tracked poorly."""
+    residual = {}
+    for mu in (0.0, 0.92, 1.0):
+        r = metrics(run(FIXED, mu=mu, duration=8.0))
+        assert r["completed"]
+        residual[mu] = np.hypot(*r["residual_error_after_motion"][:2])
+    assert residual[1.0] > 5 * residual[0.92]
+    assert residual[0.0] > 5 * residual[0.92]
+
+
+def test_adaptation_improves_and_the_estimates_settle():
+    r = run(ADAPTIVE)
+    result = metrics(r)
+    rms = result["cycle_rms_position_error"]
+    assert len(rms) == 8
+    assert rms[-1] < rms[0] / 3
+    assert all(b < a for a, b in zip(rms, rms[1:]))
+    period = 6.0
+    alpha = r["alpha_hat"][:, r.setup.adapt == 1]
+    first = (r.t >= 0) & (r.t < period)
+    last = (r.t >= 7 * period)
+    change_first = np.abs(alpha[first][-1] - alpha[first][0]).sum()
+    change_last = np.abs(alpha[last][-1] - alpha[last][0]).sum()
+    assert change_last < 0.2 * change_first
+    assert set(result["parameter_estimates_final"]) == set(result["parameter_values"])
+
+
+def test_simulate_cli_writes_json_and_plots(tmp_path, capsys):
+    out, plots = tmp_path / "fixed.json", tmp_path / "plots"
+    assert main(["simulate", PAPER, "--scenario", str(FIXED), "--json", str(out),
+                 "--plots", str(plots)]) == 0
+    printed = capsys.readouterr().out
+    assert "residual error 1 s after motion" in printed
+    result = json.loads(out.read_text())
+    for key in ("max_tracking_error", "final_tracking_error", "residual_error_after_motion",
+                "max_tip_deflection", "max_torque", "wall_time_s", "realtime_factor"):
+        assert key in result
+    names = sorted(p.name for p in plots.iterdir())
+    assert names == ["deflections.png", "errors.png", "rates.png", "torques.png", "tracking.png"]
+    assert all((plots / n).stat().st_size > 10000 for n in names)
+
+
+def test_adaptive_cli_plots_the_estimates(tmp_path):
+    plots = tmp_path / "plots"
+    assert main(["simulate", PAPER, "--scenario", str(ADAPTIVE), "--duration", "12",
+                 "--plots", str(plots), "--json", str(tmp_path / "a.json")]) == 0
+    assert {"parameters.png", "cycles.png"} <= {p.name for p in plots.iterdir()}
+    result = json.loads((tmp_path / "a.json").read_text())
+    assert len(result["cycle_rms_position_error"]) == 2
+
+
+def test_bad_scenarios_are_spec_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(FIXED.read_text().replace("start: [-pi/8, pi/4, 0]", "start: [-pi/8, pi/4]")
+                   .replace("Kd: [12.0", "Kdd: [12.0"))
+    assert main(["simulate", PAPER, "--scenario", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "Kdd" in err and "did you mean 'Kd'?" in err
+    bad.write_text(FIXED.read_text().replace("start: [-pi/8, pi/4, 0]", "start: [-pi/8, pi/4]"))
+    assert main(["simulate", PAPER, "--scenario", str(bad)]) == 2
+    assert f"{bad}:10: trajectory.start: expected 3 joint angles" in capsys.readouterr().err
+    text = ADAPTIVE.read_text().replace("link3.mx, rotor1.I", "link3.mxx, rotor1.I")
+    with pytest.raises(SpecError, match="unknown parameter 'link3.mxx'"):
+        simulate(model_of("canterbury_arm"), load_scenario_text(text, "a.yaml"), "c")
