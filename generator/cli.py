@@ -61,6 +61,21 @@ def _build_parser():
     simulate.add_argument("--plots", metavar="DIR", help="write the figures (PNG) into DIR")
     simulate.set_defaults(run=cmd_simulate)
 
+    sweep = sub.add_parser("sweep", help="one scenario over a grid or a Monte Carlo sample")
+    sweep.add_argument("spec", help="the arm's YAML spec")
+    sweep.add_argument("--scenario", required=True, help="the scenario's YAML file")
+    sweep.add_argument("--grid", help='e.g. "mu=0,0.5,0.92,1;payload_scale=1,10" (names: mu, '
+                       "payload_scale, parameter_error, gain_scale)")
+    sweep.add_argument("--ranges", help='Monte Carlo bounds, e.g. "payload_scale=0.5:3;mu=0.8:1"')
+    sweep.add_argument("--samples", type=int, default=16, help="Monte Carlo sample size")
+    sweep.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    sweep.add_argument("--backend", choices=("c", "python"), default="c")
+    sweep.add_argument("--workers", type=int, help="local processes (default: every core)")
+    sweep.add_argument("--dask", metavar="ADDRESS", help="run on this Dask scheduler instead")
+    sweep.add_argument("-o", "--output", required=True, metavar="DIR",
+                       help="writes sweep.csv, sweep.json and sweep.png here")
+    sweep.set_defaults(run=cmd_sweep)
+
     schema = sub.add_parser("schema", help="print the JSON Schema of the spec language")
     schema.set_defaults(run=cmd_schema)
     return parser
@@ -240,6 +255,50 @@ def format_summary(r) -> str:
     if "cycle_rms_position_error" in r:
         lines.append("  RMS position error per cycle (mm): "
                      + ", ".join(f"{1e3 * v:.2f}" for v in r["cycle_rms_position_error"]))
+    return "\n".join(lines)
+
+
+# -- sweep ------------------------------------------------------------------------------------
+
+def cmd_sweep(args) -> int:
+    from . import derive, load_spec
+    from .emit.control import task_rows
+    from .progress import Progress
+    from .sim import sweep as sw
+    from .spec.scenario import check_against_model, load_scenario
+
+    if bool(args.grid) == bool(args.ranges):
+        raise UsageError("give exactly one of --grid and --ranges")
+    if args.samples < 1:
+        raise UsageError("--samples must be >= 1")
+    spec = load_spec(args.spec)
+    scenario = load_scenario(args.scenario)
+    model = derive(spec)
+    check_against_model(scenario, model, len(task_rows(model.nj)))
+    points = sw.parse_grid(args.grid) if args.grid else sw.parse_ranges(args.ranges, args.samples,
+                                                                         args.seed)
+    progress = Progress(True)
+    where = f"Dask at {args.dask}" if args.dask else f"{args.workers or 'all'} local workers"
+    rows = sw.sweep(spec, scenario, points, backend=args.backend, workers=args.workers,
+                    dask_address=args.dask,
+                    progress=lambda i, n: progress.step(i, n, f"sweep point {i}/{n}"))
+    progress.stage(f"swept {len(rows)} points on {where}")
+    sw.write_tables(rows, args.output)
+    sw.plot_sweep(rows, args.output)
+    print(format_sweep(rows))
+    return EXIT_OK
+
+
+def format_sweep(rows) -> str:
+    lines = [f"{'mu':>6s} {'payload':>8s} {'param err':>9s} {'gains':>6s}  {'completed':>9s} "
+             f"{'residual (mm)':>13s} {'max err (mm)':>12s} {'max defl (mm)':>13s}"]
+    for r in rows:
+        def mm(v):
+            return f"{1e3 * v:.3f}" if v is not None else "n/a"
+        lines.append(f"{r['mu']:6.3g} {r['payload_scale']:8.3g} {r['parameter_error']:9.3g} "
+                     f"{r['gain_scale']:6.3g}  {str(r['completed']):>9s} "
+                     f"{mm(r['residual_position_error']):>13s} {mm(r['max_tracking_position_error']):>12s} "
+                     f"{mm(r['max_tip_deflection']):>13s}")
     return "\n".join(lines)
 
 

@@ -9,7 +9,6 @@ import numpy as np
 from ..emit.simulate import log_columns
 from ..errors import FlexarmError
 from ..lower import lower
-from ..model import derive
 from ..spec.scenario import check_against_model
 from .backends import run_c, run_python
 from .setup import Setup, last_move_end, make_setup
@@ -36,15 +35,15 @@ class Run:
         return self.columns["t"][:, 0]
 
 
-def plant_variant(spec, payload_scale=1.0):
-    """The plant's spec: the same arm with its payload scaled, under its own name so its emitted
-    model links beside the controller's."""
+def plant_variant(spec, payload_scale=1.0, name=None):
+    """The same arm with its payload scaled, by default under its own name (NAME_plant) so that
+    its emitted model links beside the controller's."""
     p = spec.payload
     payload = dataclasses.replace(p, mass=p.mass * payload_scale,
                                   first_moment=p.first_moment * payload_scale,
                                   first_moment_y=p.first_moment_y * payload_scale,
                                   inertia=p.inertia * payload_scale)
-    return dataclasses.replace(spec, name=f"{spec.name}_plant", payload=payload)
+    return dataclasses.replace(spec, name=name or f"{spec.name}_plant", payload=payload)
 
 
 def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None,
@@ -114,10 +113,3 @@ def cycle_rms_position_error(run: Run) -> list:
             break
         out.append(float(np.sqrt(norm2[inside].mean())))
     return out
-
-
-def derive_for_simulation(spec, payload_scale=1.0):
-    """(controller model, plant model): the plant differs only when the payload is scaled."""
-    model = derive(spec)
-    plant = model if payload_scale == 1.0 else derive(plant_variant(spec, payload_scale))
-    return model, plant

@@ -1,0 +1,1 @@
+"""Stage 5: closed-loop simulation over the emitted code: backends, metrics, figures, sweeps."""
