@@ -76,6 +76,13 @@ def _build_parser():
                        help="writes sweep.csv, sweep.json and sweep.png here")
     sweep.set_defaults(run=cmd_sweep)
 
+    verify = sub.add_parser("verify", help="emit, compile and check one arm end to end")
+    verify.add_argument("spec", help="the arm's YAML spec")
+    verify.add_argument("--pose", required=True, help="joint angles t1,t2,... (rad) of the "
+                        "passivity analysis; write --pose=-pi/8,... for a leading minus")
+    verify.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    verify.set_defaults(run=cmd_verify)
+
     schema = sub.add_parser("schema", help="print the JSON Schema of the spec language")
     schema.set_defaults(run=cmd_schema)
     return parser
@@ -299,6 +306,48 @@ def format_sweep(rows) -> str:
                      f"{r['gain_scale']:6.3g}  {str(r['completed']):>9s} "
                      f"{mm(r['residual_position_error']):>13s} {mm(r['max_tracking_position_error']):>12s} "
                      f"{mm(r['max_tip_deflection']):>13s}")
+    return "\n".join(lines)
+
+
+# -- verify -----------------------------------------------------------------------------------
+
+def cmd_verify(args) -> int:
+    from . import load_spec
+    from .verify.checks import verify
+
+    spec = load_spec(args.spec)
+    nj = sum(1 for _ in spec.joints)
+    theta = parse_pose(args.pose, nj, [j.name for j in spec.joints])
+    report = verify(spec, theta)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(format_verify(report))
+    return EXIT_OK if report["passed"] else EXIT_FAILURE
+
+
+def format_verify(r) -> str:
+    def mark(ok):
+        return "pass" if ok else "FAIL"
+    c, m, e, s = r["codegen"], r["mass_matrix"], r["energy_balance"], r["storage_identity"]
+    lines = [f"{r['name']} at theta = ({', '.join(f'{t:.4g}' for t in r['pose'])}) rad",
+             f"  [{mark(c['passed'])}] emitted C vs Python {c['worst']['c_vs_python']:.1e}, "
+             f"vs the reference model {c['worst']['c_vs_reference']:.1e} ({c['states']} states)",
+             f"  [{mark(m['passed'])}] M positive definite (min eigenvalue {m['min_eigenvalue']:.3g}), "
+             f"Mdot - 2C skew ({m['skew_error']:.1e})",
+             f"  [{mark(e['passed'])}] energy balance of tau -> thetadot: {e['worst_relative_error']:.1e} "
+             f"({e['runs']} random input runs)"]
+    if s.get("available"):
+        lines.append(f"  [{mark(s['passed'])}] Theorem 1 storage identity (eqs. 17-19) on the "
+                     f"payload-dominated model: {s['worst_relative_error']:.1e}")
+    else:
+        lines.append(f"  [n/a ] Theorem 1 storage identity: {s['reason']}")
+    p = r["passivity_deficit"]
+    lines.append("  passivity deficit of tauhat -> rhodot_mu (0: passive; min eig(G + G^H) / peak |G|):")
+    lines.append("    payload x " + "".join(f"{'mu = ' + format(mu, 'g'):>13s}" for mu in p["mu"]))
+    for scale, row in zip(p["payload_scale"], p["deficit"]):
+        lines.append(f"    {scale:9g} " + "".join(f"{v:13.3e}" for v in row))
+    lines.append("verified" if r["passed"] else "VERIFICATION FAILED")
     return "\n".join(lines)
 
 

@@ -23,7 +23,7 @@ def model_of(name: str):
 
 @lru_cache(maxsize=None)
 def reference_of(name: str):
-    from reference_model import ReferenceModel
+    from flexarm.verify.reference import ReferenceModel
     return ReferenceModel(model_of(name).spec)
 
 

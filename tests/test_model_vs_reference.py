@@ -1,4 +1,4 @@
-"""The derived model equals the independent CasADi reference (tests/reference_model.py: textbook
+"""The derived model equals the independent CasADi reference (flexarm/verify/reference.py: textbook
 shape functions, quadrature of the kinetic energy, Hessians by AD) at 50 seeded random states,
 for every bundled spec: both the sympy expressions and the fast numeric evaluators."""
 from __future__ import annotations

@@ -11,7 +11,7 @@ from codegen import CModel, compile_shared, generate, import_module
 from conftest import relative_error
 from flexarm import derive, load_spec_text
 from flexarm.lower import lower
-from reference_model import ReferenceModel
+from flexarm.verify.reference import ReferenceModel
 
 SHAPES = ["polynomial", "clamped_free", "clamped_mass"]
 

@@ -94,6 +94,12 @@ void canterbury_arm_rigid_jacobian_dot(const double theta[CANTERBURY_ARM_NJ], co
 /* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[3], tips[4]. Out: rho[3]. */
 void canterbury_arm_tip_pose_from_beam_tips(const double theta[CANTERBURY_ARM_NJ], const double tips[2*CANTERBURY_ARM_NB], double rho[3]);
 
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[14], tau[3]. Out: xdot[14]. */
+void canterbury_arm_payload_dominated_dynamics(const double x[2*CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], double xdot[2*CANTERBURY_ARM_NQ]);
+
+/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[14], tau[3], mu[1]. Out: terms[3]. */
+void canterbury_arm_payload_dominated_storage(const double x[2*CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], const double mu[1], double terms[3]);
+
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[7], qd[7], tau[3]. Out: qdd[7] (zero on failure). Returns CANTERBURY_ARM_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */

@@ -81,6 +81,12 @@ void clamped_beam_rigid_jacobian_dot(const double theta[CLAMPED_BEAM_NJ], const 
 /* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[2]. Out: rho[3]. */
 void clamped_beam_tip_pose_from_beam_tips(const double theta[CLAMPED_BEAM_NJ], const double tips[2*CLAMPED_BEAM_NB], double rho[3]);
 
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[8], tau[1]. Out: xdot[8]. */
+void clamped_beam_payload_dominated_dynamics(const double x[2*CLAMPED_BEAM_NQ], const double tau[CLAMPED_BEAM_NJ], double xdot[2*CLAMPED_BEAM_NQ]);
+
+/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[8], tau[1], mu[1]. Out: terms[3]. */
+void clamped_beam_payload_dominated_storage(const double x[2*CLAMPED_BEAM_NQ], const double tau[CLAMPED_BEAM_NJ], const double mu[1], double terms[3]);
+
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[4], qd[4], tau[1]. Out: qdd[4] (zero on failure). Returns CLAMPED_BEAM_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */

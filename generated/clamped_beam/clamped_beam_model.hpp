@@ -24,6 +24,8 @@ using Matrix3E = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 1, 1, Eigen::RowMajor>;
 using MatrixJP = Eigen::Matrix<double, 1, 5, Eigen::RowMajor>;
 using VectorTips = Eigen::Matrix<double, 2, 1>;
+using VectorX = Eigen::Matrix<double, 8, 1>;
+using Vector1 = Eigen::Matrix<double, 1, 1, Eigen::RowMajor>;
 
 // mass matrix M(q). In: q[4]. Out: M[4x4 row-major].
 inline MatrixQ mass_matrix(const VectorQ &q)
@@ -141,6 +143,22 @@ inline Vector3 tip_pose_from_beam_tips(const VectorJ &theta, const VectorTips &t
     Vector3 rho;
     clamped_beam_tip_pose_from_beam_tips(theta.data(), tips.data(), rho.data());
     return rho;
+}
+
+// payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[8], tau[1]. Out: xdot[8].
+inline VectorX payload_dominated_dynamics(const VectorX &x, const VectorJ &tau)
+{
+    VectorX xdot;
+    clamped_beam_payload_dominated_dynamics(x.data(), tau.data(), xdot.data());
+    return xdot;
+}
+
+// Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[8], tau[1], mu[1]. Out: terms[3].
+inline Vector3 payload_dominated_storage(const VectorX &x, const VectorJ &tau, const Vector1 &mu)
+{
+    Vector3 terms;
+    clamped_beam_payload_dominated_storage(x.data(), tau.data(), mu.data(), terms.data());
+    return terms;
 }
 
 // Forward dynamics; returns the C status code (CLAMPED_BEAM_OK on success).

@@ -88,6 +88,12 @@ void two_link_flexible_rigid_jacobian_dot(const double theta[TWO_LINK_FLEXIBLE_N
 /* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[4]. Out: rho[3]. */
 void two_link_flexible_tip_pose_from_beam_tips(const double theta[TWO_LINK_FLEXIBLE_NJ], const double tips[2*TWO_LINK_FLEXIBLE_NB], double rho[3]);
 
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[12], tau[2]. Out: xdot[12]. */
+void two_link_flexible_payload_dominated_dynamics(const double x[2*TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ], double xdot[2*TWO_LINK_FLEXIBLE_NQ]);
+
+/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[12], tau[2], mu[1]. Out: terms[3]. */
+void two_link_flexible_payload_dominated_storage(const double x[2*TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ], const double mu[1], double terms[3]);
+
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[6], qd[6], tau[2]. Out: qdd[6] (zero on failure). Returns TWO_LINK_FLEXIBLE_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */

@@ -53,7 +53,7 @@ def environment() -> jinja2.Environment:
 def _eigen_name(arg) -> str:
     names = {("NQ",): "VectorQ", ("NQ", "NQ"): "MatrixQ", ("3",): "Vector3", ("3", "NJ"): "Matrix3J",
              ("3", "NE"): "Matrix3E", ("NJ",): "VectorJ", ("NJ", "NP"): "MatrixJP",
-             ("2*NB",): "VectorTips"}
+             ("2*NB",): "VectorTips", ("2*NQ",): "VectorX", ("1",): "Vector1"}
     return names[tuple(arg.dims)]
 
 

@@ -101,6 +101,53 @@ def ldl_solve(M, b):
     return ca.vertcat(*x), ca.vertcat(*D)
 
 
+def payload_dominated_kernels(model, Q, QD, TAU, tau):
+    """The payload-dominated model of eqs. 6-10 in joint coordinates, for Theorem 1. With
+    J = J_t(theta, 0) (task rows, square) and tauhat = J^-T tau:
+      eq. 6:  M_tt(theta) thetadd + C_t thetad = tau   (1/2 rhod^T M_rr rhod = 1/2 thd^T M_tt thd),
+      eq. 8:  Mhat_ee q_edd + (C_e + D_ee) q_ed + K_ee q_e = -J_e^T tauhat,
+              Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at (theta, 0) (eq. 9), C_e = 1/2 dMhat_ee/dt,
+    storage S_mu = 1/2 thd^T M_tt thd + 1/2 (1 - mu) [q_ed^T Mhat_ee q_ed + q_e^T K_ee q_e]
+    (eq. 17) and supply rhodot_mu^T tauhat with rhodot_mu = J thd - (1 - mu) J_e q_ed (eq. 14), so
+    that dS/dt = rhodot_mu^T tauhat - (1 - mu) q_ed^T D_ee q_ed (eq. 18). Emitted only where the
+    task Jacobian is square."""
+    from ..emit.control import task_rows
+    nj, ne, n = model.nj, model.ne, model.n
+    rows = list(task_rows(nj))
+    if ne == 0 or len(rows) != nj:
+        return []
+    sx = model.sx
+    x = ca.SX.sym("x", 2 * n)
+    mu = ca.SX.sym("mu", 1)
+    theta, qe, thd, qed = x[:nj], x[nj:n], x[n:n + nj], x[n + nj:]
+    straight = ca.vertcat(theta, ca.SX.zeros(ne, 1))   # dense: substitute needs matching sparsity
+    rigid_rates = ca.vertcat(thd, ca.SX.zeros(ne, 1))
+    M = ca.substitute(sx.M, sx.q, straight)
+    Mtt, Mte, Mee = M[:nj, :nj], M[:nj, nj:], M[nj:, nj:]
+    Mhat = Mee - Mte.T @ ca.solve(Mtt, Mte)
+    J = ca.substitute(sx.J_theta, sx.q, straight)[rows, :]
+    Je = ca.substitute(sx.J_e, sx.q, straight)[rows, :]
+    tauhat = ca.solve(J.T, tau)
+    bias = ca.substitute(ca.substitute(sx.h, sx.q, straight), sx.qd, rigid_rates)[:nj]
+    Ce = 0.5 * ca.jtimes(Mhat, theta, thd)
+    Kee, Dee = ca.DM(model.K[nj:, nj:]), ca.DM(model.D[nj:, nj:])
+    thdd = ca.solve(Mtt, tau - bias)
+    qedd = ca.solve(Mhat, -Je.T @ tauhat - (Ce + Dee) @ qed - Kee @ qe)
+    storage = 0.5 * ca.dot(thd, Mtt @ thd) + 0.5 * (1 - mu) * (ca.dot(qed, Mhat @ qed) + ca.dot(qe, Kee @ qe))
+    rhodot_mu = J @ thd - (1 - mu) * (Je @ qed)
+    supply = ca.dot(rhodot_mu, tauhat)
+    dissipation = (1 - mu) * ca.dot(qed, Dee @ qed)
+    X = Arg("x", 2 * n, dims=("2*NQ",), doc="(theta, q_e, thetadot, q_edot)")
+    MU = Arg("mu", 1, dims=("1",), doc="mu of the mu-tip output")
+    return [
+        ("payload_dominated_dynamics", "payload-dominated model, eqs. 6 and 8-9: xdot(x, tau)",
+         [(X, x), (TAU, tau)], [(Arg("xdot", 2 * n, dims=("2*NQ",)), ca.vertcat(thd, qed, thdd, qedd))]),
+        ("payload_dominated_storage", "Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat "
+         "and dissipation (1 - mu) q_ed^T D q_ed (eq. 18)", [(X, x), (TAU, tau), (MU, mu)],
+         [(Arg("terms", 3, dims=("3",)), ca.vertcat(storage, supply, dissipation))]),
+    ]
+
+
 def lower(model, progress=None) -> KernelSet:
     """progress(done, total, name), if given, is called as each kernel is lowered."""
     sx = model.sx
@@ -171,6 +218,7 @@ def lower(model, progress=None) -> KernelSet:
         ("forward_dynamics_kernel", "qdd and the LDL^T pivots of M", [(Q, q), (QD, qd), (TAU, tau)],
           [(Arg("qdd", n, dims=("NQ",)), qdd), (Arg("pivots", n, dims=("NQ",)), pivots)], False),
     ]
+    specs += payload_dominated_kernels(model, Q, QD, TAU, tau)
     kernels = []
     for i, spec in enumerate(specs):
         if progress:

@@ -1,4 +1,4 @@
-"""An independent reference model of a flexarm spec, for the tests only.
+"""An independent reference model of a flexarm spec, for the tests and `flexarm verify`.
 
 It shares no derivation code with flexarm.model: it reads the Spec dataclasses and nothing else.
 * Shape functions in the textbook form psi = N [cosh bx - cos bx - s (sinh bx - sin bx)]

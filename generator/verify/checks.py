@@ -1,0 +1,272 @@
+"""`flexarm verify`: emit, compile and check one arm end to end.
+
+* the emitted C against the emitted Python against the independent reference model;
+* M symmetric positive definite and Mdot - 2C skew-symmetric (Mdot by AD, not from C);
+* the energy balance of the collocated map tau -> thetadot along random input runs: the integral
+  of tau^T thetadot equals the change of T + V plus the dissipated energy;
+* Theorem 1's storage identity (eqs. 17-19) on the emitted payload-dominated model;
+* the passivity deficit of the linearised map tauhat -> rhodot_mu at a pose.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..emit import emit
+from ..emit.control import task_rows
+from ..errors import FlexarmError
+from ..lower import lower
+from ..model import derive
+from ..model.analysis import SINGULAR_CONDITION
+from .clib import CModel, compile_shared
+from .reference import ReferenceModel
+
+AGREEMENT = {"c_vs_python": 1e-12, "c_vs_reference": 1e-10}
+ENERGY_TOLERANCE = 1e-8        # relative, at DOP853 rtol = atol = 1e-11
+PASSIVE_ZERO = 1e-9            # |deficit| below this (relative to the peak gain) counts as 0
+MUS = (0.0, 0.5, 0.92, 1.0, 1.2)
+PAYLOAD_SCALES = (1.0, 10.0, 100.0)
+
+
+@dataclasses.dataclass
+class Built:
+    model: object
+    kernels: object
+    c: CModel
+    py: object
+    directory: Path
+
+
+def build(model, directory) -> Built:
+    ks = lower(model)
+    out = Path(directory) / model.name
+    emit(ks, out)
+    lib = compile_shared(out, [f"{model.name}_model.c"], f"{model.name}_verify")
+    spec = importlib.util.spec_from_file_location(f"{model.name}_model_verify", out / f"{model.name}_model.py")
+    py = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(py)
+    return Built(model, ks, CModel(lib, ks), py, out)
+
+
+def _rel(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = np.linalg.norm(b)
+    return float(np.linalg.norm(a - b) / (scale if scale > 0 else 1.0))
+
+
+def _states(model, count, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield (np.concatenate([rng.uniform(-np.pi, np.pi, model.nj), 0.02 * rng.standard_normal(model.ne)]),
+               rng.standard_normal(model.n))
+
+
+def codegen_agreement(b: Built, ref: ReferenceModel, count=20) -> dict:
+    """Worst relative differences over `count` random states."""
+    worst = {"c_vs_python": 0.0, "c_vs_reference": 0.0}
+    rng = np.random.default_rng(7)
+    for q, qd in _states(b.model, count, 8):
+        want = ref.evaluate(q, qd)
+        Jt, Je = b.c("jacobians", q)
+        pairs = [(b.c("mass_matrix", q), b.py.mass_matrix(q), want["M"]),
+                 (b.c("tip_pose", q), b.py.tip_pose(q), want["rho"]),
+                 (Jt, b.py.jacobians(q)[0], want["J_theta"]), (Je, b.py.jacobians(q)[1], want["J_e"]),
+                 (b.c("gravity", q), b.py.gravity(q), want["g"])]
+        for c_value, py_value, reference in pairs:
+            worst["c_vs_python"] = max(worst["c_vs_python"], _rel(c_value, py_value))
+            worst["c_vs_reference"] = max(worst["c_vs_reference"], _rel(c_value, reference))
+        h = b.c("bias", q, qd)
+        worst["c_vs_python"] = max(worst["c_vs_python"], _rel(h, b.py.bias(q, qd)))
+        worst["c_vs_reference"] = max(worst["c_vs_reference"],
+                                      float(np.linalg.norm(h - want["h"]) / want["h_scale"]))
+        tau = rng.standard_normal(b.model.nj)
+        status, qdd = b.c.forward_dynamics(q, qd, tau)
+        if status != 0:
+            raise FlexarmError(f"forward dynamics failed with status {status} at a random state")
+    worst["c_vs_reference"] = max(worst["c_vs_reference"], _rel(b.c("stiffness"), ref.K),
+                                  _rel(b.c("damping"), ref.D))
+    return {"worst": worst, "tolerance": AGREEMENT,
+            "passed": bool(all(worst[k] < AGREEMENT[k] for k in worst)), "states": count}
+
+
+def mass_matrix_properties(b: Built, count=50) -> dict:
+    sx = b.model.sx
+    mdot = ca.Function("Mdot", [sx.q, sx.qd], [ca.jtimes(sx.M, sx.q, sx.qd)])
+    min_eig, worst_sym, worst_skew = np.inf, 0.0, 0.0
+    for q, qd in _states(b.model, count, 9):
+        M = b.c("mass_matrix", q)
+        min_eig = min(min_eig, float(np.linalg.eigvalsh(M).min()))
+        worst_sym = max(worst_sym, float(np.abs(M - M.T).max() / np.abs(M).max()))
+        Md, C = np.array(mdot(q, qd)), b.c("coriolis", q, qd)
+        N = Md - 2 * C
+        worst_skew = max(worst_skew, float(np.linalg.norm(N + N.T) /
+                                           max(np.linalg.norm(Md) + 2 * np.linalg.norm(C), 1e-300)))
+    return {"min_eigenvalue": min_eig, "symmetry_error": worst_sym, "skew_error": worst_skew,
+            "passed": bool(min_eig > 0 and worst_sym < 1e-14 and worst_skew < 1e-12), "states": count}
+
+
+def _random_torque(rng, nj):
+    """A smooth random input: a few sines per joint."""
+    amp, freq, phase = rng.uniform(0.2, 1.0, (3, nj)), rng.uniform(0.3, 3.0, (3, nj)), \
+        rng.uniform(0, 2 * np.pi, (3, nj))
+    return lambda t: (amp * np.sin(freq * 2 * np.pi * t + phase)).sum(axis=0)
+
+
+def energy_balance(b: Built, ref: ReferenceModel, runs=3, duration=1.0) -> dict:
+    """Integral of tau^T thetadot = change of T + V + integral of qd^T D qd, on the emitted C."""
+    m, c = b.model, b.c
+    n, nj = m.n, m.nj
+    K, D = c("stiffness"), c("damping")
+    worst = 0.0
+    rng = np.random.default_rng(10)
+    for _ in range(runs):
+        torque = _random_torque(rng, nj)
+
+        def rhs(t, x):
+            q, qd = x[:n], x[n:2 * n]
+            tau = torque(t)
+            status, qdd = c.forward_dynamics(q, qd, tau)
+            if status != 0:
+                raise FlexarmError(f"forward dynamics failed with status {status}")
+            return np.concatenate([qd, qdd, [qd[:nj] @ tau, qd @ D @ qd]])
+
+        x0 = np.concatenate([rng.uniform(-1, 1, nj), 0.01 * rng.standard_normal(m.ne),
+                             0.3 * rng.standard_normal(n), [0.0, 0.0]])
+        sol = solve_ivp(rhs, (0, duration), x0, method="DOP853", rtol=1e-11, atol=1e-11)
+
+        def energy(x):
+            q, qd = x[:n], x[n:2 * n]
+            return 0.5 * qd @ c("mass_matrix", q) @ qd + 0.5 * q @ K @ q + ref.evaluate(q, qd)["Vg"]
+        E0, E1 = energy(sol.y[:, 0]), energy(sol.y[:, -1])
+        work, dissipated = sol.y[2 * n, -1], sol.y[2 * n + 1, -1]
+        scale = max(abs(E0), abs(E1), abs(work), abs(dissipated), 1e-12)
+        worst = max(worst, abs(work - (E1 - E0) - dissipated) / scale)
+    return {"worst_relative_error": worst, "tolerance": ENERGY_TOLERANCE, "runs": runs,
+            "passed": bool(worst < ENERGY_TOLERANCE)}
+
+
+def storage_identity(b: Built, mu_values=MUS, duration=1.0) -> dict:
+    """S_mu(T) - S_mu(0) = integral of rhodot_mu^T tauhat - (1 - mu) qd^T D qd (eqs. 17-19) along
+    the emitted payload-dominated model, for random inputs."""
+    names = {k.name for k in b.kernels.kernels}
+    if "payload_dominated_storage" not in names:
+        return {"available": False, "reason": "needs flexible links and a square task Jacobian"}
+    m, c = b.model, b.c
+    n, nj = m.n, m.nj
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for mu in mu_values:
+        torque = _random_torque(rng, nj)
+
+        def rhs(t, z):
+            x = z[:2 * n]
+            tau = torque(t)
+            terms = c("payload_dominated_storage", x, tau, [mu])
+            return np.concatenate([c("payload_dominated_dynamics", x, tau), [terms[1], terms[2]]])
+
+        theta0 = np.array([0.1, 0.9, 0.3][:nj] if nj <= 3 else rng.uniform(-1, 1, nj))
+        x0 = np.concatenate([theta0, 0.005 * rng.standard_normal(m.ne), 0.2 * rng.standard_normal(n)])
+        sol = solve_ivp(rhs, (0, duration), np.concatenate([x0, [0.0, 0.0]]), method="DOP853",
+                        rtol=1e-11, atol=1e-11)
+        zero_tau = np.zeros(nj)
+        S0 = c("payload_dominated_storage", sol.y[:2 * n, 0], zero_tau, [mu])[0]
+        S1 = c("payload_dominated_storage", sol.y[:2 * n, -1], zero_tau, [mu])[0]
+        supply, dissipated = sol.y[2 * n, -1], sol.y[2 * n + 1, -1]
+        scale = max(abs(S0), abs(S1), abs(supply), abs(dissipated), 1e-12)
+        worst = max(worst, abs((S1 - S0) - (supply - dissipated)) / scale)
+    return {"available": True, "worst_relative_error": worst, "tolerance": ENERGY_TOLERANCE,
+            "mu": list(mu_values), "passed": bool(worst < ENERGY_TOLERANCE)}
+
+
+def _scaled_payload(spec, scale):
+    p = spec.payload
+    return dataclasses.replace(spec, payload=dataclasses.replace(
+        p, mass=p.mass * scale, first_moment=p.first_moment * scale,
+        first_moment_y=p.first_moment_y * scale, inertia=p.inertia * scale))
+
+
+def frequency_grid(M, K, D, nj, points=400, per_peak=201):
+    """Log-spaced from a twentieth of the lowest to twenty times the highest elastic frequency of
+    the joints-free arm, refined across each lightly damped peak (+-10 half-power widths)."""
+    from scipy.linalg import eig
+    w2, modes = eig(K, M)
+    order = np.argsort(w2.real)
+    w2, modes = w2.real[order][nj:], modes[:, order][:, nj:]
+    w = np.sqrt(np.clip(w2, 1e-300, None))
+    zeta = np.array([max(float(v.real @ D @ v.real) / (2 * wk * float(v.real @ M @ v.real)), 1e-4)
+                     for v, wk in zip(modes.T, w)])
+    grid = [np.logspace(np.log10(w.min() / 20), np.log10(w.max() * 20), points)]
+    for wk, zk in zip(w, zeta):
+        grid.append(wk * (1 + np.linspace(-10 * zk, 10 * zk, per_peak)))
+    return np.unique(np.concatenate(grid)), w
+
+
+def passivity_deficit_at(model, theta, mu) -> float:
+    """min over frequency of the least eigenvalue of G(jw) + G(jw)^H, divided by the peak gain of
+    G over the same grid, for the map tauhat -> rhodot_mu linearised at q = (theta, 0):
+    G(s) = s C (M s^2 + D s + K)^-1 B J^T with C = [J_theta, mu J_e] (task rows); 0 where passive."""
+    num = model.numeric()
+    nj = model.nj
+    rows = list(task_rows(nj))
+    q = np.concatenate([theta, np.zeros(model.ne)])
+    M, K, D = num.mass_matrix(q), model.K, model.D
+    Jt, Je = num.jacobians(q)
+    Jt, Je = Jt[rows], Je[rows]
+    B = np.vstack([Jt.T, np.zeros((model.ne, len(rows)))])
+    C = np.hstack([Jt, mu * Je])
+    grid, _ = frequency_grid(M, K, D, nj)
+    least, peak = np.inf, 0.0
+    for w in grid:
+        G = 1j * w * C @ np.linalg.solve(K - w * w * M + 1j * w * D, B)
+        least = min(least, float(np.linalg.eigvalsh(G + G.conj().T).min()))
+        peak = max(peak, float(np.linalg.norm(G, 2)))
+    value = least / peak
+    return 0.0 if value > -PASSIVE_ZERO else value
+
+
+def passivity_table(spec, theta, mus=MUS, scales=PAYLOAD_SCALES) -> dict:
+    deficits = []
+    for scale in scales:
+        model = derive(_scaled_payload(spec, scale))
+        deficits.append([passivity_deficit_at(model, theta, mu) for mu in mus])
+    return {"mu": list(mus), "payload_scale": list(scales), "deficit": deficits}
+
+
+def check_pose(model, theta):
+    if len(theta) != model.nj:
+        raise FlexarmError(f"--pose: expected {model.nj} angles, got {len(theta)}")
+    if model.ne == 0:
+        raise FlexarmError("verify needs a flexible arm: the passivity of tauhat -> rhodot_mu is "
+                           "about elastic modes")
+    rows = list(task_rows(model.nj))
+    if len(rows) != model.nj:
+        raise FlexarmError("the passivity analysis needs a square task Jacobian (1 to 3 joints)")
+    J = model.numeric().jacobians(np.concatenate([theta, np.zeros(model.ne)]))[0][rows]
+    if np.linalg.cond(J) > SINGULAR_CONDITION:
+        raise FlexarmError(f"the pose ({", ".join(f"{float(t):.4g}" for t in theta)}) is kinematically singular "
+                           "(J_theta is not invertible there): pick another --pose")
+
+
+def verify(spec, theta, directory=None) -> dict:
+    model = derive(spec)
+    check_pose(model, np.asarray(theta, float))
+    with tempfile.TemporaryDirectory() as tmp:
+        b = build(model, directory or tmp)
+        ref = ReferenceModel(spec)
+        report = {
+            "name": model.name, "pose": list(map(float, theta)),
+            "codegen": codegen_agreement(b, ref),
+            "mass_matrix": mass_matrix_properties(b),
+            "energy_balance": energy_balance(b, ref),
+            "storage_identity": storage_identity(b),
+        }
+    report["passivity_deficit"] = passivity_table(spec, np.asarray(theta, float))
+    report["passed"] = bool(all(report[k]["passed"] for k in ("codegen", "mass_matrix", "energy_balance")) \
+        and report["storage_identity"].get("passed", True))
+    return report

@@ -1,0 +1,52 @@
+"""ctypes access to an emitted, compiled NAME_model.c: every kernel by name, numpy in and out."""
+from __future__ import annotations
+
+import ctypes
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+
+def compile_shared(outdir, sources, name, flags=(), cc="cc"):
+    """Compile `sources` (in outdir) into a shared library with the strict flags; returns its path."""
+    outdir = Path(outdir)
+    lib = outdir / f"lib{name}.so"
+    cmd = [cc, *STRICT, *flags, "-shared", "-fPIC", "-I", str(outdir),
+           *[str(outdir / s) for s in sources], "-o", str(lib), "-lm"]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return lib
+
+
+class CModel:
+    """ctypes access to NAME_model.c: calls by kernel name with numpy in, numpy out."""
+
+    def __init__(self, lib_path, kernels, real="double"):
+        self.lib = ctypes.CDLL(str(lib_path))
+        self.kernels = {k.name: k for k in kernels.kernels if k.public}
+        self.prefix = kernels.name
+        self.dtype = np.float64 if real == "double" else np.float32
+        self.ctype = ctypes.c_double if real == "double" else ctypes.c_float
+        self.nq, self.nj = kernels.nq, kernels.nj
+
+    def _ptr(self, array):
+        return array.ctypes.data_as(ctypes.POINTER(self.ctype))
+
+    def __call__(self, name, *inputs):
+        k = self.kernels[name]
+        ins = [np.ascontiguousarray(np.asarray(x, dtype=self.dtype).reshape(-1)) for x in inputs]
+        outs = [np.zeros(max(a.size, 1), dtype=self.dtype) for a in k.outputs]
+        getattr(self.lib, f"{self.prefix}_{name}")(*[self._ptr(a) for a in ins + outs])
+        shaped = [o[:a.size].reshape(a.rows, a.cols) if a.is_matrix else o[:a.size]
+                  for o, a in zip(outs, k.outputs)]
+        return shaped[0] if len(shaped) == 1 else tuple(shaped)
+
+    def forward_dynamics(self, q, qd, tau):
+        ins = [np.ascontiguousarray(np.asarray(x, dtype=self.dtype).reshape(-1)) for x in (q, qd, tau)]
+        qdd = np.full(self.nq, np.nan, dtype=self.dtype)
+        fn = getattr(self.lib, f"{self.prefix}_forward_dynamics")
+        fn.restype = ctypes.c_int
+        status = fn(*[self._ptr(a) for a in ins + [qdd]])
+        return status, qdd
