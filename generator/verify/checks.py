@@ -249,7 +249,8 @@ def check_pose(model, theta):
         raise FlexarmError("the passivity analysis needs a square task Jacobian (1 to 3 joints)")
     J = model.numeric().jacobians(np.concatenate([theta, np.zeros(model.ne)]))[0][rows]
     if np.linalg.cond(J) > SINGULAR_CONDITION:
-        raise FlexarmError(f"the pose ({", ".join(f"{float(t):.4g}" for t in theta)}) is kinematically singular "
+        pose = ", ".join(f"{float(t):.4g}" for t in theta)
+        raise FlexarmError(f"the pose ({pose}) is kinematically singular "
                            "(J_theta is not invertible there): pick another --pose")
 
 
