@@ -101,6 +101,9 @@ def main(argv=None) -> int:
     except FlexarmError as exc:
         print(f"flexarm: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    except OSError as exc:   # an output path that cannot be written, a missing compiler, ...
+        print(f"flexarm: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
 
 
 # -- check ------------------------------------------------------------------------------------
@@ -234,9 +237,9 @@ def cmd_simulate(args) -> int:
     progress.stage(f"simulated {result['steps']} samples ({args.backend}, "
                    f"{result['realtime_factor']:.0f}x real time)")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=2, sort_keys=True)
-            f.write("\n")
+        from pathlib import Path
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     if args.plots:
         from .sim.plots import write_plots
         paths = write_plots(run, args.plots)

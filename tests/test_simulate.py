@@ -140,3 +140,28 @@ def test_bad_scenarios_are_spec_errors(tmp_path, capsys):
     text = ADAPTIVE.read_text().replace("link3.mx, rotor1.I", "link3.mxx, rotor1.I")
     with pytest.raises(SpecError, match="unknown parameter 'link3.mxx'"):
         simulate(model_of("canterbury_arm"), load_scenario_text(text, "a.yaml"), "c")
+
+
+def test_the_readme_main_command_runs(tmp_path):
+    """The README's main command, as written (the plots directory moved into tmp_path)."""
+    import re
+    import shlex
+    import subprocess
+    readme = (ROOT / "README.md").read_text()
+    line = next(l for l in readme.splitlines() if "flexarm simulate robot_specs" in l)
+    command = shlex.split(re.sub(r"^pip install -e \. && ", "", line))
+    command = [str(tmp_path / a) if a.startswith("plots") else a for a in command]
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "residual error 1 s after motion" in done.stdout
+    assert (tmp_path / "plots" / "tracking.png").is_file()
+    assert json.loads((tmp_path / "plots" / "paper_fixed.json").read_text())["completed"]
+
+
+def test_an_unwritable_output_is_a_message_not_a_traceback(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    assert main(["simulate", PAPER, "--scenario", str(FIXED), "--duration", "0.1",
+                 "--json", str(blocker / "out.json")]) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1].startswith("flexarm: ") and "Traceback" not in err
