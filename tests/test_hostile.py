@@ -27,7 +27,7 @@ def driver(ks):
         if not k.public:
             continue
         decls = [f"double {a.name}[{max(a.size, 1)}];" for a in k.inputs + k.outputs]
-        fills = [f"fill({a.name}, {a.size}, x, mode);" for a in k.inputs]
+        fills = [f"fill({a.name}, {a.size}, hostile, mode);" for a in k.inputs]
         args = ", ".join(a.name for a in k.inputs + k.outputs)
         calls.append("{ " + " ".join(decls + fills) + f" {p}_{k.name}({args}); }}")
     nt = len(task_rows(ks.nj))
@@ -62,17 +62,17 @@ int main(void)
     int v, mode, failures = 0;
     for (v = 0; v < (int)(sizeof values / sizeof values[0]); ++v) {{
         for (mode = 0; mode < 2; ++mode) {{
-            double x = values[v];
+            double hostile = values[v];
             {chr(10).join(calls)}
             {{
                 double q[{P}_NQ], qd[{P}_NQ], tau[{P}_NJ], qdd[{P}_NQ];
                 int status;
-                fill(q, {P}_NQ, x, mode);
-                fill(qd, {P}_NQ, x, mode);
-                fill(tau, {P}_NJ, x, mode);
+                fill(q, {P}_NQ, hostile, mode);
+                fill(qd, {P}_NQ, hostile, mode);
+                fill(tau, {P}_NJ, hostile, mode);
                 status = {p}_forward_dynamics(q, qd, tau, qdd);
-                if (!finite_all(qdd, {P}_NQ) || (!isfinite(x) && status != {P}_ERR_NONFINITE_INPUT)) {{
-                    printf("forward_dynamics: x=%g mode=%d status=%d\\n", x, mode, status);
+                if (!finite_all(qdd, {P}_NQ) || (!isfinite(hostile) && status != {P}_ERR_NONFINITE_INPUT)) {{
+                    printf("forward_dynamics: x=%g mode=%d status=%d\\n", hostile, mode, status);
                     ++failures;
                 }}
             }}
@@ -96,19 +96,19 @@ int main(void)
                         ++failures;
                         continue;
                     }}
-                    fill(me.theta, {P}_NJ, x, mode);
-                    fill(me.thetadot, {P}_NJ, x, mode);
-                    fill(me.rho, 3, x, mode);
-                    fill(me.rhodot, 3, x, mode);
-                    fill(me.q_e, {P}_NE1, x, mode);
-                    fill(me.q_edot, {P}_NE1, x, mode);
+                    fill(me.theta, {P}_NJ, hostile, mode);
+                    fill(me.thetadot, {P}_NJ, hostile, mode);
+                    fill(me.rho, 3, hostile, mode);
+                    fill(me.rhodot, 3, hostile, mode);
+                    fill(me.q_e, {P}_NE1, hostile, mode);
+                    fill(me.q_edot, {P}_NE1, hostile, mode);
                     fill(de.rho, 3, 0.2, 1);
                     fill(de.rhodot, 3, 0.0, 0);
                     fill(de.rhoddot, 3, 0.0, 0);
                     status = {p}_control_step(&par, &st, 0.0, &me, &de, tau);
-                    if (!finite_all(tau, {P}_NJ) || (!isfinite(x) && status == 0)
+                    if (!finite_all(tau, {P}_NJ) || (!isfinite(hostile) && status == 0)
                         || (status != 0 && st.steps != 0) || !finite_all(st.alpha_hat, {P}_NP)) {{
-                        printf("control_step: x=%g mode=%d ctrl=%d status=%d\\n", x, mode, m, status);
+                        printf("control_step: x=%g mode=%d ctrl=%d status=%d\\n", hostile, mode, m, status);
                         ++failures;
                     }}
                     {{
@@ -120,9 +120,9 @@ int main(void)
                         tr.move_time = 3.0;
                         tr.rest_time = 3.0;
                         tr.moves = 4;
-                        status = {p}_trajectory_point(&tr, x, &d2);
+                        status = {p}_trajectory_point(&tr, hostile, &d2);
                         if (status == 0 && (!finite_all(d2.rho, 3) || !finite_all(d2.rhoddot, 3))) {{
-                            printf("trajectory: x=%g status=%d\\n", x, status);
+                            printf("trajectory: x=%g status=%d\\n", hostile, status);
                             ++failures;
                         }}
                     }}
