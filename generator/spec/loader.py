@@ -51,18 +51,16 @@ class _Problems:
             raise SpecError([m for _, m in sorted(self.items, key=lambda t: t[0])])
 
 
-def load_spec(path) -> Spec:
-    """Read and validate a spec file; raise SpecError naming file, line and key for each problem."""
+def read_file(path, what: str) -> str:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError([f"{path}: cannot read the spec: {exc}"]) from None
-    return load_spec_text(text, str(path))
+        raise SpecError([f"{path}: cannot read the {what}: {exc}"]) from None
 
 
-def load_spec_text(text: str, source: str = "<string>") -> Spec:
-    """Validate spec text; `source` names it in messages."""
+def read_document(text: str, source: str, what: str):
+    """(root node, reader, problems) of a YAML document; malformed or empty YAML is a SpecError."""
     problems = _Problems(source)
     loader = yaml.SafeLoader(text)
     try:
@@ -70,13 +68,23 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark is not None else 0
-        what = getattr(exc, "problem", None) or str(exc)
-        raise SpecError([f"{source}:{line}: malformed YAML: {what}"]) from None
+        raise SpecError([f"{source}:{line}: malformed YAML: "
+                         f"{getattr(exc, 'problem', None) or exc}"]) from None
     finally:
         loader.dispose()
     if root is None:
-        raise SpecError([f"{source}:1: the spec is empty"])
-    reader = _Reader(loader, problems)
+        raise SpecError([f"{source}:1: the {what} is empty"])
+    return root, _Reader(loader, problems), problems
+
+
+def load_spec(path) -> Spec:
+    """Read and validate a spec file; raise SpecError naming file, line and key for each problem."""
+    return load_spec_text(read_file(path, "spec"), str(path))
+
+
+def load_spec_text(text: str, source: str = "<string>") -> Spec:
+    """Validate spec text; `source` names it in messages."""
+    root, reader, problems = read_document(text, source, "spec")
     spec = reader.entity(Spec, root, "")
     _check_semantics(reader, root, problems)  # on whatever parsed, so all problems show at once
     problems.raise_if_any()

@@ -7,10 +7,9 @@ rows); parameters to adapt are named as in CONVENTIONS section 4 ("link2.m", "ro
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from ..errors import SpecError
-from .loader import _Problems, _Reader  # the same reader as specs
+from .loader import read_document, read_file  # the same reader as specs
 from .types import spec_field
 
 TRAJECTORIES = ("task_quintic", "joint_quintic")
@@ -79,36 +78,16 @@ class Scenario:
 
 
 def load_scenario(path) -> Scenario:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError([f"{path}: cannot read the scenario: {exc}"]) from None
-    return load_scenario_text(text, str(path))
+    return load_scenario_text(read_file(path, "scenario"), str(path))
 
 
 def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
     import dataclasses
 
-    import yaml
-
-    problems = _Problems(source)
-    loader = yaml.SafeLoader(text)
-    try:
-        root = loader.get_single_node()
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise SpecError([f"{source}:{mark.line + 1 if mark else 0}: malformed YAML: "
-                         f"{getattr(exc, 'problem', None) or exc}"]) from None
-    finally:
-        loader.dispose()
-    if root is None:
-        raise SpecError([f"{source}:1: the scenario is empty"])
-    reader = _Reader(loader, problems)
+    root, reader, problems = read_document(text, source, "scenario")
     scenario = reader.entity(Scenario, root, "")
     problems.raise_if_any()
-    lines = tuple(sorted(reader.lines.items()))
-    return dataclasses.replace(scenario, source=source, lines=lines)
+    return dataclasses.replace(scenario, source=source, lines=tuple(sorted(reader.lines.items())))
 
 
 def check_against_model(scenario: Scenario, model, task_dimension: int):

@@ -1,0 +1,482 @@
+#!/usr/bin/env python3
+"""flexarm benchmarks: `python bench/run.py [--quick]`.
+
+Prints one table per measurement, each figure beside its peer measured in the same run, checks
+the goals of the performance issue, and writes bench/results.json (machine, versions, medians and
+min-max spreads). The figures hold for this machine only; the ratios are the claim. --quick is a
+smoke test (fewer repeats and calls, C timings of the small arms only, no Pinocchio C++ build);
+no time is asserted anywhere.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+ARMS = {
+    "paper (7)": ROOT / "robot_specs" / "canterbury_arm.yaml",
+    "five_joint (14)": ROOT / "robot_specs" / "five_joint_arm.yaml",
+    "six_joint (24)": ROOT / "bench" / "specs" / "six_joint_24.yaml",
+    "six_joint (33)": ROOT / "bench" / "specs" / "six_joint_33.yaml",
+    "planar_4r (4)": ROOT / "bench" / "specs" / "planar_4r.yaml",
+    "paper rigid 3R (3)": ROOT / "bench" / "specs" / "canterbury_rigid.yaml",
+}
+CC = os.environ.get("CC", "cc")
+
+
+def spread(values):
+    return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values)}
+
+
+def table(title, header, rows):
+    print(f"\n{title}")
+    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
+    print("  " + "  ".join(str(h).ljust(w) for h, w in zip(header, widths)))
+    for r in rows:
+        print("  " + "  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+
+
+# -- generation ---------------------------------------------------------------------------------
+
+GENERATE = """
+import resource, sys, tempfile, time
+import flexarm
+from flexarm.lower import lower
+from flexarm.emit import emit
+t0 = time.perf_counter()
+model = flexarm.derive(flexarm.load_spec(sys.argv[1]))
+emit(lower(model), tempfile.mkdtemp() + "/out")
+print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+PYDY_4R = """
+import resource, time
+import sympy as sp
+import sympy.physics.mechanics as me
+t0 = time.perf_counter()
+n = 4
+q, u = me.dynamicsymbols("q:4"), me.dynamicsymbols("u:4")
+lengths, masses = [0.4, 0.35, 0.3, 0.25], [2.0, 1.6, 1.2, 0.8]
+N = me.ReferenceFrame("N")
+O = me.Point("O"); O.set_vel(N, 0)
+frames, bodies, point, frame = [], [], O, N
+for i in range(n):
+    F = frame.orientnew(f"F{i}", "Axis", [q[i], N.z])
+    F.set_ang_vel(frame, u[i] * N.z)
+    com = point.locatenew(f"G{i}", lengths[i] / 2 * F.x)
+    com.v2pt_theory(point, N, F)
+    inertia = me.inertia(F, 0, 0, masses[i] * lengths[i] ** 2 / 12)
+    bodies.append(me.RigidBody(f"B{i}", com, F, masses[i], (inertia, com)))
+    nxt = point.locatenew(f"P{i}", lengths[i] * F.x)
+    nxt.v2pt_theory(point, N, F)
+    point, frame = nxt, F
+kane = me.KanesMethod(N, q_ind=q, u_ind=u, kd_eqs=[qi.diff() - ui for qi, ui in zip(q, u)])
+kane.kanes_equations(bodies, [])
+M, f = kane.mass_matrix, kane.forcing
+print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def run_python(code, *args):
+    out = subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True,
+                         text=True, cwd=ROOT).stdout.split()
+    return float(out[-2]), float(out[-1])
+
+
+def bench_generation(repeats):
+    rows, results = [], {}
+    for arm, path in ARMS.items():
+        times, mem = zip(*(run_python(GENERATE, str(path)) for _ in range(repeats)))
+        results[arm] = {"seconds": spread(times), "peak_rss_mib": max(mem)}
+        rows.append([arm, f"{statistics.median(times):.3f} s", f"{min(times):.3f}-{max(times):.3f}",
+                     f"{max(mem):.0f} MiB"])
+    pydy_times, pydy_mem = zip(*(run_python(PYDY_4R) for _ in range(repeats)))
+    results["pydy planar_4r (M, forcing)"] = {"seconds": spread(pydy_times), "peak_rss_mib": max(pydy_mem)}
+    rows.append(["PyDy/sympy.mechanics 4R (M, forcing only)", f"{statistics.median(pydy_times):.3f} s",
+                 f"{min(pydy_times):.3f}-{max(pydy_times):.3f}", f"{max(pydy_mem):.0f} MiB"])
+    ratio = statistics.median(pydy_times) / results["planar_4r (4)"]["seconds"]["median"]
+    results["ratio_pydy_over_flexarm_4r"] = ratio
+    table("Generation: spec to every file written (subprocess, imports excluded)",
+          ["arm (coordinates)", "median", "min-max", "peak memory"], rows)
+    print(f"  rigid 4R: flexarm is {ratio:.0f}x faster than PyDy deriving only M and the forcing")
+    return results
+
+
+# -- emitted C: compile, call times ----------------------------------------------------------
+
+HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "{p}_control.h"
+#define SETS 64
+static double now_ns(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }}
+static const double Q[SETS][{P}_NQ] = {{ {Q} }};
+static const double QD[SETS][{P}_NQ] = {{ {QD} }};
+static const double TH[SETS][{P}_NJ] = {{ {TH} }};
+volatile double sink;
+int main(void) {{
+    static double M[{P}_NQ * {P}_NQ], C[{P}_NQ * {P}_NQ], h[{P}_NQ], Jt[3 * {P}_NJ], Je[3 * {P}_NE1];
+    static double Y[{P}_NJ * {P}_NP], qdd[{P}_NQ], tau[{P}_NJ];
+    static {p}_measurement meas[SETS];
+    static {p}_desired des[SETS];
+    {p}_control_params fixed, adaptive;
+    {p}_control_state sf, sa;
+    long k, r, N = {N};
+    int s, i, R = {R};
+    for (s = 0; s < SETS; ++s) {{
+        double x[2 * {P}_NQ];
+        for (i = 0; i < {P}_NQ; ++i) {{ x[i] = Q[s][i]; x[{P}_NQ + i] = QD[s][i]; }}
+        {p}_measure_ideal(x, &meas[s]);
+        for (i = 0; i < 3; ++i) {{ des[s].rho[i] = meas[s].rho[i] + 0.001; des[s].rhodot[i] = 0.01; des[s].rhoddot[i] = 0.1; }}
+    }}
+    {p}_control_default_params(&fixed);
+    {p}_control_default_params(&adaptive);
+    adaptive.mode = {P}_MODE_ADAPTIVE;
+    for (i = 0; i < {P}_NP; ++i) {{ adaptive.adapt[i] = 1; adaptive.Gamma[i] = 1; }}
+    {p}_control_init(&fixed, &sf, meas[0].theta);
+    {p}_control_init(&adaptive, &sa, meas[0].theta);
+#define TIME(name, call) \
+    for (r = 0; r < R; ++r) {{ double t0 = now_ns(); \
+        for (k = 0; k < N; ++k) {{ s = (int)(k & (SETS - 1)); call; }} \
+        printf("%s %.3f\n", name, (now_ns() - t0) / (double)N); }}
+    TIME("mass_matrix", ({p}_mass_matrix(Q[s], M), sink = M[1]))
+    TIME("bias", ({p}_bias(Q[s], QD[s], h), sink = h[0]))
+    TIME("coriolis", ({p}_coriolis(Q[s], QD[s], C), sink = C[1]))
+    TIME("jacobians", ({p}_jacobians(Q[s], Jt, Je), sink = Jt[0]))
+    TIME("rigid_regressor", ({p}_rigid_regressor(TH[s], QD[s], QD[(s + 1) & (SETS - 1)], QD[(s + 2) & (SETS - 1)], Y), sink = Y[0]))
+    TIME("forward_dynamics", (sink = {p}_forward_dynamics(Q[s], QD[s], QD[(s + 3) & (SETS - 1)], qdd) + qdd[0]))
+    TIME("control_step_fixed", (sink = {p}_control_step(&fixed, &sf, 0.0, &meas[s], &des[s], tau) + tau[0]))
+    TIME("control_step_adaptive", (sink = {p}_control_step(&adaptive, &sa, 0.0, &meas[s], &des[s], tau) + tau[0]))
+    return 0;
+}}
+"""
+
+
+def _literal_rows(a):
+    return ", ".join("{" + ", ".join(repr(float(v)) for v in row) + "}" for row in a)
+
+
+QUICK_ARMS = ("paper (7)", "planar_4r (4)", "paper rigid 3R (3)")
+
+
+def bench_emitted_c(calls, repeats, arms=tuple(ARMS)):
+    import flexarm
+    from flexarm.emit import emit
+    from flexarm.lower import lower
+    compile_rows, call_rows, results, ops = [], [], {}, {}
+    work = Path(tempfile.mkdtemp(prefix="flexarm-bench-"))
+    for arm in arms:
+        model = flexarm.derive(flexarm.load_spec(ARMS[arm]))
+        ks = lower(model)
+        out = work / model.name
+        emit(ks, out)
+        ops[arm] = {k.name: k.n_operations for k in ks.kernels}
+        t0 = time.perf_counter()
+        subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{model.name}_model.c"), "-o",
+                        str(out / "model.o")], check=True)
+        compile_s = time.perf_counter() - t0
+        size = subprocess.run(["size", str(out / "model.o")], check=True, capture_output=True,
+                              text=True).stdout.splitlines()[1].split()[0]
+        compile_rows.append([arm, f"{compile_s:.2f} s", f"{int(size) / 1024:.1f} KiB"])
+        rng = np.random.default_rng(0)
+        Q = np.hstack([rng.uniform(-1, 1, (64, model.nj)) + np.r_[0.0, [0.8] * (model.nj - 1)],
+                       0.01 * rng.standard_normal((64, model.ne))])
+        QD = rng.standard_normal((64, model.n))
+        src = HARNESS.format(p=model.name, P=model.name.upper(), Q=_literal_rows(Q), QD=_literal_rows(QD),
+                             TH=_literal_rows(Q[:, :model.nj]), N=calls, R=repeats)
+        (out / "harness.c").write_text(src)
+        subprocess.run([CC, "-std=c99", "-O2", "-I", str(out), str(out / "harness.c"),
+                        str(out / f"{model.name}_model.c"), str(out / f"{model.name}_control.c"), "-o",
+                        str(out / "harness"), "-lm"], check=True)
+        lines = subprocess.run([str(out / "harness")], check=True, capture_output=True,
+                               text=True).stdout.splitlines()
+        timings = {}
+        for line in lines:
+            name, ns = line.split()
+            timings.setdefault(name, []).append(float(ns))
+        results[arm] = {"compile_seconds": compile_s, "object_bytes": int(size),
+                        "ns": {k: spread(v) for k, v in timings.items()}, "operations": ops[arm]}
+        call_rows.append([arm] + [f"{statistics.median(timings[k]):.0f}" for k in timings])
+        names = list(timings)
+    table("Compile time (cc -O2) and object size of NAME_model.c", ["arm", "compile", "text"], compile_rows)
+    table(f"Emitted C call time, ns (median of {repeats} runs of {calls} calls, inputs varied)",
+          ["arm"] + names, call_rows)
+    return results, work
+
+
+# -- operation counts against CasADi's own AD graph -------------------------------------------
+
+def bench_operations(arms=("paper (7)", "five_joint (14)", "six_joint (24)")):
+    import casadi as ca
+    import flexarm
+    from flexarm.lower import lower
+    rows, results = [], {}
+
+    def count(f):
+        arithmetic = 0
+        for k in range(f.n_instructions()):
+            if f.instruction_id(k) not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST):
+                arithmetic += 1
+        return arithmetic
+
+    for arm in arms:
+        model = flexarm.derive(flexarm.load_spec(ARMS[arm]))
+        ks = lower(model)
+        sx = model.sx
+        q, qd, T = sx.q, sx.qd, sx.T
+        p = ca.gradient(T, qd)
+        casadi_M = count(ca.Function("M", [q], [ca.hessian(T, qd)[0]]))
+        casadi_h = count(ca.Function("h", [q, qd], [ca.jtimes(p, q, qd) - ca.gradient(T, q)]))
+        christoffel_h = count(ca.Function("hC", [q, qd], [sx.C @ qd]))
+        ours = {k.name: k.n_operations for k in ks.kernels}
+        results[arm] = {"mass_matrix": ours["mass_matrix"], "casadi_hessian_M": casadi_M,
+                        "bias": ours["bias"], "casadi_ad_h": casadi_h, "christoffel_C_qd": christoffel_h}
+        rows.append([arm, ours["mass_matrix"], casadi_M, ours["bias"], casadi_h, christoffel_h])
+    table("Arithmetic operations per call (after CSE) against CasADi's own AD graph of the same T",
+          ["arm", "M", "CasADi hessian(T)", "h", "CasADi AD of T", "C(q,qd) qd (Christoffel)"], rows)
+    return results
+
+
+# -- Pinocchio peer -----------------------------------------------------------------------------
+
+PINOCCHIO = r"""
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
+#include <chrono>
+#include <cstdio>
+#include <vector>
+using namespace pinocchio;
+int main() {{
+    Model model;
+{build}
+    Data data(model);
+    const int sets = 64;
+    std::vector<Eigen::VectorXd> q(sets), v(sets), a(sets);
+    for (int s = 0; s < sets; ++s) {{
+        q[s] = Eigen::VectorXd::Random(model.nq); v[s] = Eigen::VectorXd::Random(model.nv);
+        a[s] = Eigen::VectorXd::Random(model.nv);
+    }}
+    Eigen::VectorXd tau = Eigen::VectorXd::Zero(model.nv);
+    volatile double sink;
+    const long N = {N};
+    auto bench = [&](const char *name, auto &&call) {{
+        for (int r = 0; r < {R}; ++r) {{
+            auto t0 = std::chrono::steady_clock::now();
+            for (long k = 0; k < N; ++k) call(int(k & (sets - 1)));
+            auto t1 = std::chrono::steady_clock::now();
+            std::printf("%s %.3f\n", name, std::chrono::duration<double, std::nano>(t1 - t0).count() / N);
+        }}
+    }};
+    bench("crba", [&](int s) {{ crba(model, data, q[s]); sink = data.M(0, 1); }});
+    bench("nonLinearEffects", [&](int s) {{ nonLinearEffects(model, data, q[s], v[s]); sink = data.nle[0]; }});
+    bench("rnea", [&](int s) {{ rnea(model, data, q[s], v[s], a[s]); sink = data.tau[0]; }});
+    bench("aba", [&](int s) {{ aba(model, data, q[s], v[s], tau); sink = data.ddq[0]; }});
+    bench("computeJointTorqueRegressor", [&](int s) {{ computeJointTorqueRegressor(model, data, q[s], v[s], a[s]); sink = data.jointTorqueRegressor(0, 0); }});
+    return 0;
+}}
+"""
+
+
+def pinocchio_build_code(spec):
+    """C++ statements building the spec's rigid chain in Pinocchio (one body per spec body)."""
+    from flexarm.spec import FlexibleBody, Joint
+    lines, offset, armature, parent = [], np.zeros(2), [], "0"
+    k = 0
+    for e in spec.chain:
+        if isinstance(e, Joint):
+            k += 1
+            lines.append(f"    JointIndex j{k} = model.addJoint({parent}, JointModelRZ(), "
+                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({offset[0]!r}, {offset[1]!r}, 0)), \"{e.name}\");")
+            parent, offset = f"j{k}", np.zeros(2)
+            armature.append(e.rotor_inertia)
+            continue
+        if isinstance(e, FlexibleBody):
+            m, c, inertia, attach = e.mass, (e.mass * e.length / 2, 0.0), e.mass * e.length ** 2 / 3, (e.length, 0.0)
+        else:
+            m, c, inertia, attach = e.mass, (e.first_moment, e.first_moment_y), e.inertia, e.attachment
+        if parent != "0" and m > 0:
+            com = np.array(c) / m
+            lines.append(f"    model.appendBodyToJoint({parent}, Inertia({m!r}, Eigen::Vector3d({com[0]!r}, {com[1]!r}, 0), "
+                         f"Eigen::Vector3d(1e-6, 1e-6, {inertia - m * com @ com!r}).asDiagonal()), "
+                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({offset[0]!r}, {offset[1]!r}, 0)));")
+        offset = offset + np.array(attach)
+    p = spec.payload
+    if p.mass > 0:
+        com = np.array([p.first_moment, p.first_moment_y]) / p.mass
+        lines.append(f"    model.appendBodyToJoint({parent}, Inertia({p.mass!r}, Eigen::Vector3d({com[0]!r}, {com[1]!r}, 0), "
+                     f"Eigen::Vector3d(1e-6, 1e-6, {p.inertia - p.mass * com @ com!r}).asDiagonal()), "
+                     f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({offset[0]!r}, {offset[1]!r}, 0)));")
+    lines.append("    model.armature = Eigen::VectorXd(model.nv);")
+    lines.append("    model.armature << " + ", ".join(map(repr, armature)) + ";")
+    return "\n".join(lines)
+
+
+def bench_pinocchio(calls, repeats, work):
+    import cmeel
+    import flexarm
+    prefix = Path(cmeel.__file__).resolve().parents[1] / "cmeel.prefix"
+    spec = flexarm.load_spec(ARMS["paper rigid 3R (3)"])
+    src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls, R=repeats)
+    (work / "pinocchio.cpp").write_text(src)
+    flags = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+             "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
+             "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DNDEBUG"]
+    subprocess.run(["g++", "-std=c++17", "-O3", *flags, "-I", str(prefix / "include"),
+                    "-I", str(prefix / "include" / "eigen3"), str(work / "pinocchio.cpp"), "-o",
+                    str(work / "pinocchio"), "-L", str(prefix / "lib"), "-lpinocchio_default",
+                    f"-Wl,-rpath,{prefix / 'lib'}"], check=True)
+    lines = subprocess.run([str(work / "pinocchio")], check=True, capture_output=True, text=True).stdout
+    timings = {}
+    for line in lines.splitlines():
+        name, ns = line.split()
+        timings.setdefault(name, []).append(float(ns))
+    return {k: spread(v) for k, v in timings.items()}
+
+
+# -- closed loop ------------------------------------------------------------------------------
+
+def bench_closed_loop(quick):
+    import flexarm
+    from flexarm.sim.run import simulate
+    from flexarm.spec.scenario import load_scenario
+    model = flexarm.derive(flexarm.load_spec(ARMS["paper (7)"]))
+    rows, results = [], {}
+    for name in ("paper_fixed", "paper_adaptive"):
+        scenario = load_scenario(ROOT / "robot_specs" / "scenarios" / f"{name}.yaml")
+        for backend in ("c", "python"):
+            duration = None if backend == "c" else (1.0 if quick else 6.0)
+            simulate(model, scenario, backend, duration=min(duration or 1.0, 1.0))   # build/warm up
+            run = simulate(model, scenario, backend, duration=duration)
+            simulated = len(run.t) * run.setup.dt
+            factor = simulated / run.wall_time_s
+            results[f"{name} {backend}"] = {"simulated_s": simulated, "wall_s": run.wall_time_s,
+                                            "realtime_factor": factor}
+            rows.append([name, backend, f"{simulated:.0f} s", f"{run.wall_time_s:.3f} s", f"{factor:.0f}x"])
+    table("Closed loop: the paper's experiments (200 Hz control, 2 kHz RK4 plant)",
+          ["scenario", "backend", "simulated", "wall", "real-time factor"], rows)
+    return results
+
+
+# -- goals ------------------------------------------------------------------------------------
+
+def goals(r):
+    gen, c = r["generation"], r["emitted_c"]
+    ops = r["operations"]
+    out = []
+
+    def goal(text, value, target, ok):
+        out.append({"goal": text, "measured": value, "target": target, "met": bool(ok)})
+
+    paper_gen = gen["paper (7)"]["seconds"]["median"]
+    goal("generation, paper's arm", f"{paper_gen:.2f} s", "<= 5 s", paper_gen <= 5)
+    big = gen["six_joint (33)"]["seconds"]["median"]
+    goal("generation, 33-coordinate arm", f"{big:.2f} s", "<= 60 s", big <= 60)
+    ratio = gen["ratio_pydy_over_flexarm_4r"]
+    goal("generation, rigid 4R vs PyDy", f"{ratio:.0f}x faster", ">= 20x", ratio >= 20)
+    ns = {arm: {k: v["median"] for k, v in c[arm]["ns"].items()} for arm in c}
+    if "pinocchio" in r:
+        pin = {k: v["median"] for k, v in r["pinocchio"].items()}
+        rigid = ns["paper rigid 3R (3)"]
+        m_ratio = pin["crba"] / rigid["mass_matrix"]
+        h_ratio = pin["nonLinearEffects"] / rigid["bias"]
+        goal("rigid 3R M vs Pinocchio crba", f"{m_ratio:.1f}x faster", ">= 5x", m_ratio >= 5)
+        goal("rigid 3R h vs Pinocchio nonLinearEffects", f"{h_ratio:.1f}x faster", ">= 5x", h_ratio >= 5)
+    paper = ns["paper (7)"]
+    goal("paper's arm M", f"{paper['mass_matrix']:.0f} ns", "<= 150 ns", paper["mass_matrix"] <= 150)
+    goal("paper's arm h", f"{paper['bias']:.0f} ns", "<= 100 ns", paper["bias"] <= 100)
+    goal("paper's arm forward dynamics", f"{paper['forward_dynamics']:.0f} ns", "<= 400 ns",
+         paper["forward_dynamics"] <= 400)
+    h24 = ns["six_joint (24)"]["bias"]
+    goal("24-coordinate arm h", f"{h24:.0f} ns", "<= 500 ns", h24 <= 500)
+    worst = max(ops[a]["bias"] / ops[a]["casadi_ad_h"] for a in ops)
+    goal("h operations vs CasADi's AD of T", f"{worst:.2f}x at worst", "<= 1x", worst <= 1.0)
+    step = max(paper["control_step_fixed"], paper["control_step_adaptive"])
+    goal("controller step, paper's arm", f"{step:.0f} ns", "<= 2000 ns", step <= 2000)
+    rtf = min(v["realtime_factor"] for k, v in r["closed_loop"].items() if k.endswith(" c"))
+    goal("closed loop in C", f"{rtf:.0f}x real time", ">= 1000x", rtf >= 1000)
+    slowest = max(c[a]["compile_seconds"] for a in c)
+    goal("compile time of the largest model", f"{slowest:.1f} s", "<= 30 s", slowest <= 30)
+    table("Goals", ["goal", "measured", "target", "met"],
+          [[g["goal"], g["measured"], g["target"], "yes" if g["met"] else "NO"] for g in out])
+    return out
+
+
+def machine():
+    cpu = ""
+    try:
+        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
+    except (OSError, StopIteration):
+        cpu = platform.processor()
+    import casadi
+    import sympy
+    cc = subprocess.run([CC, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    versions = {"python": platform.python_version(), "numpy": np.__version__, "sympy": sympy.__version__,
+                "casadi": casadi.__version__, "cc": cc}
+    try:
+        import pinocchio
+        versions["pinocchio"] = pinocchio.__version__
+    except ImportError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(), "versions": versions}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smoke test: fewer repeats and calls")
+    parser.add_argument("--output", default=str(ROOT / "bench" / "results.json"))
+    args = parser.parse_args(argv)
+    repeats, calls = (1, 20000) if args.quick else (5, 200000)
+    start = time.perf_counter()
+    results = {"machine": machine(), "quick": args.quick}
+    print(f"flexarm benchmarks on {results['machine']['cpu']} ({results['machine']['cores']} cores)"
+          + (" -- quick smoke run" if args.quick else ""))
+    results["generation"] = bench_generation(1 if args.quick else 3)
+    results["emitted_c"], work = bench_emitted_c(calls, repeats, QUICK_ARMS if args.quick else tuple(ARMS))
+    results["operations"] = bench_operations(("paper (7)",) if args.quick else
+                                             ("paper (7)", "five_joint (14)", "six_joint (24)"))
+    if not args.quick:
+        results["pinocchio"] = bench_pinocchio(calls, repeats, work)
+        rigid = results["emitted_c"]["paper rigid 3R (3)"]["ns"]
+        pin = results["pinocchio"]
+        table("Rigid 3R (the paper's arm held rigid): emitted C against Pinocchio (C++, -O3), ns",
+              ["quantity", "flexarm", "Pinocchio", "ratio"],
+              [["M", f"{rigid['mass_matrix']['median']:.0f}", f"crba {pin['crba']['median']:.0f}",
+                f"{pin['crba']['median'] / rigid['mass_matrix']['median']:.1f}x"],
+               ["h (+ g)", f"{rigid['bias']['median']:.0f}", f"nonLinearEffects {pin['nonLinearEffects']['median']:.0f}",
+                f"{pin['nonLinearEffects']['median'] / rigid['bias']['median']:.1f}x"],
+               ["forward dynamics", f"{rigid['forward_dynamics']['median']:.0f}", f"aba {pin['aba']['median']:.0f}",
+                f"{pin['aba']['median'] / rigid['forward_dynamics']['median']:.1f}x"],
+               ["regressor", f"{rigid['rigid_regressor']['median']:.0f}",
+                f"computeJointTorqueRegressor {pin['computeJointTorqueRegressor']['median']:.0f}",
+                f"{pin['computeJointTorqueRegressor']['median'] / rigid['rigid_regressor']['median']:.1f}x"]])
+    else:
+        print("\n(quick: the Pinocchio C++ harness (a 50 s build) and the large arms' C timings are "
+              "left out)")
+    results["closed_loop"] = bench_closed_loop(args.quick)
+    if not args.quick:
+        results["goals"] = goals(results)
+    results["bench_seconds"] = time.perf_counter() - start
+    Path(args.output).write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    print(f"\nwrote {args.output} ({results['bench_seconds']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
