@@ -51,12 +51,13 @@ def test_check_frequencies_are_the_models(capsys):
     M, K = m.numeric().mass_matrix(q), m.K
     w2 = np.linalg.eigvals(np.linalg.solve(M[3:, 3:], K[3:, 3:]))
     assert np.allclose(sorted(np.sqrt(w2.real) / (2 * np.pi)), s["frequencies_hz"]["joints_locked"],
-                       rtol=1e-10)
+                       rtol=1e-10, atol=0)
     # joints free: the nonzero eigenvalues of the full pencil (K, M)
     w2_all = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
-    assert np.allclose(np.abs(w2_all[:3]), 0, atol=1e-8)
+    # the rigid-body eigenvalues vanish to rounding of the pencil (entries up to ~1e6)
+    assert np.allclose(np.abs(w2_all[:3]), 0, rtol=0, atol=1e-8)
     assert np.allclose(np.sqrt(w2_all[3:]) / (2 * np.pi), s["frequencies_hz"]["joints_free"],
-                       rtol=1e-8)
+                       rtol=1e-8, atol=0)
 
 
 def test_payload_dominance_falls_as_the_payload_grows(capsys, tmp_path):

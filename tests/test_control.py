@@ -277,8 +277,9 @@ def test_trajectories_are_smooth_and_consistent(root, kind):
         _, d = py.trajectory_point(traj, t)
         _, dp = py.trajectory_point(traj, t + h)
         _, dm = py.trajectory_point(traj, t - h)
-        assert np.allclose(d.rhodot, (dp.rho - dm.rho) / (2 * h), atol=1e-7)
-        assert np.allclose(d.rhoddot, (dp.rhodot - dm.rhodot) / (2 * h), atol=1e-6)
+        # central differences: truncation h^2/6 |f'''| ~ 2e-10 here, rounding eps |f| / h ~ 1e-11
+        assert np.allclose(d.rhodot, (dp.rho - dm.rho) / (2 * h), rtol=0, atol=1e-8)
+        assert np.allclose(d.rhoddot, (dp.rhodot - dm.rhodot) / (2 * h), rtol=0, atol=1e-8)
         status, dc = c.trajectory_point(ctraj, t)
         assert status == 0
         assert relative_error(get(dc.rho), d.rho) < AGREE
@@ -287,7 +288,7 @@ def test_trajectories_are_smooth_and_consistent(root, kind):
     for t, where in ends.items():
         _, d = py.trajectory_point(traj, t)
         expected = where if kind == 0 else num.tip_pose(np.concatenate([where, np.zeros(m.ne)]))
-        assert np.allclose(d.rho, expected, atol=1e-14) and np.allclose(d.rhodot, 0, atol=1e-14)
+        assert np.allclose(d.rho, expected, rtol=0, atol=1e-14) and np.allclose(d.rhodot, 0, rtol=0, atol=1e-14)
 
 
 @pytest.mark.parametrize("name", ["canterbury_arm", "two_link_flexible", "five_joint_arm"])
