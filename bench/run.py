@@ -297,13 +297,16 @@ int main() {{
 def pinocchio_build_code(spec):
     """C++ statements building the spec's rigid chain in Pinocchio (one body per spec body)."""
     from flexarm.spec import FlexibleBody, Joint
+    def f(x):
+        return repr(float(x))   # numpy 2 would print np.float64(...)
+
     lines, offset, armature, parent = [], np.zeros(2), [], "0"
     k = 0
     for e in spec.chain:
         if isinstance(e, Joint):
             k += 1
             lines.append(f"    JointIndex j{k} = model.addJoint({parent}, JointModelRZ(), "
-                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({offset[0]!r}, {offset[1]!r}, 0)), \"{e.name}\");")
+                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({f(offset[0])}, {f(offset[1])}, 0)), \"{e.name}\");")
             parent, offset = f"j{k}", np.zeros(2)
             armature.append(e.rotor_inertia)
             continue
@@ -313,18 +316,18 @@ def pinocchio_build_code(spec):
             m, c, inertia, attach = e.mass, (e.first_moment, e.first_moment_y), e.inertia, e.attachment
         if parent != "0" and m > 0:
             com = np.array(c) / m
-            lines.append(f"    model.appendBodyToJoint({parent}, Inertia({m!r}, Eigen::Vector3d({com[0]!r}, {com[1]!r}, 0), "
-                         f"Eigen::Vector3d(1e-6, 1e-6, {inertia - m * com @ com!r}).asDiagonal()), "
-                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({offset[0]!r}, {offset[1]!r}, 0)));")
+            lines.append(f"    model.appendBodyToJoint({parent}, Inertia({f(m)}, Eigen::Vector3d({f(com[0])}, {f(com[1])}, 0), "
+                         f"Eigen::Vector3d(1e-6, 1e-6, {f(inertia - m * com @ com)}).asDiagonal()), "
+                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({f(offset[0])}, {f(offset[1])}, 0)));")
         offset = offset + np.array(attach)
     p = spec.payload
     if p.mass > 0:
         com = np.array([p.first_moment, p.first_moment_y]) / p.mass
-        lines.append(f"    model.appendBodyToJoint({parent}, Inertia({p.mass!r}, Eigen::Vector3d({com[0]!r}, {com[1]!r}, 0), "
-                     f"Eigen::Vector3d(1e-6, 1e-6, {p.inertia - p.mass * com @ com!r}).asDiagonal()), "
-                     f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({offset[0]!r}, {offset[1]!r}, 0)));")
+        lines.append(f"    model.appendBodyToJoint({parent}, Inertia({f(p.mass)}, Eigen::Vector3d({f(com[0])}, {f(com[1])}, 0), "
+                     f"Eigen::Vector3d(1e-6, 1e-6, {f(p.inertia - p.mass * com @ com)}).asDiagonal()), "
+                     f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({f(offset[0])}, {f(offset[1])}, 0)));")
     lines.append("    model.armature = Eigen::VectorXd(model.nv);")
-    lines.append("    model.armature << " + ", ".join(map(repr, armature)) + ";")
+    lines.append("    model.armature << " + ", ".join(map(f, armature)) + ";")
     return "\n".join(lines)
 
 
