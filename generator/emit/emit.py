@@ -57,7 +57,7 @@ def _eigen_name(arg) -> str:
     return names[tuple(arg.dims)]
 
 
-def _eigen_types(kernels, real):
+def _eigen_types(kernels):
     seen = {}
     for k in kernels:
         for arg in k.inputs + k.outputs:
@@ -135,7 +135,7 @@ def build_context(ks, real: RealType) -> dict:
         "all_functions": functions,
         "fd_args": ", ".join(fd_args),
         "math_names": ", ".join(PY_MATH_NAMES),
-        "eigen_types": _eigen_types([k for k in ks.kernels if k.public], real),
+        "eigen_types": _eigen_types([k for k in ks.kernels if k.public]),
         "c_sources": [f"{prefix}_model.c", f"{prefix}_control.c"],
     })
     return context
