@@ -10,7 +10,7 @@ import pytest
 
 from codegen import CControl, compile_shared, generate, get, import_module, set_fields
 from conftest import SPEC_IDS, model_of, relative_error
-from flexarm.emit.control import task_rows
+from flexarm.lower.task import task_rows
 from flexarm.lower.sensing import gauge_positions
 from flexarm.lower import lower
 

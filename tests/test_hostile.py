@@ -11,7 +11,7 @@ import pytest
 
 from codegen import generate
 from conftest import SPEC_IDS, model_of
-from flexarm.emit.control import task_rows
+from flexarm.lower.task import task_rows
 from flexarm.lower import lower
 
 SANITIZE = ["-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-pedantic",

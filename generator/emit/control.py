@@ -9,15 +9,10 @@ import numpy as np
 from .printer import RealType
 
 from ..lower.sensing import GAUGES_PER_BEAM, POLYNOMIAL_POWERS, gauge_positions, tip_from_curvature
+from ..lower.task import task_rows
 
 TASK_NAMES = ("x", "y", "phi")
 REACH_SLACK = 1e-9           # |cos| of the 2R triangle allowed above 1 by rounding
-
-
-def task_rows(nj: int) -> tuple:
-    """The controlled rows of rho = (x, y, phi): all three from three joints on (redundant beyond),
-    the position for two joints, the angle for one."""
-    return (0, 1, 2) if nj >= 3 else (0, 1) if nj == 2 else (2,)
 
 
 def _ik_geometry(ks, real: RealType):

@@ -18,6 +18,7 @@ from ..model.sx import inverse_dynamics
 from ..model.lumping import rigid_links
 from .kernels import Arg, Kernel, KernelSet
 from .sensing import gauge_positions
+from .task import task_rows
 
 _UNARY = {ca.OP_NEG: "neg", ca.OP_SQ: "sq", ca.OP_TWICE: "twice", ca.OP_SQRT: "sqrt",
           ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan", ca.OP_EXP: "exp",
@@ -111,7 +112,6 @@ def payload_dominated_kernels(model, Q, QD, TAU, tau):
     (eq. 17) and supply rhodot_mu^T tauhat with rhodot_mu = J thd - (1 - mu) J_e q_ed (eq. 14), so
     that dS/dt = rhodot_mu^T tauhat - (1 - mu) q_ed^T D_ee q_ed (eq. 18). Emitted only where the
     task Jacobian is square."""
-    from ..emit.control import task_rows
     nj, ne, n = model.nj, model.ne, model.n
     rows = list(task_rows(nj))
     if ne == 0 or len(rows) != nj:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import ctypes
 
-from ..emit.control import task_rows
+from ..lower.task import task_rows
 
 
 def control_structs(ks, real="double"):

@@ -49,7 +49,7 @@ def plant_variant(spec, payload_scale=1.0, name=None):
 def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None,
              controller_kernels=None, plant_kernels=None) -> Run:
     """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's)."""
-    from ..emit.control import task_rows
+    from ..lower.task import task_rows
     check_against_model(scenario, model, len(task_rows(model.nj)))
     if backend not in ("c", "python"):
         raise FlexarmError(f"unknown backend {backend!r}: pick one of c, python")

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..emit.control import task_rows
+from ..lower.task import task_rows
 from ..lower.sensing import GAUGES_PER_BEAM
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
