@@ -272,7 +272,7 @@ def format_summary(r) -> str:
 
 def cmd_sweep(args) -> int:
     from . import derive, load_spec
-    from .emit.control import task_rows
+    from .lower.task import task_rows
     from .progress import Progress
     from .sim import sweep as sw
     from .spec.scenario import check_against_model, load_scenario
@@ -319,8 +319,7 @@ def cmd_verify(args) -> int:
     from .verify.checks import verify
 
     spec = load_spec(args.spec)
-    nj = sum(1 for _ in spec.joints)
-    theta = parse_pose(args.pose, nj, [j.name for j in spec.joints])
+    theta = parse_pose(args.pose, len(spec.joints), [j.name for j in spec.joints])
     report = verify(spec, theta)
     if args.json:
         print(json.dumps(report, indent=2))

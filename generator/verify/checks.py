@@ -19,11 +19,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..emit import emit
-from ..emit.control import task_rows
+from ..lower.task import task_rows
 from ..errors import FlexarmError
 from ..lower import lower
 from ..model import derive
 from ..model.analysis import SINGULAR_CONDITION
+from ..sim.run import plant_variant
 from .clib import CModel, compile_shared
 from .reference import ReferenceModel
 
@@ -184,13 +185,6 @@ def storage_identity(b: Built, mu_values=MUS, duration=1.0) -> dict:
             "mu": list(mu_values), "passed": bool(worst < ENERGY_TOLERANCE)}
 
 
-def _scaled_payload(spec, scale):
-    p = spec.payload
-    return dataclasses.replace(spec, payload=dataclasses.replace(
-        p, mass=p.mass * scale, first_moment=p.first_moment * scale,
-        first_moment_y=p.first_moment_y * scale, inertia=p.inertia * scale))
-
-
 def frequency_grid(M, K, D, nj, points=400, per_peak=201):
     """Log-spaced from a twentieth of the lowest to twenty times the highest elastic frequency of
     the joints-free arm, refined across each lightly damped peak (+-10 half-power widths)."""
@@ -233,7 +227,7 @@ def passivity_deficit_at(model, theta, mu) -> float:
 def passivity_table(spec, theta, mus=MUS, scales=PAYLOAD_SCALES) -> dict:
     deficits = []
     for scale in scales:
-        model = derive(_scaled_payload(spec, scale))
+        model = derive(plant_variant(spec, scale, name=spec.name))
         deficits.append([passivity_deficit_at(model, theta, mu) for mu in mus])
     return {"mu": list(mus), "payload_scale": list(scales), "deficit": deficits}
 
