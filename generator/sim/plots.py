@@ -17,6 +17,18 @@ def _pyplot():
     return plt
 
 
+def _task_and_joint_grid(plt, nj):
+    """A top row for the task coordinates (x, y, phi), a bottom row for the joints; unused cells
+    blank."""
+    cols = max(3, nj)
+    fig, axes = plt.subplots(2, cols, figsize=(4 * cols, 6.5), squeeze=False)
+    for k in range(3, cols):
+        axes[0, k].axis("off")
+    for k in range(nj, cols):
+        axes[1, k].axis("off")
+    return fig, axes
+
+
 def rigid_joint_motion(run: Run):
     """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
     path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
@@ -59,7 +71,7 @@ def write_plots(run: Run, directory) -> list:
         paths.append(path)
 
     # Fig. 2: task-space tracking (top) and joint motion against the rigid joint motion (bottom)
-    fig, axes = plt.subplots(2, max(3, nj), figsize=(4 * max(3, nj), 6.5), squeeze=False)
+    fig, axes = _task_and_joint_grid(plt, nj)
     for i, (name, unit) in enumerate(TASK):
         ax = axes[0, i]
         ax.plot(t, run["rho"][:, i], "-", label="actual")
@@ -72,10 +84,6 @@ def write_plots(run: Run, directory) -> list:
         ax.plot(t, rigid_theta[:, j], "--", label="rigid (same tip path)")
         ax.set(xlabel="time (s)", ylabel=f"theta_{j + 1} (rad)", title=f"joint {m.joint_names[j]}")
         ax.legend(fontsize=8)
-    for k in range(nj, axes.shape[1]):
-        axes[1, k].axis("off")
-    for k in range(3, axes.shape[1]):
-        axes[0, k].axis("off")
     save(fig, "tracking.png")
 
     # Fig. 3 / 7: tracking errors
@@ -90,7 +98,7 @@ def write_plots(run: Run, directory) -> list:
     save(fig, "errors.png")
 
     # Fig. 4: rates, task and joint
-    fig, axes = plt.subplots(2, max(3, nj), figsize=(4 * max(3, nj), 6.5), squeeze=False)
+    fig, axes = _task_and_joint_grid(plt, nj)
     for i, (name, unit) in enumerate(TASK):
         ax = axes[0, i]
         ax.plot(t, run["rhodot"][:, i], "-", label="actual")
@@ -103,10 +111,6 @@ def write_plots(run: Run, directory) -> list:
         ax.plot(t, rigid_rate[:, j], "--", label="rigid")
         ax.set(xlabel="time (s)", ylabel=f"thetadot_{j + 1} (rad/s)")
         ax.legend(fontsize=8)
-    for k in range(nj, axes.shape[1]):
-        axes[1, k].axis("off")
-    for k in range(3, axes.shape[1]):
-        axes[0, k].axis("off")
     save(fig, "rates.png")
 
     # Fig. 5: deflection at the outboard end of each flexible link
