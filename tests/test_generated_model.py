@@ -11,6 +11,7 @@ import pytest
 
 from codegen import CModel, compile_shared, eigen_include, generate, import_module
 from conftest import SPEC_IDS, model_of, random_states, reference_of, relative_error
+from flexarm.emit import emit
 from flexarm.lower import lower
 
 C_VS_PY = 1e-12
@@ -97,6 +98,30 @@ def test_c_equals_numeric_model_and_reference(name, root):
                               num.jdot_theta(rigid, rigid_rate)) < VS_REFERENCE
     assert relative_error(c("stiffness"), ref.K) < VS_REFERENCE
     assert relative_error(c("damping"), ref.D) < VS_REFERENCE
+
+
+def test_c_sections_compute_the_same_functions(tmp_path):
+    """Every kernel of the paper's arm emitted as a chain of 10-operation C sections (long kernels
+    are cut so for compile time, printer.c_sections), so nearly every work slot crosses a section
+    boundary through `carry`: every function must still equal the emitted Python."""
+    m = model_of("canterbury_arm")
+    ks = lower(m)
+    emit(ks, tmp_path / "out", section_operations=40)
+    source = (tmp_path / "out" / "canterbury_arm_model.c").read_text()
+    assert source.count("_section") > 200
+    c = CModel(compile_shared(tmp_path / "out", ["canterbury_arm_model.c"], "sectioned"), ks)
+    py = import_module(tmp_path / "out" / "canterbury_arm_model.py", "sectioned_model")
+    rng = np.random.default_rng(47)
+    for q, qd in random_states(m, 20, seed=48):
+        for kernel in ks.kernels:
+            if kernel.public:
+                args = _inputs(kernel, q, qd, rng)
+                got_c, got_py = c(kernel.name, *args), getattr(py, kernel.name)(*args)
+                for a, b in zip(*((got_c, got_py) if isinstance(got_c, tuple) else ((got_c,), (got_py,)))):
+                    assert relative_error(a, b) < C_VS_PY, kernel.name
+        tau = rng.standard_normal(m.nj)
+        status, qdd = c.forward_dynamics(q, qd, tau)
+        assert status == 0 and relative_error(qdd, py.forward_dynamics(q, qd, tau)) < C_VS_PY
 
 
 @pytest.mark.parametrize("name", SPEC_IDS)

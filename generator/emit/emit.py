@@ -16,10 +16,11 @@ from pathlib import Path
 import jinja2
 
 from .. import __version__
+from ..cache import cache_root
 from ..errors import FlexarmError
 from .control import control_context
-from .printer import (PY_MATH_NAMES, RealType, c_array_declaration, c_statements, py_statements,
-                      signature_comment)
+from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_array_declaration, c_sections, c_statements,
+                      py_statements, signature_comment)
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE_DIR = ROOT / "templates"
@@ -41,13 +42,35 @@ RUNTIME_FILES = ("flexarm_real.h", "flexarm_linalg.h", "flexarm_rk4.h", "flexarm
                  "flexarm_trajectory.h")
 
 
+class _TemplateCache(jinja2.FileSystemBytecodeCache):
+    """Compiled templates in the cache directory, keyed by each template's source checksum:
+    compiling the templates was two thirds of the time of generating a small arm (0.10 of
+    0.15 s). A cache that cannot be written costs only that time."""
+
+    def dump_bytecode(self, bucket):
+        try:
+            super().dump_bytecode(bucket)
+        except OSError:
+            pass
+
+
+def _template_cache():
+    directory = cache_root() / "templates"
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return _TemplateCache(str(directory))
+
+
 def environment() -> jinja2.Environment:
     if not TEMPLATE_DIR.is_dir():
         raise FlexarmError(f"templates not found at {TEMPLATE_DIR}: install flexarm from its source "
                            "tree (pip install -e .)")
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
                               undefined=jinja2.StrictUndefined, trim_blocks=True,
-                              lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
+                              lstrip_blocks=True, keep_trailing_newline=True, autoescape=False,
+                              bytecode_cache=_template_cache())
 
 
 def _eigen_name(arg) -> str:
@@ -70,7 +93,7 @@ def _eigen_types(kernels):
     return out
 
 
-def _function_context(kernel, prefix, real: RealType):
+def _function_context(kernel, prefix, real: RealType, section_operations):
     args = [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs]
     args += [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
     head = f"void {prefix}_{kernel.name}({', '.join(args) or 'void'})"
@@ -90,12 +113,17 @@ def _function_context(kernel, prefix, real: RealType):
         cpp_return = "void"
         cpp_args += [f"{_eigen_name(a)} &{a.name}" for a in kernel.outputs]
         cpp_body = [f"{prefix}_{kernel.name}({', '.join(call_args + [a.name + '.data()' for a in kernel.outputs])});"]
+    sectioned = c_sections(kernel, real, prefix, section_operations)
+    sections = [{"comment": f"{kernel.name}, section {k + 1} of {len(sectioned[0])}",
+                 "c_definition_head": head, "c_body": body}
+                for k, (head, body) in enumerate(sectioned[0])] if sectioned else []
     return {
         "name": kernel.name,
         "comment": signature_comment(kernel),
+        "c_sections": sections,
         "c_prototype": head,
         "c_definition_head": head if kernel.public else "static " + head,
-        "c_body": c_statements(kernel, real),
+        "c_body": sectioned[1] if sectioned else c_statements(kernel, real),
         "py_name": kernel.name if kernel.public else "_" + kernel.name,
         "py_args": ", ".join(a.name for a in kernel.inputs),
         "py_prelude": py_prelude,
@@ -107,9 +135,11 @@ def _function_context(kernel, prefix, real: RealType):
     }
 
 
-def build_context(ks, real: RealType) -> dict:
+def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS) -> dict:
     prefix = ks.name
-    functions = [_function_context(k, prefix, real) for k in ks.kernels]
+    functions = [_function_context(k, prefix, real, section_operations) for k in ks.kernels]
+    # C defines a long kernel's sections (printer.c_sections) before the kernel itself
+    c_functions = [c for f in functions for c in f["c_sections"] + [f]]
     fd = ks.kernel("forward_dynamics_kernel")
     fd_args = [c_array_declaration(a, prefix.upper(), real, True) for a in fd.inputs] + \
         [c_array_declaration(fd.outputs[0], prefix.upper(), real, False)]
@@ -133,6 +163,8 @@ def build_context(ks, real: RealType) -> dict:
         "py_parameter_values": [repr(float(v)) for v in ks.parameter_values],
         "functions": [f for f, k in zip(functions, ks.kernels) if k.public],
         "all_functions": functions,
+        "c_functions": c_functions,
+        "c_sectioned": len(c_functions) > len(functions),
         "fd_args": ", ".join(fd_args),
         "math_names": ", ".join(PY_MATH_NAMES),
         "eigen_types": _eigen_types([k for k in ks.kernels if k.public]),
@@ -141,10 +173,11 @@ def build_context(ks, real: RealType) -> dict:
     return context
 
 
-def render(ks, real: str = "double") -> dict:
-    """{file name: bytes} of every output file, manifest included."""
+def render(ks, real: str = "double", section_operations: int = C_SECTION_OPERATIONS) -> dict:
+    """{file name: bytes} of every output file, manifest included. C kernels longer than
+    `section_operations` are emitted in sections (printer.c_sections)."""
     real_type = RealType(real)
-    context = build_context(ks, real_type)
+    context = build_context(ks, real_type, section_operations)
     env = environment()
     files = {}
     for template, pattern in TEMPLATES.items():
@@ -191,8 +224,8 @@ def write_atomically(outdir, files: dict):
         raise
 
 
-def emit(ks, outdir, real: str = "double") -> dict:
+def emit(ks, outdir, real: str = "double", section_operations: int = C_SECTION_OPERATIONS) -> dict:
     """Render and write every file of `ks` into `outdir`; returns {file: bytes}."""
-    files = render(ks, real)
+    files = render(ks, real, section_operations)
     write_atomically(outdir, files)
     return files

@@ -41,13 +41,14 @@ class RealType:
         return text + ("f" if self.name == "float" else "")
 
 
-def _op_statements(kernel, literal, unary, binary, end, fields) -> list:
+def _op_statements(kernel, literal, unary, binary, end, fields, ops=None) -> list:
     """One statement per operation, the same for every language: `literal` prints a constant,
-    `unary`/`binary` are the pattern tables, `end` closes a statement, `fields` fills patterns."""
+    `unary`/`binary` are the pattern tables, `end` closes a statement, `fields` fills patterns.
+    `ops` (default: all of the kernel's) is the run of operations to print."""
     in_names = [a.name for a in kernel.inputs]
     out_names = [a.name for a in kernel.outputs]
     lines = []
-    for op in kernel.ops:
+    for op in kernel.ops if ops is None else ops:
         kind = op[0]
         if kind == "input":
             rhs = f"{in_names[op[2]]}[{op[3]}]"
@@ -64,6 +65,12 @@ def _op_statements(kernel, literal, unary, binary, end, fields) -> list:
     return lines
 
 
+def _c_zero_fill(kernel, real: RealType) -> list:
+    """Loops (over a declared `int i`) writing zeros into the outputs with structural zeros."""
+    return [f"for (i = 0; i < {arg.size}; ++i) {arg.name}[i] = {real.literal(0.0)};"
+            for zero, arg in zip(kernel.zero_fill, kernel.outputs) if zero and arg.size]
+
+
 def c_statements(kernel, real: RealType) -> list:
     """C statements of a kernel body, declarations first; outputs are written through the output
     arrays' own names."""
@@ -72,15 +79,84 @@ def c_statements(kernel, real: RealType) -> list:
         slots = [f"w{i}" for i in range(kernel.n_slots)]
         for start in range(0, len(slots), 12):
             lines.append(f"{real.name} {', '.join(slots[start:start + 12])};")
-    if any(z and arg.size for z, arg in zip(kernel.zero_fill, kernel.outputs)):
-        lines.append("int i;")
+    zero_fill = _c_zero_fill(kernel, real)
+    lines += ["int i;"] if zero_fill else []
     lines += [f"(void){name};" for name in kernel.unused_inputs]
     lines += [f"(void){arg.name};" for arg in kernel.outputs if arg.size == 0]
-    for zero, arg in zip(kernel.zero_fill, kernel.outputs):
-        if zero and arg.size:
-            lines.append(f"for (i = 0; i < {arg.size}; ++i) {arg.name}[i] = {real.literal(0.0)};")
+    lines += zero_fill
     fields = {"f": real.math_suffix, "one": real.literal(1.0), "two": real.literal(2.0)}
     return lines + _op_statements(kernel, real.literal, _C_UNARY, _C_BINARY, ";", fields)
+
+
+# Kernels of more arithmetic operations than C_SECTION_OPERATIONS are emitted to C as a chain
+# of section functions of a quarter of that each (c_sections): compilers' register allocation
+# grows faster than linearly with a function's length, and gcc -O2 spent 33 s on the
+# 39,000-operation Coriolis matrix of a 33-coordinate arm as one function.
+C_SECTION_OPERATIONS = 4000
+
+
+def _reads(op) -> tuple:
+    return {"unary": op[3:4], "binary": op[3:5], "output": op[3:4]}.get(op[0], ())
+
+
+def _section_bounds(ops, size) -> list:
+    """(start, stop) ranges of `ops` holding about `size` arithmetic operations each."""
+    bounds, count = [0], 0
+    for i, op in enumerate(ops):
+        count += op[0] in ("unary", "binary")
+        if count == size and i + 1 < len(ops):
+            bounds.append(i + 1)
+            count = 0
+    return list(zip(bounds, bounds[1:] + [len(ops)]))
+
+
+def c_sections(kernel, real: RealType, prefix: str, limit: int = C_SECTION_OPERATIONS):
+    """None if `kernel` is at most `limit` operations long; else (sections, body): the kernel's
+    operations cut into consecutive sections of about limit / 4 operations, each a separate function `(head, body lines)` taking
+    the kernel's arguments and `carry`, the work slots live across section boundaries (loaded on
+    entry, stored on exit; everything else stays in the section's own locals), and the body of
+    the kernel itself, which zero-fills and calls the sections in order."""
+    if kernel.n_operations <= limit:
+        return None
+    ops = kernel.ops
+    bounds = _section_bounds(ops, max(1, limit // 4))
+    live_in, written = [], []
+    for start, stop in bounds:
+        defined, needed = set(), set()
+        for op in ops[start:stop]:
+            needed.update(r for r in _reads(op) if r not in defined)
+            if op[0] != "output":
+                defined.add(op[1])
+        live_in.append(needed)
+        written.append(defined)
+    live_out, later = [None] * len(bounds), set()
+    for k in reversed(range(len(bounds))):
+        live_out[k] = later & written[k]
+        later = (later - written[k]) | live_in[k]
+    args = [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs] + \
+        [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
+    fields = {"f": real.math_suffix, "one": real.literal(1.0), "two": real.literal(2.0)}
+    sections = []
+    for k, (start, stop) in enumerate(bounds):
+        run = ops[start:stop]
+        slots = sorted(live_in[k] | written[k])
+        used_in = {op[2] for op in run if op[0] == "input"}
+        used_out = {op[1] for op in run if op[0] == "output"}
+        head = (f"static FLEXARM_NOINLINE void {prefix}_{kernel.name}_section{k + 1}("
+                f"{', '.join(args)}, {real.name} carry[{kernel.n_slots}])")
+        lines = [f"{real.name} {', '.join(f'w{s}' for s in slots[i:i + 12])};"
+                 for i in range(0, len(slots), 12)]
+        lines += [f"(void){a.name};" for i, a in enumerate(kernel.inputs) if i not in used_in]
+        lines += [f"(void){a.name};" for i, a in enumerate(kernel.outputs) if i not in used_out]
+        lines += [f"w{s} = carry[{s}];" for s in sorted(live_in[k])]
+        lines += _op_statements(kernel, real.literal, _C_UNARY, _C_BINARY, ";", fields, run)
+        lines += [f"carry[{s}] = w{s};" for s in sorted(live_out[k])]
+        sections.append((head, lines))
+    call = ", ".join([a.name for a in kernel.inputs + kernel.outputs] + ["carry"])
+    zero_fill = _c_zero_fill(kernel, real)
+    body = [f"{real.name} carry[{kernel.n_slots}];"] + (["int i;"] if zero_fill else []) + zero_fill
+    body += [f"{prefix}_{kernel.name}_section{k + 1}({call});" for k in range(len(bounds))]
+    return sections, body
 
 
 def py_statements(kernel) -> list:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cache import cache_root
 from ..emit import render
 from ..emit.simulate import log_columns, log_width, simulator_source
 from ..errors import FlexarmError
@@ -27,10 +28,6 @@ from .cstructs import control_structs, fill
 
 CC = os.environ.get("CC", "cc")
 C_FLAGS = ["-std=c99", "-O2", "-shared", "-fPIC"]
-
-
-def cache_root() -> Path:
-    return Path(os.environ.get("FLEXARM_CACHE", Path.home() / ".cache" / "flexarm"))
 
 
 def sources(controller_ks, plant_ks) -> dict:
