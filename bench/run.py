@@ -57,8 +57,9 @@ import flexarm
 from flexarm.lower import lower
 from flexarm.emit import emit
 t0 = time.perf_counter()
-model = flexarm.derive(flexarm.load_spec(sys.argv[1]))
-emit(lower(model), tempfile.mkdtemp() + "/out")
+model = flexarm.derive(flexarm.load_spec(sys.argv[1]))   # T, M, h, C, Y, base parameters (CasADi)
+if sys.argv[2] == "all":
+    emit(lower(model), tempfile.mkdtemp() + "/out")
 print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 
@@ -90,28 +91,43 @@ print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxr
 """
 
 
-def run_python(code, *args):
+def run_python(code, *args, env=None):
     out = subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True,
-                         text=True, cwd=ROOT).stdout.split()
+                         text=True, cwd=ROOT, env=env).stdout.split()
     return float(out[-2]), float(out[-1])
 
 
 def bench_generation(repeats):
+    """Each arm generated in a fresh process. The template cache (compiled Jinja2 templates,
+    emit.py) starts empty: the first run of all is reported apart as the cold start."""
     rows, results = [], {}
+    env = dict(os.environ, FLEXARM_CACHE=tempfile.mkdtemp(prefix="flexarm-bench-cache-"))
+    cold, _ = run_python(GENERATE, str(ARMS["planar_4r (4)"]), "all", env=env)
+    results["planar_4r (4) cold template cache"] = {"seconds": cold}
     for arm, path in ARMS.items():
-        times, mem = zip(*(run_python(GENERATE, str(path)) for _ in range(repeats)))
+        times, mem = zip(*(run_python(GENERATE, str(path), "all", env=env) for _ in range(repeats)))
         results[arm] = {"seconds": spread(times), "peak_rss_mib": max(mem)}
         rows.append([arm, f"{statistics.median(times):.3f} s", f"{min(times):.3f}-{max(times):.3f}",
                      f"{max(mem):.0f} MiB"])
+    derive_times, _ = zip(*(run_python(GENERATE, str(ARMS["planar_4r (4)"]), "derive", env=env)
+                            for _ in range(repeats)))
+    results["planar_4r (4) derivation only"] = {"seconds": spread(derive_times)}
     pydy_times, pydy_mem = zip(*(run_python(PYDY_4R) for _ in range(repeats)))
     results["pydy planar_4r (M, forcing)"] = {"seconds": spread(pydy_times), "peak_rss_mib": max(pydy_mem)}
+    rows.append(["planar_4r (4): derivation only (M, h, C, Y, base parameters)",
+                 f"{statistics.median(derive_times):.3f} s",
+                 f"{min(derive_times):.3f}-{max(derive_times):.3f}", ""])
     rows.append(["PyDy/sympy.mechanics 4R (M, forcing only)", f"{statistics.median(pydy_times):.3f} s",
                  f"{min(pydy_times):.3f}-{max(pydy_times):.3f}", f"{max(pydy_mem):.0f} MiB"])
-    ratio = statistics.median(pydy_times) / results["planar_4r (4)"]["seconds"]["median"]
+    pydy = statistics.median(pydy_times)
+    ratio = pydy / results["planar_4r (4)"]["seconds"]["median"]
     results["ratio_pydy_over_flexarm_4r"] = ratio
+    results["ratio_pydy_over_flexarm_4r_derivation"] = pydy / statistics.median(derive_times)
     table("Generation: spec to every file written (subprocess, imports excluded)",
           ["arm (coordinates)", "median", "min-max", "peak memory"], rows)
-    print(f"  rigid 4R: flexarm is {ratio:.0f}x faster than PyDy deriving only M and the forcing")
+    print(f"  rigid 4R: flexarm is {ratio:.1f}x faster than PyDy deriving only M and the forcing "
+          f"({results['ratio_pydy_over_flexarm_4r_derivation']:.1f}x for the derivation alone); the "
+          f"first generation of all, compiling the templates, took {cold:.3f} s")
     return results
 
 
@@ -356,6 +372,7 @@ def bench_pinocchio(calls, repeats, work):
 # -- closed loop ------------------------------------------------------------------------------
 
 def bench_closed_loop(quick):
+    import dataclasses
     import flexarm
     from flexarm.sim.run import simulate
     from flexarm.spec.scenario import load_scenario
@@ -370,10 +387,35 @@ def bench_closed_loop(quick):
             simulated = len(run.t) * run.setup.dt
             factor = simulated / run.wall_time_s
             results[f"{name} {backend}"] = {"simulated_s": simulated, "wall_s": run.wall_time_s,
-                                            "realtime_factor": factor}
+                                            "realtime_factor": factor, "substeps": scenario.substeps}
             rows.append([name, backend, f"{simulated:.0f} s", f"{run.wall_time_s:.3f} s", f"{factor:.0f}x"])
-    table("Closed loop: the paper's experiments (200 Hz control, 2 kHz RK4 plant)",
+    rate = scenario.sample_rate
+    table(f"Closed loop: the paper's experiments ({rate:.0f} Hz control, "
+          f"{rate * scenario.substeps / 1000:g} kHz RK4 plant)",
           ["scenario", "backend", "simulated", "wall", "real-time factor"], rows)
+
+    # the plant step against its accuracy: each run against one with a 40-substep (8 kHz) RK4
+    scenario = load_scenario(ROOT / "robot_specs" / "scenarios" / "paper_fixed.yaml")
+    runs = {}
+    for substeps in (40, 10, 5, 2):
+        variant = dataclasses.replace(scenario, substeps=substeps)
+        simulate(model, variant, "c", duration=1.0)
+        runs[substeps] = min((simulate(model, variant, "c") for _ in range(1 if quick else 5)),
+                             key=lambda r: r.wall_time_s)
+    rows, results["step_sweep paper_fixed c"] = [], {}
+    for substeps, run in runs.items():
+        tip = float(np.max(np.abs(run["rho"][:, :2] - runs[40]["rho"][:, :2])))
+        tau = float(np.max(np.abs(run["tau"] - runs[40]["tau"])))
+        factor = len(run.t) * run.setup.dt / run.wall_time_s
+        per_sample = run.wall_time_s / len(run.t) * 1e9
+        results["step_sweep paper_fixed c"][substeps] = {
+            "realtime_factor": factor, "ns_per_sample": per_sample, "forward_dynamics_calls": 4 * substeps,
+            "max_tip_deviation_m": tip, "max_torque_deviation_Nm": tau}
+        rows.append([substeps, f"{rate * substeps / 1000:g} kHz", 4 * substeps, f"{per_sample / 1000:.1f} us",
+                     f"{factor:.0f}x", f"{tip:.1e}", f"{tau:.1e}"])
+    table("Plant step (paper_fixed, C): cost and deviation from a 40-substep run",
+          ["substeps", "RK4 rate", "dynamics calls per sample", "per sample", "real-time factor",
+           "tip deviation (m)", "torque deviation (N m)"], rows)
     return results
 
 

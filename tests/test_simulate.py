@@ -3,6 +3,7 @@ backends agree, the fixed-gain run settles below 1 mm, mu orders the residual vi
 paper says, adaptation improves cycle after cycle, and the README's main command works."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from functools import lru_cache
 
@@ -12,6 +13,7 @@ import pytest
 from conftest import ROOT, model_of, relative_error
 from flexarm import SpecError
 from flexarm.cli import main
+from flexarm.model.analysis import arm_frequencies
 from flexarm.sim.run import metrics, simulate
 from flexarm.spec.scenario import load_scenario, load_scenario_text
 
@@ -63,6 +65,20 @@ def test_realistic_sensing_still_settles_below_a_millimetre():
     gap = np.abs(r["rho_measured"] - r["rho"])[:, :2].max()
     assert 1e-4 < gap < 1.5e-2
     assert max(metrics(r)["residual_error_after_motion"][:2]) < 1e-3
+
+
+@pytest.mark.parametrize("scenario", [FIXED, ADAPTIVE], ids=["fixed", "adaptive"])
+def test_the_scenarios_plant_step_is_converged(scenario):
+    """The bundled scenarios step the plant by RK4 at 1 kHz, 10 steps per period of the arm's
+    fastest mode (joints free, at the start pose). The reference is the same run with a 4x
+    finer step: the tip path and the torques agree far below what the controller can see."""
+    model, sc = model_of("canterbury_arm"), load_scenario(scenario)
+    fastest_hz = max(arm_frequencies(model, np.array(sc.trajectory.start))["joints_free"])
+    assert sc.sample_rate * sc.substeps >= 10 * fastest_hz
+    coarse = simulate(model, sc, "c", duration=3.0)
+    fine = simulate(model, dataclasses.replace(sc, substeps=4 * sc.substeps), "c", duration=3.0)
+    assert np.max(np.abs(coarse["rho"] - fine["rho"])) < 1e-8            # m
+    assert np.max(np.abs(coarse["tau"] - fine["tau"])) < 1e-5            # N m, of up to 7.7
 
 
 def test_fixed_gain_run_settles_below_a_millimetre():

@@ -4,7 +4,7 @@
 name: paper_adaptive
 duration: 48.0
 sample_rate: 200.0
-substeps: 10
+substeps: 5     # 1 kHz RK4: 10 steps per period of the fastest mode (95 Hz, joints free)
 trajectory:
   kind: joint_quintic
   start: [pi/4, pi/4, 0]
