@@ -152,7 +152,7 @@ int main(void) {{
     {p}_control_params fixed, adaptive;
     {p}_control_state sf, sa;
     long k, r, N = {N};
-    int s, i, R = {R};
+    int s, i, R = 1;
     for (s = 0; s < SETS; ++s) {{
         double x[2 * {P}_NQ];
         for (i = 0; i < {P}_NQ; ++i) {{ x[i] = Q[s][i]; x[{P}_NQ + i] = QD[s][i]; }}
@@ -189,49 +189,66 @@ def _literal_rows(a):
 QUICK_ARMS = ("paper (7)", "planar_4r (4)", "paper rigid 3R (3)")
 
 
-def bench_emitted_c(calls, repeats, arms=tuple(ARMS)):
+def run_round_robin(binaries, repeats):
+    """{name: {timing: [ns per repeat]}} of C/C++ timing harnesses (each prints `name ns` lines
+    for one repeat), run in turn `repeats` times: on a shared machine the load drifts by tens of
+    percent over a minute, and interleaving spreads that drift over every arm and peer alike."""
+    timings = {name: {} for name in binaries}
+    for _ in range(repeats):
+        for name, binary in binaries.items():
+            lines = subprocess.run([str(binary)], check=True, capture_output=True, text=True).stdout
+            for line in lines.splitlines():
+                key, ns = line.split()
+                timings[name].setdefault(key, []).append(float(ns))
+    return timings
+
+
+def build_emitted_c(calls, arms=tuple(ARMS)):
+    """Emit, compile (timed) and build the timing harness of each arm; returns (compile results,
+    {arm: harness binary}, work directory)."""
     import flexarm
     from flexarm.emit import emit
     from flexarm.lower import lower
-    compile_rows, call_rows, results, ops = [], [], {}, {}
+    rows, results, binaries = [], {}, {}
     work = Path(tempfile.mkdtemp(prefix="flexarm-bench-"))
     for arm in arms:
         model = flexarm.derive(flexarm.load_spec(ARMS[arm]))
         ks = lower(model)
         out = work / model.name
         emit(ks, out)
-        ops[arm] = {k.name: k.n_operations for k in ks.kernels}
         t0 = time.perf_counter()
         subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{model.name}_model.c"), "-o",
                         str(out / "model.o")], check=True)
         compile_s = time.perf_counter() - t0
         size = subprocess.run(["size", str(out / "model.o")], check=True, capture_output=True,
                               text=True).stdout.splitlines()[1].split()[0]
-        compile_rows.append([arm, f"{compile_s:.2f} s", f"{int(size) / 1024:.1f} KiB"])
+        rows.append([arm, f"{compile_s:.2f} s", f"{int(size) / 1024:.1f} KiB"])
         rng = np.random.default_rng(0)
         Q = np.hstack([rng.uniform(-1, 1, (64, model.nj)) + np.r_[0.0, [0.8] * (model.nj - 1)],
                        0.01 * rng.standard_normal((64, model.ne))])
         QD = rng.standard_normal((64, model.n))
         src = HARNESS.format(p=model.name, P=model.name.upper(), Q=_literal_rows(Q), QD=_literal_rows(QD),
-                             TH=_literal_rows(Q[:, :model.nj]), N=calls, R=repeats)
+                             TH=_literal_rows(Q[:, :model.nj]), N=calls)
         (out / "harness.c").write_text(src)
         subprocess.run([CC, "-std=c99", "-O2", "-I", str(out), str(out / "harness.c"),
                         str(out / f"{model.name}_model.c"), str(out / f"{model.name}_control.c"), "-o",
                         str(out / "harness"), "-lm"], check=True)
-        lines = subprocess.run([str(out / "harness")], check=True, capture_output=True,
-                               text=True).stdout.splitlines()
-        timings = {}
-        for line in lines:
-            name, ns = line.split()
-            timings.setdefault(name, []).append(float(ns))
+        binaries[arm] = out / "harness"
         results[arm] = {"compile_seconds": compile_s, "object_bytes": int(size),
-                        "ns": {k: spread(v) for k, v in timings.items()}, "operations": ops[arm]}
-        call_rows.append([arm] + [f"{statistics.median(timings[k]):.0f}" for k in timings])
-        names = list(timings)
-    table("Compile time (cc -O2) and object size of NAME_model.c", ["arm", "compile", "text"], compile_rows)
-    table(f"Emitted C call time, ns (median of {repeats} runs of {calls} calls, inputs varied)",
-          ["arm"] + names, call_rows)
-    return results, work
+                        "operations": {k.name: k.n_operations for k in ks.kernels}}
+    table("Compile time (cc -O2) and object size of NAME_model.c", ["arm", "compile", "text"], rows)
+    return results, binaries, work
+
+
+def report_emitted_c(results, timings, calls, repeats):
+    rows = []
+    for arm, measured in timings.items():
+        results[arm]["ns"] = {k: spread(v) for k, v in measured.items()}
+        rows.append([arm] + [f"{statistics.median(v):.0f}" for v in measured.values()])
+        names = list(measured)
+    table(f"Emitted C call time, ns (median of {repeats} runs of {calls} calls, inputs varied, "
+          "arms and peers in turn)", ["arm"] + names, rows)
+    return results
 
 
 # -- operation counts against CasADi's own AD graph -------------------------------------------
@@ -293,7 +310,7 @@ int main() {{
     volatile double sink;
     const long N = {N};
     auto bench = [&](const char *name, auto &&call) {{
-        for (int r = 0; r < {R}; ++r) {{
+        for (int r = 0; r < 1; ++r) {{
             auto t0 = std::chrono::steady_clock::now();
             for (long k = 0; k < N; ++k) call(int(k & (sets - 1)));
             auto t1 = std::chrono::steady_clock::now();
@@ -347,12 +364,13 @@ def pinocchio_build_code(spec):
     return "\n".join(lines)
 
 
-def bench_pinocchio(calls, repeats, work):
+def build_pinocchio(calls, work):
+    """The Pinocchio C++ harness for the paper's arm held rigid, against the pin wheel."""
     import cmeel
     import flexarm
     prefix = Path(cmeel.__file__).resolve().parents[1] / "cmeel.prefix"
     spec = flexarm.load_spec(ARMS["paper rigid 3R (3)"])
-    src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls, R=repeats)
+    src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls)
     (work / "pinocchio.cpp").write_text(src)
     flags = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
              "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
@@ -361,12 +379,7 @@ def bench_pinocchio(calls, repeats, work):
                     "-I", str(prefix / "include" / "eigen3"), str(work / "pinocchio.cpp"), "-o",
                     str(work / "pinocchio"), "-L", str(prefix / "lib"), "-lpinocchio_default",
                     f"-Wl,-rpath,{prefix / 'lib'}"], check=True)
-    lines = subprocess.run([str(work / "pinocchio")], check=True, capture_output=True, text=True).stdout
-    timings = {}
-    for line in lines.splitlines():
-        name, ns = line.split()
-        timings.setdefault(name, []).append(float(ns))
-    return {k: spread(v) for k, v in timings.items()}
+    return work / "pinocchio"
 
 
 # -- closed loop ------------------------------------------------------------------------------
@@ -402,13 +415,13 @@ def bench_closed_loop(quick):
         simulate(model, variant, "c", duration=1.0)
         runs[substeps] = min((simulate(model, variant, "c") for _ in range(1 if quick else 5)),
                              key=lambda r: r.wall_time_s)
-    rows, results["step_sweep paper_fixed c"] = [], {}
+    rows, sweep = [], {}
     for substeps, run in runs.items():
         tip = float(np.max(np.abs(run["rho"][:, :2] - runs[40]["rho"][:, :2])))
         tau = float(np.max(np.abs(run["tau"] - runs[40]["tau"])))
         factor = len(run.t) * run.setup.dt / run.wall_time_s
         per_sample = run.wall_time_s / len(run.t) * 1e9
-        results["step_sweep paper_fixed c"][substeps] = {
+        sweep[substeps] = {
             "realtime_factor": factor, "ns_per_sample": per_sample, "forward_dynamics_calls": 4 * substeps,
             "max_tip_deviation_m": tip, "max_torque_deviation_Nm": tau}
         rows.append([substeps, f"{rate * substeps / 1000:g} kHz", 4 * substeps, f"{per_sample / 1000:.1f} us",
@@ -416,7 +429,7 @@ def bench_closed_loop(quick):
     table("Plant step (paper_fixed, C): cost and deviation from a 40-substep run",
           ["substeps", "RK4 rate", "dynamics calls per sample", "per sample", "real-time factor",
            "tip deviation (m)", "torque deviation (N m)"], rows)
-    return results
+    return results, sweep
 
 
 # -- goals ------------------------------------------------------------------------------------
@@ -434,7 +447,7 @@ def goals(r):
     big = gen["six_joint (33)"]["seconds"]["median"]
     goal("generation, 33-coordinate arm", f"{big:.2f} s", "<= 60 s", big <= 60)
     ratio = gen["ratio_pydy_over_flexarm_4r"]
-    goal("generation, rigid 4R vs PyDy", f"{ratio:.0f}x faster", ">= 20x", ratio >= 20)
+    goal("generation, rigid 4R vs PyDy", f"{ratio:.1f}x faster", ">= 20x", ratio >= 20)
     ns = {arm: {k: v["median"] for k, v in c[arm]["ns"].items()} for arm in c}
     if "pinocchio" in r:
         pin = {k: v["median"] for k, v in r["pinocchio"].items()}
@@ -444,16 +457,21 @@ def goals(r):
         goal("rigid 3R M vs Pinocchio crba", f"{m_ratio:.1f}x faster", ">= 5x", m_ratio >= 5)
         goal("rigid 3R h vs Pinocchio nonLinearEffects", f"{h_ratio:.1f}x faster", ">= 5x", h_ratio >= 5)
     paper = ns["paper (7)"]
-    goal("paper's arm M", f"{paper['mass_matrix']:.0f} ns", "<= 150 ns", paper["mass_matrix"] <= 150)
-    goal("paper's arm h", f"{paper['bias']:.0f} ns", "<= 100 ns", paper["bias"] <= 100)
-    goal("paper's arm forward dynamics", f"{paper['forward_dynamics']:.0f} ns", "<= 400 ns",
+    fastest = {arm: {k: v["min"] for k, v in c[arm]["ns"].items()} for arm in c}
+
+    def timed(arm, name):   # goals are judged on the median; the fastest run is shown beside it
+        return f"{ns[arm][name]:.0f} ns (fastest run {fastest[arm][name]:.0f})"
+
+    goal("paper's arm M", timed("paper (7)", "mass_matrix"), "<= 150 ns", paper["mass_matrix"] <= 150)
+    goal("paper's arm h", timed("paper (7)", "bias"), "<= 100 ns", paper["bias"] <= 100)
+    goal("paper's arm forward dynamics", timed("paper (7)", "forward_dynamics"), "<= 400 ns",
          paper["forward_dynamics"] <= 400)
     h24 = ns["six_joint (24)"]["bias"]
-    goal("24-coordinate arm h", f"{h24:.0f} ns", "<= 500 ns", h24 <= 500)
+    goal("24-coordinate arm h", timed("six_joint (24)", "bias"), "<= 500 ns", h24 <= 500)
     worst = max(ops[a]["bias"] / ops[a]["casadi_ad_h"] for a in ops)
     goal("h operations vs CasADi's AD of T", f"{worst:.2f}x at worst", "<= 1x", worst <= 1.0)
-    step = max(paper["control_step_fixed"], paper["control_step_adaptive"])
-    goal("controller step, paper's arm", f"{step:.0f} ns", "<= 2000 ns", step <= 2000)
+    slower = max(("control_step_fixed", "control_step_adaptive"), key=paper.get)
+    goal("controller step, paper's arm", timed("paper (7)", slower), "<= 2000 ns", paper[slower] <= 2000)
     rtf = min(v["realtime_factor"] for k, v in r["closed_loop"].items() if k.endswith(" c"))
     goal("closed loop in C", f"{rtf:.0f}x real time", ">= 1000x", rtf >= 1000)
     slowest = max(c[a]["compile_seconds"] for a in c)
@@ -487,17 +505,22 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="smoke test: fewer repeats and calls")
     parser.add_argument("--output", default=str(ROOT / "bench" / "results.json"))
     args = parser.parse_args(argv)
-    repeats, calls = (1, 20000) if args.quick else (5, 200000)
+    repeats, calls = (1, 20000) if args.quick else (7, 200000)
     start = time.perf_counter()
     results = {"machine": machine(), "quick": args.quick}
     print(f"flexarm benchmarks on {results['machine']['cpu']} ({results['machine']['cores']} cores)"
           + (" -- quick smoke run" if args.quick else ""))
     results["generation"] = bench_generation(1 if args.quick else 3)
-    results["emitted_c"], work = bench_emitted_c(calls, repeats, QUICK_ARMS if args.quick else tuple(ARMS))
+    compiled, binaries, work = build_emitted_c(calls, QUICK_ARMS if args.quick else tuple(ARMS))
+    if not args.quick:
+        binaries["pinocchio"] = build_pinocchio(calls, work)
+    timings = run_round_robin(binaries, repeats)
+    pinocchio = timings.pop("pinocchio", None)
+    results["emitted_c"] = report_emitted_c(compiled, timings, calls, repeats)
     results["operations"] = bench_operations(("paper (7)",) if args.quick else
                                              ("paper (7)", "five_joint (14)", "six_joint (24)"))
     if not args.quick:
-        results["pinocchio"] = bench_pinocchio(calls, repeats, work)
+        results["pinocchio"] = {k: spread(v) for k, v in pinocchio.items()}
         rigid = results["emitted_c"]["paper rigid 3R (3)"]["ns"]
         pin = results["pinocchio"]
         table("Rigid 3R (the paper's arm held rigid): emitted C against Pinocchio (C++, -O3), ns",
@@ -514,7 +537,7 @@ def main(argv=None):
     else:
         print("\n(quick: the Pinocchio C++ harness (a 50 s build) and the large arms' C timings are "
               "left out)")
-    results["closed_loop"] = bench_closed_loop(args.quick)
+    results["closed_loop"], results["plant_step_paper_fixed_c"] = bench_closed_loop(args.quick)
     if not args.quick:
         results["goals"] = goals(results)
     results["bench_seconds"] = time.perf_counter() - start

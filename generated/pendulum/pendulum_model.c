@@ -94,38 +94,37 @@ void pendulum_jacobians(const double q[PENDULUM_NQ], double J_theta[3*PENDULUM_N
 {
     double w0, w1, w2;
     (void)J_e;
-    w0 = 0.5;
-    w1 = q[0];
-    w2 = sin(w1);
-    w2 = w0*w2;
-    w2 = -w2;
+    w0 = q[0];
+    w1 = sin(w0);
+    w2 = -0.5;
+    w2 = w2*w1;
     J_theta[0] = w2;
-    w1 = cos(w1);
-    w0 = w0*w1;
-    J_theta[1] = w0;
-    w0 = 1.0;
-    J_theta[2] = w0;
+    w0 = cos(w0);
+    w2 = 0.5;
+    w2 = w2*w0;
+    J_theta[1] = w2;
+    w2 = 1.0;
+    J_theta[2] = w2;
 }
 
 /* time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. */
 void pendulum_jacobian_dot_theta(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ], double Jdot_theta[3*PENDULUM_NJ])
 {
     double w0, w1, w2, w3;
-    w0 = 0.5;
-    w1 = q[0];
-    w2 = cos(w1);
-    w3 = qd[0];
-    w2 = w2*w3;
-    w2 = w0*w2;
-    w2 = -w2;
-    Jdot_theta[0] = w2;
-    w1 = sin(w1);
-    w1 = w1*w3;
-    w0 = w0*w1;
-    w0 = -w0;
-    Jdot_theta[1] = w0;
-    w0 = 0.0;
-    Jdot_theta[2] = w0;
+    w0 = q[0];
+    w1 = cos(w0);
+    w2 = qd[0];
+    w1 = w1*w2;
+    w3 = -0.5;
+    w3 = w3*w1;
+    Jdot_theta[0] = w3;
+    w0 = sin(w0);
+    w0 = w0*w2;
+    w2 = -0.5;
+    w2 = w2*w0;
+    Jdot_theta[1] = w2;
+    w2 = 0.0;
+    Jdot_theta[2] = w2;
 }
 
 /* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. */
@@ -145,18 +144,14 @@ void pendulum_rigid_regressor(const double theta[PENDULUM_NJ], const double thet
 /* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. */
 void pendulum_rigid_inverse_dynamics(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ], const double v[PENDULUM_NJ], const double a[PENDULUM_NJ], double tau[PENDULUM_NJ])
 {
-    double w0, w1, w2;
+    double w0, w1;
     (void)theta;
     (void)thetadot;
     (void)v;
-    w0 = 0.20833333333333331;
-    w1 = a[0];
-    w0 = w0*w1;
-    w2 = 0.001;
-    w2 = w2*w1;
-    w0 = w0 + w2;
-    w0 = w0 + w2;
-    tau[0] = w0;
+    w0 = a[0];
+    w1 = 0.21033333333333332;
+    w1 = w1*w0;
+    tau[0] = w1;
 }
 
 /* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. */
@@ -178,38 +173,37 @@ void pendulum_rigid_tip_pose(const double theta[PENDULUM_NJ], double rho[3])
 void pendulum_rigid_jacobian(const double theta[PENDULUM_NJ], double J[3*PENDULUM_NJ])
 {
     double w0, w1, w2;
-    w0 = 0.5;
-    w1 = theta[0];
-    w2 = sin(w1);
-    w2 = w0*w2;
-    w2 = -w2;
+    w0 = theta[0];
+    w1 = sin(w0);
+    w2 = -0.5;
+    w2 = w2*w1;
     J[0] = w2;
-    w1 = cos(w1);
-    w0 = w0*w1;
-    J[1] = w0;
-    w0 = 1.0;
-    J[2] = w0;
+    w0 = cos(w0);
+    w2 = 0.5;
+    w2 = w2*w0;
+    J[1] = w2;
+    w2 = 1.0;
+    J[2] = w2;
 }
 
 /* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. */
 void pendulum_rigid_jacobian_dot(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ], double Jdot[3*PENDULUM_NJ])
 {
     double w0, w1, w2, w3;
-    w0 = 0.5;
-    w1 = theta[0];
-    w2 = cos(w1);
-    w3 = thetadot[0];
-    w2 = w2*w3;
-    w2 = w0*w2;
-    w2 = -w2;
-    Jdot[0] = w2;
-    w1 = sin(w1);
-    w1 = w1*w3;
-    w0 = w0*w1;
-    w0 = -w0;
-    Jdot[1] = w0;
-    w0 = 0.0;
-    Jdot[2] = w0;
+    w0 = theta[0];
+    w1 = cos(w0);
+    w2 = thetadot[0];
+    w1 = w1*w2;
+    w3 = -0.5;
+    w3 = w3*w1;
+    Jdot[0] = w3;
+    w0 = sin(w0);
+    w0 = w0*w2;
+    w2 = -0.5;
+    w2 = w2*w0;
+    Jdot[1] = w2;
+    w2 = 0.0;
+    Jdot[2] = w2;
 }
 
 /* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]. */

@@ -115,17 +115,17 @@ def jacobians(q):
     q = _vector(q, 1, "q")
     J_theta = [0.0] * 3
     J_e = [0.0] * 0
-    w0 = 0.5
-    w1 = q[0]
-    w2 = sin(w1)
-    w2 = w0*w2
-    w2 = -w2
+    w0 = q[0]
+    w1 = sin(w0)
+    w2 = -0.5
+    w2 = w2*w1
     J_theta[0] = w2
-    w1 = cos(w1)
-    w0 = w0*w1
-    J_theta[1] = w0
-    w0 = 1.0
-    J_theta[2] = w0
+    w0 = cos(w0)
+    w2 = 0.5
+    w2 = w2*w0
+    J_theta[1] = w2
+    w2 = 1.0
+    J_theta[2] = w2
     return (_matrix(J_theta, 3, 1), _matrix(J_e, 3, 0))
 
 def jacobian_dot_theta(q, qd):
@@ -133,21 +133,20 @@ def jacobian_dot_theta(q, qd):
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
     Jdot_theta = [0.0] * 3
-    w0 = 0.5
-    w1 = q[0]
-    w2 = cos(w1)
-    w3 = qd[0]
-    w2 = w2*w3
-    w2 = w0*w2
-    w2 = -w2
-    Jdot_theta[0] = w2
-    w1 = sin(w1)
-    w1 = w1*w3
-    w0 = w0*w1
-    w0 = -w0
-    Jdot_theta[1] = w0
-    w0 = 0.0
-    Jdot_theta[2] = w0
+    w0 = q[0]
+    w1 = cos(w0)
+    w2 = qd[0]
+    w1 = w1*w2
+    w3 = -0.5
+    w3 = w3*w1
+    Jdot_theta[0] = w3
+    w0 = sin(w0)
+    w0 = w0*w2
+    w2 = -0.5
+    w2 = w2*w0
+    Jdot_theta[1] = w2
+    w2 = 0.0
+    Jdot_theta[2] = w2
     return _matrix(Jdot_theta, 3, 1)
 
 def rigid_regressor(theta, thetadot, v, a):
@@ -169,14 +168,10 @@ def rigid_inverse_dynamics(theta, thetadot, v, a):
     v = _vector(v, 1, "v")
     a = _vector(a, 1, "a")
     tau = [0.0] * 1
-    w0 = 0.20833333333333331
-    w1 = a[0]
-    w0 = w0*w1
-    w2 = 0.001
-    w2 = w2*w1
-    w0 = w0 + w2
-    w0 = w0 + w2
-    tau[0] = w0
+    w0 = a[0]
+    w1 = 0.21033333333333332
+    w1 = w1*w0
+    tau[0] = w1
     return np.array(tau)
 
 def rigid_tip_pose(theta):
@@ -198,17 +193,17 @@ def rigid_jacobian(theta):
     """rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]."""
     theta = _vector(theta, 1, "theta")
     J = [0.0] * 3
-    w0 = 0.5
-    w1 = theta[0]
-    w2 = sin(w1)
-    w2 = w0*w2
-    w2 = -w2
+    w0 = theta[0]
+    w1 = sin(w0)
+    w2 = -0.5
+    w2 = w2*w1
     J[0] = w2
-    w1 = cos(w1)
-    w0 = w0*w1
-    J[1] = w0
-    w0 = 1.0
-    J[2] = w0
+    w0 = cos(w0)
+    w2 = 0.5
+    w2 = w2*w0
+    J[1] = w2
+    w2 = 1.0
+    J[2] = w2
     return _matrix(J, 3, 1)
 
 def rigid_jacobian_dot(theta, thetadot):
@@ -216,21 +211,20 @@ def rigid_jacobian_dot(theta, thetadot):
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
     Jdot = [0.0] * 3
-    w0 = 0.5
-    w1 = theta[0]
-    w2 = cos(w1)
-    w3 = thetadot[0]
-    w2 = w2*w3
-    w2 = w0*w2
-    w2 = -w2
-    Jdot[0] = w2
-    w1 = sin(w1)
-    w1 = w1*w3
-    w0 = w0*w1
-    w0 = -w0
-    Jdot[1] = w0
-    w0 = 0.0
-    Jdot[2] = w0
+    w0 = theta[0]
+    w1 = cos(w0)
+    w2 = thetadot[0]
+    w1 = w1*w2
+    w3 = -0.5
+    w3 = w3*w1
+    Jdot[0] = w3
+    w0 = sin(w0)
+    w0 = w0*w2
+    w2 = -0.5
+    w2 = w2*w0
+    Jdot[1] = w2
+    w2 = 0.0
+    Jdot[2] = w2
     return _matrix(Jdot, 3, 1)
 
 def tip_pose_from_beam_tips(theta, tips):

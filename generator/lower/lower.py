@@ -1,6 +1,7 @@
 """Stage 3: `lower(model) -> KernelSet`. Builds every emitted function as a CasADi SX graph from the
-model's expressions, eliminates common subexpressions over all outputs of a function at once, and
-reads CasADi's instruction list back as a language-neutral kernel.
+model's expressions, eliminates common subexpressions over all outputs of a function at once,
+reads CasADi's instruction list back as a language-neutral kernel and folds its constants across
+sums (affine.py) where that saves operations.
 
 Speed choices (issue: fastest emitted code): the bias h and C_theta(theta, thetadot) v are formed
 by automatic differentiation of M v products, never from Christoffel symbols; M is computed on its
@@ -16,6 +17,7 @@ import casadi as ca
 from ..model import formulation as fm
 from ..model.sx import inverse_dynamics
 from ..model.lumping import rigid_links
+from .affine import fold_affine
 from .kernels import Arg, Kernel, KernelSet
 from .sensing import gauge_positions
 from .task import task_rows
@@ -30,8 +32,9 @@ _BINARY = {ca.OP_ADD: "add", ca.OP_SUB: "sub", ca.OP_MUL: "mul", ca.OP_DIV: "div
            ca.OP_FMAX: "fmax"}
 
 
-def kernel_from_sx(name, doc, inputs, outputs, public=True) -> Kernel:
-    """inputs: [(Arg, SX symbol column)], outputs: [(Arg, SX expression of Arg's shape)]."""
+def kernel_from_sx(name, doc, inputs, outputs, public=True, fold=True) -> Kernel:
+    """inputs: [(Arg, SX symbol column)], outputs: [(Arg, SX expression of Arg's shape)]. With
+    `fold`, constants are folded across sums (affine.py) if that saves operations."""
     exprs = []
     for arg, expr in outputs:
         expr = ca.SX(expr)
@@ -41,13 +44,12 @@ def kernel_from_sx(name, doc, inputs, outputs, public=True) -> Kernel:
     exprs = ca.cse(exprs)
     f = ca.Function(name, [sym for _, sym in inputs], exprs)
     triplets = [f.sparsity_out(k).get_triplet() for k in range(len(exprs))]
-    ops, used = [], set()
+    ops = []
     for k in range(f.n_instructions()):
         code = f.instruction_id(k)
         ins, outs = f.instruction_input(k), f.instruction_output(k)
         if code == ca.OP_INPUT:
             ops.append(("input", outs[0], ins[0], ins[1]))
-            used.add(ins[0])
         elif code == ca.OP_OUTPUT:
             o, nz = outs
             arg = outputs[o][0]
@@ -68,9 +70,19 @@ def kernel_from_sx(name, doc, inputs, outputs, public=True) -> Kernel:
         stored = e.nnz() if not arg.symmetric else 2 * e.nnz() - sum(
             1 for r, c in zip(*e.sparsity().get_triplet()) if r == c)
         zero_fill.append(stored < arg.size)
+    ops, n_slots = tuple(ops), f.sz_w()
+    if fold:
+        folded, folded_slots = fold_affine(ops)
+        if _arithmetic(folded) < _arithmetic(ops):
+            ops, n_slots = folded, folded_slots
+    used = {op[2] for op in ops if op[0] == "input"}
     unused = tuple(arg.name for i, (arg, _) in enumerate(inputs) if i not in used)
-    return Kernel(name, doc, tuple(a for a, _ in inputs), tuple(a for a, _ in outputs), tuple(ops),
-                  f.sz_w(), tuple(zero_fill), unused, public)
+    return Kernel(name, doc, tuple(a for a, _ in inputs), tuple(a for a, _ in outputs), ops,
+                  n_slots, tuple(zero_fill), unused, public)
+
+
+def _arithmetic(ops) -> int:
+    return sum(1 for op in ops if op[0] in ("unary", "binary"))
 
 
 def ldl_solve(M, b):
@@ -148,8 +160,9 @@ def payload_dominated_kernels(model, Q, QD, TAU, tau):
     ]
 
 
-def lower(model, progress=None) -> KernelSet:
-    """progress(done, total, name), if given, is called as each kernel is lowered."""
+def lower(model, progress=None, fold=True) -> KernelSet:
+    """progress(done, total, name), if given, is called as each kernel is lowered; `fold=False`
+    keeps CasADi's operations as they are (for comparison)."""
     sx = model.sx
     n, nj, ne = model.n, model.nj, model.ne
     npar = len(model.parameter_names)
@@ -223,7 +236,7 @@ def lower(model, progress=None) -> KernelSet:
     for i, spec in enumerate(specs):
         if progress:
             progress(i, len(specs), spec[0])
-        kernels.append(kernel_from_sx(*spec))
+        kernels.append(kernel_from_sx(*spec, fold=fold))
     if progress:
         progress(len(specs), len(specs), "")
     base_reach, links = rigid_links(model.spec)
