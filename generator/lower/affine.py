@@ -4,14 +4,20 @@ CasADi keeps the order in which AD accumulated each sum, so a mass-matrix entry 
 reads `w = w + 0.000835; w = w + 0.000835; ... w = w + 0.105 * c2; w = w + 0.519 * c2; ...`: one
 operation per body and term, although the entry is a handful of distinct terms. This pass keeps
 every value as an affine form c0 + sum c_i a_i over "atoms" (inputs and the results of nonlinear
-operations), which sums, differences, negations and products with constants only combine, and
-writes a form out as operations only where a nonlinear operation or an output needs it, or where
-it is used more than once (so no sum is computed twice). Coefficients of a repeated atom and all
-constants are merged: the values are those of the original kernel, summed in another order.
+operations), which sums, differences, negations and products with constants only combine;
+constant factors move out of products and quotients ((c a)(d b) = cd (a b)), and each product
+of the same atoms is computed once. A form is written out as operations only where a nonlinear
+operation or an output needs it, or where it is used more than once (so no sum is computed
+twice). Coefficients of a repeated atom and all constants are merged: the values are those of
+the original kernel, rounded in another order.
 """
 from __future__ import annotations
 
 _LINEAR_UNARY = {"neg": -1.0, "twice": 2.0, "assign": 1.0}
+# where the operands sit in an operation tuple of kernels.py, and in one of this pass's programs
+_KERNEL_READS = {"unary": slice(3, 4), "binary": slice(3, 5), "output": slice(3, 4)}
+_PROGRAM_READS = {"unary": slice(2, 3), "binary": slice(2, 4), "output": slice(3, 4)}
+_NONE = slice(0, 0)
 
 
 class _Form:
@@ -44,8 +50,7 @@ def fold_affine(ops):
     slot_value, ssa, uses = {}, [], {}
     for op in ops:
         kind = op[0]
-        reads = {"unary": op[3:4], "binary": op[3:5], "output": op[3:4]}.get(kind, ())
-        args = tuple(slot_value[s] for s in reads)
+        args = tuple(slot_value[s] for s in op[_KERNEL_READS.get(kind, _NONE)])
         for v in args:
             uses[v] = uses.get(v, 0) + 1
         if kind == "output":
@@ -85,6 +90,21 @@ def fold_affine(ops):
     def of_atom(a):
         return _Form(0.0, {a: 1.0}, atom=a)
 
+    def split(form: _Form):
+        """(c, a) with form = c * atom a: the constant factor of c * a, else 1 and the form."""
+        if form.const == 0.0 and len(form.terms) == 1:
+            (a, c), = form.terms.items()
+            return c, a
+        return 1.0, atom(form)
+
+    nonlinear = {}   # (operation, argument atoms) -> atom, so that a * b is computed once
+
+    def apply(kind, name, *atoms):
+        key = (kind, name) + (tuple(sorted(atoms)) if name == "mul" else atoms)
+        if key not in nonlinear:
+            nonlinear[key] = emit((kind, name) + atoms)
+        return nonlinear[key]
+
     for op, args, value in ssa:
         kind = op[0]
         if kind == "output":
@@ -102,10 +122,17 @@ def fold_affine(ops):
             form = _scale(forms[args[0]], forms[args[1]].const)
         elif kind == "binary" and op[2] == "mul" and not forms[args[0]].terms:
             form = _scale(forms[args[1]], forms[args[0]].const)
+        elif kind == "binary" and op[2] in ("mul", "div"):
+            # constants move out of products and quotients: (c a)(d b) = cd (a b)
+            (c, a), (d, b) = split(forms[args[0]]), split(forms[args[1]])
+            form = _Form(0.0, {apply("binary", op[2], a, b): c * d if op[2] == "mul" else c / d})
+        elif kind == "unary" and op[2] == "sq":
+            c, a = split(forms[args[0]])
+            form = _Form(0.0, {apply("unary", "sq", a): c * c})
         elif kind == "unary":
-            form = of_atom(emit(("unary", op[2], atom(forms[args[0]]))))
+            form = of_atom(apply("unary", op[2], atom(forms[args[0]])))
         else:
-            form = of_atom(emit(("binary", op[2], atom(forms[args[0]]), atom(forms[args[1]]))))
+            form = of_atom(apply("binary", op[2], atom(forms[args[0]]), atom(forms[args[1]])))
         if uses.get(value, 0) > 1 and len(form.terms) > 1:
             form = of_atom(atom(form))   # shared: computed once, used as a value
         forms[value] = form
@@ -116,12 +143,12 @@ def _allocate(program):
     """Operations on value ids -> operations on reused slots; returns (ops, n_slots)."""
     last_use = {}
     for i, op in enumerate(program):
-        for v in {"unary": op[2:3], "binary": op[2:4], "output": op[3:4]}.get(op[0], ()):
+        for v in op[_PROGRAM_READS.get(op[0], _NONE)]:
             last_use[v] = i
     slot_of, free, n_slots, ops = {}, [], 0, []
     for i, op in enumerate(program):
         kind = op[0]
-        reads = {"unary": op[2:3], "binary": op[2:4], "output": op[3:4]}.get(kind, ())
+        reads = op[_PROGRAM_READS.get(kind, _NONE)]
         read_slots = [slot_of[v] for v in reads]
         for v in set(reads):
             if last_use[v] == i:
