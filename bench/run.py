@@ -98,36 +98,37 @@ def run_python(code, *args, env=None):
 
 
 def bench_generation(repeats):
-    """Each arm generated in a fresh process. The template cache (compiled Jinja2 templates,
+    """Each arm generated in a fresh process, and PyDy's 4R, in turn `repeats` times (so that
+    the machine's drift falls on all alike). The template cache (compiled Jinja2 templates,
     emit.py) starts empty: the first run of all is reported apart as the cold start."""
-    rows, results = [], {}
     env = dict(os.environ, FLEXARM_CACHE=tempfile.mkdtemp(prefix="flexarm-bench-cache-"))
     cold, _ = run_python(GENERATE, str(ARMS["planar_4r (4)"]), "all", env=env)
-    results["planar_4r (4) cold template cache"] = {"seconds": cold}
-    for arm, path in ARMS.items():
-        times, mem = zip(*(run_python(GENERATE, str(path), "all", env=env) for _ in range(repeats)))
-        results[arm] = {"seconds": spread(times), "peak_rss_mib": max(mem)}
-        rows.append([arm, f"{statistics.median(times):.3f} s", f"{min(times):.3f}-{max(times):.3f}",
+    jobs = {arm: (GENERATE, str(path), "all") for arm, path in ARMS.items()}
+    jobs["planar_4r (4) derivation only"] = (GENERATE, str(ARMS["planar_4r (4)"]), "derive")
+    jobs["pydy planar_4r (M, forcing)"] = (PYDY_4R,)
+    measured = {name: [] for name in jobs}
+    for _ in range(repeats):
+        for name, job in jobs.items():
+            measured[name].append(run_python(*job, env=env))
+    results = {"planar_4r (4) cold template cache": {"seconds": cold}}
+    rows = []
+    for name, runs in measured.items():
+        times, mem = zip(*runs)
+        results[name] = {"seconds": spread(times), "peak_rss_mib": max(mem)}
+        label = {"planar_4r (4) derivation only": "planar_4r (4): derivation only (M, h, C, Y, base parameters)",
+                 "pydy planar_4r (M, forcing)": "PyDy/sympy.mechanics 4R (M, forcing only)"}.get(name, name)
+        rows.append([label, f"{statistics.median(times):.3f} s", f"{min(times):.3f}-{max(times):.3f}",
                      f"{max(mem):.0f} MiB"])
-    derive_times, _ = zip(*(run_python(GENERATE, str(ARMS["planar_4r (4)"]), "derive", env=env)
-                            for _ in range(repeats)))
-    results["planar_4r (4) derivation only"] = {"seconds": spread(derive_times)}
-    pydy_times, pydy_mem = zip(*(run_python(PYDY_4R) for _ in range(repeats)))
-    results["pydy planar_4r (M, forcing)"] = {"seconds": spread(pydy_times), "peak_rss_mib": max(pydy_mem)}
-    rows.append(["planar_4r (4): derivation only (M, h, C, Y, base parameters)",
-                 f"{statistics.median(derive_times):.3f} s",
-                 f"{min(derive_times):.3f}-{max(derive_times):.3f}", ""])
-    rows.append(["PyDy/sympy.mechanics 4R (M, forcing only)", f"{statistics.median(pydy_times):.3f} s",
-                 f"{min(pydy_times):.3f}-{max(pydy_times):.3f}", f"{max(pydy_mem):.0f} MiB"])
-    pydy = statistics.median(pydy_times)
-    ratio = pydy / results["planar_4r (4)"]["seconds"]["median"]
-    results["ratio_pydy_over_flexarm_4r"] = ratio
-    results["ratio_pydy_over_flexarm_4r_derivation"] = pydy / statistics.median(derive_times)
+    pydy = results["pydy planar_4r (M, forcing)"]["seconds"]["median"]
+    results["ratio_pydy_over_flexarm_4r"] = pydy / results["planar_4r (4)"]["seconds"]["median"]
+    results["ratio_pydy_over_flexarm_4r_derivation"] = \
+        pydy / results["planar_4r (4) derivation only"]["seconds"]["median"]
     table("Generation: spec to every file written (subprocess, imports excluded)",
           ["arm (coordinates)", "median", "min-max", "peak memory"], rows)
-    print(f"  rigid 4R: flexarm is {ratio:.1f}x faster than PyDy deriving only M and the forcing "
-          f"({results['ratio_pydy_over_flexarm_4r_derivation']:.1f}x for the derivation alone); the "
-          f"first generation of all, compiling the templates, took {cold:.3f} s")
+    print(f"  rigid 4R: flexarm is {results['ratio_pydy_over_flexarm_4r']:.1f}x faster than PyDy "
+          f"deriving only M and the forcing ({results['ratio_pydy_over_flexarm_4r_derivation']:.1f}x "
+          f"for the derivation alone); the first generation of all, compiling the templates, took "
+          f"{cold:.3f} s")
     return results
 
 
@@ -295,6 +296,9 @@ PINOCCHIO = r"""
 #include <chrono>
 #include <cstdio>
 #include <vector>
+extern "C" {{
+#include "{p}_model.h"
+}}
 using namespace pinocchio;
 int main() {{
     Model model;
@@ -307,24 +311,35 @@ int main() {{
         a[s] = Eigen::VectorXd::Random(model.nv);
     }}
     Eigen::VectorXd tau = Eigen::VectorXd::Zero(model.nv);
+    double M[{P}_NQ * {P}_NQ], h[{P}_NQ], qdd[{P}_NQ], Y[{P}_NJ * {P}_NP];
     volatile double sink;
     const long N = {N};
-    auto bench = [&](const char *name, auto &&call) {{
-        for (int r = 0; r < 1; ++r) {{
-            auto t0 = std::chrono::steady_clock::now();
-            for (long k = 0; k < N; ++k) call(int(k & (sets - 1)));
-            auto t1 = std::chrono::steady_clock::now();
-            std::printf("%s %.3f\n", name, std::chrono::duration<double, std::nano>(t1 - t0).count() / N);
-        }}
+    auto bench = [&](int round, const char *name, auto &&call) {{
+        auto t0 = std::chrono::steady_clock::now();
+        for (long k = 0; k < N; ++k) call(int(k & (sets - 1)));
+        auto t1 = std::chrono::steady_clock::now();
+        std::printf("%d %s %.3f\n", round, name, std::chrono::duration<double, std::nano>(t1 - t0).count() / N);
     }};
-    bench("crba", [&](int s) {{ crba(model, data, q[s]); sink = data.M(0, 1); }});
-    bench("nonLinearEffects", [&](int s) {{ nonLinearEffects(model, data, q[s], v[s]); sink = data.nle[0]; }});
-    bench("rnea", [&](int s) {{ rnea(model, data, q[s], v[s], a[s]); sink = data.tau[0]; }});
-    bench("aba", [&](int s) {{ aba(model, data, q[s], v[s], tau); sink = data.ddq[0]; }});
-    bench("computeJointTorqueRegressor", [&](int s) {{ computeJointTorqueRegressor(model, data, q[s], v[s], a[s]); sink = data.jointTorqueRegressor(0, 0); }});
+    // each of flexarm's kernels right after its Pinocchio peer, round after round: the ratio of
+    // a round is measured under one machine load
+    for (int r = 0; r < {R}; ++r) {{
+        bench(r, "crba", [&](int s) {{ crba(model, data, q[s]); sink = data.M(0, 1); }});
+        bench(r, "flexarm_mass_matrix", [&](int s) {{ {p}_mass_matrix(q[s].data(), M); sink = M[1]; }});
+        bench(r, "nonLinearEffects", [&](int s) {{ nonLinearEffects(model, data, q[s], v[s]); sink = data.nle[0]; }});
+        bench(r, "flexarm_bias", [&](int s) {{ {p}_bias(q[s].data(), v[s].data(), h); sink = h[0]; }});
+        bench(r, "rnea", [&](int s) {{ rnea(model, data, q[s], v[s], a[s]); sink = data.tau[0]; }});
+        bench(r, "aba", [&](int s) {{ aba(model, data, q[s], v[s], tau); sink = data.ddq[0]; }});
+        bench(r, "flexarm_forward_dynamics", [&](int s) {{ sink = {p}_forward_dynamics(q[s].data(), v[s].data(), tau.data(), qdd) + qdd[0]; }});
+        bench(r, "computeJointTorqueRegressor", [&](int s) {{ computeJointTorqueRegressor(model, data, q[s], v[s], a[s]); sink = data.jointTorqueRegressor(0, 0); }});
+        bench(r, "flexarm_rigid_regressor", [&](int s) {{ {p}_rigid_regressor(q[s].data(), v[s].data(), v[s].data(), a[s].data(), Y); sink = Y[0]; }});
+    }}
     return 0;
 }}
 """
+
+# Pinocchio's algorithm -> flexarm's kernel computing the same (the harness times them in turn)
+PINOCCHIO_PEERS = {"crba": "mass_matrix", "nonLinearEffects": "bias", "aba": "forward_dynamics",
+                   "computeJointTorqueRegressor": "rigid_regressor"}
 
 
 def pinocchio_build_code(spec):
@@ -364,25 +379,52 @@ def pinocchio_build_code(spec):
     return "\n".join(lines)
 
 
-def build_pinocchio(calls, work):
-    """The Pinocchio C++ harness for the paper's arm held rigid, against the pin wheel."""
+def bench_pinocchio(calls, repeats, work):
+    """Pinocchio's C++ algorithms on the paper's arm held rigid (built from the spec, against
+    the pin wheel) and flexarm's emitted C kernels of the same arm, timed alternately in one
+    process. Returns ({timing: spread}, {Pinocchio algorithm: median over rounds of the
+    ratio Pinocchio / flexarm})."""
     import cmeel
     import flexarm
+    from flexarm.emit import emit
+    from flexarm.lower import lower
     prefix = Path(cmeel.__file__).resolve().parents[1] / "cmeel.prefix"
     spec = flexarm.load_spec(ARMS["paper rigid 3R (3)"])
-    src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls)
-    (work / "pinocchio.cpp").write_text(src)
+    out = work / "pinocchio"
+    emit(lower(flexarm.derive(spec)), out)
+    src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls, R=repeats, p=spec.name,
+                           P=spec.name.upper())
+    (out / "pinocchio.cpp").write_text(src)
+    subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{spec.name}_model.c"), "-o",
+                    str(out / "model.o")], check=True)
     flags = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
              "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
              "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DNDEBUG"]
     subprocess.run(["g++", "-std=c++17", "-O3", *flags, "-I", str(prefix / "include"),
-                    "-I", str(prefix / "include" / "eigen3"), str(work / "pinocchio.cpp"), "-o",
-                    str(work / "pinocchio"), "-L", str(prefix / "lib"), "-lpinocchio_default",
-                    f"-Wl,-rpath,{prefix / 'lib'}"], check=True)
-    return work / "pinocchio"
+                    "-I", str(prefix / "include" / "eigen3"), "-I", str(out), str(out / "pinocchio.cpp"),
+                    str(out / "model.o"), "-o", str(out / "pinocchio"), "-L", str(prefix / "lib"),
+                    "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}"], check=True)
+    lines = subprocess.run([str(out / "pinocchio")], check=True, capture_output=True, text=True).stdout
+    rounds = {}
+    for line in lines.splitlines():
+        r, name, ns = line.split()
+        rounds.setdefault(name, {})[int(r)] = float(ns)
+    timings = {name: spread(list(v.values())) for name, v in rounds.items()}
+    ratios = {peer: statistics.median(rounds[peer][r] / rounds["flexarm_" + ours][r]
+                                      for r in rounds[peer])
+              for peer, ours in PINOCCHIO_PEERS.items()}
+    return timings, ratios
 
 
 # -- closed loop ------------------------------------------------------------------------------
+
+def median_run(model, scenario, backend, duration, repeats):
+    """The run of median wall time among `repeats` identical runs."""
+    from flexarm.sim.run import simulate
+    runs = sorted((simulate(model, scenario, backend, duration=duration) for _ in range(repeats)),
+                  key=lambda r: r.wall_time_s)
+    return runs[len(runs) // 2]
+
 
 def bench_closed_loop(quick):
     import dataclasses
@@ -396,7 +438,8 @@ def bench_closed_loop(quick):
         for backend in ("c", "python"):
             duration = None if backend == "c" else (1.0 if quick else 6.0)
             simulate(model, scenario, backend, duration=min(duration or 1.0, 1.0))   # build/warm up
-            run = simulate(model, scenario, backend, duration=duration)
+            repeats = 1 if quick or backend == "python" else 5
+            run = median_run(model, scenario, backend, duration, repeats)
             simulated = len(run.t) * run.setup.dt
             factor = simulated / run.wall_time_s
             results[f"{name} {backend}"] = {"simulated_s": simulated, "wall_s": run.wall_time_s,
@@ -413,8 +456,7 @@ def bench_closed_loop(quick):
     for substeps in (40, 10, 5, 2):
         variant = dataclasses.replace(scenario, substeps=substeps)
         simulate(model, variant, "c", duration=1.0)
-        runs[substeps] = min((simulate(model, variant, "c") for _ in range(1 if quick else 5)),
-                             key=lambda r: r.wall_time_s)
+        runs[substeps] = median_run(model, variant, "c", None, 1 if quick else 5)
     rows, sweep = [], {}
     for substeps, run in runs.items():
         tip = float(np.max(np.abs(run["rho"][:, :2] - runs[40]["rho"][:, :2])))
@@ -426,7 +468,7 @@ def bench_closed_loop(quick):
             "max_tip_deviation_m": tip, "max_torque_deviation_Nm": tau}
         rows.append([substeps, f"{rate * substeps / 1000:g} kHz", 4 * substeps, f"{per_sample / 1000:.1f} us",
                      f"{factor:.0f}x", f"{tip:.1e}", f"{tau:.1e}"])
-    table("Plant step (paper_fixed, C): cost and deviation from a 40-substep run",
+    table("Plant step (paper_fixed, C, median of 5 runs): cost and deviation from a 40-substep run",
           ["substeps", "RK4 rate", "dynamics calls per sample", "per sample", "real-time factor",
            "tip deviation (m)", "torque deviation (N m)"], rows)
     return results, sweep
@@ -449,11 +491,8 @@ def goals(r):
     ratio = gen["ratio_pydy_over_flexarm_4r"]
     goal("generation, rigid 4R vs PyDy", f"{ratio:.1f}x faster", ">= 20x", ratio >= 20)
     ns = {arm: {k: v["median"] for k, v in c[arm]["ns"].items()} for arm in c}
-    if "pinocchio" in r:
-        pin = {k: v["median"] for k, v in r["pinocchio"].items()}
-        rigid = ns["paper rigid 3R (3)"]
-        m_ratio = pin["crba"] / rigid["mass_matrix"]
-        h_ratio = pin["nonLinearEffects"] / rigid["bias"]
+    if "pinocchio_ratios" in r:
+        m_ratio, h_ratio = r["pinocchio_ratios"]["crba"], r["pinocchio_ratios"]["nonLinearEffects"]
         goal("rigid 3R M vs Pinocchio crba", f"{m_ratio:.1f}x faster", ">= 5x", m_ratio >= 5)
         goal("rigid 3R h vs Pinocchio nonLinearEffects", f"{h_ratio:.1f}x faster", ">= 5x", h_ratio >= 5)
     paper = ns["paper (7)"]
@@ -510,30 +549,20 @@ def main(argv=None):
     results = {"machine": machine(), "quick": args.quick}
     print(f"flexarm benchmarks on {results['machine']['cpu']} ({results['machine']['cores']} cores)"
           + (" -- quick smoke run" if args.quick else ""))
-    results["generation"] = bench_generation(1 if args.quick else 3)
+    results["generation"] = bench_generation(1 if args.quick else 5)
     compiled, binaries, work = build_emitted_c(calls, QUICK_ARMS if args.quick else tuple(ARMS))
-    if not args.quick:
-        binaries["pinocchio"] = build_pinocchio(calls, work)
     timings = run_round_robin(binaries, repeats)
-    pinocchio = timings.pop("pinocchio", None)
     results["emitted_c"] = report_emitted_c(compiled, timings, calls, repeats)
     results["operations"] = bench_operations(("paper (7)",) if args.quick else
                                              ("paper (7)", "five_joint (14)", "six_joint (24)"))
     if not args.quick:
-        results["pinocchio"] = {k: spread(v) for k, v in pinocchio.items()}
-        rigid = results["emitted_c"]["paper rigid 3R (3)"]["ns"]
-        pin = results["pinocchio"]
-        table("Rigid 3R (the paper's arm held rigid): emitted C against Pinocchio (C++, -O3), ns",
-              ["quantity", "flexarm", "Pinocchio", "ratio"],
-              [["M", f"{rigid['mass_matrix']['median']:.0f}", f"crba {pin['crba']['median']:.0f}",
-                f"{pin['crba']['median'] / rigid['mass_matrix']['median']:.1f}x"],
-               ["h (+ g)", f"{rigid['bias']['median']:.0f}", f"nonLinearEffects {pin['nonLinearEffects']['median']:.0f}",
-                f"{pin['nonLinearEffects']['median'] / rigid['bias']['median']:.1f}x"],
-               ["forward dynamics", f"{rigid['forward_dynamics']['median']:.0f}", f"aba {pin['aba']['median']:.0f}",
-                f"{pin['aba']['median'] / rigid['forward_dynamics']['median']:.1f}x"],
-               ["regressor", f"{rigid['rigid_regressor']['median']:.0f}",
-                f"computeJointTorqueRegressor {pin['computeJointTorqueRegressor']['median']:.0f}",
-                f"{pin['computeJointTorqueRegressor']['median'] / rigid['rigid_regressor']['median']:.1f}x"]])
+        results["pinocchio"], results["pinocchio_ratios"] = bench_pinocchio(calls, 3 * repeats, work)
+        pin, ratios = results["pinocchio"], results["pinocchio_ratios"]
+        table("Rigid 3R (the paper's arm held rigid): emitted C against Pinocchio (C++, -O3), ns, "
+              "timed alternately in one process",
+              ["quantity", "flexarm", "Pinocchio", "ratio (median over rounds)"],
+              [[ours, f"{pin['flexarm_' + ours]['median']:.0f}", f"{peer} {pin[peer]['median']:.0f}",
+                f"{ratios[peer]:.1f}x"] for peer, ours in PINOCCHIO_PEERS.items()])
     else:
         print("\n(quick: the Pinocchio C++ harness (a 50 s build) and the large arms' C timings are "
               "left out)")
