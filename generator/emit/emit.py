@@ -19,8 +19,8 @@ from .. import __version__
 from ..cache import cache_root
 from ..errors import FlexarmError
 from .control import control_context
-from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_array_declaration, c_sections, c_statements,
-                      py_statements, signature_comment)
+from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_array_declaration,
+                      c_sections, c_statements, py_statements, signature_comment)
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE_DIR = ROOT / "templates"
@@ -115,8 +115,8 @@ def _function_context(kernel, prefix, real: RealType, section_operations):
         cpp_body = [f"{prefix}_{kernel.name}({', '.join(call_args + [a.name + '.data()' for a in kernel.outputs])});"]
     sectioned = c_sections(kernel, real, prefix, section_operations)
     sections = [{"comment": f"{kernel.name}, section {k + 1} of {len(sectioned[0])}",
-                 "c_definition_head": head, "c_body": body}
-                for k, (head, body) in enumerate(sectioned[0])] if sectioned else []
+                 "c_definition_head": section_head, "c_body": section_body}
+                for k, (section_head, section_body) in enumerate(sectioned[0])] if sectioned else []
     return {
         "name": kernel.name,
         "comment": signature_comment(kernel),

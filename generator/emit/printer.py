@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..lower.kernels import operation_reads
+
 # unary / binary operation -> expression pattern, per language
 _C_UNARY = {"neg": "-{a}", "sq": "{a}*{a}", "twice": "{two}*{a}", "inv": "{one}/{a}",
             "assign": "{a}", "sqrt": "sqrt{f}({a})", "sin": "sin{f}({a})", "cos": "cos{f}({a})",
@@ -95,10 +97,6 @@ def c_statements(kernel, real: RealType) -> list:
 C_SECTION_OPERATIONS = 4000
 
 
-def _reads(op) -> tuple:
-    return {"unary": op[3:4], "binary": op[3:5], "output": op[3:4]}.get(op[0], ())
-
-
 def _section_bounds(ops, size) -> list:
     """(start, stop) ranges of `ops` holding about `size` arithmetic operations each."""
     bounds, count = [0], 0
@@ -111,11 +109,12 @@ def _section_bounds(ops, size) -> list:
 
 
 def c_sections(kernel, real: RealType, prefix: str, limit: int = C_SECTION_OPERATIONS):
-    """None if `kernel` is at most `limit` operations long; else (sections, body): the kernel's
-    operations cut into consecutive sections of about limit / 4 operations, each a separate function `(head, body lines)` taking
-    the kernel's arguments and `carry`, the work slots live across section boundaries (loaded on
-    entry, stored on exit; everything else stays in the section's own locals), and the body of
-    the kernel itself, which zero-fills and calls the sections in order."""
+    """None if `kernel` is at most `limit` operations long; else (sections, body). The kernel's
+    operations are cut into consecutive sections of about limit / 4 operations, each a separate
+    function `(head, body lines)` taking the kernel's arguments and `carry`, the work slots live
+    across section boundaries (loaded on entry, stored on exit; everything else stays in the
+    section's own locals); `body` is the kernel's own, which zero-fills and calls the sections
+    in order."""
     if kernel.n_operations <= limit:
         return None
     ops = kernel.ops
@@ -124,7 +123,7 @@ def c_sections(kernel, real: RealType, prefix: str, limit: int = C_SECTION_OPERA
     for start, stop in bounds:
         defined, needed = set(), set()
         for op in ops[start:stop]:
-            needed.update(r for r in _reads(op) if r not in defined)
+            needed.update(r for r in operation_reads(op) if r not in defined)
             if op[0] != "output":
                 defined.add(op[1])
         live_in.append(needed)

@@ -13,9 +13,10 @@ the original kernel, rounded in another order.
 """
 from __future__ import annotations
 
+from .kernels import operation_reads
+
 _LINEAR_UNARY = {"neg": -1.0, "twice": 2.0, "assign": 1.0}
-# where the operands sit in an operation tuple of kernels.py, and in one of this pass's programs
-_KERNEL_READS = {"unary": slice(3, 4), "binary": slice(3, 5), "output": slice(3, 4)}
+# where the operands sit in one of this pass's programs (values, not slots: no slot field)
 _PROGRAM_READS = {"unary": slice(2, 3), "binary": slice(2, 4), "output": slice(3, 4)}
 _NONE = slice(0, 0)
 
@@ -50,7 +51,7 @@ def fold_affine(ops):
     slot_value, ssa, uses = {}, [], {}
     for op in ops:
         kind = op[0]
-        args = tuple(slot_value[s] for s in op[_KERNEL_READS.get(kind, _NONE)])
+        args = tuple(slot_value[s] for s in operation_reads(op))
         for v in args:
             uses[v] = uses.get(v, 0) + 1
         if kind == "output":

@@ -38,6 +38,14 @@ class Arg:
 #   ("unary", slot, name, a)                name: neg sq twice sqrt sin cos tan exp log fabs inv ...
 #   ("binary", slot, name, a, b)            name: add sub mul div pow atan2 fmin fmax
 #   ("output", arg_index, element, slot)    outputs[arg_index][element] = slot
+_READS = {"unary": slice(3, 4), "binary": slice(3, 5), "output": slice(3, 4)}
+
+
+def operation_reads(op) -> tuple:
+    """The slots an operation reads."""
+    return op[_READS[op[0]]] if op[0] in _READS else ()
+
+
 @dataclass(frozen=True)
 class Kernel:
     name: str
