@@ -19,8 +19,9 @@ from .. import __version__
 from ..cache import cache_root
 from ..errors import FlexarmError
 from .control import control_context
-from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_array_declaration,
-                      c_sections, c_statements, py_statements, signature_comment)
+from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_arguments,
+                      c_array_declaration, c_sections, c_statements, py_statements,
+                      signature_comment)
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE_DIR = ROOT / "templates"
@@ -94,9 +95,7 @@ def _eigen_types(kernels):
 
 
 def _function_context(kernel, prefix, real: RealType, section_operations):
-    args = [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs]
-    args += [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
-    head = f"void {prefix}_{kernel.name}({', '.join(args) or 'void'})"
+    head = f"void {prefix}_{kernel.name}({', '.join(c_arguments(kernel, prefix, real)) or 'void'})"
     py_prelude = [f'{a.name} = _vector({a.name}, {a.size}, "{a.name}")' for a in kernel.inputs]
     returns = [f"_matrix({a.name}, {a.rows}, {a.cols})" if a.is_matrix else f"np.array({a.name})"
                for a in kernel.outputs]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..lower.kernels import operation_reads
+from ..lower.kernels import is_arithmetic, operation_reads
 
 # unary / binary operation -> expression pattern, per language
 _C_UNARY = {"neg": "-{a}", "sq": "{a}*{a}", "twice": "{two}*{a}", "inv": "{one}/{a}",
@@ -67,6 +67,22 @@ def _op_statements(kernel, literal, unary, binary, end, fields, ops=None) -> lis
     return lines
 
 
+def _c_fields(real: RealType) -> dict:
+    """What the C patterns' {f}, {one} and {two} stand for."""
+    return {"f": real.math_suffix, "one": real.literal(1.0), "two": real.literal(2.0)}
+
+
+def _c_declarations(real: RealType, names) -> list:
+    """`double w0, w1, ...;`, twelve names a line."""
+    return [f"{real.name} {', '.join(names[i:i + 12])};" for i in range(0, len(names), 12)]
+
+
+def c_arguments(kernel, prefix: str, real: RealType) -> list:
+    """The C parameter declarations of a kernel: its inputs (const), then its outputs."""
+    return [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs] + \
+        [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
+
+
 def _c_zero_fill(kernel, real: RealType) -> list:
     """Loops (over a declared `int i`) writing zeros into the outputs with structural zeros."""
     return [f"for (i = 0; i < {arg.size}; ++i) {arg.name}[i] = {real.literal(0.0)};"
@@ -76,18 +92,13 @@ def _c_zero_fill(kernel, real: RealType) -> list:
 def c_statements(kernel, real: RealType) -> list:
     """C statements of a kernel body, declarations first; outputs are written through the output
     arrays' own names."""
-    lines = []
-    if kernel.n_slots:
-        slots = [f"w{i}" for i in range(kernel.n_slots)]
-        for start in range(0, len(slots), 12):
-            lines.append(f"{real.name} {', '.join(slots[start:start + 12])};")
+    lines = _c_declarations(real, [f"w{i}" for i in range(kernel.n_slots)])
     zero_fill = _c_zero_fill(kernel, real)
     lines += ["int i;"] if zero_fill else []
     lines += [f"(void){name};" for name in kernel.unused_inputs]
     lines += [f"(void){arg.name};" for arg in kernel.outputs if arg.size == 0]
     lines += zero_fill
-    fields = {"f": real.math_suffix, "one": real.literal(1.0), "two": real.literal(2.0)}
-    return lines + _op_statements(kernel, real.literal, _C_UNARY, _C_BINARY, ";", fields)
+    return lines + _op_statements(kernel, real.literal, _C_UNARY, _C_BINARY, ";", _c_fields(real))
 
 
 # Kernels of more arithmetic operations than C_SECTION_OPERATIONS are emitted to C as a chain
@@ -101,7 +112,7 @@ def _section_bounds(ops, size) -> list:
     """(start, stop) ranges of `ops` holding about `size` arithmetic operations each."""
     bounds, count = [0], 0
     for i, op in enumerate(ops):
-        count += op[0] in ("unary", "binary")
+        count += is_arithmetic(op)
         if count == size and i + 1 < len(ops):
             bounds.append(i + 1)
             count = 0
@@ -132,9 +143,7 @@ def c_sections(kernel, real: RealType, prefix: str, limit: int = C_SECTION_OPERA
     for k in reversed(range(len(bounds))):
         live_out[k] = later & written[k]
         later = (later - written[k]) | live_in[k]
-    args = [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs] + \
-        [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
-    fields = {"f": real.math_suffix, "one": real.literal(1.0), "two": real.literal(2.0)}
+    args, fields = ", ".join(c_arguments(kernel, prefix, real)), _c_fields(real)
     sections = []
     for k, (start, stop) in enumerate(bounds):
         run = ops[start:stop]
@@ -142,9 +151,8 @@ def c_sections(kernel, real: RealType, prefix: str, limit: int = C_SECTION_OPERA
         used_in = {op[2] for op in run if op[0] == "input"}
         used_out = {op[1] for op in run if op[0] == "output"}
         head = (f"static FLEXARM_NOINLINE void {prefix}_{kernel.name}_section{k + 1}("
-                f"{', '.join(args)}, {real.name} carry[{kernel.n_slots}])")
-        lines = [f"{real.name} {', '.join(f'w{s}' for s in slots[i:i + 12])};"
-                 for i in range(0, len(slots), 12)]
+                f"{args}, {real.name} carry[{kernel.n_slots}])")
+        lines = _c_declarations(real, [f"w{s}" for s in slots])
         lines += [f"(void){a.name};" for i, a in enumerate(kernel.inputs) if i not in used_in]
         lines += [f"(void){a.name};" for i, a in enumerate(kernel.outputs) if i not in used_out]
         lines += [f"w{s} = carry[{s}];" for s in sorted(live_in[k])]

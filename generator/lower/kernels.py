@@ -46,6 +46,15 @@ def operation_reads(op) -> tuple:
     return op[_READS[op[0]]] if op[0] in _READS else ()
 
 
+def is_arithmetic(op) -> bool:
+    return op[0] in ("unary", "binary")
+
+
+def count_arithmetic(ops) -> int:
+    """Arithmetic operations (unary and binary) among `ops`: the flop count."""
+    return sum(1 for op in ops if is_arithmetic(op))
+
+
 @dataclass(frozen=True)
 class Kernel:
     name: str
@@ -61,7 +70,7 @@ class Kernel:
     @property
     def n_operations(self) -> int:
         """Arithmetic operations (unary and binary), the flop count after CSE."""
-        return sum(1 for op in self.ops if op[0] in ("unary", "binary"))
+        return count_arithmetic(self.ops)
 
 
 @dataclass(frozen=True)

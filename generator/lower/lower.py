@@ -18,7 +18,7 @@ from ..model import formulation as fm
 from ..model.sx import inverse_dynamics
 from ..model.lumping import rigid_links
 from .affine import fold_affine
-from .kernels import Arg, Kernel, KernelSet
+from .kernels import Arg, Kernel, KernelSet, count_arithmetic
 from .sensing import gauge_positions
 from .task import task_rows
 
@@ -73,16 +73,12 @@ def kernel_from_sx(name, doc, inputs, outputs, public=True, fold=True) -> Kernel
     ops, n_slots = tuple(ops), f.sz_w()
     if fold:
         folded, folded_slots = fold_affine(ops)
-        if _arithmetic(folded) < _arithmetic(ops):
+        if count_arithmetic(folded) < count_arithmetic(ops):
             ops, n_slots = folded, folded_slots
     used = {op[2] for op in ops if op[0] == "input"}
     unused = tuple(arg.name for i, (arg, _) in enumerate(inputs) if i not in used)
     return Kernel(name, doc, tuple(a for a, _ in inputs), tuple(a for a, _ in outputs), ops,
                   n_slots, tuple(zero_fill), unused, public)
-
-
-def _arithmetic(ops) -> int:
-    return sum(1 for op in ops if op[0] in ("unary", "binary"))
 
 
 def ldl_solve(M, b):
