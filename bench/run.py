@@ -152,8 +152,8 @@ int main(void) {{
     static {p}_desired des[SETS];
     {p}_control_params fixed, adaptive;
     {p}_control_state sf, sa;
-    long k, r, N = {N};
-    int s, i, R = 1;
+    long k, N = {N};
+    int s, i;
     for (s = 0; s < SETS; ++s) {{
         double x[2 * {P}_NQ];
         for (i = 0; i < {P}_NQ; ++i) {{ x[i] = Q[s][i]; x[{P}_NQ + i] = QD[s][i]; }}
@@ -167,7 +167,7 @@ int main(void) {{
     {p}_control_init(&fixed, &sf, meas[0].theta);
     {p}_control_init(&adaptive, &sa, meas[0].theta);
 #define TIME(name, call) \
-    for (r = 0; r < R; ++r) {{ double t0 = now_ns(); \
+    {{ double t0 = now_ns(); \
         for (k = 0; k < N; ++k) {{ s = (int)(k & (SETS - 1)); call; }} \
         printf("%s %.3f\n", name, (now_ns() - t0) / (double)N); }}
     TIME("mass_matrix", ({p}_mass_matrix(Q[s], M), sink = M[1]))
@@ -204,6 +204,14 @@ def run_round_robin(binaries, repeats):
     return timings
 
 
+def compile_model(out, name) -> float:
+    """cc -O2 of the emitted NAME_model.c in `out` into out/model.o; returns the seconds taken."""
+    t0 = time.perf_counter()
+    subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{name}_model.c"), "-o",
+                    str(out / "model.o")], check=True)
+    return time.perf_counter() - t0
+
+
 def build_emitted_c(calls, arms=tuple(ARMS)):
     """Emit, compile (timed) and build the timing harness of each arm; returns (compile results,
     {arm: harness binary}, work directory)."""
@@ -217,10 +225,7 @@ def build_emitted_c(calls, arms=tuple(ARMS)):
         ks = lower(model)
         out = work / model.name
         emit(ks, out)
-        t0 = time.perf_counter()
-        subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{model.name}_model.c"), "-o",
-                        str(out / "model.o")], check=True)
-        compile_s = time.perf_counter() - t0
+        compile_s = compile_model(out, model.name)
         size = subprocess.run(["size", str(out / "model.o")], check=True, capture_output=True,
                               text=True).stdout.splitlines()[1].split()[0]
         rows.append([arm, f"{compile_s:.2f} s", f"{int(size) / 1024:.1f} KiB"])
@@ -232,7 +237,7 @@ def build_emitted_c(calls, arms=tuple(ARMS)):
                              TH=_literal_rows(Q[:, :model.nj]), N=calls)
         (out / "harness.c").write_text(src)
         subprocess.run([CC, "-std=c99", "-O2", "-I", str(out), str(out / "harness.c"),
-                        str(out / f"{model.name}_model.c"), str(out / f"{model.name}_control.c"), "-o",
+                        str(out / "model.o"), str(out / f"{model.name}_control.c"), "-o",
                         str(out / "harness"), "-lm"], check=True)
         binaries[arm] = out / "harness"
         results[arm] = {"compile_seconds": compile_s, "object_bytes": int(size),
@@ -395,8 +400,7 @@ def bench_pinocchio(calls, repeats, work):
     src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls, R=repeats, p=spec.name,
                            P=spec.name.upper())
     (out / "pinocchio.cpp").write_text(src)
-    subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{spec.name}_model.c"), "-o",
-                    str(out / "model.o")], check=True)
+    compile_model(out, spec.name)
     flags = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
              "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
              "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DNDEBUG"]
