@@ -54,12 +54,11 @@ def table(title, header, rows):
 GENERATE = """
 import resource, sys, tempfile, time
 import flexarm
-from flexarm.lower import lower
-from flexarm.emit import emit
 t0 = time.perf_counter()
-model = flexarm.derive(flexarm.load_spec(sys.argv[1]))   # T, M, h, C, Y, base parameters (CasADi)
-if sys.argv[2] == "all":
-    emit(lower(model), tempfile.mkdtemp() + "/out")
+if sys.argv[2] == "all":   # the one pipeline: spec, model, kernels, every file written
+    flexarm.generate(sys.argv[1], tempfile.mkdtemp() + "/out", real="double")
+else:                      # T, M, h, C, Y, base parameters (CasADi)
+    flexarm.derive(flexarm.load_spec(sys.argv[1]))
 print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 
@@ -134,57 +133,42 @@ def bench_generation(repeats):
 
 # -- emitted C: compile, call times ----------------------------------------------------------
 
-HARNESS = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <time.h>
-#include "{p}_control.h"
-#define SETS 64
-static double now_ns(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }}
-static const double Q[SETS][{P}_NQ] = {{ {Q} }};
-static const double QD[SETS][{P}_NQ] = {{ {QD} }};
-static const double TH[SETS][{P}_NJ] = {{ {TH} }};
-volatile double sink;
-int main(void) {{
-    static double M[{P}_NQ * {P}_NQ], C[{P}_NQ * {P}_NQ], h[{P}_NQ], Jt[3 * {P}_NJ], Je[3 * {P}_NE1];
-    static double Y[{P}_NJ * {P}_NP], qdd[{P}_NQ], tau[{P}_NJ];
-    static {p}_measurement meas[SETS];
-    static {p}_desired des[SETS];
-    {p}_control_params fixed, adaptive;
-    {p}_control_state sf, sa;
-    long k, N = {N};
-    int s, i;
-    for (s = 0; s < SETS; ++s) {{
-        double x[2 * {P}_NQ];
-        for (i = 0; i < {P}_NQ; ++i) {{ x[i] = Q[s][i]; x[{P}_NQ + i] = QD[s][i]; }}
-        {p}_measure_ideal(x, &meas[s]);
-        for (i = 0; i < 3; ++i) {{ des[s].rho[i] = meas[s].rho[i] + 0.001; des[s].rhodot[i] = 0.01; des[s].rhoddot[i] = 0.1; }}
-    }}
-    {p}_control_default_params(&fixed);
-    {p}_control_default_params(&adaptive);
-    adaptive.mode = {P}_MODE_ADAPTIVE;
-    for (i = 0; i < {P}_NP; ++i) {{ adaptive.adapt[i] = 1; adaptive.Gamma[i] = 1; }}
-    {p}_control_init(&fixed, &sf, meas[0].theta);
-    {p}_control_init(&adaptive, &sa, meas[0].theta);
-#define TIME(name, call) \
-    {{ double t0 = now_ns(); \
-        for (k = 0; k < N; ++k) {{ s = (int)(k & (SETS - 1)); call; }} \
-        printf("%s %.3f\n", name, (now_ns() - t0) / (double)N); }}
-    TIME("mass_matrix", ({p}_mass_matrix(Q[s], M), sink = M[1]))
-    TIME("bias", ({p}_bias(Q[s], QD[s], h), sink = h[0]))
-    TIME("coriolis", ({p}_coriolis(Q[s], QD[s], C), sink = C[1]))
-    TIME("jacobians", ({p}_jacobians(Q[s], Jt, Je), sink = Jt[0]))
-    TIME("rigid_regressor", ({p}_rigid_regressor(TH[s], QD[s], QD[(s + 1) & (SETS - 1)], QD[(s + 2) & (SETS - 1)], Y), sink = Y[0]))
-    TIME("forward_dynamics", (sink = {p}_forward_dynamics(Q[s], QD[s], QD[(s + 3) & (SETS - 1)], qdd) + qdd[0]))
-    TIME("control_step_fixed", (sink = {p}_control_step(&fixed, &sf, 0.0, &meas[s], &des[s], tau) + tau[0]))
-    TIME("control_step_adaptive", (sink = {p}_control_step(&adaptive, &sa, 0.0, &meas[s], &des[s], tau) + tau[0]))
-    return 0;
-}}
-"""
+HARNESS_DIR = ROOT / "bench" / "harness"   # the C and C++ timing harnesses, read by the compiler
+SETS = 64   # sample states per harness (a power of two: the harnesses index them by a mask)
 
 
-def _literal_rows(a):
-    return ", ".join("{" + ", ".join(repr(float(v)) for v in row) + "}" for row in a)
+def c_initialiser(value) -> str:
+    """A C initialiser of `value`: a number, a string, or nested sequences of them (one row a
+    line at the outer level). Floats print by repr, which reads back as the same double."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))   # numpy 2 would print np.float64(...)
+    rows = [c_initialiser(v) for v in value]
+    if any(isinstance(v, (list, tuple, np.ndarray)) for v in value):
+        return "{\n    " + ",\n    ".join(rows) + "}"
+    return "{" + ", ".join(rows) + "}"
+
+
+def write_bench_config(out, name, header, defines, arrays):
+    """out/bench_config.h, the per-arm values of a harness in bench/harness/: the arm's prefixes
+    (BENCH_ARM, BENCH_ARM_UPPER, for its token-pasting ARM(name) and ARM_MACRO(name)), the
+    header to include (BENCH_HEADER), `defines` {macro: value} and `arrays`
+    [(declaration, value)] as static const initialisers."""
+    lines = [f"/* bench_config.h: written by bench/run.py for the arm {name}; read by the harness",
+             "   in bench/harness/ compiled with -I this folder. */",
+             "#ifndef BENCH_CONFIG_H", "#define BENCH_CONFIG_H", "",
+             f"#define BENCH_ARM {name}", f"#define BENCH_ARM_UPPER {name.upper()}",
+             f"#define BENCH_HEADER {json.dumps(header)}"]
+    lines += [f"#define {macro} {value}" for macro, value in defines.items()]
+    for declaration, value in arrays:
+        lines += ["", f"static const {declaration} = {c_initialiser(value)};"]
+    lines += ["", "#endif", ""]
+    (Path(out) / "bench_config.h").write_text("\n".join(lines))
 
 
 QUICK_ARMS = ("paper (7)", "planar_4r (4)", "paper rigid 3R (3)")
@@ -213,35 +197,35 @@ def compile_model(out, name) -> float:
 
 
 def build_emitted_c(calls, arms=tuple(ARMS)):
-    """Emit, compile (timed) and build the timing harness of each arm; returns (compile results,
-    {arm: harness binary}, work directory)."""
+    """Emit, compile (timed) and build the timing harness (bench/harness/emitted_kernels.c) of
+    each arm; returns (compile results, {arm: harness binary}, work directory)."""
     import flexarm
-    from flexarm.emit import emit
-    from flexarm.lower import lower
     rows, results, binaries = [], {}, {}
     work = Path(tempfile.mkdtemp(prefix="flexarm-bench-"))
     for arm in arms:
-        model = flexarm.derive(flexarm.load_spec(ARMS[arm]))
-        ks = lower(model)
-        out = work / model.name
-        emit(ks, out)
+        spec = flexarm.load_spec(ARMS[arm])
+        made = flexarm.generate(spec, work / spec.name, real="double")
+        model, out = made.model, made.outdir
         compile_s = compile_model(out, model.name)
         size = subprocess.run(["size", str(out / "model.o")], check=True, capture_output=True,
                               text=True).stdout.splitlines()[1].split()[0]
         rows.append([arm, f"{compile_s:.2f} s", f"{int(size) / 1024:.1f} KiB"])
         rng = np.random.default_rng(0)
-        Q = np.hstack([rng.uniform(-1, 1, (64, model.nj)) + np.r_[0.0, [0.8] * (model.nj - 1)],
-                       0.01 * rng.standard_normal((64, model.ne))])
-        QD = rng.standard_normal((64, model.n))
-        src = HARNESS.format(p=model.name, P=model.name.upper(), Q=_literal_rows(Q), QD=_literal_rows(QD),
-                             TH=_literal_rows(Q[:, :model.nj]), N=calls)
-        (out / "harness.c").write_text(src)
-        subprocess.run([CC, "-std=c99", "-O2", "-I", str(out), str(out / "harness.c"),
+        Q = np.hstack([rng.uniform(-1, 1, (SETS, model.nj)) + np.r_[0.0, [0.8] * (model.nj - 1)],
+                       0.01 * rng.standard_normal((SETS, model.ne))])
+        QD = rng.standard_normal((SETS, model.n))
+        write_bench_config(out, model.name, f"{model.name}_control.h",
+                           {"BENCH_CALLS": f"{calls}L", "BENCH_SETS": SETS, "BENCH_NQ": model.n,
+                            "BENCH_NJ": model.nj},
+                           [("double bench_q[BENCH_SETS][BENCH_NQ]", Q),
+                            ("double bench_qd[BENCH_SETS][BENCH_NQ]", QD),
+                            ("double bench_theta[BENCH_SETS][BENCH_NJ]", Q[:, :model.nj])])
+        subprocess.run([CC, "-std=c99", "-O2", "-I", str(out), str(HARNESS_DIR / "emitted_kernels.c"),
                         str(out / "model.o"), str(out / f"{model.name}_control.c"), "-o",
                         str(out / "harness"), "-lm"], check=True)
         binaries[arm] = out / "harness"
         results[arm] = {"compile_seconds": compile_s, "object_bytes": int(size),
-                        "operations": {k.name: k.n_operations for k in ks.kernels}}
+                        "operations": {k.name: k.n_operations for k in made.kernels.kernels}}
     table("Compile time (cc -O2) and object size of NAME_model.c", ["arm", "compile", "text"], rows)
     return results, binaries, work
 
@@ -262,8 +246,8 @@ def report_emitted_c(results, timings, calls, repeats):
 def bench_operations(arms=("paper (7)", "five_joint (14)", "six_joint (24)")):
     import casadi as ca
     import flexarm
-    from flexarm.lower import lower
     rows, results = [], {}
+    work = Path(tempfile.mkdtemp(prefix="flexarm-bench-operations-"))
 
     def count(f):
         arithmetic = 0
@@ -273,15 +257,16 @@ def bench_operations(arms=("paper (7)", "five_joint (14)", "six_joint (24)")):
         return arithmetic
 
     for arm in arms:
-        model = flexarm.derive(flexarm.load_spec(ARMS[arm]))
-        ks = lower(model)
+        spec = flexarm.load_spec(ARMS[arm])
+        made = flexarm.generate(spec, work / spec.name, real="double")
+        model = made.model
         sx = model.sx
         q, qd, T = sx.q, sx.qd, sx.T
         p = ca.gradient(T, qd)
         casadi_M = count(ca.Function("M", [q], [ca.hessian(T, qd)[0]]))
         casadi_h = count(ca.Function("h", [q, qd], [ca.jtimes(p, q, qd) - ca.gradient(T, q)]))
         christoffel_h = count(ca.Function("hC", [q, qd], [sx.C @ qd]))
-        ours = {k.name: k.n_operations for k in ks.kernels}
+        ours = {k.name: k.n_operations for k in made.kernels.kernels}
         results[arm] = {"mass_matrix": ours["mass_matrix"], "casadi_hessian_M": casadi_M,
                         "bias": ours["bias"], "casadi_ad_h": casadi_h, "christoffel_C_qd": christoffel_h}
         rows.append([arm, ours["mass_matrix"], casadi_M, ours["bias"], casadi_h, christoffel_h])
@@ -292,122 +277,72 @@ def bench_operations(arms=("paper (7)", "five_joint (14)", "six_joint (24)")):
 
 # -- Pinocchio peer -----------------------------------------------------------------------------
 
-PINOCCHIO = r"""
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/algorithm/crba.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/regressor.hpp>
-#include <chrono>
-#include <cstdio>
-#include <vector>
-extern "C" {{
-#include "{p}_model.h"
-}}
-using namespace pinocchio;
-int main() {{
-    Model model;
-{build}
-    Data data(model);
-    const int sets = 64;
-    std::vector<Eigen::VectorXd> q(sets), v(sets), a(sets);
-    for (int s = 0; s < sets; ++s) {{
-        q[s] = Eigen::VectorXd::Random(model.nq); v[s] = Eigen::VectorXd::Random(model.nv);
-        a[s] = Eigen::VectorXd::Random(model.nv);
-    }}
-    Eigen::VectorXd tau = Eigen::VectorXd::Zero(model.nv);
-    double M[{P}_NQ * {P}_NQ], h[{P}_NQ], qdd[{P}_NQ], Y[{P}_NJ * {P}_NP];
-    volatile double sink;
-    const long N = {N};
-    auto bench = [&](int round, const char *name, auto &&call) {{
-        auto t0 = std::chrono::steady_clock::now();
-        for (long k = 0; k < N; ++k) call(int(k & (sets - 1)));
-        auto t1 = std::chrono::steady_clock::now();
-        std::printf("%d %s %.3f\n", round, name, std::chrono::duration<double, std::nano>(t1 - t0).count() / N);
-    }};
-    // each of flexarm's kernels right after its Pinocchio peer, round after round: the ratio of
-    // a round is measured under one machine load
-    for (int r = 0; r < {R}; ++r) {{
-        bench(r, "crba", [&](int s) {{ crba(model, data, q[s]); sink = data.M(0, 1); }});
-        bench(r, "flexarm_mass_matrix", [&](int s) {{ {p}_mass_matrix(q[s].data(), M); sink = M[1]; }});
-        bench(r, "nonLinearEffects", [&](int s) {{ nonLinearEffects(model, data, q[s], v[s]); sink = data.nle[0]; }});
-        bench(r, "flexarm_bias", [&](int s) {{ {p}_bias(q[s].data(), v[s].data(), h); sink = h[0]; }});
-        bench(r, "rnea", [&](int s) {{ rnea(model, data, q[s], v[s], a[s]); sink = data.tau[0]; }});
-        bench(r, "aba", [&](int s) {{ aba(model, data, q[s], v[s], tau); sink = data.ddq[0]; }});
-        bench(r, "flexarm_forward_dynamics", [&](int s) {{ sink = {p}_forward_dynamics(q[s].data(), v[s].data(), tau.data(), qdd) + qdd[0]; }});
-        bench(r, "computeJointTorqueRegressor", [&](int s) {{ computeJointTorqueRegressor(model, data, q[s], v[s], a[s]); sink = data.jointTorqueRegressor(0, 0); }});
-        bench(r, "flexarm_rigid_regressor", [&](int s) {{ {p}_rigid_regressor(q[s].data(), v[s].data(), v[s].data(), a[s].data(), Y); sink = Y[0]; }});
-    }}
-    return 0;
-}}
-"""
-
 # Pinocchio's algorithm -> flexarm's kernel computing the same (the harness times them in turn)
 PINOCCHIO_PEERS = {"crba": "mass_matrix", "nonLinearEffects": "bias", "aba": "forward_dynamics",
                    "computeJointTorqueRegressor": "rigid_regressor"}
 
 
-def pinocchio_build_code(spec):
-    """C++ statements building the spec's rigid chain in Pinocchio (one body per spec body)."""
+def pinocchio_chain(spec):
+    """The spec's rigid chain as bench/harness/pinocchio_3r.cpp builds it in Pinocchio (one body
+    per spec body): {"joints": [(name, placement x, y in the parent joint's frame)], "armature":
+    [rotor inertia], "bodies": [(joint appended to, 1-based, 0 the universe; mass, centre of mass
+    x, y, inertia about it, placement x, y in the joint's frame)]}, in chain order."""
     from flexarm.spec import FlexibleBody, Joint
-    def f(x):
-        return repr(float(x))   # numpy 2 would print np.float64(...)
+    joints, armature, bodies = [], [], []
+    offset, k = np.zeros(2), 0
 
-    lines, offset, armature, parent = [], np.zeros(2), [], "0"
-    k = 0
+    def body(m, c, inertia):
+        com = np.array(c) / m
+        bodies.append((k, [m, com[0], com[1], inertia - m * com @ com, offset[0], offset[1]]))
+
     for e in spec.chain:
         if isinstance(e, Joint):
             k += 1
-            lines.append(f"    JointIndex j{k} = model.addJoint({parent}, JointModelRZ(), "
-                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({f(offset[0])}, {f(offset[1])}, 0)), \"{e.name}\");")
-            parent, offset = f"j{k}", np.zeros(2)
+            joints.append((e.name, [offset[0], offset[1]]))
+            offset = np.zeros(2)
             armature.append(e.rotor_inertia)
             continue
         if isinstance(e, FlexibleBody):
             m, c, inertia, attach = e.mass, (e.mass * e.length / 2, 0.0), e.mass * e.length ** 2 / 3, (e.length, 0.0)
         else:
             m, c, inertia, attach = e.mass, (e.first_moment, e.first_moment_y), e.inertia, e.attachment
-        if parent != "0" and m > 0:
-            com = np.array(c) / m
-            lines.append(f"    model.appendBodyToJoint({parent}, Inertia({f(m)}, Eigen::Vector3d({f(com[0])}, {f(com[1])}, 0), "
-                         f"Eigen::Vector3d(1e-6, 1e-6, {f(inertia - m * com @ com)}).asDiagonal()), "
-                         f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({f(offset[0])}, {f(offset[1])}, 0)));")
+        if k > 0 and m > 0:
+            body(m, c, inertia)
         offset = offset + np.array(attach)
     p = spec.payload
     if p.mass > 0:
-        com = np.array([p.first_moment, p.first_moment_y]) / p.mass
-        lines.append(f"    model.appendBodyToJoint({parent}, Inertia({f(p.mass)}, Eigen::Vector3d({f(com[0])}, {f(com[1])}, 0), "
-                     f"Eigen::Vector3d(1e-6, 1e-6, {f(p.inertia - p.mass * com @ com)}).asDiagonal()), "
-                     f"SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d({f(offset[0])}, {f(offset[1])}, 0)));")
-    lines.append("    model.armature = Eigen::VectorXd(model.nv);")
-    lines.append("    model.armature << " + ", ".join(map(f, armature)) + ";")
-    return "\n".join(lines)
+        body(p.mass, (p.first_moment, p.first_moment_y), p.inertia)
+    return {"joints": joints, "armature": armature, "bodies": bodies}
 
 
 def bench_pinocchio(calls, repeats, work):
     """Pinocchio's C++ algorithms on the paper's arm held rigid (built from the spec, against
     the pin wheel) and flexarm's emitted C kernels of the same arm, timed alternately in one
-    process. Returns ({timing: spread}, {Pinocchio algorithm: median over rounds of the
-    ratio Pinocchio / flexarm})."""
+    process (bench/harness/pinocchio_3r.cpp). Returns ({timing: spread}, {Pinocchio algorithm:
+    median over rounds of the ratio Pinocchio / flexarm})."""
     import cmeel
     import flexarm
-    from flexarm.emit import emit
-    from flexarm.lower import lower
     prefix = Path(cmeel.__file__).resolve().parents[1] / "cmeel.prefix"
     spec = flexarm.load_spec(ARMS["paper rigid 3R (3)"])
-    out = work / "pinocchio"
-    emit(lower(flexarm.derive(spec)), out)
-    src = PINOCCHIO.format(build=pinocchio_build_code(spec), N=calls, R=repeats, p=spec.name,
-                           P=spec.name.upper())
-    (out / "pinocchio.cpp").write_text(src)
+    out = flexarm.generate(spec, work / "pinocchio", real="double").outdir
+    chain = pinocchio_chain(spec)
+    write_bench_config(out, spec.name, f"{spec.name}_model.h",
+                       {"BENCH_CALLS": f"{calls}L", "BENCH_ROUNDS": repeats,
+                        "BENCH_JOINTS": len(chain["joints"]), "BENCH_BODIES": len(chain["bodies"])},
+                       [("char *const bench_joint_name[BENCH_JOINTS]", [n for n, _ in chain["joints"]]),
+                        ("double bench_joint_offset[BENCH_JOINTS][2]", [x for _, x in chain["joints"]]),
+                        ("double bench_armature[BENCH_JOINTS]", chain["armature"]),
+                        ("int bench_body_joint[BENCH_BODIES]", [j for j, _ in chain["bodies"]]),
+                        ("double bench_body[BENCH_BODIES][6]", [b for _, b in chain["bodies"]])])
     compile_model(out, spec.name)
     flags = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
              "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
              "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DNDEBUG"]
     subprocess.run(["g++", "-std=c++17", "-O3", *flags, "-I", str(prefix / "include"),
-                    "-I", str(prefix / "include" / "eigen3"), "-I", str(out), str(out / "pinocchio.cpp"),
-                    str(out / "model.o"), "-o", str(out / "pinocchio"), "-L", str(prefix / "lib"),
-                    "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}"], check=True)
+                    "-I", str(prefix / "include" / "eigen3"), "-I", str(out),
+                    str(HARNESS_DIR / "pinocchio_3r.cpp"), str(out / "model.o"), "-o",
+                    str(out / "pinocchio"), "-L", str(prefix / "lib"), "-lpinocchio_default",
+                    f"-Wl,-rpath,{prefix / 'lib'}"], check=True)
     lines = subprocess.run([str(out / "pinocchio")], check=True, capture_output=True, text=True).stdout
     rounds = {}
     for line in lines.splitlines():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import flexarm
-from conftest import ROOT, SPEC_IDS, model_of, relative_error
+from helpers import ROOT, SPEC_IDS, model_of, relative_error
 from flexarm.lower.lower import lower
 
 UNARY = {"neg": lambda a: -a, "sq": lambda a: a * a, "twice": lambda a: 2.0 * a,

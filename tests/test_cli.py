@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, model_of
+from helpers import ROOT, model_of
 from flexarm.cli import main, parse_angle
 
 PAPER = str(ROOT / "robot_specs" / "canterbury_arm.yaml")

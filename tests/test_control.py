@@ -8,11 +8,9 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from codegen import CControl, compile_shared, generate, get, import_module, set_fields
-from conftest import SPEC_IDS, model_of, relative_error
-from flexarm.lower.task import task_rows
-from flexarm.lower.sensing import gauge_positions
-from flexarm.lower import lower
+from helpers import CControl, compile_shared, generate, get, import_module, set_fields
+from helpers import SPEC_IDS, model_of, relative_error
+from flexarm.model.arm_data import gauge_positions
 
 AGREE = 1e-12
 PI = np.pi
@@ -24,8 +22,8 @@ PAPER_GAMMA = [14, 10, 8, 0.7, 0.05, 15, 1, 8, 7, 2]
 @lru_cache(maxsize=None)
 def built(name, root):
     m = model_of(name)
-    out = generate(m, f"{root}/{name}")
-    ks = lower(m)
+    made = generate(m, f"{root}/{name}")
+    out, ks = made.outdir, made.kernels
     lib = compile_shared(out, [f"{name}_model.c", f"{name}_control.c"], f"{name}_all")
     py = import_module(out / f"{name}_control.py", f"{name}_control")
     return m, ks, CControl(lib, ks), py
@@ -161,6 +159,51 @@ def test_fixed_gain_law_is_eqs_20_and_27(root):
     assert len(checked) == 200
 
 
+@pytest.mark.parametrize("mode", [0, 1], ids=["fixed", "fixed_full"])
+def test_known_parameters_set_at_run_time_change_the_fixed_gain_torque(root, mode):
+    """alpha0 is read at run time in the fixed modes too: with every known parameter scaled, the
+    torque of the C and Python controllers is J^T J_t^-T Y alpha + tau_fb, Y the regressor of
+    model.numeric() (a CasADi evaluation independent of the emitted code), alpha the new values."""
+    m, ks, c, py = built("canterbury_arm", root)
+    num = m.numeric()
+    scale = np.linspace(0.7, 1.6, ks.np)
+    alpha = np.asarray(m.parameter_values) * scale
+    p_c, p_py = paper_params(c, py, m, mode)
+    for k, value in enumerate(alpha):
+        p_c.alpha0[k] = value
+    p_py.alpha0 = alpha.copy()
+    x = np.concatenate([[-0.3, 0.9, 0.2], 0.003 * np.ones(m.ne), [0.2, -0.1, 0.3], 0.01 * np.ones(m.ne)])
+    meas = py.measure_ideal(x)
+    des = py.Desired(meas.rho + np.array([0.01, -0.02, 0.03]), [0.1, 0.05, -0.2], [0.3, -0.4, 0.5])
+    s_py = py.ControlState()
+    assert py.control_init(p_py, s_py, meas.theta) == 0
+    status, tau_py = py.control_step(p_py, s_py, 0.0, meas, des)
+    assert status == 0
+    _, s_c = c.init(p_c, meas.theta)
+    status, tau_c = c.step(p_c, s_c, 0.0, c_measurement(c, meas), c_desired(c, des))
+    assert status == 0
+    theta_t = s_py.theta_warm
+    zero = np.zeros(m.ne)
+    J_t = num.jacobians(np.concatenate([theta_t, zero]))[0]
+    thetadot_t = np.linalg.solve(J_t, meas.rhodot)
+    Jdot_t = num.jdot_theta(np.concatenate([theta_t, zero]), np.concatenate([thetadot_t, zero]))
+    v = np.linalg.solve(J_t, des.rhodot)                                 # eq. 25
+    a = np.linalg.solve(J_t, des.rhoddot - Jdot_t @ v)                   # eq. 26
+    Y = num.rigid_regressor(theta_t, thetadot_t, v, a)
+    J = (num.jacobians(np.concatenate([meas.theta, meas.q_e[:m.ne]]))[0] if mode == 1
+         else num.jacobians(np.concatenate([meas.theta, zero]))[0])
+    tau_ff = J.T @ np.linalg.solve(J_t.T, Y @ alpha)                     # eq. 27 with Y alpha
+    for tau, state in ((tau_py, s_py), (tau_c, s_c)):
+        assert relative_error(get(state.tau_ff), tau_ff) < 1e-9
+        assert relative_error(tau, get(state.tau_ff) + get(state.tau_fb)) < 1e-14
+    # and the spec's own values give another torque: the run-time values are the ones used
+    p_default = paper_params(c, py, m, mode)[1]
+    s_default = py.ControlState()
+    py.control_init(p_default, s_default, meas.theta)
+    _, tau_default = py.control_step(p_default, s_default, 0.0, meas, des)
+    assert relative_error(tau_default, tau_py) > 1e-3
+
+
 def test_adaptive_law_is_eq_48_and_its_update_eq_49(root):
     """The finite difference of the estimates, (alpha_{k+1} - alpha_k) / dt, equals eq. 49's
     -Gamma Y^T J_t^-1 s_mu for the adapted parameters, and the known ones never move."""
@@ -195,7 +238,7 @@ def test_adaptive_law_is_eq_48_and_its_update_eq_49(root):
 def test_inverse_kinematics_inverts_the_rigid_kinematics(root, name):
     m, ks, c, py = built(name, root)
     num = m.numeric()
-    rows = list(task_rows(m.nj))
+    rows = list(m.task.rows)
     rng = np.random.default_rng(51)
     p_c = c.default_params()
     p_py = py.ControlParams()

@@ -11,9 +11,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from codegen import STRICT, closed_loop_driver, generate
-from conftest import model_of
-from flexarm.lower import lower
+from helpers import STRICT, closed_loop_driver, generate
+from helpers import model_of
 
 CORTEX_M4 = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
 PAPER_ALPHA = ["link2.m", "link3.m", "link1.Izz", "link2.Izz", "link3.Izz", "link2.mx", "link3.mx",
@@ -25,8 +24,8 @@ FLOAT_AGREEMENT = 1e-4
 @lru_cache(maxsize=None)
 def build(root, real):
     m = model_of("canterbury_arm")
-    out = generate(m, f"{root}/canterbury_{real}", real=real)
-    ks = lower(m)
+    made = generate(m, f"{root}/canterbury_{real}", real=real)
+    out, ks = made.outdir, made.kernels
     (out / "driver.c").write_text(closed_loop_driver(ks, real, PAPER_ALPHA, PAPER_GAMMA))
     exe = out / "driver"
     flags = ["-Wdouble-promotion"] if real == "float" else []

@@ -7,13 +7,16 @@ import json
 
 import pytest
 
-from conftest import ROOT
+from helpers import ROOT
 from flexarm.cli import main
-from flexarm.emit import emit as emit_files
+import flexarm
 
 PAPER = str(ROOT / "robot_specs" / "canterbury_arm.yaml")
 EXPECTED = {"canterbury_arm_model.h", "canterbury_arm_model.c", "canterbury_arm_model.py",
-            "canterbury_arm_model.hpp", "CMakeLists.txt", "manifest.json"}
+            "canterbury_arm_model.hpp", "canterbury_arm_verify.h", "canterbury_arm_verify.c",
+            "canterbury_arm_control.h", "canterbury_arm_control.c", "canterbury_arm_control.py",
+            "flexarm_control.h", "flexarm_control.c", "flexarm_controller.py", "CMakeLists.txt",
+            "manifest.json"}
 
 
 def _snapshot(directory):
@@ -77,10 +80,8 @@ def test_a_failure_while_writing_leaves_outdir_as_it_was(tmp_path, monkeypatch):
         return real_write(self, data)
 
     monkeypatch.setattr(pathlib.Path, "write_bytes", failing_write)
-    from flexarm import derive, load_spec
-    from flexarm.lower import lower
     with pytest.raises(Boom):
-        emit_files(lower(derive(load_spec(PAPER))), out)
+        flexarm.generate(PAPER, out)
     monkeypatch.undo()
     assert _snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -9,8 +9,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from codegen import CModel, compile_shared, eigen_include, generate, import_module
-from conftest import SPEC_IDS, model_of, random_states, reference_of, relative_error
+from helpers import CModel, compile_shared, eigen_include, generate, import_module
+from helpers import SPEC_IDS, model_of, random_states, reference_of, relative_error
 from flexarm.emit import emit
 from flexarm.lower import lower
 
@@ -21,8 +21,8 @@ VS_REFERENCE = 1e-10
 @lru_cache(maxsize=None)
 def built(name, root):
     m = model_of(name)
-    out = generate(m, f"{root}/{name}")
-    ks = lower(m)
+    made = generate(m, f"{root}/{name}")
+    out, ks = made.outdir, made.kernels
     lib = compile_shared(out, [f"{name}_model.c"], f"{name}_model")
     return m, ks, CModel(lib, ks), import_module(out / f"{name}_model.py", f"{name}_model"), out
 
@@ -48,7 +48,7 @@ def _inputs(kernel, q, qd, rng):
 def test_every_c_function_equals_python(name, root):
     m, ks, c, py, _ = built(name, root)
     rng = np.random.default_rng(41)
-    for kernel in ks.kernels:
+    for kernel in ks.group("model"):
         if not kernel.public:
             continue
         for q, qd in random_states(m, 50, seed=42):
@@ -105,15 +105,14 @@ def test_c_sections_compute_the_same_functions(tmp_path):
     are cut so for compile time, printer.c_sections), so nearly every work slot crosses a section
     boundary through `carry`: every function must still equal the emitted Python."""
     m = model_of("canterbury_arm")
-    ks = lower(m)
-    emit(ks, tmp_path / "out", section_operations=40)
+    ks = generate(m, tmp_path / "out", section_operations=40).kernels
     source = (tmp_path / "out" / "canterbury_arm_model.c").read_text()
     assert source.count("_section") > 200
     c = CModel(compile_shared(tmp_path / "out", ["canterbury_arm_model.c"], "sectioned"), ks)
     py = import_module(tmp_path / "out" / "canterbury_arm_model.py", "sectioned_model")
     rng = np.random.default_rng(47)
     for q, qd in random_states(m, 20, seed=48):
-        for kernel in ks.kernels:
+        for kernel in ks.group("model"):
             if kernel.public:
                 args = _inputs(kernel, q, qd, rng)
                 got_c, got_py = c(kernel.name, *args), getattr(py, kernel.name)(*args)
@@ -201,11 +200,12 @@ def test_emitted_c_allocates_nothing_and_has_no_mutable_state():
     """Every emitted .c/.h in generated/: no allocation or I/O calls, file-scope data only const,
     and no function calls itself (the emitted kernels are straight-line code)."""
     import re
-    from conftest import ROOT
+    from helpers import ROOT
     banned = re.compile(r"\b(malloc|calloc|realloc|free|printf|fprintf|puts|exit|abort|alloca)\s*\(")
     mutable_static = re.compile(r"^static\s+(?!inline\b|const\b)(?:\w+\s+)+\**\w+\s*(\[[^\]]*\])*\s*(=|;)", re.M)
     mutable_global = re.compile(r"^(?!static|extern|typedef|const|#|\s|/|\*|\})\w[\w\s\*]*\s\**\w+\s*(\[[^\]]*\])*\s*(=|;)", re.M)
-    definition = re.compile(r"^(?:static\s+)?(?:int|void)\s+(\w+)\s*\(", re.M)
+    # a function definition, its name written out or through the controller library's FX(name)
+    definition = re.compile(r"^(?:static\s+)?(?:int|void)\s+(FX\(\w+\)|\w+)\s*\(", re.M)
     files = sorted((ROOT / "generated").glob("*/*.[ch]"))
     assert files
     for path in files:
@@ -213,9 +213,9 @@ def test_emitted_c_allocates_nothing_and_has_no_mutable_state():
         assert not banned.search(text), path
         assert not mutable_static.search(text), path
         assert not mutable_global.search(text), path
-        bodies = re.split(r"^(?=(?:static\s+)?(?:int|void)\s+\w+\s*\()", text, flags=re.M)
+        bodies = re.split(r"^(?=(?:static\s+)?(?:int|void)\s+(?:FX\(\w+\)|\w+)\s*\()", text, flags=re.M)
         for body in bodies:
             head = definition.match(body)
             if head and "{" in body:
                 inner = body[body.index("{"):]
-                assert not re.search(rf"\b{head.group(1)}\s*\(", inner), (path, head.group(1))
+                assert not re.search(rf"\b{re.escape(head.group(1))}\s*\(", inner), (path, head.group(1))

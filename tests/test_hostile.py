@@ -9,10 +9,8 @@ import subprocess
 
 import pytest
 
-from codegen import generate
-from conftest import SPEC_IDS, model_of
-from flexarm.lower.task import task_rows
-from flexarm.lower import lower
+from helpers import generate
+from helpers import SPEC_IDS, model_of
 
 SANITIZE = ["-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-pedantic",
             "-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all",
@@ -30,11 +28,12 @@ def driver(ks):
         fills = [f"fill({a.name}, {a.size}, hostile, mode);" for a in k.inputs]
         args = ", ".join(a.name for a in k.inputs + k.outputs)
         calls.append("{ " + " ".join(decls + fills) + f" {p}_{k.name}({args}); }}")
-    nt = len(task_rows(ks.nj))
+    nt = len(ks.arm.task.rows)
     return f"""
 #include <math.h>
 #include <stdio.h>
 #include "{p}_control.h"
+#include "{p}_verify.h"
 
 /* mode 0: every element x; mode 1: only the first, the others a regular value */
 static void fill(double *a, int n, double x, int mode)
@@ -140,12 +139,13 @@ int main(void)
 @pytest.mark.parametrize("name", SPEC_IDS)
 def test_hostile_input_under_sanitizers(name, tmp_path):
     m = model_of(name)
-    out = generate(m, tmp_path / name)
-    ks = lower(m)
+    made = generate(m, tmp_path / name)
+    out, ks = made.outdir, made.kernels
     (out / "hostile.c").write_text(driver(ks))
     exe = out / "hostile"
     subprocess.run(["cc", *SANITIZE, "-I", str(out), str(out / "hostile.c"),
-                    str(out / f"{name}_model.c"), str(out / f"{name}_control.c"), "-o", str(exe),
+                    str(out / f"{name}_model.c"), str(out / f"{name}_control.c"),
+                    str(out / f"{name}_verify.c"), "-o", str(exe),
                     "-lm"], check=True, capture_output=True, text=True)
     result = subprocess.run([str(exe)], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
@@ -155,7 +155,7 @@ def test_hostile_input_under_sanitizers(name, tmp_path):
 def test_singular_poses_are_status_codes_for_the_paper_arm(tmp_path):
     """The straight arm and the folded arm: the controller reports a singular J_theta."""
     m = model_of("canterbury_arm")
-    out = generate(m, tmp_path / "arm")
+    out = generate(m, tmp_path / "arm").outdir
     program = out / "singular.c"
     program.write_text("""
 #include <stdio.h>

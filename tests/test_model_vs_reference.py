@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import SPEC_IDS, model_of, random_states, reference_of, relative_error
-from sympy_eval import evaluator
+from helpers import SPEC_IDS, model_of, random_states, reference_of, relative_error
+from helpers import evaluator
 
 TOLERANCE = 1e-10  # the bound; observed agreement is ~1e-13
 

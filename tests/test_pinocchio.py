@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import model_of, random_states, relative_error
+from helpers import model_of, random_states, relative_error
 from flexarm.spec import FlexibleBody, Joint
 
 TOLERANCE = 1e-12

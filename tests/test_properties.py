@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import SPEC_IDS, model_of, random_states, reference_of
-from sympy_eval import evaluator
+from helpers import SPEC_IDS, model_of, random_states, reference_of
+from helpers import evaluator
 
 # relative to ||Mdot|| + 2 ||C||, the size of what N is made of. The sympy trees are evaluated
 # as written (no CSE): thousands of operations with coefficients up to ~1e2 round to ~1e-12.

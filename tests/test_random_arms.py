@@ -7,10 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from codegen import CModel, compile_shared, generate, import_module
-from conftest import relative_error
+from helpers import CModel, compile_shared, generate, import_module
+from helpers import relative_error
 from flexarm import derive, load_spec_text
-from flexarm.lower import lower
 from flexarm.verify.reference import ReferenceModel
 
 SHAPES = ["polynomial", "clamped_free", "clamped_mass"]
@@ -54,8 +53,8 @@ def random_spec(seed):
 def test_random_arm_end_to_end(seed, tmp_path):
     spec = load_spec_text(random_spec(seed), f"random_{seed}.yaml")
     m = derive(spec)
-    ks = lower(m)
-    out = generate(m, tmp_path / m.name)
+    made = generate(m, tmp_path / m.name)
+    out, ks = made.outdir, made.kernels
     c = CModel(compile_shared(out, [f"{m.name}_model.c", f"{m.name}_control.c"], m.name), ks)
     py = import_module(out / f"{m.name}_model.py", f"{m.name}_model")
     import_module(out / f"{m.name}_control.py", f"{m.name}_control")   # importable on its own

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import SPEC_IDS, model_of, relative_error
-from sympy_eval import evaluator
+from helpers import SPEC_IDS, model_of, relative_error
+from helpers import evaluator
 
 TOLERANCE = 1e-12
 

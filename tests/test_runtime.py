@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from codegen import STRICT
-from conftest import ROOT
+from helpers import STRICT
+from helpers import ROOT
 
 D = ctypes.c_double
 P = ctypes.POINTER(D)

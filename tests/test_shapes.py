@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import model_of
+from helpers import model_of
 from flexarm.model.shapes import (beam_integrals, exact_tip_loaded_frequencies, frequency_roots,
                                   mode_shapes, tip_loaded_frequencies)
 

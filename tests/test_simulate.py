@@ -10,7 +10,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from conftest import ROOT, model_of, relative_error
+from helpers import ROOT, model_of, relative_error
 from flexarm import SpecError
 from flexarm.cli import main
 from flexarm.model.analysis import arm_frequencies

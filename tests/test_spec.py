@@ -9,7 +9,7 @@ import textwrap
 import pytest
 
 import flexarm
-from conftest import ROOT, SPECS
+from helpers import ROOT, SPECS
 from flexarm.cli import main
 from flexarm.spec import FlexibleBody, RigidBody, json_schema_text, load_spec_text
 

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from conftest import ROOT
+from helpers import ROOT
 from flexarm import load_spec
 from flexarm.cli import main
 from flexarm.errors import FlexarmError

@@ -8,7 +8,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from conftest import ROOT
+from helpers import ROOT
 from flexarm.cli import main
 
 PAPER = str(ROOT / "robot_specs" / "canterbury_arm.yaml")

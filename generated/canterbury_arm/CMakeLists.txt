@@ -5,6 +5,7 @@ project(canterbury_arm C)
 add_library(canterbury_arm STATIC
     canterbury_arm_model.c
     canterbury_arm_control.c
+    canterbury_arm_verify.c
 )
 target_include_directories(canterbury_arm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(canterbury_arm PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

@@ -22,7 +22,8 @@ extern "C" {
 #define CANTERBURY_ARM_MODE_B5_1 5
 #define CANTERBURY_ARM_MODE_B5_2 6
 
-/* Index of each rigid-robot parameter in canterbury_arm_param_values (CONVENTIONS section 4). */
+/* Index of each rigid-robot parameter in canterbury_arm_param_values: per joint i, the lumped link
+   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define CANTERBURY_ARM_P_LINK1_M 0
 #define CANTERBURY_ARM_P_LINK1_MX 1
 #define CANTERBURY_ARM_P_LINK1_MY 2
@@ -49,61 +50,86 @@ extern "C" {
 extern const char *const canterbury_arm_param_names[CANTERBURY_ARM_NP];
 extern const double canterbury_arm_param_values[CANTERBURY_ARM_NP];
 
-/* mass matrix M(q). In: q[7]. Out: M[7x7 row-major]. */
-void canterbury_arm_mass_matrix(const double q[CANTERBURY_ARM_NQ], double M[CANTERBURY_ARM_NQ*CANTERBURY_ARM_NQ]);
+/* mass matrix M(q). In: q[7]. Out: M[7x7 row-major]. 598 arithmetic operations. */
+void canterbury_arm_mass_matrix(const double q[CANTERBURY_ARM_NQ],
+                                double M[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[7], qd[7]. Out: h[7]. */
-void canterbury_arm_bias(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ], double h[CANTERBURY_ARM_NQ]);
+/* bias h = C(q, qd) qd. In: q[7], qd[7]. Out: h[7]. 409 arithmetic operations. */
+void canterbury_arm_bias(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ],
+                         double h[CANTERBURY_ARM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[7], qd[7]. Out: C[7x7 row-major]. */
-void canterbury_arm_coriolis(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ], double C[CANTERBURY_ARM_NQ*CANTERBURY_ARM_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[7], qd[7]. Out: C[7x7 row-major]. 2192 arithmetic operations. */
+void canterbury_arm_coriolis(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ],
+                             double C[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* gravity vector g(q). In: q[7]. Out: g[7]. */
+/* gravity vector g(q). In: q[7]. Out: g[7]. 0 arithmetic operations. */
 void canterbury_arm_gravity(const double q[CANTERBURY_ARM_NQ], double g[CANTERBURY_ARM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[7x7 row-major]. */
-void canterbury_arm_stiffness(double K[CANTERBURY_ARM_NQ*CANTERBURY_ARM_NQ]);
+/* stiffness matrix K. In: none. Out: K[7x7 row-major]. 0 arithmetic operations. */
+void canterbury_arm_stiffness(double K[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[7x7 row-major]. */
-void canterbury_arm_damping(double D[CANTERBURY_ARM_NQ*CANTERBURY_ARM_NQ]);
+/* structural damping matrix D. In: none. Out: D[7x7 row-major]. 0 arithmetic operations. */
+void canterbury_arm_damping(double D[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[7]. Out: rho[3]. */
+/* end-effector pose rho = (x, y, phi). In: q[7]. Out: rho[3]. 52 arithmetic operations. */
 void canterbury_arm_tip_pose(const double q[CANTERBURY_ARM_NQ], double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[7]. Out: J_theta[3x3 row-major], J_e[3x4 row-major]. */
-void canterbury_arm_jacobians(const double q[CANTERBURY_ARM_NQ], double J_theta[3*CANTERBURY_ARM_NJ], double J_e[3*CANTERBURY_ARM_NE]);
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[7]. Out: J_theta[3x3 row-major], J_e[3x4 row-major]. 179 arithmetic operations. */
+void canterbury_arm_jacobians(const double q[CANTERBURY_ARM_NQ],
+                              double J_theta[3 * CANTERBURY_ARM_NJ],
+                              double J_e[3 * CANTERBURY_ARM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[7], qd[7]. Out: Jdot_theta[3x3 row-major]. */
-void canterbury_arm_jacobian_dot_theta(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ], double Jdot_theta[3*CANTERBURY_ARM_NJ]);
+/* time derivative of J_theta(q) along qd. In: q[7], qd[7]. Out: Jdot_theta[3x3 row-major]. 202 arithmetic operations. */
+void canterbury_arm_jacobian_dot_theta(const double q[CANTERBURY_ARM_NQ],
+                                       const double qd[CANTERBURY_ARM_NQ],
+                                       double Jdot_theta[3 * CANTERBURY_ARM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[3], thetadot[3], v[3], a[3]. Out: Y[3x15 row-major]. */
-void canterbury_arm_rigid_regressor(const double theta[CANTERBURY_ARM_NJ], const double thetadot[CANTERBURY_ARM_NJ], const double v[CANTERBURY_ARM_NJ], const double a[CANTERBURY_ARM_NJ], double Y[CANTERBURY_ARM_NJ*CANTERBURY_ARM_NP]);
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[3], thetadot[3], v[3], a[3]. Out: Y[3x15 row-major]. 377 arithmetic operations. */
+void canterbury_arm_rigid_regressor(const double theta[CANTERBURY_ARM_NJ],
+                                    const double thetadot[CANTERBURY_ARM_NJ],
+                                    const double v[CANTERBURY_ARM_NJ],
+                                    const double a[CANTERBURY_ARM_NJ],
+                                    double Y[CANTERBURY_ARM_NJ * CANTERBURY_ARM_NP]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3]. */
-void canterbury_arm_rigid_inverse_dynamics(const double theta[CANTERBURY_ARM_NJ], const double thetadot[CANTERBURY_ARM_NJ], const double v[CANTERBURY_ARM_NJ], const double a[CANTERBURY_ARM_NJ], double tau[CANTERBURY_ARM_NJ]);
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[3], thetadot[3], v[3], a[3], alpha[15]. Out: tau[3]. 363 arithmetic operations. */
+void canterbury_arm_rigid_regressor_product(const double theta[CANTERBURY_ARM_NJ],
+                                            const double thetadot[CANTERBURY_ARM_NJ],
+                                            const double v[CANTERBURY_ARM_NJ],
+                                            const double a[CANTERBURY_ARM_NJ],
+                                            const double alpha[CANTERBURY_ARM_NP],
+                                            double tau[CANTERBURY_ARM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[3]. Out: rho[3]. */
+/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3]. 286 arithmetic operations. */
+void canterbury_arm_rigid_inverse_dynamics(const double theta[CANTERBURY_ARM_NJ],
+                                           const double thetadot[CANTERBURY_ARM_NJ],
+                                           const double v[CANTERBURY_ARM_NJ],
+                                           const double a[CANTERBURY_ARM_NJ],
+                                           double tau[CANTERBURY_ARM_NJ]);
+
+/* rigid forward kinematics F_r(theta). In: theta[3]. Out: rho[3]. 18 arithmetic operations. */
 void canterbury_arm_rigid_tip_pose(const double theta[CANTERBURY_ARM_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[3]. Out: J[3x3 row-major]. */
-void canterbury_arm_rigid_jacobian(const double theta[CANTERBURY_ARM_NJ], double J[3*CANTERBURY_ARM_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: theta[3]. Out: J[3x3 row-major]. 36 arithmetic operations. */
+void canterbury_arm_rigid_jacobian(const double theta[CANTERBURY_ARM_NJ],
+                                   double J[3 * CANTERBURY_ARM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[3], thetadot[3]. Out: Jdot[3x3 row-major]. */
-void canterbury_arm_rigid_jacobian_dot(const double theta[CANTERBURY_ARM_NJ], const double thetadot[CANTERBURY_ARM_NJ], double Jdot[3*CANTERBURY_ARM_NJ]);
+/* d/dt J_theta(theta, 0) along thetadot. In: theta[3], thetadot[3]. Out: Jdot[3x3 row-major]. 79 arithmetic operations. */
+void canterbury_arm_rigid_jacobian_dot(const double theta[CANTERBURY_ARM_NJ],
+                                       const double thetadot[CANTERBURY_ARM_NJ],
+                                       double Jdot[3 * CANTERBURY_ARM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[3], tips[4]. Out: rho[3]. */
-void canterbury_arm_tip_pose_from_beam_tips(const double theta[CANTERBURY_ARM_NJ], const double tips[2*CANTERBURY_ARM_NB], double rho[3]);
-
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[14], tau[3]. Out: xdot[14]. */
-void canterbury_arm_payload_dominated_dynamics(const double x[2*CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], double xdot[2*CANTERBURY_ARM_NQ]);
-
-/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[14], tau[3], mu[1]. Out: terms[3]. */
-void canterbury_arm_payload_dominated_storage(const double x[2*CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], const double mu[1], double terms[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[3], tips[4]. Out: rho[3]. 40 arithmetic operations. */
+void canterbury_arm_tip_pose_from_beam_tips(const double theta[CANTERBURY_ARM_NJ],
+                                            const double tips[2 * CANTERBURY_ARM_NB],
+                                            double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[7], qd[7], tau[3]. Out: qdd[7] (zero on failure). Returns CANTERBURY_ARM_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int canterbury_arm_forward_dynamics(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], double qdd[CANTERBURY_ARM_NQ]);
+int canterbury_arm_forward_dynamics(const double q[CANTERBURY_ARM_NQ],
+                                    const double qd[CANTERBURY_ARM_NQ],
+                                    const double tau[CANTERBURY_ARM_NJ],
+                                    double qdd[CANTERBURY_ARM_NQ]);
 
 #ifdef __cplusplus
 }

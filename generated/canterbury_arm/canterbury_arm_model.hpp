@@ -8,7 +8,8 @@
 
 #include "canterbury_arm_model.h"
 
-namespace canterbury_arm {
+namespace canterbury_arm
+{
 
 constexpr int NQ = CANTERBURY_ARM_NQ;
 constexpr int NJ = CANTERBURY_ARM_NJ;
@@ -23,9 +24,8 @@ using Matrix3J = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 using Matrix3E = Eigen::Matrix<double, 3, 4, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 3, 1>;
 using MatrixJP = Eigen::Matrix<double, 3, 15, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 15, 1>;
 using VectorTips = Eigen::Matrix<double, 4, 1>;
-using VectorX = Eigen::Matrix<double, 14, 1>;
-using Vector1 = Eigen::Matrix<double, 1, 1, Eigen::RowMajor>;
 
 // mass matrix M(q). In: q[7]. Out: M[7x7 row-major].
 inline MatrixQ mass_matrix(const VectorQ &q)
@@ -98,18 +98,31 @@ inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
 }
 
 // rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[3], thetadot[3], v[3], a[3]. Out: Y[3x15 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
+                                const VectorJ &a)
 {
     MatrixJP Y;
     canterbury_arm_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[3], thetadot[3], v[3], a[3], alpha[15]. Out: tau[3].
+inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
+                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
 {
     VectorJ tau;
-    canterbury_arm_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(), tau.data());
+    canterbury_arm_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+                                           alpha.data(), tau.data());
+    return tau;
+}
+
+// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3].
+inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
+                                      const VectorJ &v, const VectorJ &a)
+{
+    VectorJ tau;
+    canterbury_arm_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(),
+                                          tau.data());
     return tau;
 }
 
@@ -145,28 +158,12 @@ inline Vector3 tip_pose_from_beam_tips(const VectorJ &theta, const VectorTips &t
     return rho;
 }
 
-// payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[14], tau[3]. Out: xdot[14].
-inline VectorX payload_dominated_dynamics(const VectorX &x, const VectorJ &tau)
-{
-    VectorX xdot;
-    canterbury_arm_payload_dominated_dynamics(x.data(), tau.data(), xdot.data());
-    return xdot;
-}
-
-// Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[14], tau[3], mu[1]. Out: terms[3].
-inline Vector3 payload_dominated_storage(const VectorX &x, const VectorJ &tau, const Vector1 &mu)
-{
-    Vector3 terms;
-    canterbury_arm_payload_dominated_storage(x.data(), tau.data(), mu.data(), terms.data());
-    return terms;
-}
-
 // Forward dynamics; returns the C status code (CANTERBURY_ARM_OK on success).
 inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &tau, VectorQ &qdd)
 {
     return canterbury_arm_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
 }
 
-}  // namespace canterbury_arm
+} // namespace canterbury_arm
 
-#endif  // CANTERBURY_ARM_MODEL_H_HPP
+#endif // CANTERBURY_ARM_MODEL_H_HPP

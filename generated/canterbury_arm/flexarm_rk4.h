@@ -84,8 +84,9 @@ static inline int flexarm_closed_loop(flexarm_dynamics plant, void *plant_contex
         if ((status = controller(controller_context, t, x, u)) != FLEXARM_OK) {
             return status;
         }
-        if ((status = flexarm_zoh_advance(plant, plant_context, t, period, substeps, nx, x, u,
-                                          work)) != FLEXARM_OK) {
+        if ((status =
+                 flexarm_zoh_advance(plant, plant_context, t, period, substeps, nx, x, u, work))
+            != FLEXARM_OK) {
             return status;
         }
     }

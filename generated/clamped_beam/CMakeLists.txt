@@ -5,6 +5,7 @@ project(clamped_beam C)
 add_library(clamped_beam STATIC
     clamped_beam_model.c
     clamped_beam_control.c
+    clamped_beam_verify.c
 )
 target_include_directories(clamped_beam PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(clamped_beam PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

@@ -2,6 +2,7 @@
 #ifndef CLAMPED_BEAM_CONTROL_H
 #define CLAMPED_BEAM_CONTROL_H
 
+#include "flexarm_control.h"
 #include "clamped_beam_model.h"
 
 #ifdef __cplusplus
@@ -10,29 +11,32 @@ extern "C" {
 
 /* The controlled task coordinates: rows phi of rho = (x, y, phi). */
 #define CLAMPED_BEAM_NT 1
-#define CLAMPED_BEAM_NE1 3        /* NE, or 1 where an array would be empty */
-#define CLAMPED_BEAM_NJ3 3        /* max(NJ, 3): trajectory end points */
-#define CLAMPED_BEAM_GAUGES 3      /* strain gauges per beam (paper section 7.1) */
+#define CLAMPED_BEAM_NE1 3 /* NE, or 1 where an array would be empty */
+#define CLAMPED_BEAM_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define CLAMPED_BEAM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
-/* Controller modes (CONVENTIONS section 5). */
-#define CLAMPED_BEAM_MODE_FIXED 0      /* feedforward eq. 27 + mu-tip PD eq. 20, simplifications of eq. 50 */
-#define CLAMPED_BEAM_MODE_FIXED_FULL 1 /* eq. 27 + eq. 20 with J_theta(theta, q_e) and the q_ed estimator, eqs. 12-14 */
-#define CLAMPED_BEAM_MODE_ADAPTIVE 2   /* eqs. 44-49, eq. 50 simplifications */
+/* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
+#define CLAMPED_BEAM_MODE_FIXED FLEXARM_MODE_FIXED /* eq. 27 + mu-tip PD eq. 20, eq. 50 */
+#define CLAMPED_BEAM_MODE_FIXED_FULL                                                               \
+    FLEXARM_MODE_FIXED_FULL /* eqs. 27, 20 with the estimator, eqs. 12-14 */
+#define CLAMPED_BEAM_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE /* eqs. 44-49, eq. 50 simplifications */
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
-#define CLAMPED_BEAM_CONTROL_OK 0
-#define CLAMPED_BEAM_CONTROL_ERR_NONFINITE_INPUT 17
-#define CLAMPED_BEAM_CONTROL_ERR_BAD_PARAMETERS 18
-#define CLAMPED_BEAM_CONTROL_ERR_IK_UNREACHABLE 19
-#define CLAMPED_BEAM_CONTROL_ERR_IK_NOT_CONVERGED 20
-#define CLAMPED_BEAM_CONTROL_ERR_SINGULAR_JACOBIAN 21
-#define CLAMPED_BEAM_CONTROL_ERR_NONFINITE_RESULT 22
-#define CLAMPED_BEAM_CONTROL_ERR_PLANT 23
+#define CLAMPED_BEAM_CONTROL_OK FLEXARM_CONTROL_OK
+#define CLAMPED_BEAM_CONTROL_ERR_NONFINITE_INPUT FLEXARM_CONTROL_ERR_NONFINITE_INPUT
+#define CLAMPED_BEAM_CONTROL_ERR_BAD_PARAMETERS FLEXARM_CONTROL_ERR_BAD_PARAMETERS
+#define CLAMPED_BEAM_CONTROL_ERR_IK_UNREACHABLE FLEXARM_CONTROL_ERR_IK_UNREACHABLE
+#define CLAMPED_BEAM_CONTROL_ERR_IK_NOT_CONVERGED FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED
+#define CLAMPED_BEAM_CONTROL_ERR_SINGULAR_JACOBIAN FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN
+#define CLAMPED_BEAM_CONTROL_ERR_NONFINITE_RESULT FLEXARM_CONTROL_ERR_NONFINITE_RESULT
+#define CLAMPED_BEAM_CONTROL_ERR_PLANT FLEXARM_CONTROL_ERR_PLANT
 
 /* Trajectory kinds. */
-#define CLAMPED_BEAM_TRAJ_TASK_QUINTIC 0   /* rho_d: quintic in task space between two poses (eq. 52) */
-#define CLAMPED_BEAM_TRAJ_JOINT_QUINTIC 1  /* rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54) */
+#define CLAMPED_BEAM_TRAJ_TASK_QUINTIC                                                             \
+    FLEXARM_TRAJ_TASK_QUINTIC /* quintic in task space (eq. 52) */
+#define CLAMPED_BEAM_TRAJ_JOINT_QUINTIC                                                            \
+    FLEXARM_TRAJ_JOINT_QUINTIC /* rho_d = F_r(joint quintic), eqs. 53-54 */
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
@@ -41,26 +45,27 @@ typedef struct {
     double Kd[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT];
     double Lambda[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT];
     double mu;
-    double Gamma[CLAMPED_BEAM_NP];     /* diagonal adaptation gains */
-    int adapt[CLAMPED_BEAM_NP];            /* 1: adapted, 0: known */
-    double alpha0[CLAMPED_BEAM_NP];    /* initial estimates of the adapted, values of the known */
-    double dt;                    /* sample time (s) */
-    double ik_tolerance;          /* inverse kinematics: residual (m, rad) */
+    double Gamma[CLAMPED_BEAM_NP]; /* diagonal adaptation gains */
+    int adapt[CLAMPED_BEAM_NP]; /* 1: adapted, 0: known */
+    double alpha0
+        [CLAMPED_BEAM_NP]; /* initial estimates of the adapted, values of the known (every mode) */
+    double dt; /* sample time (s) */
+    double ik_tolerance; /* inverse kinematics: residual (m, rad) */
     int ik_max_iterations;
-    double ik_damping;            /* damped least squares */
-    double rcond_min;             /* J_theta(theta_t, 0) counts as singular below this */
+    double ik_damping; /* damped least squares */
+    double rcond_min; /* J_theta(theta_t, 0) counts as singular below this */
 } clamped_beam_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
-    double alpha_hat[CLAMPED_BEAM_NP];   /* parameter estimates (known ones hold their values) */
-    double theta_warm[CLAMPED_BEAM_NJ];  /* inverse-kinematics warm start: the last theta_t */
-    double q_ed[CLAMPED_BEAM_NE1];       /* eq. 12 estimator */
+    double alpha_hat[CLAMPED_BEAM_NP]; /* parameter estimates (known ones hold their values) */
+    double theta_warm[CLAMPED_BEAM_NJ]; /* inverse-kinematics warm start: the last theta_t */
+    double q_ed[CLAMPED_BEAM_NE1]; /* eq. 12 estimator */
     double q_ed_dot[CLAMPED_BEAM_NE1];
-    double tau_ff[CLAMPED_BEAM_NJ];      /* last feedforward and feedback torques */
+    double tau_ff[CLAMPED_BEAM_NJ]; /* last feedforward and feedback torques */
     double tau_fb[CLAMPED_BEAM_NJ];
-    double s_mu[CLAMPED_BEAM_NT];        /* last filtered error (adaptive) or mu-tip rate error */
-    double error_mu[CLAMPED_BEAM_NT];    /* last mu-tip position error */
+    double s_mu[CLAMPED_BEAM_NT]; /* last filtered error (adaptive) or mu-tip rate error */
+    double error_mu[CLAMPED_BEAM_NT]; /* last mu-tip position error */
     long steps;
 } clamped_beam_control_state;
 
@@ -83,15 +88,15 @@ typedef struct {
 
 typedef struct {
     int kind;
-    double start[CLAMPED_BEAM_NJ3];   /* rho (3) or theta (NJ) */
+    double start[CLAMPED_BEAM_NJ3]; /* rho (3) or theta (NJ) */
     double end[CLAMPED_BEAM_NJ3];
     double move_time;
     double rest_time;
-    int moves;                        /* 1: one move; more: back and forth with rests */
+    int moves; /* 1: one move; more: back and forth with rests */
 } clamped_beam_trajectory;
 
-/* Fill params with the paper's defaults scaled to this arm: identity gains, mu = 1, nothing
-   adapted (alpha0 = the arm's parameter values), 200 Hz. */
+/* Fill params with neutral defaults: identity gains, mu = 1, nothing adapted (alpha0 = the arm's
+   parameter values, which every mode's feedforward uses as the known ones), 200 Hz. */
 void clamped_beam_control_default_params(clamped_beam_control_params *p);
 
 /* Check the parameters and start the state at joint angles theta0 (the warm start). */
@@ -105,10 +110,12 @@ int clamped_beam_control_step(const clamped_beam_control_params *p, clamped_beam
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) (phi = theta_1), the solution nearest theta_warm. */
 int clamped_beam_inverse_kinematics(const clamped_beam_control_params *p, const double rho[3],
-                                    const double theta_warm[CLAMPED_BEAM_NJ], double theta[CLAMPED_BEAM_NJ]);
+                                    const double theta_warm[CLAMPED_BEAM_NJ],
+                                    double theta[CLAMPED_BEAM_NJ]);
 
 /* The desired point of a trajectory at time t. */
-int clamped_beam_trajectory_point(const clamped_beam_trajectory *tr, double t, clamped_beam_desired *d);
+int clamped_beam_trajectory_point(const clamped_beam_trajectory *tr, double t,
+                                  clamped_beam_desired *d);
 
 /* Plant for the runtime's RK4: x = (q, qd) [2 NQ], u = tau [NJ], xdot = (qd, qdd). */
 int clamped_beam_plant_dynamics(void *context, double t, const double *x, const double *u,
@@ -129,7 +136,8 @@ void clamped_beam_measure_ideal(const double x[2 * CLAMPED_BEAM_NQ], clamped_bea
 /* Strain-gauge reconstruction (paper section 7.1, eq. 51): each beam's deflection as the
    polynomial c2 x^2 + c3 x^3 fitted by least squares to the curvatures u''(x_i) at its gauges
    (strain = -(thickness / 2) u''), returned as tip[2] = (u(L), u'(L)). */
-extern const double clamped_beam_gauge_positions[CLAMPED_BEAM_NB > 0 ? CLAMPED_BEAM_NB : 1][CLAMPED_BEAM_GAUGES];
+extern const double clamped_beam_gauge_positions[CLAMPED_BEAM_NB > 0 ? CLAMPED_BEAM_NB : 1]
+                                                [CLAMPED_BEAM_GAUGES];
 void clamped_beam_gauges_beam(const double curvature[CLAMPED_BEAM_GAUGES], double tip[2]);
 
 #ifdef __cplusplus

@@ -19,7 +19,8 @@ extern "C" {
 #define CLAMPED_BEAM_MODE_BEAM_2 2
 #define CLAMPED_BEAM_MODE_BEAM_3 3
 
-/* Index of each rigid-robot parameter in clamped_beam_param_values (CONVENTIONS section 4). */
+/* Index of each rigid-robot parameter in clamped_beam_param_values: per joint i, the lumped link
+   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define CLAMPED_BEAM_P_LINK1_M 0
 #define CLAMPED_BEAM_P_LINK1_MX 1
 #define CLAMPED_BEAM_P_LINK1_MY 2
@@ -36,61 +37,81 @@ extern "C" {
 extern const char *const clamped_beam_param_names[CLAMPED_BEAM_NP];
 extern const double clamped_beam_param_values[CLAMPED_BEAM_NP];
 
-/* mass matrix M(q). In: q[4]. Out: M[4x4 row-major]. */
-void clamped_beam_mass_matrix(const double q[CLAMPED_BEAM_NQ], double M[CLAMPED_BEAM_NQ*CLAMPED_BEAM_NQ]);
+/* mass matrix M(q). In: q[4]. Out: M[4x4 row-major]. 69 arithmetic operations. */
+void clamped_beam_mass_matrix(const double q[CLAMPED_BEAM_NQ],
+                              double M[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[4], qd[4]. Out: h[4]. */
-void clamped_beam_bias(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ], double h[CLAMPED_BEAM_NQ]);
+/* bias h = C(q, qd) qd. In: q[4], qd[4]. Out: h[4]. 122 arithmetic operations. */
+void clamped_beam_bias(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ],
+                       double h[CLAMPED_BEAM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[4], qd[4]. Out: C[4x4 row-major]. */
-void clamped_beam_coriolis(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ], double C[CLAMPED_BEAM_NQ*CLAMPED_BEAM_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[4], qd[4]. Out: C[4x4 row-major]. 257 arithmetic operations. */
+void clamped_beam_coriolis(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ],
+                           double C[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* gravity vector g(q). In: q[4]. Out: g[4]. */
+/* gravity vector g(q). In: q[4]. Out: g[4]. 0 arithmetic operations. */
 void clamped_beam_gravity(const double q[CLAMPED_BEAM_NQ], double g[CLAMPED_BEAM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[4x4 row-major]. */
-void clamped_beam_stiffness(double K[CLAMPED_BEAM_NQ*CLAMPED_BEAM_NQ]);
+/* stiffness matrix K. In: none. Out: K[4x4 row-major]. 0 arithmetic operations. */
+void clamped_beam_stiffness(double K[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[4x4 row-major]. */
-void clamped_beam_damping(double D[CLAMPED_BEAM_NQ*CLAMPED_BEAM_NQ]);
+/* structural damping matrix D. In: none. Out: D[4x4 row-major]. 0 arithmetic operations. */
+void clamped_beam_damping(double D[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[4]. Out: rho[3]. */
+/* end-effector pose rho = (x, y, phi). In: q[4]. Out: rho[3]. 19 arithmetic operations. */
 void clamped_beam_tip_pose(const double q[CLAMPED_BEAM_NQ], double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[4]. Out: J_theta[3x1 row-major], J_e[3x3 row-major]. */
-void clamped_beam_jacobians(const double q[CLAMPED_BEAM_NQ], double J_theta[3*CLAMPED_BEAM_NJ], double J_e[3*CLAMPED_BEAM_NE]);
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[4]. Out: J_theta[3x1 row-major], J_e[3x3 row-major]. 49 arithmetic operations. */
+void clamped_beam_jacobians(const double q[CLAMPED_BEAM_NQ], double J_theta[3 * CLAMPED_BEAM_NJ],
+                            double J_e[3 * CLAMPED_BEAM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[4], qd[4]. Out: Jdot_theta[3x1 row-major]. */
-void clamped_beam_jacobian_dot_theta(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ], double Jdot_theta[3*CLAMPED_BEAM_NJ]);
+/* time derivative of J_theta(q) along qd. In: q[4], qd[4]. Out: Jdot_theta[3x1 row-major]. 60 arithmetic operations. */
+void clamped_beam_jacobian_dot_theta(const double q[CLAMPED_BEAM_NQ],
+                                     const double qd[CLAMPED_BEAM_NQ],
+                                     double Jdot_theta[3 * CLAMPED_BEAM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. */
-void clamped_beam_rigid_regressor(const double theta[CLAMPED_BEAM_NJ], const double thetadot[CLAMPED_BEAM_NJ], const double v[CLAMPED_BEAM_NJ], const double a[CLAMPED_BEAM_NJ], double Y[CLAMPED_BEAM_NJ*CLAMPED_BEAM_NP]);
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 0 arithmetic operations. */
+void clamped_beam_rigid_regressor(const double theta[CLAMPED_BEAM_NJ],
+                                  const double thetadot[CLAMPED_BEAM_NJ],
+                                  const double v[CLAMPED_BEAM_NJ], const double a[CLAMPED_BEAM_NJ],
+                                  double Y[CLAMPED_BEAM_NJ * CLAMPED_BEAM_NP]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. */
-void clamped_beam_rigid_inverse_dynamics(const double theta[CLAMPED_BEAM_NJ], const double thetadot[CLAMPED_BEAM_NJ], const double v[CLAMPED_BEAM_NJ], const double a[CLAMPED_BEAM_NJ], double tau[CLAMPED_BEAM_NJ]);
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 3 arithmetic operations. */
+void clamped_beam_rigid_regressor_product(const double theta[CLAMPED_BEAM_NJ],
+                                          const double thetadot[CLAMPED_BEAM_NJ],
+                                          const double v[CLAMPED_BEAM_NJ],
+                                          const double a[CLAMPED_BEAM_NJ],
+                                          const double alpha[CLAMPED_BEAM_NP],
+                                          double tau[CLAMPED_BEAM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. */
+/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 1 arithmetic operations. */
+void clamped_beam_rigid_inverse_dynamics(const double theta[CLAMPED_BEAM_NJ],
+                                         const double thetadot[CLAMPED_BEAM_NJ],
+                                         const double v[CLAMPED_BEAM_NJ],
+                                         const double a[CLAMPED_BEAM_NJ],
+                                         double tau[CLAMPED_BEAM_NJ]);
+
+/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. 4 arithmetic operations. */
 void clamped_beam_rigid_tip_pose(const double theta[CLAMPED_BEAM_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. */
-void clamped_beam_rigid_jacobian(const double theta[CLAMPED_BEAM_NJ], double J[3*CLAMPED_BEAM_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
+void clamped_beam_rigid_jacobian(const double theta[CLAMPED_BEAM_NJ],
+                                 double J[3 * CLAMPED_BEAM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. */
-void clamped_beam_rigid_jacobian_dot(const double theta[CLAMPED_BEAM_NJ], const double thetadot[CLAMPED_BEAM_NJ], double Jdot[3*CLAMPED_BEAM_NJ]);
+/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
+void clamped_beam_rigid_jacobian_dot(const double theta[CLAMPED_BEAM_NJ],
+                                     const double thetadot[CLAMPED_BEAM_NJ],
+                                     double Jdot[3 * CLAMPED_BEAM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[2]. Out: rho[3]. */
-void clamped_beam_tip_pose_from_beam_tips(const double theta[CLAMPED_BEAM_NJ], const double tips[2*CLAMPED_BEAM_NB], double rho[3]);
-
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[8], tau[1]. Out: xdot[8]. */
-void clamped_beam_payload_dominated_dynamics(const double x[2*CLAMPED_BEAM_NQ], const double tau[CLAMPED_BEAM_NJ], double xdot[2*CLAMPED_BEAM_NQ]);
-
-/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[8], tau[1], mu[1]. Out: terms[3]. */
-void clamped_beam_payload_dominated_storage(const double x[2*CLAMPED_BEAM_NQ], const double tau[CLAMPED_BEAM_NJ], const double mu[1], double terms[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[2]. Out: rho[3]. 9 arithmetic operations. */
+void clamped_beam_tip_pose_from_beam_tips(const double theta[CLAMPED_BEAM_NJ],
+                                          const double tips[2 * CLAMPED_BEAM_NB], double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[4], qd[4], tau[1]. Out: qdd[4] (zero on failure). Returns CLAMPED_BEAM_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int clamped_beam_forward_dynamics(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ], const double tau[CLAMPED_BEAM_NJ], double qdd[CLAMPED_BEAM_NQ]);
+int clamped_beam_forward_dynamics(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ],
+                                  const double tau[CLAMPED_BEAM_NJ], double qdd[CLAMPED_BEAM_NQ]);
 
 #ifdef __cplusplus
 }

@@ -5,6 +5,7 @@ project(five_joint_arm C)
 add_library(five_joint_arm STATIC
     five_joint_arm_model.c
     five_joint_arm_control.c
+    five_joint_arm_verify.c
 )
 target_include_directories(five_joint_arm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(five_joint_arm PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

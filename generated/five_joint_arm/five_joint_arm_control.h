@@ -2,6 +2,7 @@
 #ifndef FIVE_JOINT_ARM_CONTROL_H
 #define FIVE_JOINT_ARM_CONTROL_H
 
+#include "flexarm_control.h"
 #include "five_joint_arm_model.h"
 
 #ifdef __cplusplus
@@ -10,29 +11,32 @@ extern "C" {
 
 /* The controlled task coordinates: rows x, y, phi of rho = (x, y, phi). */
 #define FIVE_JOINT_ARM_NT 3
-#define FIVE_JOINT_ARM_NE1 9        /* NE, or 1 where an array would be empty */
-#define FIVE_JOINT_ARM_NJ3 5        /* max(NJ, 3): trajectory end points */
-#define FIVE_JOINT_ARM_GAUGES 3      /* strain gauges per beam (paper section 7.1) */
+#define FIVE_JOINT_ARM_NE1 9 /* NE, or 1 where an array would be empty */
+#define FIVE_JOINT_ARM_NJ3 5 /* max(NJ, 3): trajectory end points */
+#define FIVE_JOINT_ARM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
-/* Controller modes (CONVENTIONS section 5). */
-#define FIVE_JOINT_ARM_MODE_FIXED 0      /* feedforward eq. 27 + mu-tip PD eq. 20, simplifications of eq. 50 */
-#define FIVE_JOINT_ARM_MODE_FIXED_FULL 1 /* eq. 27 + eq. 20 with J_theta(theta, q_e) and the q_ed estimator, eqs. 12-14 */
-#define FIVE_JOINT_ARM_MODE_ADAPTIVE 2   /* eqs. 44-49, eq. 50 simplifications */
+/* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
+#define FIVE_JOINT_ARM_MODE_FIXED FLEXARM_MODE_FIXED /* eq. 27 + mu-tip PD eq. 20, eq. 50 */
+#define FIVE_JOINT_ARM_MODE_FIXED_FULL                                                             \
+    FLEXARM_MODE_FIXED_FULL /* eqs. 27, 20 with the estimator, eqs. 12-14 */
+#define FIVE_JOINT_ARM_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE /* eqs. 44-49, eq. 50 simplifications */
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
-#define FIVE_JOINT_ARM_CONTROL_OK 0
-#define FIVE_JOINT_ARM_CONTROL_ERR_NONFINITE_INPUT 17
-#define FIVE_JOINT_ARM_CONTROL_ERR_BAD_PARAMETERS 18
-#define FIVE_JOINT_ARM_CONTROL_ERR_IK_UNREACHABLE 19
-#define FIVE_JOINT_ARM_CONTROL_ERR_IK_NOT_CONVERGED 20
-#define FIVE_JOINT_ARM_CONTROL_ERR_SINGULAR_JACOBIAN 21
-#define FIVE_JOINT_ARM_CONTROL_ERR_NONFINITE_RESULT 22
-#define FIVE_JOINT_ARM_CONTROL_ERR_PLANT 23
+#define FIVE_JOINT_ARM_CONTROL_OK FLEXARM_CONTROL_OK
+#define FIVE_JOINT_ARM_CONTROL_ERR_NONFINITE_INPUT FLEXARM_CONTROL_ERR_NONFINITE_INPUT
+#define FIVE_JOINT_ARM_CONTROL_ERR_BAD_PARAMETERS FLEXARM_CONTROL_ERR_BAD_PARAMETERS
+#define FIVE_JOINT_ARM_CONTROL_ERR_IK_UNREACHABLE FLEXARM_CONTROL_ERR_IK_UNREACHABLE
+#define FIVE_JOINT_ARM_CONTROL_ERR_IK_NOT_CONVERGED FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED
+#define FIVE_JOINT_ARM_CONTROL_ERR_SINGULAR_JACOBIAN FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN
+#define FIVE_JOINT_ARM_CONTROL_ERR_NONFINITE_RESULT FLEXARM_CONTROL_ERR_NONFINITE_RESULT
+#define FIVE_JOINT_ARM_CONTROL_ERR_PLANT FLEXARM_CONTROL_ERR_PLANT
 
 /* Trajectory kinds. */
-#define FIVE_JOINT_ARM_TRAJ_TASK_QUINTIC 0   /* rho_d: quintic in task space between two poses (eq. 52) */
-#define FIVE_JOINT_ARM_TRAJ_JOINT_QUINTIC 1  /* rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54) */
+#define FIVE_JOINT_ARM_TRAJ_TASK_QUINTIC                                                           \
+    FLEXARM_TRAJ_TASK_QUINTIC /* quintic in task space (eq. 52) */
+#define FIVE_JOINT_ARM_TRAJ_JOINT_QUINTIC                                                          \
+    FLEXARM_TRAJ_JOINT_QUINTIC /* rho_d = F_r(joint quintic), eqs. 53-54 */
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
@@ -41,26 +45,27 @@ typedef struct {
     double Kd[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT];
     double Lambda[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT];
     double mu;
-    double Gamma[FIVE_JOINT_ARM_NP];     /* diagonal adaptation gains */
-    int adapt[FIVE_JOINT_ARM_NP];            /* 1: adapted, 0: known */
-    double alpha0[FIVE_JOINT_ARM_NP];    /* initial estimates of the adapted, values of the known */
-    double dt;                    /* sample time (s) */
-    double ik_tolerance;          /* inverse kinematics: residual (m, rad) */
+    double Gamma[FIVE_JOINT_ARM_NP]; /* diagonal adaptation gains */
+    int adapt[FIVE_JOINT_ARM_NP]; /* 1: adapted, 0: known */
+    double alpha0
+        [FIVE_JOINT_ARM_NP]; /* initial estimates of the adapted, values of the known (every mode) */
+    double dt; /* sample time (s) */
+    double ik_tolerance; /* inverse kinematics: residual (m, rad) */
     int ik_max_iterations;
-    double ik_damping;            /* damped least squares */
-    double rcond_min;             /* J_theta(theta_t, 0) counts as singular below this */
+    double ik_damping; /* damped least squares */
+    double rcond_min; /* J_theta(theta_t, 0) counts as singular below this */
 } five_joint_arm_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
-    double alpha_hat[FIVE_JOINT_ARM_NP];   /* parameter estimates (known ones hold their values) */
-    double theta_warm[FIVE_JOINT_ARM_NJ];  /* inverse-kinematics warm start: the last theta_t */
-    double q_ed[FIVE_JOINT_ARM_NE1];       /* eq. 12 estimator */
+    double alpha_hat[FIVE_JOINT_ARM_NP]; /* parameter estimates (known ones hold their values) */
+    double theta_warm[FIVE_JOINT_ARM_NJ]; /* inverse-kinematics warm start: the last theta_t */
+    double q_ed[FIVE_JOINT_ARM_NE1]; /* eq. 12 estimator */
     double q_ed_dot[FIVE_JOINT_ARM_NE1];
-    double tau_ff[FIVE_JOINT_ARM_NJ];      /* last feedforward and feedback torques */
+    double tau_ff[FIVE_JOINT_ARM_NJ]; /* last feedforward and feedback torques */
     double tau_fb[FIVE_JOINT_ARM_NJ];
-    double s_mu[FIVE_JOINT_ARM_NT];        /* last filtered error (adaptive) or mu-tip rate error */
-    double error_mu[FIVE_JOINT_ARM_NT];    /* last mu-tip position error */
+    double s_mu[FIVE_JOINT_ARM_NT]; /* last filtered error (adaptive) or mu-tip rate error */
+    double error_mu[FIVE_JOINT_ARM_NT]; /* last mu-tip position error */
     long steps;
 } five_joint_arm_control_state;
 
@@ -83,36 +88,40 @@ typedef struct {
 
 typedef struct {
     int kind;
-    double start[FIVE_JOINT_ARM_NJ3];   /* rho (3) or theta (NJ) */
+    double start[FIVE_JOINT_ARM_NJ3]; /* rho (3) or theta (NJ) */
     double end[FIVE_JOINT_ARM_NJ3];
     double move_time;
     double rest_time;
-    int moves;                        /* 1: one move; more: back and forth with rests */
+    int moves; /* 1: one move; more: back and forth with rests */
 } five_joint_arm_trajectory;
 
-/* Fill params with the paper's defaults scaled to this arm: identity gains, mu = 1, nothing
-   adapted (alpha0 = the arm's parameter values), 200 Hz. */
+/* Fill params with neutral defaults: identity gains, mu = 1, nothing adapted (alpha0 = the arm's
+   parameter values, which every mode's feedforward uses as the known ones), 200 Hz. */
 void five_joint_arm_control_default_params(five_joint_arm_control_params *p);
 
 /* Check the parameters and start the state at joint angles theta0 (the warm start). */
-int five_joint_arm_control_init(const five_joint_arm_control_params *p, five_joint_arm_control_state *s,
-                              const double theta0[FIVE_JOINT_ARM_NJ]);
+int five_joint_arm_control_init(const five_joint_arm_control_params *p,
+                                five_joint_arm_control_state *s,
+                                const double theta0[FIVE_JOINT_ARM_NJ]);
 
 /* One control period at time t: tau[NJ] from the measurement and the desired point. */
-int five_joint_arm_control_step(const five_joint_arm_control_params *p, five_joint_arm_control_state *s,
-                              double t, const five_joint_arm_measurement *m,
-                              const five_joint_arm_desired *d, double tau[FIVE_JOINT_ARM_NJ]);
+int five_joint_arm_control_step(const five_joint_arm_control_params *p,
+                                five_joint_arm_control_state *s, double t,
+                                const five_joint_arm_measurement *m,
+                                const five_joint_arm_desired *d, double tau[FIVE_JOINT_ARM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) (damped least squares from the warm start (redundant arm)), the solution nearest theta_warm. */
 int five_joint_arm_inverse_kinematics(const five_joint_arm_control_params *p, const double rho[3],
-                                    const double theta_warm[FIVE_JOINT_ARM_NJ], double theta[FIVE_JOINT_ARM_NJ]);
+                                      const double theta_warm[FIVE_JOINT_ARM_NJ],
+                                      double theta[FIVE_JOINT_ARM_NJ]);
 
 /* The desired point of a trajectory at time t. */
-int five_joint_arm_trajectory_point(const five_joint_arm_trajectory *tr, double t, five_joint_arm_desired *d);
+int five_joint_arm_trajectory_point(const five_joint_arm_trajectory *tr, double t,
+                                    five_joint_arm_desired *d);
 
 /* Plant for the runtime's RK4: x = (q, qd) [2 NQ], u = tau [NJ], xdot = (qd, qdd). */
 int five_joint_arm_plant_dynamics(void *context, double t, const double *x, const double *u,
-                                double *xdot);
+                                  double *xdot);
 
 /* The runtime's closed loop (flexarm_closed_loop) with ideal sensing: context is a
    five_joint_arm_loop; each call measures x, evaluates the trajectory at t and steps the controller. */
@@ -124,12 +133,14 @@ typedef struct {
 int five_joint_arm_loop_controller(void *context, double t, const double *x, double *u);
 
 /* Ideal sensing: the measurement of the plant state x = (q, qd). */
-void five_joint_arm_measure_ideal(const double x[2 * FIVE_JOINT_ARM_NQ], five_joint_arm_measurement *m);
+void five_joint_arm_measure_ideal(const double x[2 * FIVE_JOINT_ARM_NQ],
+                                  five_joint_arm_measurement *m);
 
 /* Strain-gauge reconstruction (paper section 7.1, eq. 51): each beam's deflection as the
    polynomial c2 x^2 + c3 x^3 fitted by least squares to the curvatures u''(x_i) at its gauges
    (strain = -(thickness / 2) u''), returned as tip[2] = (u(L), u'(L)). */
-extern const double five_joint_arm_gauge_positions[FIVE_JOINT_ARM_NB > 0 ? FIVE_JOINT_ARM_NB : 1][FIVE_JOINT_ARM_GAUGES];
+extern const double five_joint_arm_gauge_positions[FIVE_JOINT_ARM_NB > 0 ? FIVE_JOINT_ARM_NB : 1]
+                                                  [FIVE_JOINT_ARM_GAUGES];
 void five_joint_arm_gauges_beam1(const double curvature[FIVE_JOINT_ARM_GAUGES], double tip[2]);
 void five_joint_arm_gauges_beam2(const double curvature[FIVE_JOINT_ARM_GAUGES], double tip[2]);
 void five_joint_arm_gauges_beam4(const double curvature[FIVE_JOINT_ARM_GAUGES], double tip[2]);

@@ -29,7 +29,8 @@ extern "C" {
 #define FIVE_JOINT_ARM_MODE_BEAM4_2 12
 #define FIVE_JOINT_ARM_MODE_BEAM4_3 13
 
-/* Index of each rigid-robot parameter in five_joint_arm_param_values (CONVENTIONS section 4). */
+/* Index of each rigid-robot parameter in five_joint_arm_param_values: per joint i, the lumped link
+   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define FIVE_JOINT_ARM_P_LINK1_M 0
 #define FIVE_JOINT_ARM_P_LINK1_MX 1
 #define FIVE_JOINT_ARM_P_LINK1_MY 2
@@ -66,55 +67,86 @@ extern "C" {
 extern const char *const five_joint_arm_param_names[FIVE_JOINT_ARM_NP];
 extern const double five_joint_arm_param_values[FIVE_JOINT_ARM_NP];
 
-/* mass matrix M(q). In: q[14]. Out: M[14x14 row-major]. */
-void five_joint_arm_mass_matrix(const double q[FIVE_JOINT_ARM_NQ], double M[FIVE_JOINT_ARM_NQ*FIVE_JOINT_ARM_NQ]);
+/* mass matrix M(q). In: q[14]. Out: M[14x14 row-major]. 1679 arithmetic operations. */
+void five_joint_arm_mass_matrix(const double q[FIVE_JOINT_ARM_NQ],
+                                double M[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[14], qd[14]. Out: h[14]. */
-void five_joint_arm_bias(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ], double h[FIVE_JOINT_ARM_NQ]);
+/* bias h = C(q, qd) qd. In: q[14], qd[14]. Out: h[14]. 763 arithmetic operations. */
+void five_joint_arm_bias(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ],
+                         double h[FIVE_JOINT_ARM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[14], qd[14]. Out: C[14x14 row-major]. */
-void five_joint_arm_coriolis(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ], double C[FIVE_JOINT_ARM_NQ*FIVE_JOINT_ARM_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[14], qd[14]. Out: C[14x14 row-major]. 7026 arithmetic operations. */
+void five_joint_arm_coriolis(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ],
+                             double C[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* gravity vector g(q). In: q[14]. Out: g[14]. */
+/* gravity vector g(q). In: q[14]. Out: g[14]. 0 arithmetic operations. */
 void five_joint_arm_gravity(const double q[FIVE_JOINT_ARM_NQ], double g[FIVE_JOINT_ARM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[14x14 row-major]. */
-void five_joint_arm_stiffness(double K[FIVE_JOINT_ARM_NQ*FIVE_JOINT_ARM_NQ]);
+/* stiffness matrix K. In: none. Out: K[14x14 row-major]. 0 arithmetic operations. */
+void five_joint_arm_stiffness(double K[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[14x14 row-major]. */
-void five_joint_arm_damping(double D[FIVE_JOINT_ARM_NQ*FIVE_JOINT_ARM_NQ]);
+/* structural damping matrix D. In: none. Out: D[14x14 row-major]. 0 arithmetic operations. */
+void five_joint_arm_damping(double D[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[14]. Out: rho[3]. */
+/* end-effector pose rho = (x, y, phi). In: q[14]. Out: rho[3]. 74 arithmetic operations. */
 void five_joint_arm_tip_pose(const double q[FIVE_JOINT_ARM_NQ], double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major]. */
-void five_joint_arm_jacobians(const double q[FIVE_JOINT_ARM_NQ], double J_theta[3*FIVE_JOINT_ARM_NJ], double J_e[3*FIVE_JOINT_ARM_NE]);
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major]. 475 arithmetic operations. */
+void five_joint_arm_jacobians(const double q[FIVE_JOINT_ARM_NQ],
+                              double J_theta[3 * FIVE_JOINT_ARM_NJ],
+                              double J_e[3 * FIVE_JOINT_ARM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[14], qd[14]. Out: Jdot_theta[3x5 row-major]. */
-void five_joint_arm_jacobian_dot_theta(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ], double Jdot_theta[3*FIVE_JOINT_ARM_NJ]);
+/* time derivative of J_theta(q) along qd. In: q[14], qd[14]. Out: Jdot_theta[3x5 row-major]. 490 arithmetic operations. */
+void five_joint_arm_jacobian_dot_theta(const double q[FIVE_JOINT_ARM_NQ],
+                                       const double qd[FIVE_JOINT_ARM_NQ],
+                                       double Jdot_theta[3 * FIVE_JOINT_ARM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major]. */
-void five_joint_arm_rigid_regressor(const double theta[FIVE_JOINT_ARM_NJ], const double thetadot[FIVE_JOINT_ARM_NJ], const double v[FIVE_JOINT_ARM_NJ], const double a[FIVE_JOINT_ARM_NJ], double Y[FIVE_JOINT_ARM_NJ*FIVE_JOINT_ARM_NP]);
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major]. 1194 arithmetic operations. */
+void five_joint_arm_rigid_regressor(const double theta[FIVE_JOINT_ARM_NJ],
+                                    const double thetadot[FIVE_JOINT_ARM_NJ],
+                                    const double v[FIVE_JOINT_ARM_NJ],
+                                    const double a[FIVE_JOINT_ARM_NJ],
+                                    double Y[FIVE_JOINT_ARM_NJ * FIVE_JOINT_ARM_NP]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[5], thetadot[5], v[5], a[5]. Out: tau[5]. */
-void five_joint_arm_rigid_inverse_dynamics(const double theta[FIVE_JOINT_ARM_NJ], const double thetadot[FIVE_JOINT_ARM_NJ], const double v[FIVE_JOINT_ARM_NJ], const double a[FIVE_JOINT_ARM_NJ], double tau[FIVE_JOINT_ARM_NJ]);
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[5], thetadot[5], v[5], a[5], alpha[25]. Out: tau[5]. 799 arithmetic operations. */
+void five_joint_arm_rigid_regressor_product(const double theta[FIVE_JOINT_ARM_NJ],
+                                            const double thetadot[FIVE_JOINT_ARM_NJ],
+                                            const double v[FIVE_JOINT_ARM_NJ],
+                                            const double a[FIVE_JOINT_ARM_NJ],
+                                            const double alpha[FIVE_JOINT_ARM_NP],
+                                            double tau[FIVE_JOINT_ARM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[5]. Out: rho[3]. */
+/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[5], thetadot[5], v[5], a[5]. Out: tau[5]. 660 arithmetic operations. */
+void five_joint_arm_rigid_inverse_dynamics(const double theta[FIVE_JOINT_ARM_NJ],
+                                           const double thetadot[FIVE_JOINT_ARM_NJ],
+                                           const double v[FIVE_JOINT_ARM_NJ],
+                                           const double a[FIVE_JOINT_ARM_NJ],
+                                           double tau[FIVE_JOINT_ARM_NJ]);
+
+/* rigid forward kinematics F_r(theta). In: theta[5]. Out: rho[3]. 32 arithmetic operations. */
 void five_joint_arm_rigid_tip_pose(const double theta[FIVE_JOINT_ARM_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[5]. Out: J[3x5 row-major]. */
-void five_joint_arm_rigid_jacobian(const double theta[FIVE_JOINT_ARM_NJ], double J[3*FIVE_JOINT_ARM_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: theta[5]. Out: J[3x5 row-major]. 95 arithmetic operations. */
+void five_joint_arm_rigid_jacobian(const double theta[FIVE_JOINT_ARM_NJ],
+                                   double J[3 * FIVE_JOINT_ARM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[5], thetadot[5]. Out: Jdot[3x5 row-major]. */
-void five_joint_arm_rigid_jacobian_dot(const double theta[FIVE_JOINT_ARM_NJ], const double thetadot[FIVE_JOINT_ARM_NJ], double Jdot[3*FIVE_JOINT_ARM_NJ]);
+/* d/dt J_theta(theta, 0) along thetadot. In: theta[5], thetadot[5]. Out: Jdot[3x5 row-major]. 234 arithmetic operations. */
+void five_joint_arm_rigid_jacobian_dot(const double theta[FIVE_JOINT_ARM_NJ],
+                                       const double thetadot[FIVE_JOINT_ARM_NJ],
+                                       double Jdot[3 * FIVE_JOINT_ARM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[5], tips[6]. Out: rho[3]. */
-void five_joint_arm_tip_pose_from_beam_tips(const double theta[FIVE_JOINT_ARM_NJ], const double tips[2*FIVE_JOINT_ARM_NB], double rho[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[5], tips[6]. Out: rho[3]. 47 arithmetic operations. */
+void five_joint_arm_tip_pose_from_beam_tips(const double theta[FIVE_JOINT_ARM_NJ],
+                                            const double tips[2 * FIVE_JOINT_ARM_NB],
+                                            double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[14], qd[14], tau[5]. Out: qdd[14] (zero on failure). Returns FIVE_JOINT_ARM_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int five_joint_arm_forward_dynamics(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ], const double tau[FIVE_JOINT_ARM_NJ], double qdd[FIVE_JOINT_ARM_NQ]);
+int five_joint_arm_forward_dynamics(const double q[FIVE_JOINT_ARM_NQ],
+                                    const double qd[FIVE_JOINT_ARM_NQ],
+                                    const double tau[FIVE_JOINT_ARM_NJ],
+                                    double qdd[FIVE_JOINT_ARM_NQ]);
 
 #ifdef __cplusplus
 }

@@ -8,7 +8,8 @@
 
 #include "five_joint_arm_model.h"
 
-namespace five_joint_arm {
+namespace five_joint_arm
+{
 
 constexpr int NQ = FIVE_JOINT_ARM_NQ;
 constexpr int NJ = FIVE_JOINT_ARM_NJ;
@@ -23,6 +24,7 @@ using Matrix3J = Eigen::Matrix<double, 3, 5, Eigen::RowMajor>;
 using Matrix3E = Eigen::Matrix<double, 3, 9, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 5, 1>;
 using MatrixJP = Eigen::Matrix<double, 5, 25, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 25, 1>;
 using VectorTips = Eigen::Matrix<double, 6, 1>;
 
 // mass matrix M(q). In: q[14]. Out: M[14x14 row-major].
@@ -96,18 +98,31 @@ inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
 }
 
 // rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
+                                const VectorJ &a)
 {
     MatrixJP Y;
     five_joint_arm_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[5], thetadot[5], v[5], a[5]. Out: tau[5].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[5], thetadot[5], v[5], a[5], alpha[25]. Out: tau[5].
+inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
+                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
 {
     VectorJ tau;
-    five_joint_arm_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(), tau.data());
+    five_joint_arm_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+                                           alpha.data(), tau.data());
+    return tau;
+}
+
+// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[5], thetadot[5], v[5], a[5]. Out: tau[5].
+inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
+                                      const VectorJ &v, const VectorJ &a)
+{
+    VectorJ tau;
+    five_joint_arm_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(),
+                                          tau.data());
     return tau;
 }
 
@@ -149,6 +164,6 @@ inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &
     return five_joint_arm_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
 }
 
-}  // namespace five_joint_arm
+} // namespace five_joint_arm
 
-#endif  // FIVE_JOINT_ARM_MODEL_H_HPP
+#endif // FIVE_JOINT_ARM_MODEL_H_HPP

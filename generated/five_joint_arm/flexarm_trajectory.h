@@ -29,14 +29,14 @@ static inline void flexarm_quintic(flexarm_real t, flexarm_real T, flexarm_real 
 
 /* The blend lam in [0, 1] from end A (0) to end B (1): move k (k = 0, 1, ...) starts at
    k (T_move + T_rest), odd moves run back from B to A, and after n_moves the last end holds. */
-static inline void flexarm_back_and_forth(flexarm_real t, flexarm_real T_move,
-                                          flexarm_real T_rest, int n_moves, flexarm_real *lam,
-                                          flexarm_real *lamd, flexarm_real *lamdd)
+static inline void flexarm_back_and_forth(flexarm_real t, flexarm_real T_move, flexarm_real T_rest,
+                                          int n_moves, flexarm_real *lam, flexarm_real *lamd,
+                                          flexarm_real *lamdd)
 {
     flexarm_real period = T_move + T_rest, s, sd, sdd;
     flexarm_real moves_done = (t > 0) ? FLEXARM_FLOOR(t / period) : 0;
     int k;
-    if (!(moves_done < (flexarm_real)n_moves)) {   /* also keeps the int conversion in range */
+    if (!(moves_done < (flexarm_real)n_moves)) { /* also keeps the int conversion in range */
         *lam = (n_moves % 2 == 1) ? 1 : 0;
         *lamd = 0;
         *lamdd = 0;

@@ -5,6 +5,7 @@ project(pendulum C)
 add_library(pendulum STATIC
     pendulum_model.c
     pendulum_control.c
+    pendulum_verify.c
 )
 target_include_directories(pendulum PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(pendulum PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

@@ -50,6 +50,27 @@ static inline int flexarm_all_finite(const flexarm_real *x, int n)
     return 1;
 }
 
+/* 1 if every x[i] is finite and > 0 (the pivots of a positive definite matrix), else 0 */
+static inline int flexarm_all_positive(const flexarm_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(x[i] > 0) || !isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* x[0..n) = 0 */
+static inline void flexarm_zero(flexarm_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        x[i] = 0;
+    }
+}
+
 /* angle - reference wrapped into (-pi, pi] */
 static inline flexarm_real flexarm_wrap_angle(flexarm_real angle)
 {

@@ -2,6 +2,7 @@
 #ifndef PENDULUM_CONTROL_H
 #define PENDULUM_CONTROL_H
 
+#include "flexarm_control.h"
 #include "pendulum_model.h"
 
 #ifdef __cplusplus
@@ -10,29 +11,31 @@ extern "C" {
 
 /* The controlled task coordinates: rows phi of rho = (x, y, phi). */
 #define PENDULUM_NT 1
-#define PENDULUM_NE1 1        /* NE, or 1 where an array would be empty */
-#define PENDULUM_NJ3 3        /* max(NJ, 3): trajectory end points */
-#define PENDULUM_GAUGES 3      /* strain gauges per beam (paper section 7.1) */
+#define PENDULUM_NE1 1 /* NE, or 1 where an array would be empty */
+#define PENDULUM_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define PENDULUM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
-/* Controller modes (CONVENTIONS section 5). */
-#define PENDULUM_MODE_FIXED 0      /* feedforward eq. 27 + mu-tip PD eq. 20, simplifications of eq. 50 */
-#define PENDULUM_MODE_FIXED_FULL 1 /* eq. 27 + eq. 20 with J_theta(theta, q_e) and the q_ed estimator, eqs. 12-14 */
-#define PENDULUM_MODE_ADAPTIVE 2   /* eqs. 44-49, eq. 50 simplifications */
+/* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
+#define PENDULUM_MODE_FIXED FLEXARM_MODE_FIXED /* eq. 27 + mu-tip PD eq. 20, eq. 50 */
+#define PENDULUM_MODE_FIXED_FULL                                                                   \
+    FLEXARM_MODE_FIXED_FULL /* eqs. 27, 20 with the estimator, eqs. 12-14 */
+#define PENDULUM_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE /* eqs. 44-49, eq. 50 simplifications */
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
-#define PENDULUM_CONTROL_OK 0
-#define PENDULUM_CONTROL_ERR_NONFINITE_INPUT 17
-#define PENDULUM_CONTROL_ERR_BAD_PARAMETERS 18
-#define PENDULUM_CONTROL_ERR_IK_UNREACHABLE 19
-#define PENDULUM_CONTROL_ERR_IK_NOT_CONVERGED 20
-#define PENDULUM_CONTROL_ERR_SINGULAR_JACOBIAN 21
-#define PENDULUM_CONTROL_ERR_NONFINITE_RESULT 22
-#define PENDULUM_CONTROL_ERR_PLANT 23
+#define PENDULUM_CONTROL_OK FLEXARM_CONTROL_OK
+#define PENDULUM_CONTROL_ERR_NONFINITE_INPUT FLEXARM_CONTROL_ERR_NONFINITE_INPUT
+#define PENDULUM_CONTROL_ERR_BAD_PARAMETERS FLEXARM_CONTROL_ERR_BAD_PARAMETERS
+#define PENDULUM_CONTROL_ERR_IK_UNREACHABLE FLEXARM_CONTROL_ERR_IK_UNREACHABLE
+#define PENDULUM_CONTROL_ERR_IK_NOT_CONVERGED FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED
+#define PENDULUM_CONTROL_ERR_SINGULAR_JACOBIAN FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN
+#define PENDULUM_CONTROL_ERR_NONFINITE_RESULT FLEXARM_CONTROL_ERR_NONFINITE_RESULT
+#define PENDULUM_CONTROL_ERR_PLANT FLEXARM_CONTROL_ERR_PLANT
 
 /* Trajectory kinds. */
-#define PENDULUM_TRAJ_TASK_QUINTIC 0   /* rho_d: quintic in task space between two poses (eq. 52) */
-#define PENDULUM_TRAJ_JOINT_QUINTIC 1  /* rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54) */
+#define PENDULUM_TRAJ_TASK_QUINTIC FLEXARM_TRAJ_TASK_QUINTIC /* quintic in task space (eq. 52) */
+#define PENDULUM_TRAJ_JOINT_QUINTIC                                                                \
+    FLEXARM_TRAJ_JOINT_QUINTIC /* rho_d = F_r(joint quintic), eqs. 53-54 */
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
@@ -41,26 +44,27 @@ typedef struct {
     double Kd[PENDULUM_NT * PENDULUM_NT];
     double Lambda[PENDULUM_NT * PENDULUM_NT];
     double mu;
-    double Gamma[PENDULUM_NP];     /* diagonal adaptation gains */
-    int adapt[PENDULUM_NP];            /* 1: adapted, 0: known */
-    double alpha0[PENDULUM_NP];    /* initial estimates of the adapted, values of the known */
-    double dt;                    /* sample time (s) */
-    double ik_tolerance;          /* inverse kinematics: residual (m, rad) */
+    double Gamma[PENDULUM_NP]; /* diagonal adaptation gains */
+    int adapt[PENDULUM_NP]; /* 1: adapted, 0: known */
+    double alpha0
+        [PENDULUM_NP]; /* initial estimates of the adapted, values of the known (every mode) */
+    double dt; /* sample time (s) */
+    double ik_tolerance; /* inverse kinematics: residual (m, rad) */
     int ik_max_iterations;
-    double ik_damping;            /* damped least squares */
-    double rcond_min;             /* J_theta(theta_t, 0) counts as singular below this */
+    double ik_damping; /* damped least squares */
+    double rcond_min; /* J_theta(theta_t, 0) counts as singular below this */
 } pendulum_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
-    double alpha_hat[PENDULUM_NP];   /* parameter estimates (known ones hold their values) */
-    double theta_warm[PENDULUM_NJ];  /* inverse-kinematics warm start: the last theta_t */
-    double q_ed[PENDULUM_NE1];       /* eq. 12 estimator */
+    double alpha_hat[PENDULUM_NP]; /* parameter estimates (known ones hold their values) */
+    double theta_warm[PENDULUM_NJ]; /* inverse-kinematics warm start: the last theta_t */
+    double q_ed[PENDULUM_NE1]; /* eq. 12 estimator */
     double q_ed_dot[PENDULUM_NE1];
-    double tau_ff[PENDULUM_NJ];      /* last feedforward and feedback torques */
+    double tau_ff[PENDULUM_NJ]; /* last feedforward and feedback torques */
     double tau_fb[PENDULUM_NJ];
-    double s_mu[PENDULUM_NT];        /* last filtered error (adaptive) or mu-tip rate error */
-    double error_mu[PENDULUM_NT];    /* last mu-tip position error */
+    double s_mu[PENDULUM_NT]; /* last filtered error (adaptive) or mu-tip rate error */
+    double error_mu[PENDULUM_NT]; /* last mu-tip position error */
     long steps;
 } pendulum_control_state;
 
@@ -83,36 +87,36 @@ typedef struct {
 
 typedef struct {
     int kind;
-    double start[PENDULUM_NJ3];   /* rho (3) or theta (NJ) */
+    double start[PENDULUM_NJ3]; /* rho (3) or theta (NJ) */
     double end[PENDULUM_NJ3];
     double move_time;
     double rest_time;
-    int moves;                        /* 1: one move; more: back and forth with rests */
+    int moves; /* 1: one move; more: back and forth with rests */
 } pendulum_trajectory;
 
-/* Fill params with the paper's defaults scaled to this arm: identity gains, mu = 1, nothing
-   adapted (alpha0 = the arm's parameter values), 200 Hz. */
+/* Fill params with neutral defaults: identity gains, mu = 1, nothing adapted (alpha0 = the arm's
+   parameter values, which every mode's feedforward uses as the known ones), 200 Hz. */
 void pendulum_control_default_params(pendulum_control_params *p);
 
 /* Check the parameters and start the state at joint angles theta0 (the warm start). */
 int pendulum_control_init(const pendulum_control_params *p, pendulum_control_state *s,
-                              const double theta0[PENDULUM_NJ]);
+                          const double theta0[PENDULUM_NJ]);
 
 /* One control period at time t: tau[NJ] from the measurement and the desired point. */
-int pendulum_control_step(const pendulum_control_params *p, pendulum_control_state *s,
-                              double t, const pendulum_measurement *m,
-                              const pendulum_desired *d, double tau[PENDULUM_NJ]);
+int pendulum_control_step(const pendulum_control_params *p, pendulum_control_state *s, double t,
+                          const pendulum_measurement *m, const pendulum_desired *d,
+                          double tau[PENDULUM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) (phi = theta_1), the solution nearest theta_warm. */
 int pendulum_inverse_kinematics(const pendulum_control_params *p, const double rho[3],
-                                    const double theta_warm[PENDULUM_NJ], double theta[PENDULUM_NJ]);
+                                const double theta_warm[PENDULUM_NJ], double theta[PENDULUM_NJ]);
 
 /* The desired point of a trajectory at time t. */
 int pendulum_trajectory_point(const pendulum_trajectory *tr, double t, pendulum_desired *d);
 
 /* Plant for the runtime's RK4: x = (q, qd) [2 NQ], u = tau [NJ], xdot = (qd, qdd). */
 int pendulum_plant_dynamics(void *context, double t, const double *x, const double *u,
-                                double *xdot);
+                            double *xdot);
 
 /* The runtime's closed loop (flexarm_closed_loop) with ideal sensing: context is a
    pendulum_loop; each call measures x, evaluates the trajectory at t and steps the controller. */

@@ -16,7 +16,8 @@ extern "C" {
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define PENDULUM_Q_J1 0
 
-/* Index of each rigid-robot parameter in pendulum_param_values (CONVENTIONS section 4). */
+/* Index of each rigid-robot parameter in pendulum_param_values: per joint i, the lumped link
+   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define PENDULUM_P_LINK1_M 0
 #define PENDULUM_P_LINK1_MX 1
 #define PENDULUM_P_LINK1_MY 2
@@ -33,55 +34,72 @@ extern "C" {
 extern const char *const pendulum_param_names[PENDULUM_NP];
 extern const double pendulum_param_values[PENDULUM_NP];
 
-/* mass matrix M(q). In: q[1]. Out: M[1x1 row-major]. */
-void pendulum_mass_matrix(const double q[PENDULUM_NQ], double M[PENDULUM_NQ*PENDULUM_NQ]);
+/* mass matrix M(q). In: q[1]. Out: M[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_mass_matrix(const double q[PENDULUM_NQ], double M[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[1], qd[1]. Out: h[1]. */
-void pendulum_bias(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ], double h[PENDULUM_NQ]);
+/* bias h = C(q, qd) qd. In: q[1], qd[1]. Out: h[1]. 0 arithmetic operations. */
+void pendulum_bias(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
+                   double h[PENDULUM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[1], qd[1]. Out: C[1x1 row-major]. */
-void pendulum_coriolis(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ], double C[PENDULUM_NQ*PENDULUM_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[1], qd[1]. Out: C[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_coriolis(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
+                       double C[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* gravity vector g(q). In: q[1]. Out: g[1]. */
+/* gravity vector g(q). In: q[1]. Out: g[1]. 2 arithmetic operations. */
 void pendulum_gravity(const double q[PENDULUM_NQ], double g[PENDULUM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[1x1 row-major]. */
-void pendulum_stiffness(double K[PENDULUM_NQ*PENDULUM_NQ]);
+/* stiffness matrix K. In: none. Out: K[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_stiffness(double K[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[1x1 row-major]. */
-void pendulum_damping(double D[PENDULUM_NQ*PENDULUM_NQ]);
+/* structural damping matrix D. In: none. Out: D[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_damping(double D[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[1]. Out: rho[3]. */
+/* end-effector pose rho = (x, y, phi). In: q[1]. Out: rho[3]. 4 arithmetic operations. */
 void pendulum_tip_pose(const double q[PENDULUM_NQ], double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]. */
-void pendulum_jacobians(const double q[PENDULUM_NQ], double J_theta[3*PENDULUM_NJ], double *J_e);
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]. 4 arithmetic operations. */
+void pendulum_jacobians(const double q[PENDULUM_NQ], double J_theta[3 * PENDULUM_NJ], double *J_e);
 
-/* time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. */
-void pendulum_jacobian_dot_theta(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ], double Jdot_theta[3*PENDULUM_NJ]);
+/* time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. 6 arithmetic operations. */
+void pendulum_jacobian_dot_theta(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
+                                 double Jdot_theta[3 * PENDULUM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. */
-void pendulum_rigid_regressor(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ], const double v[PENDULUM_NJ], const double a[PENDULUM_NJ], double Y[PENDULUM_NJ*PENDULUM_NP]);
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 0 arithmetic operations. */
+void pendulum_rigid_regressor(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ],
+                              const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
+                              double Y[PENDULUM_NJ * PENDULUM_NP]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. */
-void pendulum_rigid_inverse_dynamics(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ], const double v[PENDULUM_NJ], const double a[PENDULUM_NJ], double tau[PENDULUM_NJ]);
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 3 arithmetic operations. */
+void pendulum_rigid_regressor_product(const double theta[PENDULUM_NJ],
+                                      const double thetadot[PENDULUM_NJ],
+                                      const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
+                                      const double alpha[PENDULUM_NP], double tau[PENDULUM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. */
+/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 1 arithmetic operations. */
+void pendulum_rigid_inverse_dynamics(const double theta[PENDULUM_NJ],
+                                     const double thetadot[PENDULUM_NJ],
+                                     const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
+                                     double tau[PENDULUM_NJ]);
+
+/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. 4 arithmetic operations. */
 void pendulum_rigid_tip_pose(const double theta[PENDULUM_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. */
-void pendulum_rigid_jacobian(const double theta[PENDULUM_NJ], double J[3*PENDULUM_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
+void pendulum_rigid_jacobian(const double theta[PENDULUM_NJ], double J[3 * PENDULUM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. */
-void pendulum_rigid_jacobian_dot(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ], double Jdot[3*PENDULUM_NJ]);
+/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
+void pendulum_rigid_jacobian_dot(const double theta[PENDULUM_NJ],
+                                 const double thetadot[PENDULUM_NJ], double Jdot[3 * PENDULUM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]. */
-void pendulum_tip_pose_from_beam_tips(const double theta[PENDULUM_NJ], const double *tips, double rho[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_tip_pose_from_beam_tips(const double theta[PENDULUM_NJ], const double *tips,
+                                      double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[1], qd[1], tau[1]. Out: qdd[1] (zero on failure). Returns PENDULUM_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int pendulum_forward_dynamics(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ], const double tau[PENDULUM_NJ], double qdd[PENDULUM_NQ]);
+int pendulum_forward_dynamics(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
+                              const double tau[PENDULUM_NJ], double qdd[PENDULUM_NQ]);
 
 #ifdef __cplusplus
 }

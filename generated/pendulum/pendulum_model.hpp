@@ -8,7 +8,8 @@
 
 #include "pendulum_model.h"
 
-namespace pendulum {
+namespace pendulum
+{
 
 constexpr int NQ = PENDULUM_NQ;
 constexpr int NJ = PENDULUM_NJ;
@@ -23,6 +24,7 @@ using Matrix3J = Eigen::Matrix<double, 3, 1>;
 using Matrix3E = Eigen::Matrix<double, 3, 0, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 1, 1, Eigen::RowMajor>;
 using MatrixJP = Eigen::Matrix<double, 1, 5, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 5, 1>;
 using VectorTips = Eigen::Matrix<double, 0, 1>;
 
 // mass matrix M(q). In: q[1]. Out: M[1x1 row-major].
@@ -96,15 +98,27 @@ inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
 }
 
 // rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
+                                const VectorJ &a)
 {
     MatrixJP Y;
     pendulum_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1].
+inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
+                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
+{
+    VectorJ tau;
+    pendulum_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+                                     alpha.data(), tau.data());
+    return tau;
+}
+
+// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1].
+inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
+                                      const VectorJ &v, const VectorJ &a)
 {
     VectorJ tau;
     pendulum_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(), tau.data());
@@ -149,6 +163,6 @@ inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &
     return pendulum_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
 }
 
-}  // namespace pendulum
+} // namespace pendulum
 
-#endif  // PENDULUM_MODEL_H_HPP
+#endif // PENDULUM_MODEL_H_HPP

@@ -161,8 +161,25 @@ def rigid_regressor(theta, thetadot, v, a):
     Y[4] = w0
     return _matrix(Y, 1, 5)
 
+def rigid_regressor_product(theta, thetadot, v, a, alpha):
+    """Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]."""
+    theta = _vector(theta, 1, "theta")
+    thetadot = _vector(thetadot, 1, "thetadot")
+    v = _vector(v, 1, "v")
+    a = _vector(a, 1, "a")
+    alpha = _vector(alpha, 5, "alpha")
+    tau = [0.0] * 1
+    w0 = alpha[3]
+    w1 = a[0]
+    w0 = w0*w1
+    w2 = alpha[4]
+    w2 = w2*w1
+    w2 = w0 + w2
+    tau[0] = w2
+    return np.array(tau)
+
 def rigid_inverse_dynamics(theta, thetadot, v, a):
-    """M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]."""
+    """M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]."""
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
     v = _vector(v, 1, "v")

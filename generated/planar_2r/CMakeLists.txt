@@ -5,6 +5,7 @@ project(planar_2r C)
 add_library(planar_2r STATIC
     planar_2r_model.c
     planar_2r_control.c
+    planar_2r_verify.c
 )
 target_include_directories(planar_2r PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(planar_2r PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

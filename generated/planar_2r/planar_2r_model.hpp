@@ -8,7 +8,8 @@
 
 #include "planar_2r_model.h"
 
-namespace planar_2r {
+namespace planar_2r
+{
 
 constexpr int NQ = PLANAR_2R_NQ;
 constexpr int NJ = PLANAR_2R_NJ;
@@ -23,6 +24,7 @@ using Matrix3J = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
 using Matrix3E = Eigen::Matrix<double, 3, 0, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 2, 1>;
 using MatrixJP = Eigen::Matrix<double, 2, 10, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 10, 1>;
 using VectorTips = Eigen::Matrix<double, 0, 1>;
 
 // mass matrix M(q). In: q[2]. Out: M[2x2 row-major].
@@ -96,15 +98,27 @@ inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
 }
 
 // rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
+                                const VectorJ &a)
 {
     MatrixJP Y;
     planar_2r_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2].
+inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
+                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
+{
+    VectorJ tau;
+    planar_2r_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+                                      alpha.data(), tau.data());
+    return tau;
+}
+
+// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2].
+inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
+                                      const VectorJ &v, const VectorJ &a)
 {
     VectorJ tau;
     planar_2r_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(), tau.data());
@@ -149,6 +163,6 @@ inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &
     return planar_2r_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
 }
 
-}  // namespace planar_2r
+} // namespace planar_2r
 
-#endif  // PLANAR_2R_MODEL_H_HPP
+#endif // PLANAR_2R_MODEL_H_HPP

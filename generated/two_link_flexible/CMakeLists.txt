@@ -5,6 +5,7 @@ project(two_link_flexible C)
 add_library(two_link_flexible STATIC
     two_link_flexible_model.c
     two_link_flexible_control.c
+    two_link_flexible_verify.c
 )
 target_include_directories(two_link_flexible PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(two_link_flexible PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

@@ -2,6 +2,7 @@
 #ifndef TWO_LINK_FLEXIBLE_CONTROL_H
 #define TWO_LINK_FLEXIBLE_CONTROL_H
 
+#include "flexarm_control.h"
 #include "two_link_flexible_model.h"
 
 #ifdef __cplusplus
@@ -10,29 +11,33 @@ extern "C" {
 
 /* The controlled task coordinates: rows x, y of rho = (x, y, phi). */
 #define TWO_LINK_FLEXIBLE_NT 2
-#define TWO_LINK_FLEXIBLE_NE1 4        /* NE, or 1 where an array would be empty */
-#define TWO_LINK_FLEXIBLE_NJ3 3        /* max(NJ, 3): trajectory end points */
-#define TWO_LINK_FLEXIBLE_GAUGES 3      /* strain gauges per beam (paper section 7.1) */
+#define TWO_LINK_FLEXIBLE_NE1 4 /* NE, or 1 where an array would be empty */
+#define TWO_LINK_FLEXIBLE_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define TWO_LINK_FLEXIBLE_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
-/* Controller modes (CONVENTIONS section 5). */
-#define TWO_LINK_FLEXIBLE_MODE_FIXED 0      /* feedforward eq. 27 + mu-tip PD eq. 20, simplifications of eq. 50 */
-#define TWO_LINK_FLEXIBLE_MODE_FIXED_FULL 1 /* eq. 27 + eq. 20 with J_theta(theta, q_e) and the q_ed estimator, eqs. 12-14 */
-#define TWO_LINK_FLEXIBLE_MODE_ADAPTIVE 2   /* eqs. 44-49, eq. 50 simplifications */
+/* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
+#define TWO_LINK_FLEXIBLE_MODE_FIXED FLEXARM_MODE_FIXED /* eq. 27 + mu-tip PD eq. 20, eq. 50 */
+#define TWO_LINK_FLEXIBLE_MODE_FIXED_FULL                                                          \
+    FLEXARM_MODE_FIXED_FULL /* eqs. 27, 20 with the estimator, eqs. 12-14 */
+#define TWO_LINK_FLEXIBLE_MODE_ADAPTIVE                                                            \
+    FLEXARM_MODE_ADAPTIVE /* eqs. 44-49, eq. 50 simplifications */
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
-#define TWO_LINK_FLEXIBLE_CONTROL_OK 0
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_NONFINITE_INPUT 17
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_BAD_PARAMETERS 18
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_IK_UNREACHABLE 19
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_IK_NOT_CONVERGED 20
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_SINGULAR_JACOBIAN 21
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_NONFINITE_RESULT 22
-#define TWO_LINK_FLEXIBLE_CONTROL_ERR_PLANT 23
+#define TWO_LINK_FLEXIBLE_CONTROL_OK FLEXARM_CONTROL_OK
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_NONFINITE_INPUT FLEXARM_CONTROL_ERR_NONFINITE_INPUT
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_BAD_PARAMETERS FLEXARM_CONTROL_ERR_BAD_PARAMETERS
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_IK_UNREACHABLE FLEXARM_CONTROL_ERR_IK_UNREACHABLE
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_IK_NOT_CONVERGED FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_SINGULAR_JACOBIAN FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_NONFINITE_RESULT FLEXARM_CONTROL_ERR_NONFINITE_RESULT
+#define TWO_LINK_FLEXIBLE_CONTROL_ERR_PLANT FLEXARM_CONTROL_ERR_PLANT
 
 /* Trajectory kinds. */
-#define TWO_LINK_FLEXIBLE_TRAJ_TASK_QUINTIC 0   /* rho_d: quintic in task space between two poses (eq. 52) */
-#define TWO_LINK_FLEXIBLE_TRAJ_JOINT_QUINTIC 1  /* rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54) */
+#define TWO_LINK_FLEXIBLE_TRAJ_TASK_QUINTIC                                                        \
+    FLEXARM_TRAJ_TASK_QUINTIC /* quintic in task space (eq. 52) */
+#define TWO_LINK_FLEXIBLE_TRAJ_JOINT_QUINTIC                                                       \
+    FLEXARM_TRAJ_JOINT_QUINTIC /* rho_d = F_r(joint quintic), eqs. 53-54 */
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
@@ -41,26 +46,27 @@ typedef struct {
     double Kd[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT];
     double Lambda[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT];
     double mu;
-    double Gamma[TWO_LINK_FLEXIBLE_NP];     /* diagonal adaptation gains */
-    int adapt[TWO_LINK_FLEXIBLE_NP];            /* 1: adapted, 0: known */
-    double alpha0[TWO_LINK_FLEXIBLE_NP];    /* initial estimates of the adapted, values of the known */
-    double dt;                    /* sample time (s) */
-    double ik_tolerance;          /* inverse kinematics: residual (m, rad) */
+    double Gamma[TWO_LINK_FLEXIBLE_NP]; /* diagonal adaptation gains */
+    int adapt[TWO_LINK_FLEXIBLE_NP]; /* 1: adapted, 0: known */
+    double alpha0
+        [TWO_LINK_FLEXIBLE_NP]; /* initial estimates of the adapted, values of the known (every mode) */
+    double dt; /* sample time (s) */
+    double ik_tolerance; /* inverse kinematics: residual (m, rad) */
     int ik_max_iterations;
-    double ik_damping;            /* damped least squares */
-    double rcond_min;             /* J_theta(theta_t, 0) counts as singular below this */
+    double ik_damping; /* damped least squares */
+    double rcond_min; /* J_theta(theta_t, 0) counts as singular below this */
 } two_link_flexible_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
-    double alpha_hat[TWO_LINK_FLEXIBLE_NP];   /* parameter estimates (known ones hold their values) */
-    double theta_warm[TWO_LINK_FLEXIBLE_NJ];  /* inverse-kinematics warm start: the last theta_t */
-    double q_ed[TWO_LINK_FLEXIBLE_NE1];       /* eq. 12 estimator */
+    double alpha_hat[TWO_LINK_FLEXIBLE_NP]; /* parameter estimates (known ones hold their values) */
+    double theta_warm[TWO_LINK_FLEXIBLE_NJ]; /* inverse-kinematics warm start: the last theta_t */
+    double q_ed[TWO_LINK_FLEXIBLE_NE1]; /* eq. 12 estimator */
     double q_ed_dot[TWO_LINK_FLEXIBLE_NE1];
-    double tau_ff[TWO_LINK_FLEXIBLE_NJ];      /* last feedforward and feedback torques */
+    double tau_ff[TWO_LINK_FLEXIBLE_NJ]; /* last feedforward and feedback torques */
     double tau_fb[TWO_LINK_FLEXIBLE_NJ];
-    double s_mu[TWO_LINK_FLEXIBLE_NT];        /* last filtered error (adaptive) or mu-tip rate error */
-    double error_mu[TWO_LINK_FLEXIBLE_NT];    /* last mu-tip position error */
+    double s_mu[TWO_LINK_FLEXIBLE_NT]; /* last filtered error (adaptive) or mu-tip rate error */
+    double error_mu[TWO_LINK_FLEXIBLE_NT]; /* last mu-tip position error */
     long steps;
 } two_link_flexible_control_state;
 
@@ -83,36 +89,42 @@ typedef struct {
 
 typedef struct {
     int kind;
-    double start[TWO_LINK_FLEXIBLE_NJ3];   /* rho (3) or theta (NJ) */
+    double start[TWO_LINK_FLEXIBLE_NJ3]; /* rho (3) or theta (NJ) */
     double end[TWO_LINK_FLEXIBLE_NJ3];
     double move_time;
     double rest_time;
-    int moves;                        /* 1: one move; more: back and forth with rests */
+    int moves; /* 1: one move; more: back and forth with rests */
 } two_link_flexible_trajectory;
 
-/* Fill params with the paper's defaults scaled to this arm: identity gains, mu = 1, nothing
-   adapted (alpha0 = the arm's parameter values), 200 Hz. */
+/* Fill params with neutral defaults: identity gains, mu = 1, nothing adapted (alpha0 = the arm's
+   parameter values, which every mode's feedforward uses as the known ones), 200 Hz. */
 void two_link_flexible_control_default_params(two_link_flexible_control_params *p);
 
 /* Check the parameters and start the state at joint angles theta0 (the warm start). */
-int two_link_flexible_control_init(const two_link_flexible_control_params *p, two_link_flexible_control_state *s,
-                              const double theta0[TWO_LINK_FLEXIBLE_NJ]);
+int two_link_flexible_control_init(const two_link_flexible_control_params *p,
+                                   two_link_flexible_control_state *s,
+                                   const double theta0[TWO_LINK_FLEXIBLE_NJ]);
 
 /* One control period at time t: tau[NJ] from the measurement and the desired point. */
-int two_link_flexible_control_step(const two_link_flexible_control_params *p, two_link_flexible_control_state *s,
-                              double t, const two_link_flexible_measurement *m,
-                              const two_link_flexible_desired *d, double tau[TWO_LINK_FLEXIBLE_NJ]);
+int two_link_flexible_control_step(const two_link_flexible_control_params *p,
+                                   two_link_flexible_control_state *s, double t,
+                                   const two_link_flexible_measurement *m,
+                                   const two_link_flexible_desired *d,
+                                   double tau[TWO_LINK_FLEXIBLE_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) (closed form (2R)), the solution nearest theta_warm. */
-int two_link_flexible_inverse_kinematics(const two_link_flexible_control_params *p, const double rho[3],
-                                    const double theta_warm[TWO_LINK_FLEXIBLE_NJ], double theta[TWO_LINK_FLEXIBLE_NJ]);
+int two_link_flexible_inverse_kinematics(const two_link_flexible_control_params *p,
+                                         const double rho[3],
+                                         const double theta_warm[TWO_LINK_FLEXIBLE_NJ],
+                                         double theta[TWO_LINK_FLEXIBLE_NJ]);
 
 /* The desired point of a trajectory at time t. */
-int two_link_flexible_trajectory_point(const two_link_flexible_trajectory *tr, double t, two_link_flexible_desired *d);
+int two_link_flexible_trajectory_point(const two_link_flexible_trajectory *tr, double t,
+                                       two_link_flexible_desired *d);
 
 /* Plant for the runtime's RK4: x = (q, qd) [2 NQ], u = tau [NJ], xdot = (qd, qdd). */
 int two_link_flexible_plant_dynamics(void *context, double t, const double *x, const double *u,
-                                double *xdot);
+                                     double *xdot);
 
 /* The runtime's closed loop (flexarm_closed_loop) with ideal sensing: context is a
    two_link_flexible_loop; each call measures x, evaluates the trajectory at t and steps the controller. */
@@ -124,14 +136,19 @@ typedef struct {
 int two_link_flexible_loop_controller(void *context, double t, const double *x, double *u);
 
 /* Ideal sensing: the measurement of the plant state x = (q, qd). */
-void two_link_flexible_measure_ideal(const double x[2 * TWO_LINK_FLEXIBLE_NQ], two_link_flexible_measurement *m);
+void two_link_flexible_measure_ideal(const double x[2 * TWO_LINK_FLEXIBLE_NQ],
+                                     two_link_flexible_measurement *m);
 
 /* Strain-gauge reconstruction (paper section 7.1, eq. 51): each beam's deflection as the
    polynomial c2 x^2 + c3 x^3 fitted by least squares to the curvatures u''(x_i) at its gauges
    (strain = -(thickness / 2) u''), returned as tip[2] = (u(L), u'(L)). */
-extern const double two_link_flexible_gauge_positions[TWO_LINK_FLEXIBLE_NB > 0 ? TWO_LINK_FLEXIBLE_NB : 1][TWO_LINK_FLEXIBLE_GAUGES];
-void two_link_flexible_gauges_link1(const double curvature[TWO_LINK_FLEXIBLE_GAUGES], double tip[2]);
-void two_link_flexible_gauges_link2(const double curvature[TWO_LINK_FLEXIBLE_GAUGES], double tip[2]);
+extern const double
+    two_link_flexible_gauge_positions[TWO_LINK_FLEXIBLE_NB > 0 ? TWO_LINK_FLEXIBLE_NB : 1]
+                                     [TWO_LINK_FLEXIBLE_GAUGES];
+void two_link_flexible_gauges_link1(const double curvature[TWO_LINK_FLEXIBLE_GAUGES],
+                                    double tip[2]);
+void two_link_flexible_gauges_link2(const double curvature[TWO_LINK_FLEXIBLE_GAUGES],
+                                    double tip[2]);
 
 #ifdef __cplusplus
 }

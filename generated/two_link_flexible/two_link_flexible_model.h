@@ -21,7 +21,8 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_MODE_LINK2_1 4
 #define TWO_LINK_FLEXIBLE_MODE_LINK2_2 5
 
-/* Index of each rigid-robot parameter in two_link_flexible_param_values (CONVENTIONS section 4). */
+/* Index of each rigid-robot parameter in two_link_flexible_param_values: per joint i, the lumped link
+   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define TWO_LINK_FLEXIBLE_P_LINK1_M 0
 #define TWO_LINK_FLEXIBLE_P_LINK1_MX 1
 #define TWO_LINK_FLEXIBLE_P_LINK1_MY 2
@@ -43,61 +44,88 @@ extern "C" {
 extern const char *const two_link_flexible_param_names[TWO_LINK_FLEXIBLE_NP];
 extern const double two_link_flexible_param_values[TWO_LINK_FLEXIBLE_NP];
 
-/* mass matrix M(q). In: q[6]. Out: M[6x6 row-major]. */
-void two_link_flexible_mass_matrix(const double q[TWO_LINK_FLEXIBLE_NQ], double M[TWO_LINK_FLEXIBLE_NQ*TWO_LINK_FLEXIBLE_NQ]);
+/* mass matrix M(q). In: q[6]. Out: M[6x6 row-major]. 385 arithmetic operations. */
+void two_link_flexible_mass_matrix(const double q[TWO_LINK_FLEXIBLE_NQ],
+                                   double M[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[6], qd[6]. Out: h[6]. */
-void two_link_flexible_bias(const double q[TWO_LINK_FLEXIBLE_NQ], const double qd[TWO_LINK_FLEXIBLE_NQ], double h[TWO_LINK_FLEXIBLE_NQ]);
+/* bias h = C(q, qd) qd. In: q[6], qd[6]. Out: h[6]. 341 arithmetic operations. */
+void two_link_flexible_bias(const double q[TWO_LINK_FLEXIBLE_NQ],
+                            const double qd[TWO_LINK_FLEXIBLE_NQ], double h[TWO_LINK_FLEXIBLE_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[6], qd[6]. Out: C[6x6 row-major]. */
-void two_link_flexible_coriolis(const double q[TWO_LINK_FLEXIBLE_NQ], const double qd[TWO_LINK_FLEXIBLE_NQ], double C[TWO_LINK_FLEXIBLE_NQ*TWO_LINK_FLEXIBLE_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[6], qd[6]. Out: C[6x6 row-major]. 1453 arithmetic operations. */
+void two_link_flexible_coriolis(const double q[TWO_LINK_FLEXIBLE_NQ],
+                                const double qd[TWO_LINK_FLEXIBLE_NQ],
+                                double C[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* gravity vector g(q). In: q[6]. Out: g[6]. */
-void two_link_flexible_gravity(const double q[TWO_LINK_FLEXIBLE_NQ], double g[TWO_LINK_FLEXIBLE_NQ]);
+/* gravity vector g(q). In: q[6]. Out: g[6]. 51 arithmetic operations. */
+void two_link_flexible_gravity(const double q[TWO_LINK_FLEXIBLE_NQ],
+                               double g[TWO_LINK_FLEXIBLE_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[6x6 row-major]. */
-void two_link_flexible_stiffness(double K[TWO_LINK_FLEXIBLE_NQ*TWO_LINK_FLEXIBLE_NQ]);
+/* stiffness matrix K. In: none. Out: K[6x6 row-major]. 0 arithmetic operations. */
+void two_link_flexible_stiffness(double K[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[6x6 row-major]. */
-void two_link_flexible_damping(double D[TWO_LINK_FLEXIBLE_NQ*TWO_LINK_FLEXIBLE_NQ]);
+/* structural damping matrix D. In: none. Out: D[6x6 row-major]. 0 arithmetic operations. */
+void two_link_flexible_damping(double D[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[6]. Out: rho[3]. */
+/* end-effector pose rho = (x, y, phi). In: q[6]. Out: rho[3]. 33 arithmetic operations. */
 void two_link_flexible_tip_pose(const double q[TWO_LINK_FLEXIBLE_NQ], double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[6]. Out: J_theta[3x2 row-major], J_e[3x4 row-major]. */
-void two_link_flexible_jacobians(const double q[TWO_LINK_FLEXIBLE_NQ], double J_theta[3*TWO_LINK_FLEXIBLE_NJ], double J_e[3*TWO_LINK_FLEXIBLE_NE]);
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[6]. Out: J_theta[3x2 row-major], J_e[3x4 row-major]. 123 arithmetic operations. */
+void two_link_flexible_jacobians(const double q[TWO_LINK_FLEXIBLE_NQ],
+                                 double J_theta[3 * TWO_LINK_FLEXIBLE_NJ],
+                                 double J_e[3 * TWO_LINK_FLEXIBLE_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[6], qd[6]. Out: Jdot_theta[3x2 row-major]. */
-void two_link_flexible_jacobian_dot_theta(const double q[TWO_LINK_FLEXIBLE_NQ], const double qd[TWO_LINK_FLEXIBLE_NQ], double Jdot_theta[3*TWO_LINK_FLEXIBLE_NJ]);
+/* time derivative of J_theta(q) along qd. In: q[6], qd[6]. Out: Jdot_theta[3x2 row-major]. 149 arithmetic operations. */
+void two_link_flexible_jacobian_dot_theta(const double q[TWO_LINK_FLEXIBLE_NQ],
+                                          const double qd[TWO_LINK_FLEXIBLE_NQ],
+                                          double Jdot_theta[3 * TWO_LINK_FLEXIBLE_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. */
-void two_link_flexible_rigid_regressor(const double theta[TWO_LINK_FLEXIBLE_NJ], const double thetadot[TWO_LINK_FLEXIBLE_NJ], const double v[TWO_LINK_FLEXIBLE_NJ], const double a[TWO_LINK_FLEXIBLE_NJ], double Y[TWO_LINK_FLEXIBLE_NJ*TWO_LINK_FLEXIBLE_NP]);
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 99 arithmetic operations. */
+void two_link_flexible_rigid_regressor(const double theta[TWO_LINK_FLEXIBLE_NJ],
+                                       const double thetadot[TWO_LINK_FLEXIBLE_NJ],
+                                       const double v[TWO_LINK_FLEXIBLE_NJ],
+                                       const double a[TWO_LINK_FLEXIBLE_NJ],
+                                       double Y[TWO_LINK_FLEXIBLE_NJ * TWO_LINK_FLEXIBLE_NP]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. */
-void two_link_flexible_rigid_inverse_dynamics(const double theta[TWO_LINK_FLEXIBLE_NJ], const double thetadot[TWO_LINK_FLEXIBLE_NJ], const double v[TWO_LINK_FLEXIBLE_NJ], const double a[TWO_LINK_FLEXIBLE_NJ], double tau[TWO_LINK_FLEXIBLE_NJ]);
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 131 arithmetic operations. */
+void two_link_flexible_rigid_regressor_product(const double theta[TWO_LINK_FLEXIBLE_NJ],
+                                               const double thetadot[TWO_LINK_FLEXIBLE_NJ],
+                                               const double v[TWO_LINK_FLEXIBLE_NJ],
+                                               const double a[TWO_LINK_FLEXIBLE_NJ],
+                                               const double alpha[TWO_LINK_FLEXIBLE_NP],
+                                               double tau[TWO_LINK_FLEXIBLE_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[2]. Out: rho[3]. */
+/* M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 95 arithmetic operations. */
+void two_link_flexible_rigid_inverse_dynamics(const double theta[TWO_LINK_FLEXIBLE_NJ],
+                                              const double thetadot[TWO_LINK_FLEXIBLE_NJ],
+                                              const double v[TWO_LINK_FLEXIBLE_NJ],
+                                              const double a[TWO_LINK_FLEXIBLE_NJ],
+                                              double tau[TWO_LINK_FLEXIBLE_NJ]);
+
+/* rigid forward kinematics F_r(theta). In: theta[2]. Out: rho[3]. 11 arithmetic operations. */
 void two_link_flexible_rigid_tip_pose(const double theta[TWO_LINK_FLEXIBLE_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[2]. Out: J[3x2 row-major]. */
-void two_link_flexible_rigid_jacobian(const double theta[TWO_LINK_FLEXIBLE_NJ], double J[3*TWO_LINK_FLEXIBLE_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: theta[2]. Out: J[3x2 row-major]. 17 arithmetic operations. */
+void two_link_flexible_rigid_jacobian(const double theta[TWO_LINK_FLEXIBLE_NJ],
+                                      double J[3 * TWO_LINK_FLEXIBLE_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. */
-void two_link_flexible_rigid_jacobian_dot(const double theta[TWO_LINK_FLEXIBLE_NJ], const double thetadot[TWO_LINK_FLEXIBLE_NJ], double Jdot[3*TWO_LINK_FLEXIBLE_NJ]);
+/* d/dt J_theta(theta, 0) along thetadot. In: theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 33 arithmetic operations. */
+void two_link_flexible_rigid_jacobian_dot(const double theta[TWO_LINK_FLEXIBLE_NJ],
+                                          const double thetadot[TWO_LINK_FLEXIBLE_NJ],
+                                          double Jdot[3 * TWO_LINK_FLEXIBLE_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[4]. Out: rho[3]. */
-void two_link_flexible_tip_pose_from_beam_tips(const double theta[TWO_LINK_FLEXIBLE_NJ], const double tips[2*TWO_LINK_FLEXIBLE_NB], double rho[3]);
-
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[12], tau[2]. Out: xdot[12]. */
-void two_link_flexible_payload_dominated_dynamics(const double x[2*TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ], double xdot[2*TWO_LINK_FLEXIBLE_NQ]);
-
-/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[12], tau[2], mu[1]. Out: terms[3]. */
-void two_link_flexible_payload_dominated_storage(const double x[2*TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ], const double mu[1], double terms[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[4]. Out: rho[3]. 21 arithmetic operations. */
+void two_link_flexible_tip_pose_from_beam_tips(const double theta[TWO_LINK_FLEXIBLE_NJ],
+                                               const double tips[2 * TWO_LINK_FLEXIBLE_NB],
+                                               double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: q[6], qd[6], tau[2]. Out: qdd[6] (zero on failure). Returns TWO_LINK_FLEXIBLE_OK, or
    an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int two_link_flexible_forward_dynamics(const double q[TWO_LINK_FLEXIBLE_NQ], const double qd[TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ], double qdd[TWO_LINK_FLEXIBLE_NQ]);
+int two_link_flexible_forward_dynamics(const double q[TWO_LINK_FLEXIBLE_NQ],
+                                       const double qd[TWO_LINK_FLEXIBLE_NQ],
+                                       const double tau[TWO_LINK_FLEXIBLE_NJ],
+                                       double qdd[TWO_LINK_FLEXIBLE_NQ]);
 
 #ifdef __cplusplus
 }

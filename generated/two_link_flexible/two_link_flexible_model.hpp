@@ -8,7 +8,8 @@
 
 #include "two_link_flexible_model.h"
 
-namespace two_link_flexible {
+namespace two_link_flexible
+{
 
 constexpr int NQ = TWO_LINK_FLEXIBLE_NQ;
 constexpr int NJ = TWO_LINK_FLEXIBLE_NJ;
@@ -23,9 +24,8 @@ using Matrix3J = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
 using Matrix3E = Eigen::Matrix<double, 3, 4, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 2, 1>;
 using MatrixJP = Eigen::Matrix<double, 2, 10, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 10, 1>;
 using VectorTips = Eigen::Matrix<double, 4, 1>;
-using VectorX = Eigen::Matrix<double, 12, 1>;
-using Vector1 = Eigen::Matrix<double, 1, 1, Eigen::RowMajor>;
 
 // mass matrix M(q). In: q[6]. Out: M[6x6 row-major].
 inline MatrixQ mass_matrix(const VectorQ &q)
@@ -98,18 +98,31 @@ inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
 }
 
 // rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v. In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
+                                const VectorJ &a)
 {
     MatrixJP Y;
     two_link_flexible_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2].
+inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
+                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
 {
     VectorJ tau;
-    two_link_flexible_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(), tau.data());
+    two_link_flexible_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+                                              alpha.data(), tau.data());
+    return tau;
+}
+
+// M_tt(theta) a + C_t(theta, thetadot) v of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2].
+inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
+                                      const VectorJ &v, const VectorJ &a)
+{
+    VectorJ tau;
+    two_link_flexible_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(),
+                                             tau.data());
     return tau;
 }
 
@@ -145,28 +158,12 @@ inline Vector3 tip_pose_from_beam_tips(const VectorJ &theta, const VectorTips &t
     return rho;
 }
 
-// payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[12], tau[2]. Out: xdot[12].
-inline VectorX payload_dominated_dynamics(const VectorX &x, const VectorJ &tau)
-{
-    VectorX xdot;
-    two_link_flexible_payload_dominated_dynamics(x.data(), tau.data(), xdot.data());
-    return xdot;
-}
-
-// Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[12], tau[2], mu[1]. Out: terms[3].
-inline Vector3 payload_dominated_storage(const VectorX &x, const VectorJ &tau, const Vector1 &mu)
-{
-    Vector3 terms;
-    two_link_flexible_payload_dominated_storage(x.data(), tau.data(), mu.data(), terms.data());
-    return terms;
-}
-
 // Forward dynamics; returns the C status code (TWO_LINK_FLEXIBLE_OK on success).
 inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &tau, VectorQ &qdd)
 {
     return two_link_flexible_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
 }
 
-}  // namespace two_link_flexible
+} // namespace two_link_flexible
 
-#endif  // TWO_LINK_FLEXIBLE_MODEL_H_HPP
+#endif // TWO_LINK_FLEXIBLE_MODEL_H_HPP

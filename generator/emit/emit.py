@@ -10,6 +10,7 @@ import hashlib
 import json
 import os
 import shutil
+import subprocess
 import tempfile
 from pathlib import Path
 
@@ -23,14 +24,25 @@ from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_arguments
                       c_array_declaration, c_sections, c_statements, py_statements,
                       signature_comment)
 
-ROOT = Path(__file__).resolve().parents[2]
-TEMPLATE_DIR = ROOT / "templates"
-RUNTIME_DIR = ROOT / "runtime_c"
+PACKAGE = Path(__file__).resolve().parents[1]
+
+
+def resource_dir(name: str) -> Path:
+    """A data folder of flexarm: inside the installed package (a wheel), or at the top of the
+    source tree (an editable install, or the checkout itself)."""
+    for candidate in (PACKAGE / name, PACKAGE.parent / name):
+        if candidate.is_dir():
+            return candidate
+    raise FlexarmError(f"flexarm's {name}/ is missing (looked in {PACKAGE} and {PACKAGE.parent}): "
+                       "the installation is incomplete; reinstall flexarm")
+
 
 # template -> output file ({name} is the spec's name)
 TEMPLATES = {
     "model.h.jinja": "{name}_model.h",
     "model.c.jinja": "{name}_model.c",
+    "verify.h.jinja": "{name}_verify.h",
+    "verify.c.jinja": "{name}_verify.c",
     "model.py.jinja": "{name}_model.py",
     "model.hpp.jinja": "{name}_model.hpp",
     "control.h.jinja": "{name}_control.h",
@@ -40,7 +52,10 @@ TEMPLATES = {
 }
 # runtime_c/ files the emitted code needs, copied verbatim
 RUNTIME_FILES = ("flexarm_real.h", "flexarm_linalg.h", "flexarm_rk4.h", "flexarm_filter.h",
-                 "flexarm_trajectory.h")
+                 "flexarm_trajectory.h", "flexarm_control.h", "flexarm_control.c")
+# the package's Python controller library, copied verbatim beside NAME_control.py
+PYTHON_CONTROLLER = ("controller.py", "flexarm_controller.py")
+C_SUFFIXES = (".c", ".h", ".hpp")
 
 
 class _TemplateCache(jinja2.FileSystemBytecodeCache):
@@ -65,10 +80,7 @@ def _template_cache():
 
 
 def environment() -> jinja2.Environment:
-    if not TEMPLATE_DIR.is_dir():
-        raise FlexarmError(f"templates not found at {TEMPLATE_DIR}: install flexarm from its source "
-                           "tree (pip install -e .)")
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(resource_dir("templates"))),
                               undefined=jinja2.StrictUndefined, trim_blocks=True,
                               lstrip_blocks=True, keep_trailing_newline=True, autoescape=False,
                               bytecode_cache=_template_cache())
@@ -77,7 +89,8 @@ def environment() -> jinja2.Environment:
 def _eigen_name(arg) -> str:
     names = {("NQ",): "VectorQ", ("NQ", "NQ"): "MatrixQ", ("3",): "Vector3", ("3", "NJ"): "Matrix3J",
              ("3", "NE"): "Matrix3E", ("NJ",): "VectorJ", ("NJ", "NP"): "MatrixJP",
-             ("2*NB",): "VectorTips", ("2*NQ",): "VectorX", ("1",): "Vector1"}
+             ("2*NB",): "VectorTips", ("2*NQ",): "VectorX", ("1",): "Vector1",
+             ("NP",): "VectorP"}
     return names[tuple(arg.dims)]
 
 
@@ -116,9 +129,11 @@ def _function_context(kernel, prefix, real: RealType, section_operations):
     sections = [{"comment": f"{kernel.name}, section {k + 1} of {len(sectioned[0])}",
                  "c_definition_head": section_head, "c_body": section_body}
                 for k, (section_head, section_body) in enumerate(sectioned[0])] if sectioned else []
+    comment = signature_comment(kernel)
     return {
         "name": kernel.name,
-        "comment": signature_comment(kernel),
+        "comment": comment,
+        "c_comment": f"{comment} {kernel.n_operations} arithmetic operations.",
         "c_sections": sections,
         "c_prototype": head,
         "c_definition_head": head if kernel.public else "static " + head,
@@ -134,42 +149,75 @@ def _function_context(kernel, prefix, real: RealType, section_operations):
     }
 
 
-def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS) -> dict:
-    prefix = ks.name
-    functions = [_function_context(k, prefix, real, section_operations) for k in ks.kernels]
+def _c_file_functions(functions):
     # C defines a long kernel's sections (printer.c_sections) before the kernel itself
-    c_functions = [c for f in functions for c in f["c_sections"] + [f]]
+    return [c for f in functions for c in f["c_sections"] + [f]]
+
+
+def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS) -> dict:
+    arm, prefix = ks.arm, ks.name
+    model_kernels, verify_kernels = ks.group("model"), ks.group("verify")
+    functions = [_function_context(k, prefix, real, section_operations) for k in model_kernels]
+    verify_functions = [_function_context(k, prefix, real, section_operations) for k in verify_kernels]
+    c_functions = _c_file_functions(functions)
+    c_verify_functions = _c_file_functions(verify_functions)
     fd = ks.kernel("forward_dynamics_kernel")
     fd_args = [c_array_declaration(a, prefix.upper(), real, True) for a in fd.inputs] + \
         [c_array_declaration(fd.outputs[0], prefix.upper(), real, False)]
-    source = Path(ks.spec_source).name
-    context = control_context(ks, real)
+    context = control_context(arm, real)
     context.update({
         "name": ks.name,
         "prefix": prefix,
         "P": prefix.upper(),
         "guard": f"{prefix.upper()}_MODEL_H",
-        "banner": f"Generated by flexarm {__version__} from {source} (spec sha256 "
-                  f"{ks.spec_sha256[:16]}). Do not edit: regenerate with `flexarm generate`.",
+        "banner": f"Generated by flexarm {__version__} from {arm.source} (spec sha256 "
+                  f"{arm.spec_sha256[:16]}). Do not edit: regenerate with `flexarm generate`.",
         "real": real.name,
         "zero": real.literal(0.0),
-        "nq": ks.nq, "nj": ks.nj, "ne": ks.ne, "np": ks.np, "nb": len(ks.beam_names),
-        "coordinate_macros": list(ks.coordinate_macros),
+        "nq": arm.nq, "nj": arm.nj, "ne": arm.ne, "np": arm.np, "nb": arm.nb,
+        "coordinate_macros": list(arm.coordinate_macros),
         "parameter_macros": [("P_" + n.upper().replace(".", "_"), i)
-                             for i, n in enumerate(ks.parameter_names)],
-        "parameter_names": list(ks.parameter_names),
-        "parameter_values": [real.literal(v) for v in ks.parameter_values],
-        "py_parameter_values": [repr(float(v)) for v in ks.parameter_values],
-        "functions": [f for f, k in zip(functions, ks.kernels) if k.public],
+                             for i, n in enumerate(arm.parameter_names)],
+        "parameter_names": list(arm.parameter_names),
+        "parameter_values": [real.literal(v) for v in arm.parameter_values],
+        "py_parameter_values": [repr(float(v)) for v in arm.parameter_values],
+        "functions": [f for f, k in zip(functions, model_kernels) if k.public],
         "all_functions": functions,
         "c_functions": c_functions,
         "c_sectioned": len(c_functions) > len(functions),
+        "verify_functions": verify_functions,
+        "c_verify_functions": c_verify_functions,
+        "c_verify_sectioned": len(c_verify_functions) > len(verify_functions),
         "fd_args": ", ".join(fd_args),
         "math_names": ", ".join(PY_MATH_NAMES),
-        "eigen_types": _eigen_types([k for k in ks.kernels if k.public]),
-        "c_sources": [f"{prefix}_model.c", f"{prefix}_control.c"],
+        "eigen_types": _eigen_types([k for k in model_kernels if k.public]),
+        "c_sources": [f"{prefix}_model.c", f"{prefix}_control.c", f"{prefix}_verify.c"],
+        "c_headers": [f"{prefix}_model.h", f"{prefix}_control.h", f"{prefix}_verify.h",
+                      f"{prefix}_model.hpp", *RUNTIME_FILES[:-1]],
+        "c_included": RUNTIME_FILES[-1],
     })
     return context
+
+
+def clang_format_executable() -> str:
+    import clang_format
+    return clang_format.get_executable("clang-format")
+
+
+def format_c(files: dict) -> dict:
+    """Every C, C++ and header file of `files` through clang-format with flexarm's style
+    (templates/flexarm.clang-format): one formatter, one checked-in style, one pinned version."""
+    style = resource_dir("templates") / "flexarm.clang-format"
+    out = dict(files)
+    executable = clang_format_executable()
+    for name, data in files.items():
+        if name.endswith(C_SUFFIXES):
+            result = subprocess.run([executable, f"--style=file:{style}", f"--assume-filename={name}"],
+                                    input=data, capture_output=True)
+            if result.returncode != 0:
+                raise FlexarmError(f"clang-format failed on {name}: {result.stderr.decode()[-2000:]}")
+            out[name] = result.stdout
+    return out
 
 
 def render(ks, real: str = "double", section_operations: int = C_SECTION_OPERATIONS) -> dict:
@@ -181,12 +229,15 @@ def render(ks, real: str = "double", section_operations: int = C_SECTION_OPERATI
     files = {}
     for template, pattern in TEMPLATES.items():
         files[pattern.format(name=ks.name)] = env.get_template(template).render(context).encode()
-    for runtime in RUNTIME_FILES:
-        files[runtime] = (RUNTIME_DIR / runtime).read_bytes()
+    runtime = resource_dir("runtime_c")
+    for name in RUNTIME_FILES:
+        files[name] = (runtime / name).read_bytes()
+    files[PYTHON_CONTROLLER[1]] = (PACKAGE / PYTHON_CONTROLLER[0]).read_bytes()
+    files = format_c(files)
     manifest = {
         "generator": "flexarm",
         "version": __version__,
-        "spec": {"name": ks.name, "source": Path(ks.spec_source).name, "sha256": ks.spec_sha256},
+        "spec": {"name": ks.name, "source": ks.arm.source, "sha256": ks.arm.spec_sha256},
         "real": real,
         "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())},
     }

@@ -5,7 +5,7 @@ operations on numbered work slots (CasADi's register allocation: a slot is reuse
 is dead). Nothing here is text of any target language."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,7 @@ class Kernel:
     zero_fill: tuple           # per output: structural zeros to write before the nonzeros
     unused_inputs: tuple = ()  # input names the computation never reads
     public: bool = True
+    group: str = "model"       # the emitted file: "model" or "verify" (KernelSet.group)
 
     @property
     def n_operations(self) -> int:
@@ -75,21 +76,25 @@ class Kernel:
 
 @dataclass(frozen=True)
 class KernelSet:
-    """Everything the emitter needs of one arm, as plain data."""
-    name: str
-    spec_source: str
-    spec_sha256: str
-    nq: int
-    nj: int
-    ne: int
-    np: int
-    coordinate_macros: tuple        # (macro suffix, index), e.g. ("Q_J2", 1), ("MODE_B5_1", 5)
-    parameter_names: tuple
-    parameter_values: tuple
-    joint_names: tuple
-    beam_names: tuple
+    """Everything the emitter needs of one arm, as plain data: the model's ArmData (names, sizes,
+    tables) and the kernels."""
+    arm: object                     # flexarm.model.arm_data.ArmData
     kernels: tuple
-    constants: dict = field(default_factory=dict)   # named numbers for the controller templates
+
+    # the sizes and names the emitter and the simulation read most
+    name = property(lambda self: self.arm.name)
+    nq = property(lambda self: self.arm.nq)
+    nj = property(lambda self: self.arm.nj)
+    ne = property(lambda self: self.arm.ne)
+    np = property(lambda self: self.arm.np)
+    parameter_names = property(lambda self: self.arm.parameter_names)
+    parameter_values = property(lambda self: self.arm.parameter_values)
+    beam_names = property(lambda self: self.arm.beam_names)
 
     def kernel(self, name) -> Kernel:
         return next(k for k in self.kernels if k.name == name)
+
+    def group(self, group) -> tuple:
+        """The kernels of one emitted file: "model" (the plant and the controllers' kernels) or
+        "verify" (verification only)."""
+        return tuple(k for k in self.kernels if k.group == group)

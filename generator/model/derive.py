@@ -24,7 +24,9 @@ import sympy as sp
 
 from ..spec import Joint, RigidBody, Spec
 from . import formulation as fm
+from .arm_data import ArmData, gauge_beam, inverse_kinematics, source_name, task_space
 from .lumping import beam_tip_load, rigid_links
+from .payload_dominated import payload_dominated
 from .parameters import base_parameters, parameter_names, parameter_values
 from .shapes import beam_integrals, damping_matrix, mode_shapes
 from .sx import build_sx
@@ -72,6 +74,7 @@ class Model:
 
         self.parameter_names = parameter_names(self.nj)
         self.parameter_values = parameter_values(spec)
+        self.task = task_space(self.nj)
         self.timings = {"beams": time.perf_counter() - t0}
 
         t1 = time.perf_counter()
@@ -112,6 +115,32 @@ class Model:
     @property
     def ee_offset(self):
         return tuple(self.spec.end_effector.offset)
+
+    # -- what the later stages read instead of the spec -----------------------------------
+    @cached_property
+    def arm_data(self) -> ArmData:
+        """Sizes, names, parameters, K and D, the task, the inverse kinematics and the gauges."""
+        base_reach, links = rigid_links(self.spec)
+        gauges = tuple(gauge_beam(b.name, b.length, self.beam_coords[b.name], self.shapes[b.name])
+                       for b in self.spec.beams)
+        return ArmData(
+            name=self.name, source=source_name(self.spec.source), spec_sha256=self.spec.sha256,
+            nq=self.n, nj=self.nj, ne=self.ne, np=len(self.parameter_names),
+            joint_names=tuple(self.joint_names), beam_names=tuple(self.beam_names),
+            coordinate_names=tuple(self.coordinate_names),
+            beam_coords=tuple((b, self.beam_coords[b]) for b in self.beam_names),
+            parameter_names=tuple(self.parameter_names),
+            parameter_values=tuple(float(v) for v in self.parameter_values),
+            K=tuple(tuple(float(v) for v in row) for row in self.K),
+            D=tuple(tuple(float(v) for v in row) for row in self.D),
+            task=self.task,
+            ik=inverse_kinematics(self.nj, base_reach, [link.reach for link in links], self.ee_offset),
+            gauges=gauges)
+
+    @cached_property
+    def payload_dominated(self):
+        """The payload-dominated model and Theorem 1's storage (payload_dominated.py), or None."""
+        return payload_dominated(self)
 
     # -- base parameters ------------------------------------------------------------------
     @property

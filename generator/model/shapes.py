@@ -161,6 +161,19 @@ class BeamIntegrals:
     slope_tip: np.ndarray
 
 
+# An off-diagonal entry of a modal Gram matrix below this fraction of sqrt(A_ii A_jj) is zero in
+# exact arithmetic (orthogonal modes) and quadrature noise in ours (seen: 1e-14): written as 0.
+ORTHOGONAL = 1e-11
+
+
+def without_quadrature_noise(A: np.ndarray) -> np.ndarray:
+    """A symmetric positive semidefinite Gram matrix with its orthogonality noise set to 0."""
+    A = np.array(A, dtype=float)
+    scale = np.sqrt(np.abs(np.outer(np.diag(A), np.diag(A))))
+    A[np.abs(A) <= ORTHOGONAL * scale] = 0.0
+    return A
+
+
 def beam_integrals(shapes: ModeShapes, mass: float, EI: float) -> BeamIntegrals:
     L = shapes.length
     rho_a = mass / L
@@ -170,7 +183,8 @@ def beam_integrals(shapes: ModeShapes, mass: float, EI: float) -> BeamIntegrals:
     return BeamIntegrals(
         length=L, mass=mass, S1=mass * L / 2.0, J0=mass * L * L / 3.0,
         s=rho_a * psi @ w, sx=rho_a * psi @ (w * x),
-        Mpp=rho_a * (psi * w) @ psi.T, Kb=EI * (psi2 * w) @ psi2.T,
+        Mpp=without_quadrature_noise(rho_a * (psi * w) @ psi.T),
+        Kb=without_quadrature_noise(EI * (psi2 * w) @ psi2.T),
         psi_tip=shapes.evaluate([L])[:, 0], slope_tip=shapes.evaluate([L], 1)[:, 0])
 
 
@@ -186,7 +200,7 @@ def damping_matrix(integrals: BeamIntegrals, zeta: float) -> np.ndarray:
     the isolated beam's modes."""
     w, phi = isolated_modes(integrals)
     m_phi = integrals.Mpp @ phi
-    return m_phi @ np.diag(2.0 * zeta * w) @ m_phi.T
+    return without_quadrature_noise(m_phi @ np.diag(2.0 * zeta * w) @ m_phi.T)
 
 
 def tip_loaded_frequencies(integrals: BeamIntegrals, tip_mass: float, tip_inertia: float):

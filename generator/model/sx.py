@@ -7,6 +7,8 @@ Every graph here grows linearly with the chain, so large arms derive in seconds.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 
 from . import formulation as fm
@@ -36,6 +38,24 @@ def inverse_dynamics(T, q, qd, v, a):
     return Ma + Cv
 
 
+def _tip_from_beam_tips(model, theta):
+    """(tips, rho): the end-effector pose from the joint angles and each beam's tip deflection
+    and slope tips = (u_L, u'_L) per beam, as strain gauges measure them (section 7.1): every
+    beam becomes a two-coordinate element whose tip is its own coordinates."""
+    nj, nb = model.nj, len(model.beam_names)
+    tips = ca.SX.sym("tips", 2 * nb)
+    elements, k = [], 0
+    for el in model.elements():
+        if isinstance(el, fm.BeamElement):
+            bi = dataclasses.replace(el.integrals, psi_tip=[1.0, 0.0], slope_tip=[0.0, 1.0])
+            el = fm.BeamElement(bi, (nj + 2 * k, nj + 2 * k + 1))
+            k += 1
+        elements.append(el)
+    kin = fm.chain_kinematics(fm.CasadiOps, elements, ca.vertcat(theta, tips), nj + 2 * nb,
+                              model.ee_offset)
+    return tips, fm.rigid_forward_kinematics(fm.CasadiOps, kin)
+
+
 def build_sx(model) -> SXModel:
     """The CasADi path: T by velocity propagation (formulation.kinetic_energy), everything else by
     AD of it; kinematics by the Jacobian recursion. Independent of the sympy path's assembly of M."""
@@ -58,12 +78,26 @@ def build_sx(model) -> SXModel:
     Tr = fm.kinetic_energy(fm.CasadiOps, model.rigid_elements([alpha[k] for k in range(alpha.numel())]),
                            theta, thetadot)
     Mr, _, Cr = lagrangian_terms(Tr, theta, thetadot)
-    Y = ca.jacobian(inverse_dynamics(Tr, theta, thetadot, v, a), alpha)
+    Y_alpha = inverse_dynamics(Tr, theta, thetadot, v, a)   # = Y alpha, linear in alpha (eq. 47)
+    Y = ca.jacobian(Y_alpha, alpha)
+
+    # the rigid robot with the spec's parameter values: its inverse dynamics (eq. 47 at the known
+    # alpha) and kinematics F_r(theta), J_theta(theta, 0) and its rate, for the controllers
+    known = model.rigid_elements(list(model.parameter_values))
+    rigid = fm.chain_kinematics(fm.CasadiOps, known, theta, nj, model.ee_offset)
+    tau_rigid = inverse_dynamics(fm.kinetic_energy(fm.CasadiOps, known, theta, thetadot),
+                                 theta, thetadot, v, a)
+    J_r = rigid.ee_jacobian
+    sx.F_r, sx.J_r, sx.Jdot_r = fm.rigid_forward_kinematics(fm.CasadiOps, rigid), J_r, \
+        ca.jtimes(J_r, theta, thetadot)
+    sx.tau_rigid = tau_rigid
+    sx.tips, sx.rho_from_tips = _tip_from_beam_tips(model, theta)
 
     sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
+    sx.tau = ca.SX.sym("tau", nj)
     sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
     sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
-    sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.Y = Tr, Mr, Cr, Y
+    sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.Y, sx.Y_alpha = Tr, Mr, Cr, Y, Y_alpha
     F = ca.Function
     sx.functions = {
         "mass_matrix": F("mass_matrix", [q], [M]),

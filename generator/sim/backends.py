@@ -19,32 +19,34 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import controller as flexarm_controller
 from ..cache import cache_root
-from ..emit import render
-from ..emit.simulate import log_columns, log_width, simulator_source
+from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator_sources
 from ..errors import FlexarmError
-from ..lower.sensing import GAUGES_PER_BEAM
+from ..model.arm_data import GAUGES_PER_BEAM
 from .cstructs import control_structs, fill
 
 CC = os.environ.get("CC", "cc")
 C_FLAGS = ["-std=c99", "-O2", "-shared", "-fPIC"]
 
 
-def sources(controller_ks, plant_ks) -> dict:
-    """Every file of the simulation library: the emitted code of the controller's model and the
-    plant's (when they differ), and the driver."""
-    files = dict(render(controller_ks))
-    if plant_ks.name != controller_ks.name:
-        for name, data in render(plant_ks).items():
-            if name.startswith(plant_ks.name + "_model."):
+def sources(controller, plant) -> dict:
+    """Every file of the simulation library, from the pipeline's output (flexarm.pipeline.render)
+    of the controller's arm and the plant's: the emitted code of the controller's arm, the
+    plant's model (when it is another arm) and the driver."""
+    files = dict(controller.files)
+    if plant.kernels.name != controller.kernels.name:
+        for name, data in plant.files.items():
+            if name.startswith(plant.kernels.name + "_model."):
                 files[name] = data
-    files["simulate.c"] = simulator_source(controller_ks, plant_ks).encode()
+    for name, data in simulator_sources(controller.kernels, plant.kernels).items():
+        files[name] = data
     return files
 
 
-def build_c(controller_ks, plant_ks) -> Path:
+def build_c(controller, plant) -> Path:
     """The compiled simulation library, from the cache when its content hash is already there."""
-    files = sources(controller_ks, plant_ks)
+    files = sources(controller, plant)
     digest = hashlib.sha256()
     for name in sorted(files):
         digest.update(name.encode() + b"\0" + files[name] + b"\0")
@@ -58,7 +60,7 @@ def build_c(controller_ks, plant_ks) -> Path:
     try:
         for name, data in files.items():
             (tmp / name).write_bytes(data)
-        c_files = [str(tmp / n) for n in sorted(files) if n.endswith(".c")]
+        c_files = [str(tmp / n) for n in sorted(files) if n.endswith(".c") and n != SIMULATOR_RUNTIME]
         result = subprocess.run([CC, *C_FLAGS, "-I", str(tmp), *c_files, "-o",
                                  str(tmp / "libsimulate.so"), "-lm"], capture_output=True, text=True)
         if result.returncode != 0:
@@ -73,10 +75,12 @@ def build_c(controller_ks, plant_ks) -> Path:
     return library
 
 
-def run_c(controller_ks, plant_ks, setup, x0, timer=None):
+def run_c(controller, plant, setup, x0, timer=None):
     """(status, steps done, log) of the whole run in one call of NAME_simulate; timer, if given,
-    is a list that receives the wall time of that call alone (not of building the library)."""
-    lib = ctypes.CDLL(str(build_c(controller_ks, plant_ks)))
+    is a list that receives the wall time of that call alone (not of building the library).
+    controller and plant are the pipeline's output (flexarm.pipeline.Generated) of each arm."""
+    controller_ks = controller.kernels
+    lib = ctypes.CDLL(str(build_c(controller, plant)))
     Params, _, _, _, Trajectory, Sensing = control_structs(controller_ks)
     p = Params()
     getattr(lib, f"{controller_ks.name}_control_default_params")(ctypes.byref(p))
@@ -111,9 +115,10 @@ def _import(path, name):
     return module
 
 
-def python_modules(controller_ks, plant_ks):
-    """(control module, plant model module), written from the rendered files into the cache."""
-    files = sources(controller_ks, plant_ks)
+def python_modules(controller, plant):
+    """(Controller of the package's flexarm.controller on the controller arm's emitted model,
+    the plant's emitted model module), the emitted .py files written into the cache."""
+    files = sources(controller, plant)
     digest = hashlib.sha256(b"".join(files[n] for n in sorted(files) if n.endswith(".py")))
     target = cache_root() / ("py-" + digest.hexdigest()[:32])
     if not target.is_dir():
@@ -126,9 +131,20 @@ def python_modules(controller_ks, plant_ks):
             os.rename(tmp, target)
         except OSError:
             shutil.rmtree(tmp, ignore_errors=True)
-    ctl = _import(target / f"{controller_ks.name}_control.py", f"{controller_ks.name}_control")
-    plant = _import(target / f"{plant_ks.name}_model.py", f"{plant_ks.name}_model_plant")
-    return ctl, plant
+    name, plant_name = controller.kernels.name, plant.kernels.name
+    model = _import(target / f"{name}_model.py", f"{name}_model")
+    plant_model = _import(target / f"{plant_name}_model.py", f"{plant_name}_model_plant")
+    return controller_for(model, controller.kernels.arm), plant_model
+
+
+def controller_for(model_module, arm):
+    """The package's Python controllers (flexarm.controller) on an emitted model module, with the
+    model's ArmData."""
+    data = flexarm_controller.Arm(
+        model_module, task_rows=arm.task.rows, K_ee=arm.K_ee, D_ee=arm.D_ee, ik_kind=arm.ik.kind,
+        ik_geometry=arm.ik.planar_values(), gauge_fits={b.name: b.fit for b in arm.gauges},
+        gauge_positions=[b.positions for b in arm.gauges] or [[0.0] * GAUGES_PER_BEAM])
+    return flexarm_controller.Controller(data)
 
 
 class _RateFilter:
@@ -157,11 +173,11 @@ class _RateFilter:
         return y
 
 
-def run_python(controller_ks, plant_ks, setup, x0, timer=None):
-    ctl, plant = python_modules(controller_ks, plant_ks)
+def run_python(controller, plant, setup, x0, timer=None):
+    ctl, plant_model = python_modules(controller, plant)
     start = time.perf_counter()
     try:
-        return _python_loop(ctl, plant, controller_ks, setup, x0)
+        return _python_loop(ctl, plant_model, controller.kernels, setup, x0)
     finally:
         if timer is not None:
             timer.append(time.perf_counter() - start)
@@ -185,8 +201,8 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
     filt = _RateFilter(setup.cutoff_hz, 1 / setup.dt)
     channels = {"joints": [filt.channel() for _ in range(nj)], "tip": [filt.channel() for _ in range(3)],
                 "modes": [filt.channel() for _ in range(max(ne, 1))]}
-    beams = [(name, np.array(ks.constants["gauge_psi2"][name]), ks.constants["beam_coords"][name])
-             for name in ks.beam_names]
+    beams = [(b.name, np.array(b.curvature_from_modes), np.array(b.modes_from_curvature), b.coords)
+             for b in ks.arm.gauges]
 
     def true_tip(x):
         q, qd = x[:nq], x[nq:]
@@ -204,10 +220,10 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
         theta = np.array([step * np.floor(v / step + 0.5) for v in x[:nj]])
         thetadot = np.array([filt.rate(channels["joints"][i], theta[i], setup.dt) for i in range(nj)])
         tips, qe = [], np.zeros(max(ne, 1))
-        for b, (name, psi2, coords) in enumerate(beams):
+        for b, (name, psi2, from_curvature, coords) in enumerate(beams):
             kappa = psi2 @ x[coords[0]:coords[-1] + 1] + noise[b * GAUGES_PER_BEAM:(b + 1) * GAUGES_PER_BEAM]
-            tips += list(getattr(ctl, f"gauges_{name}")(kappa))
-            qe[coords[0] - nj:coords[-1] + 1 - nj] = np.linalg.pinv(psi2) @ kappa
+            tips += list(ctl.gauges(name, kappa))
+            qe[coords[0] - nj:coords[-1] + 1 - nj] = from_curvature @ kappa
         rho_m = ctl.model.tip_pose_from_beam_tips(theta, np.array(tips))
         rhodot_m = np.array([filt.rate(channels["tip"][i], rho_m[i], setup.dt) for i in range(3)])
         qedot = np.array([filt.rate(channels["modes"][i], qe[i], setup.dt) for i in range(len(qe))])

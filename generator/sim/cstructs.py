@@ -3,13 +3,11 @@ from __future__ import annotations
 
 import ctypes
 
-from ..lower.task import task_rows
-
 
 def control_structs(ks, real="double"):
     """(Params, State, Measurement, Desired, Trajectory) ctypes Structure classes for `ks`."""
     R = ctypes.c_double if real == "double" else ctypes.c_float
-    nt, nj, ne1, np_, nj3 = len(task_rows(ks.nj)), ks.nj, max(ks.ne, 1), ks.np, max(ks.nj, 3)
+    nt, nj, ne1, np_, nj3 = len(ks.arm.task.rows), ks.nj, max(ks.ne, 1), ks.np, max(ks.nj, 3)
 
     class Params(ctypes.Structure):
         _fields_ = [("mode", ctypes.c_int), ("Kp", R * (nt * nt)), ("Kd", R * (nt * nt)),

@@ -32,9 +32,10 @@ def _task_and_joint_grid(plt, nj):
 def rigid_joint_motion(run: Run):
     """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
     path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
+    from .. import pipeline
     from .backends import python_modules
-    from ..lower import lower
-    ctl, _ = python_modules(lower(run.model), lower(run.model))
+    made = pipeline.render(run.model)
+    ctl, _ = python_modules(made, made)
     p = ctl.ControlParams()
     num = run.model.numeric()
     theta = np.array(run.setup.theta0, dtype=float)

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..emit.simulate import log_columns
 from ..errors import FlexarmError
-from ..lower import lower
+from .. import pipeline
 from ..spec.scenario import check_against_model
 from .backends import run_c, run_python
 from .setup import Setup, last_move_end, make_setup
@@ -46,20 +46,19 @@ def plant_variant(spec, payload_scale=1.0, name=None):
     return dataclasses.replace(spec, name=name or f"{spec.name}_plant", payload=payload)
 
 
-def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None,
-             controller_kernels=None, plant_kernels=None) -> Run:
-    """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's)."""
-    from ..lower.task import task_rows
-    check_against_model(scenario, model, len(task_rows(model.nj)))
+def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None) -> Run:
+    """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's),
+    over the code the pipeline emits for each."""
+    check_against_model(scenario, model, len(model.task.rows))
     if backend not in ("c", "python"):
         raise FlexarmError(f"unknown backend {backend!r}: pick one of c, python")
     setup = make_setup(scenario, model, mu=mu, duration=duration)
-    ks = controller_kernels or lower(model)
-    plant = plant_model or model
-    pks = plant_kernels or (ks if plant is model else lower(plant))
+    controller = pipeline.render(model)
+    plant = controller if plant_model is None or plant_model is model else pipeline.render(plant_model)
+    ks = controller.kernels
     x0 = np.concatenate([setup.theta0, np.zeros(model.ne), np.zeros(model.n)])
     timer = []
-    status, done, log = (run_c if backend == "c" else run_python)(ks, pks, setup, x0, timer)
+    status, done, log = (run_c if backend == "c" else run_python)(controller, plant, setup, x0, timer)
     wall = timer[0]
     cols = {name: log[:, s:s + w] for name, (s, w) in log_columns(ks.nq, ks.nj, ks.np).items()}
     return Run(model, scenario, setup, backend, status, cols, wall)

@@ -6,8 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lower.task import task_rows
-from ..lower.sensing import GAUGES_PER_BEAM
+from ..model.arm_data import GAUGES_PER_BEAM
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
 TRAJECTORIES = {"task_quintic": 0, "joint_quintic": 1}
@@ -47,7 +46,7 @@ def _matrix(value, n, default_identity):
 
 
 def make_setup(scenario, model, mu=None, duration=None) -> Setup:
-    nt = len(task_rows(model.nj))
+    nt = len(model.task.rows)
     ctl, tr, sensing = scenario.controller, scenario.trajectory, scenario.sensing
     adapt = np.array([1 if n in ctl.adapt else 0 for n in model.parameter_names], dtype=int)
     gamma = np.zeros(len(model.parameter_names))

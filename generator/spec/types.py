@@ -43,7 +43,9 @@ class Flexible:
     """Assumed-mode discretisation of a uniform Euler-Bernoulli beam clamped at x = 0."""
     EI: float = spec_field("number", "Bending stiffness (N m^2).", exclusive_minimum=0.0)
     modes: int = spec_field("integer", "Number of assumed modes.", minimum=1, maximum=MAX_MODES)
-    shape: str = spec_field("string", "Shape-function family (CONVENTIONS section 2).",
+    shape: str = spec_field("string", "Shape-function family: polynomial (x^2, x^3, ...), "
+                            "clamped_free (the clamped-free beam's modes) or clamped_mass (the "
+                            "modes of the beam clamped with everything outboard lumped at its tip).",
                             "clamped_free", choices=SHAPES)
     damping_ratio: float = spec_field(
         "number", "Modal damping ratio zeta of the isolated clamped beam's modes.", 0.0,

@@ -18,10 +18,8 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..emit import emit
-from ..lower.task import task_rows
+from .. import pipeline
 from ..errors import FlexarmError
-from ..lower import lower
 from ..model import derive
 from ..model.analysis import SINGULAR_CONDITION
 from ..sim.run import plant_variant
@@ -45,10 +43,10 @@ class Built:
 
 
 def build(model, directory) -> Built:
-    ks = lower(model)
     out = Path(directory) / model.name
-    emit(ks, out)
-    lib = compile_shared(out, [f"{model.name}_model.c"], f"{model.name}_verify")
+    ks = pipeline.generate(model, out).kernels
+    lib = compile_shared(out, [f"{model.name}_model.c", f"{model.name}_verify.c"],
+                         f"{model.name}_verify")
     spec = importlib.util.spec_from_file_location(f"{model.name}_model_verify", out / f"{model.name}_model.py")
     py = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(py)
@@ -207,7 +205,7 @@ def passivity_deficit_at(model, theta, mu) -> float:
     G(s) = s C (M s^2 + D s + K)^-1 B J^T with C = [J_theta, mu J_e] (task rows); 0 where passive."""
     num = model.numeric()
     nj = model.nj
-    rows = list(task_rows(nj))
+    rows = list(model.task.rows)
     q = np.concatenate([theta, np.zeros(model.ne)])
     M, K, D = num.mass_matrix(q), model.K, model.D
     Jt, Je = num.jacobians(q)
@@ -238,7 +236,7 @@ def check_pose(model, theta):
     if model.ne == 0:
         raise FlexarmError("verify needs a flexible arm: the passivity of tauhat -> rhodot_mu is "
                            "about elastic modes")
-    rows = list(task_rows(model.nj))
+    rows = list(model.task.rows)
     if len(rows) != model.nj:
         raise FlexarmError("the passivity analysis needs a square task Jacobian (1 to 3 joints)")
     J = model.numeric().jacobians(np.concatenate([theta, np.zeros(model.ne)]))[0][rows]

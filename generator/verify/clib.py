@@ -1,4 +1,5 @@
-"""ctypes access to an emitted, compiled NAME_model.c: every kernel by name, numpy in and out."""
+"""ctypes access to an emitted, compiled NAME_model.c (and NAME_verify.c): every kernel by name,
+numpy in and out."""
 from __future__ import annotations
 
 import ctypes
@@ -10,10 +11,11 @@ import numpy as np
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 
-def compile_shared(outdir, sources, name, flags=(), cc="cc"):
-    """Compile `sources` (in outdir) into a shared library with the strict flags; returns its path."""
+def compile_shared(outdir, sources, name, flags=(), cc="cc", out=None):
+    """Compile `sources` (in outdir) into a shared library with the strict flags, written into
+    `out` (default: outdir); returns its path."""
     outdir = Path(outdir)
-    lib = outdir / f"lib{name}.so"
+    lib = Path(out or outdir) / f"lib{name}.so"
     cmd = [cc, *STRICT, *flags, "-shared", "-fPIC", "-I", str(outdir),
            *[str(outdir / s) for s in sources], "-o", str(lib), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)

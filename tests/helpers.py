@@ -1,18 +1,60 @@
-"""Test helpers for emitted code: generate, compile with strict flags, load with ctypes or import."""
+"""The test suite's shared helpers, in one module: the bundled specs and their models (each built
+once per session), seeded random states, relative errors, generating and compiling emitted code
+(strict flags, ctypes), and a fast numeric evaluation of sympy expressions."""
 from __future__ import annotations
 
 import ctypes
 import importlib.util
 import sys
+from functools import lru_cache
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
+import sympy as sp
 
-from flexarm.emit import emit
+import flexarm
 from flexarm.sim.cstructs import control_structs as _structs
 from flexarm.sim.cstructs import fill
-from flexarm.lower import lower
 from flexarm.verify.clib import STRICT, CModel, compile_shared  # noqa: F401  (for the tests)
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC_DIR = ROOT / "robot_specs"
+SPECS = sorted(SPEC_DIR.glob("*.yaml"))
+SPEC_IDS = [p.stem for p in SPECS]
+
+
+@lru_cache(maxsize=None)
+def model_of(name: str):
+    return flexarm.derive(flexarm.load_spec(SPEC_DIR / f"{name}.yaml"))
+
+
+@lru_cache(maxsize=None)
+def reference_of(name: str):
+    from flexarm.verify.reference import ReferenceModel
+    return ReferenceModel(model_of(name).spec)
+
+
+def random_states(model, count=50, seed=0):
+    """Seeded (q, qd) pairs: joint angles over the whole circle, elastic coordinates scaled so
+    tip deflections stay a few per cent of the beam length, rates of order one."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = np.concatenate([rng.uniform(-np.pi, np.pi, model.nj), 0.02 * rng.standard_normal(model.ne)])
+        qd = rng.standard_normal(model.n)
+        yield q, qd
+
+
+def relative_error(actual, expected):
+    """||actual - expected|| / ||expected|| (Frobenius); absolute where expected is zero."""
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    scale = np.linalg.norm(expected)
+    return np.linalg.norm(actual - expected) / (scale if scale > 0 else 1.0)
+
+
+def generate(model, outdir, real="double", **options):
+    """The pipeline (flexarm.generate) into outdir: returns what it made (.outdir, .kernels)."""
+    return flexarm.generate(model, outdir, real=real, **options)
 
 
 def eigen_include() -> str:
@@ -25,11 +67,6 @@ def eigen_include() -> str:
     import cmeel  # noqa: F401  (installed with cmeel-eigen)
     root = Path(cmeel.__file__).resolve().parents[1] / "cmeel.prefix" / "include" / "eigen3"
     return str(root)
-
-
-def generate(model, outdir, real="double"):
-    emit(lower(model), outdir, real=real)
-    return Path(outdir)
 
 
 def import_module(path, name):
@@ -218,3 +255,58 @@ def closed_loop_driver(ks, real, adapted_names=(), gammas=()):
     return CLOSED_LOOP_DRIVER.format(p=ks.name, P=ks.name.upper(), R=real,
                                      gamma=", ".join(repr(float(g)) for g in gamma),
                                      adapt=", ".join(map(str, adapt)))
+
+
+def to_casadi(exprs, symbols, inputs):
+    """SX expressions for the sympy `exprs` (a list), with `symbols[i]` -> `inputs[i]`."""
+    memo = {s: x for s, x in zip(symbols, inputs)}
+
+    def conv(e):
+        hit = memo.get(e)
+        if hit is not None:
+            return hit
+        if e.is_Number:
+            out = float(e)
+        elif e.is_Add:
+            out = 0
+            for a in e.args:
+                out = out + conv(a)
+        elif e.is_Mul:
+            out = 1
+            for a in e.args:
+                out = out * conv(a)
+        elif e.is_Pow:
+            base, exp = e.args
+            out = conv(base) ** (int(exp) if exp.is_Integer else conv(exp))
+        elif isinstance(e, sp.sin):
+            out = ca.sin(conv(e.args[0]))
+        elif isinstance(e, sp.cos):
+            out = ca.cos(conv(e.args[0]))
+        else:
+            raise TypeError(f"cannot translate {type(e).__name__}")
+        memo[e] = out
+        return out
+
+    return [conv(sp.sympify(e)) for e in exprs]
+
+
+def evaluator(matrices, symbol_groups):
+    """f(*arrays) -> list of numpy arrays shaped like `matrices`, the arguments bound to the
+    sympy symbols of each group (lists of symbols)."""
+    inputs = [ca.SX.sym(f"x{i}", len(g)) for i, g in enumerate(symbol_groups)]
+    flat_symbols = [s for g in symbol_groups for s in g]
+    flat_inputs = [x[k] for x in inputs for k in range(x.numel())]
+    outs = []
+    for m in matrices:
+        m = sp.Matrix(m)
+        entries = to_casadi(list(m), flat_symbols, flat_inputs)
+        rows = [ca.horzcat(*entries[r * m.cols:(r + 1) * m.cols]) for r in range(m.rows)]
+        outs.append(ca.vertcat(*rows))
+    f = ca.Function("sympy_eval", inputs, outs)
+    shapes = [sp.Matrix(m).shape for m in matrices]
+
+    def call(*args):
+        values = f(*args)
+        values = values if isinstance(values, (list, tuple)) else [values]
+        return [np.array(v).reshape(s) for v, s in zip(values, shapes)]
+    return call

@@ -1,0 +1,55 @@
+"""The `flexarm` command line: one module per subcommand, `main(argv=None) -> int`.
+
+Exit codes: 0 success, 1 a failure flexarm detected (FlexarmError), 2 bad input (a spec error or
+a usage error). A user's mistake never shows a traceback.
+"""
+from __future__ import annotations
+
+import sys
+
+from .. import __version__
+from ..errors import FlexarmError, SpecError
+
+# Defined before the command modules are imported: they read them from this package.
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+
+from .common import UsageError, _Parser, add_verbose, parse_angle, parse_pose, progress  # noqa: E402
+from . import check, generate, schema, simulate, sweep, verify  # noqa: E402
+from .check import check_summary, format_check  # noqa: E402
+from .simulate import format_summary  # noqa: E402
+from .sweep import format_sweep  # noqa: E402
+from .verify import format_verify  # noqa: E402
+
+COMMANDS = (check, generate, simulate, sweep, verify, schema)
+
+__all__ = ["main", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError", "add_verbose",
+           "progress", "parse_angle", "parse_pose", "check_summary", "format_check",
+           "format_summary", "format_sweep", "format_verify"]
+
+
+def _build_parser():
+    parser = _Parser(prog="flexarm", description="Symbolic models and controllers of planar "
+                     "flexible-link arms (Christoforou & Damaren 2000).")
+    parser.add_argument("--version", action="version", version=f"flexarm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for command in COMMANDS:
+        command.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    try:
+        args = _build_parser().parse_args(argv)
+        return args.run(args)
+    except SpecError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except UsageError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FlexarmError as exc:
+        print(f"flexarm: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except OSError as exc:   # an output path that cannot be written, a missing compiler, ...
+        print(f"flexarm: {exc}", file=sys.stderr)
+        return EXIT_FAILURE

@@ -1,0 +1,67 @@
+"""The one pipeline from a spec to emitted code, in its four stages:
+`load_spec(path) -> Spec`, `derive(spec) -> Model`, `lower(model) -> KernelSet`,
+`render(kernels) -> files`, and, for `generate`, the atomic write of the output folder.
+The command line, the simulation, `verify`, the benchmarks and the tests all go through here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+from .emit import render as render_files
+from .emit import write_atomically
+from .emit.printer import C_SECTION_OPERATIONS
+from .lower import KernelSet, lower
+from .model import Model, derive
+from .spec import Spec, load_spec
+
+
+@dataclass(frozen=True)
+class Generated:
+    """What the pipeline made: the model, its kernels, every output file (name -> bytes,
+    manifest included) and the folder they were written to (None when only rendered)."""
+    model: Model
+    kernels: KernelSet
+    files: dict
+    outdir: Optional[Path] = None
+
+
+def model_of(spec, progress=None) -> Model:
+    """`spec` as a path, a loaded Spec or an already derived Model."""
+    if isinstance(spec, Model):
+        return spec
+    if not isinstance(spec, Spec):
+        path = spec
+        spec = load_spec(path)
+        if progress:
+            progress.stage(f"loaded {path}")
+    model = derive(spec)
+    if progress:
+        progress.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
+    return model
+
+
+def render(spec, real: str = "double", progress=None,
+           section_operations: int = C_SECTION_OPERATIONS) -> Generated:
+    """Every output file of `spec` (path, Spec or Model), in memory."""
+    model = model_of(spec, progress)
+    step = (lambda i, n, what: progress.step(i, n, f"lowering {what}")) if progress else None
+    kernels = lower(model, progress=step)
+    if progress:
+        progress.stage(f"lowered {len(kernels.kernels)} kernels, "
+                       f"{sum(k.n_operations for k in kernels.kernels)} operations")
+    files = render_files(kernels, real, section_operations)
+    return Generated(model, kernels, files)
+
+
+def generate(spec, outdir, real: str = "double", progress=None,
+             section_operations: int = C_SECTION_OPERATIONS) -> Generated:
+    """Emit the code of `spec` (path, Spec or Model) into `outdir`, replaced atomically and only
+    once complete; returns what was written. `real` is "double" or "float"."""
+    made = render(spec, real, progress, section_operations)
+    write_atomically(outdir, made.files)
+    if progress:
+        progress.stage(f"wrote {len(made.files)} files to {outdir}")
+    return Generated(made.model, made.kernels, made.files, Path(outdir))
+

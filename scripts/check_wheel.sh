@@ -1,0 +1,23 @@
+#!/usr/bin/env sh
+# The wheel as a user gets it: build it, install it into a fresh virtual environment (its
+# dependencies from the package index), and from a directory outside the source tree generate,
+# compile and simulate the paper's arm, and verify a flexible arm.
+set -eu
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+python3 -m pip wheel --quiet --no-deps -w "$WORK/dist" "$ROOT"
+python3 -m venv "$WORK/venv"
+"$WORK/venv/bin/python" -m pip install --quiet "$WORK"/dist/flexarm-*.whl
+mkdir "$WORK/elsewhere"
+cp "$ROOT/robot_specs/canterbury_arm.yaml" "$ROOT/robot_specs/two_link_flexible.yaml" "$WORK/elsewhere/"
+cp "$ROOT/robot_specs/scenarios/paper_fixed.yaml" "$WORK/elsewhere/"
+cd "$WORK/elsewhere"
+FLEXARM="$WORK/venv/bin/flexarm"
+export FLEXARM_CACHE="$WORK/cache"
+"$WORK/venv/bin/python" -c "import flexarm, sys; assert 'site-packages' in flexarm.__file__, flexarm.__file__"
+"$FLEXARM" generate canterbury_arm.yaml -o out
+cc -std=c99 -Wall -Wextra -Werror -pedantic -c -I out out/*.c
+"$FLEXARM" simulate canterbury_arm.yaml --scenario paper_fixed.yaml --duration 1 --json run.json
+"$FLEXARM" verify two_link_flexible.yaml --pose 0.3,0.8
+echo "wheel check passed: generate, compile, simulate and verify from an installed wheel"

@@ -1,0 +1,108 @@
+/* A hand-written arm for the controller library's unit test (test_control_library.py): a rigid
+   planar 2R with links l1 = 0.5 m and l2 = 0.4 m, its kinematics and rigid-robot dynamics
+   written out by hand, independent of flexarm's generator. The structures mirror an emitted
+   NAME_control.h. */
+#ifndef MOCK2R_H
+#define MOCK2R_H
+
+#include "flexarm_control.h"
+
+#define MOCK2R_NQ 2
+#define MOCK2R_NJ 2
+#define MOCK2R_NE 0
+#define MOCK2R_NP 10
+#define MOCK2R_NB 0
+#define MOCK2R_NT 2
+#define MOCK2R_NE1 1
+#define MOCK2R_NJ3 3
+#define MOCK2R_GAUGES 3
+#define MOCK2R_OK 0
+#define MOCK2R_L1 0.5
+#define MOCK2R_L2 0.4
+
+typedef struct {
+    int mode;
+    double Kp[MOCK2R_NT * MOCK2R_NT];
+    double Kd[MOCK2R_NT * MOCK2R_NT];
+    double Lambda[MOCK2R_NT * MOCK2R_NT];
+    double mu;
+    double Gamma[MOCK2R_NP];
+    int adapt[MOCK2R_NP];
+    double alpha0[MOCK2R_NP];
+    double dt;
+    double ik_tolerance;
+    int ik_max_iterations;
+    double ik_damping;
+    double rcond_min;
+} mock2r_control_params;
+
+typedef struct {
+    double alpha_hat[MOCK2R_NP];
+    double theta_warm[MOCK2R_NJ];
+    double q_ed[MOCK2R_NE1];
+    double q_ed_dot[MOCK2R_NE1];
+    double tau_ff[MOCK2R_NJ];
+    double tau_fb[MOCK2R_NJ];
+    double s_mu[MOCK2R_NT];
+    double error_mu[MOCK2R_NT];
+    long steps;
+} mock2r_control_state;
+
+typedef struct {
+    double theta[MOCK2R_NJ];
+    double thetadot[MOCK2R_NJ];
+    double rho[3];
+    double rhodot[3];
+    double q_e[MOCK2R_NE1];
+    double q_edot[MOCK2R_NE1];
+} mock2r_measurement;
+
+typedef struct {
+    double rho[3];
+    double rhodot[3];
+    double rhoddot[3];
+} mock2r_desired;
+
+typedef struct {
+    int kind;
+    double start[MOCK2R_NJ3];
+    double end[MOCK2R_NJ3];
+    double move_time;
+    double rest_time;
+    int moves;
+} mock2r_trajectory;
+
+typedef struct {
+    const mock2r_control_params *params;
+    mock2r_control_state *state;
+    const mock2r_trajectory *trajectory;
+} mock2r_loop;
+
+extern const double mock2r_param_values[MOCK2R_NP];
+
+void mock2r_rigid_tip_pose(const double theta[2], double rho[3]);
+void mock2r_rigid_jacobian(const double theta[2], double J[6]);
+void mock2r_rigid_jacobian_dot(const double theta[2], const double thetadot[2], double Jdot[6]);
+void mock2r_rigid_regressor(const double theta[2], const double thetadot[2], const double v[2],
+                            const double a[2], double Y[20]);
+void mock2r_rigid_regressor_product(const double theta[2], const double thetadot[2],
+                                    const double v[2], const double a[2], const double alpha[10],
+                                    double tau[2]);
+void mock2r_tip_pose(const double q[2], double rho[3]);
+void mock2r_jacobians(const double q[2], double J_theta[6], double *J_e);
+int mock2r_forward_dynamics(const double q[2], const double qd[2], const double tau[2],
+                            double qdd[2]);
+
+void mock2r_control_default_params(mock2r_control_params *p);
+int mock2r_control_init(const mock2r_control_params *p, mock2r_control_state *s,
+                        const double theta0[2]);
+int mock2r_control_step(const mock2r_control_params *p, mock2r_control_state *s, double t,
+                        const mock2r_measurement *m, const mock2r_desired *d, double tau[2]);
+int mock2r_inverse_kinematics(const mock2r_control_params *p, const double rho[3],
+                              const double theta_warm[2], double theta[2]);
+int mock2r_trajectory_point(const mock2r_trajectory *tr, double t, mock2r_desired *d);
+void mock2r_measure_ideal(const double x[4], mock2r_measurement *m);
+int mock2r_plant_dynamics(void *context, double t, const double *x, const double *u, double *xdot);
+int mock2r_loop_controller(void *context, double t, const double *x, double *u);
+
+#endif
