@@ -1,10 +1,107 @@
 """flexarm's cache directory: $FLEXARM_CACHE, default ~/.cache/flexarm. It holds only what can be
-rebuilt (compiled simulation libraries, compiled templates), keyed by content hashes."""
+rebuilt (compiled simulation libraries, compiled templates, the emitted Python modules), keyed by
+content hashes, and nothing in it is trusted: each entry is checked against a digest before use
+and rebuilt when it does not match (flexarm.sim.backends, flexarm.emit.emit._TemplateCache).
+
+When the directory cannot be created or written (a read-only home, a full disk, a path under a
+file), flexarm warns once on stderr and uses a private temporary cache instead, removed at exit:
+the command still works, only without keeping what it compiled."""
 from __future__ import annotations
 
+import atexit
+import hashlib
 import os
+import shutil
+import sys
+import tempfile
 from pathlib import Path
+
+_usable: dict = {}       # configured directory -> the directory to use (itself or the fallback)
+_fallback: list = []     # the private temporary cache of this process, once made
+
+
+def configured_root() -> Path:
+    """The cache directory the environment asks for ($FLEXARM_CACHE, default ~/.cache/flexarm)."""
+    return Path(os.environ.get("FLEXARM_CACHE") or Path.home() / ".cache" / "flexarm")
+
+
+def _probe(directory: Path):
+    """Raise OSError unless `directory` exists (made if need be) and a file can be created in it."""
+    directory.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=".probe-", dir=directory)
+    os.close(fd)
+    os.unlink(name)
+
+
+def _private_root() -> Path:
+    if not _fallback:
+        path = Path(tempfile.mkdtemp(prefix="flexarm-cache-"))
+        pid = os.getpid()
+
+        def remove():
+            if os.getpid() == pid:      # not in a forked child that inherited the handler
+                shutil.rmtree(path, ignore_errors=True)
+
+        atexit.register(remove)
+        _fallback.append(path)
+    return _fallback[0]
+
+
+def use_fallback(directory: Path, reason) -> Path:
+    """Stop using `directory` (a write in it failed for `reason`): warn once, and from now on hand
+    out the private temporary cache in its place."""
+    key = str(directory)
+    if _fallback and _usable.get(key) == _fallback[0]:
+        return _fallback[0]
+    private = _private_root()
+    _usable[key] = private
+    print(f"flexarm: warning: cannot use the cache directory {directory} ({reason}); using a "
+          f"temporary cache, removed at exit (set FLEXARM_CACHE to a writable directory to keep "
+          f"what flexarm compiles)", file=sys.stderr)
+    return private
 
 
 def cache_root() -> Path:
-    return Path(os.environ.get("FLEXARM_CACHE", Path.home() / ".cache" / "flexarm"))
+    """The cache directory to use: the configured one when it can be written, else (with one
+    warning line) a private temporary one."""
+    configured = configured_root()
+    key = str(configured)
+    usable = _usable.get(key)
+    if usable is not None and usable.is_dir():
+        return usable
+    try:
+        _probe(configured)
+    except OSError as exc:
+        return use_fallback(configured, exc.strerror or exc)
+    _usable[key] = configured
+    return configured
+
+
+def in_fallback(directory: Path) -> bool:
+    return bool(_fallback) and Path(directory) == _fallback[0]
+
+
+def file_sha256(path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def write_atomically(path, data: bytes):
+    """Write `data` as the whole content of the file `path`: readers see the old file or the new
+    one, never a part."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)       # as an ordinary file, not mkstemp's 0600
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise

@@ -12,3 +12,8 @@ class SpecError(FlexarmError):
     def __init__(self, problems):
         self.problems = list(problems)
         super().__init__("\n".join(self.problems))
+
+
+class OutputPathError(FlexarmError):
+    """An output path cannot be written as asked (a file where a folder goes, a folder of the
+    user's own files, no permission): bad input, reported before any work."""

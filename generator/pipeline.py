@@ -11,6 +11,7 @@ from typing import Optional
 
 from .emit import render as render_files
 from .emit import write_atomically
+from .emit.output import check_output
 from .emit.printer import C_SECTION_OPERATIONS
 from .lower import KernelSet, lower
 from .model import Model, derive
@@ -59,6 +60,7 @@ def generate(spec, outdir, real: str = "double", progress=None,
              section_operations: int = C_SECTION_OPERATIONS) -> Generated:
     """Emit the code of `spec` (path, Spec or Model) into `outdir`, replaced atomically and only
     once complete; returns what was written. `real` is "double" or "float"."""
+    check_output(outdir)          # a path that cannot be written is refused before any work
     made = render(spec, real, progress, section_operations)
     write_atomically(outdir, made.files)
     if progress:

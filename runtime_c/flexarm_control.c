@@ -143,6 +143,41 @@ static void FX(jsolve_transposed)(const FX(jfactor) *f, const flexarm_real y[FX_
 #endif
 }
 
+const char *FX(status_string)(int status)
+{
+    switch (status) {
+    case FLEXARM_CONTROL_OK:
+        return "success";
+    case FLEXARM_ARM_MACRO(ERR_NONFINITE_INPUT):
+        return "q, qd or tau is NaN or infinite";
+    case FLEXARM_ARM_MACRO(ERR_NOT_POSITIVE_DEFINITE):
+        return "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)";
+    case FLEXARM_ARM_MACRO(ERR_NONFINITE_RESULT):
+        return "qdd came out NaN or infinite";
+    case FLEXARM_CONTROL_ERR_NONFINITE_INPUT:
+        return "a measurement, desired point or argument is NaN or infinite";
+    case FLEXARM_CONTROL_ERR_BAD_PARAMETERS:
+        return "a parameter is out of range (mode, gains, dt, IK settings, trajectory), or the "
+               "full "
+               "form was asked of a rigid arm";
+    case FLEXARM_CONTROL_ERR_IK_UNREACHABLE:
+        return "the measured tip is out of the rigid arm's reach: the closed-form inverse "
+               "kinematics has no solution";
+    case FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED:
+        return "the damped least-squares inverse kinematics did not reach ik_tolerance in "
+               "ik_max_iterations";
+    case FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN:
+        return "J_theta at theta_t (or at the measured q) is singular: its reciprocal condition "
+               "estimate is below rcond_min";
+    case FLEXARM_CONTROL_ERR_NONFINITE_RESULT:
+        return "a torque, estimate or desired point came out NaN or infinite";
+    case FLEXARM_CONTROL_ERR_PLANT:
+        return "the plant's forward dynamics failed (inside the closed loop)";
+    default:
+        return "unknown status code";
+    }
+}
+
 void FX(control_default_params)(FX(control_params) *p)
 {
     int i;
@@ -589,6 +624,20 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     return FLEXARM_CONTROL_OK;
 }
 
+/* OK if the desired point is finite; else it is zeroed and the status says so (huge finite end
+   points can overflow). */
+static int FX(desired_checked)(FX(desired) *d)
+{
+    if (flexarm_all_finite(d->rho, 3) && flexarm_all_finite(d->rhodot, 3)
+        && flexarm_all_finite(d->rhoddot, 3)) {
+        return FLEXARM_CONTROL_OK;
+    }
+    flexarm_zero(d->rho, 3);
+    flexarm_zero(d->rhodot, 3);
+    flexarm_zero(d->rhoddot, 3);
+    return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+}
+
 int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *d)
 {
     flexarm_real lam, lamd, lamdd;
@@ -605,7 +654,7 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
             d->rhodot[i] = lamd * delta;
             d->rhoddot[i] = lamdd * delta;
         }
-        return FLEXARM_CONTROL_OK;
+        return FX(desired_checked)(d);
     }
     if (tr->kind == FLEXARM_TRAJ_JOINT_QUINTIC) {
         flexarm_real th[FX_NJ], thd[FX_NJ], thdd[FX_NJ], J[3 * FX_NJ], Jd[3 * FX_NJ], extra[3];
@@ -625,7 +674,7 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
         for (i = 0; i < 3; ++i) {
             d->rhoddot[i] += extra[i];
         }
-        return FLEXARM_CONTROL_OK;
+        return FX(desired_checked)(d);
     }
     return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
 }

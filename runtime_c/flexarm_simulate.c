@@ -154,41 +154,64 @@ static void sim_reset_channel(flexarm_rate_filter *c)
     c->primed = 0;
 }
 
-/* Run n_steps control periods from x (2 NQ, updated in place). noise: NB * GAUGES gauge
-   curvature noise values per step, or NULL. log: n_steps rows of SIM_LOG_WIDTH. Returns 0 or the
-   first error's status; *done is the number of completed periods. */
-int FX(simulate)(const FX(control_params) *p, const FX(trajectory) *tr, const FX(sim_sensing) *cfg,
-                 int n_steps, int substeps, flexarm_real *x, const flexarm_real *noise,
-                 flexarm_real *log, int *done)
+/* A run in pieces: everything that carries from one control period to the next besides the
+   plant state x (the controller's state, the sensor filters, the periods done), caller-owned so
+   that a run can be advanced a chunk at a time (e.g. to answer an interrupt between chunks) with
+   exactly the operations of one call of NAME_simulate. */
+typedef struct {
+    FX(control_state) control;
+    sim_sensor_state sensors;
+    long done; /* control periods completed */
+} FX(sim_state);
+
+/* sizeof(NAME_sim_state), for a caller that allocates it without the header */
+long FX(sim_state_size)(void)
 {
-    FX(control_state) s;
-    FX(measurement) m;
-    FX(desired) d;
-    sim_sensor_state ss;
-    flexarm_real tau[SIM_NJ], work[10 * SIM_NQ], rho[3], rhodot[3];
-    int k, i, status;
-    *done = 0;
-    if ((status = FX(control_init)(p, &s, x)) != 0) {
-        return status;
-    }
-    flexarm_butter2_design(cfg->cutoff_hz, 1 / p->dt, &ss.filter);
+    return (long)sizeof(FX(sim_state));
+}
+
+/* Start a run from x (2 NQ): the controller initialised at x, the rate filters reset. Returns 0 or
+   the controller's status. */
+int FX(simulate_init)(const FX(control_params) *p, const FX(sim_sensing) *cfg,
+                      const flexarm_real *x, FX(sim_state) *st)
+{
+    int i;
+    st->done = 0;
+    flexarm_butter2_design(cfg->cutoff_hz, 1 / p->dt, &st->sensors.filter);
     for (i = 0; i < SIM_NJ; ++i) {
-        sim_reset_channel(&ss.joints[i]);
+        sim_reset_channel(&st->sensors.joints[i]);
     }
     for (i = 0; i < 3; ++i) {
-        sim_reset_channel(&ss.tip[i]);
+        sim_reset_channel(&st->sensors.tip[i]);
     }
     for (i = 0; i < SIM_NE1; ++i) {
-        sim_reset_channel(&ss.modes[i]);
+        sim_reset_channel(&st->sensors.modes[i]);
     }
-    for (k = 0; k < n_steps; ++k) {
-        flexarm_real t = (flexarm_real)k * p->dt, *row = log + (long)k * SIM_LOG_WIDTH;
-        sense(cfg, &ss, x, noise ? noise + (long)k * SIM_NB * SIM_GAUGES : 0, p->dt, &m);
+    return FX(control_init)(p, &st->control, x);
+}
+
+/* Continue a run (st from NAME_simulate_init, x updated in place) up to control period `until`
+   (absolute, from the run's start). noise: NB * GAUGES gauge curvature noise values per step of
+   the whole run, or NULL. log: the whole run's rows of SIM_LOG_WIDTH; this call writes rows
+   st->done to until - 1. Returns 0 or the first error's status; *done (and st->done) is the number
+   of completed periods of the run. */
+int FX(simulate_chunk)(const FX(control_params) *p, const FX(trajectory) *tr,
+                       const FX(sim_sensing) *cfg, FX(sim_state) *st, long until, int substeps,
+                       flexarm_real *x, const flexarm_real *noise, flexarm_real *log, long *done)
+{
+    FX(measurement) m;
+    FX(desired) d;
+    flexarm_real tau[SIM_NJ], work[10 * SIM_NQ], rho[3], rhodot[3];
+    long k;
+    int i, status = 0;
+    for (k = st->done; k < until; ++k) {
+        flexarm_real t = (flexarm_real)k * p->dt, *row = log + k * SIM_LOG_WIDTH;
+        sense(cfg, &st->sensors, x, noise ? noise + k * SIM_NB * SIM_GAUGES : 0, p->dt, &m);
         if ((status = FX(trajectory_point)(tr, t, &d)) != 0) {
-            return status;
+            break;
         }
-        if ((status = FX(control_step)(p, &s, t, &m, &d, tau)) != 0) {
-            return status;
+        if ((status = FX(control_step)(p, &st->control, t, &m, &d, tau)) != 0) {
+            break;
         }
         true_tip(x, rho, rhodot);
         row[0] = t;
@@ -204,20 +227,41 @@ int FX(simulate)(const FX(control_params) *p, const FX(trajectory) *tr, const FX
         }
         for (i = 0; i < SIM_NJ; ++i) {
             row[SIM_COL_TAU + i] = tau[i];
-            row[SIM_COL_TAU_FF + i] = s.tau_ff[i];
-            row[SIM_COL_TAU_FB + i] = s.tau_fb[i];
+            row[SIM_COL_TAU_FF + i] = st->control.tau_ff[i];
+            row[SIM_COL_TAU_FB + i] = st->control.tau_fb[i];
         }
         for (i = 0; i < SIM_NP; ++i) {
-            row[SIM_COL_ALPHA_HAT + i] = s.alpha_hat[i];
+            row[SIM_COL_ALPHA_HAT + i] = st->control.alpha_hat[i];
         }
         if ((status = flexarm_zoh_advance(plant_dynamics, 0, t, p->dt, substeps, 2 * SIM_NQ, x, tau,
                                           work))
             != 0) {
-            return status;
+            break;
         }
-        *done = k + 1;
+        st->done = k + 1;
     }
-    return 0;
+    *done = st->done;
+    return status;
+}
+
+/* Run n_steps control periods from x (2 NQ, updated in place) in one call: NAME_simulate_init and
+   one NAME_simulate_chunk. noise: NB * GAUGES gauge curvature noise values per step, or NULL.
+   log: n_steps rows of SIM_LOG_WIDTH. Returns 0 or the first error's status; *done is the number
+   of completed periods. */
+int FX(simulate)(const FX(control_params) *p, const FX(trajectory) *tr, const FX(sim_sensing) *cfg,
+                 int n_steps, int substeps, flexarm_real *x, const flexarm_real *noise,
+                 flexarm_real *log, int *done)
+{
+    FX(sim_state) st;
+    long completed = 0;
+    int status;
+    *done = 0;
+    if ((status = FX(simulate_init)(p, cfg, x, &st)) != 0) {
+        return status;
+    }
+    status = FX(simulate_chunk)(p, tr, cfg, &st, n_steps, substeps, x, noise, log, &completed);
+    *done = (int)completed;
+    return status;
 }
 
 #else

@@ -15,7 +15,7 @@ import types
 import numpy as np
 import pytest
 
-from helpers import ROOT, SPEC_IDS, STRICT, CControl, generate, get, model_of, set_fields
+from helpers import ROOT, SPEC_IDS, STRICT, CControl, compile_shared, generate, get, model_of, set_fields
 from flexarm import controller as flexarm_controller
 from flexarm.emit.emit import C_SUFFIXES, clang_format_executable
 
@@ -47,6 +47,8 @@ def test_templates_place_data_only():
     """No algorithm in a template: no C loop or solver, no Python loop or function body beyond a
     delegation (the kernels' statements come from the printer, the algorithms from the library)."""
     for template in sorted(TEMPLATES.glob("*.jinja")):
+        if template.name == "example_main.c.jinja":
+            continue    # a user's control loop to read and copy, written out with the arm's names
         text = template.read_text()
         assert not re.search(r"\bfor\s*\(|\bwhile\s*\(", text), template.name
         assert "flexarm_lu" not in text and "_solve(" not in text, template.name
@@ -222,3 +224,27 @@ def test_library_inverse_kinematics_on_a_hand_written_arm(mock):
         assert status == 0 and np.abs(got - theta).max() < 1e-9
     assert c.inverse_kinematics(p_c, np.array([1.0, 0.0, 0.0]), np.zeros(2))[0] == \
         flexarm_controller.ERR_IK_UNREACHABLE
+
+
+def test_the_api_tables_agree_with_the_c_library_and_the_python_one():
+    """generator/emit/api.py renders NAME_control.h and the C API reference: its codes are the
+    library's FLEXARM_* values and flexarm.controller's constants."""
+    from flexarm.emit import api
+    header = (RUNTIME / "flexarm_control.h").read_text()
+    for code in api.CONTROL_STATUS + api.MODES + api.TRAJECTORIES:
+        assert re.search(rf"#define FLEXARM_{code.name} {code.value}\b", header), code.name
+        python_name = code.name.replace("CONTROL_", "")
+        assert getattr(flexarm_controller, python_name) == code.value, code.name
+
+
+def test_every_status_code_has_its_words_in_c(tmp_path):
+    """NAME_status_string gives the API table's meaning for every model and controller code."""
+    import ctypes
+    from flexarm.emit import api
+    made = generate(model_of("pendulum"), tmp_path / "out")
+    lib = ctypes.CDLL(str(compile_shared(made.outdir, ["pendulum_model.c", "pendulum_control.c"], "p")))
+    words = lib.pendulum_status_string
+    words.restype = ctypes.c_char_p
+    for code in api.MODEL_STATUS + api.CONTROL_STATUS:
+        assert words(code.value).decode() == code.meaning, code.name
+    assert words(999).decode() == "unknown status code"

@@ -16,6 +16,7 @@ EXPECTED = {"canterbury_arm_model.h", "canterbury_arm_model.c", "canterbury_arm_
             "canterbury_arm_model.hpp", "canterbury_arm_verify.h", "canterbury_arm_verify.c",
             "canterbury_arm_control.h", "canterbury_arm_control.c", "canterbury_arm_control.py",
             "flexarm_control.h", "flexarm_control.c", "flexarm_controller.py", "CMakeLists.txt",
+            "README.md", "example_main.c",
             "manifest.json"}
 
 
@@ -69,17 +70,17 @@ def test_a_failure_while_writing_leaves_outdir_as_it_was(tmp_path, monkeypatch):
     class Boom(Exception):
         pass
 
-    import pathlib
-    real_write = pathlib.Path.write_bytes
+    import os
+    real_fsync = os.fsync
     calls = []
 
-    def failing_write(self, data):
-        calls.append(self.name)
+    def failing_fsync(fd):      # the third file written fails (a full disk, say)
+        calls.append(fd)
         if len(calls) == 3:
             raise Boom()
-        return real_write(self, data)
+        return real_fsync(fd)
 
-    monkeypatch.setattr(pathlib.Path, "write_bytes", failing_write)
+    monkeypatch.setattr(os, "fsync", failing_fsync)
     with pytest.raises(Boom):
         flexarm.generate(PAPER, out)
     monkeypatch.undo()
@@ -91,7 +92,7 @@ def test_refuses_to_replace_a_foreign_directory(tmp_path, capsys):
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")
-    assert main(["generate", PAPER, "-o", str(foreign)]) == 1
+    assert main(["generate", PAPER, "-o", str(foreign)]) == 2
     assert "refusing to replace" in capsys.readouterr().err
     assert (foreign / "notes.txt").read_text() == "keep me"
 

@@ -19,7 +19,7 @@ from flexarm.emit import write_atomically
 from flexarm.pipeline import render
 
 GENERATED = ROOT / "generated"
-GOLDEN_SUFFIXES = (".h", ".hpp", ".txt")
+GOLDEN_SUFFIXES = (".h", ".hpp", ".txt", ".md")
 NUMERIC_AGREEMENT = 1e-12
 
 

@@ -178,6 +178,22 @@ def test_an_unwritable_output_is_a_message_not_a_traceback(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     assert main(["simulate", PAPER, "--scenario", str(FIXED), "--duration", "0.1",
-                 "--json", str(blocker / "out.json")]) == 1
+                 "--json", str(blocker / "out.json")]) == 2      # a bad path: bad input
     err = capsys.readouterr().err
     assert err.strip().splitlines()[-1].startswith("flexarm: ") and "Traceback" not in err
+
+
+def test_the_readme_figures_of_backend_agreement_under_realistic_sensing():
+    """README: with the rig's 65536-count encoders the backends agree until quantisation first
+    rounds a count differently (rounding-level differences in the plant decide it), then their
+    tip paths differ by up to 0.2 mm and their residual errors by up to 0.05 mm (observed on the
+    paper's fixed run: 0.10 mm and 0.013 mm); with 2^40 counts they agree to 1e-9 m (observed
+    1.2e-11 m)."""
+    m = model_of("canterbury_arm")
+    fine = simulate(m, _realistic(2**40, 0.0005), "c"), simulate(m, _realistic(2**40, 0.0005), "python")
+    assert np.abs(fine[0]["rho"] - fine[1]["rho"]).max() < 1e-9
+    rig = simulate(m, _realistic(65536, 0.0005), "c"), simulate(m, _realistic(65536, 0.0005), "python")
+    assert all(r.status == 0 for r in rig)
+    assert np.abs(rig[0]["rho"] - rig[1]["rho"]).max() < 2e-4
+    residual = [np.array(metrics(r)["residual_error_after_motion"][:2]) for r in rig]
+    assert np.abs(residual[0] - residual[1]).max() < 5e-5

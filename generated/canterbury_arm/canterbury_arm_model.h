@@ -41,9 +41,13 @@ extern "C" {
 #define CANTERBURY_ARM_P_ROTOR3_I 14
 
 /* Status codes of canterbury_arm_forward_dynamics. */
+/* success */
 #define CANTERBURY_ARM_OK 0
+/* q, qd or tau is NaN or infinite */
 #define CANTERBURY_ARM_ERR_NONFINITE_INPUT 1
+/* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define CANTERBURY_ARM_ERR_NOT_POSITIVE_DEFINITE 2
+/* qdd came out NaN or infinite */
 #define CANTERBURY_ARM_ERR_NONFINITE_RESULT 3
 
 /* Parameter names ("link2.mx", ...) and the values of the arm as specified. */

@@ -58,9 +58,13 @@ extern "C" {
 #define FIVE_JOINT_ARM_P_ROTOR5_I 24
 
 /* Status codes of five_joint_arm_forward_dynamics. */
+/* success */
 #define FIVE_JOINT_ARM_OK 0
+/* q, qd or tau is NaN or infinite */
 #define FIVE_JOINT_ARM_ERR_NONFINITE_INPUT 1
+/* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define FIVE_JOINT_ARM_ERR_NOT_POSITIVE_DEFINITE 2
+/* qdd came out NaN or infinite */
 #define FIVE_JOINT_ARM_ERR_NONFINITE_RESULT 3
 
 /* Parameter names ("link2.mx", ...) and the values of the arm as specified. */

@@ -25,9 +25,13 @@ extern "C" {
 #define PENDULUM_P_ROTOR1_I 4
 
 /* Status codes of pendulum_forward_dynamics. */
+/* success */
 #define PENDULUM_OK 0
+/* q, qd or tau is NaN or infinite */
 #define PENDULUM_ERR_NONFINITE_INPUT 1
+/* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define PENDULUM_ERR_NOT_POSITIVE_DEFINITE 2
+/* qdd came out NaN or infinite */
 #define PENDULUM_ERR_NONFINITE_RESULT 3
 
 /* Parameter names ("link2.mx", ...) and the values of the arm as specified. */

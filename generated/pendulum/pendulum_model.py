@@ -26,6 +26,11 @@ PARAM_VALUES = np.array([
 
 OK, ERR_NONFINITE_INPUT, ERR_NOT_POSITIVE_DEFINITE, ERR_NONFINITE_RESULT = 0, 1, 2, 3
 
+# Where the C computes on with an infinity or a NaN (cos(inf), x / 0, exp overflow), Python's math
+# raises one of these: a kernel then returns NaN in every output, as no C output can be trusted.
+_ARITHMETIC = (ArithmeticError, ValueError)
+_NAN = float("nan")
+
 
 class ModelError(ArithmeticError):
     """forward_dynamics could not give a finite answer; `code` is the C status code."""
@@ -49,104 +54,132 @@ def _matrix(values, rows, cols):
 def mass_matrix(q):
     """mass matrix M(q). In: q[1]. Out: M[1x1 row-major]."""
     q = _vector(q, 1, "q")
-    M = [0.0] * 1
-    w0 = 0.21033333333333332
-    M[0] = w0
+    try:
+        M = [0.0] * 1
+        w0 = 0.21033333333333332
+        M[0] = w0
+    except _ARITHMETIC:
+        M = [_NAN] * 1
     return _matrix(M, 1, 1)
 
 def bias(q, qd):
     """bias h = C(q, qd) qd. In: q[1], qd[1]. Out: h[1]."""
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
-    h = [0.0] * 1
-    w0 = 0.0
-    h[0] = w0
+    try:
+        h = [0.0] * 1
+        w0 = 0.0
+        h[0] = w0
+    except _ARITHMETIC:
+        h = [_NAN] * 1
     return np.array(h)
 
 def coriolis(q, qd):
     """Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[1], qd[1]. Out: C[1x1 row-major]."""
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
-    C = [0.0] * 1
+    try:
+        C = [0.0] * 1
+    except _ARITHMETIC:
+        C = [_NAN] * 1
     return _matrix(C, 1, 1)
 
 def gravity(q):
     """gravity vector g(q). In: q[1]. Out: g[1]."""
     q = _vector(q, 1, "q")
-    g = [0.0] * 1
-    w0 = 4.905
-    w1 = q[0]
-    w1 = cos(w1)
-    w0 = w0*w1
-    g[0] = w0
+    try:
+        g = [0.0] * 1
+        w0 = 4.905
+        w1 = q[0]
+        w1 = cos(w1)
+        w0 = w0*w1
+        g[0] = w0
+    except _ARITHMETIC:
+        g = [_NAN] * 1
     return np.array(g)
 
 def stiffness():
     """stiffness matrix K. In: none. Out: K[1x1 row-major]."""
-    K = [0.0] * 1
-    w0 = 0.0
-    K[0] = w0
+    try:
+        K = [0.0] * 1
+        w0 = 0.0
+        K[0] = w0
+    except _ARITHMETIC:
+        K = [_NAN] * 1
     return _matrix(K, 1, 1)
 
 def damping():
     """structural damping matrix D. In: none. Out: D[1x1 row-major]."""
-    D = [0.0] * 1
-    w0 = 0.0
-    D[0] = w0
+    try:
+        D = [0.0] * 1
+        w0 = 0.0
+        D[0] = w0
+    except _ARITHMETIC:
+        D = [_NAN] * 1
     return _matrix(D, 1, 1)
 
 def tip_pose(q):
     """end-effector pose rho = (x, y, phi). In: q[1]. Out: rho[3]."""
     q = _vector(q, 1, "q")
-    rho = [0.0] * 3
-    w0 = 0.5
-    w1 = q[0]
-    w2 = cos(w1)
-    w2 = w0*w2
-    rho[0] = w2
-    w2 = sin(w1)
-    w0 = w0*w2
-    rho[1] = w0
-    rho[2] = w1
+    try:
+        rho = [0.0] * 3
+        w0 = 0.5
+        w1 = q[0]
+        w2 = cos(w1)
+        w2 = w0*w2
+        rho[0] = w2
+        w2 = sin(w1)
+        w0 = w0*w2
+        rho[1] = w0
+        rho[2] = w1
+    except _ARITHMETIC:
+        rho = [_NAN] * 3
     return np.array(rho)
 
 def jacobians(q):
     """rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]."""
     q = _vector(q, 1, "q")
-    J_theta = [0.0] * 3
-    J_e = [0.0] * 0
-    w0 = q[0]
-    w1 = sin(w0)
-    w2 = -0.5
-    w2 = w2*w1
-    J_theta[0] = w2
-    w0 = cos(w0)
-    w2 = 0.5
-    w2 = w2*w0
-    J_theta[1] = w2
-    w2 = 1.0
-    J_theta[2] = w2
+    try:
+        J_theta = [0.0] * 3
+        J_e = [0.0] * 0
+        w0 = q[0]
+        w1 = sin(w0)
+        w2 = -0.5
+        w2 = w2*w1
+        J_theta[0] = w2
+        w0 = cos(w0)
+        w2 = 0.5
+        w2 = w2*w0
+        J_theta[1] = w2
+        w2 = 1.0
+        J_theta[2] = w2
+    except _ARITHMETIC:
+        J_theta = [_NAN] * 3
+        J_e = [_NAN] * 0
     return (_matrix(J_theta, 3, 1), _matrix(J_e, 3, 0))
 
 def jacobian_dot_theta(q, qd):
     """time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]."""
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
-    Jdot_theta = [0.0] * 3
-    w0 = q[0]
-    w1 = cos(w0)
-    w2 = qd[0]
-    w1 = w1*w2
-    w3 = -0.5
-    w3 = w3*w1
-    Jdot_theta[0] = w3
-    w0 = sin(w0)
-    w0 = w0*w2
-    w2 = -0.5
-    w2 = w2*w0
-    Jdot_theta[1] = w2
-    w2 = 0.0
-    Jdot_theta[2] = w2
+    try:
+        Jdot_theta = [0.0] * 3
+        w0 = q[0]
+        w1 = cos(w0)
+        w2 = qd[0]
+        w1 = w1*w2
+        w3 = -0.5
+        w3 = w3*w1
+        Jdot_theta[0] = w3
+        w0 = sin(w0)
+        w0 = w0*w2
+        w2 = -0.5
+        w2 = w2*w0
+        Jdot_theta[1] = w2
+        w2 = 0.0
+        Jdot_theta[2] = w2
+    except _ARITHMETIC:
+        Jdot_theta = [_NAN] * 3
     return _matrix(Jdot_theta, 3, 1)
 
 def rigid_regressor(theta, thetadot, v, a):
@@ -155,10 +188,13 @@ def rigid_regressor(theta, thetadot, v, a):
     thetadot = _vector(thetadot, 1, "thetadot")
     v = _vector(v, 1, "v")
     a = _vector(a, 1, "a")
-    Y = [0.0] * 5
-    w0 = a[0]
-    Y[3] = w0
-    Y[4] = w0
+    try:
+        Y = [0.0] * 5
+        w0 = a[0]
+        Y[3] = w0
+        Y[4] = w0
+    except _ARITHMETIC:
+        Y = [_NAN] * 5
     return _matrix(Y, 1, 5)
 
 def rigid_regressor_product(theta, thetadot, v, a, alpha):
@@ -168,14 +204,17 @@ def rigid_regressor_product(theta, thetadot, v, a, alpha):
     v = _vector(v, 1, "v")
     a = _vector(a, 1, "a")
     alpha = _vector(alpha, 5, "alpha")
-    tau = [0.0] * 1
-    w0 = alpha[3]
-    w1 = a[0]
-    w0 = w0*w1
-    w2 = alpha[4]
-    w2 = w2*w1
-    w2 = w0 + w2
-    tau[0] = w2
+    try:
+        tau = [0.0] * 1
+        w0 = alpha[3]
+        w1 = a[0]
+        w0 = w0*w1
+        w2 = alpha[4]
+        w2 = w2*w1
+        w2 = w0 + w2
+        tau[0] = w2
+    except _ARITHMETIC:
+        tau = [_NAN] * 1
     return np.array(tau)
 
 def rigid_inverse_dynamics(theta, thetadot, v, a):
@@ -184,80 +223,95 @@ def rigid_inverse_dynamics(theta, thetadot, v, a):
     thetadot = _vector(thetadot, 1, "thetadot")
     v = _vector(v, 1, "v")
     a = _vector(a, 1, "a")
-    tau = [0.0] * 1
-    w0 = a[0]
-    w1 = 0.21033333333333332
-    w1 = w1*w0
-    tau[0] = w1
+    try:
+        tau = [0.0] * 1
+        w0 = a[0]
+        w1 = 0.21033333333333332
+        w1 = w1*w0
+        tau[0] = w1
+    except _ARITHMETIC:
+        tau = [_NAN] * 1
     return np.array(tau)
 
 def rigid_tip_pose(theta):
     """rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]."""
     theta = _vector(theta, 1, "theta")
-    rho = [0.0] * 3
-    w0 = 0.5
-    w1 = theta[0]
-    w2 = cos(w1)
-    w2 = w0*w2
-    rho[0] = w2
-    w2 = sin(w1)
-    w0 = w0*w2
-    rho[1] = w0
-    rho[2] = w1
+    try:
+        rho = [0.0] * 3
+        w0 = 0.5
+        w1 = theta[0]
+        w2 = cos(w1)
+        w2 = w0*w2
+        rho[0] = w2
+        w2 = sin(w1)
+        w0 = w0*w2
+        rho[1] = w0
+        rho[2] = w1
+    except _ARITHMETIC:
+        rho = [_NAN] * 3
     return np.array(rho)
 
 def rigid_jacobian(theta):
     """rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]."""
     theta = _vector(theta, 1, "theta")
-    J = [0.0] * 3
-    w0 = theta[0]
-    w1 = sin(w0)
-    w2 = -0.5
-    w2 = w2*w1
-    J[0] = w2
-    w0 = cos(w0)
-    w2 = 0.5
-    w2 = w2*w0
-    J[1] = w2
-    w2 = 1.0
-    J[2] = w2
+    try:
+        J = [0.0] * 3
+        w0 = theta[0]
+        w1 = sin(w0)
+        w2 = -0.5
+        w2 = w2*w1
+        J[0] = w2
+        w0 = cos(w0)
+        w2 = 0.5
+        w2 = w2*w0
+        J[1] = w2
+        w2 = 1.0
+        J[2] = w2
+    except _ARITHMETIC:
+        J = [_NAN] * 3
     return _matrix(J, 3, 1)
 
 def rigid_jacobian_dot(theta, thetadot):
     """d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]."""
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
-    Jdot = [0.0] * 3
-    w0 = theta[0]
-    w1 = cos(w0)
-    w2 = thetadot[0]
-    w1 = w1*w2
-    w3 = -0.5
-    w3 = w3*w1
-    Jdot[0] = w3
-    w0 = sin(w0)
-    w0 = w0*w2
-    w2 = -0.5
-    w2 = w2*w0
-    Jdot[1] = w2
-    w2 = 0.0
-    Jdot[2] = w2
+    try:
+        Jdot = [0.0] * 3
+        w0 = theta[0]
+        w1 = cos(w0)
+        w2 = thetadot[0]
+        w1 = w1*w2
+        w3 = -0.5
+        w3 = w3*w1
+        Jdot[0] = w3
+        w0 = sin(w0)
+        w0 = w0*w2
+        w2 = -0.5
+        w2 = w2*w0
+        Jdot[1] = w2
+        w2 = 0.0
+        Jdot[2] = w2
+    except _ARITHMETIC:
+        Jdot = [_NAN] * 3
     return _matrix(Jdot, 3, 1)
 
 def tip_pose_from_beam_tips(theta, tips):
     """end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]."""
     theta = _vector(theta, 1, "theta")
     tips = _vector(tips, 0, "tips")
-    rho = [0.0] * 3
-    w0 = 0.5
-    w1 = theta[0]
-    w2 = cos(w1)
-    w2 = w0*w2
-    rho[0] = w2
-    w2 = sin(w1)
-    w0 = w0*w2
-    rho[1] = w0
-    rho[2] = w1
+    try:
+        rho = [0.0] * 3
+        w0 = 0.5
+        w1 = theta[0]
+        w2 = cos(w1)
+        w2 = w0*w2
+        rho[0] = w2
+        w2 = sin(w1)
+        w0 = w0*w2
+        rho[1] = w0
+        rho[2] = w1
+    except _ARITHMETIC:
+        rho = [_NAN] * 3
     return np.array(rho)
 
 def _forward_dynamics_kernel(q, qd, tau):
@@ -265,19 +319,23 @@ def _forward_dynamics_kernel(q, qd, tau):
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
     tau = _vector(tau, 1, "tau")
-    qdd = [0.0] * 1
-    pivots = [0.0] * 1
-    w0 = 4.754358161648178
-    w1 = tau[0]
-    w2 = 4.905
-    w3 = q[0]
-    w3 = cos(w3)
-    w2 = w2*w3
-    w1 = w1 - w2
-    w0 = w0*w1
-    qdd[0] = w0
-    w0 = 0.21033333333333332
-    pivots[0] = w0
+    try:
+        qdd = [0.0] * 1
+        pivots = [0.0] * 1
+        w0 = 4.754358161648178
+        w1 = tau[0]
+        w2 = 4.905
+        w3 = q[0]
+        w3 = cos(w3)
+        w2 = w2*w3
+        w1 = w1 - w2
+        w0 = w0*w1
+        qdd[0] = w0
+        w0 = 0.21033333333333332
+        pivots[0] = w0
+    except _ARITHMETIC:
+        qdd = [_NAN] * 1
+        pivots = [_NAN] * 1
     return (np.array(qdd), np.array(pivots))
 
 
@@ -287,10 +345,7 @@ def forward_dynamics(q, qd, tau):
     values = [np.asarray(x, dtype=float) for x in (q, qd, tau)]
     if not all(np.all(np.isfinite(v)) for v in values):
         raise ModelError(ERR_NONFINITE_INPUT, "forward_dynamics: non-finite input")
-    try:
-        qdd, pivots = _forward_dynamics_kernel(q, qd, tau)
-    except ZeroDivisionError:
-        raise ModelError(ERR_NOT_POSITIVE_DEFINITE, "forward_dynamics: M is singular") from None
+    qdd, pivots = _forward_dynamics_kernel(q, qd, tau)
     if not np.all(pivots > 0.0) or not np.all(np.isfinite(pivots)):
         raise ModelError(ERR_NOT_POSITIVE_DEFINITE, "forward_dynamics: M is not positive definite")
     if not np.all(np.isfinite(qdd)):

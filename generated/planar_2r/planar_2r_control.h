@@ -16,83 +16,134 @@ extern "C" {
 #define PLANAR_2R_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
-#define PLANAR_2R_MODE_FIXED FLEXARM_MODE_FIXED /* eq. 27 + mu-tip PD eq. 20, eq. 50 */
-#define PLANAR_2R_MODE_FIXED_FULL                                                                  \
-    FLEXARM_MODE_FIXED_FULL /* eqs. 27, 20 with the estimator, eqs. 12-14 */
-#define PLANAR_2R_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE /* eqs. 44-49, eq. 50 simplifications */
+/* feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 */
+#define PLANAR_2R_MODE_FIXED FLEXARM_MODE_FIXED
+/* eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14) */
+#define PLANAR_2R_MODE_FIXED_FULL FLEXARM_MODE_FIXED_FULL
+/* the adaptive law (eqs. 44-49), eq. 50 simplifications */
+#define PLANAR_2R_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
+/* success */
 #define PLANAR_2R_CONTROL_OK FLEXARM_CONTROL_OK
+/* a measurement, desired point or argument is NaN or infinite */
 #define PLANAR_2R_CONTROL_ERR_NONFINITE_INPUT FLEXARM_CONTROL_ERR_NONFINITE_INPUT
+/* a parameter is out of range (mode, gains, dt, IK settings, trajectory), or the full form was asked of a rigid arm */
 #define PLANAR_2R_CONTROL_ERR_BAD_PARAMETERS FLEXARM_CONTROL_ERR_BAD_PARAMETERS
+/* the measured tip is out of the rigid arm's reach: the closed-form inverse kinematics has no solution */
 #define PLANAR_2R_CONTROL_ERR_IK_UNREACHABLE FLEXARM_CONTROL_ERR_IK_UNREACHABLE
+/* the damped least-squares inverse kinematics did not reach ik_tolerance in ik_max_iterations */
 #define PLANAR_2R_CONTROL_ERR_IK_NOT_CONVERGED FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED
+/* J_theta at theta_t (or at the measured q) is singular: its reciprocal condition estimate is below rcond_min */
 #define PLANAR_2R_CONTROL_ERR_SINGULAR_JACOBIAN FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN
+/* a torque, estimate or desired point came out NaN or infinite */
 #define PLANAR_2R_CONTROL_ERR_NONFINITE_RESULT FLEXARM_CONTROL_ERR_NONFINITE_RESULT
+/* the plant's forward dynamics failed (inside the closed loop) */
 #define PLANAR_2R_CONTROL_ERR_PLANT FLEXARM_CONTROL_ERR_PLANT
 
 /* Trajectory kinds. */
-#define PLANAR_2R_TRAJ_TASK_QUINTIC FLEXARM_TRAJ_TASK_QUINTIC /* quintic in task space (eq. 52) */
-#define PLANAR_2R_TRAJ_JOINT_QUINTIC                                                               \
-    FLEXARM_TRAJ_JOINT_QUINTIC /* rho_d = F_r(joint quintic), eqs. 53-54 */
+/* rho_d a quintic in task space between two poses (eq. 52) */
+#define PLANAR_2R_TRAJ_TASK_QUINTIC FLEXARM_TRAJ_TASK_QUINTIC
+/* rho_d = F_r(theta_bar), theta_bar a joint-space quintic (eqs. 53-54) */
+#define PLANAR_2R_TRAJ_JOINT_QUINTIC FLEXARM_TRAJ_JOINT_QUINTIC
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
+    /* MODE_FIXED, MODE_FIXED_FULL or MODE_ADAPTIVE */
     int mode;
+    /* position gain K_p of eq. 20 */
     double Kp[PLANAR_2R_NT * PLANAR_2R_NT];
+    /* rate gain K_d of eqs. 20 and 48 */
     double Kd[PLANAR_2R_NT * PLANAR_2R_NT];
+    /* filtered-error weight of eq. 29 (adaptive) */
     double Lambda[PLANAR_2R_NT * PLANAR_2R_NT];
+    /* the mu of the mu-tip output (eq. 5): 0 the rigid tip, 1 the real tip */
     double mu;
-    double Gamma[PLANAR_2R_NP]; /* diagonal adaptation gains */
-    int adapt[PLANAR_2R_NP]; /* 1: adapted, 0: known */
-    double alpha0
-        [PLANAR_2R_NP]; /* initial estimates of the adapted, values of the known (every mode) */
-    double dt; /* sample time (s) */
-    double ik_tolerance; /* inverse kinematics: residual (m, rad) */
+    /* diagonal adaptation gains (eq. 49) */
+    double Gamma[PLANAR_2R_NP];
+    /* 1: adapted, 0: known */
+    int adapt[PLANAR_2R_NP];
+    /* initial estimates of the adapted, values of the known (every mode) */
+    double alpha0[PLANAR_2R_NP];
+    /* sample time (s) */
+    double dt;
+    /* inverse kinematics: residual (m, rad) */
+    double ik_tolerance;
+    /* inverse kinematics: iteration cap */
     int ik_max_iterations;
-    double ik_damping; /* damped least squares */
-    double rcond_min; /* J_theta(theta_t, 0) counts as singular below this */
+    /* damped least squares: lambda */
+    double ik_damping;
+    /* J_theta(theta_t, 0) counts as singular below this */
+    double rcond_min;
 } planar_2r_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
-    double alpha_hat[PLANAR_2R_NP]; /* parameter estimates (known ones hold their values) */
-    double theta_warm[PLANAR_2R_NJ]; /* inverse-kinematics warm start: the last theta_t */
-    double q_ed[PLANAR_2R_NE1]; /* eq. 12 estimator */
+    /* parameter estimates (known ones hold their values) */
+    double alpha_hat[PLANAR_2R_NP];
+    /* inverse-kinematics warm start: the last theta_t */
+    double theta_warm[PLANAR_2R_NJ];
+    /* eq. 12 estimator: q_ed */
+    double q_ed[PLANAR_2R_NE1];
+    /* eq. 12 estimator: its rate */
     double q_ed_dot[PLANAR_2R_NE1];
-    double tau_ff[PLANAR_2R_NJ]; /* last feedforward and feedback torques */
+    /* last feedforward torque (N m) */
+    double tau_ff[PLANAR_2R_NJ];
+    /* last feedback torque (N m) */
     double tau_fb[PLANAR_2R_NJ];
-    double s_mu[PLANAR_2R_NT]; /* last filtered error (adaptive) or mu-tip rate error */
-    double error_mu[PLANAR_2R_NT]; /* last mu-tip position error */
+    /* last filtered error (adaptive) or mu-tip rate error */
+    double s_mu[PLANAR_2R_NT];
+    /* last mu-tip position error */
+    double error_mu[PLANAR_2R_NT];
+    /* control periods completed */
     long steps;
 } planar_2r_control_state;
 
 /* What the controller measures; q_e and q_edot are read only in MODE_FIXED_FULL. */
 typedef struct {
+    /* joint angles (rad) */
     double theta[PLANAR_2R_NJ];
+    /* joint rates (rad/s) */
     double thetadot[PLANAR_2R_NJ];
+    /* end-effector pose (x, y, phi) (m, m, rad) */
     double rho[3];
+    /* its rate */
     double rhodot[3];
+    /* elastic coordinates */
     double q_e[PLANAR_2R_NE1];
+    /* their rates */
     double q_edot[PLANAR_2R_NE1];
 } planar_2r_measurement;
 
 /* A desired task-space point (all three components; the controller uses its task rows). */
 typedef struct {
+    /* pose (x, y, phi) */
     double rho[3];
+    /* rate */
     double rhodot[3];
+    /* acceleration */
     double rhoddot[3];
 } planar_2r_desired;
 
+/* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
+    /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    double start[PLANAR_2R_NJ3]; /* rho (3) or theta (NJ) */
+    /* rho (3) or theta (NJ) */
+    double start[PLANAR_2R_NJ3];
+    /* rho (3) or theta (NJ) */
     double end[PLANAR_2R_NJ3];
+    /* duration of one move (s) */
     double move_time;
+    /* rest between reversals (s) */
     double rest_time;
-    int moves; /* 1: one move; more: back and forth with rests */
+    /* 1: one move; more: back and forth with rests */
+    int moves;
 } planar_2r_trajectory;
+
+/* Every status code of this arm's functions (the model's and the controllers') in words. */
+const char *planar_2r_status_string(int status);
 
 /* Fill params with neutral defaults: identity gains, mu = 1, nothing adapted (alpha0 = the arm's
    parameter values, which every mode's feedforward uses as the known ones), 200 Hz. */

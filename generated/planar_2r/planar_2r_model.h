@@ -31,9 +31,13 @@ extern "C" {
 #define PLANAR_2R_P_ROTOR2_I 9
 
 /* Status codes of planar_2r_forward_dynamics. */
+/* success */
 #define PLANAR_2R_OK 0
+/* q, qd or tau is NaN or infinite */
 #define PLANAR_2R_ERR_NONFINITE_INPUT 1
+/* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define PLANAR_2R_ERR_NOT_POSITIVE_DEFINITE 2
+/* qdd came out NaN or infinite */
 #define PLANAR_2R_ERR_NONFINITE_RESULT 3
 
 /* Parameter names ("link2.mx", ...) and the values of the arm as specified. */

@@ -18,15 +18,18 @@
 #define FLEXARM_CONTROL_ERR_PLANT 23
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
-#define FLEXARM_MODE_FIXED 0 /* feedforward eq. 27 + mu-tip PD eq. 20, simplifications of eq. 50 */
-#define FLEXARM_MODE_FIXED_FULL                                                                    \
-    1 /* eq. 27 + eq. 20 with J_theta(theta, q_e) and the q_ed estimator, eqs. 12-14 */
-#define FLEXARM_MODE_ADAPTIVE 2 /* eqs. 44-49, eq. 50 simplifications */
+/* feedforward eq. 27 + mu-tip PD eq. 20, simplifications of eq. 50 */
+#define FLEXARM_MODE_FIXED 0
+/* eq. 27 + eq. 20 with J_theta(theta, q_e) and the q_ed estimator, eqs. 12-14 */
+#define FLEXARM_MODE_FIXED_FULL 1
+/* eqs. 44-49, eq. 50 simplifications */
+#define FLEXARM_MODE_ADAPTIVE 2
 
 /* Trajectory kinds. */
-#define FLEXARM_TRAJ_TASK_QUINTIC 0 /* rho_d: quintic in task space between two poses (eq. 52) */
-#define FLEXARM_TRAJ_JOINT_QUINTIC                                                                 \
-    1 /* rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54) */
+/* rho_d: quintic in task space between two poses (eq. 52) */
+#define FLEXARM_TRAJ_TASK_QUINTIC 0
+/* rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54) */
+#define FLEXARM_TRAJ_JOINT_QUINTIC 1
 
 /* Kinds of rigid inverse kinematics theta = F_r^-1(rho). */
 #define FLEXARM_IK_ANGLE 1 /* one joint: theta_1 = phi */

@@ -16,6 +16,7 @@ In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha_hat with the
 Needs the standard library and numpy only: the same file is copied beside every emitted arm as
 flexarm_controller.py and loaded by path from there.
 """
+import functools
 import math
 
 import numpy as np
@@ -306,6 +307,28 @@ def _back_and_forth(t, T_move, T_rest, n_moves):
     return (s, sd, sdd) if k % 2 == 0 else (1.0 - s, -sd, -sdd)
 
 
+def _status_on_arithmetic(status, empty):
+    """Where the C computes on with an infinity or a NaN, Python's math raises (cos(inf), x / 0,
+    exp overflow): return the status the C returns on that path, with `empty(self)` as the result
+    (the state is committed only at the end of each function, so it is left as it was)."""
+    def wrap(method):
+        @functools.wraps(method)
+        def run(self, *args):
+            try:
+                return method(self, *args)
+            except (ArithmeticError, ValueError):
+                return status, empty(self)
+        return run
+    return wrap
+
+
+def _checked(d):
+    """(OK, d) if the desired point is finite, else the C's (ERR_NONFINITE_RESULT, zeros)."""
+    if _finite(d.rho) and _finite(d.rhodot) and _finite(d.rhoddot):
+        return OK, d
+    return ERR_NONFINITE_RESULT, Desired()
+
+
 class Controller:
     """The controllers of one Arm, with the functions and structures of NAME_control.h.
 
@@ -369,6 +392,7 @@ class Controller:
         s.steps = 0
         return OK
 
+    @_status_on_arithmetic(ERR_IK_NOT_CONVERGED, lambda self: np.zeros(self.NJ))
     def inverse_kinematics(self, p, rho, theta_warm):
         """(status, theta): the rigid inverse kinematics F_r^-1(rho) of the arm's kind, the solution
         nearest theta_warm: "angle" theta_1 = phi; "planar2" and "planar3" the closed form of the
@@ -485,6 +509,7 @@ class Controller:
             return ERR_NONFINITE_RESULT, None, None
         return OK, q_next, qd_next
 
+    @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: np.zeros(self.NJ))
     def control_step(self, p, s, t, m, d):
         """(status, tau) for one control period at time t; on an error tau is zero and s unchanged.
 
@@ -603,6 +628,7 @@ class Controller:
         s.steps += 1
         return OK, tau
 
+    @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: Desired())
     def trajectory_point(self, tr, t):
         """(status, Desired) of a trajectory at time t: TRAJ_TASK_QUINTIC rho_d between two poses
         (eq. 52), TRAJ_JOINT_QUINTIC rho_d = F_r(theta_bar) with its rates J theta_bar' and
@@ -613,14 +639,14 @@ class Controller:
         lam, lamd, lamdd = _back_and_forth(t, tr.move_time, tr.rest_time, tr.moves)
         if tr.kind == TRAJ_TASK_QUINTIC:
             delta = tr.end[:3] - tr.start[:3]
-            return OK, Desired(tr.start[:3] + lam * delta, lamd * delta, lamdd * delta)
+            return _checked(Desired(tr.start[:3] + lam * delta, lamd * delta, lamdd * delta))
         if tr.kind == TRAJ_JOINT_QUINTIC:
             NJ, model = self.NJ, self.model
             delta = tr.end[:NJ] - tr.start[:NJ]
             th, thd, thdd = tr.start[:NJ] + lam * delta, lamd * delta, lamdd * delta
             J = model.rigid_jacobian(th)
             Jd = model.rigid_jacobian_dot(th, thd)
-            return OK, Desired(model.rigid_tip_pose(th), J @ thd, J @ thdd + Jd @ thd)
+            return _checked(Desired(model.rigid_tip_pose(th), J @ thd, J @ thdd + Jd @ thd))
         return ERR_BAD_PARAMETERS, Desired()
 
     def plant_dynamics(self, t, x, u):

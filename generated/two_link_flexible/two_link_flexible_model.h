@@ -35,9 +35,13 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_P_ROTOR2_I 9
 
 /* Status codes of two_link_flexible_forward_dynamics. */
+/* success */
 #define TWO_LINK_FLEXIBLE_OK 0
+/* q, qd or tau is NaN or infinite */
 #define TWO_LINK_FLEXIBLE_ERR_NONFINITE_INPUT 1
+/* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define TWO_LINK_FLEXIBLE_ERR_NOT_POSITIVE_DEFINITE 2
+/* qdd came out NaN or infinite */
 #define TWO_LINK_FLEXIBLE_ERR_NONFINITE_RESULT 3
 
 /* Parameter names ("link2.mx", ...) and the values of the arm as specified. */

@@ -1,14 +1,14 @@
 """The `flexarm` command line: one module per subcommand, `main(argv=None) -> int`.
 
-Exit codes: 0 success, 1 a failure flexarm detected (FlexarmError), 2 bad input (a spec error or
-a usage error). A user's mistake never shows a traceback.
+Exit codes: 0 success, 1 a failure flexarm detected (FlexarmError), 2 bad input (a spec error, a
+usage error or an output path that cannot be written). A user's mistake never shows a traceback.
 """
 from __future__ import annotations
 
 import sys
 
 from .. import __version__
-from ..errors import FlexarmError, SpecError
+from ..errors import FlexarmError, OutputPathError, SpecError
 
 # Defined before the command modules are imported: they read them from this package.
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
@@ -46,6 +46,9 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except UsageError as exc:
         print(exc, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OutputPathError as exc:
+        print(f"flexarm: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except FlexarmError as exc:
         print(f"flexarm: {exc}", file=sys.stderr)

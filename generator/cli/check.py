@@ -4,7 +4,8 @@ from __future__ import annotations
 import json
 
 from . import EXIT_OK
-from .common import add_verbose, parse_pose, progress
+from ..spec.plausibility import mode_warnings
+from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings, warn
 
 
 def register(subparsers):
@@ -25,11 +26,18 @@ def run(args) -> int:
     stages = progress(args)
     spec = load_spec(args.spec)
     stages.stage(f"loaded {args.spec}")
+    spec_warnings(args, spec)
     model = derive(spec)
     stages.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
     theta = parse_pose(args.pose, model.nj, model.joint_names)
+    pose_warnings(args, theta)
     summary = check_summary(model, theta)
     stages.stage(f"analysed {model.name}")
+    warn(args, [f"{spec.source}: warning: {message}" for _, message in mode_warnings(summary["beams"])])
+    if summary["payload_dominance"] is None and model.ne:
+        warn(args, [f"--pose: warning: the pose ({', '.join(f'{t:.4g}' for t in theta)}) is "
+                     "kinematically singular (J_theta has no inverse there): the payload-dominance "
+                     "residual is not defined; `verify` would refuse this pose, pick another"])
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -1,11 +1,16 @@
 """What every `flexarm` command shares: the usage error, the parser that raises it, the pose
-parser, the -v/--verbose flag and its Progress."""
+parser, the -v/--verbose and -q/--quiet flags, the warnings, and the output-path checks every
+command makes before any work (a file where a folder goes, or the reverse, or no permission:
+exit 2 with the path and the reason, nothing computed)."""
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
+from pathlib import Path
 
-from ..errors import FlexarmError
+from ..errors import FlexarmError, OutputPathError
 
 
 class UsageError(FlexarmError):
@@ -22,6 +27,8 @@ class _Parser(argparse.ArgumentParser):
 def add_verbose(parser):
     """The -v/--verbose flag every command takes."""
     parser.add_argument("-v", "--verbose", action="store_true", help="show each stage and its time")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="do not print plausibility warnings (values far from real arms')")
     return parser
 
 
@@ -51,3 +58,52 @@ def parse_pose(text, nj, joint_names):
     if len(parts) != nj:
         raise UsageError(f"--pose: expected {nj} angles ({', '.join(joint_names)}), got {len(parts)}")
     return np.array([parse_angle(p) for p in parts])
+
+
+def warn(args, lines):
+    """Print plausibility warnings (flexarm.spec.plausibility) to stderr, unless --quiet."""
+    if not getattr(args, "quiet", False):
+        for line in lines:
+            print(line, file=sys.stderr)
+
+
+def spec_warnings(args, spec):
+    """The warnings the loader found in `spec` (file:line: warning: key: message)."""
+    warn(args, spec.warnings)
+
+
+def pose_warnings(args, pose):
+    from ..spec.plausibility import pose_warnings as check
+    warn(args, [f"{key}: warning: {message}" for key, message in check(pose)])
+
+
+def _writable_parent(path: Path, flag: str):
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{flag} {path}: {parent} is not a writable folder")
+
+
+def check_output_file(path, flag: str):
+    """A file an option will write: refused before any work if it cannot be (module docstring)."""
+    if path is None:
+        return
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"{flag} {path}: is a folder; give a file name")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise OutputPathError(f"{flag} {path}: exists and is not writable")
+    _writable_parent(path, flag)
+
+
+def check_output_folder(path, flag: str):
+    """A folder an option will write files into: refused before any work if it cannot be."""
+    if path is None:
+        return
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"{flag} {path}: exists and is not a folder; give a folder")
+    if path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{flag} {path}: is not writable")
+    _writable_parent(path, flag)

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from . import EXIT_OK
-from .common import add_verbose, progress
+from .common import add_verbose, progress, spec_warnings
 
 
 def register(subparsers):
@@ -18,8 +18,14 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    from .. import generate
+    from .. import generate, load_spec
+    from ..emit.output import check_output
 
-    # loads, derives, lowers, renders and writes, reporting "loaded/derived/lowered/wrote"
-    generate(args.spec, args.output, real=args.real, progress=progress(args))
+    check_output(args.output)           # a path that cannot be written: refused before any work
+    spec = load_spec(args.spec)
+    spec_warnings(args, spec)
+    # derives, lowers, renders and writes, reporting "derived/lowered/wrote"
+    stages = progress(args)
+    stages.stage(f"loaded {args.spec}")
+    generate(spec, args.output, real=args.real, progress=stages)
     return EXIT_OK

@@ -2,10 +2,15 @@
 from __future__ import annotations
 
 import json
+import math
+import sys
 
 from ..errors import FlexarmError
 from . import EXIT_OK
-from .common import UsageError, add_verbose
+from .common import (UsageError, add_verbose, check_output_file, check_output_folder,
+                     spec_warnings)
+
+EXIT_INTERRUPTED = 130      # 128 + SIGINT, as a shell reports a command stopped by Ctrl-C
 
 
 def register(subparsers):
@@ -24,10 +29,29 @@ def register(subparsers):
     return simulate
 
 
+def _check_numbers(args):
+    if args.mu is not None and not math.isfinite(args.mu):
+        raise UsageError(f"flexarm simulate: --mu must be a finite number, not {args.mu}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise UsageError(f"flexarm simulate: --duration must be a finite number of seconds > 0, "
+                         f"not {args.duration}")
+
+
 def run(args) -> int:
+    _check_numbers(args)
+    check_output_file(args.json, "--json")
+    check_output_folder(args.plots, "--plots")
+    try:
+        return _run(args)
+    except KeyboardInterrupt:   # Ctrl-C outside the run (loading, compiling) or while reporting it
+        print("flexarm: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _run(args) -> int:
     from .. import derive, load_spec
     from ..progress import Progress
-    from ..sim.run import metrics, simulate
+    from ..sim.run import Interrupted, RunRefused, simulate
     from ..spec.scenario import load_scenario
 
     # simulate always shows its derived/simulated/wrote stage lines; -v adds the loading stages
@@ -35,49 +59,100 @@ def run(args) -> int:
     spec = load_spec(args.spec)
     if args.verbose:
         progress.stage(f"loaded {args.spec}")
+    spec_warnings(args, spec)
     scenario = load_scenario(args.scenario)
     if args.verbose:
         progress.stage(f"loaded scenario {args.scenario}")
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError("--duration must be > 0")
     model = derive(spec)
     progress.stage(f"derived {model.name}" + (f": {model.nj} joints, {model.ne} elastic "
                                               "coordinates" if args.verbose else ""))
     progress.step(0, 1, f"simulating {scenario.name} ({args.backend})")
-    run = simulate(model, scenario, backend=args.backend, mu=args.mu, duration=args.duration)
+    try:
+        run = simulate(model, scenario, backend=args.backend, mu=args.mu, duration=args.duration)
+    except RunRefused as exc:
+        raise UsageError(f"flexarm simulate: {exc}") from None
+    except Interrupted as exc:
+        progress.step(1, 1, "")
+        return _report(args, exc.run, progress)
     progress.step(1, 1, "")
+    return _report(args, run, progress)
+
+
+def _report(args, run, progress=None) -> int:
+    """The stage line, the JSON, the figures and the summary of `run` (complete, stopped early
+    or interrupted), and the exit code."""
+    from ..progress import Progress
+    from ..sim.run import metrics
+
+    progress = progress or Progress(True)
     result = metrics(run)
-    progress.stage(f"simulated {result['steps']} samples ({args.backend}, "
-                   f"{result['realtime_factor']:.0f}x real time)")
+    speed = result["realtime_factor"]
+    progress.stage(f"simulated {result['steps']} samples ({args.backend}"
+                   + (f", {_speed(speed)}x real time" if speed is not None else "") + ")")
     if args.json:
         from pathlib import Path
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
-        if args.verbose:
+        if args.verbose or run.interrupted:
             progress.stage(f"wrote the metrics to {args.json}")
     if args.plots:
-        from ..sim.plots import write_plots
-        paths = write_plots(run, args.plots)
-        progress.stage(f"wrote {len(paths)} figures to {args.plots}")
+        if run.interrupted:
+            progress.stage(f"no figures written to {args.plots}: the run was interrupted")
+        elif result["steps"] < 2:
+            progress.stage(f"no figures written to {args.plots}: the run logged "
+                           f"{result['steps']} sample{'s' * (result['steps'] != 1)}, a figure "
+                           "needs 2")
+        else:
+            from ..sim.plots import write_plots
+            paths = write_plots(run, args.plots)
+            progress.stage(f"wrote {len(paths)} figures to {args.plots}")
     print(format_summary(result))
+    if run.interrupted:
+        print(f"flexarm: interrupted at sample {result['steps']} of {result['steps_planned']}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     if run.status != 0:
-        raise FlexarmError(f"the run stopped at sample {result['steps']} with status {run.status}")
+        raise FlexarmError(f"the run stopped at sample {result['steps']} of "
+                           f"{result['steps_planned']}: {result['status_text']} "
+                           f"(status {run.status})")
     return EXIT_OK
 
 
+def _speed(factor) -> str:
+    return f"{factor:.0f}" if factor >= 10 else f"{factor:.2g}"
+
+
 def format_summary(r) -> str:
+    rows = r.get("task_rows", [0, 1, 2])      # only the task coordinates the arm controls
+
     def mm(v):
-        return "n/a" if v is None else f"{1e3 * v[0]:8.3f} {1e3 * v[1]:8.3f} {1e3 * v[2]:8.3f}"
-    lines = [f"{r['scenario']} ({r['backend']}, mu = {r['mu']:g}): {r['steps']} samples, "
-             f"{r['wall_time_s']:.3f} s wall, {r['realtime_factor']:.0f}x real time",
-             f"  {'':34s} {'x (mm)':>8s} {'y (mm)':>8s} {'phi (mrad)':>10s}",
+        if v is None:
+            return "n/a"
+        return " ".join(f"{'n/a':>{w}s}" if v[i] is None else f"{1e3 * v[i]:{w}.3f}"
+                        for i, w in ((i, 8 if i < 2 else 10) for i in rows))
+
+    def number(v, form):
+        return "n/a" if v is None else format(v, form)
+
+    mu = "n/a" if r["mu"] is None else f"{r['mu']:g}"
+    speed = r["realtime_factor"]
+    lines = [f"{r['scenario']} ({r['backend']}, mu = {mu}): {r['steps']} samples, "
+             f"{r['wall_time_s']:.3f} s wall"
+             + (f", {_speed(speed)}x real time" if speed is not None else ""),
+             f"  {'':34s} " + " ".join(("{:>8s}", "{:>8s}", "{:>10s}")[i].format(
+                 ("x (mm)", "y (mm)", "phi (mrad)")[i]) for i in rows),
              f"  {'max tracking error':34s} {mm(r['max_tracking_error'])}",
              f"  {'final tracking error':34s} {mm(r['final_tracking_error'])}",
              f"  {'residual error 1 s after motion':34s} {mm(r['residual_error_after_motion'])}"]
-    deflection = ", ".join(f"{k} {1e3 * v:.2f} mm" for k, v in r["max_tip_deflection"].items())
+    deflection = ", ".join(f"{k} " + ("n/a" if v is None else f"{1e3 * v:.2f} mm")
+                           for k, v in r["max_tip_deflection"].items())
     lines.append(f"  max tip deflection: {deflection or 'n/a (rigid arm)'}")
-    lines.append("  max torque: " + ", ".join(f"{v:.3f}" for v in r["max_torque"]) + " N m")
+    torque = r["max_torque"]
+    lines.append("  max torque: " + ("n/a" if torque is None else
+                                     ", ".join(number(v, ".3f") for v in torque) + " N m"))
     if "cycle_rms_position_error" in r:
         lines.append("  RMS position error per cycle (mm): "
-                     + ", ".join(f"{1e3 * v:.2f}" for v in r["cycle_rms_position_error"]))
+                     + (", ".join(number(None if v is None else 1e3 * v, ".2f")
+                                  for v in r["cycle_rms_position_error"]) or "n/a"))
+    lines.append(f"  status: {r.get('verdict', r['status'])}")
     return "\n".join(lines)

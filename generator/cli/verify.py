@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 
 from . import EXIT_FAILURE, EXIT_OK
-from .common import add_verbose, parse_pose, progress
+from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings
 
 
 def register(subparsers):
@@ -25,7 +25,9 @@ def run(args) -> int:
     stages = progress(args)
     spec = load_spec(args.spec)
     stages.stage(f"loaded {args.spec}")
+    spec_warnings(args, spec)
     theta = parse_pose(args.pose, len(spec.joints), [j.name for j in spec.joints])
+    pose_warnings(args, theta)
     report = verify(spec, theta)
     stages.stage(f"verified {report['name']}: " + ("passed" if report["passed"] else "FAILED"))
     if args.json:

@@ -1,6 +1,7 @@
 """Stage 4: `emit(kernels, outdir)`. Renders the Jinja2 templates of `templates/` with a data-only
-context (strings, numbers, lists) and writes the output directory atomically: everything is
-rendered into a temporary sibling directory, which replaces OUTDIR only once complete.
+context (strings, numbers, lists), formats the C with the pinned clang-format, and writes the
+output directory atomically (output.py: rendered into a temporary sibling directory, swapped with
+OUTDIR in one step once complete).
 
 Output is deterministic: no timestamps, spec order everywhere, `manifest.json` with sorted keys.
 """
@@ -8,10 +9,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import shutil
+import math
 import subprocess
-import tempfile
 from pathlib import Path
 
 import jinja2
@@ -19,7 +18,9 @@ import jinja2
 from .. import __version__
 from ..cache import cache_root
 from ..errors import FlexarmError
+from .api import api_context
 from .control import control_context
+from .output import write_atomically
 from .printer import (C_SECTION_OPERATIONS, PY_MATH_NAMES, RealType, c_arguments,
                       c_array_declaration, c_sections, c_statements, py_statements,
                       signature_comment)
@@ -49,6 +50,8 @@ TEMPLATES = {
     "control.c.jinja": "{name}_control.c",
     "control.py.jinja": "{name}_control.py",
     "CMakeLists.txt.jinja": "CMakeLists.txt",
+    "example_main.c.jinja": "example_main.c",
+    "README.md.jinja": "README.md",
 }
 # runtime_c/ files the emitted code needs, copied verbatim
 RUNTIME_FILES = ("flexarm_real.h", "flexarm_linalg.h", "flexarm_rk4.h", "flexarm_filter.h",
@@ -56,18 +59,61 @@ RUNTIME_FILES = ("flexarm_real.h", "flexarm_linalg.h", "flexarm_rk4.h", "flexarm
 # the package's Python controller library, copied verbatim beside NAME_control.py
 PYTHON_CONTROLLER = ("controller.py", "flexarm_controller.py")
 C_SUFFIXES = (".c", ".h", ".hpp")
+# the example loop's move (example_main.c), from the pose `flexarm check` analyses by default
+EXAMPLE_MOVE_RAD, EXAMPLE_MOVE_S = 0.3, 2.0
+
+
+def EXAMPLE_START(nj):
+    return [0.0] + [math.pi / 4] * (nj - 1)
 
 
 class _TemplateCache(jinja2.FileSystemBytecodeCache):
     """Compiled templates in the cache directory, keyed by each template's source checksum:
     compiling the templates was two thirds of the time of generating a small arm (0.10 of
-    0.15 s). A cache that cannot be written costs only that time."""
+    0.15 s). Nothing read back is trusted: each file is the sha256 of jinja's bucket bytes, then
+    those bytes; a file that does not match or does not load (truncated, corrupted, another
+    jinja's) is ignored, so the template is compiled again and the file rewritten (atomically).
+    A cache that cannot be read or written costs only the compile time."""
+
+    def __init__(self, directory):
+        super().__init__(directory, pattern="flexarm-%s.jinja2")
+
+    def load_bytecode(self, bucket):
+        import hashlib
+        import types
+        try:
+            with open(self._get_cache_filename(bucket), "rb") as f:
+                data = f.read()
+        except OSError:
+            return
+        if len(data) <= 32 or hashlib.sha256(data[32:]).digest() != data[:32]:
+            return
+        try:
+            bucket.bytecode_from_string(data[32:])
+        except Exception:         # anything jinja's unpickling or unmarshalling may raise
+            bucket.reset()
+        if not isinstance(bucket.code, (types.CodeType, type(None))):
+            bucket.reset()
 
     def dump_bytecode(self, bucket):
+        import hashlib
+        import os
+        import tempfile
+        payload = bucket.bytecode_to_string()
+        name = self._get_cache_filename(bucket)
+        tmp = None
         try:
-            super().dump_bytecode(bucket)
+            fd, tmp = tempfile.mkstemp(prefix=os.path.basename(name), suffix=".tmp",
+                                       dir=self.directory)
+            with os.fdopen(fd, "wb") as f:
+                f.write(hashlib.sha256(payload).digest() + payload)
+            os.replace(tmp, name)
         except OSError:
-            pass
+            if tmp is not None:
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
 
 
 def _template_cache():
@@ -142,11 +188,24 @@ def _function_context(kernel, prefix, real: RealType, section_operations):
         "py_args": ", ".join(a.name for a in kernel.inputs),
         "py_prelude": py_prelude,
         "py_body": py_statements(kernel),
+        "py_failed": [f"{a.name} = [_NAN] * {a.size}" for a in kernel.outputs],
         "py_return": py_return,
         "cpp_return": cpp_return,
         "cpp_args": ", ".join(cpp_args),
         "cpp_body": cpp_body,
     }
+
+
+# Characters a file name keeps in the banner; every other one is percent-encoded (UTF-8), so the
+# name can close no comment, docstring or string and start no line in any emitted language (C,
+# C++, Python, CMake, JSON, XML): no quote, backslash, '*', '#', '$', '<', '&' or control character.
+_COMMENT_SAFE = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-+=,@")
+
+
+def comment_safe(text: str) -> str:
+    """`text` for a comment or docstring of any emitted language: 'a b"c.yaml' -> 'a%20b%22c.yaml'."""
+    return "".join(ch if ch in _COMMENT_SAFE else "".join(f"%{b:02X}" for b in ch.encode("utf-8"))
+                   for ch in text)
 
 
 def _c_file_functions(functions):
@@ -165,12 +224,13 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS) -
     fd_args = [c_array_declaration(a, prefix.upper(), real, True) for a in fd.inputs] + \
         [c_array_declaration(fd.outputs[0], prefix.upper(), real, False)]
     context = control_context(arm, real)
+    context.update(api_context(prefix.upper(), real))
     context.update({
         "name": ks.name,
         "prefix": prefix,
         "P": prefix.upper(),
         "guard": f"{prefix.upper()}_MODEL_H",
-        "banner": f"Generated by flexarm {__version__} from {arm.source} (spec sha256 "
+        "banner": f"Generated by flexarm {__version__} from {comment_safe(arm.source)} (spec sha256 "
                   f"{arm.spec_sha256[:16]}). Do not edit: regenerate with `flexarm generate`.",
         "real": real.name,
         "zero": real.literal(0.0),
@@ -193,8 +253,13 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS) -
         "eigen_types": _eigen_types([k for k in model_kernels if k.public]),
         "c_sources": [f"{prefix}_model.c", f"{prefix}_control.c", f"{prefix}_verify.c"],
         "c_headers": [f"{prefix}_model.h", f"{prefix}_control.h", f"{prefix}_verify.h",
-                      f"{prefix}_model.hpp", *RUNTIME_FILES[:-1]],
-        "c_included": RUNTIME_FILES[-1],
+                      f"{prefix}_model.hpp", *(f for f in RUNTIME_FILES if f.endswith(".h"))],
+        "redundant": arm.task.redundant,
+        "task_names": list(arm.task.names), "task_rows_list": list(arm.task.rows),
+        # example_main.c: a joint quintic of 0.3 rad per joint from the pose `flexarm check` uses
+        "example_start": ", ".join(real.literal(v) for v in EXAMPLE_START(arm.nj)),
+        "example_end": ", ".join(real.literal(v + EXAMPLE_MOVE_RAD) for v in EXAMPLE_START(arm.nj)),
+        "example_move": real.literal(EXAMPLE_MOVE_S), "example_duration": real.literal(EXAMPLE_MOVE_S + 1.0),
     })
     return context
 
@@ -243,35 +308,6 @@ def render(ks, real: str = "double", section_operations: int = C_SECTION_OPERATI
     }
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
     return files
-
-
-def write_atomically(outdir, files: dict):
-    """Write `files` as the whole content of `outdir`, replacing it only when complete. Refuses to
-    replace a non-empty directory that is not a flexarm output (no manifest.json)."""
-    outdir = Path(outdir).absolute()
-    if outdir.exists():
-        if not outdir.is_dir():
-            raise FlexarmError(f"{outdir} exists and is not a directory")
-        if any(outdir.iterdir()) and not (outdir / "manifest.json").is_file():
-            raise FlexarmError(f"{outdir} is not empty and holds no flexarm manifest.json: "
-                               "refusing to replace it")
-    outdir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-", dir=outdir.parent))
-    try:
-        for name, data in files.items():
-            (tmp / name).write_bytes(data)
-        os.chmod(tmp, 0o755)
-        if outdir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=outdir.parent))
-            os.rmdir(old)
-            os.rename(outdir, old)
-            os.rename(tmp, outdir)
-            shutil.rmtree(old)
-        else:
-            os.rename(tmp, outdir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 def emit(ks, outdir, real: str = "double", section_operations: int = C_SECTION_OPERATIONS) -> dict:

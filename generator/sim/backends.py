@@ -1,9 +1,14 @@
 """The two closed-loop backends over the emitted code. Both log the same rows (emit/simulate.py's
 log_columns) and, operation for operation, do the same thing:
 * c: the emitted C with the simulation driver, compiled once per content hash into a cache
-  directory ($FLEXARM_CACHE, default ~/.cache/flexarm) and called through ctypes: the whole run is
-  one C call.
+  directory ($FLEXARM_CACHE, default ~/.cache/flexarm) and called through ctypes, a chunk of
+  control periods per call (NAME_simulate_chunk over a caller-owned NAME_sim_state), so that
+  Ctrl-C is answered between chunks; the result is bit-identical to one call of NAME_simulate.
 * python: the emitted NAME_control.py / NAME_model.py with the same RK4 and sensing in Python.
+
+The cache is not trusted: each library's sha256, recorded when it was built (LIBRARY_DIGEST,
+written after the library), is checked before it is loaded, and an entry that does not match (or
+is missing, or cannot be loaded) is built again, in a temporary directory renamed into place.
 """
 from __future__ import annotations
 
@@ -12,15 +17,17 @@ import hashlib
 import importlib.util
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
 from .. import controller as flexarm_controller
-from ..cache import cache_root
+from ..cache import cache_root, file_sha256, in_fallback, use_fallback, write_atomically
 from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator_sources
 from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
@@ -28,6 +35,24 @@ from .cstructs import control_structs, fill
 
 CC = os.environ.get("CC", "cc")
 C_FLAGS = ["-std=c99", "-O2", "-shared", "-fPIC"]
+LIBRARY = "libsimulate.so"
+# the library's sha256 at build time, in `sha256sum` format ("HEX  libsimulate.so")
+LIBRARY_DIGEST = LIBRARY + ".sha256"
+# Wall time aimed at per C call of a chunked run: long enough that the calls cost nothing
+# (a call is a few microseconds), short enough that Ctrl-C is answered at once.
+CHUNK_SECONDS = 0.02
+FIRST_CHUNK_PLANT_STEPS = 2000    # the first call's size, in RK4 steps, before any is timed
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a run. A KeyboardInterrupt, so it stops whatever called the run, carrying
+    what ran: status, done (control periods completed) and their log rows; flexarm.sim.run's
+    simulate() adds .run, the partial Run."""
+
+    def __init__(self, status, done, log):
+        super().__init__()
+        self.status, self.done, self.log = status, done, log
+        self.run = None
 
 
 def sources(controller, plant) -> dict:
@@ -44,46 +69,153 @@ def sources(controller, plant) -> dict:
     return files
 
 
-def build_c(controller, plant) -> Path:
-    """The compiled simulation library, from the cache when its content hash is already there."""
-    files = sources(controller, plant)
+def _discard(root: Path, entry: Path):
+    """Remove a bad cache entry: renamed aside first (one atomic step, so no reader sees it half
+    removed), then deleted. Someone else may have moved it already."""
+    aside = Path(tempfile.mkdtemp(prefix=".stale-", dir=root))
+    try:
+        os.rename(entry, aside / "entry")
+    except FileNotFoundError:
+        pass
+    finally:
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def _install(root: Path, name: str, make, valid) -> Path:
+    target = root / name
+    if valid(target):
+        return target
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
+    try:
+        make(tmp)
+        for _ in range(5):
+            try:
+                os.rename(tmp, target)      # atomic; fails if target exists and is not empty
+                return target
+            except OSError:
+                pass
+            if valid(target):               # built meanwhile by another process: use that one
+                shutil.rmtree(tmp, ignore_errors=True)
+                return target
+            _discard(root, target)          # a bad entry (corrupt, partial, a stray file)
+        raise FlexarmError(f"cannot install the cache entry {target}: it keeps being replaced")
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def cache_entry(name: str, make, valid) -> Path:
+    """The cache directory `name`, when valid(path) accepts it; else made anew: make(tmp) fills a
+    temporary directory beside it, which is then renamed into place (a concurrent builder's
+    valid entry wins). If the cache cannot be written, the private temporary cache is used."""
+    root = cache_root()
+    try:
+        return _install(root, name, make, valid)
+    except OSError as exc:
+        if in_fallback(root):
+            raise
+        return _install(use_fallback(root, exc.strerror or exc), name, make, valid)
+
+
+def library_valid(entry: Path) -> bool:
+    """True if entry's library is there and its sha256 is the one recorded when it was built."""
+    try:
+        recorded = (entry / LIBRARY_DIGEST).read_text().split()
+        return len(recorded) == 2 and recorded[1] == LIBRARY and \
+            recorded[0] == file_sha256(entry / LIBRARY)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _c_key(files) -> str:
     digest = hashlib.sha256()
     for name in sorted(files):
         digest.update(name.encode() + b"\0" + files[name] + b"\0")
     digest.update(" ".join([CC] + C_FLAGS).encode())
-    target = cache_root() / digest.hexdigest()[:32]
-    library = target / "libsimulate.so"
-    if library.is_file():
-        return library
-    cache_root().mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=cache_root()))
+    return digest.hexdigest()[:32]
+
+
+def _compile(files, directory: Path):
+    for name, data in files.items():
+        (directory / name).write_bytes(data)
+    c_files = [str(directory / n) for n in sorted(files) if n.endswith(".c") and n != SIMULATOR_RUNTIME]
     try:
-        for name, data in files.items():
-            (tmp / name).write_bytes(data)
-        c_files = [str(tmp / n) for n in sorted(files) if n.endswith(".c") and n != SIMULATOR_RUNTIME]
-        result = subprocess.run([CC, *C_FLAGS, "-I", str(tmp), *c_files, "-o",
-                                 str(tmp / "libsimulate.so"), "-lm"], capture_output=True, text=True)
-        if result.returncode != 0:
-            raise FlexarmError(f"compiling the simulation failed:\n{result.stderr[-4000:]}")
-        try:
-            os.rename(tmp, target)
-        except OSError:           # built meanwhile by another process: use that one
-            shutil.rmtree(tmp, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return library
+        result = subprocess.run([CC, *C_FLAGS, "-I", str(directory), *c_files, "-o",
+                                 str(directory / LIBRARY), "-lm"], capture_output=True, text=True)
+    except OSError as exc:    # not a cache problem: no compiler
+        raise FlexarmError(f"cannot run the C compiler {CC!r} ({exc.strerror or exc}): install "
+                           "one, set CC, or use --backend python") from None
+    if result.returncode != 0:
+        raise FlexarmError(f"compiling the simulation failed:\n{result.stderr[-4000:]}")
+    library = directory / LIBRARY
+    os.chmod(library, 0o555)           # nothing writes into a built library
+    write_atomically(directory / LIBRARY_DIGEST, f"{file_sha256(library)}  {LIBRARY}\n".encode())
 
 
-def run_c(controller, plant, setup, x0, timer=None):
-    """(status, steps done, log) of the whole run in one call of NAME_simulate; timer, if given,
-    is a list that receives the wall time of that call alone (not of building the library).
-    controller and plant are the pipeline's output (flexarm.pipeline.Generated) of each arm."""
+def build_c(controller, plant) -> Path:
+    """The compiled simulation library: from the cache when its content hash is there and the
+    library is intact (its recorded sha256), else compiled."""
+    files = sources(controller, plant)
+    return cache_entry(_c_key(files), lambda d: _compile(files, d), library_valid) / LIBRARY
+
+
+def load_library(controller, plant) -> ctypes.CDLL:
+    """build_c's library, loaded. One that verifies yet cannot be loaded (removed by a concurrent
+    rebuild between the check and the load) is built again once."""
+    library = build_c(controller, plant)
+    try:
+        return ctypes.CDLL(str(library))
+    except OSError:
+        _discard(library.parent.parent, library.parent)
+    library = build_c(controller, plant)
+    try:
+        return ctypes.CDLL(str(library))
+    except OSError as exc:
+        raise FlexarmError(f"cannot load the simulation library {library}: {exc}") from None
+
+
+class _InterruptFlag:
+    """While active (in the main thread, with Python's default SIGINT handler), Ctrl-C sets .set
+    instead of raising KeyboardInterrupt somewhere in the middle of the chunk loop."""
+
+    def __init__(self):
+        self.set = False
+        self.previous = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self.previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.set = True
+
+    def __exit__(self, *exc):
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+        return False
+
+
+def _next_chunk(periods, elapsed):
+    scale = CHUNK_SECONDS / max(elapsed, 1e-6)
+    return int(min(max(periods * min(max(scale, 0.25), 4.0), 1), 1_000_000))
+
+
+def run_c(controller, plant, setup, x0, timer=None, chunk=None):
+    """(status, steps done, log) of the run, a chunk of control periods per C call
+    (NAME_simulate_chunk): `chunk` periods per call, or by default as many as take about
+    CHUNK_SECONDS; chunk=0 runs it in one call of NAME_simulate. Ctrl-C is answered between
+    chunks by raising Interrupted with what ran. timer, if given, is a list that receives the
+    wall time of the run alone (not of building the library). controller and plant are the
+    pipeline's output (flexarm.pipeline.Generated) of each arm."""
     controller_ks = controller.kernels
-    lib = ctypes.CDLL(str(build_c(controller, plant)))
+    name = controller_ks.name
+    lib = load_library(controller, plant)
     Params, _, _, _, Trajectory, Sensing = control_structs(controller_ks)
     p = Params()
-    getattr(lib, f"{controller_ks.name}_control_default_params")(ctypes.byref(p))
+    getattr(lib, f"{name}_control_default_params")(ctypes.byref(p))
     fill(p, mode=setup.mode, Kp=setup.Kp, Kd=setup.Kd, Lambda=setup.Lambda, mu=setup.mu,
          Gamma=setup.Gamma, adapt=setup.adapt, alpha0=setup.alpha0, dt=setup.dt)
     tr = fill(Trajectory(), kind=setup.trajectory_kind, start=setup.trajectory_start,
@@ -92,19 +224,51 @@ def run_c(controller, plant, setup, x0, timer=None):
     sensing = fill(Sensing(), realistic=int(setup.realistic), encoder_step=setup.encoder_step,
                    cutoff_hz=setup.cutoff_hz)
     width = log_width(controller_ks.nq, controller_ks.nj, controller_ks.np)
-    log = np.zeros((setup.n_steps, width))
+    n = setup.n_steps
+    log = np.zeros((n, width))
     x = np.ascontiguousarray(x0, dtype=float).copy()
-    noise = np.ascontiguousarray(setup.noise, dtype=float)
-    done = ctypes.c_int(0)
     D = ctypes.POINTER(ctypes.c_double)
-    fn = getattr(lib, f"{controller_ks.name}_simulate")
-    fn.restype = ctypes.c_int
+    noise = None if setup.noise is None else np.ascontiguousarray(setup.noise, dtype=float)
+    noise_p = None if noise is None else noise.ctypes.data_as(D)
+    x_p, log_p = x.ctypes.data_as(D), log.ctypes.data_as(D)
     start = time.perf_counter()
-    status = fn(ctypes.byref(p), ctypes.byref(tr), ctypes.byref(sensing), setup.n_steps,
-                setup.substeps, x.ctypes.data_as(D), noise.ctypes.data_as(D),
-                log.ctypes.data_as(D), ctypes.byref(done))
+    if chunk == 0:
+        done = ctypes.c_int(0)
+        fn = getattr(lib, f"{name}_simulate")
+        fn.restype = ctypes.c_int
+        status = fn(ctypes.byref(p), ctypes.byref(tr), ctypes.byref(sensing), n, setup.substeps,
+                    x_p, noise_p, log_p, ctypes.byref(done))
+        if timer is not None:
+            timer.append(time.perf_counter() - start)
+        return status, done.value, log[:done.value]
+    size_of = getattr(lib, f"{name}_sim_state_size")
+    size_of.restype = ctypes.c_long
+    state = (ctypes.c_double * ((size_of() + 7) // 8))()    # 8-byte aligned, as its members
+    init = getattr(lib, f"{name}_simulate_init")
+    init.restype = ctypes.c_int
+    step = getattr(lib, f"{name}_simulate_chunk")
+    step.restype = ctypes.c_int
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                     ctypes.c_long, ctypes.c_int, D, D, D, ctypes.POINTER(ctypes.c_long)]
+    done = ctypes.c_long(0)
+    periods = chunk or max(1, FIRST_CHUNK_PLANT_STEPS // setup.substeps)
+    with _InterruptFlag() as interrupt:
+        try:
+            status = init(ctypes.byref(p), ctypes.byref(sensing), x_p, ctypes.byref(state))
+            while status == 0 and done.value < n and not interrupt.set:
+                began = time.perf_counter()
+                status = step(ctypes.byref(p), ctypes.byref(tr), ctypes.byref(sensing),
+                              ctypes.byref(state), min(n, done.value + periods), setup.substeps,
+                              x_p, noise_p, log_p, ctypes.byref(done))
+                if not chunk:
+                    periods = _next_chunk(periods, time.perf_counter() - began)
+        except KeyboardInterrupt:       # no flag (not the main thread, a custom handler)
+            interrupt.set = True
+            status = 0
     if timer is not None:
         timer.append(time.perf_counter() - start)
+    if interrupt.set and status == 0 and done.value < n:     # a stop of its own comes first
+        raise Interrupted(status, done.value, log[:done.value])
     return status, done.value, log[:done.value]
 
 
@@ -117,20 +281,23 @@ def _import(path, name):
 
 def python_modules(controller, plant):
     """(Controller of the package's flexarm.controller on the controller arm's emitted model,
-    the plant's emitted model module), the emitted .py files written into the cache."""
+    the plant's emitted model module), the emitted .py files written into the cache (an entry
+    whose files differ from what was emitted is written again)."""
     files = sources(controller, plant)
-    digest = hashlib.sha256(b"".join(files[n] for n in sorted(files) if n.endswith(".py")))
-    target = cache_root() / ("py-" + digest.hexdigest()[:32])
-    if not target.is_dir():
-        cache_root().mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".py-", dir=cache_root()))
-        for name, data in files.items():
-            if name.endswith(".py"):
-                (tmp / name).write_bytes(data)
+    py = {n: data for n, data in files.items() if n.endswith(".py")}
+    digest = hashlib.sha256(b"".join(py[n] for n in sorted(py)))
+
+    def valid(entry):
         try:
-            os.rename(tmp, target)
+            return all((entry / n).read_bytes() == data for n, data in py.items())
         except OSError:
-            shutil.rmtree(tmp, ignore_errors=True)
+            return False
+
+    def make(directory):
+        for n, data in py.items():
+            (directory / n).write_bytes(data)
+
+    target = cache_entry("py-" + digest.hexdigest()[:32], make, valid)
     name, plant_name = controller.kernels.name, plant.kernels.name
     model = _import(target / f"{name}_model.py", f"{name}_model")
     plant_model = _import(target / f"{plant_name}_model.py", f"{plant_name}_model_plant")
@@ -233,30 +400,36 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
         return np.concatenate([x[nq:], plant.forward_dynamics(x[:nq], x[nq:], u)])
 
     h = setup.dt / setup.substeps
-    for k in range(setup.n_steps):
-        t = k * setup.dt
-        m = sense(x, setup.noise[k])
-        status, d = ctl.trajectory_point(tr, t)
-        if status:
-            return status, k, log[:k]
-        status, tau = ctl.control_step(p, s, t, m, d)
-        if status:
-            return status, k, log[:k]
-        rho, rhodot = true_tip(x)
-        row = log[k]
-        row[0] = t
-        for name, value in (("x", x), ("rho", rho), ("rhodot", rhodot), ("rho_measured", m.rho),
-                            ("rho_d", d.rho), ("rhodot_d", d.rhodot), ("tau", tau), ("tau_ff", s.tau_ff),
-                            ("tau_fb", s.tau_fb), ("alpha_hat", s.alpha_hat)):
-            start, width = cols[name]
-            row[start:start + width] = value
-        try:
-            for _ in range(setup.substeps):     # flexarm_rk4_step, same operation order
-                k1 = f(x, tau)
-                k2 = f(x + h / 2 * k1, tau)
-                k3 = f(x + h / 2 * k2, tau)
-                k4 = f(x + h * k3, tau)
-                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        except plant.ModelError:
-            return ctl.ERR_PLANT, k, log[:k]
+    no_noise = np.zeros(len(beams) * GAUGES_PER_BEAM)
+    k = 0
+    try:
+        for k in range(setup.n_steps):
+            t = k * setup.dt
+            m = sense(x, no_noise if setup.noise is None else setup.noise[k])
+            status, d = ctl.trajectory_point(tr, t)
+            if status:
+                return status, k, log[:k]
+            status, tau = ctl.control_step(p, s, t, m, d)
+            if status:
+                return status, k, log[:k]
+            rho, rhodot = true_tip(x)
+            row = log[k]
+            row[0] = t
+            for name, value in (("x", x), ("rho", rho), ("rhodot", rhodot), ("rho_measured", m.rho),
+                                ("rho_d", d.rho), ("rhodot_d", d.rhodot), ("tau", tau),
+                                ("tau_ff", s.tau_ff), ("tau_fb", s.tau_fb),
+                                ("alpha_hat", s.alpha_hat)):
+                start, width = cols[name]
+                row[start:start + width] = value
+            try:
+                for _ in range(setup.substeps):     # flexarm_rk4_step, same operation order
+                    k1 = f(x, tau)
+                    k2 = f(x + h / 2 * k1, tau)
+                    k3 = f(x + h / 2 * k2, tau)
+                    k4 = f(x + h * k3, tau)
+                    x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            except plant.ModelError:
+                return ctl.ERR_PLANT, k, log[:k]
+    except KeyboardInterrupt:       # periods 0 .. k-1 completed
+        raise Interrupted(0, k, log[:k]) from None
     return 0, setup.n_steps, log

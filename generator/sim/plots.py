@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from .run import Run
+from .setup import last_move_end
 
 TASK = [("x", "m"), ("y", "m"), ("phi", "rad")]
 
@@ -17,16 +18,21 @@ def _pyplot():
     return plt
 
 
-def _task_and_joint_grid(plt, nj):
-    """A top row for the task coordinates (x, y, phi), a bottom row for the joints; unused cells
-    blank."""
-    cols = max(3, nj)
+def _task_and_joint_grid(plt, nt, nj):
+    """A top row for the nt controlled task coordinates, a bottom row for the joints; unused
+    cells blank."""
+    cols = max(nt, nj)
     fig, axes = plt.subplots(2, cols, figsize=(4 * cols, 6.5), squeeze=False)
-    for k in range(3, cols):
+    for k in range(nt, cols):
         axes[0, k].axis("off")
     for k in range(nj, cols):
         axes[1, k].axis("off")
     return fig, axes
+
+
+def _mark_motion_end(ax, t_end):
+    """A dotted line where the desired motion ends (the settling starts)."""
+    ax.axvline(t_end, color="0.5", ls=":", lw=1.0, label="end of motion")
 
 
 def rigid_joint_motion(run: Run):
@@ -71,12 +77,20 @@ def write_plots(run: Run, directory) -> list:
         plt.close(fig)
         paths.append(path)
 
+    rows = list(m.task.rows)                 # only the task coordinates the arm controls
+    realistic = run.setup.realistic
+    t_end = last_move_end(run.setup)
+
     # Fig. 2: task-space tracking (top) and joint motion against the rigid joint motion (bottom)
-    fig, axes = _task_and_joint_grid(plt, nj)
-    for i, (name, unit) in enumerate(TASK):
-        ax = axes[0, i]
+    fig, axes = _task_and_joint_grid(plt, len(rows), nj)
+    for k, i in enumerate(rows):
+        name, unit = TASK[i]
+        ax = axes[0, k]
         ax.plot(t, run["rho"][:, i], "-", label="actual")
+        if realistic:        # what the controller saw: the strain-gauge reconstruction
+            ax.plot(t, run["rho_measured"][:, i], "-", lw=0.8, alpha=0.8, label="measured")
         ax.plot(t, run["rho_d"][:, i], "--", label="desired")
+        _mark_motion_end(ax, t_end)
         ax.set(xlabel="time (s)", ylabel=f"{name} ({unit})", title=f"tip {name}")
         ax.legend(fontsize=8)
     for j in range(nj):
@@ -88,20 +102,29 @@ def write_plots(run: Run, directory) -> list:
     save(fig, "tracking.png")
 
     # Fig. 3 / 7: tracking errors
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows) + 0.5), sharex=True,
+                             squeeze=False)
     error = run["rho"] - run["rho_d"]
-    for i, (name, unit) in enumerate(TASK):
-        scale, shown = (1e3, "mm") if unit == "m" else (1e3, "mrad")
-        axes[i].plot(t, scale * error[:, i])
-        axes[i].axhline(0.0, color="0.6", lw=0.8)
-        axes[i].set(ylabel=f"{name} error ({shown})")
-    axes[-1].set(xlabel="time (s)")
+    for k, i in enumerate(rows):
+        name, unit = TASK[i]
+        ax = axes[k, 0]
+        shown = "mm" if unit == "m" else "mrad"
+        ax.plot(t, 1e3 * error[:, i], label="actual")
+        if realistic:
+            ax.plot(t, 1e3 * (run["rho_measured"][:, i] - run["rho_d"][:, i]), lw=0.8, alpha=0.8,
+                    label="measured")
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        _mark_motion_end(ax, t_end)
+        ax.set(ylabel=f"{name} error ({shown})")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set(xlabel="time (s)")
     save(fig, "errors.png")
 
     # Fig. 4: rates, task and joint
-    fig, axes = _task_and_joint_grid(plt, nj)
-    for i, (name, unit) in enumerate(TASK):
-        ax = axes[0, i]
+    fig, axes = _task_and_joint_grid(plt, len(rows), nj)
+    for k, i in enumerate(rows):
+        name, unit = TASK[i]
+        ax = axes[0, k]
         ax.plot(t, run["rhodot"][:, i], "-", label="actual")
         ax.plot(t, run["rhodot_d"][:, i], "--", label="desired")
         ax.set(xlabel="time (s)", ylabel=f"d{name}/dt ({unit}/s)")
@@ -122,6 +145,7 @@ def write_plots(run: Run, directory) -> list:
             coords = list(m.beam_coords[beam.name])
             u = x[:, coords] @ m.integrals[beam.name].psi_tip
             axes[b, 0].plot(t, 1e3 * u)
+            _mark_motion_end(axes[b, 0], t_end)
             axes[b, 0].set(ylabel=f"{beam.name} tip deflection (mm)")
         axes[-1, 0].set(xlabel="time (s)")
         save(fig, "deflections.png")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,10 +11,30 @@ from ..emit.simulate import log_columns
 from ..errors import FlexarmError
 from .. import pipeline
 from ..spec.scenario import check_against_model
-from .backends import run_c, run_python
-from .setup import Setup, last_move_end, make_setup
+from .backends import Interrupted, run_c, run_python
+from .setup import RunRefused, Setup, last_move_end, make_setup  # noqa: F401 (RunRefused)
 
 SETTLE_AFTER_MOTION = 1.0   # s: residual error is measured from this long after the last move
+
+# The status codes of a run, in words: the runtime's (flexarm_real.h) and the controller's
+# (flexarm_control.h, flexarm.controller), shared by both backends.
+STATUS_TEXT = {
+    0: "completed",
+    1: "a non-finite value",
+    2: "a singular matrix",
+    3: "a bad argument",
+    17: "a non-finite controller input",
+    18: "bad controller parameters (a gain, mu or the rate is not finite, or out of range)",
+    19: "the desired pose is out of the arm's reach",
+    20: "the inverse kinematics did not converge",
+    21: "a singular task Jacobian (the arm at a singularity)",
+    22: "a non-finite controller output (diverging: are the gains too large?)",
+    23: "the plant's dynamics failed (a non-finite state, or a mass matrix not positive definite)",
+}
+
+
+def status_text(status: int) -> str:
+    return STATUS_TEXT.get(status, "an unknown error")
 
 
 @dataclass
@@ -26,6 +47,24 @@ class Run:
     status: int
     columns: dict
     wall_time_s: float
+    interrupted: bool = False      # stopped by Ctrl-C: the log holds what ran
+
+    @property
+    def completed(self) -> bool:
+        return self.status == 0 and not self.interrupted and len(self.t) == self.setup.n_steps
+
+    @property
+    def verdict(self) -> str:
+        """The run's outcome in words, with its status code."""
+        n, planned = len(self.t), self.setup.n_steps
+        where = f"at sample {n} of {planned} (t = {n * self.setup.dt:.3f} s)"
+        if self.interrupted:
+            return f"interrupted {where}"
+        if self.status == 0:
+            return (f"completed (status 0), {n} samples" if n else
+                    f"completed (status 0) with no samples: the duration is shorter than one "
+                    f"control period ({self.setup.dt:g} s)")
+        return f"stopped {where}: {status_text(self.status)} (status {self.status})"
 
     def __getitem__(self, name):
         return self.columns[name]
@@ -48,54 +87,85 @@ def plant_variant(spec, payload_scale=1.0, name=None):
 
 def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None) -> Run:
     """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's),
-    over the code the pipeline emits for each."""
+    over the code the pipeline emits for each. A run the controller or the plant stops early is
+    returned with its status and the samples before the stop; one beyond the limits of
+    flexarm.sim.setup is refused (RunRefused) before anything is allocated. Ctrl-C during the run
+    raises Interrupted (a KeyboardInterrupt) whose .run is the partial Run."""
     check_against_model(scenario, model, len(model.task.rows))
     if backend not in ("c", "python"):
         raise FlexarmError(f"unknown backend {backend!r}: pick one of c, python")
-    setup = make_setup(scenario, model, mu=mu, duration=duration)
+    setup = make_setup(scenario, model, mu=mu, duration=duration, backend=backend)
     controller = pipeline.render(model)
     plant = controller if plant_model is None or plant_model is model else pipeline.render(plant_model)
     ks = controller.kernels
     x0 = np.concatenate([setup.theta0, np.zeros(model.ne), np.zeros(model.n)])
     timer = []
-    status, done, log = (run_c if backend == "c" else run_python)(controller, plant, setup, x0, timer)
-    wall = timer[0]
-    cols = {name: log[:, s:s + w] for name, (s, w) in log_columns(ks.nq, ks.nj, ks.np).items()}
-    return Run(model, scenario, setup, backend, status, cols, wall)
+
+    def make_run(status, log, interrupted=False):
+        cols = {name: log[:, s:s + w] for name, (s, w) in log_columns(ks.nq, ks.nj, ks.np).items()}
+        return Run(model, scenario, setup, backend, status, cols, timer[0] if timer else 0.0,
+                   interrupted)
+
+    try:
+        status, done, log = (run_c if backend == "c" else run_python)(controller, plant, setup,
+                                                                      x0, timer)
+    except Interrupted as stop:
+        stop.run = make_run(stop.status, stop.log, interrupted=True)
+        raise
+    return make_run(status, log)
+
+
+def _finite_or_none(values):
+    """A list of floats, None in place of a NaN or an infinity (JSON has neither)."""
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
+
+
+def _abs_max(values):
+    """Per column, the largest |value| (NaN where a column holds one): None without rows."""
+    if not len(values):
+        return None
+    return _finite_or_none(np.abs(values).max(axis=0))
 
 
 def metrics(run: Run) -> dict:
-    """The `--json` metrics of issue 4 (SI units; arrays in task or joint order)."""
+    """The `--json` metrics of issue 4 (SI units; arrays in task or joint order). Values a run
+    too short (or stopped too early) to have are None, as are NaN and infinite ones."""
     m, setup = run.model, run.setup
     t = run.t
+    n = len(t)
     error = run["rho"] - run["rho_d"]
     x = run["x"]
     out = {
-        "scenario": run.scenario.name, "backend": run.backend, "mu": setup.mu,
-        "status": run.status, "steps": int(len(t)), "completed": run.status == 0,
-        "max_tracking_error": np.abs(error).max(axis=0).tolist() if len(t) else None,
-        "final_tracking_error": np.abs(error[-1]).tolist() if len(t) else None,
+        "scenario": run.scenario.name, "backend": run.backend,
+        # the rows of rho = (x, y, phi) the arm controls; the error arrays keep all three
+        "task_rows": list(m.task.rows), "task": list(m.task.names),
+        "mu": setup.mu if math.isfinite(setup.mu) else None,
+        "status": run.status, "status_text": status_text(run.status), "verdict": run.verdict,
+        "interrupted": run.interrupted, "steps": int(n), "steps_planned": int(setup.n_steps),
+        "completed": run.completed,
+        "max_tracking_error": _abs_max(error),
+        "final_tracking_error": _finite_or_none(np.abs(error[-1])) if n else None,
     }
     settle = last_move_end(setup) + SETTLE_AFTER_MOTION
     after = t >= settle
-    out["residual_error_after_motion"] = (np.abs(error[after]).max(axis=0).tolist()
-                                          if after.any() else None)
+    out["residual_error_after_motion"] = _abs_max(error[after]) if after.any() else None
     deflections = {}
     for beam in m.spec.beams:
         coords = list(m.beam_coords[beam.name])
-        deflections[beam.name] = float(np.abs(x[:, coords] @ m.integrals[beam.name].psi_tip).max()) \
-            if len(t) else None
+        deflection = _abs_max((x[:, coords] @ m.integrals[beam.name].psi_tip)[:, None])
+        deflections[beam.name] = None if deflection is None else deflection[0]
     out["max_tip_deflection"] = deflections
-    out["max_torque"] = np.abs(run["tau"]).max(axis=0).tolist() if len(t) else None
+    out["max_torque"] = _abs_max(run["tau"])
     if run.scenario.controller.mode == "adaptive":
         out["cycle_rms_position_error"] = cycle_rms_position_error(run)
         names = m.parameter_names
-        out["parameter_estimates_final"] = dict(zip(names, run["alpha_hat"][-1].tolist())) \
-            if len(t) else None
+        out["parameter_estimates_final"] = dict(zip(names, _finite_or_none(run["alpha_hat"][-1]))) \
+            if n else None
         out["parameter_values"] = dict(zip(names, m.parameter_values.tolist()))
-    simulated = len(t) * setup.dt
+    simulated = n * setup.dt
+    out["simulated_time_s"] = simulated
     out["wall_time_s"] = run.wall_time_s
-    out["realtime_factor"] = simulated / run.wall_time_s if run.wall_time_s > 0 else None
+    out["realtime_factor"] = simulated / run.wall_time_s if run.wall_time_s > 0 and n else None
     return out
 
 
@@ -110,5 +180,6 @@ def cycle_rms_position_error(run: Run) -> list:
         inside = (run.t >= k * period) & (run.t < (k + 1) * period)
         if inside.sum() == 0:
             break
-        out.append(float(np.sqrt(norm2[inside].mean())))
+        value = float(np.sqrt(norm2[inside].mean()))
+        out.append(value if math.isfinite(value) else None)
     return out

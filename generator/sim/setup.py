@@ -2,14 +2,34 @@
 parameters as flags and gains, the trajectory's end points, the sensing configuration."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..emit.simulate import log_width
+from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
 TRAJECTORIES = {"task_quintic": 0, "joint_quintic": 1}
+
+# What a run may ask for, checked before anything is allocated (too_large). A real use is far
+# below each: the paper's runs log 1,200 and 9,600 samples of 54 values (0.5 and 4 MB) and take
+# 6,000 and 48,000 RK4 steps of the plant.
+# The log (and the gauge noise drawn for it) in memory: 2 GB is 4.6 million samples of the 3R
+# flexible arm, 6 hours at 200 Hz, yet fits the memory of any machine that runs flexarm.
+MAX_LOG_BYTES = 2e9
+# RK4 steps of the plant (samples x substeps), the time a run takes: 2e9 steps of the 3R flexible
+# arm are about an hour in C (~1.7 us a step, control included), 2e7 under two hours in Python
+# (~0.3 ms a step). Ctrl-C stops a run at once, so these only refuse what could never finish.
+MAX_PLANT_STEPS = {"c": 2e9, "python": 2e7}
+SECONDS_PER_PLANT_STEP = {"c": 1.7e-6, "python": 3e-4}   # the 3R flexible arm, for the message
+
+
+class RunRefused(FlexarmError):
+    """A run refused before it is allocated: a non-finite duration or rate, a log or a step count
+    beyond the limits above (bad input: the CLI exits 2)."""
 
 
 @dataclass
@@ -35,7 +55,7 @@ class Setup:
     realistic: bool
     encoder_step: float
     cutoff_hz: float
-    noise: np.ndarray              # n_steps x (NB * gauges) curvature noise, zeros when ideal
+    noise: np.ndarray | None       # n_steps x (NB * gauges) curvature noise, None when none
 
 
 def _matrix(value, n, default_identity):
@@ -45,7 +65,67 @@ def _matrix(value, n, default_identity):
     return np.diag(value) if value.ndim == 1 else value
 
 
-def make_setup(scenario, model, mu=None, duration=None) -> Setup:
+def _bytes(n) -> str:
+    for unit, scale in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.0f} bytes"
+
+
+def _duration(seconds) -> str:
+    for unit, scale in (("years", 3.156e7), ("days", 86400), ("hours", 3600), ("minutes", 60)):
+        if seconds >= 2 * scale:
+            return f"{seconds / scale:.3g} {unit}"
+    return f"{seconds:.3g} s"
+
+
+def _count(n) -> str:
+    return f"{n:.3g}".replace("e+0", "e").replace("e+", "e")
+
+
+def run_size(scenario, model, duration=None) -> tuple:
+    """(control samples, log width, gauge noise width) of a run, by arithmetic alone."""
+    seconds = scenario.duration if duration is None else duration
+    for key, value in (("duration", seconds), ("sample_rate", scenario.sample_rate)):
+        if not (math.isfinite(value) and value > 0):
+            where = "" if key == "duration" and duration is not None else f"{scenario.source}: "
+            raise RunRefused(f"{where}{key} must be a finite number > 0, not {value}")
+    if not (isinstance(scenario.substeps, int) and scenario.substeps >= 1):
+        raise RunRefused(f"{scenario.source}: substeps must be an integer >= 1, "
+                         f"not {scenario.substeps}")
+    ratio = seconds / (1.0 / scenario.sample_rate)     # as make_setup computes it
+    if not math.isfinite(ratio):
+        raise RunRefused(f"duration x sample_rate is {ratio} samples: shorten the duration or "
+                         "lower sample_rate")
+    samples = round(ratio)            # a Python int, however large
+    realistic = scenario.sensing.model == "realistic" and scenario.sensing.curvature_noise > 0
+    noise = len(model.beam_names) * GAUGES_PER_BEAM if realistic else 0
+    return samples, log_width(model.n, model.nj, len(model.parameter_names)), noise
+
+
+def too_large(scenario, model, duration=None, backend="c"):
+    """Raise RunRefused, with the figures, if the run's log would not fit MAX_LOG_BYTES or its
+    plant steps exceed MAX_PLANT_STEPS[backend]."""
+    samples, width, noise = run_size(scenario, model, duration)
+    what = "--duration" if duration is not None else "duration"
+    size = samples * (width + noise) * 8
+    if size > MAX_LOG_BYTES:
+        shape = f"{samples} samples x ({width} + {noise} noise) x 8 bytes" if noise else \
+            f"{samples} samples x {width} x 8 bytes"
+        raise RunRefused(f"the log would take {_bytes(size)} ({shape}); the limit is "
+                         f"{_bytes(MAX_LOG_BYTES)}: shorten {what} or lower sample_rate")
+    steps = samples * scenario.substeps
+    if steps > MAX_PLANT_STEPS[backend]:
+        estimate = _duration(steps * SECONDS_PER_PLANT_STEP[backend])
+        raise RunRefused(f"the run would take {_count(steps)} plant RK4 steps ({samples} samples "
+                         f"x {scenario.substeps} substeps), about {estimate} with the {backend} "
+                         f"backend; the limit is {_count(MAX_PLANT_STEPS[backend])}: shorten "
+                         f"{what}, or lower sample_rate or substeps")
+
+
+def make_setup(scenario, model, mu=None, duration=None, backend="c") -> Setup:
+    """The run's numbers; refuses (RunRefused) a run beyond the limits before allocating it."""
+    too_large(scenario, model, duration, backend)
     nt = len(model.task.rows)
     ctl, tr, sensing = scenario.controller, scenario.trajectory, scenario.sensing
     adapt = np.array([1 if n in ctl.adapt else 0 for n in model.parameter_names], dtype=int)
@@ -67,7 +147,7 @@ def make_setup(scenario, model, mu=None, duration=None) -> Setup:
     rng = np.random.default_rng(sensing.seed)
     realistic = sensing.model == "realistic"
     noise = (rng.normal(0.0, sensing.curvature_noise, (n_steps, nb * GAUGES_PER_BEAM))
-             if realistic and sensing.curvature_noise > 0 else np.zeros((n_steps, nb * GAUGES_PER_BEAM)))
+             if realistic and sensing.curvature_noise > 0 and nb else None)
     return Setup(
         mode=MODES[ctl.mode], Kp=_matrix(ctl.Kp, nt, False), Kd=_matrix(ctl.Kd, nt, False),
         Lambda=_matrix(ctl.Lambda, nt, True), mu=ctl.mu if mu is None else mu, Gamma=gamma,

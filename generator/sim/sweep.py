@@ -6,59 +6,151 @@
                 times (1 + this) while the plant keeps the true values: a wrong model,
 * gain_scale    Kp and Kd times this,
 run in parallel on the local cores, or on a Dask cluster (dask.distributed) given its address.
+
+Every point runs isolated (run_point_isolated): whatever goes wrong inside it becomes its row,
+with completed false, the C status (or null) and the reason in `error`; a point never stops the
+sweep. Rows reach the disk as their points finish (RowLog: sweep.jsonl, one JSON object a line,
+flushed and fsync'd, and sweep.csv), so a killed sweep keeps every finished row and a rerun with
+the same arguments can skip them (read_done, checked against sweep_meta.json's fingerprint).
+The local process pool never outlives the sweep: on any exception or interrupt in this process
+its pending points are cancelled and its workers terminated, and on Linux the workers die with
+this process even when it is killed outright.
 """
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import io
 import json
+import math
+import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+import signal
+import sys
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlexarmError
+from ..errors import SpecError
 from ..spec import FlexibleBody, Joint, RigidBody
 
 DIMENSIONS = {"mu": None, "payload_scale": 1.0, "parameter_error": 0.0, "gain_scale": 1.0}
 COLUMNS = list(DIMENSIONS) + ["completed", "status", "residual_position_error",
                               "max_tracking_position_error", "max_tip_deflection", "max_torque",
-                              "realtime_factor"]
+                              "realtime_factor", "error"]
+# name: (the values that make sense, in words; the test); every value must also be finite
+DOMAINS = {"mu": ("a finite number", lambda v: True),
+           "payload_scale": ("> 0", lambda v: v > 0),
+           "parameter_error": ("> -1", lambda v: v > -1),
+           "gain_scale": (">= 0", lambda v: v >= 0)}
+# the status codes of the runtime and of NAME_control.h, in words (for a run whose metrics
+# carry no verdict of their own)
+STATUS_WORDS = {1: "a non-finite value", 2: "a singular matrix", 3: "a bad argument",
+                17: "a non-finite controller input", 18: "bad controller parameters",
+                19: "the inverse kinematics found the pose unreachable",
+                20: "the inverse kinematics did not converge", 21: "a singular Jacobian",
+                22: "a non-finite controller result",
+                23: "the plant's dynamics failed: the state diverged or became singular"}
+JSONL, CSV, JSON, PNG = "sweep.jsonl", "sweep.csv", "sweep.json", "sweep.png"
+META = "sweep_meta.json"
+FORMAT = 1                      # of sweep.jsonl and sweep_meta.json
+WORKER_DIED = ("the worker process died while running this point (a crash in the simulation, "
+               "or it was killed)")
 
 
 def parse_grid(text: str) -> list:
-    """"mu=0,0.5,0.92;payload_scale=1,10" -> the points of the full grid (dicts)."""
-    axes = _parse_assignments(text, "grid")
-    names = list(axes)
-    values = [[float(v) for v in axes[n].split(",")] for n in names]
-    return [dict(zip(names, combo)) for combo in _product(values)]
+    """"mu=0,0.5,0.92;payload_scale=1,10" -> the points of the full grid (dicts). Every problem
+    (a name not swept, an empty or non-numeric value, a value outside DOMAINS) is a SpecError."""
+    problems = []
+    axes = _parse_assignments(text, "grid", problems)
+    values = {}
+    for name, listed in axes.items():
+        values[name] = []
+        for item in (v.strip() for v in listed.split(",")):
+            if not item:
+                problems.append(f"--grid: {name}={listed}: an empty value (two commas, or one "
+                                "at an end)")
+                continue
+            v = _number(item)
+            if v is None:
+                problems.append(f"--grid: {name}={item}: not a number")
+                continue
+            bad = value_problem(name, v)
+            if bad:
+                problems.append(f"--grid: {name}={item}: {bad}")
+            values[name].append(v)
+    if problems:
+        raise SpecError(problems)
+    names = list(values)
+    return [dict(zip(names, combo)) for combo in _product([values[n] for n in names])]
 
 
 def parse_ranges(text: str, samples: int, seed: int) -> list:
     """"mu=0.8:1;payload_scale=0.5:2" -> `samples` uniform random points (seeded)."""
-    axes = _parse_assignments(text, "ranges")
+    problems = []
+    if samples < 1:
+        problems.append(f"--samples: {samples}: must be >= 1")
+    axes = _parse_assignments(text, "ranges", problems)
+    bounds = {}
+    for name, r in axes.items():
+        parts = [p.strip() for p in r.split(":")]
+        b = [_number(p) for p in parts]
+        if len(parts) != 2 or None in b:
+            problems.append(f"--ranges: {name}={r}: needs low:high, two numbers")
+            continue
+        bad = value_problem(name, b[0]) or value_problem(name, b[1])
+        if bad:
+            problems.append(f"--ranges: {name}={r}: {bad}")
+        elif not b[0] <= b[1]:
+            problems.append(f"--ranges: {name}={r}: needs low:high with low <= high")
+        bounds[name] = tuple(b)
+    if problems:
+        raise SpecError(problems)
     rng = np.random.default_rng(seed)
-    bounds = {n: tuple(float(v) for v in r.split(":")) for n, r in axes.items()}
-    for name, b in bounds.items():
-        if len(b) != 2 or not b[0] <= b[1]:
-            raise FlexarmError(f"--ranges: {name} needs low:high with low <= high")
     return [{n: float(rng.uniform(*b)) for n, b in bounds.items()} for _ in range(samples)]
 
 
-def _parse_assignments(text, flag):
+def value_problem(name: str, v: float):
+    """Why `v` makes no sense for the dimension `name` (None when it does)."""
+    words, ok = DOMAINS[name]
+    if not math.isfinite(v):
+        return f"{name} must be finite" + ("" if name == "mu" else f" and {words}")
+    if not ok(v):
+        return f"{name} must be {words}"
+    return None
+
+
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _parse_assignments(text, flag, problems):
     out = {}
-    for part in filter(None, (p.strip() for p in text.split(";"))):
-        name, _, value = part.partition("=")
-        name = name.strip()
-        if name not in DIMENSIONS or not value:
-            raise FlexarmError(f"--{flag}: '{part}': expected NAME=VALUES with NAME one of "
-                               f"{', '.join(DIMENSIONS)}")
-        out[name] = value.strip()
-    if not out:
-        raise FlexarmError(f"--{flag}: nothing to sweep")
+    for part in filter(None, (p.strip() for p in (text or "").split(";"))):
+        name, eq, value = part.partition("=")
+        name, value = name.strip(), value.strip()
+        if name not in DIMENSIONS or not eq or not value:
+            problems.append(f"--{flag}: '{part}': expected NAME=VALUES with NAME one of "
+                            f"{', '.join(DIMENSIONS)}")
+        elif name in out:
+            problems.append(f"--{flag}: {name} is given twice")
+        else:
+            out[name] = value
+    if not out and not problems:
+        problems.append(f"--{flag}: nothing to sweep")
     return out
+
+
+def swept_dimensions(text) -> tuple:
+    """The dimension names of a --grid or --ranges text (already validated), in its order."""
+    names = [part.partition("=")[0].strip() for part in (text or "").split(";") if part.strip()]
+    return tuple(n for n in names if n in DIMENSIONS)
 
 
 def _product(lists):
@@ -88,7 +180,9 @@ def perturbed_controller_spec(spec, error: float):
 
 
 def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
-    """One sweep point (picklable in and out, for process pools and Dask workers)."""
+    """One sweep point (picklable in and out, for process pools and Dask workers). Raises on
+    what stops the point before its run; a run that stops early is a row with completed false,
+    its status and the reason."""
     from ..model import derive
     from .run import metrics, plant_variant, simulate
 
@@ -103,86 +197,428 @@ def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
             ctl, Kp=_scale(ctl.Kp, g), Kd=_scale(ctl.Kd, g)))
     run = simulate(controller, scaled, backend, mu=values["mu"], plant_model=plant)
     r = metrics(run)
-    residual = r["residual_error_after_motion"]
     row = dict(values)
     row["mu"] = run.setup.mu
     row.update({
         "completed": r["completed"], "status": r["status"],
-        "residual_position_error": float(np.hypot(*residual[:2])) if residual else None,
-        "max_tracking_position_error": float(np.hypot(*np.array(r["max_tracking_error"][:2])))
-        if r["max_tracking_error"] else None,
-        "max_tip_deflection": max(r["max_tip_deflection"].values(), default=None),
-        "max_torque": max(r["max_torque"]) if r["max_torque"] else None,
+        "residual_position_error": _position(r["residual_error_after_motion"]),
+        "max_tracking_position_error": _position(r["max_tracking_error"]),
+        "max_tip_deflection": _largest(list(r["max_tip_deflection"].values())),
+        "max_torque": _largest(r["max_torque"]),
         "realtime_factor": r["realtime_factor"],
+        "error": None if r["completed"] else r.get("verdict") or
+        f"the run stopped at sample {r['steps']} of {run.setup.n_steps} with status "
+        f"{r['status']} ({STATUS_WORDS.get(r['status'], 'an unknown status')})",
     })
     return row
+
+
+def _position(error):
+    """sqrt(e_x^2 + e_y^2) of a task-space error [e_x, e_y, ...]; None without one (a run too
+    short, or a value that was not finite)."""
+    if not error or error[0] is None or error[1] is None:
+        return None
+    return float(np.hypot(error[0], error[1]))
+
+
+def _largest(values):
+    """The largest of `values`; None when there is none or one of them is missing (not finite)."""
+    if not values or any(v is None for v in values):
+        return None
+    return float(max(values))
+
+
+def run_point_isolated(spec, scenario, point: dict, backend: str = "c") -> dict:
+    """run_point, with any exception inside the point (a FlexarmError, a SpecError, an
+    ArithmeticError, a ValueError, ...) turned into its row (failed_row). Module level, so that
+    process pools and Dask pickle it; KeyboardInterrupt and SystemExit pass through."""
+    try:
+        return run_point(spec, scenario, point, backend)
+    except Exception as exc:  # noqa: BLE001 (a point never stops the sweep)
+        return failed_row(scenario, point, describe(exc), getattr(exc, "status", None))
+
+
+def failed_row(scenario, point: dict, error: str, status=None) -> dict:
+    """The row of a point that did not run to its metrics: its values, completed false."""
+    row = {k: None for k in COLUMNS}
+    row.update({**DIMENSIONS, **point})
+    if row["mu"] is None:
+        row["mu"] = scenario.controller.mu
+    row.update(completed=False, status=status if isinstance(status, int) else None, error=error)
+    return row
+
+
+def describe(exc: BaseException, limit: int = 400) -> str:
+    """An exception as one line of words: 'ValueError: could not ...'."""
+    text = " ".join(str(exc).split()) or "(no message)"
+    text = f"{type(exc).__name__}: {text}"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _scale(gain, g):
     return tuple(tuple(v * g for v in row) if isinstance(row, tuple) else row * g for row in gain)
 
 
-def sweep(spec, scenario, points, backend="c", workers=None, dask_address=None, progress=None):
-    """Rows (dicts) of every point, in the order of `points`."""
-    if dask_address:
-        from dask.distributed import Client
-        with Client(dask_address) as client:
-            futures = client.map(run_point, [spec] * len(points), [scenario] * len(points), points,
-                                 [backend] * len(points), pure=False)
-            rows = client.gather(futures)
-        return rows
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        rows = []
-        for i, p in enumerate(points):
-            rows.append(run_point(spec, scenario, p, backend))
-            if progress:
-                progress(i + 1, len(points))
-        return rows
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_point, spec, scenario, p, backend) for p in points]
-        rows = []
-        for i, f in enumerate(futures):
-            rows.append(f.result())
-            if progress:
-                progress(i + 1, len(points))
-    return rows
+def sweep(spec, scenario, points, backend="c", workers=None, dask_address=None, progress=None,
+          on_row=None, done=None, client=None):
+    """Rows (dicts) of every point, in the order of `points`, each point isolated
+    (run_point_isolated). on_row(index, row) is called in this process as each point finishes,
+    in the order they finish; `done` maps the indices of points already run to their rows (not
+    run again). Runs on `client` (a dask.distributed Client) or a Client of `dask_address`, else
+    on `workers` local processes (default: every core; 1 runs in this process)."""
+    rows = dict(done or {})
+    todo = [i for i in range(len(points)) if i not in rows]
+
+    def finish(i, row):
+        rows[i] = row
+        if on_row:
+            on_row(i, row)
+        if progress:
+            progress(len(rows), len(points))
+
+    if todo and (client is not None or dask_address):
+        if client is None:
+            from dask.distributed import Client
+            with Client(dask_address) as own:
+                _run_dask(own, spec, scenario, points, todo, backend, finish)
+        else:
+            _run_dask(client, spec, scenario, points, todo, backend, finish)
+    elif todo:
+        workers = workers or os.cpu_count() or 1
+        if workers < 1:
+            raise SpecError([f"--workers: {workers}: must be >= 1"])
+        if workers == 1:
+            for i in todo:
+                finish(i, run_point_isolated(spec, scenario, points[i], backend))
+        else:
+            _run_local(spec, scenario, points, todo, backend, workers, finish)
+    return [rows[i] for i in range(len(points))]
 
 
-def write_tables(rows, directory) -> dict:
+def _run_local(spec, scenario, points, todo, backend, workers, finish):
+    """The points `todo` on a local process pool. A worker that dies (a crash inside the C, a
+    kill) breaks the pool: the unfinished points then run on a fresh pool, and after a second
+    break each alone in its own process, so that only the point that kills its process gets the
+    row WORKER_DIED."""
+    queue = list(todo)
+    for _ in range(2):
+        queue = _pool_round(spec, scenario, points, queue, backend, workers, finish)
+        if not queue:
+            return
+    for i in queue:
+        if _pool_round(spec, scenario, points, [i], backend, 1, finish):
+            finish(i, failed_row(scenario, points[i], WORKER_DIED))
+
+
+def _pool_round(spec, scenario, points, indices, backend, workers, finish) -> list:
+    """Runs points[indices] on a fresh process pool; returns the indices left unfinished because
+    the pool broke. Any exception here (KeyboardInterrupt, the SIGTERM handler's, an error in
+    finish) cancels the pending points and terminates the workers before it propagates."""
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(indices)), mp_context=_FORK,
+                               initializer=_worker_init,
+                               initargs=(os.getpid() if _FORK else None,))
+    futures = {}
+    try:
+        for i in indices:
+            futures[pool.submit(run_point_isolated, spec, scenario, points[i], backend)] = i
+        pending, lost = set(futures), []
+        while pending:
+            # a timeout, so that this thread wakes up to run the signal handlers
+            finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in sorted(finished, key=futures.get):
+                try:
+                    row = f.result()
+                except BrokenProcessPool:
+                    lost.append(futures[f])
+                    continue
+                except Exception as exc:  # noqa: BLE001 (e.g. a row that would not unpickle)
+                    row = failed_row(scenario, points[futures[f]], describe(exc))
+                finish(futures[f], row)
+    except BaseException:
+        terminate_pool(pool, futures)
+        raise
+    pool.shutdown(wait=True)
+    return sorted(lost)
+
+
+def terminate_pool(pool, futures=()):
+    """Cancel the pending futures and end every worker of `pool` now (SIGTERM, then SIGKILL for
+    one that is still there after a second), without waiting for the running points."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for f in futures:
+        f.cancel()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(1.0)
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
+
+
+def _end_worker(signum, frame):
+    os._exit(128 + signum)
+
+
+# Linux: fork the workers from this process (fast, and PR_SET_PDEATHSIG then ties them to it)
+_FORK = (multiprocessing.get_context("fork") if sys.platform.startswith("linux")
+         and "fork" in multiprocessing.get_all_start_methods() else None)
+
+
+def _worker_init(parent):
+    """In each local worker, instead of the parent's handlers it was forked with: SIGTERM kills
+    (terminate() ends a point at once) and SIGINT ends the worker at the next Python
+    instruction (_end_worker), so that a worker never swallows a Ctrl-C, nor defers it to the end
+    of a run, nor prints a traceback for it; the parent, which gets the Ctrl-C too, ends the
+    sweep (a worker interrupted alone is a worker lost: its point runs again). On Linux the
+    worker also dies with the parent (PR_SET_PDEATHSIG): none outlives a parent killed outright."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, _end_worker)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+        if parent is not None and os.getppid() != parent:   # it died before prctl
+            os._exit(1)
+
+
+def _run_dask(client, spec, scenario, points, todo, backend, finish):
+    """The points `todo` on a Dask cluster, each isolated, rows taken as they complete; on any
+    exception or interrupt here the pending tasks are cancelled."""
+    from dask.distributed import as_completed
+
+    futures = client.map(run_point_isolated, [spec] * len(todo), [scenario] * len(todo),
+                         [points[i] for i in todo], [backend] * len(todo), pure=False)
+    index = {f.key: i for f, i in zip(futures, todo)}
+    try:
+        for f in as_completed(futures, loop=client.loop):
+            i = index[f.key]
+            try:
+                row = f.result()
+            except Exception as exc:  # noqa: BLE001 (a lost worker, a task that would not run)
+                row = failed_row(scenario, points[i], "the Dask task failed: " + describe(exc))
+            finish(i, row)
+    except BaseException:
+        try:
+            client.cancel(futures)
+        except Exception:  # noqa: BLE001 (the client may be gone already)
+            pass
+        raise
+
+
+def fingerprint(spec, scenario, points, backend) -> str:
+    """What makes two sweeps the same (for --resume): the arm, the scenario (its content, not
+    its path), the points (the grid, or the ranges with the samples and seed) and the backend."""
+    content = {f.name: getattr(scenario, f.name) for f in dataclasses.fields(scenario)
+               if f.name not in ("source", "lines")}
+    text = json.dumps({"format": FORMAT, "spec": spec.sha256, "scenario": repr(content),
+                       "points": points, "backend": backend, "columns": COLUMNS}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def output_problem(directory):
+    """Why the sweep cannot write into `directory` (None when it can), without creating it: it
+    exists and is not a directory, or the directory it would be made in is not writable."""
+    path = Path(directory)
+    if path.is_symlink() and not path.exists():
+        return f"-o {directory}: a symbolic link to nothing"
+    if path.exists() and not path.is_dir():
+        return f"-o {directory}: exists and is not a directory"
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        return f"-o {directory}: {probe} is not a directory"
+    if not os.access(probe, os.W_OK | os.X_OK):
+        return f"-o {directory}: {probe} is not writable"
+    return None
+
+
+def read_done(directory, key: str, points) -> dict:
+    """The rows of `directory`'s sweep.jsonl (by point index) whose values match `points`, for
+    --resume. A SpecError when the directory holds another sweep (sweep_meta.json's fingerprint
+    differs from `key`, or rows without a sweep_meta.json); {} when it holds no sweep. A last
+    line cut short by a kill is skipped."""
     out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    meta_path, jsonl = out / META, out / JSONL
+    if not meta_path.is_file():
+        if jsonl.is_file() and jsonl.stat().st_size:
+            raise SpecError([f"--resume: {jsonl} has no {META} beside it: cannot tell which sweep "
+                             "it belongs to (rerun without --resume to start over)"])
+        return {}
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, ValueError) as exc:
+        raise SpecError([f"--resume: cannot read {meta_path}: {describe(exc)}"]) from None
+    if not isinstance(meta, dict) or meta.get("fingerprint") != key:
+        raise SpecError([f"--resume: {out} holds another sweep (a different grid or ranges, "
+                         "scenario, spec or backend): rerun with its own arguments, without "
+                         "--resume to start over, or with another -o"])
+    done = {}
+    if not jsonl.is_file():
+        return done
+    with open(jsonl, encoding="utf-8", errors="replace") as f:
+        for line in f:
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue
+            if not isinstance(row, dict):
+                continue
+            i = row.pop("index", None)
+            if (isinstance(i, int) and 0 <= i < len(points) and i not in done
+                    and all(row.get(k) == v for k, v in points[i].items())):
+                done[i] = {k: row.get(k) for k in COLUMNS}
+    return done
+
+
+class RowLog:
+    """sweep.jsonl and sweep.csv in `directory` (created), a row appended to each as its point
+    finishes, flushed and fsync'd; sweep_meta.json (`meta`, with the fingerprint) written first.
+    `done` (index -> row) are the rows already run, written first (a resumed sweep). The final
+    sweep.json and sweep.png of an earlier run are removed: they appear only when a sweep
+    completes."""
+
+    def __init__(self, directory, meta: dict, done=None):
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        for name in (JSON, PNG):
+            (self.dir / name).unlink(missing_ok=True)
+        _atomic_write(self.dir / META, json.dumps({"format": FORMAT, **meta}, indent=2,
+                                                  sort_keys=True) + "\n")
+        done = done or {}
+        _atomic_write(self.dir / JSONL, "".join(_jsonl_line(i, done[i]) for i in sorted(done)))
+        _atomic_write(self.dir / CSV, _csv_text([done[i] for i in sorted(done)]))
+        self.jsonl = open(self.dir / JSONL, "a", encoding="utf-8")
+        self.csv = open(self.dir / CSV, "a", encoding="utf-8", newline="")
+        self.writer = csv.DictWriter(self.csv, fieldnames=COLUMNS, lineterminator="\n",
+                                     extrasaction="ignore")
+        self.count = len(done)    # the rows on disk
+
+    def add(self, index: int, row: dict):
+        self.jsonl.write(_jsonl_line(index, row))
+        self.jsonl.flush()
+        os.fsync(self.jsonl.fileno())
+        self.writer.writerow({k: row.get(k) for k in COLUMNS})
+        self.csv.flush()
+        os.fsync(self.csv.fileno())
+        self.count += 1
+
+    def close(self):
+        self.jsonl.close()
+        self.csv.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _jsonl_line(index, row):
+    return json.dumps({"index": index, **{k: row.get(k) for k in COLUMNS}}) + "\n"
+
+
+def _csv_text(rows):
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n", extrasaction="ignore")
     writer.writeheader()
     for row in rows:
         writer.writerow({k: row.get(k) for k in COLUMNS})
-    (out / "sweep.csv").write_text(buffer.getvalue())
-    (out / "sweep.json").write_text(json.dumps(rows, indent=2, sort_keys=True) + "\n")
-    return {"csv": out / "sweep.csv", "json": out / "sweep.json"}
+    return buffer.getvalue()
 
 
-def plot_sweep(rows, directory):
-    """Residual position error after the motion against mu, one line per payload scale."""
+def _atomic_write(path: Path, text: str):
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_tables(rows, directory) -> dict:
+    """sweep.csv (rewritten, rows in the order given: the points') and sweep.json."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / CSV, _csv_text(rows))
+    _atomic_write(out / JSON, json.dumps(rows, indent=2, sort_keys=True) + "\n")
+    return {"csv": out / CSV, "json": out / JSON}
+
+
+LABELS = {"mu": "mu", "payload_scale": "payload scale (x the spec's)",
+          "parameter_error": "controller's parameter error (fraction)", "gain_scale": "gain scale"}
+
+
+def plot_sweep(rows, directory, swept=None, monte_carlo=False):
+    """sweep.png: the residual position error after the motion (mm, log scale) over the swept
+    dimensions `swept` (default: every dimension whose values differ). One swept dimension: a
+    line over it. Two, on a grid: a heatmap. Otherwise, and for Monte Carlo samples: one scatter
+    panel per dimension (no lines: the other dimensions vary between neighbours). A point whose
+    run did not complete is a red x at the top of its panel (a grey cell in a heatmap)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    scales = sorted({r["payload_scale"] for r in rows})
-    for s in scales:
-        pts = sorted((r["mu"], r["residual_position_error"]) for r in rows
-                     if r["payload_scale"] == s and r["residual_position_error"] is not None
-                     and r["completed"])
-        if pts:
-            ax.semilogy([p[0] for p in pts], [1e3 * p[1] for p in pts], "o-", label=f"payload x {s:g}")
-        failed = [r["mu"] for r in rows if r["payload_scale"] == s and not r["completed"]]
-        if failed:
-            ax.plot(failed, [ax.get_ylim()[1] if pts else 1.0] * len(failed), "x", color="red")
-    ax.set(xlabel="mu", ylabel="residual position error after the motion (mm)",
-           title="sweep (x: the run did not complete)")
-    ax.legend(fontsize=8)
+    if swept is None:
+        swept = [d for d in DIMENSIONS if len({r[d] for r in rows}) > 1] or ["mu"]
+    ok = [r for r in rows if r["completed"] and r["residual_position_error"] is not None]
+    bad = [r for r in rows if r not in ok]
+    title = f"{len(rows)} {'samples' if monte_carlo else 'points'}" + \
+        (f", {len(bad)} did not complete (red x)" if bad else "")
+    if len(swept) == 2 and not monte_carlo:
+        fig, ax = plt.subplots(figsize=(7.5, 5.5))
+        _heatmap(ax, rows, swept, fig)
+    else:
+        fig, axes = plt.subplots(1, len(swept), figsize=(5.5 * len(swept), 4.5), squeeze=False)
+        for ax, dim in zip(axes[0], swept):
+            pts = sorted((r[dim], 1e3 * r["residual_position_error"]) for r in ok)
+            style = "o-" if len(swept) == 1 and not monte_carlo else "o"
+            if pts:
+                ax.semilogy([p[0] for p in pts], [p[1] for p in pts], style, ms=4)
+            top = max((p[1] for p in pts), default=1.0)
+            if bad:
+                ax.plot([r[dim] for r in bad], [2 * top] * len(bad), "x", color="red", ms=8)
+            ax.set(xlabel=LABELS[dim], ylabel="residual position error after the motion (mm)")
+    fig.suptitle(title)
     fig.tight_layout()
-    path = Path(directory) / "sweep.png"
+    path = Path(directory) / PNG
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _heatmap(ax, rows, swept, fig):
+    """log10 of the residual error (mm) over a two-dimensional grid, each cell labelled."""
+    import numpy as np
+    xs, ys = (sorted({r[d] for r in rows}) for d in swept)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    failed = []
+    for r in rows:
+        i, j = ys.index(r[swept[1]]), xs.index(r[swept[0]])
+        if r["completed"] and r["residual_position_error"] is not None:
+            grid[i, j] = 1e3 * r["residual_position_error"]
+        else:
+            failed.append((j, i))
+    image = ax.imshow(np.log10(grid), origin="lower", cmap="viridis", aspect="auto")
+    ax.set_facecolor("0.85")          # cells that did not complete show the background
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            if np.isfinite(grid[i, j]):
+                ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=7, color="w")
+    for j, i in failed:
+        ax.text(j, i, "x", ha="center", va="center", color="red", fontsize=12)
+    ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
+    ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
+    ax.set(xlabel=LABELS[swept[0]], ylabel=LABELS[swept[1]])
+    fig.colorbar(image, ax=ax, label="log10 residual position error after the motion (mm)")

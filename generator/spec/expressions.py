@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import math
 import operator
+import warnings
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
         ast.Div: operator.truediv, ast.USub: operator.neg, ast.UAdd: operator.pos}
@@ -28,7 +29,10 @@ def number_expression(text: str):
     if len(text) > 200:
         return None
     try:
-        value = _evaluate(ast.parse(text.strip(), mode="eval").body)
+        with warnings.catch_warnings():  # "invalid decimal literal" for 0.5a: just not a number
+            warnings.simplefilter("ignore", SyntaxWarning)
+            tree = ast.parse(text.strip(), mode="eval")
+        value = _evaluate(tree.body)
     except (SyntaxError, ValueError, ZeroDivisionError, RecursionError):
         return None
     return value if math.isfinite(value) else None

@@ -5,17 +5,21 @@ and converts each scalar itself. All problems are gathered and raised once as a 
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import hashlib
 import math
 import re
+import unicodedata
 from pathlib import Path
 
 import yaml
 
 from ..errors import SpecError
 from .expressions import number_expression
+from .plausibility import spec_warnings
+from .structure import structural_problems
 from .types import MAX_POLYNOMIAL_MODES, FlexibleBody, Joint, Payload, RigidBody, Spec
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -35,6 +39,22 @@ using virtual wchar_t xor xor_eq NULL
 FLOAT_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\Z")
 PHYSICAL_TOLERANCE = 1e-12  # relative slack on I >= c^2/m, so an exact point mass passes
 
+# Limits on what the YAML layer accepts: far beyond any real spec or scenario (nesting ~5 levels,
+# no aliases or a few), small enough that hostile input is refused before it costs anything.
+MAX_NESTING = 50          # nested mappings and lists
+MAX_ALIAS_NODES = 10000   # nodes that aliases (*name) may expand to, over the whole document
+# Every character YAML (or flexarm) refuses: C0 and C1 control characters but tab, newline and
+# carriage return (C1 includes NEL, U+0085, a YAML 1.1 line break no editor shows), DEL,
+# surrogates and the non-characters U+FFFE, U+FFFF.
+_BAD_CHARACTER = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\ud800-\udfff\ufffe\uffff]")
+_YAML_TAG = "tag:yaml.org,2002:"
+# The explicit tags a document may carry: the standard scalar and collection tags, no others.
+ALLOWED_TAGS = tuple(_YAML_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map"))
+_REFUSED_TAG = "!flexarm-refused"   # a node whose tag was reported: never constructed
+_PLAIN_INTEGER = re.compile(r"[-+]?[0-9][0-9_]*\Z")
+_NOT_FINITE = re.compile(r"[-+]?\.?(inf|infinity|nan)\Z", re.IGNORECASE)
+_INT64 = 2 ** 63
+
 
 class _Problems:
     def __init__(self, source: str):
@@ -42,7 +62,9 @@ class _Problems:
         self.items: list[tuple[int, str]] = []
 
     def add(self, node, path: str, message: str):
-        line = node.start_mark.line + 1 if node is not None else 0
+        self.add_at(node.start_mark.line + 1 if node is not None else 0, path, message)
+
+    def add_at(self, line: int, path: str, message: str):
         self.items.append((line, f"{self.source}:{line}: {path}: {message}" if path
                            else f"{self.source}:{line}: {message}"))
 
@@ -55,26 +77,168 @@ def read_file(path, what: str) -> str:
     path = Path(path)
     try:
         return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        line = exc.object.count(b"\n", 0, exc.start) + 1
+        raise SpecError([f"{path}:{line}: cannot read the {what}: byte 0x{exc.object[exc.start]:02x} "
+                         "is not UTF-8 (save the file as UTF-8)"]) from None
+    except OSError as exc:
         raise SpecError([f"{path}: cannot read the {what}: {exc}"]) from None
 
 
 def read_document(text: str, source: str, what: str):
-    """(root node, reader, problems) of a YAML document; malformed or empty YAML is a SpecError."""
+    """(root node, reader, problems) of a YAML document. Malformed or empty YAML, characters YAML
+    refuses, nesting deeper than MAX_NESTING, alias bombs and unknown tags are SpecErrors (never
+    a PyYAML or Python exception), each naming the file and the line."""
     problems = _Problems(source)
-    loader = yaml.SafeLoader(text)
+    bad = _BAD_CHARACTER.search(text)
+    if bad:
+        raise SpecError([f"{source}:{_line_at(text, bad.start())}: {_character_problem(text, bad)}"])
+    loader = None
     try:
+        loader = _Loader(text)
         root = loader.get_single_node()
+    except _Refused as exc:
+        raise SpecError([f"{source}:{exc.line}: {exc.path}: {exc.message}" if exc.path
+                         else f"{source}:{exc.line}: {exc.message}"]) from None
+    except yaml.reader.ReaderError as exc:  # a character check of PyYAML's the scan above missed
+        raise SpecError([f"{source}:{_line_at(text, exc.position)}: character "
+                         f"U+{ord(exc.character):04X} is not allowed in YAML"]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else 0
-        raise SpecError([f"{source}:{line}: malformed YAML: "
-                         f"{getattr(exc, 'problem', None) or exc}"]) from None
+        line = mark.line + 1 if mark is not None else 1
+        raise SpecError([f"{source}:{line}: malformed YAML: {_yaml_problem(exc, what)}"]) from None
+    except RecursionError:  # a backstop: MAX_NESTING stops real nesting long before this
+        line = loader.last_line if loader is not None else 1
+        raise SpecError([f"{source}:{line}: YAML nested too deeply"]) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
+    for line, path, message in loader.problems:
+        problems.add_at(line, path, message)
     if root is None:
         raise SpecError([f"{source}:1: the {what} is empty"])
     return root, _Reader(loader, problems), problems
+
+
+class _Refused(Exception):
+    """Input the composer refuses outright (too deep, an alias bomb, a recursive alias)."""
+
+    def __init__(self, line, path, message):
+        super().__init__(message)
+        self.line, self.path, self.message = line, path, message
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader composing with limits: nesting at most MAX_NESTING collections deep, aliases
+    expanding to at most MAX_ALIAS_NODES nodes in all, no recursive aliases, and only the
+    ALLOWED_TAGS written explicitly (each other tag is collected in `problems`, its node retagged
+    so it is never constructed). An alias becomes a shallow copy of its anchor's node carrying the
+    alias's own position, so a problem with the value is reported where the alias is written."""
+
+    def __init__(self, text):
+        super().__init__(text)
+        self.problems = []      # (line, key path, message)
+        self.last_line = 1
+        self._depth = 0
+        self._path = []         # the key path of the node being composed, as segments
+        self._sizes = {}        # id(node) -> nodes it expands to, aliases included
+        self._composed = 0      # nodes composed so far, aliases counted expanded
+        self._alias_nodes = 0   # of those, the nodes aliases expanded to
+
+    def path(self):
+        return "".join(self._path).lstrip(".")
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        self.last_line = event.start_mark.line + 1
+        segment = (f"[{index}]" if isinstance(index, int) else
+                   f".{index.value}" if isinstance(index, yaml.ScalarNode) else
+                   ".(key)" if isinstance(index, yaml.Node) else "")
+        self._path.append(_printable(segment))
+        try:
+            if isinstance(event, yaml.AliasEvent):
+                return self._alias()
+            collection = isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent))
+            if collection and self._depth >= MAX_NESTING:
+                path = _printable(re.sub(r"(\[\d+\])+$", "", self.path()))  # to the last key
+                raise _Refused(self.last_line, path, f"YAML nested deeper than {MAX_NESTING} levels")
+            tag = getattr(event, "tag", None)
+            start = self._composed
+            self._depth += collection
+            try:
+                node = super().compose_node(parent, index)
+            finally:
+                self._depth -= collection
+            if tag not in (None, "!") and tag not in ALLOWED_TAGS:
+                self.problems.append((event.start_mark.line + 1, self.path(),
+                                      f"unknown YAML tag {_quote(_short_tag(tag))}: only "
+                                      + ", ".join(_short_tag(t) for t in ALLOWED_TAGS)
+                                      + " may be written"))
+                node.tag = _REFUSED_TAG
+            self._composed += 1
+            self._sizes[id(node)] = self._composed - start
+            return node
+        finally:
+            self._path.pop()
+
+    def _alias(self):
+        event = self.get_event()
+        node = self.anchors.get(event.anchor)
+        if node is None:
+            raise yaml.composer.ComposerError(None, None, f"found undefined alias "
+                                              f"{_quote(event.anchor)}", event.start_mark)
+        size = self._sizes.get(id(node))
+        if size is None:
+            raise _Refused(self.last_line, self.path(), f"alias *{event.anchor} refers to a node "
+                           "that contains it: recursive aliases are not allowed")
+        self._composed += size
+        self._alias_nodes += size
+        if self._alias_nodes > MAX_ALIAS_NODES:
+            raise _Refused(self.last_line, self.path(), "aliases expand to more than "
+                           f"{MAX_ALIAS_NODES} nodes: refused (an alias bomb?)")
+        dup = copy.copy(node)
+        dup.start_mark, dup.end_mark = event.start_mark, event.end_mark
+        return dup
+
+
+def _line_at(text, index):
+    """The 1-based line of text[index], counting line breaks as PyYAML's marks do."""
+    head = text[:index]
+    return (head.count("\n") + head.count("\r") - head.count("\r\n") + head.count("\u2028")
+            + head.count("\u2029") + 1)
+
+
+def _character_problem(text, match):
+    ch = match.group()
+    kind = "control character" if unicodedata.category(ch) == "Cc" else "character"
+    more = len(_BAD_CHARACTER.findall(text)) - 1
+    return (f"{kind} U+{ord(ch):04X} is not allowed anywhere in the file, comments included"
+            + (f" (and {more} more such characters)" if more else ""))
+
+
+def _yaml_problem(exc, what):
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    context = getattr(exc, "context", None)
+    if problem == "but found another document":
+        return f"a second YAML document: the {what} must be a single document (one '---' at most)"
+    if "'\\t'" in problem:
+        problem += " (YAML indents with spaces, never tabs)"
+    return _printable(f"{context}: {problem}" if context else problem, 300)
+
+
+def _short_tag(tag):
+    return "!!" + tag[len(_YAML_TAG):] if tag.startswith(_YAML_TAG) else tag
+
+
+def _printable(text, limit=60):
+    """`text` on one line and at most about `limit` characters, for messages."""
+    if not text.isprintable():
+        text = repr(text)[1:-1]
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _quote(text, limit=60):
+    return f"'{_printable(text, limit)}'"
 
 
 def load_spec(path) -> Spec:
@@ -88,7 +252,14 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
     spec = reader.entity(Spec, root, "")
     _check_semantics(reader, root, problems)  # on whatever parsed, so all problems show at once
     problems.raise_if_any()
-    return dataclasses.replace(spec, source=source,
+    for index, message in structural_problems(list(spec.chain), spec.payload,
+                                              spec.end_effector.offset):
+        _, node, path = reader.chain_nodes[index]      # every entry parsed: one node per entry
+        problems.add(node, path, message)
+    problems.raise_if_any()
+    warnings = tuple(f"{source}:{reader.lines.get(path, 0)}: warning: {path}: {message}"
+                     for path, message in spec_warnings(spec))
+    return dataclasses.replace(spec, source=source, warnings=warnings,
                                sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
@@ -109,8 +280,9 @@ class _Reader:
         items = {}
         for key_node, value_node in node.value:
             key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
-            if key is None:
-                self.problems.add(key_node, path, "keys must be plain names")
+            if key is None or not key.isprintable() or len(key) > 100:
+                self.problems.add(key_node, path, "keys must be plain names, got "
+                                  + (_describe(key_node) if key is None else _quote(key)))
             elif key in items:
                 self.problems.add(key_node, _join(path, key), "duplicate key")
             else:
@@ -132,7 +304,9 @@ class _Reader:
         for name, f in fields.items():
             if name not in items:
                 if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                    self.problems.add(node, _join(path, name), "missing required key")
+                    # at the line of the key holding this mapping (the mapping's own at the top)
+                    self.problems.add_at(self.lines.get(path, node.start_mark.line + 1),
+                                         _join(path, name), "missing required key")
                     ok = False
                 continue
             value = self.value(f, items[name][1], _join(path, name))
@@ -168,13 +342,15 @@ class _Reader:
             if not isinstance(node, yaml.SequenceNode):
                 self.problems.add(node, path, f"expected a list, got {_describe(node)}")
                 return _BAD
+            for i, n in enumerate(node.value):
+                self.lines[f"{path}[{i}]"] = n.start_mark.line + 1
             if kind == "vector":
                 items = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
             else:
                 items = [self.scalar(n, f"{path}[{i}]", "a name") for i, n in enumerate(node.value)]
                 for i, (n, v) in enumerate(zip(node.value, items)):
                     if v is not _BAD and not isinstance(v, str):
-                        self.problems.add(n, f"{path}[{i}]", f"expected a name, got {n.value!r}")
+                        self.problems.add(n, f"{path}[{i}]", f"expected a name, got {_quote(n.value)}")
                         items[i] = _BAD
             return _BAD if _BAD in items else tuple(items)
         if kind == "matrix":
@@ -206,7 +382,7 @@ class _Reader:
         if meta.get("choices") and text not in meta["choices"]:
             hint = difflib.get_close_matches(text, meta["choices"], n=1)
             extra = f"did you mean '{hint[0]}'? " if hint else ""
-            self.problems.add(node, path, f"unknown choice '{text}': {extra}pick one of: "
+            self.problems.add(node, path, f"unknown choice {_quote(text)}: {extra}pick one of: "
                               + ", ".join(meta["choices"]))
             return _BAD
         return text
@@ -215,7 +391,16 @@ class _Reader:
         if not isinstance(node, yaml.ScalarNode):
             self.problems.add(node, path, f"expected {expected}, got {_describe(node)}")
             return _BAD
-        return self.loader.construct_object(node)
+        if node.tag == _REFUSED_TAG:   # reported when composed
+            return _BAD
+        if node.tag in (_YAML_TAG + "merge", _YAML_TAG + "value"):  # a plain << or =
+            return node.value
+        try:
+            return self.loader.construct_object(node)
+        except (yaml.YAMLError, ValueError, TypeError, KeyError, AttributeError, OverflowError):
+            # a typed scalar that is not what its tag says (!!float abc, !!int 1.5, 2001-13-45)
+            self.problems.add(node, path, _bad_scalar(node))
+            return _BAD
 
     def number(self, node, path, integer=False):
         expected = "an integer" if integer else "a number"
@@ -228,10 +413,15 @@ class _Reader:
             value = value if parsed is None else parsed
         if isinstance(value, bool) or not isinstance(value, (int, float)) or (
                 integer and not isinstance(value, int)):
-            self.problems.add(node, path, f"expected {expected}, got {node.value!r}")
+            self.problems.add(node, path, f"expected {expected}, got {_quote(node.value)}")
+            return _BAD
+        if isinstance(value, int) and not (-_INT64 <= value < _INT64 if integer
+                                           else _fits_a_float(value)):
+            self.problems.add(node, path, _out_of_range(node, integer))
             return _BAD
         if not math.isfinite(value):
-            self.problems.add(node, path, f"expected a finite number, got {node.value!r}")
+            self.problems.add(node, path, f"expected a finite number, got {_quote(node.value)}"
+                              if _NOT_FINITE.match(node.value.strip()) else _out_of_range(node))
             return _BAD
         return value if integer else float(value)
 
@@ -242,7 +432,8 @@ class _Reader:
             bound = meta.get(key)
             if bound is not None and not holds(bound):
                 what = "an integer" if meta["kind"] == "integer" else "a number"
-                self.problems.add(node, path, f"expected {what} {sign} {bound:g}, got {node.value}")
+                self.problems.add(node, path, f"expected {what} {sign} {bound:g}, got "
+                                  f"{_printable(node.value)}")
                 return False
         return True
 
@@ -265,6 +456,8 @@ class _Reader:
                 continue
             (key, (key_node, value_node)), = items.items()
             self.chain_keys.append(key)
+            self.lines[item_path] = item.start_mark.line + 1
+            self.lines[f"{item_path}.{key}"] = key_node.start_mark.line + 1
             entry = None
             if key == "joint":
                 entry = self.entity(Joint, value_node, f"{item_path}.joint")
@@ -289,10 +482,34 @@ class _Reader:
 _BAD = object()
 
 
+def _fits_a_float(value: int) -> bool:
+    try:
+        float(value)
+    except OverflowError:
+        return False
+    return True
+
+
+def _out_of_range(node, integer=False):
+    return (f"number out of range: {_quote(node.value, 40)} "
+            + ("(an integer here must fit in 64 bits)" if integer else "(beyond +-1.8e308)"))
+
+
+def _bad_scalar(node):
+    """The problem with a scalar its tag's constructor refused."""
+    short = node.tag[len(_YAML_TAG):] if node.tag.startswith(_YAML_TAG) else node.tag
+    if short == "int" and _PLAIN_INTEGER.match(node.value):
+        return _out_of_range(node)   # more digits than Python converts
+    what = {"int": "an integer", "float": "a float", "bool": "a boolean (true or false)",
+            "null": "null", "timestamp": "a valid date or timestamp"}.get(short, f"!!{short}")
+    return f"{_quote(node.value)} is not {what}"
+
+
 def identifier_problem(text: str):
     """Why `text` cannot be a C identifier in emitted code, or None."""
     if not IDENTIFIER.match(text):
-        return f"'{text}' is not a safe C identifier: use letters, digits and '_', not starting with a digit"
+        return (f"{_quote(text)} is not a safe C identifier: use letters, digits and '_', "
+                "not starting with a digit")
     if text in RESERVED_WORDS:
         return f"'{text}' is a C/C++ keyword and cannot name anything in emitted code"
     if text.startswith("__") or (text.startswith("_") and text[1:2].isupper()):
@@ -360,7 +577,7 @@ def _unknown(key, fields, where):
     hint = difflib.get_close_matches(key, list(fields), n=1, cutoff=0.6)
     valid = ", ".join(fields)
     extra = f"did you mean '{hint[0]}'? " if hint else ""
-    return f"unknown key '{key}' in {where}: {extra}valid keys: {valid}"
+    return f"unknown key {_quote(key)} in {where}: {extra}valid keys: {valid}"
 
 
 def _describe(node):
@@ -370,4 +587,4 @@ def _describe(node):
         return "a mapping"
     if isinstance(node, yaml.SequenceNode):
         return f"a list of {len(node.value)}"
-    return repr(node.value) if node.value != "" else "an empty value"
+    return _quote(node.value) if node.value != "" else "an empty value"

@@ -6,10 +6,12 @@ rows); parameters to adapt are named as in CONVENTIONS section 4 ("link2.m", "ro
 """
 from __future__ import annotations
 
+import difflib
+import re
 from dataclasses import dataclass, field
 
 from ..errors import SpecError
-from .loader import read_document, read_file  # the same reader as specs
+from .loader import _quote, read_document, read_file  # the same reader as specs
 from .types import spec_field
 
 TRAJECTORIES = ("task_quintic", "joint_quintic")
@@ -69,9 +71,12 @@ class Scenario:
     duration: float = spec_field("number", "Simulated time (s).", exclusive_minimum=0.0)
     trajectory: TrajectorySpec = spec_field("entity", "The desired motion.", entity=TrajectorySpec)
     controller: ControllerSpec = spec_field("entity", "The controller.", entity=ControllerSpec)
-    sample_rate: float = spec_field("number", "Controller rate (Hz).", 200.0, exclusive_minimum=0.0)
+    # bounds far beyond any use, so a typo is an error: 100 kHz is 100 times the fastest loops of
+    # flexible arms; 1000 RK4 steps per period resolve modes 100 times faster than the sample rate
+    sample_rate: float = spec_field("number", "Controller rate (Hz).", 200.0, exclusive_minimum=0.0,
+                                    maximum=100000.0)
     substeps: int = spec_field("integer", "Plant RK4 steps per control period.", 10, minimum=1,
-                               maximum=10000)
+                               maximum=1000)
     sensing: SensingSpec = spec_field("entity", "The sensing model.", SensingSpec(), entity=SensingSpec)
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     lines: tuple = field(default=(), metadata=dict(kind="internal"))   # ((key path, line), ...)
@@ -87,16 +92,31 @@ def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
     root, reader, problems = read_document(text, source, "scenario")
     scenario = reader.entity(Scenario, root, "")
     problems.raise_if_any()
+    sensing = scenario.sensing
+    if sensing.model == "realistic" and not sensing.rate_cutoff_hz < scenario.sample_rate / 2:
+        # above the Nyquist rate the Butterworth design does not exist (the rates would be raw)
+        line = reader.lines.get("sensing.rate_cutoff_hz", reader.lines.get("sensing", 1))
+        raise SpecError([f"{source}:{line}: sensing.rate_cutoff_hz: {sensing.rate_cutoff_hz:g} Hz "
+                         f"must be below half the sample rate ({scenario.sample_rate / 2:g} Hz)"])
     return dataclasses.replace(scenario, source=source, lines=tuple(sorted(reader.lines.items())))
 
 
 def check_against_model(scenario: Scenario, model, task_dimension: int):
-    """The checks that need the arm: sizes of vectors and gains, parameter names, the mode."""
+    """The checks that need the arm: sizes of vectors and gains, parameter names, the mode.
+
+    `adapt` and `Gamma` are checked whatever the mode (a fixed mode ignores a valid list, so one
+    scenario switches modes by its `mode` line alone, but a wrong name is an error in any mode)."""
     lines = dict(scenario.lines)
     problems = []
 
+    def line_of(path):
+        # a key that is absent (a missing Kd) is reported at the line of its parent's key
+        while path and path not in lines:
+            path = re.sub(r"(^|\.)[^.\[]*$|\[\d+\]$", "", path)
+        return lines.get(path, 1)
+
     def add(path, message):
-        problems.append(f"{scenario.source}:{lines.get(path, 0)}: {path}: {message}")
+        problems.append(f"{scenario.source}:{line_of(path)}: {path}: {message}")
 
     tr, ctl = scenario.trajectory, scenario.controller
     for key in ("start", "end"):
@@ -110,18 +130,23 @@ def check_against_model(scenario: Scenario, model, task_dimension: int):
                 f"{task_dimension}x{task_dimension} matrix")
     if ctl.mode != "adaptive" and not ctl.Kd:
         add("controller.Kd", "a fixed-gain controller needs Kd (and Kp)")
-    if ctl.mode == "adaptive":
-        if not ctl.Kd:
-            add("controller.Kd", "the adaptive controller needs Kd")
-        for name in ctl.adapt:
-            if name not in model.parameter_names:
-                add("controller.adapt", f"unknown parameter '{name}': pick from "
-                    f"{', '.join(model.parameter_names)}")
-        if len(ctl.Gamma) != len(ctl.adapt):
-            add("controller.Gamma", f"expected one gain per adapted parameter ({len(ctl.adapt)}), "
-                f"got {len(ctl.Gamma)}")
-        if any(g < 0 for g in ctl.Gamma):
-            add("controller.Gamma", "adaptation gains must be >= 0")
+    if ctl.mode == "adaptive" and not ctl.Kd:
+        add("controller.Kd", "the adaptive controller needs Kd")
+    seen = set()
+    for i, name in enumerate(ctl.adapt):
+        if name in seen:
+            add(f"controller.adapt[{i}]", f"parameter {_quote(name)} is listed twice")
+        elif name not in model.parameter_names:
+            hint = difflib.get_close_matches(name, model.parameter_names, n=1)
+            extra = f"did you mean '{hint[0]}'? " if hint else ""
+            add(f"controller.adapt[{i}]", f"unknown parameter {_quote(name)}: {extra}pick from "
+                f"{', '.join(model.parameter_names)}")
+        seen.add(name)
+    if len(ctl.Gamma) != len(ctl.adapt):
+        add("controller.Gamma", f"expected one gain per adapted parameter ({len(ctl.adapt)}), "
+            f"got {len(ctl.Gamma)}")
+    if any(g < 0 for g in ctl.Gamma):
+        add("controller.Gamma", "adaptation gains must be >= 0")
     if ctl.mode == "fixed_full" and model.ne == 0:
         add("controller.mode", "fixed_full needs flexible links (this arm is rigid)")
     if problems:

@@ -119,6 +119,8 @@ class Spec:
                                 (0.0, 0.0))
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     sha256: str = field(default="", metadata=dict(kind="internal"))
+    # plausibility warnings (plausibility.py), each "file:line: warning: key: message"
+    warnings: tuple = field(default=(), metadata=dict(kind="internal"))
 
     @property
     def joints(self) -> tuple:

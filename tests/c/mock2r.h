@@ -17,6 +17,9 @@
 #define MOCK2R_NJ3 3
 #define MOCK2R_GAUGES 3
 #define MOCK2R_OK 0
+#define MOCK2R_ERR_NONFINITE_INPUT 1
+#define MOCK2R_ERR_NOT_POSITIVE_DEFINITE 2
+#define MOCK2R_ERR_NONFINITE_RESULT 3
 #define MOCK2R_L1 0.5
 #define MOCK2R_L2 0.4
 
@@ -93,6 +96,7 @@ void mock2r_jacobians(const double q[2], double J_theta[6], double *J_e);
 int mock2r_forward_dynamics(const double q[2], const double qd[2], const double tau[2],
                             double qdd[2]);
 
+const char *mock2r_status_string(int status);
 void mock2r_control_default_params(mock2r_control_params *p);
 int mock2r_control_init(const mock2r_control_params *p, mock2r_control_state *s,
                         const double theta0[2]);

@@ -1,0 +1,140 @@
+"""Structural checks of a chain that parsed: arms the model cannot handle, found from the spec's
+numbers alone, so that every spec that validates also generates finite code.
+
+* A joint that moves nothing (no mass, inertia or rotor inertia outboard of it) makes the mass
+  matrix singular at every pose.
+* A joint that cannot move the controlled task coordinates (it sits on the end effector, or on
+  another joint) makes the task Jacobian singular at every pose, so the controllers and the
+  payload-dominated model of the arm have no inverse to work with.
+The geometry is the rigid chain's (every beam straight) at a few generic joint angles.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .types import FlexibleBody, Joint
+
+POSES = 3            # generic joint angles tried: a structural singularity is singular at all
+RANK_TOLERANCE = 1e-9  # singular value / chain length below which the task Jacobian is singular
+SINGULAR_INERTIA = 1e-12  # least / largest eigenvalue of M below which M is singular
+
+
+def _task_rows(nj: int) -> tuple:
+    return (0, 1, 2) if nj >= 3 else (0, 1) if nj == 2 else (2,)
+
+
+def _attachment(body):
+    if isinstance(body, FlexibleBody):
+        return (body.length, 0.0)
+    return body.attachment
+
+
+def _joint_points(entries, ee_offset, angles):
+    """World positions of each joint and of the end effector at the given joint angles."""
+    x = y = phi = 0.0
+    joints, k = [], 0
+    for entry in entries:
+        if isinstance(entry, Joint):
+            phi += angles[k]
+            k += 1
+            joints.append((x, y))
+        else:
+            ox, oy = _attachment(entry)
+            x, y = x + math.cos(phi) * ox - math.sin(phi) * oy, y + math.sin(phi) * ox + math.cos(phi) * oy
+    ex, ey = ee_offset
+    return joints, (x + math.cos(phi) * ex - math.sin(phi) * ey, y + math.sin(phi) * ex + math.cos(phi) * ey)
+
+
+def _rigid_mass_matrix(entries, payload, angles) -> np.ndarray:
+    """M_thetatheta of the chain held rigid (beams straight) at the joint angles: sum over bodies
+    of J_b^T M_b J_b with J_b the body frame's velocity Jacobian, plus the rotors (section 3)."""
+    nj = len(angles)
+    M = np.zeros((nj, nj))
+    x = y = phi = 0.0
+    joints = []                      # (index, x, y) of the joints inboard of the current body
+    k = 0
+    for entry in list(entries) + [payload]:
+        if isinstance(entry, Joint):
+            phi += angles[k]
+            joints.append((k, x, y))
+            M[k, k] += entry.rotor_inertia
+            k += 1
+            continue
+        if isinstance(entry, FlexibleBody):
+            m, cx, cy, inertia = entry.mass, entry.mass * entry.length / 2, 0.0, \
+                entry.mass * entry.length ** 2 / 3
+        else:
+            m, cx, cy, inertia = entry.mass, entry.first_moment, entry.first_moment_y, entry.inertia
+        c, s_ = math.cos(phi), math.sin(phi)
+        wx, wy = c * cx - s_ * cy, s_ * cx + c * cy            # first moment in the world frame
+        Mb = np.array([[m, 0.0, -wy], [0.0, m, wx], [-wy, wx, inertia]])
+        J = np.zeros((3, nj))
+        for i, xi, yi in joints:
+            J[:, i] = (-(y - yi), x - xi, 1.0)
+        M += J.T @ Mb @ J
+        if entry is not payload:
+            ox, oy = _attachment(entry)
+            x, y = x + c * ox - s_ * oy, y + s_ * ox + c * oy
+    return M
+
+
+def structural_problems(entries, payload, ee_offset) -> list:
+    """[(chain index, message)] for the chain `entries` (Joint and body dataclasses in order)."""
+    joint_index = [i for i, e in enumerate(entries) if isinstance(e, Joint)]
+    nj = len(joint_index)
+    if nj == 0:
+        return []
+    problems = []
+    rng = np.random.default_rng(1)
+    null = None
+    for _ in range(POSES):
+        M = _rigid_mass_matrix(entries, payload, rng.uniform(-math.pi, math.pi, nj))
+        w, V = np.linalg.eigh(M)
+        if w[0] > SINGULAR_INERTIA * max(w[-1], 1e-300):
+            null = None
+            break
+        null = V[:, 0]
+    if null is not None:
+        moved = [entries[joint_index[k]].name for k in range(nj) if abs(null[k]) > 1e-6]
+        names = ", ".join(f"'{n}'" for n in moved)
+        problems.append((joint_index[int(np.argmax(np.abs(null)))],
+                         f"{'joint ' + names + ' moves no inertia' if len(moved) == 1 else 'joints ' + names + ' move no inertia together'}: "
+                         "the mass matrix is singular at every pose (a joint "
+                         "with nothing away from its axis, or joints on one axis with no inertia "
+                         "between them); give a rotor_inertia, or the bodies a length or a mass"))
+    rows = list(_task_rows(nj))
+    scale = max([math.hypot(*_attachment(e)) for e in entries if not isinstance(e, Joint)]
+                + [math.hypot(*ee_offset), 1e-12])
+    rng = np.random.default_rng(1)
+    singular_everywhere, blamed = True, None
+    for _ in range(POSES):
+        joints, (ex, ey) = _joint_points(entries, ee_offset, rng.uniform(-math.pi, math.pi, nj))
+        J = np.array([[-(ey - y) for x, y in joints], [ex - x for x, y in joints], [1.0] * nj])[rows]
+        if np.linalg.svd(J, compute_uv=False).min() > RANK_TOLERANCE * scale:
+            singular_everywhere = False
+            break
+        for k, (x, y) in enumerate(joints):
+            on_tip = math.hypot(ex - x, ey - y) <= RANK_TOLERANCE * scale and len(rows) == 2
+            on_previous = k > 0 and math.hypot(x - joints[k - 1][0], y - joints[k - 1][1]) \
+                <= RANK_TOLERANCE * scale
+            if on_tip:
+                blamed = (k, "the end effector", "give the bodies after it a length or the end "
+                          "effector an offset")
+                break
+            if on_previous:
+                blamed = (k, f"joint '{entries[joint_index[k - 1]].name}'",
+                          "give the bodies between the two joints a length")
+                break
+    if singular_everywhere:
+        task = ", ".join(("x", "y", "phi")[r] for r in rows)
+        if blamed is not None:
+            k, where, fix = blamed
+            problems.append((joint_index[k], f"joint '{entries[joint_index[k]].name}' sits on {where} "
+                             f"at every pose, so it cannot move the controlled ({task}) independently "
+                             f"and the task Jacobian is singular everywhere; {fix}"))
+        else:
+            problems.append((joint_index[-1], f"the task Jacobian of ({task}) is singular at every "
+                             "pose: the joints cannot move the end effector in every task direction"))
+    return problems
