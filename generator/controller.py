@@ -10,7 +10,7 @@ same order.
 * MODE_FIXED: feedforward (eq. 27) + mu-tip PD (eq. 20) with the simplifications of eq. 50.
 * MODE_FIXED_FULL: eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14).
 * MODE_ADAPTIVE: eqs. 44-49 with the simplifications of eq. 50, any subset of parameters adapted.
-In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha_hat with the rigid regressor
+In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha with the rigid regressor
 (eq. 47), so the parameters the fixed modes use are the run-time alpha0, never those of generation.
 
 Needs the standard library and numpy only: the same file is copied beside every emitted arm as
@@ -470,7 +470,7 @@ class Controller:
         return OK, np.array(cand)
 
     def _estimator_step(self, p, s, m, fj, Je, tau_d):
-        """Eq. 12 without C_e, Mhat_ee q_edd + D_ee q_edd + K_ee q_ed = -J_e^T J_theta^+T tau_d, by one
+        """Eq. 12 without C_e, Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^+T tau_d, by one
         backward-Euler step (stable at any sample time, unlike an explicit step against the stiff
         elastic modes), with Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at the measured q (eq. 9);
         (status, q_ed, q_ed_dot) of the next period. Only for NE > 0."""
@@ -573,7 +573,10 @@ class Controller:
         rd_task = _task_vector(d.rhodot, rows)
         rdd_task = _task_vector(d.rhoddot, rows)
         Kp, Kd, Lam = (_rows(x, NT, NT) for x in (p.Kp, p.Kd, p.Lambda))
-        alpha_hat = [float(x) for x in s.alpha_hat]
+        # the estimates of the adapted parameters and, read at every step, the run-time values
+        # p.alpha0 of the known ones
+        alpha_hat = [float(s.alpha_hat[j]) if adaptive and p.adapt[j] else float(p.alpha0[j])
+                     for j in range(NP)]
         if adaptive:   # eq. 29
             smu = []
             for i in range(NT):
@@ -600,7 +603,7 @@ class Controller:
                 g = 0.0
                 for i in range(NJ):
                     g += Y[i][j] * w[i]
-                alpha_next.append(alpha_hat[j] - (p.dt * p.Gamma[j] * g if p.adapt[j] else 0.0))
+                alpha_next.append(alpha_hat[j] - p.dt * p.Gamma[j] * g if p.adapt[j] else alpha_hat[j])
             edot = smu   # logged as s_mu
         else:
             u = [float(x) for x in model.rigid_regressor_product(theta_t, thetadot_t, v, a, alpha_hat)]

@@ -1,6 +1,6 @@
 # One flexible aluminium beam (6 x 30 mm section, bending about the 6 mm side) clamped to a hub
 # and carrying a tip mass with rotary inertia: the reference case for the beam frequency
-# equation of CONVENTIONS section 2.
+# equation of docs/physics.md.
 name: clamped_beam
 chain:
   - joint: {name: j1, rotor_inertia: 0.1}

@@ -161,7 +161,8 @@ def test_fixed_gain_law_is_eqs_20_and_27(root):
 
 @pytest.mark.parametrize("mode", [0, 1], ids=["fixed", "fixed_full"])
 def test_known_parameters_set_at_run_time_change_the_fixed_gain_torque(root, mode):
-    """alpha0 is read at run time in the fixed modes too: with every known parameter scaled, the
+    """alpha0 is read at every step in the fixed modes too: with every known parameter scaled after
+    control_init, the
     torque of the C and Python controllers is J^T J_t^-T Y alpha + tau_fb, Y the regressor of
     model.numeric() (a CasADi evaluation independent of the emitted code), alpha the new values."""
     m, ks, c, py = built("canterbury_arm", root)
@@ -169,17 +170,17 @@ def test_known_parameters_set_at_run_time_change_the_fixed_gain_torque(root, mod
     scale = np.linspace(0.7, 1.6, ks.np)
     alpha = np.asarray(m.parameter_values) * scale
     p_c, p_py = paper_params(c, py, m, mode)
-    for k, value in enumerate(alpha):
-        p_c.alpha0[k] = value
-    p_py.alpha0 = alpha.copy()
     x = np.concatenate([[-0.3, 0.9, 0.2], 0.003 * np.ones(m.ne), [0.2, -0.1, 0.3], 0.01 * np.ones(m.ne)])
     meas = py.measure_ideal(x)
     des = py.Desired(meas.rho + np.array([0.01, -0.02, 0.03]), [0.1, 0.05, -0.2], [0.3, -0.4, 0.5])
     s_py = py.ControlState()
     assert py.control_init(p_py, s_py, meas.theta) == 0
+    _, s_c = c.init(p_c, meas.theta)
+    for k, value in enumerate(alpha):        # changed after init, as a target would mid-run
+        p_c.alpha0[k] = value
+    p_py.alpha0 = alpha.copy()
     status, tau_py = py.control_step(p_py, s_py, 0.0, meas, des)
     assert status == 0
-    _, s_c = c.init(p_c, meas.theta)
     status, tau_c = c.step(p_c, s_c, 0.0, c_measurement(c, meas), c_desired(c, des))
     assert status == 0
     theta_t = s_py.theta_warm

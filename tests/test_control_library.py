@@ -238,13 +238,17 @@ def test_the_api_tables_agree_with_the_c_library_and_the_python_one():
 
 
 def test_every_status_code_has_its_words_in_c(tmp_path):
-    """NAME_status_string gives the API table's meaning for every model and controller code."""
+    """NAME_status_string gives the API table's meaning for every model, runtime and controller
+    code (they do not overlap), and the runtime's values are flexarm_real.h's."""
     import ctypes
     from flexarm.emit import api
     made = generate(model_of("pendulum"), tmp_path / "out")
     lib = ctypes.CDLL(str(compile_shared(made.outdir, ["pendulum_model.c", "pendulum_control.c"], "p")))
     words = lib.pendulum_status_string
     words.restype = ctypes.c_char_p
-    for code in api.MODEL_STATUS + api.CONTROL_STATUS:
+    for code in api.MODEL_STATUS + api.RUNTIME_STATUS + api.CONTROL_STATUS:
         assert words(code.value).decode() == code.meaning, code.name
+    real_h = (RUNTIME / "flexarm_real.h").read_text()
+    for code in api.RUNTIME_STATUS:
+        assert re.search(rf"#define FLEXARM_{code.name} {code.value}\b", real_h), code.name
     assert words(999).decode() == "unknown status code"

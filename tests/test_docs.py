@@ -7,7 +7,7 @@
 3. the tutorial is true: its spec, scenario, CMakeLists.txt and main.c (the blocks marked
    `<!-- test: file NAME -->`) are written into a fresh folder, its commands (`<!-- test: run -->`)
    run there, among them the strict C99 build of main.c, and what they print is what the
-   tutorial says (`<!-- test: stdout -->`: `...` skips lines, numbers agree to their last digit);
+   tutorial says (`<!-- test: stdout -->`: `...` skips lines, numbers agree to their last printed digit, or to 0.2%);
 4. every option of every command is on its command's page;
 5. `mkdocs build --strict` succeeds (mkdocs comes with the test extras: no skip).
 """
@@ -121,6 +121,8 @@ def tutorial_blocks():
 
 
 def _same_token(expected: str, actual: str) -> bool:
+    """A printed number matches to its last printed digit (1.5 units of it, for rounding), or to
+    0.2% for numbers of many digits, as a wall time or a run on another machine's libm varies."""
     if expected == actual:
         return True
     if NUMBER.sub("#", expected) != NUMBER.sub("#", actual):

@@ -11,7 +11,7 @@ import pytest
 
 from helpers import SPEC_IDS, generate, model_of
 
-NO_GRAVITY = [name for name in SPEC_IDS if not model_of(name).spec.has_gravity]
+
 
 
 def _cmake(*args, cwd=None):
@@ -22,7 +22,7 @@ def test_the_emitted_readme_describes_the_arm(tmp_path):
     made = generate(model_of("canterbury_arm"), tmp_path / "out")
     readme = (made.outdir / "README.md").read_text()
     for fact in ("3 joints, 4 elastic coordinates", "NQ = 7", "`CANTERBURY_ARM_MODE_B5_2` = 6",
-                 "x, y, phi", "closed form", "example_main.c", "cmake -S . -B build",
+                 "x, y, phi", "closed form", "example_main.c", "cmake -S canterbury_arm -B canterbury_arm-build",
                  "canterbury_arm_control_step", "canterbury_arm_status_string"):
         assert fact in readme, fact
     for name in set(made.files) - {"README.md"}:   # every other file is in its table
@@ -31,7 +31,7 @@ def test_the_emitted_readme_describes_the_arm(tmp_path):
         assert listed in readme, name
 
 
-@pytest.mark.parametrize("name", NO_GRAVITY)
+@pytest.mark.parametrize("name", SPEC_IDS)
 def test_the_example_builds_with_the_emitted_cmake_from_a_fresh_copy_and_runs(name, tmp_path):
     assert shutil.which("cmake"), "cmake is needed to build the emitted CMakeLists.txt"
     made = generate(model_of(name), tmp_path / "generated")

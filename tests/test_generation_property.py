@@ -10,6 +10,7 @@ import math
 import re
 import subprocess
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -19,10 +20,20 @@ from flexarm.errors import SpecError
 
 EXAMPLES = 24
 NUMBER = re.compile(r"\b(inf|nan)\b")
+GENERATED = []          # the arms that validated and were generated and built
+MIN_GENERATED = 8       # of the EXAMPLES draws (most validate): the property was exercised
+
+
+@pytest.fixture(scope="module", autouse=True)
+def enough_arms_were_generated():
+    yield
+    assert len(GENERATED) >= MIN_GENERATED, f"only {len(GENERATED)} of {EXAMPLES} arms validated"
 
 
 def _number(low, high):
-    return st.one_of(st.just(0.0), st.floats(low, high, allow_nan=False, allow_infinity=False))
+    """Zero a third of the time (the structural corners), else a value in [low, high]."""
+    value = st.floats(low, high, allow_nan=False, allow_infinity=False)
+    return st.one_of(st.just(0.0), value, value)
 
 
 @st.composite
@@ -30,7 +41,7 @@ def arm_text(draw):
     lines, k = ["name: prop", "chain:"], 0
     for j in range(draw(st.integers(1, 4))):
         lines.append(f"  - joint: {{name: j{j + 1}, rotor_inertia: {draw(_number(0.0, 0.05))!r}}}")
-        for _ in range(draw(st.integers(0, 2))):
+        for _ in range(draw(st.integers(1, 2))):   # no body between two joints is refused
             k += 1
             length = draw(_number(0.05, 0.6))
             if draw(st.booleans()) and length > 0:
@@ -79,3 +90,4 @@ def test_every_valid_arm_generates_finite_code_that_builds(text, tmp_path_factor
         loaded = importlib.util.module_from_spec(loader)
         loader.loader.exec_module(loaded)
     assert all(math.isfinite(v) for v in loaded.model.PARAM_VALUES)
+    GENERATED.append(text)

@@ -237,3 +237,18 @@ def test_controller_step_on_overflowing_inputs_gives_the_c_status(paper):
     assert np.all(tau_py == 0) and np.all(tau_c == 0) and s_py.steps == 0 and s_c.steps == 0
 
 
+
+
+def test_a_read_only_output_is_refused_before_anything_is_written(tmp_path, monkeypatch, capsys):
+    """The old code swapped the new output in and only then failed to delete the read-only old
+    one (exit 1, a temporary folder left behind). As root every folder is writable, so the
+    permission is taken from os.access, which the check asks."""
+    out = tmp_path / "out"
+    assert main(["generate", PAPER, "-o", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if str(p) == str(out) else real_access(p, mode))
+    assert main(["generate", PAPER, "-o", str(out)]) == 2
+    assert "is read-only" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]

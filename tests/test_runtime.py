@@ -92,10 +92,12 @@ def test_lu_solves_and_transposed_solves(rt):
 
 
 def test_lu_reports_singular(rt):
+    from flexarm.emit.api import RUNTIME_STATUS
+    singular = next(c.value for c in RUNTIME_STATUS if c.name == "ERR_SINGULAR")   # flexarm_real.h
     A = np.array([[1.0, 2.0], [2.0, 4.0]])
-    assert rt.rt_solve(2, ptr(A.copy()), ptr(np.ones(2)), ptr(np.zeros(2)), ptr(np.zeros(2)), 1e-8) == 2
+    assert rt.rt_solve(2, ptr(A.copy()), ptr(np.ones(2)), ptr(np.zeros(2)), ptr(np.zeros(2)), 1e-8) == singular
     near = np.array([[1.0, 0.0], [0.0, 1e-9]])
-    assert rt.rt_solve(2, ptr(near.copy()), ptr(np.ones(2)), ptr(np.zeros(2)), ptr(np.zeros(2)), 1e-6) == 2
+    assert rt.rt_solve(2, ptr(near.copy()), ptr(np.ones(2)), ptr(np.zeros(2)), ptr(np.zeros(2)), 1e-6) == singular
 
 
 def test_back_and_forth_schedule(rt):

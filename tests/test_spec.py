@@ -85,9 +85,9 @@ def test_plain_exponent_numbers_are_numbers():
     ("name: arm", "name: [a, b]", 1, "name", "expected a string"),
     ("length: 0.1", "length: -0.1", 4, "chain[1].body.length", ">= 0"),
     ("mass: 1.0", "mass: -1.0", 4, "chain[1].body.mass", ">= 0"),
-    ("length: 0.5", "length: 0.0", 7, "chain[2].body.length", "> 0"),
-    ("mass: 0.2", "mass: 0", 8, "chain[2].body.mass", "> 0"),
-    ("EI: 40.0", "EI: -3", 9, "chain[2].body.flexible.EI", "> 0"),
+    ("length: 0.5", "length: 0.0", 7, "chain[2].body.length", ">= 0.0001"),   # types.MIN_BEAM_LENGTH
+    ("mass: 0.2", "mass: 0", 8, "chain[2].body.mass", ">= 1e-06"),            # types.MIN_BEAM_MASS
+    ("EI: 40.0", "EI: -3", 9, "chain[2].body.flexible.EI", ">= 1e-06"),       # types.MIN_EI
     ("modes: 2", "modes: 0", 9, "chain[2].body.flexible.modes", ">= 1"),
     ("modes: 2", "modes: 500", 9, "chain[2].body.flexible.modes", "<= 20"),
     ("damping_ratio: 0.01", "damping_ratio: -0.1", 9, "chain[2].body.flexible.damping_ratio", ">= 0"),
@@ -134,7 +134,7 @@ def test_cli_check_on_a_bad_spec_exits_2_without_traceback(tmp_path, capsys):
     bad.write_text(GOOD.replace("EI: 40.0", "EI: 0"))
     assert main(["check", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert f"{bad}:9: chain[2].body.flexible.EI: expected a number > 0, got 0" in err
+    assert f"{bad}:9: chain[2].body.flexible.EI: expected a number >= 1e-06, got 0" in err
     assert "Traceback" not in err
 
 

@@ -68,7 +68,7 @@ def test_dask_cluster_gives_the_local_numbers(tmp_path, short):
     for a, b in zip(local, remote):
         assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
     assert not remote[-1]["completed"] and remote[-1]["error"] == local[-1]["error"]
-    assert remote[-1]["error"].startswith("LinAlgError")
+    assert "double precision" in remote[-1]["error"]
 
 
 def test_sweep_needs_one_of_grid_or_ranges(tmp_path, capsys):
@@ -210,13 +210,13 @@ def test_a_failing_point_is_a_row_with_its_reason(tmp_path, short, capsys):
 
 def test_exceptions_and_c_statuses_inside_points_are_rows(short):
     """The engine isolates what the CLI refuses up front: nan mu (the C's status 18 at sample 0)
-    and a model with no mass (scipy's LinAlgError while deriving the plant)."""
+    and a model with no mass (a SpecError while deriving the plant: beyond double precision)."""
     spec, scenario = load_spec(PAPER), load_scenario(short)
     points = [{"mu": math.nan}, {"parameter_error": -1.0}, {"payload_scale": -1.0}]
     rows = sw.sweep(spec, scenario, points, workers=1)
     assert [r["completed"] for r in rows] == [False, False, False]
     assert rows[0]["status"] == 18 and "sample 0 of 40" in rows[0]["error"]
-    assert rows[1]["status"] is None and rows[1]["error"].startswith("LinAlgError: ")
+    assert rows[1]["status"] is None and "double precision" in rows[1]["error"]
     assert rows[2]["status"] is not None and rows[2]["payload_scale"] == -1.0
     assert all("\n" not in r["error"] for r in rows)
 
@@ -332,7 +332,8 @@ BAD_ARGUMENTS = {
     "gain_scale < 0": (["--grid", "gain_scale=-1"], "gain_scale must be >= 0"),
     "unknown name": (["--grid", "mux=1"], "NAME one of"),
     "low > high": (["--ranges", "mu=1:0"], "low <= high"),
-    "samples < 1": (["--ranges", "mu=0:1", "--samples", "0"], "--samples 0: must be >= 1"),
+    "samples < 1": (["--ranges", "mu=0:1", "--samples", "0"], "--samples 0: must be between 1 and"),
+    "samples too many": (["--ranges", "mu=0:1", "--samples", "1000000000"], "must be between 1 and 100000"),
     "workers < 1": (["--grid", "mu=1", "--workers", "-1"], "--workers -1: must be >= 1"),
     "workers = 0": (["--grid", "mu=1", "--workers", "0"], "--workers 0: must be >= 1"),
     "grid and ranges": (["--grid", "mu=1", "--ranges", "mu=0:1"], "exactly one"),

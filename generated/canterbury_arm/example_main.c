@@ -7,24 +7,25 @@
    cc -std=c99 -I. example_main.c canterbury_arm_model.c canterbury_arm_control.c -lm */
 #include <stdio.h>
 
+#include "canterbury_arm_control.h" /* first: it sets the runtime's real type */
 #include "flexarm_rk4.h"
-#include "canterbury_arm_control.h"
 
 #define SAMPLE_HZ 200
 #define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
 #define DURATION_S 3.0
+#define RK4_WORK                                                                                   \
+    (5 * 2 * CANTERBURY_ARM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
-/* the stand-in robot: its state x = (q, qd) */
-static double x[2 * CANTERBURY_ARM_NQ];
-
-static void measure(canterbury_arm_measurement *m)
+/* the stand-in robot: its state x = (q, qd), measured ideally */
+static void measure(const double x[2 * CANTERBURY_ARM_NQ], canterbury_arm_measurement *m)
 {
     canterbury_arm_measure_ideal(x, m);
 }
 
-static int apply(const double tau[CANTERBURY_ARM_NJ], double t, double dt)
+/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
+static int apply(double x[2 * CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], double t,
+                 double dt, double *work)
 {
-    static double work[5 * 2 * CANTERBURY_ARM_NQ];
     return flexarm_zoh_advance(canterbury_arm_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
                                2 * CANTERBURY_ARM_NQ, x, tau, work);
 }
@@ -41,10 +42,28 @@ int main(void)
     canterbury_arm_trajectory tr;
     canterbury_arm_measurement m;
     canterbury_arm_desired d;
-    double tau[CANTERBURY_ARM_NJ], rho_end[3];
+    double x[2 * CANTERBURY_ARM_NQ], work[RK4_WORK], tau[CANTERBURY_ARM_NJ], rho_end[3];
     int i, k, status, steps;
 
-    canterbury_arm_control_default_params(&p); /* then set p.mode, p.Kp, p.Kd, p.mu, ... */
+    /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
+       pose: a starting point that runs, not a tuned or certified controller */
+    static const double Kp[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
+        889.0281938937092,  307.01295011447354, 1.3734029945873154,
+        307.01295011447326, 662.1094683069335,  21.490906508013175,
+        1.373402994587309,  21.490906508013186, 22.543511501535267
+    };
+    static const double Kd[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
+        198.09052424874127, 68.40768004552152,  0.30601742562409595,
+        68.40768004552145,  147.52919264859312, 4.788537603186512,
+        0.3060174256240945, 4.788537603186515,  5.023075806165667
+    };
+    canterbury_arm_control_default_params(&p);
+    p.mode = CANTERBURY_ARM_MODE_FIXED;
+    p.mu = (double)0.9;
+    for (i = 0; i < CANTERBURY_ARM_NT * CANTERBURY_ARM_NT; ++i) {
+        p.Kp[i] = Kp[i];
+        p.Kd[i] = Kd[i];
+    }
     p.dt = (double)1 / SAMPLE_HZ;
     tr.kind = CANTERBURY_ARM_TRAJ_JOINT_QUINTIC;
     for (i = 0; i < CANTERBURY_ARM_NJ3; ++i) {
@@ -64,11 +83,11 @@ int main(void)
     steps = (int)(DURATION_S * SAMPLE_HZ);
     for (k = 0; k < steps; ++k) {
         double t = (double)k * p.dt;
-        measure(&m);
+        measure(x, &m);
         if ((status = canterbury_arm_trajectory_point(&tr, t, &d)) != CANTERBURY_ARM_CONTROL_OK
             || (status = canterbury_arm_control_step(&p, &s, t, &m, &d, tau))
                    != CANTERBURY_ARM_CONTROL_OK
-            || (status = apply(tau, t, p.dt)) != CANTERBURY_ARM_CONTROL_OK) {
+            || (status = apply(x, tau, t, p.dt, work)) != CANTERBURY_ARM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, canterbury_arm_status_string(status));
             return 1;
         }
@@ -79,7 +98,7 @@ int main(void)
         }
     }
     canterbury_arm_rigid_tip_pose(theta_end, rho_end);
-    measure(&m);
+    measure(x, &m);
     printf(
         "done: canterbury_arm ran %d control periods; final tip error x %+.3e y %+.3e phi %+.3e\n",
         steps, (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]),

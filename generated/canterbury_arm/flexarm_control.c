@@ -154,6 +154,12 @@ const char *FX(status_string)(int status)
         return "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)";
     case FLEXARM_ARM_MACRO(ERR_NONFINITE_RESULT):
         return "qdd came out NaN or infinite";
+    case FLEXARM_ERR_NONFINITE:
+        return "a runtime argument is NaN or infinite";
+    case FLEXARM_ERR_SINGULAR:
+        return "a matrix of the runtime is singular";
+    case FLEXARM_ERR_BAD_ARGUMENT:
+        return "a runtime argument is out of range (a filter cutoff, a step count)";
     case FLEXARM_CONTROL_ERR_NONFINITE_INPUT:
         return "a measurement, desired point or argument is NaN or infinite";
     case FLEXARM_CONTROL_ERR_BAD_PARAMETERS:
@@ -362,7 +368,7 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3
 }
 #if FX_NE > 0
 
-/* Eq. 12 without C_e: Mhat_ee q_edd + D_ee q_edd + K_ee q_ed = -J_e^T J_theta^-T tau_d, by one
+/* Eq. 12 without C_e: Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^-T tau_d, by one
    backward-Euler step (stable at any sample time, unlike an explicit step against the stiff
    elastic modes), with Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at the measured q (eq. 9). */
 static int FX(estimator_step)(const FX(control_params) *p, const FX(control_state) *s,
@@ -434,7 +440,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     flexarm_real rhodot_t[FX_NT], e[FX_NT], edot[FX_NT], fb[FX_NT], z[FX_NT];
     flexarm_real rd_task[FX_NT], rdd_task[FX_NT], tmp[FX_NT];
     flexarm_real u[FX_NJ], v[FX_NJ], a[FX_NJ], tau_ff[FX_NJ], tau_fb[FX_NJ];
-    flexarm_real alpha_next[FX_NP], Y[FX_NJ * FX_NP], w[FX_NJ], smu[FX_NT];
+    flexarm_real alpha[FX_NP], alpha_next[FX_NP], Y[FX_NJ * FX_NP], w[FX_NJ], smu[FX_NT];
 #if FX_NE > 0
     flexarm_real Je_full[3 * FX_NE], Je[FX_NT * FX_NE], q_next[FX_NE], qd_next[FX_NE];
 #endif
@@ -448,6 +454,8 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     for (i = 0; i < FX_NJ; ++i) {
         tau[i] = 0;
     }
+    flexarm_zero(smu,
+                 FX_NT); /* set in the adaptive mode only; zeroed so every path reads a value */
 #if FX_NE > 0
     for (i = 0; i < FX_NT * FX_NE; ++i) {
         Je[i] = 0; /* set in the full form; zeroed so every path reads a value */
@@ -551,12 +559,16 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         tmp[i] = rdd_task[i] - tmp[i];
     }
     FX(jsolve)(&ft, tmp, a);
-    /* the rigid robot through its regressor in every mode, M_tt a + C_t v = Y alpha (eq. 47), with
-       alpha the state's parameter vector: known parameters set at run time take effect. The
-       fixed modes need only the product, one kernel; the adaptive law needs Y itself (eq. 49). */
+    /* the rigid robot through its regressor in every mode, M_tt a + C_t v = Y alpha (eq. 47):
+       alpha holds the estimates of the adapted parameters and, read at every step, the run-time
+       values p->alpha0 of the known ones. The fixed modes need only the product, one kernel; the
+       adaptive law needs Y itself (eq. 49). */
+    for (j = 0; j < FX_NP; ++j) {
+        alpha[j] = (adaptive && p->adapt[j]) ? s->alpha_hat[j] : p->alpha0[j];
+    }
     if (adaptive) {
         FX(rigid_regressor)(theta_t, thetadot_t, v, a, Y);
-        flexarm_matvec(FX_NJ, FX_NP, Y, s->alpha_hat, u);
+        flexarm_matvec(FX_NJ, FX_NP, Y, alpha, u);
         flexarm_matvec(FX_NT, FX_NT, p->Kd, smu, fb);
         FX(jsolve)(&ft, smu, w); /* eq. 49 */
         for (j = 0; j < FX_NP; ++j) {
@@ -564,13 +576,13 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
             for (i = 0; i < FX_NJ; ++i) {
                 g += Y[i * FX_NP + j] * w[i];
             }
-            alpha_next[j] = s->alpha_hat[j] - (p->adapt[j] ? p->dt * p->Gamma[j] * g : 0);
+            alpha_next[j] = p->adapt[j] ? alpha[j] - p->dt * p->Gamma[j] * g : alpha[j];
         }
         for (i = 0; i < FX_NT; ++i) {
             edot[i] = smu[i]; /* logged as s_mu */
         }
     } else {
-        FX(rigid_regressor_product)(theta_t, thetadot_t, v, a, s->alpha_hat, u);
+        FX(rigid_regressor_product)(theta_t, thetadot_t, v, a, alpha, u);
         for (i = 0; i < FX_NT; ++i) {
             flexarm_real sum = 0;
             for (j = 0; j < FX_NT; ++j) {
@@ -579,7 +591,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
             fb[i] = sum; /* eq. 20 */
         }
         for (j = 0; j < FX_NP; ++j) {
-            alpha_next[j] = s->alpha_hat[j];
+            alpha_next[j] = alpha[j];
         }
     }
     /* tau_d = J_theta^T J_t^-T u, tau_fb = -J_theta^T fb */

@@ -7,24 +7,25 @@
    cc -std=c99 -I. example_main.c five_joint_arm_model.c five_joint_arm_control.c -lm */
 #include <stdio.h>
 
+#include "five_joint_arm_control.h" /* first: it sets the runtime's real type */
 #include "flexarm_rk4.h"
-#include "five_joint_arm_control.h"
 
 #define SAMPLE_HZ 200
 #define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
 #define DURATION_S 3.0
+#define RK4_WORK                                                                                   \
+    (5 * 2 * FIVE_JOINT_ARM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
-/* the stand-in robot: its state x = (q, qd) */
-static double x[2 * FIVE_JOINT_ARM_NQ];
-
-static void measure(five_joint_arm_measurement *m)
+/* the stand-in robot: its state x = (q, qd), measured ideally */
+static void measure(const double x[2 * FIVE_JOINT_ARM_NQ], five_joint_arm_measurement *m)
 {
     five_joint_arm_measure_ideal(x, m);
 }
 
-static int apply(const double tau[FIVE_JOINT_ARM_NJ], double t, double dt)
+/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
+static int apply(double x[2 * FIVE_JOINT_ARM_NQ], const double tau[FIVE_JOINT_ARM_NJ], double t,
+                 double dt, double *work)
 {
-    static double work[5 * 2 * FIVE_JOINT_ARM_NQ];
     return flexarm_zoh_advance(five_joint_arm_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
                                2 * FIVE_JOINT_ARM_NQ, x, tau, work);
 }
@@ -43,10 +44,28 @@ int main(void)
     five_joint_arm_trajectory tr;
     five_joint_arm_measurement m;
     five_joint_arm_desired d;
-    double tau[FIVE_JOINT_ARM_NJ], rho_end[3];
+    double x[2 * FIVE_JOINT_ARM_NQ], work[RK4_WORK], tau[FIVE_JOINT_ARM_NJ], rho_end[3];
     int i, k, status, steps;
 
-    five_joint_arm_control_default_params(&p); /* then set p.mode, p.Kp, p.Kd, p.mu, ... */
+    /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
+       pose: a starting point that runs, not a tuned or certified controller */
+    static const double Kp[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
+        207.23750907124466,  -14.153890728620256, 1.5795483965200077,
+        -14.153890728620372, 234.8189181802129,   2.3843052688725335,
+        1.5795483965199841,  2.3843052688725317,  4.8386946897887535
+    };
+    static const double Kd[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
+        46.176023547836124,  -3.1537263428194464, 0.3519501092226509,
+        -3.1537263428194726, 52.3216281838211,    0.53126355713356,
+        0.3519501092226457,  0.5312635571335595,  1.0781430491893393
+    };
+    five_joint_arm_control_default_params(&p);
+    p.mode = FIVE_JOINT_ARM_MODE_FIXED;
+    p.mu = (double)0.9;
+    for (i = 0; i < FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT; ++i) {
+        p.Kp[i] = Kp[i];
+        p.Kd[i] = Kd[i];
+    }
     p.dt = (double)1 / SAMPLE_HZ;
     tr.kind = FIVE_JOINT_ARM_TRAJ_JOINT_QUINTIC;
     for (i = 0; i < FIVE_JOINT_ARM_NJ3; ++i) {
@@ -66,11 +85,11 @@ int main(void)
     steps = (int)(DURATION_S * SAMPLE_HZ);
     for (k = 0; k < steps; ++k) {
         double t = (double)k * p.dt;
-        measure(&m);
+        measure(x, &m);
         if ((status = five_joint_arm_trajectory_point(&tr, t, &d)) != FIVE_JOINT_ARM_CONTROL_OK
             || (status = five_joint_arm_control_step(&p, &s, t, &m, &d, tau))
                    != FIVE_JOINT_ARM_CONTROL_OK
-            || (status = apply(tau, t, p.dt)) != FIVE_JOINT_ARM_CONTROL_OK) {
+            || (status = apply(x, tau, t, p.dt, work)) != FIVE_JOINT_ARM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, five_joint_arm_status_string(status));
             return 1;
         }
@@ -81,7 +100,7 @@ int main(void)
         }
     }
     five_joint_arm_rigid_tip_pose(theta_end, rho_end);
-    measure(&m);
+    measure(x, &m);
     printf(
         "done: five_joint_arm ran %d control periods; final tip error x %+.3e y %+.3e phi %+.3e\n",
         steps, (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]),

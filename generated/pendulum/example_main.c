@@ -7,24 +7,24 @@
    cc -std=c99 -I. example_main.c pendulum_model.c pendulum_control.c -lm */
 #include <stdio.h>
 
+#include "pendulum_control.h" /* first: it sets the runtime's real type */
 #include "flexarm_rk4.h"
-#include "pendulum_control.h"
 
 #define SAMPLE_HZ 200
 #define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
 #define DURATION_S 3.0
+#define RK4_WORK (5 * 2 * PENDULUM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
-/* the stand-in robot: its state x = (q, qd) */
-static double x[2 * PENDULUM_NQ];
-
-static void measure(pendulum_measurement *m)
+/* the stand-in robot: its state x = (q, qd), measured ideally */
+static void measure(const double x[2 * PENDULUM_NQ], pendulum_measurement *m)
 {
     pendulum_measure_ideal(x, m);
 }
 
-static int apply(const double tau[PENDULUM_NJ], double t, double dt)
+/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
+static int apply(double x[2 * PENDULUM_NQ], const double tau[PENDULUM_NJ], double t, double dt,
+                 double *work)
 {
-    static double work[5 * 2 * PENDULUM_NQ];
     return flexarm_zoh_advance(pendulum_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS, 2 * PENDULUM_NQ,
                                x, tau, work);
 }
@@ -39,10 +39,20 @@ int main(void)
     pendulum_trajectory tr;
     pendulum_measurement m;
     pendulum_desired d;
-    double tau[PENDULUM_NJ], rho_end[3];
+    double x[2 * PENDULUM_NQ], work[RK4_WORK], tau[PENDULUM_NJ], rho_end[3];
     int i, k, status, steps;
 
-    pendulum_control_default_params(&p); /* then set p.mode, p.Kp, p.Kd, p.mu, ... */
+    /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
+       pose: a starting point that runs, not a tuned or certified controller */
+    static const double Kp[PENDULUM_NT * PENDULUM_NT] = { 8.303627169449847 };
+    static const double Kd[PENDULUM_NT * PENDULUM_NT] = { 1.8501886334541486 };
+    pendulum_control_default_params(&p);
+    p.mode = PENDULUM_MODE_FIXED;
+    p.mu = (double)0.9;
+    for (i = 0; i < PENDULUM_NT * PENDULUM_NT; ++i) {
+        p.Kp[i] = Kp[i];
+        p.Kd[i] = Kd[i];
+    }
     p.dt = (double)1 / SAMPLE_HZ;
     tr.kind = PENDULUM_TRAJ_JOINT_QUINTIC;
     for (i = 0; i < PENDULUM_NJ3; ++i) {
@@ -62,10 +72,10 @@ int main(void)
     steps = (int)(DURATION_S * SAMPLE_HZ);
     for (k = 0; k < steps; ++k) {
         double t = (double)k * p.dt;
-        measure(&m);
+        measure(x, &m);
         if ((status = pendulum_trajectory_point(&tr, t, &d)) != PENDULUM_CONTROL_OK
             || (status = pendulum_control_step(&p, &s, t, &m, &d, tau)) != PENDULUM_CONTROL_OK
-            || (status = apply(tau, t, p.dt)) != PENDULUM_CONTROL_OK) {
+            || (status = apply(x, tau, t, p.dt, work)) != PENDULUM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, pendulum_status_string(status));
             return 1;
         }
@@ -74,7 +84,7 @@ int main(void)
         }
     }
     pendulum_rigid_tip_pose(theta_end, rho_end);
-    measure(&m);
+    measure(x, &m);
     printf("done: pendulum ran %d control periods; final tip error phi %+.3e\n", steps,
            (double)(m.rho[2] - rho_end[2]));
     return 0;

@@ -7,24 +7,24 @@
    cc -std=c99 -I. example_main.c planar_2r_model.c planar_2r_control.c -lm */
 #include <stdio.h>
 
+#include "planar_2r_control.h" /* first: it sets the runtime's real type */
 #include "flexarm_rk4.h"
-#include "planar_2r_control.h"
 
 #define SAMPLE_HZ 200
 #define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
 #define DURATION_S 3.0
+#define RK4_WORK (5 * 2 * PLANAR_2R_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
-/* the stand-in robot: its state x = (q, qd) */
-static double x[2 * PLANAR_2R_NQ];
-
-static void measure(planar_2r_measurement *m)
+/* the stand-in robot: its state x = (q, qd), measured ideally */
+static void measure(const double x[2 * PLANAR_2R_NQ], planar_2r_measurement *m)
 {
     planar_2r_measure_ideal(x, m);
 }
 
-static int apply(const double tau[PLANAR_2R_NJ], double t, double dt)
+/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
+static int apply(double x[2 * PLANAR_2R_NQ], const double tau[PLANAR_2R_NJ], double t, double dt,
+                 double *work)
 {
-    static double work[5 * 2 * PLANAR_2R_NQ];
     return flexarm_zoh_advance(planar_2r_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS, 2 * PLANAR_2R_NQ,
                                x, tau, work);
 }
@@ -39,10 +39,22 @@ int main(void)
     planar_2r_trajectory tr;
     planar_2r_measurement m;
     planar_2r_desired d;
-    double tau[PLANAR_2R_NJ], rho_end[3];
+    double x[2 * PLANAR_2R_NQ], work[RK4_WORK], tau[PLANAR_2R_NJ], rho_end[3];
     int i, k, status, steps;
 
-    planar_2r_control_default_params(&p); /* then set p.mode, p.Kp, p.Kd, p.mu, ... */
+    /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
+       pose: a starting point that runs, not a tuned or certified controller */
+    static const double Kp[PLANAR_2R_NT * PLANAR_2R_NT] = { 136.32487810947484, 86.05782423329953,
+                                                            86.0578242332995, 135.95603340729517 };
+    static const double Kd[PLANAR_2R_NT * PLANAR_2R_NT] = { 30.37548950453225, 19.175139365848363,
+                                                            19.17513936584836, 30.293304663913034 };
+    planar_2r_control_default_params(&p);
+    p.mode = PLANAR_2R_MODE_FIXED;
+    p.mu = (double)0.9;
+    for (i = 0; i < PLANAR_2R_NT * PLANAR_2R_NT; ++i) {
+        p.Kp[i] = Kp[i];
+        p.Kd[i] = Kd[i];
+    }
     p.dt = (double)1 / SAMPLE_HZ;
     tr.kind = PLANAR_2R_TRAJ_JOINT_QUINTIC;
     for (i = 0; i < PLANAR_2R_NJ3; ++i) {
@@ -62,10 +74,10 @@ int main(void)
     steps = (int)(DURATION_S * SAMPLE_HZ);
     for (k = 0; k < steps; ++k) {
         double t = (double)k * p.dt;
-        measure(&m);
+        measure(x, &m);
         if ((status = planar_2r_trajectory_point(&tr, t, &d)) != PLANAR_2R_CONTROL_OK
             || (status = planar_2r_control_step(&p, &s, t, &m, &d, tau)) != PLANAR_2R_CONTROL_OK
-            || (status = apply(tau, t, p.dt)) != PLANAR_2R_CONTROL_OK) {
+            || (status = apply(x, tau, t, p.dt, work)) != PLANAR_2R_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, planar_2r_status_string(status));
             return 1;
         }
@@ -75,7 +87,7 @@ int main(void)
         }
     }
     planar_2r_rigid_tip_pose(theta_end, rho_end);
-    measure(&m);
+    measure(x, &m);
     printf("done: planar_2r ran %d control periods; final tip error x %+.3e y %+.3e\n", steps,
            (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]));
     return 0;

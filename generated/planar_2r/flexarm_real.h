@@ -33,11 +33,12 @@ typedef double flexarm_real;
 
 #define FLEXARM_PI ((flexarm_real)3.14159265358979323846)
 
-/* Status codes shared by the runtime (emitted code adds its own above 16). */
+/* Status codes of the runtime: 8-10, apart from the emitted model's (1-3) and the controllers'
+   (17-23), so that every code of an arm means one thing (NAME_status_string). */
 #define FLEXARM_OK 0
-#define FLEXARM_ERR_NONFINITE 1
-#define FLEXARM_ERR_SINGULAR 2
-#define FLEXARM_ERR_BAD_ARGUMENT 3
+#define FLEXARM_ERR_NONFINITE 8
+#define FLEXARM_ERR_SINGULAR 9
+#define FLEXARM_ERR_BAD_ARGUMENT 10
 
 static inline int flexarm_all_finite(const flexarm_real *x, int n)
 {

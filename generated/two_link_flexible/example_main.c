@@ -7,24 +7,25 @@
    cc -std=c99 -I. example_main.c two_link_flexible_model.c two_link_flexible_control.c -lm */
 #include <stdio.h>
 
+#include "two_link_flexible_control.h" /* first: it sets the runtime's real type */
 #include "flexarm_rk4.h"
-#include "two_link_flexible_control.h"
 
 #define SAMPLE_HZ 200
 #define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
 #define DURATION_S 3.0
+#define RK4_WORK                                                                                   \
+    (5 * 2 * TWO_LINK_FLEXIBLE_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
-/* the stand-in robot: its state x = (q, qd) */
-static double x[2 * TWO_LINK_FLEXIBLE_NQ];
-
-static void measure(two_link_flexible_measurement *m)
+/* the stand-in robot: its state x = (q, qd), measured ideally */
+static void measure(const double x[2 * TWO_LINK_FLEXIBLE_NQ], two_link_flexible_measurement *m)
 {
     two_link_flexible_measure_ideal(x, m);
 }
 
-static int apply(const double tau[TWO_LINK_FLEXIBLE_NJ], double t, double dt)
+/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
+static int apply(double x[2 * TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ],
+                 double t, double dt, double *work)
 {
-    static double work[5 * 2 * TWO_LINK_FLEXIBLE_NQ];
     return flexarm_zoh_advance(two_link_flexible_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
                                2 * TWO_LINK_FLEXIBLE_NQ, x, tau, work);
 }
@@ -39,10 +40,24 @@ int main(void)
     two_link_flexible_trajectory tr;
     two_link_flexible_measurement m;
     two_link_flexible_desired d;
-    double tau[TWO_LINK_FLEXIBLE_NJ], rho_end[3];
+    double x[2 * TWO_LINK_FLEXIBLE_NQ], work[RK4_WORK], tau[TWO_LINK_FLEXIBLE_NJ], rho_end[3];
     int i, k, status, steps;
 
-    two_link_flexible_control_default_params(&p); /* then set p.mode, p.Kp, p.Kd, p.mu, ... */
+    /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
+       pose: a starting point that runs, not a tuned or certified controller */
+    static const double Kp[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
+        208.30379587688256, 65.85892042192812, 65.8589204219282, 147.63623112373347
+    };
+    static const double Kd[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
+        46.41361029005544, 14.674481824583888, 14.674481824583905, 32.89585034791959
+    };
+    two_link_flexible_control_default_params(&p);
+    p.mode = TWO_LINK_FLEXIBLE_MODE_FIXED;
+    p.mu = (double)0.9;
+    for (i = 0; i < TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT; ++i) {
+        p.Kp[i] = Kp[i];
+        p.Kd[i] = Kd[i];
+    }
     p.dt = (double)1 / SAMPLE_HZ;
     tr.kind = TWO_LINK_FLEXIBLE_TRAJ_JOINT_QUINTIC;
     for (i = 0; i < TWO_LINK_FLEXIBLE_NJ3; ++i) {
@@ -63,12 +78,12 @@ int main(void)
     steps = (int)(DURATION_S * SAMPLE_HZ);
     for (k = 0; k < steps; ++k) {
         double t = (double)k * p.dt;
-        measure(&m);
+        measure(x, &m);
         if ((status = two_link_flexible_trajectory_point(&tr, t, &d))
                 != TWO_LINK_FLEXIBLE_CONTROL_OK
             || (status = two_link_flexible_control_step(&p, &s, t, &m, &d, tau))
                    != TWO_LINK_FLEXIBLE_CONTROL_OK
-            || (status = apply(tau, t, p.dt)) != TWO_LINK_FLEXIBLE_CONTROL_OK) {
+            || (status = apply(x, tau, t, p.dt, work)) != TWO_LINK_FLEXIBLE_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t,
                    two_link_flexible_status_string(status));
             return 1;
@@ -79,7 +94,7 @@ int main(void)
         }
     }
     two_link_flexible_rigid_tip_pose(theta_end, rho_end);
-    measure(&m);
+    measure(x, &m);
     printf("done: two_link_flexible ran %d control periods; final tip error x %+.3e y %+.3e\n",
            steps, (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]));
     return 0;

@@ -39,7 +39,10 @@ def _build_parser():
 
 def main(argv=None) -> int:
     try:
-        args = _build_parser().parse_args(argv)
+        try:
+            args = _build_parser().parse_args(argv)
+        except SystemExit as exc:      # --help and --version end argparse; main still returns
+            return exc.code if isinstance(exc.code, int) else EXIT_OK
         return args.run(args)
     except SpecError as exc:
         print(exc, file=sys.stderr)

@@ -3,7 +3,12 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from . import EXIT_OK
+from ..errors import SpecError
+from ..model import analysis
+from ..model.derive import NUMERIC_FAILURES, numeric_failure
 from ..spec.plausibility import mode_warnings
 from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings, warn
 
@@ -31,13 +36,17 @@ def run(args) -> int:
     stages.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
     theta = parse_pose(args.pose, model.nj, model.joint_names)
     pose_warnings(args, theta)
-    summary = check_summary(model, theta)
+    try:
+        with np.errstate(all="ignore"):
+            summary = check_summary(model, theta)
+    except NUMERIC_FAILURES as exc:
+        raise SpecError([numeric_failure(spec.source, exc)]) from None
     stages.stage(f"analysed {model.name}")
     warn(args, [f"{spec.source}: warning: {message}" for _, message in mode_warnings(summary["beams"])])
-    if summary["payload_dominance"] is None and model.ne:
+    if analysis.rigid_jacobian_condition(model, theta) > analysis.SINGULAR_CONDITION:
         warn(args, [f"--pose: warning: the pose ({', '.join(f'{t:.4g}' for t in theta)}) is "
                      "kinematically singular (J_theta has no inverse there): the payload-dominance "
-                     "residual is not defined; `verify` would refuse this pose, pick another"])
+                     "residual is not defined and the controllers refuse it; pick another"])
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

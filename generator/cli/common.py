@@ -10,6 +10,7 @@ import os
 import sys
 from pathlib import Path
 
+from ..emit.output import name_problem
 from ..errors import FlexarmError, OutputPathError
 
 
@@ -25,7 +26,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def add_verbose(parser):
-    """The -v/--verbose flag every command takes."""
+    """The -v/--verbose and -q/--quiet flags every command takes."""
     parser.add_argument("-v", "--verbose", action="store_true", help="show each stage and its time")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="do not print plausibility warnings (values far from real arms')")
@@ -49,15 +50,21 @@ def parse_angle(text: str) -> float:
     return value
 
 
+MAX_ANGLE = 1e3     # rad: 160 turns; beyond, sums of angles lose every digit of their sine
+
+
 def parse_pose(text, nj, joint_names):
     import numpy as np
 
     if text is None:
         return np.array([0.0] + [math.pi / 4] * (nj - 1))
-    parts = [p for p in text.split(",")]
+    parts = text.split(",")
     if len(parts) != nj:
         raise UsageError(f"--pose: expected {nj} angles ({', '.join(joint_names)}), got {len(parts)}")
-    return np.array([parse_angle(p) for p in parts])
+    pose = np.array([parse_angle(p) for p in parts])
+    if not np.all(np.abs(pose) <= MAX_ANGLE):
+        raise UsageError(f"--pose: angles must be finite and within +-{MAX_ANGLE:g} rad, got {text}")
+    return pose
 
 
 def warn(args, lines):
@@ -89,6 +96,8 @@ def check_output_file(path, flag: str):
     """A file an option will write: refused before any work if it cannot be (module docstring)."""
     if path is None:
         return
+    if name_problem(path):
+        raise OutputPathError(f"{flag} {name_problem(path)}")
     path = Path(path)
     if path.is_dir():
         raise OutputPathError(f"{flag} {path}: is a folder; give a file name")
@@ -101,6 +110,8 @@ def check_output_folder(path, flag: str):
     """A folder an option will write files into: refused before any work if it cannot be."""
     if path is None:
         return
+    if name_problem(path):
+        raise OutputPathError(f"{flag} {name_problem(path)}")
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise OutputPathError(f"{flag} {path}: exists and is not a folder; give a folder")

@@ -66,6 +66,7 @@ def _run(args) -> int:
     model = derive(spec)
     progress.stage(f"derived {model.name}" + (f": {model.nj} joints, {model.ne} elastic "
                                               "coordinates" if args.verbose else ""))
+    _step_warning(model, scenario)
     progress.step(0, 1, f"simulating {scenario.name} ({args.backend})")
     try:
         run = simulate(model, scenario, backend=args.backend, mu=args.mu, duration=args.duration)
@@ -76,6 +77,19 @@ def _run(args) -> int:
         return _report(args, exc.run, progress)
     progress.step(1, 1, "")
     return _report(args, run, progress)
+
+
+def _step_warning(model, scenario):
+    """One line on stderr when the plant step does not resolve the arm's fastest mode at the
+    start pose with the project's 10 steps per period (a warning: the verdict is `outside the
+    model` only past RK4's stability bound)."""
+    from ..sim.verdict import resolution_warning
+
+    if len(scenario.trajectory.start) != model.nj:
+        return                  # the run refuses the scenario, with its line
+    line = resolution_warning(model, scenario)
+    if line:
+        print(f"flexarm: {line}", file=sys.stderr)
 
 
 def _report(args, run, progress=None) -> int:
@@ -91,8 +105,9 @@ def _report(args, run, progress=None) -> int:
                    + (f", {_speed(speed)}x real time" if speed is not None else "") + ")")
     if args.json:
         from pathlib import Path
+        from ..cache import write_atomically      # the whole file or the old one, never a part
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+        write_atomically(args.json, (json.dumps(result, indent=2, sort_keys=True) + "\n").encode())
         if args.verbose or run.interrupted:
             progress.stage(f"wrote the metrics to {args.json}")
     if args.plots:
@@ -107,15 +122,18 @@ def _report(args, run, progress=None) -> int:
             paths = write_plots(run, args.plots)
             progress.stage(f"wrote {len(paths)} figures to {args.plots}")
     print(format_summary(result))
+    verdict = run.verdict
     if run.interrupted:
         print(f"flexarm: interrupted at sample {result['steps']} of {result['steps_planned']}",
               file=sys.stderr)
         return EXIT_INTERRUPTED
-    if run.status != 0:
+    if verdict.exit_code == EXIT_OK:
+        return EXIT_OK
+    if verdict.kind == "stopped":
         raise FlexarmError(f"the run stopped at sample {result['steps']} of "
                            f"{result['steps_planned']}: {result['status_text']} "
                            f"(status {run.status})")
-    return EXIT_OK
+    raise FlexarmError(verdict.line())
 
 
 def _speed(factor) -> str:
@@ -154,5 +172,27 @@ def format_summary(r) -> str:
         lines.append("  RMS position error per cycle (mm): "
                      + (", ".join(number(None if v is None else 1e3 * v, ".2f")
                                   for v in r["cycle_rms_position_error"]) or "n/a"))
-    lines.append(f"  status: {r.get('verdict', r['status'])}")
+    lines.append(f"  status: {_status_words(r)}")
+    if "verdict" in r:
+        lines.append(f"verdict: {_verdict_line(r)}")
     return "\n".join(lines)
+
+
+def _status_words(r) -> str:
+    """How the run ended (what ran, with its status code), from the metrics."""
+    n, planned, status = r["steps"], r["steps_planned"], r["status"]
+    where = f"at sample {n} of {planned} (t = {r['simulated_time_s']:.3f} s)"
+    if r.get("interrupted"):
+        return f"interrupted {where}"
+    if status == 0:
+        return f"completed (status 0), {n} samples" if n else "completed (status 0) with no samples"
+    return f"stopped {where}: {r['status_text']} (status {status})"
+
+
+def _verdict_line(r) -> str:
+    """`<kind> at sample k (t = ... s): <reason>` (no sample: `<kind>: <reason>`)."""
+    k = r.get("verdict_sample")
+    if k is None:
+        return f"{r['verdict']}: {r['verdict_reason']}"
+    dt = r["simulated_time_s"] / r["steps"] if r["steps"] else 0.0
+    return f"{r['verdict']} at sample {k} (t = {k * dt:.3f} s): {r['verdict_reason']}"

@@ -16,6 +16,8 @@ import threading
 from . import EXIT_OK
 from .common import UsageError, add_verbose, progress, spec_warnings
 
+MAX_SAMPLES = 100_000   # Monte Carlo points: days of runs on a cluster; more is a typo
+
 DASK_CONNECT_TIMEOUT = 10.0    # s, to reach the scheduler of --dask before any point runs
 
 
@@ -65,8 +67,8 @@ def check_arguments(args):
 
     if bool(args.grid) == bool(args.ranges):
         raise UsageError("give exactly one of --grid and --ranges")
-    if args.samples < 1:
-        raise UsageError(f"--samples {args.samples}: must be >= 1")
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        raise UsageError(f"--samples {args.samples}: must be between 1 and {MAX_SAMPLES}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.dask:

@@ -34,6 +34,11 @@ MODEL_STATUS = (
     Code("ERR_NOT_POSITIVE_DEFINITE", 2, "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)"),
     Code("ERR_NONFINITE_RESULT", 3, "qdd came out NaN or infinite"),
 )
+RUNTIME_STATUS = (   # runtime_c/flexarm_real.h, returned by the runtime's functions
+    Code("ERR_NONFINITE", 8, "a runtime argument is NaN or infinite"),
+    Code("ERR_SINGULAR", 9, "a matrix of the runtime is singular"),
+    Code("ERR_BAD_ARGUMENT", 10, "a runtime argument is out of range (a filter cutoff, a step count)"),
+)
 MODES = (
     Code("MODE_FIXED", 0, "feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50"),
     Code("MODE_FIXED_FULL", 1, "eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14)"),

@@ -43,8 +43,21 @@ def _manifest_files(outdir: Path):
         return None
 
 
+NAME_MAX = 255      # bytes of one file name on Linux and macOS file systems
+
+
+def name_problem(path):
+    """Why `path` cannot name a file (a component too long for any file system), or None."""
+    for part in Path(path).parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            return f"{path}: a name in it is longer than {NAME_MAX} bytes"
+    return None
+
+
 def check_output(outdir) -> Path:
     """The folder that would be written for OUTDIR, or OutputPathError saying why not."""
+    if name_problem(outdir):
+        raise OutputPathError(name_problem(outdir))
     given = Path(outdir)
     if given.is_symlink() and not given.exists():
         raise OutputPathError(f"{given} is a symbolic link to nothing: remove it or give another -o")
@@ -59,6 +72,9 @@ def check_output(outdir) -> Path:
                 raise OutputPathError(f"{outdir} is not empty and holds no flexarm manifest.json: "
                                       "refusing to replace it")
             foreign = sorted(entries - listed)
+            if not os.access(outdir, os.W_OK | os.X_OK):
+                raise OutputPathError(f"{outdir} is read-only: flexarm cannot replace its files; "
+                                      "make it writable or give another -o")
             if foreign:
                 raise OutputPathError(
                     f"{outdir} holds files its flexarm manifest does not list, which replacing it "

@@ -63,6 +63,9 @@ def payload_dominance(model, theta):
 
 
 def rigid_jacobian_condition(model, theta) -> float:
-    """Condition number of J_theta(theta, 0): large near a kinematic singularity."""
+    """Condition number of J_theta(theta, 0)'s controlled task rows: large near a kinematic
+    singularity, infinite at one."""
     q = np.concatenate([theta, np.zeros(model.ne)])
-    return float(np.linalg.cond(model.numeric().jacobians(q)[0]))
+    J = model.numeric().jacobians(q)[0][list(model.task.rows)]
+    s = np.linalg.svd(J, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")

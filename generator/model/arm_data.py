@@ -135,6 +135,7 @@ class ArmData:
     task: TaskSpace
     ik: InverseKinematics
     gauges: tuple                   # GaugeBeam per flexible link, from the base
+    example: "ExampleLoop" = None   # the emitted example_main.c's move and gains
 
     @property
     def nb(self) -> int:
@@ -155,6 +156,32 @@ class ArmData:
         for beam, coords in self.beam_coords:
             macros += [(f"MODE_{beam.upper()}_{k + 1}", idx) for k, idx in enumerate(coords)]
         return tuple(macros)
+
+
+# The example loop's move: 0.3 rad per joint in 2 s from the pose `flexarm check` analyses, with a
+# task-space PD of 1 Hz and damping ratio 0.7 on the rigid robot's task-space inertia there. A
+# starting point that runs on every arm, not a tuned or certified controller.
+EXAMPLE_MOVE_RAD, EXAMPLE_MOVE_S, EXAMPLE_HZ, EXAMPLE_ZETA = 0.3, 2.0, 1.0, 0.7
+
+
+@dataclass(frozen=True)
+class ExampleLoop:
+    start: tuple                    # joint angles (rad)
+    end: tuple
+    move_time: float                # s
+    Kp: tuple                       # NT x NT
+    Kd: tuple
+
+
+def example_loop(num, nj, ne, rows) -> ExampleLoop:
+    """The example loop of EXAMPLE_* above, from the model's numeric evaluators."""
+    start = np.array([0.0] + [math.pi / 4] * (nj - 1))
+    J = num.jacobians(np.concatenate([start, np.zeros(ne)]))[0][list(rows)]
+    J_plus = np.linalg.pinv(J)          # the start pose may be singular for an odd arm
+    L = J_plus.T @ num.rigid_mass_matrix(start) @ J_plus    # the task-space inertia
+    w = 2 * math.pi * EXAMPLE_HZ
+    return ExampleLoop(tuple(start), tuple(start + EXAMPLE_MOVE_RAD), EXAMPLE_MOVE_S,
+                       _rows(w * w * L), _rows(2 * EXAMPLE_ZETA * w * L))
 
 
 def source_name(source: str) -> str:

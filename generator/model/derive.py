@@ -1,4 +1,4 @@
-"""Stage 2: `derive(spec) -> Model`, the equations of motion of the arm (CONVENTIONS section 3).
+"""Stage 2: `derive(spec) -> Model`, the equations of motion of the arm (docs/physics.md).
 
 Two formulations of the same chain (formulation.py), on two backends, checked against each other:
 * CasADi SX (sx.py), built eagerly: T by propagating velocities outwards, then M, h, C by automatic
@@ -22,9 +22,11 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
+from ..errors import SpecError
 from ..spec import Joint, RigidBody, Spec
 from . import formulation as fm
-from .arm_data import ArmData, gauge_beam, inverse_kinematics, source_name, task_space
+from .arm_data import (ArmData, example_loop, gauge_beam, inverse_kinematics, source_name,
+                       task_space)
 from .lumping import beam_tip_load, rigid_links
 from .payload_dominated import payload_dominated
 from .parameters import base_parameters, parameter_names, parameter_values
@@ -38,7 +40,7 @@ class Model:
     """The derived model of one arm. Immutable: nothing here changes after `derive`.
 
     Sizes: nj joints, ne elastic coordinates, n = nj + ne; q = col(theta, q_e), joints first, then
-    each beam's modes from the base (CONVENTIONS section 3)."""
+    each beam's modes from the base (docs/physics.md)."""
 
     def __init__(self, spec: Spec):
         t0 = time.perf_counter()
@@ -135,7 +137,8 @@ class Model:
             D=tuple(tuple(float(v) for v in row) for row in self.D),
             task=self.task,
             ik=inverse_kinematics(self.nj, base_reach, [link.reach for link in links], self.ee_offset),
-            gauges=gauges)
+            gauges=gauges,
+            example=example_loop(self.numeric(), self.nj, self.ne, self.task.rows))
 
     @cached_property
     def payload_dominated(self):
@@ -330,9 +333,25 @@ def _sympy_coriolis_and_bias(kin, q, qd, n):
     return C, h
 
 
+# What numpy, scipy and the math module raise where an arm's numbers leave double precision
+NUMERIC_FAILURES = (ArithmeticError, ValueError, np.linalg.LinAlgError)
+
+
 def derive(spec: Spec) -> Model:
-    """The equations of motion, kinematics and rigid-robot regressor of the arm `spec`."""
-    return Model(spec)
+    """The equations of motion, kinematics and rigid-robot regressor of the arm `spec`. Values
+    inside the spec's bounds whose combination still leaves double precision (a 1e6 kg payload
+    on a 1 mg beam, say) are a SpecError naming the file, not a traceback."""
+    try:
+        with np.errstate(all="ignore"):
+            return Model(spec)
+    except NUMERIC_FAILURES as exc:
+        raise SpecError([numeric_failure(spec.source, exc)]) from None
+
+
+def numeric_failure(source, exc) -> str:
+    return (f"{source}: the arm's values put its model beyond double precision ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else 'no detail'}); check their units and "
+            "magnitudes (the plausibility warnings say what real arms have)")
 
 
 def _identify_base(model: Model):

@@ -12,7 +12,7 @@ symbolic expressions small:
 
 where (J_v, J_w) map qd to the frame origin's velocity (in the frame) and the frame's angular
 rate. With w_i = col(v_b, omega, qd_b) = J_i qd, each body's kinetic energy is 1/2 w_i^T M_i w_i
-and M(q) = sum J_i^T M_i J_i + diag(rotor inertias) (CONVENTIONS section 3).
+and M(q) = sum J_i^T M_i J_i + diag(rotor inertias) (docs/physics.md).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Rigid lumping of consecutive bodies in the straight pose (every beam undeflected, every joint
-angle zero), for the corresponding rigid robot (CONVENTIONS section 4) and for the tip load of
-the clamped_mass shapes (CONVENTIONS section 2)."""
+angle zero), for the corresponding rigid robot (docs/physics.md) and for the tip load of
+the clamped_mass shapes (docs/physics.md)."""
 from __future__ import annotations
 
 from dataclasses import dataclass

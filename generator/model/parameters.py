@@ -1,4 +1,4 @@
-"""The corresponding rigid robot's parameters (CONVENTIONS section 4) and its base parameters.
+"""The corresponding rigid robot's parameters (docs/physics.md) and its base parameters.
 
 The rigid joint-space model is linear in alpha = per joint i: link{i}.m, link{i}.mx, link{i}.my,
 link{i}.Izz (about joint i's frame) and rotor{i}.I. Not all of them are identifiable: the base

@@ -1,6 +1,6 @@
 """Assumed-mode shape functions of a clamped beam and the modal integrals built from them.
 
-Families (CONVENTIONS section 2):
+Families (docs/physics.md):
 * polynomial:   psi_k(x) = (x/L)^(k+1), k = 1..n.
 * clamped_free: eigenfunctions of the clamped-free beam.
 * clamped_mass: eigenfunctions of the beam clamped at x = 0 and loaded at x = L by a rigid mass
@@ -10,7 +10,7 @@ The hyperbolic families are evaluated in the basis e^{-bx}, e^{b(x-L)}, cos bx, 
 stays bounded on [0, L]: the textbook form cosh - cos - s (sinh - sin) cancels catastrophically
 for bL above about 20, i.e. beyond the sixth mode. Every mode is normalised so that the integral
 of psi_k^2 over [0, L] is L, with positive root curvature psi_k''(0) > 0 (so clamped_free has
-psi_k(L) = 2 (-1)^(k+1), as in CONVENTIONS).
+psi_k(L) = 2 (-1)^(k+1), as in docs/physics.md).
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ ROOT_GRID_STEP = 2e-3     # sign-change scan of the frequency equation before bi
 
 
 def frequency_function(lam, mu_t=0.0, j_t=0.0):
-    """The clamped beam with tip mass and inertia, CONVENTIONS section 2,
+    """The clamped beam with tip mass and inertia (docs/physics.md),
     1 + c ch + mu lam (c sh - s ch) - j lam^3 (s ch + c sh) + mu j lam^4 (1 - c ch),
     divided by ch = cosh(lam) so it stays finite for every lam (same roots)."""
     lam = np.asarray(lam, dtype=float)
@@ -196,7 +196,7 @@ def isolated_modes(integrals: BeamIntegrals):
 
 
 def damping_matrix(integrals: BeamIntegrals, zeta: float) -> np.ndarray:
-    """D_b = M_b Phi diag(2 zeta w_k) Phi^T M_b (CONVENTIONS section 3): modal damping zeta of
+    """D_b = M_b Phi diag(2 zeta w_k) Phi^T M_b (docs/physics.md): modal damping zeta of
     the isolated beam's modes."""
     w, phi = isolated_modes(integrals)
     m_phi = integrals.Mpp @ phi

@@ -35,6 +35,14 @@ def _mark_motion_end(ax, t_end):
     ax.axvline(t_end, color="0.5", ls=":", lw=1.0, label="end of motion")
 
 
+def _mark_verdict(ax, verdict, dt):
+    """A dashed line at the verdict's sample, labelled with the verdict (none without a sample)."""
+    if verdict.sample is None:
+        return
+    ax.axvline(verdict.sample * dt, color="tab:red", ls="--", lw=1.0,
+               label=f"{verdict.kind} (sample {verdict.sample})")
+
+
 def rigid_joint_motion(run: Run):
     """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
     path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
@@ -80,6 +88,8 @@ def write_plots(run: Run, directory) -> list:
     rows = list(m.task.rows)                 # only the task coordinates the arm controls
     realistic = run.setup.realistic
     t_end = last_move_end(run.setup)
+    verdict = run.verdict
+    title += f" ({verdict.kind})"
 
     # Fig. 2: task-space tracking (top) and joint motion against the rigid joint motion (bottom)
     fig, axes = _task_and_joint_grid(plt, len(rows), nj)
@@ -91,12 +101,14 @@ def write_plots(run: Run, directory) -> list:
             ax.plot(t, run["rho_measured"][:, i], "-", lw=0.8, alpha=0.8, label="measured")
         ax.plot(t, run["rho_d"][:, i], "--", label="desired")
         _mark_motion_end(ax, t_end)
+        _mark_verdict(ax, verdict, run.setup.dt)
         ax.set(xlabel="time (s)", ylabel=f"{name} ({unit})", title=f"tip {name}")
         ax.legend(fontsize=8)
     for j in range(nj):
         ax = axes[1, j]
         ax.plot(t, theta[:, j], "-", label="actual")
         ax.plot(t, rigid_theta[:, j], "--", label="rigid (same tip path)")
+        _mark_verdict(ax, verdict, run.setup.dt)
         ax.set(xlabel="time (s)", ylabel=f"theta_{j + 1} (rad)", title=f"joint {m.joint_names[j]}")
         ax.legend(fontsize=8)
     save(fig, "tracking.png")
@@ -115,6 +127,7 @@ def write_plots(run: Run, directory) -> list:
                     label="measured")
         ax.axhline(0.0, color="0.6", lw=0.8)
         _mark_motion_end(ax, t_end)
+        _mark_verdict(ax, verdict, run.setup.dt)
         ax.set(ylabel=f"{name} error ({shown})")
         ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set(xlabel="time (s)")
@@ -144,9 +157,11 @@ def write_plots(run: Run, directory) -> list:
         for b, beam in enumerate(m.spec.beams):
             coords = list(m.beam_coords[beam.name])
             u = x[:, coords] @ m.integrals[beam.name].psi_tip
-            axes[b, 0].plot(t, 1e3 * u)
+            axes[b, 0].plot(t, 1e3 * u, label="tip deflection")
             _mark_motion_end(axes[b, 0], t_end)
+            _mark_verdict(axes[b, 0], verdict, run.setup.dt)
             axes[b, 0].set(ylabel=f"{beam.name} tip deflection (mm)")
+            axes[b, 0].legend(fontsize=8, loc="upper right")
         axes[-1, 0].set(xlabel="time (s)")
         save(fig, "deflections.png")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -48,14 +49,16 @@ class Run:
     columns: dict
     wall_time_s: float
     interrupted: bool = False      # stopped by Ctrl-C: the log holds what ran
+    plant_model: object = None     # the plant's arm when it is not `model` (the controller's)
 
     @property
     def completed(self) -> bool:
         return self.status == 0 and not self.interrupted and len(self.t) == self.setup.n_steps
 
     @property
-    def verdict(self) -> str:
-        """The run's outcome in words, with its status code."""
+    def status_words(self) -> str:
+        """How the run ended, in words, with its status code (what ran, not what it means: that
+        is the verdict)."""
         n, planned = len(self.t), self.setup.n_steps
         where = f"at sample {n} of {planned} (t = {n * self.setup.dt:.3f} s)"
         if self.interrupted:
@@ -65,6 +68,14 @@ class Run:
                     f"completed (status 0) with no samples: the duration is shorter than one "
                     f"control period ({self.setup.dt:g} s)")
         return f"stopped {where}: {status_text(self.status)} (status {self.status})"
+
+    @cached_property
+    def verdict(self):
+        """The run's verdict (flexarm.sim.verdict.Verdict): settled, not settled, diverged,
+        outside the model, too short to judge, stopped or interrupted, at a sample, with the
+        reason."""
+        from .verdict import judge
+        return judge(self)
 
     def __getitem__(self, name):
         return self.columns[name]
@@ -104,7 +115,7 @@ def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=N
     def make_run(status, log, interrupted=False):
         cols = {name: log[:, s:s + w] for name, (s, w) in log_columns(ks.nq, ks.nj, ks.np).items()}
         return Run(model, scenario, setup, backend, status, cols, timer[0] if timer else 0.0,
-                   interrupted)
+                   interrupted, None if plant_model is model else plant_model)
 
     try:
         status, done, log = (run_c if backend == "c" else run_python)(controller, plant, setup,
@@ -140,7 +151,7 @@ def metrics(run: Run) -> dict:
         # the rows of rho = (x, y, phi) the arm controls; the error arrays keep all three
         "task_rows": list(m.task.rows), "task": list(m.task.names),
         "mu": setup.mu if math.isfinite(setup.mu) else None,
-        "status": run.status, "status_text": status_text(run.status), "verdict": run.verdict,
+        "status": run.status, "status_text": status_text(run.status),
         "interrupted": run.interrupted, "steps": int(n), "steps_planned": int(setup.n_steps),
         "completed": run.completed,
         "max_tracking_error": _abs_max(error),
@@ -166,6 +177,10 @@ def metrics(run: Run) -> dict:
     out["simulated_time_s"] = simulated
     out["wall_time_s"] = run.wall_time_s
     out["realtime_factor"] = simulated / run.wall_time_s if run.wall_time_s > 0 and n else None
+    verdict = run.verdict
+    out["verdict"] = verdict.kind                  # flexarm.sim.verdict.KINDS
+    out["verdict_sample"] = verdict.sample         # an int, or None (too short to judge)
+    out["verdict_reason"] = verdict.reason
     return out
 
 

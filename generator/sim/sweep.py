@@ -38,7 +38,7 @@ from ..errors import SpecError
 from ..spec import FlexibleBody, Joint, RigidBody
 
 DIMENSIONS = {"mu": None, "payload_scale": 1.0, "parameter_error": 0.0, "gain_scale": 1.0}
-COLUMNS = list(DIMENSIONS) + ["completed", "status", "residual_position_error",
+COLUMNS = list(DIMENSIONS) + ["completed", "status", "verdict", "residual_position_error",
                               "max_tracking_position_error", "max_tip_deflection", "max_torque",
                               "realtime_factor", "error"]
 # name: (the values that make sense, in words; the test); every value must also be finite
@@ -48,12 +48,6 @@ DOMAINS = {"mu": ("a finite number", lambda v: True),
            "gain_scale": (">= 0", lambda v: v >= 0)}
 # the status codes of the runtime and of NAME_control.h, in words (for a run whose metrics
 # carry no verdict of their own)
-STATUS_WORDS = {1: "a non-finite value", 2: "a singular matrix", 3: "a bad argument",
-                17: "a non-finite controller input", 18: "bad controller parameters",
-                19: "the inverse kinematics found the pose unreachable",
-                20: "the inverse kinematics did not converge", 21: "a singular Jacobian",
-                22: "a non-finite controller result",
-                23: "the plant's dynamics failed: the state diverged or became singular"}
 JSONL, CSV, JSON, PNG = "sweep.jsonl", "sweep.csv", "sweep.json", "sweep.png"
 META = "sweep_meta.json"
 FORMAT = 1                      # of sweep.jsonl and sweep_meta.json
@@ -201,24 +195,25 @@ def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
     row["mu"] = run.setup.mu
     row.update({
         "completed": r["completed"], "status": r["status"],
-        "residual_position_error": _position(r["residual_error_after_motion"]),
-        "max_tracking_position_error": _position(r["max_tracking_error"]),
+        "verdict": r["verdict"],        # flexarm.sim.verdict's kind (a failed_row has None)
+        "residual_position_error": _position(r["residual_error_after_motion"], r["task_rows"]),
+        "max_tracking_position_error": _position(r["max_tracking_error"], r["task_rows"]),
         "max_tip_deflection": _largest(list(r["max_tip_deflection"].values())),
         "max_torque": _largest(r["max_torque"]),
         "realtime_factor": r["realtime_factor"],
-        "error": None if r["completed"] else r.get("verdict") or
-        f"the run stopped at sample {r['steps']} of {run.setup.n_steps} with status "
-        f"{r['status']} ({STATUS_WORDS.get(r['status'], 'an unknown status')})",
+        "error": None if r["completed"] else run.verdict.line(),
     })
     return row
 
 
-def _position(error):
-    """sqrt(e_x^2 + e_y^2) of a task-space error [e_x, e_y, ...]; None without one (a run too
-    short, or a value that was not finite)."""
-    if not error or error[0] is None or error[1] is None:
+def _position(error, rows):
+    """The size of a task-space error [e_x, e_y, e_phi] in the rows the arm controls: the
+    position sqrt(e_x^2 + e_y^2) where it controls x and y, else |e_phi| (rad; a one-joint arm);
+    None without one (a run too short, or a value that was not finite)."""
+    used = [i for i in rows if i < 2] or list(rows)
+    if not error or any(error[i] is None for i in used):
         return None
-    return float(np.hypot(error[0], error[1]))
+    return float(np.hypot(*[error[i] for i in used])) if len(used) > 1 else float(abs(error[used[0]]))
 
 
 def _largest(values):
@@ -424,6 +419,9 @@ def fingerprint(spec, scenario, points, backend) -> str:
 def output_problem(directory):
     """Why the sweep cannot write into `directory` (None when it can), without creating it: it
     exists and is not a directory, or the directory it would be made in is not writable."""
+    from ..emit.output import name_problem
+    if name_problem(directory):
+        return f"-o {name_problem(directory)}"
     path = Path(directory)
     if path.is_symlink() and not path.exists():
         return f"-o {directory}: a symbolic link to nothing"

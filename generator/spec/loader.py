@@ -337,7 +337,10 @@ class _Reader:
                 self.problems.add(node, path, f"expected a list of two numbers, got {_describe(node)}")
                 return _BAD
             pair = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
-            return _BAD if _BAD in pair else tuple(pair)
+            if _BAD in pair or not all(self.bounds(meta, v, n, f"{path}[{i}]")
+                                       for i, (v, n) in enumerate(zip(pair, node.value))):
+                return _BAD
+            return tuple(pair)
         if kind in ("vector", "names"):
             if not isinstance(node, yaml.SequenceNode):
                 self.problems.add(node, path, f"expected a list, got {_describe(node)}")

@@ -15,6 +15,7 @@ MAX_RIGID_DENSITY = 1000.0        # kg/m of a rigid link: motors and gearboxes i
 MAX_MODE_HZ = 10_000.0            # a structural mode above this is a unit mistake, and needs a
                                   # plant step far finer than any control loop's
 MIN_MODE_HZ = 0.01
+MAX_PAYLOAD_RATIO = 1000.0        # payload / arm mass: the paper's arm carries 0.6 times its own
 FIRST_ROOT = 1.8751040687119611   # the clamped-free beam's first root, b_1 L
 
 
@@ -50,6 +51,11 @@ def spec_warnings(spec) -> list:
                 out.append((f"chain[{i}].body.mass", f"the link's mass per length is {density:.3g} "
                             f"kg/m (expected at most {MAX_RIGID_DENSITY:g} kg/m; masses are in kg, "
                             "lengths in m)"))
+    arm_mass = sum(e.mass for e in spec.chain if isinstance(e, (RigidBody, FlexibleBody)))
+    if arm_mass > 0 and spec.payload.mass > MAX_PAYLOAD_RATIO * arm_mass:
+        out.append(("payload.mass", f"the payload is {spec.payload.mass / arm_mass:.3g} times the "
+                    f"arm's mass (expected at most {MAX_PAYLOAD_RATIO:g} times, though the paper's "
+                    "method is for large payloads; masses are in kg)"))
     return out
 
 

@@ -2,7 +2,7 @@
 model of one closed-loop experiment. Validated like specs: every problem at once, file, line, key.
 
 Gains are given per task coordinate either as a list (the diagonal) or as a full matrix (a list of
-rows); parameters to adapt are named as in CONVENTIONS section 4 ("link2.m", "rotor1.I", ...).
+rows); parameters to adapt are named as in docs/physics.md ("link2.m", "rotor1.I", ...).
 """
 from __future__ import annotations
 
@@ -73,11 +73,17 @@ class Scenario:
     controller: ControllerSpec = spec_field("entity", "The controller.", entity=ControllerSpec)
     # bounds far beyond any use, so a typo is an error: 100 kHz is 100 times the fastest loops of
     # flexible arms; 1000 RK4 steps per period resolve modes 100 times faster than the sample rate
-    sample_rate: float = spec_field("number", "Controller rate (Hz).", 200.0, exclusive_minimum=0.0,
+    sample_rate: float = spec_field("number", "Controller rate (Hz).", 200.0, minimum=0.1,
                                     maximum=100000.0)
     substeps: int = spec_field("integer", "Plant RK4 steps per control period.", 10, minimum=1,
                                maximum=1000)
     sensing: SensingSpec = spec_field("entity", "The sensing model.", SensingSpec(), entity=SensingSpec)
+    # the default is flexarm.sim.verdict.DEFAULT_SETTLE_TOLERANCE on the rows the arm controls
+    settle_tolerance: tuple = spec_field(
+        "vector", "Largest tracking error of a settled run, per controlled task row like the "
+        "gains (m, m, rad): the verdict is settled when the tip's error stays within it from 1 s "
+        "after the last move to the end; each > 0. Default: 1 mm in position and 5 mrad in angle, "
+        "[0.001, 0.001, 0.005] for three rows, [0.001, 0.001] for two, [0.005] for one.", ())
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     lines: tuple = field(default=(), metadata=dict(kind="internal"))   # ((key path, line), ...)
 
@@ -147,6 +153,13 @@ def check_against_model(scenario: Scenario, model, task_dimension: int):
             f"got {len(ctl.Gamma)}")
     if any(g < 0 for g in ctl.Gamma):
         add("controller.Gamma", "adaptation gains must be >= 0")
+    tolerance = scenario.settle_tolerance
+    if (tolerance or "settle_tolerance" in lines) and len(tolerance) != task_dimension:
+        add("settle_tolerance", f"expected {task_dimension} values, one per controlled task row "
+            f"({', '.join(model.task.names)}), got {len(tolerance)}")
+    for i, value in enumerate(tolerance):
+        if not value > 0:       # finite already (the reader refuses inf and nan)
+            add(f"settle_tolerance[{i}]", f"expected a number > 0 (m or rad), got {value:g}")
     if ctl.mode == "fixed_full" and model.ne == 0:
         add("controller.mode", "fixed_full needs flexible links (this arm is rigid)")
     if problems:

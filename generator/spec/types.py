@@ -2,7 +2,7 @@
 
 Each field carries its schema in `metadata` (kind, bounds, choices, doc), the single table the
 loader validates against and the JSON Schema is generated from. Physics and units follow
-CONVENTIONS.md sections 1-2: SI units, first moments in kg m and inertias in kg m^2 about the
+docs/physics.md: SI units, first moments in kg m and inertias in kg m^2 about the
 body frame's origin (the body's inboard end), not about the centre of mass.
 """
 from __future__ import annotations
@@ -12,7 +12,15 @@ from typing import Optional, Union
 
 SHAPES = ("polynomial", "clamped_free", "clamped_mass")
 MAX_MODES = 20          # beyond this the assumed-mode model is a typo, not an intent
-MAX_POLYNOMIAL_MODES = 10  # monomials x^2..x^11 are already near the limit of double conditioning
+MAX_POLYNOMIAL_MODES = 7   # monomials x^2..x^8: with 8 the beam's Gram matrix is no longer
+                           # positive definite in double precision
+# Hard bounds, orders of magnitude beyond any arm (plausibility.py warns far inside them), so that
+# every value that validates keeps the model's arithmetic in double range: a typo is an error.
+MAX_LENGTH, MIN_BEAM_LENGTH = 1e3, 1e-4        # m
+MAX_MASS, MIN_BEAM_MASS = 1e6, 1e-6            # kg
+MAX_FIRST_MOMENT = 1e9                          # kg m
+MAX_INERTIA = 1e9                               # kg m^2
+MIN_EI, MAX_EI = 1e-6, 1e12                     # N m^2
 
 
 def spec_field(kind, doc, default=MISSING, *, minimum=None, exclusive_minimum=None,
@@ -35,13 +43,13 @@ class Joint:
     name: str = spec_field("identifier", "Joint name; becomes part of emitted C identifiers.")
     rotor_inertia: float = spec_field(
         "number", "Rotor inertia seen at the output shaft (kg m^2); T_rotor = 1/2 I_r thetadot^2.",
-        0.0, minimum=0.0)
+        0.0, minimum=0.0, maximum=MAX_INERTIA)
 
 
 @dataclass(frozen=True)
 class Flexible:
     """Assumed-mode discretisation of a uniform Euler-Bernoulli beam clamped at x = 0."""
-    EI: float = spec_field("number", "Bending stiffness (N m^2).", exclusive_minimum=0.0)
+    EI: float = spec_field("number", "Bending stiffness (N m^2).", minimum=MIN_EI, maximum=MAX_EI)
     modes: int = spec_field("integer", "Number of assumed modes.", minimum=1, maximum=MAX_MODES)
     shape: str = spec_field("string", "Shape-function family: polynomial (x^2, x^3, ...), "
                             "clamped_free (the clamped-free beam's modes) or clamped_mass (the "
@@ -57,16 +65,18 @@ class RigidBody:
     """Rigid body with its frame at its inboard end, x along the body."""
     name: str = spec_field("identifier", "Body name; becomes part of emitted C identifiers.")
     length: float = spec_field("number", "Length l (m); the next body attaches at (l, 0).",
-                               minimum=0.0)
-    mass: float = spec_field("number", "Mass m (kg).", minimum=0.0)
-    first_moment: float = spec_field("number", "First moment c_x along the body (kg m).", 0.0)
-    first_moment_y: float = spec_field("number", "First moment c_y across the body (kg m).", 0.0)
+                               minimum=0.0, maximum=MAX_LENGTH)
+    mass: float = spec_field("number", "Mass m (kg).", minimum=0.0, maximum=MAX_MASS)
+    first_moment: float = spec_field("number", "First moment c_x along the body (kg m).", 0.0,
+                                     minimum=-MAX_FIRST_MOMENT, maximum=MAX_FIRST_MOMENT)
+    first_moment_y: float = spec_field("number", "First moment c_y across the body (kg m).", 0.0,
+                                       minimum=-MAX_FIRST_MOMENT, maximum=MAX_FIRST_MOMENT)
     inertia: float = spec_field(
         "number", "Inertia I about the vertical axis through the body frame's origin (kg m^2).",
-        0.0, minimum=0.0)
+        0.0, minimum=0.0, maximum=MAX_INERTIA)
     offset: Optional[tuple] = spec_field(
         "vec2", "Where the next body attaches, [ox, oy] in this body's frame (m); "
-        "default [length, 0].", None)
+        "default [length, 0].", None, minimum=-MAX_LENGTH, maximum=MAX_LENGTH)
 
     @property
     def attachment(self) -> tuple:
@@ -77,8 +87,10 @@ class RigidBody:
 class FlexibleBody:
     """Uniform flexible beam; the next body's frame sits at its deflected, rotated tip."""
     name: str = spec_field("identifier", "Body name; becomes part of emitted C identifiers.")
-    length: float = spec_field("number", "Beam length L (m).", exclusive_minimum=0.0)
-    mass: float = spec_field("number", "Beam mass m (kg); rhoA = m / L.", exclusive_minimum=0.0)
+    length: float = spec_field("number", "Beam length L (m).", minimum=MIN_BEAM_LENGTH,
+                               maximum=MAX_LENGTH)
+    mass: float = spec_field("number", "Beam mass m (kg); rhoA = m / L.", minimum=MIN_BEAM_MASS,
+                             maximum=MAX_MASS)
     flexible: Flexible = spec_field("entity", "Beam stiffness and modes.", entity=Flexible)
 
     @property
@@ -89,17 +101,20 @@ class FlexibleBody:
 @dataclass(frozen=True)
 class Payload:
     """Rigid payload clamped to the last body's outboard end (its frame is the last frame)."""
-    mass: float = spec_field("number", "Mass (kg).", 0.0, minimum=0.0)
-    first_moment: float = spec_field("number", "First moment c_x (kg m).", 0.0)
-    first_moment_y: float = spec_field("number", "First moment c_y (kg m).", 0.0)
+    mass: float = spec_field("number", "Mass (kg).", 0.0, minimum=0.0, maximum=MAX_MASS)
+    first_moment: float = spec_field("number", "First moment c_x (kg m).", 0.0,
+                                     minimum=-MAX_FIRST_MOMENT, maximum=MAX_FIRST_MOMENT)
+    first_moment_y: float = spec_field("number", "First moment c_y (kg m).", 0.0,
+                                       minimum=-MAX_FIRST_MOMENT, maximum=MAX_FIRST_MOMENT)
     inertia: float = spec_field("number", "Inertia about the payload frame's origin (kg m^2).",
-                                0.0, minimum=0.0)
+                                0.0, minimum=0.0, maximum=MAX_INERTIA)
 
 
 @dataclass(frozen=True)
 class EndEffector:
     """The controlled point: the payload frame's origin moved by `offset`."""
-    offset: tuple = spec_field("vec2", "[ex, ey] in the payload frame (m).", (0.0, 0.0))
+    offset: tuple = spec_field("vec2", "[ex, ey] in the payload frame (m).", (0.0, 0.0),
+                               minimum=-MAX_LENGTH, maximum=MAX_LENGTH)
 
 
 Body = Union[RigidBody, FlexibleBody]
@@ -116,7 +131,7 @@ class Spec:
     end_effector: EndEffector = spec_field("entity", "End-effector point.", EndEffector(),
                                            entity=EndEffector)
     gravity: tuple = spec_field("vec2", "Gravity [gx, gy] in the base frame (m/s^2).",
-                                (0.0, 0.0))
+                                (0.0, 0.0), minimum=-1e3, maximum=1e3)
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     sha256: str = field(default="", metadata=dict(kind="internal"))
     # plausibility warnings (plausibility.py), each "file:line: warning: key: message"

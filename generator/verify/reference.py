@@ -2,7 +2,7 @@
 
 It shares no derivation code with flexarm.model: it reads the Spec dataclasses and nothing else.
 * Shape functions in the textbook form psi = N [cosh bx - cos bx - s (sinh bx - sin bx)]
-  (CONVENTIONS section 2), roots of the frequency equation found here with scipy, s from the
+  (docs/physics.md), roots of the frequency equation found here with scipy, s from the
   tip-moment condition, N by quadrature; the polynomial family x^(k+1)/L^(k+1). (Adequate for the
   few modes of the bundled specs: bL < 20, where the textbook form does not yet cancel.)
 * Every material point's world position by direct forward kinematics; velocities by CasADi's

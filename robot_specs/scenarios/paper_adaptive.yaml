@@ -1,4 +1,4 @@
-# The paper's adaptive experiment (section 7.4, CONVENTIONS section 5): the rigid image of the
+# The paper's adaptive experiment (section 7.4 of the paper): the rigid image of the
 # joint quintic (eqs. 53-54) between (pi/4, pi/4, 0) and (7pi/16, 7pi/16, pi/3), 3 s moves and 3 s
 # rests, back and forth, 8 moves; all ten parameters adapted from zero.
 name: paper_adaptive

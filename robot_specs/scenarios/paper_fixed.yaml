@@ -1,4 +1,4 @@
-# The paper's fixed-gain experiment (section 7.3, CONVENTIONS section 5): a task-space quintic
+# The paper's fixed-gain experiment (section 7.3 of the paper): a task-space quintic
 # (eq. 52) from F_r(-pi/8, pi/4, 0) to F_r(pi/8, 7pi/16, pi/3) in 3 s, 6 s in all, mu = 0.92,
 # 200 Hz, the arm starting at rest and undeflected at the initial pose.
 name: paper_fixed
