@@ -200,9 +200,10 @@ def test_a_read_only_cache_directory_falls_back(tmp_path, monkeypatch, capsys):
     else:
         unshare = shutil.which("unshare")
         mount = f"mount --bind {readonly} {readonly} && mount -o remount,bind,ro {readonly}"
-        if not unshare or subprocess.run([unshare, "-m", "sh", "-c", mount],
-                                         capture_output=True).returncode != 0:
-            pytest.skip("root, and no private mount namespace for a read-only directory")
+        # as root a mode is no barrier: a read-only bind mount in a private mount namespace is
+        assert unshare and subprocess.run([unshare, "-m", "sh", "-c", mount],
+                                          capture_output=True).returncode == 0, \
+            "as root this test needs `unshare -m` (util-linux) for a read-only directory"
         done = subprocess.run([unshare, "-m", "sh", "-c", f"{mount} && exec \"$@\"", "sh",
                                *command], env=dict(os.environ, FLEXARM_CACHE=str(readonly)),
                               capture_output=True, text=True)
