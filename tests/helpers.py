@@ -24,6 +24,22 @@ SPECS = sorted(SPEC_DIR.glob("*.yaml"))
 SPEC_IDS = [p.stem for p in SPECS]
 
 
+# a hub and a flexible beam on one joint, the spec tests' reference; its lines: 1 name, 3 the joint,
+# 4 the hub (mass: 1.0), 5-9 the beam (8 its mass), 10 the payload
+SMALL_ARM = """\
+name: arm
+chain:
+  - joint: {name: j1, rotor_inertia: 0.1}
+  - body: {name: hub, length: 0.1, mass: 1.0, first_moment: 0.05, inertia: 0.01}
+  - body:
+      name: beam
+      length: 0.5
+      mass: 0.2
+      flexible: {EI: 40.0, modes: 2, shape: clamped_free, damping_ratio: 0.01}
+payload: {mass: 2.0, first_moment: 0.1, inertia: 0.05}
+"""
+
+
 @lru_cache(maxsize=None)
 def model_of(name: str):
     return flexarm.derive(flexarm.load_spec(SPEC_DIR / f"{name}.yaml"))

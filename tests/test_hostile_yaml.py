@@ -12,25 +12,12 @@ import flexarm
 from flexarm.cli import main
 from flexarm.spec.loader import MAX_ALIAS_NODES, MAX_NESTING
 from flexarm.spec.scenario import check_against_model, load_scenario, load_scenario_text
-from helpers import ROOT, SPECS, model_of
+from helpers import ROOT, SMALL_ARM, SPECS, model_of
 
 ARM = str(ROOT / "robot_specs" / "canterbury_arm.yaml")
 SCENARIOS = sorted((ROOT / "robot_specs" / "scenarios").glob("*.yaml"))
 
-# the line numbers the tests use are those in the comments
-SPEC = """\
-name: arm
-chain:
-  - joint: {name: j1, rotor_inertia: 0.1}
-  - body: {name: hub, length: 0.1, mass: 1.0, first_moment: 0.05, inertia: 0.01}
-  - body:
-      name: beam
-      length: 0.5
-      mass: 0.2
-      flexible: {EI: 40.0, modes: 2, shape: clamped_free, damping_ratio: 0.01}
-payload: {mass: 2.0, first_moment: 0.1, inertia: 0.05}
-"""
-#  1 name, 3 the joint, 4 the hub (mass: 1.0), 5-9 the beam (8 its mass), 10 the payload
+SPEC = SMALL_ARM      # helpers.SMALL_ARM: its line numbers are in the comment there
 
 SCENARIO = """\
 name: hostile

@@ -4,27 +4,15 @@ from __future__ import annotations
 
 import json
 import re
-import textwrap
 
 import pytest
 
 import flexarm
-from helpers import ROOT, SPECS
+from helpers import ROOT, SMALL_ARM, SPECS
 from flexarm.cli import main
 from flexarm.spec import FlexibleBody, RigidBody, json_schema_text, load_spec_text
 
-GOOD = textwrap.dedent("""\
-    name: arm
-    chain:
-      - joint: {name: j1, rotor_inertia: 0.1}
-      - body: {name: hub, length: 0.1, mass: 1.0, first_moment: 0.05, inertia: 0.01}
-      - body:
-          name: beam
-          length: 0.5
-          mass: 0.2
-          flexible: {EI: 40.0, modes: 2, shape: clamped_free, damping_ratio: 0.01}
-    payload: {mass: 2.0, first_moment: 0.1, inertia: 0.05}
-    """)
+GOOD = SMALL_ARM
 
 
 def errors_of(text):
