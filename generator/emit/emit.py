@@ -265,17 +265,22 @@ def clang_format_executable() -> str:
 
 def format_c(files: dict) -> dict:
     """Every C, C++ and header file of `files` through clang-format with flexarm's style
-    (templates/flexarm.clang-format): one formatter, one checked-in style, one pinned version."""
+    (templates/flexarm.clang-format): one formatter, one checked-in style, one pinned version.
+    One clang-format process formats them all in place in a private folder (a process per file
+    was half the time of generating a small arm)."""
+    import tempfile
     style = resource_dir("templates") / "flexarm.clang-format"
+    names = [name for name in files if name.endswith(C_SUFFIXES)]
     out = dict(files)
-    executable = clang_format_executable()
-    for name, data in files.items():
-        if name.endswith(C_SUFFIXES):
-            result = subprocess.run([executable, f"--style=file:{style}", f"--assume-filename={name}"],
-                                    input=data, capture_output=True)
-            if result.returncode != 0:
-                raise FlexarmError(f"clang-format failed on {name}: {result.stderr.decode()[-2000:]}")
-            out[name] = result.stdout
+    with tempfile.TemporaryDirectory(prefix="flexarm-format-") as folder:
+        for name in names:
+            (Path(folder) / name).write_bytes(files[name])
+        result = subprocess.run([clang_format_executable(), f"--style=file:{style}", "-i", *names],
+                                cwd=folder, capture_output=True)
+        if result.returncode != 0:
+            raise FlexarmError(f"clang-format failed: {result.stderr.decode()[-2000:]}")
+        for name in names:
+            out[name] = (Path(folder) / name).read_bytes()
     return out
 
 
