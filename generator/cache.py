@@ -89,7 +89,7 @@ def file_sha256(path) -> str:
     return digest.hexdigest()
 
 
-def write_atomically(path, data: bytes):
+def write_file_atomically(path, data: bytes):
     """Write `data` as the whole content of the file `path`: readers see the old file or the new
     one, never a part."""
     path = Path(path)
@@ -97,6 +97,8 @@ def write_atomically(path, data: bytes):
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+            f.flush()
+            os.fsync(f.fileno())   # on disk before it replaces the old: a kill keeps one whole
         os.chmod(tmp, 0o644)       # as an ordinary file, not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:

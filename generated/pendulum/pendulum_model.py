@@ -24,7 +24,10 @@ PARAM_VALUES = np.array([
     0.002,
 ])
 
-OK, ERR_NONFINITE_INPUT, ERR_NOT_POSITIVE_DEFINITE, ERR_NONFINITE_RESULT = 0, 1, 2, 3
+OK = 0  # success
+ERR_NONFINITE_INPUT = 1  # q, qd or tau is NaN or infinite
+ERR_NOT_POSITIVE_DEFINITE = 2  # the mass matrix is not positive definite (a pivot of its LDL^T <= 0)
+ERR_NONFINITE_RESULT = 3  # qdd came out NaN or infinite
 
 # Where the C computes on with an infinity or a NaN (cos(inf), x / 0, exp overflow), Python's math
 # raises one of these: a kernel then returns NaN in every output, as no C output can be trusted.

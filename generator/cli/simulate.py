@@ -105,9 +105,9 @@ def _report(args, run, progress=None) -> int:
                    + (f", {_speed(speed)}x real time" if speed is not None else "") + ")")
     if args.json:
         from pathlib import Path
-        from ..cache import write_atomically      # the whole file or the old one, never a part
+        from ..cache import write_file_atomically  # the whole file or the old one, never a part
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(args.json, (json.dumps(result, indent=2, sort_keys=True) + "\n").encode())
+        write_file_atomically(args.json, (json.dumps(result, indent=2, sort_keys=True) + "\n").encode())
         if args.verbose or run.interrupted:
             progress.stage(f"wrote the metrics to {args.json}")
     if args.plots:

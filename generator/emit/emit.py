@@ -15,7 +15,7 @@ from pathlib import Path
 import jinja2
 
 from .. import __version__
-from ..cache import cache_root
+from ..cache import cache_root, write_file_atomically
 from ..errors import FlexarmError
 from .api import api_context
 from .control import control_context
@@ -89,24 +89,12 @@ class _TemplateCache(jinja2.FileSystemBytecodeCache):
             bucket.reset()
 
     def dump_bytecode(self, bucket):
-        import hashlib
-        import os
-        import tempfile
         payload = bucket.bytecode_to_string()
-        name = self._get_cache_filename(bucket)
-        tmp = None
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=os.path.basename(name), suffix=".tmp",
-                                       dir=self.directory)
-            with os.fdopen(fd, "wb") as f:
-                f.write(hashlib.sha256(payload).digest() + payload)
-            os.replace(tmp, name)
+        try:     # a cache that cannot be written costs only the compile
+            write_file_atomically(self._get_cache_filename(bucket),
+                                  hashlib.sha256(payload).digest() + payload)
         except OSError:
-            if tmp is not None:
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
+            pass
 
 
 def _template_cache():

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..spec.structure import task_rows
+
 TASK_NAMES = ("x", "y", "phi")
 GAUGES_PER_BEAM = 3
 GAUGE_POLYNOMIAL_POWERS = (2, 3)   # the cubic u = c2 x^2 + c3 x^3 of eq. 51
@@ -27,7 +29,7 @@ class TaskSpace:
 
 
 def task_space(nj: int) -> TaskSpace:
-    rows = (0, 1, 2) if nj >= 3 else (0, 1) if nj == 2 else (2,)
+    rows = task_rows(nj)
     return TaskSpace(rows, tuple(TASK_NAMES[r] for r in rows), nj > len(rows))
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import controller as flexarm_controller
-from ..cache import cache_root, file_sha256, in_fallback, use_fallback, write_atomically
+from ..cache import cache_root, file_sha256, in_fallback, use_fallback, write_file_atomically
 from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator_sources
 from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
@@ -150,7 +150,7 @@ def _compile(files, directory: Path):
         raise FlexarmError(f"compiling the simulation failed:\n{result.stderr[-4000:]}")
     library = directory / LIBRARY
     os.chmod(library, 0o555)           # nothing writes into a built library
-    write_atomically(directory / LIBRARY_DIGEST, f"{file_sha256(library)}  {LIBRARY}\n".encode())
+    write_file_atomically(directory / LIBRARY_DIGEST, f"{file_sha256(library)}  {LIBRARY}\n".encode())
 
 
 def build_c(controller, plant) -> Path:

@@ -8,6 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..emit.api import RUNTIME_STATUS
 from ..emit.simulate import log_columns
 from ..errors import FlexarmError
 from .. import pipeline
@@ -17,13 +18,12 @@ from .setup import RunRefused, Setup, last_move_end, make_setup  # noqa: F401 (R
 
 SETTLE_AFTER_MOTION = 1.0   # s: residual error is measured from this long after the last move
 
-# The status codes of a run, in words: the runtime's (flexarm_real.h) and the controller's
-# (flexarm_control.h, flexarm.controller), shared by both backends.
+# The status codes of a run, in words: the runtime's (flexarm_real.h, from the API table the
+# emitted headers are rendered from) and the controller's (flexarm_control.h,
+# flexarm.controller) as a simulated run reads them, shared by both backends.
 STATUS_TEXT = {
     0: "completed",
-    1: "a non-finite value",
-    2: "a singular matrix",
-    3: "a bad argument",
+    **{code.value: code.meaning for code in RUNTIME_STATUS},
     17: "a non-finite controller input",
     18: "bad controller parameters (a gain, mu or the rate is not finite, or out of range)",
     19: "the desired pose is out of the arm's reach",

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cache import write_file_atomically
 from ..errors import SpecError
 from ..spec import FlexibleBody, Joint, RigidBody
 
@@ -534,16 +535,7 @@ def _csv_text(rows):
 
 
 def _atomic_write(path: Path, text: str):
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    write_file_atomically(path, text.encode("utf-8"))
 
 
 def write_tables(rows, directory) -> dict:

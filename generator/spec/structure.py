@@ -21,7 +21,9 @@ RANK_TOLERANCE = 1e-9  # singular value / chain length below which the task Jaco
 SINGULAR_INERTIA = 1e-12  # least / largest eigenvalue of M below which M is singular
 
 
-def _task_rows(nj: int) -> tuple:
+def task_rows(nj: int) -> tuple:
+    """The controlled rows of rho = (x, y, phi): all three from three joints on, the position for
+    two joints, the angle for one (the model's TaskSpace takes them from here)."""
     return (0, 1, 2) if nj >= 3 else (0, 1) if nj == 2 else (2,)
 
 
@@ -104,7 +106,7 @@ def structural_problems(entries, payload, ee_offset) -> list:
                          "the mass matrix is singular at every pose (a joint "
                          "with nothing away from its axis, or joints on one axis with no inertia "
                          "between them); give a rotor_inertia, or the bodies a length or a mass"))
-    rows = list(_task_rows(nj))
+    rows = list(task_rows(nj))
     scale = max([math.hypot(*_attachment(e)) for e in entries if not isinstance(e, Joint)]
                 + [math.hypot(*ee_offset), 1e-12])
     rng = np.random.default_rng(1)
