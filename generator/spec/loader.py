@@ -14,13 +14,15 @@ import re
 import unicodedata
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ..errors import SpecError
 from .expressions import number_expression
 from .plausibility import spec_warnings
 from .structure import structural_problems
-from .types import MAX_POLYNOMIAL_MODES, FlexibleBody, Joint, Payload, RigidBody, Spec
+from .types import (MAX_POLYNOMIAL_MODES, FlexibleBody, Inertia, Joint, Payload, RigidBody,
+                    Spec)
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 # C99/C11 keywords, and C++ keywords too: names reach the emitted C++ wrapper as well.
@@ -38,6 +40,7 @@ using virtual wchar_t xor xor_eq NULL
 # A plain YAML 1.1 scalar such as 1e-3 (no dot) is resolved as a string by PyYAML.
 FLOAT_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\Z")
 PHYSICAL_TOLERANCE = 1e-12  # relative slack on I >= c^2/m, so an exact point mass passes
+MIN_AXIS_NORM = 1e-9        # a joint axis shorter than this has no direction
 
 # Limits on what the YAML layer accepts: far beyond any real spec or scenario (nesting ~5 levels,
 # no aliases or a few), small enough that hostile input is refused before it costs anything.
@@ -252,8 +255,11 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
     spec = reader.entity(Spec, root, "")
     _check_semantics(reader, root, problems)  # on whatever parsed, so all problems show at once
     problems.raise_if_any()
+    for node, path, message in spatial_problems(spec, reader, root):
+        problems.add(node, path, message)
+    problems.raise_if_any()
     for index, message in structural_problems(list(spec.chain), spec.payload,
-                                              spec.end_effector.offset):
+                                              spec.end_effector.offset[:2], spec.is_planar):
         _, node, path = reader.chain_nodes[index]      # every entry parsed: one node per entry
         problems.add(node, path, message)
     problems.raise_if_any()
@@ -314,7 +320,26 @@ class _Reader:
                 ok = False
             else:
                 values[name] = value
+        if ok and not self._expand_mass_forms(values, items, path):
+            ok = False
         return cls(**values) if ok else None
+
+    def _expand_mass_forms(self, values, items, path) -> bool:
+        """A vector first_moment into its components, an inertia mapping into zz and the
+        products (types.MassProperties); False (reported) when both forms of s_y are written."""
+        moment = values.get("first_moment")
+        if isinstance(moment, tuple):
+            if "first_moment_y" in values:
+                self.problems.add(items["first_moment_y"][0], _join(path, "first_moment_y"),
+                                  "first_moment is a vector [sx, sy, sz] here, which already "
+                                  "gives s_y: remove first_moment_y")
+                return False
+            values["first_moment"], values["first_moment_y"], values["first_moment_z"] = moment
+        tensor = values.get("inertia")
+        if isinstance(tensor, Inertia):
+            values["inertia"] = tensor.zz
+            values["inertia_products"] = (tensor.xx, tensor.yy, tensor.xy, tensor.xz, tensor.yz)
+        return True
 
     def entity_quiet(self, cls, node):
         """Parse again without reporting (the problems were reported on the first pass)."""
@@ -332,15 +357,25 @@ class _Reader:
             return _BAD if result is None else result
         if kind == "chain":
             return self.chain(node, path)
-        if kind == "vec2":
-            if not isinstance(node, yaml.SequenceNode) or len(node.value) != 2:
-                self.problems.add(node, path, f"expected a list of two numbers, got {_describe(node)}")
+        if kind in VECTOR_SIZES:
+            return self.small_vector(meta, node, path, VECTOR_SIZES[kind])
+        if kind == "moment":
+            if isinstance(node, yaml.SequenceNode):
+                return self.small_vector(meta, node, path, (3,))
+            number = self.number(node, path)
+            return number if number is not _BAD and self.bounds(meta, number, node, path) else _BAD
+        if kind == "inertia":
+            if isinstance(node, yaml.MappingNode):
+                tensor = self.entity(Inertia, node, path)
+                return _BAD if tensor is None else tensor
+            number = self.number(node, path)
+            return number if number is not _BAD and self.bounds(meta, number, node, path) else _BAD
+        if kind == "boolean":
+            value = self.scalar(node, path, "true or false")
+            if value is not _BAD and not isinstance(value, bool):
+                self.problems.add(node, path, f"expected true or false, got {_describe(node)}")
                 return _BAD
-            pair = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
-            if _BAD in pair or not all(self.bounds(meta, v, n, f"{path}[{i}]")
-                                       for i, (v, n) in enumerate(zip(pair, node.value))):
-                return _BAD
-            return tuple(pair)
+            return value
         if kind in ("vector", "names"):
             if not isinstance(node, yaml.SequenceNode):
                 self.problems.add(node, path, f"expected a list, got {_describe(node)}")
@@ -389,6 +424,18 @@ class _Reader:
                               + ", ".join(meta["choices"]))
             return _BAD
         return text
+
+    def small_vector(self, meta, node, path, sizes):
+        """A list of len in `sizes` of bounded numbers, as a tuple."""
+        if not isinstance(node, yaml.SequenceNode) or len(node.value) not in sizes:
+            count = " or ".join(_COUNT_WORDS[k] for k in sizes)
+            self.problems.add(node, path, f"expected a list of {count} numbers, got {_describe(node)}")
+            return _BAD
+        items = [self.number(n, f"{path}[{i}]") for i, n in enumerate(node.value)]
+        if _BAD in items or not all(self.bounds(meta, v, n, f"{path}[{i}]")
+                                    for i, (v, n) in enumerate(zip(items, node.value))):
+            return _BAD
+        return tuple(items)
 
     def scalar(self, node, path, expected):
         if not isinstance(node, yaml.ScalarNode):
@@ -483,6 +530,8 @@ class _Reader:
 
 
 _BAD = object()
+VECTOR_SIZES = {"vec2": (2,), "vec3": (3,), "vec23": (2, 3)}
+_COUNT_WORDS = {2: "two", 3: "three"}
 
 
 def _fits_a_float(value: int) -> bool:
@@ -536,8 +585,12 @@ def _check_semantics(reader: _Reader, root, problems: _Problems):
         else:
             seen[folded] = path
         if isinstance(entry, RigidBody):
-            _check_physical(entry.mass, entry.first_moment, entry.first_moment_y, entry.inertia,
-                            node, path, problems)
+            _check_physical(entry, node, path, problems)
+        if isinstance(entry, Joint) and entry.axis is not None \
+                and math.sqrt(sum(a * a for a in entry.axis)) < MIN_AXIS_NORM:
+            problems.add(_key_node(node, "axis", value=True), f"{path}.axis",
+                         f"the axis {list(entry.axis)} has no direction: give a nonzero vector "
+                         "(it is normalised)")
         if isinstance(entry, FlexibleBody) and entry.flexible.shape == "polynomial" \
                 and entry.modes > MAX_POLYNOMIAL_MODES:
             problems.add(_key_node(_key_node(node, "flexible", value=True), "modes", value=True),
@@ -548,19 +601,56 @@ def _check_semantics(reader: _Reader, root, problems: _Problems):
     if payload_node is not root:
         payload = reader.entity_quiet(Payload, payload_node)
         if payload is not None:
-            _check_physical(payload.mass, payload.first_moment, payload.first_moment_y,
-                            payload.inertia, payload_node, "payload", problems)
+            _check_physical(payload, payload_node, "payload", problems)
 
 
-def _check_physical(m, cx, cy, inertia, node, path, problems):
-    c2 = cx * cx + cy * cy
+def _check_physical(body, node, path, problems):
+    """The body's inertia about its centre of mass, I_o - (|s|^2 1 - s s^T)/m, must be positive
+    semidefinite with principal moments obeying the triangle inequalities (docs/physics.md)."""
+    m, s = body.mass, np.array(body.moment3)
     if m == 0.0:
-        if c2 > 0.0:
+        if np.any(s != 0.0):
             problems.add(node, path, "unphysical rigid body: a first moment without mass")
-    elif inertia < c2 / m * (1.0 - PHYSICAL_TOLERANCE):
-        problems.add(node, path, f"unphysical rigid body: inertia {inertia:g} < (c_x^2 + c_y^2)/m "
-                     f"= {c2 / m:g} (the inertia is about the body frame's origin, not the centre "
-                     "of mass)")
+            return
+    if body.inertia_products is None:     # a number: the planar check on zz alone
+        c2 = s[0] ** 2 + s[1] ** 2
+        if m > 0.0 and body.inertia < c2 / m * (1.0 - PHYSICAL_TOLERANCE):
+            problems.add(node, path, f"unphysical rigid body: inertia {body.inertia:g} < "
+                         f"(c_x^2 + c_y^2)/m = {c2 / m:g} (the inertia is about the body frame's "
+                         "origin, not the centre of mass)")
+        return
+    I_o = np.array(body.tensor)
+    shift = (s @ s * np.eye(3) - np.outer(s, s)) / m if m > 0.0 else np.zeros((3, 3))
+    principal = np.linalg.eigvalsh(I_o - shift)
+    slack = PHYSICAL_TOLERANCE * max(np.abs(I_o).max(), np.abs(shift).max(), 1e-300)
+    a, b, c = principal
+    if a < -slack:
+        problems.add(node, path, "unphysical rigid body: the inertia about the centre of mass "
+                     f"has a negative principal moment {a:.6g} kg m^2 (the tensor is about the "
+                     "body frame's origin, products xy = -int x y dm as in URDF)")
+    elif a + b < c - slack:
+        problems.add(node, path, "unphysical rigid body: the principal moments about the centre "
+                     f"of mass ({a:.6g}, {b:.6g}, {c:.6g}) kg m^2 break the triangle inequality "
+                     "(no mass distribution has them)")
+
+
+def spatial_problems(spec: Spec, reader: "_Reader", root) -> list:
+    """[(node, path, message)]: what a spatial chain may not write (a number for an inertia
+    tensor)."""
+    if spec.is_planar:
+        return []
+    out = []
+    entries = [(e, node, path) for e, node, path in reader.chain_nodes if isinstance(e, RigidBody)]
+    payload_node = _key_node(root, "payload", value=True)
+    if payload_node is not root:
+        entries.append((spec.payload, payload_node, "payload"))
+    for entry, node, path in entries:
+        written = _key_node(node, "inertia", value=True)
+        if written is not node and isinstance(written, yaml.ScalarNode):
+            out.append((written, f"{path}.inertia", "a number is I_zz alone, which only a planar "
+                        "chain may write: this chain is spatial, so give the tensor "
+                        "{xx, yy, zz, xy, xz, yz} (missing entries are 0)"))
+    return out
 
 
 def _key_node(node, key, value=False):

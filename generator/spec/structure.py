@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .geometry import axis_rotation, rigid_view, spatial_inertia
 from .types import FlexibleBody, Joint
 
 POSES = 3            # generic joint angles tried: a structural singularity is singular at all
@@ -82,8 +83,36 @@ def _rigid_mass_matrix(entries, payload, angles) -> np.ndarray:
     return M
 
 
-def structural_problems(entries, payload, ee_offset) -> list:
-    """[(chain index, message)] for the chain `entries` (Joint and body dataclasses in order)."""
+def _spatial_rigid_mass_matrix(entries, payload, angles) -> np.ndarray:
+    """M_thetatheta of a spatial chain held rigid: sum over bodies of J_b^T M_b J_b in the world
+    frame, J_b's columns the joints' twists (a_i x (p - p_i); a_i) at the body's origin."""
+    nj = len(angles)
+    M = np.zeros((nj, nj))
+    R, p = np.eye(3), np.zeros(3)
+    joints, k = [], 0
+    for entry in list(entries) + [payload]:
+        if isinstance(entry, Joint):
+            R = R @ axis_rotation(entry.unit_axis, angles[k])
+            joints.append((k, R @ np.array(entry.unit_axis), p.copy()))
+            M[k, k] += entry.rotor_inertia
+            k += 1
+            continue
+        if entry is payload:
+            m, s, I_o = entry.mass, np.array(entry.moment3), np.array(entry.tensor)
+            offset, R_offset = np.zeros(3), np.eye(3)
+        else:
+            m, s, I_o, offset, R_offset = rigid_view(entry)
+        J = np.zeros((6, nj))
+        for i, a, p_i in joints:
+            J[:3, i], J[3:, i] = np.cross(a, p - p_i), a
+        M += J.T @ spatial_inertia(m, R @ s, R @ I_o @ R.T) @ J
+        p, R = p + R @ offset, R @ R_offset
+    return M
+
+
+def structural_problems(entries, payload, ee_offset, planar=True) -> list:
+    """[(chain index, message)] for the chain `entries` (Joint and body dataclasses in order).
+    A spatial chain is checked for a singular mass matrix; its task is chosen later."""
     joint_index = [i for i, e in enumerate(entries) if isinstance(e, Joint)]
     nj = len(joint_index)
     if nj == 0:
@@ -91,8 +120,9 @@ def structural_problems(entries, payload, ee_offset) -> list:
     problems = []
     rng = np.random.default_rng(1)
     null = None
+    mass_matrix = _rigid_mass_matrix if planar else _spatial_rigid_mass_matrix
     for _ in range(POSES):
-        M = _rigid_mass_matrix(entries, payload, rng.uniform(-math.pi, math.pi, nj))
+        M = mass_matrix(entries, payload, rng.uniform(-math.pi, math.pi, nj))
         w, V = np.linalg.eigh(M)
         if w[0] > SINGULAR_INERTIA * max(w[-1], 1e-300):
             null = None
@@ -106,6 +136,8 @@ def structural_problems(entries, payload, ee_offset) -> list:
                          "the mass matrix is singular at every pose (a joint "
                          "with nothing away from its axis, or joints on one axis with no inertia "
                          "between them); give a rotor_inertia, or the bodies a length or a mass"))
+    if not planar:
+        return problems
     rows = list(task_rows(nj))
     scale = max([math.hypot(*_attachment(e)) for e in entries if not isinstance(e, Joint)]
                 + [math.hypot(*ee_offset), 1e-12])
