@@ -97,3 +97,74 @@ def rigid_pose(num, target, theta, rows, tolerance=1e-12, iterations=30):
         except np.linalg.LinAlgError:
             return None
     return theta if np.abs(residual).max() < 1e-6 else None
+
+
+SPIN_EQUILIBRIUM_TOLERANCE = 1e-12   # relative residual of the elastic equations at equilibrium
+SPIN_GROWTH_TOLERANCE = 1e-9         # |Re lambda| / max|lambda| below which a mode is neutral
+
+
+def spin_frequencies(model, joint: int, rate: float, theta=None) -> dict:
+    """The elastic modes about a steady spin: joint `joint` (0-based) turning at `rate` (rad/s), the
+    other joints held at `theta` (default 0), the beams at their deflected equilibrium of the
+    elastic equations h_e + K_ee q_e + g_e = 0 (Newton). Linearised about it,
+        M_ee dq'' + (D_ee + G) dq' + K_eff dq = 0,  G = dh_e/dqd_e,  K_eff = d(h_e + K q + g)_e/dq_e,
+    (the joints prescribed, as a hub driven at constant speed): the centrifugal stiffening and the
+    spin softening enter K_eff, the Coriolis coupling G. Returns per mode its frequency (Hz), its
+    growth rate (1/s, > 0 unstable) and the family (beam and y, z, t) carrying most of its kinetic
+    energy; `stable` False when a mode grows (a divergence shows as a real eigenvalue pair)."""
+    import casadi as ca
+    sx, nj, ne = model.sx, model.nj, model.ne
+    if ne == 0:
+        return {"modes": [], "stable": True, "equilibrium": []}
+    theta = np.zeros(nj) if theta is None else np.asarray(theta, dtype=float)
+    K = ca.DM(model.K)
+    residual = (sx.h + K @ sx.q + sx.g)[nj:]
+    qe = sx.q[nj:]
+    f = ca.Function("spin", [sx.q, sx.qd], [residual, ca.jacobian(residual, qe),
+                                             ca.jacobian(residual, sx.qd[nj:]), sx.M[nj:, nj:]])
+    qd = np.zeros(model.n)
+    qd[joint] = rate
+    q = np.concatenate([theta, np.zeros(ne)])
+    scale = max(np.abs(model.K).max(), 1.0)
+    for _ in range(50):
+        r, Kq, _, _ = (np.array(v) for v in f(q, qd))
+        if np.abs(r).max() <= SPIN_EQUILIBRIUM_TOLERANCE * scale:
+            break
+        q[nj:] -= np.linalg.solve(Kq, r.ravel())
+    r, K_eff, G, M = (np.array(v) for v in f(q, qd))
+    D = model.D[nj:, nj:]
+    A = np.block([[np.zeros((ne, ne)), np.eye(ne)],
+                  [-np.linalg.solve(M, K_eff), -np.linalg.solve(M, D + G)]])
+    lam, vectors = np.linalg.eig(A)
+    size = max(np.abs(lam).max(), 1e-300)
+    families = _family_labels(model)
+    modes, seen = [], []
+    for k in np.argsort(np.abs(lam.imag) + np.abs(lam.real) * 1e-3):
+        l = lam[k]
+        if l.imag < -SPIN_GROWTH_TOLERANCE * size:
+            continue                      # the conjugate of a mode already listed
+        if abs(l.imag) <= SPIN_GROWTH_TOLERANCE * size and l.real < 0 and any(
+                abs(l.real + s) <= 1e-6 * size for s in seen):
+            continue                      # the stable partner of a divergence pair
+        x = vectors[:ne, k]
+        energy = np.abs(np.conj(x) * (M @ x))
+        owner = max(families, key=lambda name: energy[list(families[name])].sum())
+        modes.append({"frequency_hz": abs(l.imag) / TWO_PI, "growth_per_s": float(l.real),
+                      "family": owner})
+        if abs(l.imag) <= SPIN_GROWTH_TOLERANCE * size:
+            seen.append(l.real)
+    growing = any(m["growth_per_s"] > SPIN_GROWTH_TOLERANCE * size for m in modes)
+    return {"modes": modes, "stable": not growing, "equilibrium": list(q[nj:])}
+
+
+def _family_labels(model) -> dict:
+    """{'bar bending y': (indices into q_e), ...} for every beam family."""
+    out, nj = {}, model.nj
+    words = {"y": "bending y", "z": "bending z", "t": "torsion"}
+    for beam in model.spec.beams:
+        coords = model.beam_coords[beam.name]
+        k = 0
+        for family, _, modes, _ in beam.families:
+            out[f"{beam.name} {words[family]}"] = tuple(c - nj for c in coords[k:k + modes])
+            k += modes
+    return out

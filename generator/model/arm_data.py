@@ -14,6 +14,9 @@ import numpy as np
 from ..spec.structure import task_rows
 
 TASK_NAMES = ("x", "y", "phi")
+# a spatial arm's end-effector twist: linear velocity, then angular (docs/physics.md)
+SPATIAL_TASK_NAMES = ("x", "y", "z", "rx", "ry", "rz")
+FULL_POSE_JOINTS = 6     # a spatial arm with this many joints or more controls the full pose
 GAUGES_PER_BEAM = 3
 GAUGE_POLYNOMIAL_POWERS = (2, 3)   # the cubic u = c2 x^2 + c3 x^3 of eq. 51
 REACH_SLACK = 1e-9                 # |cos| of the 2R triangle allowed above 1 by rounding
@@ -28,9 +31,13 @@ class TaskSpace:
     redundant: bool
 
 
-def task_space(nj: int) -> TaskSpace:
-    rows = task_rows(nj)
-    return TaskSpace(rows, tuple(TASK_NAMES[r] for r in rows), nj > len(rows))
+def task_space(nj: int, planar: bool = True) -> TaskSpace:
+    """Planar: task_rows. Spatial: the full pose from six joints on, else the position."""
+    if planar:
+        rows = task_rows(nj)
+        return TaskSpace(rows, tuple(TASK_NAMES[r] for r in rows), nj > len(rows))
+    rows = tuple(range(6)) if nj >= FULL_POSE_JOINTS else (0, 1, 2)
+    return TaskSpace(rows, tuple(SPATIAL_TASK_NAMES[r] for r in rows), nj > len(rows))
 
 
 # the fields of the C runtime's flexarm_ik_planar, in its order

@@ -27,10 +27,13 @@ from ..spec import Joint, RigidBody, Spec
 from . import formulation as fm
 from .arm_data import (ArmData, example_loop, gauge_beam, inverse_kinematics, source_name,
                        task_space)
-from .lumping import beam_tip_load, rigid_links
+from ..spec.geometry import rpy_matrix
+from . import spatial as sp_fm
+from .lumping import beam_tip_load, beam_tip_load3, rigid_links, rigid_links3
 from .payload_dominated import payload_dominated
-from .parameters import base_parameters, parameter_names, parameter_values
+from .parameters import base_parameters, link_values, parameter_names, parameter_values
 from .shapes import beam_integrals, damping_matrix, mode_shapes
+from .spatial_beam import family_damping, spatial_beam_integrals, torsion_shapes
 from .sx import build_sx
 
 BASE_PARAMETER_SAMPLES = 40
@@ -46,13 +49,14 @@ class Model:
         t0 = time.perf_counter()
         self.spec = spec
         self.name = spec.name
+        self.planar = spec.is_planar
         self.joint_names = [j.name for j in spec.joints]
         self.beam_names = [b.name for b in spec.beams]
         self.nj = len(self.joint_names)
         self.ne = sum(b.modes for b in spec.beams)
         self.n = self.nj + self.ne
         self.coordinate_names = [f"theta_{j}" for j in self.joint_names] + [
-            f"q_{b.name}_{k + 1}" for b in spec.beams for k in range(b.modes)]
+            name for b in spec.beams for name in _beam_coordinate_names(b, self.planar)]
 
         # beams: shapes, modal integrals, K and D blocks
         self.shapes, self.integrals, self.tip_loads = {}, {}, {}
@@ -61,22 +65,33 @@ class Model:
         self.beam_coords = {}
         offset = self.nj
         for beam in spec.beams:
-            load = beam_tip_load(spec, beam)
-            shapes = mode_shapes(beam.flexible.shape, beam.length, beam.modes,
-                                 tip_mass=load.m, tip_inertia=load.Izz, beam_mass=beam.mass)
-            bi = beam_integrals(shapes, beam.mass, beam.flexible.EI)
+            if self.planar:
+                load = beam_tip_load(spec, beam)
+                shapes = mode_shapes(beam.flexible.shape, beam.length, beam.modes,
+                                     tip_mass=load.m, tip_inertia=load.Izz, beam_mass=beam.mass)
+                bi = beam_integrals(shapes, beam.mass, beam.flexible.EI)
+                Kb, Db = bi.Kb, damping_matrix(bi, beam.flexible.damping_ratio)
+            else:
+                load = beam_tip_load3(spec, beam)
+                shapes = spatial_beam_shapes(beam, load)
+                bi = spatial_beam_integrals(
+                    shapes["y"], shapes.get("z"), shapes.get("t"), beam.mass, beam.flexible.EI,
+                    beam.bending_z.EI if beam.bending_z else 0.0,
+                    beam.torsion.GJ if beam.torsion else 0.0,
+                    beam.torsion.polar_inertia if beam.torsion else 0.0, beam.foreshortening)
+                Kb, Db = bi.stiffness(), family_damping(bi, beam.flexible.damping_ratio)
             sl = slice(offset, offset + beam.modes)
-            self.K[sl, sl] = bi.Kb
-            self.D[sl, sl] = damping_matrix(bi, beam.flexible.damping_ratio)
+            self.K[sl, sl] = Kb
+            self.D[sl, sl] = Db
             self.shapes[beam.name], self.integrals[beam.name] = shapes, bi
             self.tip_loads[beam.name] = load
             self.beam_coords[beam.name] = tuple(range(sl.start, sl.stop))
             offset += beam.modes
         self.B = np.vstack([np.eye(self.nj), np.zeros((self.ne, self.nj))])
 
-        self.parameter_names = parameter_names(self.nj)
+        self.parameter_names = parameter_names(self.nj, self.planar)
         self.parameter_values = parameter_values(spec)
-        self.task = task_space(self.nj)
+        self.task = task_space(self.nj, self.planar)
         self.timings = {"beams": time.perf_counter() - t0}
 
         t1 = time.perf_counter()
@@ -87,9 +102,17 @@ class Model:
         self.base = _identify_base(self)
         self.timings["base_parameters"] = time.perf_counter() - t2
 
+    @property
+    def formulation(self):
+        """The module that writes this chain's kinematics and energy: formulation (planar) or
+        spatial."""
+        return fm if self.planar else sp_fm
+
     # -- chain descriptions handed to the formulation -------------------------------------
     def elements(self):
         """The flexible chain as formulation elements, with the payload as its last rigid body."""
+        if not self.planar:
+            return self._spatial_elements()
         out, k = [], 0
         for entry in self.spec.chain:
             if isinstance(entry, Joint):
@@ -104,19 +127,44 @@ class Model:
         out.append(fm.RigidElement(p.mass, p.first_moment, p.first_moment_y, p.inertia, (0.0, 0.0)))
         return out
 
+    def _spatial_elements(self):
+        out, k = [], 0
+        for entry in self.spec.chain:
+            if isinstance(entry, Joint):
+                out.append(sp_fm.SpatialJoint(k, entry.unit_axis, entry.rotor_inertia))
+                k += 1
+            elif isinstance(entry, RigidBody):
+                out.append(sp_fm.SpatialRigid(entry.mass, entry.moment3, entry.tensor,
+                                              entry.attachment3,
+                                              sp_fm.rotation_numeric(rpy_matrix(entry.rotation3))))
+            else:
+                out.append(sp_fm.SpatialBeam(self.integrals[entry.name], self.beam_coords[entry.name]))
+        p = self.spec.payload
+        out.append(sp_fm.SpatialRigid(p.mass, p.moment3, p.tensor))
+        return out
+
     def rigid_elements(self, alpha):
         """The corresponding rigid robot, its link parameters given by `alpha` (numbers or
         symbols, in parameter_names order)."""
+        if not self.planar:
+            base, links = rigid_links3(self.spec)
+            out = [sp_fm.SpatialRigid(0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3, base.reach,
+                                      base.rotation)]
+            for i, (link, joint) in enumerate(zip(links, self.spec.joints)):
+                m, s, inertia, rotor = link_values(alpha, i, planar=False)
+                out += [sp_fm.SpatialJoint(i, joint.unit_axis, rotor),
+                        sp_fm.SpatialRigid(m, s, inertia, link.reach, link.rotation)]
+            return out
         base_reach, links = rigid_links(self.spec)
         out = [fm.RigidElement(0.0, 0.0, 0.0, 0.0, base_reach)]
         for i, link in enumerate(links):
-            m, mx, my, izz, rotor = (alpha[5 * i + k] for k in range(5))
+            m, mx, my, izz, rotor = link_values(alpha, i, planar=True)
             out += [fm.JointElement(i, rotor), fm.RigidElement(m, mx, my, izz, link.reach)]
         return out
 
     @property
     def ee_offset(self):
-        return tuple(self.spec.end_effector.offset)
+        return tuple(self.spec.end_effector.offset) if self.planar else self.spec.end_effector.offset3
 
     # -- what the later stages read instead of the spec -----------------------------------
     @cached_property
@@ -307,6 +355,30 @@ class Model:
         """Regressor Y(theta, thetadot, v, a): M_thetatheta a + C_theta v + g_theta(theta) = Y alpha
         (eq. 47; the gravity term where the spec has gravity)."""
         return self._sympy_rigid[2]
+
+
+def _beam_coordinate_names(beam, planar) -> list:
+    """q_b5_1, ... for a planar beam; q_upper_y1, q_upper_z1, q_upper_t1, ... for a spatial one."""
+    if planar:
+        return [f"q_{beam.name}_{k + 1}" for k in range(beam.modes)]
+    return [f"q_{beam.name}_{family}{k + 1}" for family, _, modes, _ in beam.families
+            for k in range(modes)]
+
+
+def spatial_beam_shapes(beam, load) -> dict:
+    """Each family's shapes; a clamped_mass family takes the outboard mass and the outboard
+    inertia about the tip axis it turns the tip about: z for bending along y, y for bending along
+    z, x for torsion (docs/physics.md)."""
+    inertia = np.array(load.inertia)
+    shapes = {"y": mode_shapes(beam.flexible.shape, beam.length, beam.flexible.modes,
+                               tip_mass=load.m, tip_inertia=inertia[2, 2], beam_mass=beam.mass)}
+    if beam.bending_z is not None:
+        shapes["z"] = mode_shapes(beam.bending_z.shape, beam.length, beam.bending_z.modes,
+                                  tip_mass=load.m, tip_inertia=inertia[1, 1], beam_mass=beam.mass)
+    if beam.torsion is not None:
+        shapes["t"] = torsion_shapes(beam.torsion.shape, beam.length, beam.torsion.modes,
+                                     beam.torsion.polar_inertia, inertia[0, 0])
+    return shapes
 
 
 def _sympy_coriolis_and_bias(kin, q, qd, n):

@@ -5,7 +5,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..spec import FlexibleBody, Joint, Spec
+from ..spec.geometry import rigid_view
 
 
 @dataclass(frozen=True)
@@ -74,3 +77,63 @@ def beam_tip_load(spec: Spec, beam: FlexibleBody) -> Lumped:
     chain = list(spec.chain)
     k = next(i for i, e in enumerate(chain) if e is beam)
     return lump(chain[k + 1:], payload=spec.payload, cross_joints=True)
+
+
+@dataclass(frozen=True)
+class Lumped3:
+    """The spatial lump: mass m, first moment s (3) and inertia I (3 x 3) about a frame's origin in
+    its axes, and where the lumped stretch ends in that frame: `reach` (3) and `rotation` (3 x 3)."""
+    m: float
+    s: tuple
+    inertia: tuple
+    reach: tuple
+    rotation: tuple
+
+
+def lump3(items, payload=None, cross_joints=False) -> Lumped3:
+    """`lump` for a spatial chain: bodies (beams straight, joints at zero) in the first frame."""
+    m, s, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
+    R, o = np.eye(3), np.zeros(3)
+
+    def add(bm, bs, bI):
+        nonlocal m, s, inertia
+        # a body whose frame sits at o with axes R: s' = m o + R s, and the parallel-axis shift
+        # I' = R I R^T + m (|o|^2 1 - o o^T) + ([o]x [R s]x)^sym terms, written out:
+        ws = R @ bs
+        inertia = inertia + R @ bI @ R.T + bm * (o @ o * np.eye(3) - np.outer(o, o)) \
+            + (2.0 * (o @ ws) * np.eye(3) - np.outer(o, ws) - np.outer(ws, o))
+        m += bm
+        s = s + bm * o + ws
+
+    for item in items:
+        if isinstance(item, Joint):
+            if not cross_joints:
+                break
+            continue
+        bm, bs, bI, offset, R_offset = rigid_view(item)
+        add(bm, bs, bI)
+        o, R = o + R @ offset, R @ R_offset
+    else:
+        if payload is not None:
+            add(payload.mass, np.array(payload.moment3, dtype=float),
+                np.array(payload.tensor, dtype=float))
+    return Lumped3(m, tuple(s), tuple(map(tuple, inertia)), tuple(o), tuple(map(tuple, R)))
+
+
+def rigid_links3(spec: Spec):
+    """(base, [Lumped3 per joint]) of a spatial chain, as rigid_links."""
+    chain = list(spec.chain)
+    joint_positions = [k for k, e in enumerate(chain) if isinstance(e, Joint)]
+    base = lump3(chain[:joint_positions[0]])
+    links = []
+    for i, k in enumerate(joint_positions):
+        last = i == len(joint_positions) - 1
+        links.append(lump3(chain[k + 1:], payload=spec.payload if last else None))
+    return base, links
+
+
+def beam_tip_load3(spec: Spec, beam: FlexibleBody) -> Lumped3:
+    """Everything outboard of `beam` lumped rigidly about its tip in the tip's axes."""
+    chain = list(spec.chain)
+    k = next(i for i, e in enumerate(chain) if e is beam)
+    return lump3(chain[k + 1:], payload=spec.payload, cross_joints=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+from scipy.spatial.transform import Rotation
 
 from ..errors import FlexarmError
 
@@ -46,12 +47,32 @@ class NumericModel:
         return self._D.copy()
 
     def tip_pose(self, q):
-        return self._f["tip_pose"](self._vec(q, self.n, "q")).full().ravel()
+        """Planar: (x, y, phi). Spatial: (x, y, z, rx, ry, rz), the position and the rotation
+        vector of the end effector's orientation (its axis times its angle in [0, pi])."""
+        q = self._vec(q, self.n, "q")
+        if "tip_pose" in self._f:
+            return self._f["tip_pose"](q).full().ravel()
+        T = self.tip_transform(q)
+        return np.concatenate([T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_rotvec()])
+
+    def tip_transform(self, q):
+        """The end effector's 4 x 4 homogeneous transform in the base frame."""
+        return self._f["tip_transform"](self._vec(q, self.n, "q")).full()
+
+    def rigid_tip_transform(self, theta):
+        """tip_transform of the rigid robot (every beam straight), F_r(theta) as a transform."""
+        return self._f["rigid_tip_transform"](self._vec(theta, self.nj, "theta")).full()
+
+    @property
+    def task_dimension(self) -> int:
+        """Rows of the Jacobians: 3 (x, y, phi) planar, 6 (linear; angular velocity) spatial."""
+        return 3 if self.model.planar else 6
 
     def jacobians(self, q):
-        """(J_theta 3 x nj, J_e 3 x ne)."""
+        """(J_theta, J_e), task_dimension rows: planar d(x, y, phi)/dt; spatial the end effector's
+        linear and angular velocity in the base frame."""
         Jt, Je = self._f["jacobians"](self._vec(q, self.n, "q"))
-        return Jt.full(), Je.full().reshape(3, self.ne)
+        return Jt.full(), Je.full().reshape(self.task_dimension, self.ne)
 
     def jdot_theta(self, q, qd):
         return self._f["jdot_theta"](self._vec(q, self.n, "q"), self._vec(qd, self.n, "qd")).full()

@@ -14,27 +14,47 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lumping import rigid_links
+from .lumping import rigid_links, rigid_links3
 
 LINK_FIELDS = ("m", "mx", "my", "Izz")
-BASE_PREFERENCE = ("Izz", "mx", "my", "I", "m")  # rotors fold into Izz1, masses into inertias
+# a spatial chain's link parameters: Pinocchio's order of dynamic parameters (docs/physics.md)
+SPATIAL_LINK_FIELDS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+# rotors fold into inertias, masses into first moments and inertias
+BASE_PREFERENCE = ("Izz", "Iyy", "Ixx", "Ixy", "Ixz", "Iyz", "mx", "my", "mz", "I", "m")
 INDEPENDENCE_TOLERANCE = 1e-8                    # relative residual for "independent column"
 COEFFICIENT_ZERO = 1e-10
 
 
-def parameter_names(nj: int) -> list:
+def parameter_names(nj: int, planar: bool = True) -> list:
+    fields = LINK_FIELDS if planar else SPATIAL_LINK_FIELDS
     names = []
     for i in range(1, nj + 1):
-        names += [f"link{i}.{f}" for f in LINK_FIELDS] + [f"rotor{i}.I"]
+        names += [f"link{i}.{f}" for f in fields] + [f"rotor{i}.I"]
     return names
 
 
 def parameter_values(spec) -> np.ndarray:
-    _, links = rigid_links(spec)
     values = []
-    for link, joint in zip(links, spec.joints):
-        values += [link.m, link.mx, link.my, link.Izz, joint.rotor_inertia]
+    if spec.is_planar:
+        _, links = rigid_links(spec)
+        for link, joint in zip(links, spec.joints):
+            values += [link.m, link.mx, link.my, link.Izz, joint.rotor_inertia]
+    else:
+        _, links = rigid_links3(spec)
+        for link, joint in zip(links, spec.joints):
+            (xx, xy, xz), (_, yy, yz), (_, _, zz) = link.inertia
+            values += [link.m, *link.s, xx, xy, yy, xz, yz, zz, joint.rotor_inertia]
     return np.array(values, dtype=float)
+
+
+def link_values(alpha, i: int, planar: bool) -> tuple:
+    """Joint i's (0-based) slice of alpha: (m, mx, my, Izz, rotor) planar, else (m, (mx, my, mz),
+    3 x 3 inertia rows, rotor)."""
+    if planar:
+        return tuple(alpha[5 * i + k] for k in range(5))
+    a = [alpha[11 * i + k] for k in range(11)]
+    m, mx, my, mz, xx, xy, yy, xz, yz, zz, rotor = a
+    return m, (mx, my, mz), ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz)), rotor
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import dataclasses
 import casadi as ca
 
 from . import formulation as fm
+from . import spatial as sp_fm
 
 
 class SXModel:
@@ -61,21 +62,39 @@ def _rigid_gravity(model, kin, theta):
     without gravity)."""
     if not model.spec.has_gravity:
         return ca.SX(model.nj, 1)
-    return ca.gradient(fm.gravity_potential(fm.CasadiOps, kin, theta, model.spec.gravity), theta)
+    return ca.gradient(model.formulation.gravity_potential(fm.CasadiOps, kin, theta, _gravity(model)),
+                       theta)
+
+
+def _gravity(model):
+    return model.spec.gravity if model.planar else model.spec.gravity3
+
+
+def _pose(model, kin):
+    """(rho, tip transform): the planar pose (x, y, phi) (None for a spatial arm) and the 4 x 4
+    homogeneous transform of the end effector."""
+    if model.planar:
+        rho = fm.rigid_forward_kinematics(fm.CasadiOps, kin)
+        c, s = ca.cos(rho[2]), ca.sin(rho[2])
+        return rho, ca.vertcat(ca.horzcat(c, -s, 0, rho[0]), ca.horzcat(s, c, 0, rho[1]),
+                               ca.horzcat(0, 0, 1, 0), ca.horzcat(0, 0, 0, 1))
+    p, R = sp_fm.forward_kinematics(fm.CasadiOps, kin)
+    return None, ca.vertcat(ca.horzcat(R, p), ca.horzcat(0, 0, 0, 1))
 
 
 def build_sx(model) -> SXModel:
     """The CasADi path: T by velocity propagation (formulation.kinetic_energy), everything else by
     AD of it; kinematics by the Jacobian recursion. Independent of the sympy path's assembly of M."""
     sx = SXModel()
+    form = model.formulation
     n, nj = model.n, model.nj
     q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
-    T = fm.kinetic_energy(fm.CasadiOps, model.elements(), q, qd)
+    T = form.kinetic_energy(fm.CasadiOps, model.elements(), q, qd)
     M, h, C = lagrangian_terms(T, q, qd)
-    kin = fm.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
-    Vg = fm.gravity_potential(fm.CasadiOps, kin, q, model.spec.gravity)
+    kin = form.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
+    Vg = form.gravity_potential(fm.CasadiOps, kin, q, _gravity(model))
     g = ca.gradient(Vg, q) if model.spec.has_gravity else ca.SX(n, 1)
-    rho = fm.rigid_forward_kinematics(fm.CasadiOps, kin)
+    rho, tip_transform = _pose(model, kin)
     J = kin.ee_jacobian
     J_theta, J_e = J[:, :nj], J[:, nj:]
     Jdot_theta = ca.jtimes(J_theta, q, qd)
@@ -84,10 +103,10 @@ def build_sx(model) -> SXModel:
     v, a = ca.SX.sym("v", nj), ca.SX.sym("a", nj)
     alpha = ca.SX.sym("alpha", len(model.parameter_names))
     symbolic = model.rigid_elements([alpha[k] for k in range(alpha.numel())])
-    Tr = fm.kinetic_energy(fm.CasadiOps, symbolic, theta, thetadot)
+    Tr = form.kinetic_energy(fm.CasadiOps, symbolic, theta, thetadot)
     Mr, _, Cr = lagrangian_terms(Tr, theta, thetadot)
-    gr = _rigid_gravity(model, fm.chain_kinematics(fm.CasadiOps, symbolic, theta, nj, model.ee_offset),
-                        theta)
+    gr = _rigid_gravity(model, form.chain_kinematics(fm.CasadiOps, symbolic, theta, nj,
+                                                     model.ee_offset), theta)
     # = Y alpha, linear in alpha (eq. 47), with the rigid robot's gravity where the spec has it
     Y_alpha = inverse_dynamics(Tr, theta, thetadot, v, a) + gr
     Y = ca.jacobian(Y_alpha, alpha)
@@ -95,18 +114,19 @@ def build_sx(model) -> SXModel:
     # the rigid robot with the spec's parameter values: its inverse dynamics (eq. 47 at the known
     # alpha) and kinematics F_r(theta), J_theta(theta, 0) and its rate, for the controllers
     known = model.rigid_elements(list(model.parameter_values))
-    rigid = fm.chain_kinematics(fm.CasadiOps, known, theta, nj, model.ee_offset)
-    tau_rigid = inverse_dynamics(fm.kinetic_energy(fm.CasadiOps, known, theta, thetadot),
+    rigid = form.chain_kinematics(fm.CasadiOps, known, theta, nj, model.ee_offset)
+    tau_rigid = inverse_dynamics(form.kinetic_energy(fm.CasadiOps, known, theta, thetadot),
                                  theta, thetadot, v, a) + _rigid_gravity(model, rigid, theta)
     J_r = rigid.ee_jacobian
-    sx.F_r, sx.J_r, sx.Jdot_r = fm.rigid_forward_kinematics(fm.CasadiOps, rigid), J_r, \
-        ca.jtimes(J_r, theta, thetadot)
+    sx.F_r, sx.rigid_tip_transform = _pose(model, rigid)
+    sx.J_r, sx.Jdot_r = J_r, ca.jtimes(J_r, theta, thetadot)
     sx.tau_rigid = tau_rigid
-    sx.tips, sx.rho_from_tips = _tip_from_beam_tips(model, theta)
+    sx.tips, sx.rho_from_tips = _tip_from_beam_tips(model, theta) if model.planar else (None, None)
 
     sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
     sx.tau = ca.SX.sym("tau", nj)
     sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
+    sx.tip_transform = tip_transform
     sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
     sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.g_rigid, sx.Y, sx.Y_alpha = Tr, Mr, Cr, gr, Y, Y_alpha
     F = ca.Function
@@ -115,7 +135,8 @@ def build_sx(model) -> SXModel:
         "bias": F("bias", [q, qd], [h]),
         "coriolis": F("coriolis", [q, qd], [C]),
         "gravity": F("gravity", [q], [g]),
-        "tip_pose": F("tip_pose", [q], [rho]),
+        "tip_transform": F("tip_transform", [q], [tip_transform]),
+        "rigid_tip_transform": F("rigid_tip_transform", [theta], [sx.rigid_tip_transform]),
         "jacobians": F("jacobians", [q], [J_theta, J_e]),
         "jdot_theta": F("jdot_theta", [q, qd], [Jdot_theta]),
         "rigid_mass_matrix": F("rigid_mass_matrix", [theta, alpha], [Mr]),
@@ -123,4 +144,6 @@ def build_sx(model) -> SXModel:
         "rigid_gravity": F("rigid_gravity", [theta, alpha], [gr]),
         "rigid_regressor": F("rigid_regressor", [theta, thetadot, v, a], [Y]),
     }
+    if rho is not None:
+        sx.functions["tip_pose"] = F("tip_pose", [q], [rho])
     return sx

@@ -1,0 +1,458 @@
+"""The spatial chain's kinematics and energy (docs/physics.md, spatial arms), written once over a
+math backend (sympy or CasADi SX), as formulation.py is for the planar chain.
+
+Elements from the base: `SpatialJoint` (unit axis, rotor inertia), `SpatialRigid` (m, first-moment
+vector s, inertia tensor I about its frame's origin, the next frame's offset and rotation) and
+`SpatialBeam` (a beam's modal integrals, spatial_beam.py, and its coordinates). Each frame's
+velocity is carried in its own axes, so every expression depends on relative angles only:
+
+    joint (axis a, Rot = Rot(a, theta)):  v <- Rot^T v,  w <- Rot^T w + a thetadot
+    offset o, rotation Ro:                v <- Ro^T (v + w x o),  w <- Ro^T w
+    beam tip (r_L, tip rotation E):       v <- E^T (v + w x r_L + rdot_L),  w <- E^T w + w_rel
+
+with E = Rz(v'_L) Ry(-w'_L) Rx(phi_L) and w_rel its angular rate in the tip's axes. The same walk
+applied to Jacobian matrices gives each body's (J_v, J_w) and the end effector's twist.
+A beam's kinetic energy in its root frame, with r(x) = (x + u_f, v, w) (docs/physics.md):
+
+    T = 1/2 m |v|^2 + v . (w x S + Sdot) + 1/2 w^T (tr P 1 - P) w + w . H + 1/2 int rhoA |rdot|^2
+        + 1/2 rhoJ_p L w_x^2 + w_x j_t^T qd_t + 1/2 qd_t^T M_tt qd_t,
+
+S = int rhoA r, P = int rhoA r r^T, H = int rhoA r x rdot, each a polynomial in the beam's
+coordinates whose coefficients are the integrals of spatial_beam.SpatialBeamIntegrals, exact
+(foreshortening's quartic terms included).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SpatialJoint:
+    index: int
+    axis: tuple               # unit vector in the frame the joint sits in
+    rotor_inertia: object
+
+
+@dataclass(frozen=True)
+class SpatialRigid:
+    m: object
+    s: tuple                  # first moment m c (3), body frame
+    inertia: tuple            # 3 x 3 about the frame's origin, rows
+    offset: tuple = (0.0, 0.0, 0.0)
+    rotation: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))   # numeric, rows
+
+
+@dataclass(frozen=True)
+class SpatialBeam:
+    integrals: object         # spatial_beam.SpatialBeamIntegrals
+    coords: tuple             # q indices: (q_y..., q_z..., q_t...)
+
+
+# -- small 3-vector algebra on lists of backend scalars ------------------------------------------
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _add(*vs):
+    return [sum(c) for c in zip(*vs)]
+
+
+def _scale(k, v):
+    return [k * c for c in v]
+
+
+def _dot(a, b):
+    return sum(x * y for x, y in zip(a, b))
+
+
+def _matvec(R, v):
+    return [sum(R[i][j] * v[j] for j in range(3)) for i in range(3)]
+
+
+def _matTvec(R, v):
+    return [sum(R[j][i] * v[j] for j in range(3)) for i in range(3)]
+
+
+def _matmul(A, B):
+    return [[sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def _is_zero(x):
+    return isinstance(x, (int, float)) and x == 0
+
+
+def _lin(coefficients, values):
+    """sum c_k x_k, skipping zero coefficients (no 0 * x operations)."""
+    out = 0
+    for c, x in zip(coefficients, values):
+        c = float(c)
+        if c != 0.0:
+            out = out + c * x
+    return out
+
+
+def _quad(A, x, y):
+    """x^T A y for a numeric A."""
+    out = 0
+    for i in range(len(x)):
+        for j in range(len(y)):
+            c = float(A[i][j])
+            if c != 0.0:
+                out = out + c * x[i] * y[j]
+    return out
+
+
+def axis_rotation(ops, axis, angle):
+    """Rot(axis, angle) = c 1 + s [a]x + (1 - c) a a^T (Rodrigues) as nested lists."""
+    c, s = ops.cos(angle), ops.sin(angle)
+    ax, ay, az = (float(a) for a in axis)
+    K = [[0.0, -az, ay], [az, 0.0, -ax], [-ay, ax, 0.0]]
+    a = (ax, ay, az)
+    out = []
+    for i in range(3):
+        row = []
+        for j in range(3):
+            term = 0
+            if i == j:
+                term = term + c
+            if K[i][j] != 0.0:
+                term = term + K[i][j] * s
+            if a[i] * a[j] != 0.0:
+                term = term + a[i] * a[j] * (1 - c)
+            row.append(term)
+        out.append(row)
+    return out
+
+
+def _rz(ops, t):
+    c, s = ops.cos(t), ops.sin(t)
+    return [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+
+
+def _ry(ops, t):
+    c, s = ops.cos(t), ops.sin(t)
+    return [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+
+
+def _rx(ops, t):
+    c, s = ops.cos(t), ops.sin(t)
+    return [[1, 0, 0], [0, c, -s], [0, s, c]]
+
+
+class _BeamState:
+    """A beam's deflection quantities at a state: coordinates e = (q_y, q_z, q_t) and rates."""
+
+    def __init__(self, bi, q_values, qd_values):
+        self.bi = bi
+        ny, nz = bi.ny, bi.nz
+        self.qy, self.qz, self.qt = q_values[:ny], q_values[ny:ny + nz], q_values[ny + nz:]
+        self.b = q_values[:ny + nz]            # bending coordinates, foreshortening's variables
+        if qd_values is not None:
+            self.qdy, self.qdz = qd_values[:ny], qd_values[ny:ny + nz]
+            self.qdt, self.bd = qd_values[ny + nz:], qd_values[:ny + nz]
+
+    def tip(self, ops):
+        """(r_L, E): the tip's position in the root frame and its rotation Rz(a) Ry(-w'_L) Rx(c)."""
+        bi = self.bi
+        u = -_quad(bi.G_tip, self.b, self.b) / 2 if bi.foreshortening else 0
+        r = [bi.length + u, _lin(bi.psi_y_tip, self.qy), _lin(bi.psi_z_tip, self.qz)]
+        a, bb, c = self.tip_angles()
+        E = _matmul(_matmul(_rz(ops, a), _ry(ops, bb)), _rx(ops, c))
+        return r, E, (a, bb, c)
+
+    def tip_angles(self):
+        bi = self.bi
+        return (_lin(bi.slope_y_tip, self.qy), -_lin(bi.slope_z_tip, self.qz),
+                _lin(bi.chi_tip, self.qt))
+
+
+def _tip_angle_rates(bi, qd_y, qd_z, qd_t):
+    return (_lin(bi.slope_y_tip, qd_y), -_lin(bi.slope_z_tip, qd_z), _lin(bi.chi_tip, qd_t))
+
+
+def _relative_rate(ops, angles, rates):
+    """The angular velocity of E = Rz(a) Ry(b) Rx(c) relative to the root, in the tip's axes:
+    Rx(c)^T Ry(b)^T e_z adot + Rx(c)^T e_y bdot + e_x cdot."""
+    _, b, c = angles
+    ad, bd, cd = rates
+    Rx, Ry = _rx(ops, c), _ry(ops, b)
+    ez_tip = _matTvec(Rx, _matTvec(Ry, [0, 0, 1]))
+    ey_tip = _matTvec(Rx, [0, 1, 0])
+    return _add(_scale(ad, ez_tip), _scale(bd, ey_tip), [cd, 0, 0])
+
+
+def beam_moments(bi, st: _BeamState):
+    """(S, P): int rhoA r and int rhoA r r^T (3 x 3) in the root frame."""
+    f = bi.foreshortening
+    qy, qz, b = st.qy, st.qz, st.b
+    S = [bi.S1 - (_quad(bi.G1, b, b) / 2 if f else 0), _lin(bi.s_y, qy), _lin(bi.s_z, qz)]
+    Pxx = bi.J0
+    Pxy, Pxz = _lin(bi.sx_y, qy), _lin(bi.sx_z, qz)
+    if f:
+        bb = _bb(b)
+        Pxx = Pxx - _quad(bi.Gx, b, b) + _quartic(bi.Q4, bb, bb) / 4
+        Pxy = Pxy - _cubic(bi.C_y, bb, qy) / 2
+        Pxz = Pxz - _cubic(bi.C_z, bb, qz) / 2
+    Pyy, Pzz, Pyz = _quad(bi.M_yy, qy, qy), _quad(bi.M_zz, qz, qz), _quad(bi.M_yz, qy, qz)
+    P = [[Pxx, Pxy, Pxz], [Pxy, Pyy, Pyz], [Pxz, Pyz, Pzz]]
+    return S, P
+
+
+def _bb(b):
+    """The products b_i b_j of a bending-coordinate vector, as a nested list."""
+    return [[b[i] * b[j] for j in range(len(b))] for i in range(len(b))]
+
+
+def _quartic(Q4, X, Y):
+    """sum Q4[i,j,k,l] X[i][j] Y[k][l] (numeric Q4)."""
+    n = len(X)
+    out = 0
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                for l in range(n):
+                    c = float(Q4[i, j, k, l])
+                    if c != 0.0:
+                        out = out + c * X[i][j] * Y[k][l]
+    return out
+
+
+def _cubic(C, X, y):
+    """sum C[i,j,k] X[i][j] y[k]."""
+    n = len(X)
+    out = 0
+    for i in range(n):
+        for j in range(n):
+            for k in range(len(y)):
+                c = float(C[i, j, k])
+                if c != 0.0:
+                    out = out + c * X[i][j] * y[k]
+    return out
+
+
+def beam_kinetic_energy(bi, st: _BeamState, v, w):
+    """T of a beam from its root frame's (v, w) in that frame (module docstring)."""
+    f = bi.foreshortening
+    qy, qz, qdy, qdz, b, bd = st.qy, st.qz, st.qdy, st.qdz, st.b, st.bd
+    S, P = beam_moments(bi, st)
+    Sdot = [-_quad(bi.G1, b, bd) if f else 0, _lin(bi.s_y, qdy), _lin(bi.s_z, qdz)]
+    Hx = _quad(bi.M_yz, qy, qdz) - _quad(bi.M_yz, qdy, qz)
+    Hy = -_lin(bi.sx_z, qdz)
+    Hz = _lin(bi.sx_y, qdy)
+    rdot2 = _quad(bi.M_yy, qdy, qdy) + _quad(bi.M_zz, qdz, qdz)
+    if f:
+        bb, bbd = _bb(b), [[b[i] * bd[j] for j in range(len(b))] for i in range(len(b))]
+        Hy = Hy + _cubic(bi.C_z, bb, qdz) / 2 - _cubic(bi.C_z, bbd, qz)
+        Hz = Hz - _cubic(bi.C_y, bb, qdy) / 2 + _cubic(bi.C_y, bbd, qy)
+        rdot2 = rdot2 + _quartic(bi.Q4, bbd, bbd)
+    trace = P[0][0] + P[1][1] + P[2][2]
+    theta_w = [trace * w[i] - sum(P[i][j] * w[j] for j in range(3)) for i in range(3)]
+    T = (bi.mass * _dot(v, v) / 2 + _dot(v, _add(_cross(w, S), Sdot)) + _dot(w, theta_w) / 2
+         + _dot(w, [Hx, Hy, Hz]) + rdot2 / 2)
+    if bi.nt:
+        T = T + (bi.polar * w[0] * w[0] / 2 + w[0] * _lin(bi.j_t, st.qdt)
+                 + _quad(bi.M_tt, st.qdt, st.qdt) / 2)
+    return T
+
+
+def rigid_kinetic_energy(el: SpatialRigid, v, w):
+    """1/2 m |v|^2 + v . (w x s) + 1/2 w^T I w."""
+    Iw = [sum(el.inertia[i][j] * w[j] for j in range(3) if not _is_zero(el.inertia[i][j]))
+          for i in range(3)]
+    return el.m * _dot(v, v) / 2 + _dot(v, _cross(w, list(el.s))) + _dot(w, Iw) / 2
+
+
+def kinetic_energy(ops, elements, q, qd):
+    """T(q, qd) by propagating each frame's (v, w) outwards in its own axes (module docstring)."""
+    v, w = [0, 0, 0], [0, 0, 0]
+    T = 0
+    for el in elements:
+        if isinstance(el, SpatialJoint):
+            Rot = axis_rotation(ops, el.axis, q[el.index])
+            v, w = _matTvec(Rot, v), _add(_matTvec(Rot, w), _scale(qd[el.index], list(el.axis)))
+            T = T + el.rotor_inertia * qd[el.index] * qd[el.index] / 2
+        elif isinstance(el, SpatialRigid):
+            T = T + rigid_kinetic_energy(el, v, w)
+            v = _matTvec(el.rotation, _add(v, _cross(w, list(el.offset))))
+            w = _matTvec(el.rotation, w)
+        else:
+            bi = el.integrals
+            st = _BeamState(bi, [q[c] for c in el.coords], [qd[c] for c in el.coords])
+            T = T + beam_kinetic_energy(bi, st, v, w)
+            r, E, angles = st.tip(ops)
+            rdot = [-_quad(bi.G_tip, st.b, st.bd) if bi.foreshortening else 0,
+                    _lin(bi.psi_y_tip, st.qdy), _lin(bi.psi_z_tip, st.qdz)]
+            v = _matTvec(E, _add(v, _cross(w, r), rdot))
+            w = _add(_matTvec(E, w),
+                     _relative_rate(ops, angles, _tip_angle_rates(bi, st.qdy, st.qdz, st.qdt)))
+    return T
+
+
+@dataclass
+class SpatialBody:
+    """One body's frame: its velocity Jacobians in its own axes, world rotation and position."""
+    element: object
+    J_v: object     # 3 x n backend matrix
+    J_w: object
+    R: list         # 3 x 3 nested list, world
+    p: list         # 3, world
+
+
+@dataclass
+class SpatialKinematics:
+    bodies: list
+    rotors: list
+    ee_position: list     # world
+    ee_rotation: list     # 3 x 3 world
+    ee_jacobian: object   # 6 x n: (v; w) of the end effector in the world frame
+
+
+def _m(ops, rows):
+    return ops.matrix(rows)
+
+
+def _row_selector(ops, n, coords, coefficients):
+    """1 x n: sum_k c_k e_{coords[k]}^T."""
+    out = ops.zeros(1, n)
+    for c, k in zip(coefficients, coords):
+        c = float(c)
+        if c != 0.0:
+            out[0, k] = c
+    return out
+
+
+def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0, 0.0)) -> SpatialKinematics:
+    """The walk of the module docstring on Jacobian matrices, with world rotations and positions."""
+    J_v, J_w = ops.zeros(3, n), ops.zeros(3, n)
+    R = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    p = [0, 0, 0]
+    bodies, rotors = [], []
+    for el in elements:
+        if isinstance(el, SpatialJoint):
+            rotors.append((el.index, el.rotor_inertia))
+            Rot = axis_rotation(ops, el.axis, q[el.index])
+            RotT = _m(ops, [[Rot[j][i] for j in range(3)] for i in range(3)])
+            J_v = RotT @ J_v
+            J_w = RotT @ J_w
+            for i in range(3):
+                if el.axis[i] != 0.0:
+                    J_w[i, el.index] = J_w[i, el.index] + float(el.axis[i])
+            R = _matmul(R, Rot)
+        elif isinstance(el, SpatialRigid):
+            bodies.append(SpatialBody(el, J_v, J_w, R, p))
+            o = [float(x) for x in el.offset]
+            RoT = _m(ops, [[float(el.rotation[j][i]) for j in range(3)] for i in range(3)])
+            if any(o):
+                J_v = J_v - _m(ops, _skew(o)) @ J_w
+            J_v, J_w = RoT @ J_v, RoT @ J_w
+            p = _add(p, _matvec(R, o))
+            R = _matmul(R, [[float(x) for x in row] for row in el.rotation])
+        else:
+            bi = el.integrals
+            bodies.append(SpatialBody(el, J_v, J_w, R, p))
+            qs = [q[c] for c in el.coords]
+            st = _BeamState(bi, qs, None)
+            r, E, angles = st.tip(ops)
+            ny, nz = bi.ny, bi.nz
+            coords = el.coords
+            rdot = ops.vstack(
+                _foreshortening_rate_row(ops, n, bi, st, coords[:ny + nz]),
+                _row_selector(ops, n, coords[:ny], bi.psi_y_tip),
+                _row_selector(ops, n, coords[ny:ny + nz], bi.psi_z_tip))
+            ET = _m(ops, [[E[j][i] for j in range(3)] for i in range(3)])
+            J_v = ET @ (J_v - _m(ops, _skew(r)) @ J_w + rdot)
+            rates = (_row_selector(ops, n, coords[:ny], bi.slope_y_tip),
+                     -1 * _row_selector(ops, n, coords[ny:ny + nz], bi.slope_z_tip),
+                     _row_selector(ops, n, coords[ny + nz:], bi.chi_tip))
+            _, b_angle, c_angle = angles
+            Rx, Ry = _rx(ops, c_angle), _ry(ops, b_angle)
+            ez_tip = _matTvec(Rx, _matTvec(Ry, [0, 0, 1]))
+            ey_tip = _matTvec(Rx, [0, 1, 0])
+            w_rel = (_m(ops, [[x] for x in ez_tip]) @ rates[0]
+                     + _m(ops, [[x] for x in ey_tip]) @ rates[1]
+                     + _m(ops, [[1], [0], [0]]) @ rates[2])
+            J_w = ET @ J_w + w_rel
+            p = _add(p, _matvec(R, r))
+            R = _matmul(R, E)
+    e = [float(x) for x in ee_offset]
+    if any(e):
+        J_v = J_v - _m(ops, _skew(e)) @ J_w
+    p_ee = _add(p, _matvec(R, e))
+    Rm = _m(ops, R)
+    return SpatialKinematics(bodies, rotors, p_ee, R, ops.vstack(Rm @ J_v, Rm @ J_w))
+
+
+def _foreshortening_rate_row(ops, n, bi, st, coords):
+    """d(u_f(L))/dt as a 1 x n row: -b^T G(L) bdot."""
+    out = ops.zeros(1, n)
+    if not bi.foreshortening:
+        return out
+    for j, k in enumerate(coords):
+        entry = 0
+        for i in range(len(coords)):
+            c = float(bi.G_tip[i][j])
+            if c != 0.0:
+                entry = entry - c * st.b[i]
+        if not _is_zero(entry):
+            out[0, k] = entry
+    return out
+
+
+def _skew(o):
+    x, y, z = o
+    return [[0, -z, y], [z, 0, -x], [-y, x, 0]]
+
+
+def body_velocity_inertia(ops, body: SpatialBody, q, symbols):
+    """(J_i, M_i) with w_i = J_i qd = col(v, w[, qd_b]) in the body's axes and T_i = 1/2 w_i^T M_i
+    w_i; M_i is the Hessian of the body's kinetic energy (sympy only: `symbols` makes the
+    placeholders)."""
+    el = body.element
+    n = ops.size(body.J_v)[1]
+    v, w = list(symbols("v", 3)), list(symbols("w", 3))
+    if isinstance(el, SpatialRigid):
+        T = rigid_kinetic_energy(el, v, w)
+        placeholders = v + w
+        J = ops.vstack(body.J_v, body.J_w)
+    else:
+        bi = el.integrals
+        ed = list(symbols("ed", len(el.coords)))
+        st = _BeamState(bi, [q[c] for c in el.coords], ed)
+        T = beam_kinetic_energy(bi, st, v, w)
+        placeholders = v + w + ed
+        sel = ops.zeros(len(el.coords), n)
+        for i, c in enumerate(el.coords):
+            sel[i, c] = 1
+        J = ops.vstack(body.J_v, body.J_w, sel)
+    return J, ops.hessian(T, placeholders)
+
+
+def gravity_potential(ops, kin: SpatialKinematics, q, gravity):
+    """V_g = -g . (sum of world first moments): rigid m p + R s, beam m p + R S(q)."""
+    g = [float(x) for x in gravity]
+    if not any(g):
+        return 0
+    V = 0
+    for body in kin.bodies:
+        el = body.element
+        if isinstance(el, SpatialRigid):
+            m, s = el.m, list(el.s)
+        else:
+            bi = el.integrals
+            m = bi.mass
+            s, _ = beam_moments(bi, _BeamState(bi, [q[c] for c in el.coords], None))
+        first = _add(_scale(m, body.p), _matvec(body.R, s))
+        V = V - _dot(g, first)
+    return V
+
+
+def forward_kinematics(ops, kin: SpatialKinematics):
+    """(position 3 x 1, rotation 3 x 3) of the end effector as backend matrices."""
+    return ops.matrix([[x] for x in kin.ee_position]), ops.matrix(kin.ee_rotation)
+
+
+def rotation_numeric(rows) -> tuple:
+    return tuple(tuple(float(x) for x in row) for row in np.asarray(rows, dtype=float))
