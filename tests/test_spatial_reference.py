@@ -88,8 +88,9 @@ def _random_inertia(rng, m):
 
 
 def _inertia_yaml(I):
-    return (f"{{xx: {I[0, 0]!r}, yy: {I[1, 1]!r}, zz: {I[2, 2]!r}, xy: {I[0, 1]!r}, "
-            f"xz: {I[0, 2]!r}, yz: {I[1, 2]!r}}}")
+    I = [[float(v) for v in row] for row in I]
+    return (f"{{xx: {I[0][0]!r}, yy: {I[1][1]!r}, zz: {I[2][2]!r}, xy: {I[0][1]!r}, "
+            f"xz: {I[0][2]!r}, yz: {I[1][2]!r}}}")
 
 
 def _random_axis(rng):
@@ -132,9 +133,9 @@ def random_chain(seed, flexible=False):
         count += 1
         m, L = float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.2, 0.8))
         shape = ["polynomial", "clamped_free", "clamped_mass"][rng.integers(3)]
-        lines += [f"  - body:", f"      name: b{count}", f"      length: {L!r}",
+        lines.extend([f"  - body:", f"      name: b{count}", f"      length: {L!r}",
                   f"      mass: {m!r}",
-                  f"      flexible: {{EI: 40.0, modes: {rng.integers(1, 4)}, shape: {shape}}}"]
+                  f"      flexible: {{EI: 40.0, modes: {rng.integers(1, 4)}, shape: {shape}}}"])
         jx = 0.0
         if rng.random() < 0.7:
             lines.append(f"      bending_z: {{EI: 70.0, modes: {rng.integers(1, 3)}, "
@@ -291,7 +292,7 @@ def test_clamped_mass_beam_with_tip_payload_frequencies_are_analytic():
     """A payload with no first moment, tensor diag(Jx, Jy, Jz): the clamped-mass shapes are the
     exact modes of the tip-loaded beam, so each family's frequencies are the analytic ones
     (y-bending with the tip's Jz, z-bending with Jy, torsion with Jx)."""
-    mt, Jx, Jy, Jz = 0.8, 0.0015, 0.004, 0.006
+    mt, Jx, Jy, Jz = 0.8, 0.003, 0.004, 0.006
     ref = SpatialReferenceModel(_beam_spec(
         "clamped_mass", f"{{mass: {mt}, inertia: {{xx: {Jx}, yy: {Jy}, zz: {Jz}}}}}"))
     L, m, rho_j = 0.7, 0.5, 0.0002

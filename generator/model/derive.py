@@ -227,8 +227,9 @@ class Model:
     def _sympy_chain(self):
         t = time.perf_counter()
         q, _ = self.symbols
-        kin = fm.chain_kinematics(fm.SympyOps, self.elements(), q, self.n, self.ee_offset)
-        M = fm.mass_matrix(fm.SympyOps, kin, q, self.n)
+        kin = self.formulation.chain_kinematics(fm.SympyOps, self.elements(), q, self.n,
+                                                self.ee_offset)
+        M = _assemble_mass_matrix(_sympy_body_inertias(self, kin, q), kin.rotors, self.n)
         self.timings["sympy_mass_matrix"] = time.perf_counter() - t
         return kin, M
 
@@ -250,14 +251,14 @@ class Model:
         qe = q[self.nj:, :]
         elastic = (qe.T * sp.Matrix(self.K[self.nj:, self.nj:]) * qe)[0, 0] / 2 if self.ne else 0
         kin, _ = self._sympy_chain
-        return elastic + fm.gravity_potential(fm.SympyOps, kin, q, self.spec.gravity)
+        return elastic + self.formulation.gravity_potential(fm.SympyOps, kin, q, self._gravity)
 
     @cached_property
     def _sympy_dynamics(self):
         t = time.perf_counter()
         q, qd = self.symbols
         kin, M = self._sympy_chain
-        C, h = _sympy_coriolis_and_bias(kin, q, qd, self.n)
+        C, h = _sympy_coriolis_and_bias(_sympy_body_inertias(self, kin, q), q, qd, self.n)
         self.timings["sympy_coriolis"] = time.perf_counter() - t
         return C, h
 
@@ -276,14 +277,31 @@ class Model:
         """Gravity vector dV_g/dq (zero without gravity)."""
         q, _ = self.symbols
         kin, _ = self._sympy_chain
-        Vg = fm.gravity_potential(fm.SympyOps, kin, q, self.spec.gravity)
+        Vg = self.formulation.gravity_potential(fm.SympyOps, kin, q, self._gravity)
         return sp.Matrix([Vg]).jacobian(q).T if Vg != 0 else sp.zeros(self.n, 1)
+
+    @property
+    def _gravity(self):
+        return self.spec.gravity if self.planar else self.spec.gravity3
 
     @cached_property
     def rho(self):
-        """End-effector pose (x, y, phi)(q)."""
+        """End-effector pose (x, y, phi)(q) of a planar arm (a spatial arm's is tip_transform)."""
         kin, _ = self._sympy_chain
+        if not self.planar:
+            raise AttributeError("a spatial arm's end-effector pose is model.tip_transform")
         return fm.rigid_forward_kinematics(fm.SympyOps, kin)
+
+    @cached_property
+    def tip_transform(self):
+        """The end effector's 4 x 4 homogeneous transform in the base frame, T(q)."""
+        kin, _ = self._sympy_chain
+        if self.planar:
+            x, y, phi = self.rho
+            return sp.Matrix([[sp.cos(phi), -sp.sin(phi), 0, x], [sp.sin(phi), sp.cos(phi), 0, y],
+                              [0, 0, 1, 0], [0, 0, 0, 1]])
+        p, R = sp_fm.forward_kinematics(fm.SympyOps, kin)
+        return sp.Matrix.vstack(sp.Matrix.hstack(R, p), sp.Matrix([[0, 0, 0, 1]]))
 
     @cached_property
     def _sympy_jacobians(self):
@@ -292,28 +310,30 @@ class Model:
 
     @property
     def J_theta(self):
-        """Rigid Jacobian d rho/d theta (eq. 3), 3 x nj, a function of (theta, q_e)."""
+        """Rigid Jacobian (eq. 3), a function of (theta, q_e): 3 x nj d(x, y, phi)/d theta planar,
+        6 x nj (linear; angular velocity) spatial."""
         return self._sympy_jacobians[0]
 
     @property
     def J_e(self):
-        """Elastic Jacobian d rho/d q_e (eq. 3), 3 x ne."""
+        """Elastic Jacobian (eq. 3), 3 or 6 x ne."""
         return self._sympy_jacobians[1]
 
     @cached_property
     def Jdot_theta(self):
         """d/dt J_theta(q) = sum_k dJ_theta/dq_k qd_k."""
         q, qd = self.symbols
-        out = sp.zeros(3, self.nj)
+        out = sp.zeros(self.J_theta.shape[0], self.nj)
         for k in range(self.n):
             out += self.J_theta.diff(q[k]) * qd[k]
         return out
 
     @cached_property
     def F_r(self):
-        """Rigid forward kinematics rho(theta, 0)."""
+        """Rigid forward kinematics: rho(theta, 0) planar, T(theta, 0) spatial."""
         q, _ = self.symbols
-        return self.rho.subs({q[k]: 0 for k in range(self.nj, self.n)})
+        pose = self.rho if self.planar else self.tip_transform
+        return pose.subs({q[k]: 0 for k in range(self.nj, self.n)})
 
     @cached_property
     def rigid_symbols(self):
@@ -329,13 +349,14 @@ class Model:
     @cached_property
     def _sympy_rigid(self):
         theta, thetadot, v, a, alpha = self.rigid_symbols
-        kin = fm.chain_kinematics(fm.SympyOps, self.rigid_elements(list(alpha)), theta, self.nj,
-                                  self.ee_offset)
-        Mr = fm.mass_matrix(fm.SympyOps, kin, theta, self.nj)
-        Cr, _ = _sympy_coriolis_and_bias(kin, theta, thetadot, self.nj)
+        kin = self.formulation.chain_kinematics(fm.SympyOps, self.rigid_elements(list(alpha)), theta,
+                                                self.nj, self.ee_offset)
+        inertias = _sympy_body_inertias(self, kin, theta)
+        Mr = _assemble_mass_matrix(inertias, kin.rotors, self.nj)
+        Cr, _ = _sympy_coriolis_and_bias(inertias, theta, thetadot, self.nj)
         gr = sp.zeros(self.nj, 1)
         if self.spec.has_gravity:
-            Vg = fm.gravity_potential(fm.SympyOps, kin, theta, self.spec.gravity)
+            Vg = self.formulation.gravity_potential(fm.SympyOps, kin, theta, self._gravity)
             gr = sp.Matrix([sp.diff(Vg, t) for t in theta])
         Y = (Mr * a + Cr * v + gr).jacobian(alpha)
         return Mr, Cr, Y
@@ -381,7 +402,28 @@ def spatial_beam_shapes(beam, load) -> dict:
     return shapes
 
 
-def _sympy_coriolis_and_bias(kin, q, qd, n):
+def _sympy_body_inertias(model, kin, q) -> list:
+    """[(J_i, M_i)] per body: w_i = J_i qd and T_i = 1/2 w_i^T M_i w_i."""
+    if model.planar:
+        return [fm.body_mass_matrix(fm.SympyOps, body, q) for body in kin.bodies]
+    return [sp_fm.body_velocity_inertia(fm.SympyOps, body, q, _placeholders) for body in kin.bodies]
+
+
+def _placeholders(name, count):
+    return sp.symbols(f"{name}0:{count}", real=True)
+
+
+def _assemble_mass_matrix(inertias, rotors, n):
+    """M(q) = sum_i J_i^T M_i J_i + diag(rotor inertias)."""
+    M = sp.zeros(n, n)
+    for J, Mi in inertias:
+        M += J.T * Mi * J
+    for index, inertia in rotors:
+        M[index, index] += inertia
+    return M
+
+
+def _sympy_coriolis_and_bias(inertias, q, qd, n):
     """C and h of the module docstring, assembled body by body: with w_i = J_i qd, z_i = M_i w_i,
         Mdot  = sum J_i'^T M_i J_i + J_i^T M_i J_i' + J_i^T M_i' J_i        (' = d/dt),
         dp/dq = sum [ (dJ_i/dq_k)^T z_i ]_k + J_i^T [ (dM_i/dq_k) w_i ]_k + J_i^T M_i dw_i/dq,
@@ -389,8 +431,7 @@ def _sympy_coriolis_and_bias(kin, q, qd, n):
     Only the small per-body J_i and M_i are differentiated, never the assembled M: for the
     paper's arm this is ~20x faster than differentiating M itself."""
     Mdot, dp_dq, dT_dq = sp.zeros(n, n), sp.zeros(n, n), sp.zeros(n, 1)
-    for body in kin.bodies:
-        J, Mi = fm.body_mass_matrix(fm.SympyOps, body, q)
+    for J, Mi in inertias:
         w = J * qd
         z = Mi * w
         Jdot = sp.zeros(*J.shape)

@@ -66,6 +66,10 @@ class SympyOps:
         return sp.Matrix.vstack(*blocks)
 
     @staticmethod
+    def hessian(f, x):
+        return sp.hessian(f, x)
+
+    @staticmethod
     def size(a):
         return a.shape
 
@@ -203,17 +207,6 @@ def body_mass_matrix(ops, body: BodyState, q):
     for i in range(nb):
         rows.append([0, float(bi.s[i]), float(bi.sx[i])] + [float(v) for v in bi.Mpp[i]])
     return J, ops.matrix(rows)
-
-
-def mass_matrix(ops, kin: ChainKinematics, q, n):
-    """M(q) = sum_i J_i^T M_i J_i + diag(rotor inertias)."""
-    M = ops.zeros(n, n)
-    for body in kin.bodies:
-        J, Mi = body_mass_matrix(ops, body, q)
-        M = M + J.T @ Mi @ J
-    for index, inertia in kin.rotors:
-        M[index, index] = M[index, index] + inertia
-    return M
 
 
 def kinetic_energy(ops, elements, q, qd):
