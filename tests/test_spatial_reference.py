@@ -18,8 +18,9 @@ from scipy.optimize import brentq
 
 from flexarm.spec import load_spec, load_spec_text
 from flexarm.verify.reference import ReferenceModel
+from flexarm.spec.types import Joint
 from flexarm.verify.reference_spatial import (BendingShapes, SpatialReferenceModel,
-                                              TorsionShapes)
+                                              TorsionShapes, tip_load)
 
 SPEC_DIR = Path(__file__).resolve().parents[1] / "robot_specs"
 PLANAR = ["canterbury_arm", "two_link_flexible", "five_joint_arm", "planar_2r", "pendulum",
@@ -69,6 +70,37 @@ def test_planar_specs_match_planar_reference(name):
         phi = ev["rho"][2]
         assert rel(pose[:3, :3], [[np.cos(phi), -np.sin(phi), 0], [np.sin(phi), np.cos(phi), 0],
                                   [0, 0, 1]]) < 1e-10
+
+
+@pytest.mark.parametrize("name", ["two_link_flexible", "five_joint_arm"])
+def test_planar_arm_in_a_rotated_base_matches_planar_reference(name):
+    """The planar spec behind a fixed, massless base body with an offset and a general rotation
+    R_b (a spatial chain: its joints no longer turn about the base's z) is the planar arm seen
+    from another frame: M, h, K, D equal the planar reference's, g too with gravity R_b (gx, gy, 0),
+    and the twist rows are R_b (vx, vy, 0) and R_b (0, 0, phidot)."""
+    text = "".join(line for line in (SPEC_DIR / f"{name}.yaml").read_text().splitlines(True)
+                   if not line.startswith("gravity"))
+    rot = [0.7, -0.4, 1.9]
+    R_b = pin.rpy.rpyToMatrix(*rot)
+    g2 = np.array([1.3, -9.81])
+    planar = load_spec_text(text + f"gravity: {_vec(g2)}\n")
+    rotated = load_spec_text(text.replace(
+        "chain:\n", "chain:\n  - body: {name: base0, length: 0.0, mass: 0.0, "
+        f"offset: [0.1, -0.2, 0.3], rotation: {_vec(rot)}}}\n", 1)
+        + f"gravity: {_vec(R_b @ np.array([g2[0], g2[1], 0.0]))}\n")
+    assert planar.is_planar and not rotated.is_planar
+    ref, sp = ReferenceModel(planar), SpatialReferenceModel(rotated)
+    assert rel(sp.stiffness(), ref.K) < 1e-10 and rel(sp.damping(), ref.D) < 1e-10
+    for q, qd in states(sp.nj, sp.ne, 3, seed=2):
+        ev = ref.evaluate(q, qd)
+        assert rel(sp.mass_matrix(q), ev["M"]) < 1e-10
+        assert rel(sp.bias(q, qd), ev["h"], ev["h_scale"]) < 1e-10
+        assert rel(sp.gravity(q), ev["g"]) < 1e-10
+        J = np.hstack(sp.jacobians(q))
+        Jp = np.hstack([ev["J_theta"], ev["J_e"]])
+        zero = np.zeros(Jp.shape[1])
+        assert rel(J[:3], R_b @ np.vstack([Jp[0], Jp[1], zero])) < 1e-10
+        assert rel(J[3:], R_b @ np.vstack([zero, zero, Jp[2]])) < 1e-10
 
 
 # ----------------------------------------------------------------------------- (2) Pinocchio
@@ -223,9 +255,28 @@ def test_rigid_spatial_chain_matches_pinocchio(seed):
     _compare_with_pinocchio(seed, flexible=False)
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(4))
 def test_straight_beams_match_pinocchio_rods(seed):
     _compare_with_pinocchio(seed, flexible=True)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_tip_load_matches_pinocchio_lumping(seed):
+    """The clamped_mass tip load (everything after the first joint, straight, joints at 0) equals
+    Pinocchio's sum of the bodies' spatial inertias carried into joint 1's frame at q = 0 (rotor
+    inertias are Pinocchio's armature, not in its inertias)."""
+    text, model, _ = random_chain(seed, flexible=True)
+    spec = load_spec_text(text)
+    chain = list(spec.chain)
+    first = next(i for i, e in enumerate(chain) if isinstance(e, Joint))
+    m, I = tip_load(chain[first + 1:], spec.payload)
+    data = model.createData()
+    pin.forwardKinematics(model, data, np.zeros(model.nq))
+    total = pin.Inertia.Zero()
+    for j in range(1, model.njoints):
+        total += (data.oMi[1].inverse() * data.oMi[j]).act(model.inertias[j])
+    assert abs(m - total.mass) < 1e-12 * total.mass
+    assert rel(I, total.matrix()[3:, 3:]) < 1e-12   # the angular block: about the origin
 
 
 # ----------------------------------------------------------------------------- (3) frequencies

@@ -17,6 +17,7 @@ import jinja2
 from .. import __version__
 from ..cache import cache_root, write_file_atomically
 from ..errors import FlexarmError
+from ..model.arm_data import SPATIAL_TASK_NAMES
 from .api import api_context
 from .control import control_context
 from .output import write_atomically
@@ -118,7 +119,8 @@ def _eigen_name(arg) -> str:
     names = {("NQ",): "VectorQ", ("NQ", "NQ"): "MatrixQ", ("3",): "Vector3", ("3", "NJ"): "Matrix3J",
              ("3", "NE"): "Matrix3E", ("NJ",): "VectorJ", ("NJ", "NP"): "MatrixJP",
              ("2*NB",): "VectorTips", ("2*NQ",): "VectorX", ("1",): "Vector1",
-             ("NP",): "VectorP"}
+             ("NP",): "VectorP", ("4", "4"): "Matrix4", ("6", "NJ"): "Matrix6J",
+             ("6", "NE"): "Matrix6E"}
     return names[tuple(arg.dims)]
 
 
@@ -236,14 +238,19 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS, d
                       f"{prefix}_model.hpp", *(f for f in RUNTIME_FILES if f.endswith(".h"))],
         "redundant": arm.task.redundant,
         "task_names": list(arm.task.names), "task_rows_list": list(arm.task.rows),
-        # example_main.c: its move and gains (the model's ArmData.example)
-        "example_start": ", ".join(real.literal(v) for v in arm.example.start),
-        "example_end": ", ".join(real.literal(v) for v in arm.example.end),
-        "example_move": real.literal(arm.example.move_time),
-        "example_duration": real.literal(arm.example.move_time + 1.0),
-        "example_Kp": ", ".join(real.literal(v) for row in arm.example.Kp for v in row),
-        "example_Kd": ", ".join(real.literal(v) for row in arm.example.Kd for v in row),
+        "planar": arm.planar,
+        "twist_rows": [(name.upper(), k) for k, name in enumerate(SPATIAL_TASK_NAMES)],
     })
+    if arm.example is not None:      # example_main.c: its move and gains (ArmData.example)
+        ex = arm.example
+        context.update({
+            "example_start": ", ".join(real.literal(v) for v in ex.start),
+            "example_end": ", ".join(real.literal(v) for v in ex.end),
+            "example_move": real.literal(ex.move_time),
+            "example_duration": real.literal(ex.move_time + 1.0),
+            "example_Kp": ", ".join(real.literal(v) for row in ex.Kp for v in row),
+            "example_Kd": ", ".join(real.literal(v) for row in ex.Kd for v in row),
+        })
     return context
 
 

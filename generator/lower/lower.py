@@ -104,6 +104,35 @@ def ldl_solve(M, b):
     return ca.vertcat(*x), ca.vertcat(*D)
 
 
+SPATIAL_POSE = "end-effector transform T = [R p; 0 0 0 1], row-major"
+SPATIAL_TWIST = "linear then angular velocity of the end effector in the base frame"
+
+
+def _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne):
+    """A spatial arm's kernels: the planar list with the pose kernels as 4 x 4 transforms, the
+    Jacobians with six rows (SPATIAL_TWIST), and no gauge reconstruction (its gauges come with its
+    controllers)."""
+    T = Arg("T", 4, 4, dims=("4", "4"))
+    replaced = {
+        "tip_pose": ("tip_transform", SPATIAL_POSE, [(Q, sx.q)], [(T, sx.tip_transform)]),
+        "jacobians": ("jacobians", f"rigid and elastic Jacobians: the {SPATIAL_TWIST} is "
+                      "J_theta thetadot + J_e q_edot (eq. 3)", [(Q, sx.q)],
+                      [(Arg("J_theta", 6, nj, dims=("6", "NJ")), sx.J_theta),
+                       (Arg("J_e", 6, ne, dims=("6", "NE")), sx.J_e)]),
+        "jacobian_dot_theta": ("jacobian_dot_theta", "time derivative of J_theta(q) along qd",
+                               [(Q, sx.q), (QD, sx.qd)],
+                               [(Arg("Jdot_theta", 6, nj, dims=("6", "NJ")), sx.Jdot_theta)]),
+        "rigid_tip_pose": ("rigid_tip_transform", f"rigid forward kinematics F_r(theta): the {SPATIAL_POSE}",
+                           [(TH, sx.theta)], [(T, sx.rigid_tip_transform)]),
+        "rigid_jacobian": ("rigid_jacobian", "rigid Jacobian J_theta(theta, 0)", [(TH, sx.theta)],
+                           [(Arg("J", 6, nj, dims=("6", "NJ")), sx.J_r)]),
+        "rigid_jacobian_dot": ("rigid_jacobian_dot", "d/dt J_theta(theta, 0) along thetadot",
+                               [(TH, sx.theta), (THD, sx.thetadot)],
+                               [(Arg("Jdot", 6, nj, dims=("6", "NJ")), sx.Jdot_r)]),
+    }
+    return [replaced.get(spec[0], spec) for spec in specs if spec[0] != "tip_pose_from_beam_tips"]
+
+
 def lower(model, progress=None, fold=True) -> KernelSet:
     """Every emitted function of `model` as a kernel. progress(done, total, name), if given, is
     called as each kernel is lowered; `fold=False` keeps CasADi's operations as they are (for
@@ -158,6 +187,8 @@ def lower(model, progress=None, fold=True) -> KernelSet:
         ("forward_dynamics_kernel", "qdd and the LDL^T pivots of M", [(Q, q), (QD, qd), (TAU, tau)],
           [(Arg("qdd", n, dims=("NQ",)), qdd), (Arg("pivots", n, dims=("NQ",)), pivots)], False),
     ]
+    if not arm.planar:
+        specs = _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne)
     pd = model.payload_dominated
     if pd is not None:
         X = Arg("x", 2 * n, dims=("2*NQ",), doc="(theta, q_e, thetadot, q_edot)")

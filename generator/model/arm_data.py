@@ -145,6 +145,7 @@ class ArmData:
     ik: InverseKinematics
     gauges: tuple                   # GaugeBeam per flexible link, from the base
     example: "ExampleLoop" = None   # the emitted example_main.c's move and gains
+    planar: bool = True             # False: a spatial arm (6-row Jacobians, tip transform)
 
     @property
     def nb(self) -> int:
@@ -157,6 +158,11 @@ class ArmData:
     @property
     def D_ee(self) -> tuple:
         return tuple(row[self.nj:] for row in self.D[self.nj:])
+
+    @property
+    def task_dimension(self) -> int:
+        """Rows of the Jacobians: (x, y, phi), or a spatial arm's (v; omega)."""
+        return 3 if self.planar else 6
 
     @property
     def coordinate_macros(self) -> tuple:

@@ -24,11 +24,11 @@ import sympy as sp
 
 from ..errors import SpecError
 from ..spec import Joint, RigidBody, Spec
-from . import formulation as fm
-from .arm_data import (ArmData, example_loop, gauge_beam, inverse_kinematics, source_name,
-                       task_space)
 from ..spec.geometry import rpy_matrix
+from . import formulation as fm
 from . import spatial as sp_fm
+from .arm_data import (ArmData, InverseKinematics, example_loop, gauge_beam, inverse_kinematics,
+                       source_name, task_space)
 from .lumping import beam_tip_load, beam_tip_load3, rigid_links, rigid_links3
 from .payload_dominated import payload_dominated
 from .parameters import base_parameters, link_values, parameter_names, parameter_values
@@ -170,10 +170,18 @@ class Model:
     @cached_property
     def arm_data(self) -> ArmData:
         """Sizes, names, parameters, K and D, the task, the inverse kinematics and the gauges."""
-        base_reach, links = rigid_links(self.spec)
-        gauges = tuple(gauge_beam(b.name, b.length, self.beam_coords[b.name], self.shapes[b.name])
-                       for b in self.spec.beams)
+        if self.planar:
+            base_reach, links = rigid_links(self.spec)
+            gauges = tuple(gauge_beam(b.name, b.length, self.beam_coords[b.name],
+                                      self.shapes[b.name]) for b in self.spec.beams)
+            ik = inverse_kinematics(self.nj, base_reach, [link.reach for link in links],
+                                    self.ee_offset)
+            example = example_loop(self.numeric(), self.nj, self.ne, self.task.rows)
+        else:    # a spatial arm's controllers (gauges, inverse kinematics) are not emitted yet
+            gauges, example = (), None
+            ik = InverseKinematics("newton", "damped least squares from the warm start")
         return ArmData(
+            planar=self.planar,
             name=self.name, source=source_name(self.spec.source), spec_sha256=self.spec.sha256,
             nq=self.n, nj=self.nj, ne=self.ne, np=len(self.parameter_names),
             joint_names=tuple(self.joint_names), beam_names=tuple(self.beam_names),
@@ -183,10 +191,7 @@ class Model:
             parameter_values=tuple(float(v) for v in self.parameter_values),
             K=tuple(tuple(float(v) for v in row) for row in self.K),
             D=tuple(tuple(float(v) for v in row) for row in self.D),
-            task=self.task,
-            ik=inverse_kinematics(self.nj, base_reach, [link.reach for link in links], self.ee_offset),
-            gauges=gauges,
-            example=example_loop(self.numeric(), self.nj, self.ne, self.task.rows))
+            task=self.task, ik=ik, gauges=gauges, example=example)
 
     @cached_property
     def controller_defaults(self):
@@ -197,8 +202,9 @@ class Model:
 
     @cached_property
     def payload_dominated(self):
-        """The payload-dominated model and Theorem 1's storage (payload_dominated.py), or None."""
-        return payload_dominated(self)
+        """The payload-dominated model and Theorem 1's storage (payload_dominated.py), or None
+        (a rigid arm; a spatial arm's comes with its controllers)."""
+        return payload_dominated(self) if self.planar else None
 
     # -- base parameters ------------------------------------------------------------------
     @property

@@ -253,7 +253,24 @@ def matrix_rpy(R) -> tuple:
     M = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]) @ R    # Ry(pitch) Rx(roll)
     roll = math.atan2(-M[1, 2], M[1, 1])
     pitch = math.atan2(-M[2, 0], math.hypot(M[0, 0], M[1, 0]) if M[0, 0] >= 0 else M[0, 0])
-    return (_clean(roll), _clean(pitch), _clean(yaw))
+    best = (_clean(roll), _clean(pitch), _clean(yaw))
+    # the same rotation as (roll + pi, pi - pitch, yaw + pi): taken when it turns less about x and z
+    # (a pitch beyond pi/2, e.g. a turn back from a beam composed with a joint's pitch)
+    other = (_wrap(roll - math.pi), _wrap(math.pi - pitch), _wrap(yaw - math.pi))
+    if abs(other[0]) + abs(other[2]) < abs(best[0]) + abs(best[2]):
+        error = np.abs(_rpy_matrix(best) - R).max()
+        if np.abs(_rpy_matrix(other) - R).max() <= max(error, 4e-16):
+            return other
+    return best
+
+
+def _wrap(x):
+    """x in (-pi, pi], exactly 0 for an exact multiple of math.pi."""
+    if x > math.pi:
+        x -= 2 * math.pi
+    elif x <= -math.pi:
+        x += 2 * math.pi
+    return _clean(x)
 
 
 def _clean(x):
@@ -466,15 +483,22 @@ def _joint(name, j: UrdfJoint) -> dict:
     return out
 
 
+ROUNDING = 1e-14   # m or rad: an offset or angle below it is the rounding of a turn, written 0
+
+
+def _snap(x):
+    return 0.0 if abs(x) < ROUNDING else _clean(x)
+
+
 def _rigid(name, mass: _Mass, T) -> dict:
-    offset = [float(v) for v in T[:3, 3]]
+    offset = [_snap(v) for v in T[:3, 3]]
     out = {"name": name, "length": math.sqrt(sum(v * v for v in offset)), "mass": float(mass.m),
            "first_moment": [float(v) for v in mass.s]}
     I = mass.I
     out["inertia"] = {"xx": I[0, 0], "yy": I[1, 1], "zz": I[2, 2], "xy": I[0, 1], "xz": I[0, 2],
                       "yz": I[1, 2]}
     out["offset"] = offset
-    rotation = list(matrix_rpy(T[:3, :3]))
+    rotation = [_snap(v) for v in matrix_rpy(T[:3, :3])]
     if any(rotation):
         out["rotation"] = rotation
     return out
