@@ -44,3 +44,4 @@ nav:
       - sweep: commands/sweep.md
       - verify: commands/verify.md
       - schema: commands/schema.md
+      - import-urdf: commands/import-urdf.md

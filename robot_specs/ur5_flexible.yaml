@@ -3,8 +3,8 @@
 # revolute joints as spec joints (rotor inertia 0: URDF has none), the links rigidly attached to each
 # moving link merged into one rigid body in its frame (mass, first moment, inertia about its origin):
 #   shoulder_link: alone
-#   upper_arm_link: alone
-#   forearm_link: alone
+#   upper_arm_link (a flexible beam; the rest rigid): alone
+#   forearm_link (a flexible beam; the rest rigid): alone
 #   wrist_1_link: alone
 #   wrist_2_link: alone
 #   wrist_3_link: ee_link, tool0

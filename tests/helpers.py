@@ -21,7 +21,11 @@ from flexarm.verify.clib import STRICT, CModel, compile_shared  # noqa: F401  (f
 ROOT = Path(__file__).resolve().parents[1]
 SPEC_DIR = ROOT / "robot_specs"
 SPECS = sorted(SPEC_DIR.glob("*.yaml"))
-SPEC_IDS = [p.stem for p in SPECS]
+ALL_SPEC_IDS = [p.stem for p in SPECS]
+# the planar arms (controllers, the planar reference model) and the spatial ones
+_PLANAR = {p.stem: flexarm.spec.load_spec(p).is_planar for p in SPECS}
+SPEC_IDS = [name for name in ALL_SPEC_IDS if _PLANAR[name]]
+SPATIAL_SPEC_IDS = [name for name in ALL_SPEC_IDS if not _PLANAR[name]]
 
 
 # a hub and a flexible beam on one joint, the spec tests' reference; its lines: 1 name, 3 the joint,

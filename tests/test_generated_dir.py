@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from helpers import CModel, ROOT, SPEC_IDS, compile_shared, import_module, model_of, random_states
+from helpers import ALL_SPEC_IDS, CModel, ROOT, compile_shared, import_module, model_of, random_states
 from helpers import relative_error
 from flexarm.emit import write_atomically
 from flexarm.pipeline import render
@@ -28,10 +28,10 @@ def _fresh(name):
 
 
 def test_every_bundled_spec_has_a_generated_directory():
-    assert sorted(p.name for p in GENERATED.iterdir() if p.is_dir()) == sorted(SPEC_IDS)
+    assert sorted(p.name for p in GENERATED.iterdir() if p.is_dir()) == sorted(ALL_SPEC_IDS)
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_generated_contract_text_is_current(name, request):
     files = _fresh(name).files
     target = GENERATED / name
@@ -52,7 +52,7 @@ def test_generated_contract_text_is_current(name, request):
     assert sorted(manifest["files"]) == sorted(fresh["files"])
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_generated_kernels_compute_what_a_fresh_generation_computes(name, tmp_path):
     """generated/NAME's C and Python model, compiled and imported as they are, against the fresh
     generation's Python model, every public kernel at seeded random states."""

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from helpers import CModel, compile_shared, eigen_include, generate, import_module
-from helpers import SPEC_IDS, model_of, random_states, reference_of, relative_error
+from helpers import ALL_SPEC_IDS, SPEC_IDS, model_of, random_states, reference_of, relative_error
 
 C_VS_PY = 1e-12
 VS_REFERENCE = 1e-10
@@ -42,7 +42,7 @@ def _inputs(kernel, q, qd, rng):
     return out
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_every_c_function_equals_python(name, root):
     m, ks, c, py, _ = built(name, root)
     rng = np.random.default_rng(41)
@@ -121,7 +121,7 @@ def test_c_sections_compute_the_same_functions(tmp_path):
         assert status == 0 and relative_error(qdd, py.forward_dynamics(q, qd, tau)) < C_VS_PY
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_forward_dynamics_c_python_numeric(name, root):
     m, ks, c, py, _ = built(name, root)
     num = m.numeric()
@@ -150,9 +150,10 @@ def test_tip_pose_from_beam_tips_is_the_model_kinematics(name, root):
                               c("tip_pose", q)) < C_VS_PY
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_cpp_wrapper_compiles_and_agrees(name, root, tmp_path):
     m, ks, c, py, out = built(name, root)
+    rows = 3 if m.planar else 6
     program = tmp_path / "main.cpp"
     program.write_text(f"""
 #include <cstdio>
@@ -161,7 +162,7 @@ int main() {{
     {name}::VectorQ q;
     for (int i = 0; i < {name}::NQ; ++i) q(i) = 0.1 * (i + 1);
     {name}::MatrixQ M = {name}::mass_matrix(q);
-    {name}::Matrix3J Jt; {name}::Matrix3E Je;
+    {name}::Matrix{rows}J Jt; {name}::Matrix{rows}E Je;
     {name}::jacobians(q, Jt, Je);
     std::printf("%.17g %.17g\\n", M(0, {m.n - 1}), Jt(1, 0));
     return 0;

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from helpers import SPEC_IDS, model_of, random_states, reference_of
+from helpers import ALL_SPEC_IDS, SPEC_IDS, model_of, random_states, reference_of
 from helpers import evaluator
 
 # relative to ||Mdot|| + 2 ||C||, the size of what N is made of. The sympy trees are evaluated
@@ -33,7 +33,7 @@ def _assert_skew(Mdot, C):
     assert np.linalg.norm(N) > 0.0 or scale == 0.0   # the check is not vacuous
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_mdot_minus_2c_is_skew_numeric(name):
     m = model_of(name)
     num, mdot = m.numeric(), _mdot_sx(m)
@@ -56,7 +56,7 @@ def test_mdot_minus_2c_is_skew_symbolic(name):
         _assert_skew(*f(qv, qdv))
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_mass_matrix_symmetric_positive_definite(name):
     m = model_of(name)
     num = m.numeric()
@@ -66,7 +66,7 @@ def test_mass_matrix_symmetric_positive_definite(name):
         assert np.linalg.eigvalsh(M).min() > 0.0
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_forward_then_inverse_dynamics_returns_tau(name):
     m = model_of(name)
     num = m.numeric()
@@ -86,9 +86,14 @@ def test_forward_then_inverse_dynamics_returns_tau(name):
 
 
 def _gravity_potential(m):
-    """V_g(q) from the independent reference model (flexarm itself only gives its gradient g)."""
-    ref = reference_of(m.name)
-    return lambda q: ref.evaluate(q, np.zeros(m.n))["Vg"]
+    """V_g(q) from the independent planar reference model (flexarm itself only gives its gradient
+    g); for a spatial arm the model's own V_g, whose gradient g is (the energy balance then checks
+    M, h and g against each other)."""
+    if m.planar:
+        ref = reference_of(m.name)
+        return lambda q: ref.evaluate(q, np.zeros(m.n))["Vg"]
+    f = ca.Function("Vg", [m.sx.q], [m.sx.Vg])
+    return lambda q: float(f(q))
 
 
 def _simulate(m, torque, damping, t_end, seed):
@@ -125,7 +130,7 @@ def _simulate(m, torque, damping, t_end, seed):
     return E, work, scale
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_energy_is_conserved_without_torque_or_damping(name):
     m = model_of(name)
     E, work, scale = _simulate(m, lambda t: np.zeros(m.nj), damping=False, t_end=0.5, seed=15)
@@ -133,7 +138,7 @@ def test_energy_is_conserved_without_torque_or_damping(name):
     assert np.abs(E - E[0]).max() < ENERGY_TOLERANCE * scale
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_energy_rate_is_input_power_minus_dissipation(name):
     """E(t) - E(0) = integral of (-qd^T D qd + thetadot^T tau) dt, integrated alongside."""
     m = model_of(name)

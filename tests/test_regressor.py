@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import SPEC_IDS, model_of, relative_error
+from helpers import ALL_SPEC_IDS, model_of, relative_error
 from helpers import evaluator
 
 TOLERANCE = 1e-12
@@ -19,7 +19,7 @@ def _rigid_states(nj, count, seed):
                rng.standard_normal(nj))
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_regressor_times_parameters_is_rigid_inverse_dynamics(name):
     m = model_of(name)
     num = m.numeric()
@@ -33,7 +33,7 @@ def test_regressor_times_parameters_is_rigid_inverse_dynamics(name):
             assert relative_error(Y @ alpha, torque) < TOLERANCE
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_rigid_robot_is_the_frozen_flexible_arm(name):
     """M_tt(theta), C_t(theta, thetadot) thetadot and g_t(theta) of the rigid robot (lumped links)
     equal the flexible model's joint block at q_e = 0, qd_e = 0 (which never lumps anything)."""
@@ -50,7 +50,7 @@ def test_rigid_robot_is_the_frozen_flexible_arm(name):
         assert np.abs(num.rigid_gravity(theta) - g).max() <= TOLERANCE * max(1.0, np.abs(g).max())
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_sympy_regressor_matches_numeric(name):
     m = model_of(name)
     theta, thetadot, v, a, _ = m.rigid_symbols
@@ -60,7 +60,7 @@ def test_sympy_regressor_matches_numeric(name):
         assert relative_error(f(*state)[0], num.rigid_regressor(*state)) < TOLERANCE
 
 
-@pytest.mark.parametrize("name", SPEC_IDS)
+@pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_base_parameters_reproduce_the_torques(name):
     """Y alpha = Y_b beta with beta = base_map alpha, at states the identification never saw, for
     the true and for random parameters; the base columns are independent."""

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 from scipy.linalg import eigh, logm
 from scipy.optimize import brentq
 
@@ -78,16 +79,30 @@ def test_planar_arm_in_a_rotated_base_matches_planar_reference(name):
     R_b (a spatial chain: its joints no longer turn about the base's z) is the planar arm seen
     from another frame: M, h, K, D equal the planar reference's, g too with gravity R_b (gx, gy, 0),
     and the twist rows are R_b (vx, vy, 0) and R_b (0, 0, phidot)."""
-    text = "".join(line for line in (SPEC_DIR / f"{name}.yaml").read_text().splitlines(True)
-                   if not line.startswith("gravity"))
+    doc = yaml.safe_load((SPEC_DIR / f"{name}.yaml").read_text())
+    doc.pop("gravity", None)
     rot = [0.7, -0.4, 1.9]
     R_b = pin.rpy.rpyToMatrix(*rot)
-    g2 = np.array([1.3, -9.81])
-    planar = load_spec_text(text + f"gravity: {_vec(g2)}\n")
-    rotated = load_spec_text(text.replace(
-        "chain:\n", "chain:\n  - body: {name: base0, length: 0.0, mass: 0.0, "
-        f"offset: [0.1, -0.2, 0.3], rotation: {_vec(rot)}}}\n", 1)
-        + f"gravity: {_vec(R_b @ np.array([g2[0], g2[1], 0.0]))}\n")
+    g2 = [1.3, -9.81]
+    planar = load_spec_text(yaml.safe_dump(dict(doc, gravity=g2)))
+    # a spatial chain must write tensors: I_o = e 1 + m (|c|^2 1 - c c^T) with e the planar
+    # body's I_zz about its centre of mass (isotropic there, so physical), whose zz is I_zz
+    for entry in doc["chain"] + [doc["payload"]]:
+        body = entry.get("body", entry)
+        if isinstance(body.get("inertia"), (int, float)):
+            m = body.get("mass", 0.0)
+            fm = body.get("first_moment", 0.0)
+            c = np.array([fm, body.pop("first_moment_y", 0.0), 0.0]) / m if m else np.zeros(3)
+            body["first_moment"] = [float(v) for v in m * c]
+            e = body["inertia"] - m * (c @ c)
+            I = e * np.eye(3) + m * (c @ c * np.eye(3) - np.outer(c, c))
+            body["inertia"] = {k: float(I[i, j]) for k, (i, j) in
+                               dict(xx=(0, 0), yy=(1, 1), zz=(2, 2), xy=(0, 1), xz=(0, 2),
+                                    yz=(1, 2)).items()}
+    doc["chain"].insert(0, {"body": {"name": "base0", "length": 0.0, "mass": 0.0,
+                                     "offset": [0.1, -0.2, 0.3], "rotation": rot}})
+    doc["gravity"] = [float(v) for v in R_b @ np.array([g2[0], g2[1], 0.0])]
+    rotated = load_spec_text(yaml.safe_dump(doc))
     assert planar.is_planar and not rotated.is_planar
     ref, sp = ReferenceModel(planar), SpatialReferenceModel(rotated)
     assert rel(sp.stiffness(), ref.K) < 1e-10 and rel(sp.damping(), ref.D) < 1e-10
@@ -165,7 +180,7 @@ def random_chain(seed, flexible=False):
         count += 1
         m, L = float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.2, 0.8))
         shape = ["polynomial", "clamped_free", "clamped_mass"][rng.integers(3)]
-        lines.extend([f"  - body:", f"      name: b{count}", f"      length: {L!r}",
+        lines.extend(["  - body:", f"      name: b{count}", f"      length: {L!r}",
                   f"      mass: {m!r}",
                   f"      flexible: {{EI: 40.0, modes: {rng.integers(1, 4)}, shape: {shape}}}"])
         jx = 0.0

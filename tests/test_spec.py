@@ -93,7 +93,7 @@ def test_plain_exponent_numbers_are_numbers():
     ("  - joint: {name: j1, rotor_inertia: 0.1}", "  - link: {name: j1}", 3, "chain[0].link",
      "unknown key 'link'"),
     ("mass: 2.0, first", "mass: 2.0, mass: 3.0, first", 10, "payload.mass", "duplicate key"),
-    ("payload: {mass", "gravity: [0, -9.81, 0]\npayload: {mass", 10, "gravity", "two numbers"),
+    ("payload: {mass", "gravity: [0, -9.81, 0, 1]\npayload: {mass", 10, "gravity", "two or three numbers"),
 ])
 def test_each_bad_input_names_file_line_and_key(old, new, line, path, fragment):
     assert old in GOOD

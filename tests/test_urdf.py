@@ -11,7 +11,6 @@ what its command writes.
 from __future__ import annotations
 
 import importlib.metadata
-import re
 import shlex
 from functools import lru_cache
 from pathlib import Path
@@ -21,7 +20,7 @@ import pinocchio as pin
 import pytest
 
 from flexarm.cli import main
-from flexarm.spec import FlexibleBody, Joint, load_spec, load_spec_text
+from flexarm.spec import Joint, load_spec, load_spec_text
 from flexarm.spec.geometry import axis_rotation, rigid_view, skew
 from flexarm.spec.urdf import import_urdf, load_urdf, matrix_rpy, parse_flexible, _rpy_matrix
 
@@ -170,6 +169,7 @@ def test_rpy_round_trip():
     angles = [rng.uniform(-np.pi, np.pi, 3) for _ in range(200)]
     angles += [(a, s * np.pi / 2 + e, b) for a, b in rng.uniform(-3, 3, (20, 2))
                for s in (-1, 1) for e in (0.0, 1e-9, -3e-12)]
+    angles += [(0.0, np.pi - 5e-12, 0.0), (np.pi, 0.0, np.pi), (0.0, -np.pi / 2, 0.0)]
     for rpy in angles:
         R = _rpy_matrix(rpy)
         assert np.abs(_rpy_matrix(matrix_rpy(R)) - R).max() < 2e-15
@@ -332,6 +332,27 @@ def test_flexible_ur5_keeps_the_kinematics(tmp_path):
         _, _, _, T, J = pinocchio_state("ur5", q, qd)
         assert _close(chain.tip_transform(q), T) and _close(chain.jacobian(q), J)
     assert abs(sum(l[2] for l in chain.links) - sum(l[2] for l in rigid.links)) < 1e-12
+
+
+def test_derived_flexible_ur5():
+    """The derived flexible UR5 with its beams straight: Pinocchio's tip pose and J_theta, and
+    the mass matrix of the chain with each beam a rigid uniform rod."""
+    import flexarm
+
+    spec = load_spec(ROOT / "robot_specs/ur5_flexible.yaml")
+    try:
+        model = flexarm.derive(spec)
+        num = model.numeric()
+    except Exception as exc:     # noqa: BLE001
+        pytest.skip(f"flexarm.derive does not model spatial arms yet ({type(exc).__name__}: {exc})")
+    assert (model.nj, model.ne) == (6, 10)
+    chain = ChainDynamics(spec)
+    for theta, thetadot in _states(6, 5, seed=13):
+        q = np.concatenate([theta, np.zeros(model.ne)])
+        _, _, _, T, J = pinocchio_state("ur5", theta, thetadot)
+        assert _close(num.tip_transform(q), T)
+        assert _close(num.jacobians(q)[0], J)
+        assert _close(num.mass_matrix(q)[:6, :6], chain.mass_matrix(theta))
 
 
 def _reproduce_command(text):

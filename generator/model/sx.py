@@ -126,7 +126,7 @@ def build_sx(model) -> SXModel:
     sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
     sx.tau = ca.SX.sym("tau", nj)
     sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
-    sx.tip_transform = tip_transform
+    sx.tip_transform, sx.Vg = tip_transform, Vg
     sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
     sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.g_rigid, sx.Y, sx.Y_alpha = Tr, Mr, Cr, gr, Y, Y_alpha
     F = ca.Function

@@ -5,10 +5,16 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from .types import FlexibleBody, Joint, RigidBody, Spec
+from .types import FlexibleBody, Inertia, Joint, RigidBody, Spec
 
 _IDENT = {"type": "string", "pattern": "^[A-Za-z_][A-Za-z0-9_]*$"}
-_VEC2 = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+
+
+def _vector(low, high):
+    return {"type": "array", "items": {"type": "number"}, "minItems": low, "maxItems": high}
+
+
+_VECTORS = {"vec2": (2, 2), "vec3": (3, 3), "vec23": (2, 3)}
 
 
 def _field_schema(f):
@@ -23,8 +29,14 @@ def _field_schema(f):
             {"type": "object", "properties": {"body": {"oneOf": [
                 _entity_schema(RigidBody), _entity_schema(FlexibleBody)]}},
              "required": ["body"], "additionalProperties": False}]}}
-    elif kind == "vec2":
-        out = dict(_VEC2)
+    elif kind in _VECTORS:
+        out = _vector(*_VECTORS[kind])
+    elif kind == "moment":
+        out = {"oneOf": [{"type": "number"}, _vector(3, 3)]}
+    elif kind == "inertia":
+        out = {"oneOf": [{"type": "number"}, _entity_schema(Inertia)]}
+    elif kind == "boolean":
+        out = {"type": "boolean"}
     elif kind == "identifier":
         out = dict(_IDENT)
     elif kind == "integer":

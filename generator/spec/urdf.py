@@ -144,7 +144,7 @@ def load_urdf(path) -> UrdfRobot:
     import logging
 
     import yourdfpy
-    logger = logging.getLogger("yourdfpy")
+    logger = logging.getLogger("yourdfpy.urdf")
     saved, logger.disabled = logger.disabled, True    # it logs parse errors before recovering
     try:
         urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
@@ -428,7 +428,8 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
             entries += _beam(robot, names, j.child, cluster, T_next, option)
     if command is None:
         command = f"flexarm import-urdf {robot.source} --tip {tip}"
-    text = _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnings)
+    text = _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnings,
+                 set(options))
     return ImportResult(text, warnings, merged, [path[k].name for k in moving])
 
 
@@ -561,7 +562,7 @@ def _beam(robot, names, link, cluster, T_next, option):
     T_tip = _transform(R_turn, L * R_turn[:, 0])           # the straight beam's tip in the link frame
     T_rest = np.linalg.solve(T_tip, T_next)
     tip = _rigid(tip_name, _Mass(), T_rest)
-    out.append(("body", tip, f"turns back from the beam's tip to the next frame"))
+    out.append(("body", tip, "turns back from the beam's tip to the next frame"))
     return out
 
 
@@ -591,7 +592,8 @@ def _value(v) -> str:
     raise TypeError(type(v))
 
 
-def _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnings) -> str:
+def _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnings,
+          beams) -> str:
     lines = [f"# Made by: {command}",
              f"# from the URDF {robot.source} (robot '{robot.name}'): base frame {base}, end "
              f"effector the frame of {tip};",
@@ -600,7 +602,8 @@ def _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnin
              "# moving link merged into one rigid body in its frame (mass, first moment, inertia "
              "about its origin):"]
     for link, others in merged.items():
-        lines.append(f"#   {link}: " + (", ".join(others) if others else "alone"))
+        beam = " (a flexible beam; the rest rigid)" if link in beams else ""
+        lines.append(f"#   {link}{beam}: " + (", ".join(others) if others else "alone"))
     for w in warnings:
         lines.append("# " + w)
     lines += [f"name: {spec_name}", "chain:"]

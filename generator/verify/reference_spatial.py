@@ -55,8 +55,8 @@ from scipy.optimize import brentq
 
 from flexarm.spec.types import FlexibleBody, Joint, RigidBody
 
-QUAD = 60          # Gauss-Legendre points per beam (outer rule)
-QUAD_INNER = 40    # points of the nested rule on [0, x] for the foreshortening integral
+QUAD = 60          # Gauss-Legendre points per beam (outer rule), more for high modes (below)
+QUAD_INNER = 60    # points of the nested rule on [0, x] for the foreshortening integral
 QUAD_NORM = 400    # points for the shape normalisation integrals
 
 
@@ -336,7 +336,11 @@ class SpatialReferenceModel:
             qy = q[ei:ei + ny]
             qz = q[ei + ny:ei + ny + nz]
             qt = q[ei + ny + nz:ei + ny + nz + nt]
-            xs, ws = gauss(0.0, L, QUAD)
+            # products of modes oscillate like cos(2 lambda x / L): 60 points resolve them to
+            # rounding for lambda up to ~45; beyond, about 1.2 lambda + 10 points
+            lam_max = max([0.0] + [max(f.lambdas) for f in (fy, fz, ft)
+                                   if f is not None and f.family != "polynomial"])
+            xs, ws = gauss(0.0, L, max(QUAD, int(1.2 * lam_max) + 10))
 
             def fore(x):
                 """u_f(x) = -1/2 int_0^x (v'^2 + w'^2) ds, a nested Gauss rule on [0, x]."""
