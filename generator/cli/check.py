@@ -10,7 +10,7 @@ from ..errors import SpecError
 from ..model import analysis
 from ..model.derive import NUMERIC_FAILURES, numeric_failure
 from ..spec.plausibility import mode_warnings
-from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings, warn
+from .common import UsageError, add_verbose, parse_angle, parse_pose, pose_warnings, progress, spec_warnings, warn
 
 
 def register(subparsers):
@@ -20,6 +20,10 @@ def register(subparsers):
     check.add_argument("--pose", help="joint angles t1,t2,... in rad (numbers, pi, + - * /); "
                        "default 0 for the first joint and pi/4 for the others (the straight arm "
                        "is kinematically singular)")
+    check.add_argument("--spin", metavar="JOINT=RATE",
+                       help="also the elastic modes about a steady spin of JOINT at RATE rad/s "
+                       "(the other joints held at --pose, the beams at their deflected equilibrium): "
+                       "the centrifugal stiffening and spin softening of a rotating beam")
     add_verbose(check)
     check.set_defaults(run=run)
     return check
@@ -36,9 +40,10 @@ def run(args) -> int:
     stages.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
     theta = parse_pose(args.pose, model.nj, model.joint_names)
     pose_warnings(args, theta)
+    spin = parse_spin(args.spin, model.joint_names)
     try:
         with np.errstate(all="ignore"):
-            summary = check_summary(model, theta)
+            summary = check_summary(model, theta, spin)
     except NUMERIC_FAILURES as exc:
         raise SpecError([numeric_failure(spec.source, exc)]) from None
     stages.stage(f"analysed {model.name}")
@@ -54,11 +59,26 @@ def run(args) -> int:
     return EXIT_OK
 
 
-def check_summary(model, theta) -> dict:
-    """The `flexarm check --json` object."""
+def parse_spin(text, joint_names):
+    """`JOINT=RATE` -> (joint index, rate in rad/s), or None."""
+    if text is None:
+        return None
+    name, sep, rate = text.partition("=")
+    if not sep or name.strip() not in joint_names:
+        hint = ", ".join(joint_names)
+        raise UsageError(f"--spin: expected JOINT=RATE with JOINT one of {hint}, got {text!r}")
+    try:
+        value = parse_angle(rate)
+    except UsageError:
+        raise UsageError(f"--spin: the rate {rate!r} is not a number (rad/s)") from None
+    return joint_names.index(name.strip()), value
+
+
+def check_summary(model, theta, spin=None) -> dict:
+    """The `flexarm check --json` object; `spin` (joint index, rate) adds the modes about it."""
     from ..model import analysis
 
-    return {
+    summary = {
         "name": model.name,
         "source": model.spec.source,
         "spec_sha256": model.spec.sha256,
@@ -73,6 +93,11 @@ def check_summary(model, theta) -> dict:
         "payload_dominance": analysis.payload_dominance(model, theta),
         "derivation_time_s": sum(model.timings.values()),
     }
+    if spin is not None:
+        joint, rate = spin
+        result = analysis.spin_frequencies(model, joint, rate, theta)
+        summary["spin"] = {"joint": model.joint_names[joint], "rate_rad_s": rate, **result}
+    return summary
 
 
 def format_check(model, s) -> str:
@@ -91,9 +116,10 @@ def format_check(model, s) -> str:
     if s["beams"]:
         lines.append("beam frequencies, clamped with the outboard arm lumped at the tip [Hz]:")
         for b in s["beams"]:
-            lines.append(f"  {b['name']} ({b['shape']}, {b['modes']} modes; tip {b['tip_mass']:.4g} kg, "
+            label = f"{b['name']} {b['family']}" if "family" in b else b["name"]
+            lines.append(f"  {label} ({b['shape']}, {b['modes']} modes; tip {b['tip_mass']:.4g} kg, "
                          f"{b['tip_inertia']:.4g} kg m^2): {hz(b['frequencies_hz'])}")
-            lines.append(f"  {'':{len(b['name'])}}  exact frequency equation: {hz(b['exact_hz'])}")
+            lines.append(f"  {'':{len(label)}}  exact frequency equation: {hz(b['exact_hz'])}")
     pose = ", ".join(f"{t:.4g}" for t in s["pose"])
     lines.append(f"arm natural frequencies at theta = ({pose}) rad [Hz]:")
     lines.append(f"  joints locked: {hz(s['frequencies_hz']['joints_locked'])}")
@@ -102,4 +128,20 @@ def format_check(model, s) -> str:
     lines.append("payload-dominance residual ||M_tt J_t^-1 J_e - M_te|| / ||M_te||: "
                  + ("n/a (rigid arm)" if model.ne == 0 else
                     "n/a (J_theta singular at this pose)" if pd is None else f"{pd:.4g}"))
+    if "spin" in s:
+        lines += _spin_lines(s["spin"])
     return "\n".join(lines)
+
+
+def _spin_lines(spin) -> list:
+    lines = [f"elastic modes about a steady spin of {spin['joint']} at {spin['rate_rad_s']:.6g} rad/s "
+             "(the joints prescribed, the beams at their equilibrium):"]
+    words = {"neutral": "neutral (undamped)", "decaying": "decays at {:.4g} 1/s",
+             "growing": "GROWS at {:.4g} 1/s"}
+    for m in spin["modes"]:
+        state = words[m["state"]].format(abs(m["growth_per_s"]))
+        lines.append(f"  {m['frequency_hz']:10.5g} Hz  {m['family']:<24} {state}")
+    lines.append("  stable about the spin" if spin["stable"] else
+                 "  NOT stable about the spin: a mode grows (a beam without foreshortening softens "
+                 "without bound as it spins; try foreshortening: true)")
+    return lines

@@ -8,14 +8,18 @@ import numpy as np
 from scipy.linalg import eigh
 
 from .shapes import exact_tip_loaded_frequencies, tip_loaded_frequencies
+from .spatial_beam import exact_torsion_frequencies
 
 TWO_PI = 2.0 * np.pi
 SINGULAR_CONDITION = 1e10  # cond(J_theta) beyond which a pose counts as kinematically singular
 
 
 def beam_frequencies(model) -> list:
-    """Per beam: the clamped, tip-loaded natural frequencies (Hz) in its own assumed-mode basis
-    (tip load as in the clamped_mass definition), and the exact ones from the frequency equation."""
+    """Per beam (per family of a spatial beam): the clamped, tip-loaded natural frequencies (Hz)
+    in its own assumed-mode basis (tip load as in the clamped_mass definition), and the exact
+    ones from the frequency equation."""
+    if not model.planar:
+        return [entry for beam in model.spec.beams for entry in _spatial_beam_frequencies(model, beam)]
     out = []
     for beam in model.spec.beams:
         load = model.tip_loads[beam.name]
@@ -26,6 +30,37 @@ def beam_frequencies(model) -> list:
         out.append({"name": beam.name, "shape": beam.flexible.shape, "modes": beam.modes,
                     "tip_mass": load.m, "tip_inertia": load.Izz,
                     "frequencies_hz": list(own / TWO_PI), "exact_hz": list(exact / TWO_PI)})
+    return out
+
+
+FAMILY_WORDS = {"y": "bending y", "z": "bending z", "t": "torsion"}
+
+
+def _spatial_beam_frequencies(model, beam) -> list:
+    """One entry per family: bending along y loaded by the outboard inertia about the tip's z,
+    along z by the one about y, torsion by the one about x (docs/physics.md)."""
+    bi, load = model.integrals[beam.name], model.tip_loads[beam.name]
+    inertia = np.array(load.inertia)
+    families = {"y": (bi.M_yy, bi.K_y, bi.psi_y_tip, bi.slope_y_tip, inertia[2, 2]),
+                "z": (bi.M_zz, bi.K_z, bi.psi_z_tip, bi.slope_z_tip, inertia[1, 1])}
+    out = []
+    for family, stiffness, modes, shape in beam.families:
+        if family == "t":
+            J_t = inertia[0, 0]
+            own = eigh(bi.K_t, bi.M_tt + J_t * np.outer(bi.chi_tip, bi.chi_tip), eigvals_only=True)
+            exact = exact_torsion_frequencies(modes, beam.length, stiffness,
+                                              beam.torsion.polar_inertia, J_t)
+            tip_inertia = J_t
+        else:
+            M, K, psi, slope, tip_inertia = families[family]
+            own = eigh(K, M + load.m * np.outer(psi, psi) + tip_inertia * np.outer(slope, slope),
+                       eigvals_only=True)
+            exact = exact_tip_loaded_frequencies(modes, beam.length, beam.mass, stiffness, load.m,
+                                                 tip_inertia)
+        out.append({"name": beam.name, "family": FAMILY_WORDS[family], "shape": shape,
+                    "modes": modes, "tip_mass": load.m, "tip_inertia": float(tip_inertia),
+                    "frequencies_hz": list(np.sqrt(np.clip(own, 0, None)) / TWO_PI),
+                    "exact_hz": list(exact / TWO_PI)})
     return out
 
 
@@ -56,11 +91,12 @@ def payload_dominance(model, theta):
     q = np.concatenate([theta, np.zeros(model.ne)])
     M = num.mass_matrix(q)
     Jt, Je = num.jacobians(q)
-    nj = model.nj
+    nj, rows = model.nj, list(model.task.rows)
+    Jt, Je = Jt[rows], Je[rows]
     if np.linalg.cond(Jt) > SINGULAR_CONDITION:
         return None
     Mtt, Mte = M[:nj, :nj], M[:nj, nj:]
-    Jinv = np.linalg.solve(Jt, Je) if nj == 3 else np.linalg.pinv(Jt) @ Je
+    Jinv = np.linalg.solve(Jt, Je) if nj == len(rows) else np.linalg.pinv(Jt) @ Je
     return float(np.linalg.norm(Mtt @ Jinv - Mte) / np.linalg.norm(Mte))
 
 
@@ -110,8 +146,9 @@ def spin_frequencies(model, joint: int, rate: float, theta=None) -> dict:
         M_ee dq'' + (D_ee + G) dq' + K_eff dq = 0,  G = dh_e/dqd_e,  K_eff = d(h_e + K q + g)_e/dq_e,
     (the joints prescribed, as a hub driven at constant speed): the centrifugal stiffening and the
     spin softening enter K_eff, the Coriolis coupling G. Returns per mode its frequency (Hz), its
-    growth rate (1/s, > 0 unstable) and the family (beam and y, z, t) carrying most of its kinetic
-    energy; `stable` False when a mode grows (a divergence shows as a real eigenvalue pair)."""
+    growth rate (1/s, > 0 unstable), its state (neutral, decaying or growing) and the family (beam and y, z, t) carrying most of its kinetic
+    energy; `stable` False when a mode grows (a divergence is a real pair +-sigma: both listed, at
+    zero frequency)."""
     import casadi as ca
     sx, nj, ne = model.sx, model.nj, model.ne
     if ne == 0:
@@ -138,33 +175,29 @@ def spin_frequencies(model, joint: int, rate: float, theta=None) -> dict:
     lam, vectors = np.linalg.eig(A)
     size = max(np.abs(lam).max(), 1e-300)
     families = _family_labels(model)
-    modes, seen = [], []
-    for k in np.argsort(np.abs(lam.imag) + np.abs(lam.real) * 1e-3):
-        l = lam[k]
-        if l.imag < -SPIN_GROWTH_TOLERANCE * size:
-            continue                      # the conjugate of a mode already listed
-        if abs(l.imag) <= SPIN_GROWTH_TOLERANCE * size and l.real < 0 and any(
-                abs(l.real + s) <= 1e-6 * size for s in seen):
-            continue                      # the stable partner of a divergence pair
+    modes = []
+    for k in np.argsort(np.abs(lam.imag) - 1e-3 * lam.real):
+        if lam[k].imag < -SPIN_GROWTH_TOLERANCE * size:
+            continue                      # the conjugate of a mode listed
         x = vectors[:ne, k]
         energy = np.abs(np.conj(x) * (M @ x))
         owner = max(families, key=lambda name: energy[list(families[name])].sum())
-        modes.append({"frequency_hz": abs(l.imag) / TWO_PI, "growth_per_s": float(l.real),
-                      "family": owner})
-        if abs(l.imag) <= SPIN_GROWTH_TOLERANCE * size:
-            seen.append(l.real)
-    growing = any(m["growth_per_s"] > SPIN_GROWTH_TOLERANCE * size for m in modes)
+        growth = float(lam[k].real)
+        state = ("neutral" if abs(growth) <= SPIN_GROWTH_TOLERANCE * size else
+                 "growing" if growth > 0 else "decaying")
+        modes.append({"frequency_hz": abs(lam[k].imag) / TWO_PI, "growth_per_s": growth,
+                      "state": state, "family": owner})
+    growing = any(m["state"] == "growing" for m in modes)
     return {"modes": modes, "stable": not growing, "equilibrium": list(q[nj:])}
 
 
 def _family_labels(model) -> dict:
     """{'bar bending y': (indices into q_e), ...} for every beam family."""
     out, nj = {}, model.nj
-    words = {"y": "bending y", "z": "bending z", "t": "torsion"}
     for beam in model.spec.beams:
         coords = model.beam_coords[beam.name]
         k = 0
         for family, _, modes, _ in beam.families:
-            out[f"{beam.name} {words[family]}"] = tuple(c - nj for c in coords[k:k + modes])
+            out[f"{beam.name} {FAMILY_WORDS[family]}"] = tuple(c - nj for c in coords[k:k + modes])
             k += modes
     return out

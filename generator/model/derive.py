@@ -288,7 +288,7 @@ class Model:
 
     @property
     def _gravity(self):
-        return self.spec.gravity if self.planar else self.spec.gravity3
+        return self.spec.gravity3[:2] if self.planar else self.spec.gravity3
 
     @cached_property
     def rho(self):

@@ -150,14 +150,17 @@ class _BeamState:
         ny, nz = bi.ny, bi.nz
         self.qy, self.qz, self.qt = q_values[:ny], q_values[ny:ny + nz], q_values[ny + nz:]
         self.b = q_values[:ny + nz]            # bending coordinates, foreshortening's variables
+        # z_p = b_i b_j over the pairs (i, j) foreshortening couples, and its rate
+        self.z = [self.b[i] * self.b[j] for i, j in bi.pairs]
         if qd_values is not None:
             self.qdy, self.qdz = qd_values[:ny], qd_values[ny:ny + nz]
             self.qdt, self.bd = qd_values[ny + nz:], qd_values[:ny + nz]
+            self.zd = [self.bd[i] * self.b[j] + self.b[i] * self.bd[j] for i, j in bi.pairs]
 
     def tip(self, ops):
         """(r_L, E): the tip's position in the root frame and its rotation Rz(a) Ry(-w'_L) Rx(c)."""
         bi = self.bi
-        u = -_quad(bi.G_tip, self.b, self.b) / 2 if bi.foreshortening else 0
+        u = -_lin(bi.G_tip, self.z) / 2 if bi.foreshortening else 0
         r = [bi.length + u, _lin(bi.psi_y_tip, self.qy), _lin(bi.psi_z_tip, self.qz)]
         a, bb, c = self.tip_angles()
         E = _matmul(_matmul(_rz(ops, a), _ry(ops, bb)), _rx(ops, c))
@@ -185,69 +188,36 @@ def _relative_rate(ops, angles, rates):
 
 
 def beam_moments(bi, st: _BeamState):
-    """(S, P): int rhoA r and int rhoA r r^T (3 x 3) in the root frame."""
-    f = bi.foreshortening
-    qy, qz, b = st.qy, st.qz, st.b
-    S = [bi.S1 - (_quad(bi.G1, b, b) / 2 if f else 0), _lin(bi.s_y, qy), _lin(bi.s_z, qz)]
-    Pxx = bi.J0
-    Pxy, Pxz = _lin(bi.sx_y, qy), _lin(bi.sx_z, qz)
-    if f:
-        bb = _bb(b)
-        Pxx = Pxx - _quad(bi.Gx, b, b) + _quartic(bi.Q4, bb, bb) / 4
-        Pxy = Pxy - _cubic(bi.C_y, bb, qy) / 2
-        Pxz = Pxz - _cubic(bi.C_z, bb, qz) / 2
+    """(S, P): int rhoA r and int rhoA r r^T (3 x 3) in the root frame; with foreshortening
+    u_f = -1/2 g^T z (spatial_beam._foreshortening_integrals)."""
+    qy, qz, z = st.qy, st.qz, st.z
+    S = [bi.S1, _lin(bi.s_y, qy), _lin(bi.s_z, qz)]
+    Pxx, Pxy, Pxz = bi.J0, _lin(bi.sx_y, qy), _lin(bi.sx_z, qz)
+    if bi.foreshortening:
+        S[0] = S[0] - _lin(bi.G1, z) / 2
+        Pxx = Pxx - _lin(bi.Gx, z) + _quad(bi.Q4, z, z) / 4
+        Pxy = Pxy - _quad(bi.C_y, z, qy) / 2
+        Pxz = Pxz - _quad(bi.C_z, z, qz) / 2
     Pyy, Pzz, Pyz = _quad(bi.M_yy, qy, qy), _quad(bi.M_zz, qz, qz), _quad(bi.M_yz, qy, qz)
     P = [[Pxx, Pxy, Pxz], [Pxy, Pyy, Pyz], [Pxz, Pyz, Pzz]]
     return S, P
 
 
-def _bb(b):
-    """The products b_i b_j of a bending-coordinate vector, as a nested list."""
-    return [[b[i] * b[j] for j in range(len(b))] for i in range(len(b))]
-
-
-def _quartic(Q4, X, Y):
-    """sum Q4[i,j,k,l] X[i][j] Y[k][l] (numeric Q4)."""
-    n = len(X)
-    out = 0
-    for i in range(n):
-        for j in range(n):
-            for k in range(n):
-                for l in range(n):
-                    c = float(Q4[i, j, k, l])
-                    if c != 0.0:
-                        out = out + c * X[i][j] * Y[k][l]
-    return out
-
-
-def _cubic(C, X, y):
-    """sum C[i,j,k] X[i][j] y[k]."""
-    n = len(X)
-    out = 0
-    for i in range(n):
-        for j in range(n):
-            for k in range(len(y)):
-                c = float(C[i, j, k])
-                if c != 0.0:
-                    out = out + c * X[i][j] * y[k]
-    return out
-
-
 def beam_kinetic_energy(bi, st: _BeamState, v, w):
     """T of a beam from its root frame's (v, w) in that frame (module docstring)."""
-    f = bi.foreshortening
-    qy, qz, qdy, qdz, b, bd = st.qy, st.qz, st.qdy, st.qdz, st.b, st.bd
+    qy, qz, qdy, qdz = st.qy, st.qz, st.qdy, st.qdz
     S, P = beam_moments(bi, st)
-    Sdot = [-_quad(bi.G1, b, bd) if f else 0, _lin(bi.s_y, qdy), _lin(bi.s_z, qdz)]
+    Sdot = [0, _lin(bi.s_y, qdy), _lin(bi.s_z, qdz)]
     Hx = _quad(bi.M_yz, qy, qdz) - _quad(bi.M_yz, qdy, qz)
     Hy = -_lin(bi.sx_z, qdz)
     Hz = _lin(bi.sx_y, qdy)
     rdot2 = _quad(bi.M_yy, qdy, qdy) + _quad(bi.M_zz, qdz, qdz)
-    if f:
-        bb, bbd = _bb(b), [[b[i] * bd[j] for j in range(len(b))] for i in range(len(b))]
-        Hy = Hy + _cubic(bi.C_z, bb, qdz) / 2 - _cubic(bi.C_z, bbd, qz)
-        Hz = Hz - _cubic(bi.C_y, bb, qdy) / 2 + _cubic(bi.C_y, bbd, qy)
-        rdot2 = rdot2 + _quartic(bi.Q4, bbd, bbd)
+    if bi.foreshortening:
+        z, zd = st.z, st.zd
+        Sdot[0] = -_lin(bi.G1, zd) / 2
+        Hy = Hy + _quad(bi.C_z, z, qdz) / 2 - _quad(bi.C_z, zd, qz) / 2
+        Hz = Hz - _quad(bi.C_y, z, qdy) / 2 + _quad(bi.C_y, zd, qy) / 2
+        rdot2 = rdot2 + _quad(bi.Q4, zd, zd) / 4
     trace = P[0][0] + P[1][1] + P[2][2]
     theta_w = [trace * w[i] - sum(P[i][j] * w[j] for j in range(3)) for i in range(3)]
     T = (bi.mass * _dot(v, v) / 2 + _dot(v, _add(_cross(w, S), Sdot)) + _dot(w, theta_w) / 2
@@ -283,7 +253,7 @@ def kinetic_energy(ops, elements, q, qd):
             st = _BeamState(bi, [q[c] for c in el.coords], [qd[c] for c in el.coords])
             T = T + beam_kinetic_energy(bi, st, v, w)
             r, E, angles = st.tip(ops)
-            rdot = [-_quad(bi.G_tip, st.b, st.bd) if bi.foreshortening else 0,
+            rdot = [-_lin(bi.G_tip, st.zd) / 2 if bi.foreshortening else 0,
                     _lin(bi.psi_y_tip, st.qdy), _lin(bi.psi_z_tip, st.qdz)]
             v = _matTvec(E, _add(v, _cross(w, r), rdot))
             w = _add(_matTvec(E, w),
@@ -386,14 +356,14 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0, 0.0)) -> SpatialK
 
 
 def _foreshortening_rate_row(ops, n, bi, st, coords):
-    """d(u_f(L))/dt as a 1 x n row: -b^T G(L) bdot."""
+    """d(u_f(L))/dt as a 1 x n row in bdot: -b^T G(L)."""
     out = ops.zeros(1, n)
     if not bi.foreshortening:
         return out
     for j, k in enumerate(coords):
         entry = 0
         for i in range(len(coords)):
-            c = float(bi.G_tip[i][j])
+            c = float(bi.G_tip_matrix[i][j])
             if c != 0.0:
                 entry = entry - c * st.b[i]
         if not _is_zero(entry):

@@ -90,8 +90,8 @@ class SpatialBeamIntegrals:
     """The constants of a spatial beam's energy (rhoA weights every bending integral, rhoJ_p the
     torsion ones): s_y = int psi_y, sx_y = int x psi_y (and z), M_yy = int psi_y psi_y^T, M_zz,
     M_yz = int psi_y psi_z^T, the tip values and slopes; torsion j_t = int rhoJ_p chi, M_tt,
-    polar = rhoJ_p L, chi(L); stiffness blocks K_y, K_z, K_t; foreshortening G1 = int G,
-    Gx = int x G, G_tip = G(L), Q4 = int G (x) G, C_y[i,j,k] = int G_ij psi_yk (and C_z)."""
+    polar = rhoJ_p L, chi(L); stiffness blocks K_y, K_z, K_t; foreshortening's integrals over the
+    products z_p = b_i b_j of bending coordinates (_foreshortening_integrals)."""
     length: float
     mass: float
     ny: int
@@ -118,9 +118,11 @@ class SpatialBeamIntegrals:
     K_z: np.ndarray
     K_t: np.ndarray
     foreshortening: bool
+    pairs: tuple = ()
     G1: np.ndarray = None
     Gx: np.ndarray = None
     G_tip: np.ndarray = None
+    G_tip_matrix: np.ndarray = None
     Q4: np.ndarray = None
     C_y: np.ndarray = None
     C_z: np.ndarray = None
@@ -206,25 +208,35 @@ def _block_mask(ny, nz):
     return mask
 
 
+def bending_pairs(ny, nz) -> tuple:
+    """The pairs (i, j), i <= j, of bending coordinates within one family: v'^2 + w'^2 has no
+    v' w' term, so u_f is a form in these products z_p = b_i b_j alone."""
+    out = [(i, j) for i in range(ny) for j in range(i, ny)]
+    return tuple(out + [(ny + i, ny + j) for i in range(nz) for j in range(i, nz)])
+
+
 def _foreshortening_integrals(shapes_y, shapes_z, x, w, rho_a, psi_y, psi_z):
-    ny = psi_y.shape[0]
-    nz = psi_z.shape[0]
-    mask = _block_mask(ny, nz)
+    """With z_p = b_i b_j over bending_pairs and g_p(x) = G_ij(x) (twice off the diagonal),
+    u_f(x) = -1/2 g(x)^T z: the integrals are G1 = int rhoA g, Gx = int rhoA x g, G_tip = g(L),
+    Q4 = int rhoA g g^T, C_y = int rhoA g psi_y^T (and C_z), with G_tip_matrix = G(L)."""
+    ny, nz = psi_y.shape[0], psi_z.shape[0]
+    pairs = bending_pairs(ny, nz)
+    rows = np.array([i for i, _ in pairs])
+    cols = np.array([j for _, j in pairs])
+    weight = np.where(rows == cols, 1.0, 2.0)
     t, tw = np.polynomial.legendre.leggauss(FORESHORTENING_POINTS)
-    G = np.empty((x.size, ny + nz, ny + nz))
+    g = np.empty((len(pairs), x.size))
     for k, xk in enumerate(x):                      # G(x_k) by a Gauss rule on [0, x_k]
         xs, ws = 0.5 * xk * (t + 1.0), 0.5 * xk * tw
         d = _slopes(shapes_y, shapes_z, xs)
-        G[k] = mask * ((d * ws) @ d.T)
-    L = shapes_y.length
+        g[:, k] = weight * ((d[rows] * d[cols]) @ ws)
     d = _slopes(shapes_y, shapes_z, x)
-    G_tip = mask * ((d * w) @ d.T)
+    G_tip_matrix = _block_mask(ny, nz) * ((d * w) @ d.T)
     wr = rho_a * w
     return dict(
-        G1=np.einsum("k,kij->ij", wr, G), Gx=np.einsum("k,kij->ij", wr * x, G), G_tip=G_tip,
-        Q4=np.einsum("k,kij,kab->ijab", wr, G, G),
-        C_y=np.einsum("k,kij,ak->ija", wr, G, psi_y),
-        C_z=np.einsum("k,kij,ak->ija", wr, G, psi_z) if nz else np.zeros((ny + nz, ny + nz, 0)))
+        pairs=pairs, G1=g @ wr, Gx=g @ (wr * x), G_tip=weight * G_tip_matrix[rows, cols],
+        G_tip_matrix=G_tip_matrix, Q4=(g * wr) @ g.T, C_y=(g * wr) @ psi_y.T,
+        C_z=(g * wr) @ psi_z.T if nz else np.zeros((len(pairs), 0)))
 
 
 def family_damping(bi: SpatialBeamIntegrals, zeta: float) -> np.ndarray:

@@ -67,7 +67,7 @@ def _rigid_gravity(model, kin, theta):
 
 
 def _gravity(model):
-    return model.spec.gravity if model.planar else model.spec.gravity3
+    return model.spec.gravity3[:2] if model.planar else model.spec.gravity3
 
 
 def _pose(model, kin):
