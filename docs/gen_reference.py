@@ -109,6 +109,11 @@ KIND_TEXT = {
     "identifier": "name",
     "string": "string",
     "vec2": "[a, b]",
+    "vec3": "[a, b, c]",
+    "vec23": "[a, b] or [a, b, c]",
+    "moment": "number, or [sx, sy, sz]",
+    "inertia": "number (zz alone; planar chains), or mapping: [inertia](#inertia)",
+    "boolean": "true or false",
     "vector": "list of numbers",
     "matrix": "list (the diagonal) or list of rows",
     "names": "list of names",
@@ -222,6 +227,10 @@ def spec_page() -> str:
         Entity(t.FlexibleBody, "flexible-body", "Flexible body",
                "A chain entry `- body: {...}` with a `flexible` key."),
         Entity(t.Flexible, "flexible", "Flexible", "The `flexible:` mapping of a flexible body."),
+        Entity(t.Bending, "bending-z", "Bending z", "The `bending_z:` mapping of a flexible body."),
+        Entity(t.Torsion, "torsion", "Torsion", "The `torsion:` mapping of a flexible body."),
+        Entity(t.Inertia, "inertia", "Inertia", "An `inertia:` written as a mapping (rigid bodies, "
+               "the payload)."),
         Entity(t.Payload, "payload", "Payload", "The `payload:` mapping."),
         Entity(t.EndEffector, "end-effector", "End effector", "The `end_effector:` mapping."),
     ]

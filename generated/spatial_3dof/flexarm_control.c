@@ -1,0 +1,871 @@
+/* flexarm C runtime: the controllers of Christoforou & Damaren (2000) for one arm.
+
+   The feedforward through fictitious joints (eqs. 23-27), the mu-tip PD feedback (eq. 20, with
+   the simplifications of eq. 50 or in full form with the q_ed estimator of eqs. 12-14), the
+   adaptive law (eqs. 44-49), the rigid inverse kinematics, the trajectories (eqs. 52-54), ideal
+   sensing and the strain-gauge reconstruction (section 7.1, eq. 51).
+
+   How it is bound to an arm: this file is compiled inside the arm's NAME_control.c, which
+   defines, before including it,
+     FLEXARM_ARM(name)        NAME_##name, the arm's identifiers: its model kernels
+                              (NAME_model.h), its structures (NAME_control.h) and its tables,
+     FLEXARM_ARM_MACRO(name)  NAME_##name in capitals: its sizes NQ, NJ, NE, NP, NB (NAME_model.h),
+                              NT, NE1, NJ3, GAUGES (NAME_control.h), OK (the model's success
+                              code) and IK (one of FLEXARM_IK_*),
+   and the tables
+     static const int NAME_task_rows[NT]                      rows of rho = (x, y, phi) controlled
+     static const flexarm_real NAME_default_Kp[NT * NT], NAME_default_Kd, NAME_default_Lambda
+     static const flexarm_real NAME_default_Kn[NJ]             with NAME_DEFAULT_MU and
+                                                              NAME_DEFAULT_DT, the defaults
+     static const flexarm_real NAME_K_ee[NE * NE], NAME_D_ee  K_ee and D_ee (if NE > 0)
+     static const flexarm_ik_planar NAME_ik_planar             (if IK is PLANAR2 or PLANAR3)
+     static const flexarm_real NAME_gauge_fit[NB][2][GAUGES]  (if NB > 0)
+   Why a prefix instead of a table of function pointers: every size is a compile-time constant,
+   so every array is fixed-size on the stack (no allocation, no variable-length arrays, no work
+   arguments), every kernel call is direct (the call graph that -fstack-usage sums and static
+   analysers follow is known), and the loops over the task's three rows compile as they did when
+   this code was written out per arm. CasADi's generated code names its runtime the same way.
+   Compiled on its own, without a binding, this file is empty. */
+#include "flexarm_control.h"
+
+#ifdef FLEXARM_ARM
+
+#include "flexarm_linalg.h"
+#include "flexarm_trajectory.h"
+
+#define FX(name) FLEXARM_ARM(name)
+#define FX_NQ FLEXARM_ARM_MACRO(NQ)
+#define FX_NJ FLEXARM_ARM_MACRO(NJ)
+#define FX_NE FLEXARM_ARM_MACRO(NE)
+#define FX_NP FLEXARM_ARM_MACRO(NP)
+#define FX_NB FLEXARM_ARM_MACRO(NB)
+#define FX_NT FLEXARM_ARM_MACRO(NT)
+#define FX_NE1 FLEXARM_ARM_MACRO(NE1)
+#define FX_NJ3 FLEXARM_ARM_MACRO(NJ3)
+#define FX_GAUGES FLEXARM_ARM_MACRO(GAUGES)
+#define FX_IK FLEXARM_ARM_MACRO(IK)
+#define FX_MODEL_OK FLEXARM_ARM_MACRO(OK)
+
+/* Defaults of NAME_control_default_params that depend on the precision. */
+#ifdef FLEXARM_SINGLE
+#define FX_DEFAULT_IK_TOLERANCE ((flexarm_real)1e-5)
+#define FX_DEFAULT_RCOND ((flexarm_real)1e-4)
+#else
+#define FX_DEFAULT_IK_TOLERANCE ((flexarm_real)1e-10)
+#define FX_DEFAULT_RCOND ((flexarm_real)1e-6)
+#endif
+
+static void FX(task_vector)(const flexarm_real full[3], flexarm_real out[FX_NT])
+{
+    int i;
+    for (i = 0; i < FX_NT; ++i) {
+        out[i] = full[FX(task_rows)[i]];
+    }
+}
+
+/* The task rows of a 3 x cols row-major matrix. */
+static void FX(task_rows_of)(const flexarm_real *full, int cols, flexarm_real *out)
+{
+    int i, j;
+    for (i = 0; i < FX_NT; ++i) {
+        for (j = 0; j < cols; ++j) {
+            out[i * cols + j] = full[FX(task_rows)[i] * cols + j];
+        }
+    }
+}
+
+static void FX(task_matrix)(const flexarm_real full[3 * FX_NJ], flexarm_real out[FX_NT * FX_NJ])
+{
+    FX(task_rows_of)(full, FX_NJ, out);
+}
+
+/* An NT x NJ Jacobian factored once for x = J^+ b and z = (J^+)^T y: J^-1 when square, the
+   right pseudo-inverse J^T (J J^T)^-1 of a redundant arm. */
+typedef struct {
+    flexarm_real J[FX_NT * FX_NJ];
+    flexarm_real LU[FX_NT * FX_NT];
+    int perm[FX_NT];
+} FX(jfactor);
+
+static int FX(jfactor_init)(FX(jfactor) *f, const flexarm_real J[FX_NT * FX_NJ],
+                            flexarm_real rcond_min)
+{
+    int i;
+#if FX_NT < FX_NJ
+    int j, k;
+    for (i = 0; i < FX_NT * FX_NJ; ++i) {
+        f->J[i] = J[i];
+    }
+    for (i = 0; i < FX_NT; ++i) {
+        for (j = 0; j < FX_NT; ++j) {
+            flexarm_real sum = 0;
+            for (k = 0; k < FX_NJ; ++k) {
+                sum += J[i * FX_NJ + k] * J[j * FX_NJ + k];
+            }
+            f->LU[i * FX_NT + j] = sum;
+        }
+    }
+    /* J J^T squares the condition number */
+    rcond_min = rcond_min * rcond_min;
+#else
+    for (i = 0; i < FX_NT * FX_NJ; ++i) {
+        f->J[i] = J[i];
+        f->LU[i] = J[i];
+    }
+#endif
+    if (flexarm_lu(FX_NT, f->LU, f->perm, rcond_min) != FLEXARM_OK) {
+        return FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN;
+    }
+    return FLEXARM_CONTROL_OK;
+}
+
+/* x = J^+ b */
+static void FX(jsolve)(const FX(jfactor) *f, const flexarm_real b[FX_NT], flexarm_real x[FX_NJ])
+{
+    flexarm_real work[FX_NT];
+#if FX_NT < FX_NJ
+    flexarm_real y[FX_NT];
+    flexarm_lu_solve(FX_NT, f->LU, f->perm, b, y, work);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, f->J, y, x);
+#else
+    flexarm_lu_solve(FX_NT, f->LU, f->perm, b, x, work);
+#endif
+}
+
+/* z = (J^+)^T y, i.e. J^-T y when square */
+static void FX(jsolve_transposed)(const FX(jfactor) *f, const flexarm_real y[FX_NJ],
+                                  flexarm_real z[FX_NT])
+{
+    flexarm_real work[FX_NT];
+#if FX_NT < FX_NJ
+    flexarm_real Jy[FX_NT];
+    flexarm_matvec(FX_NT, FX_NJ, f->J, y, Jy);
+    flexarm_lu_solve(FX_NT, f->LU, f->perm, Jy, z, work);
+#else
+    flexarm_lu_solve_transposed(FX_NT, f->LU, f->perm, y, z, work);
+#endif
+}
+
+const char *FX(status_string)(int status)
+{
+    switch (status) {
+    case FLEXARM_CONTROL_OK:
+        return "success";
+    case FLEXARM_ARM_MACRO(ERR_NONFINITE_INPUT):
+        return "q, qd or tau is NaN or infinite";
+    case FLEXARM_ARM_MACRO(ERR_NOT_POSITIVE_DEFINITE):
+        return "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)";
+    case FLEXARM_ARM_MACRO(ERR_NONFINITE_RESULT):
+        return "qdd came out NaN or infinite";
+    case FLEXARM_ERR_NONFINITE:
+        return "a runtime argument is NaN or infinite";
+    case FLEXARM_ERR_SINGULAR:
+        return "a matrix of the runtime is singular";
+    case FLEXARM_ERR_BAD_ARGUMENT:
+        return "a runtime argument is out of range (a filter cutoff, a step count)";
+    case FLEXARM_CONTROL_ERR_NONFINITE_INPUT:
+        return "a measurement, desired point or argument is NaN or infinite";
+    case FLEXARM_CONTROL_ERR_BAD_PARAMETERS:
+        return "a parameter is out of range (mode, gains, dt, IK settings, trajectory), or the "
+               "full "
+               "form was asked of a rigid arm";
+    case FLEXARM_CONTROL_ERR_IK_UNREACHABLE:
+        return "the measured tip is out of the rigid arm's reach: the closed-form inverse "
+               "kinematics has no solution";
+    case FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED:
+        return "the damped least-squares inverse kinematics did not reach ik_tolerance in "
+               "ik_max_iterations";
+    case FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN:
+        return "J_theta at theta_t (or at the measured q) is singular: its reciprocal condition "
+               "estimate is below rcond_min";
+    case FLEXARM_CONTROL_ERR_NONFINITE_RESULT:
+        return "a torque, estimate or desired point came out NaN or infinite";
+    case FLEXARM_CONTROL_ERR_PLANT:
+        return "the plant's forward dynamics failed (inside the closed loop)";
+    default:
+        return "unknown status code";
+    }
+}
+
+void FX(control_default_params)(FX(control_params) *p)
+{
+    int i;
+    p->mode = FLEXARM_MODE_FIXED;
+    for (i = 0; i < FX_NT * FX_NT; ++i) {
+        p->Kp[i] = FX(default_Kp)[i];
+        p->Kd[i] = FX(default_Kd)[i];
+        p->Lambda[i] = FX(default_Lambda)[i];
+    }
+    p->mu = FLEXARM_ARM_MACRO(DEFAULT_MU);
+    for (i = 0; i < FX_NJ; ++i) {
+        p->Kn[i] = FX(default_Kn)[i];
+    }
+    for (i = 0; i < FX_NP; ++i) {
+        p->Gamma[i] = 0;
+        p->adapt[i] = 0;
+        p->alpha0[i] = FX(param_values)[i];
+    }
+    p->dt = FLEXARM_ARM_MACRO(DEFAULT_DT);
+    p->ik_tolerance = FX_DEFAULT_IK_TOLERANCE;
+    p->ik_max_iterations = 50;
+    p->ik_damping = (flexarm_real)1e-6;
+    p->rcond_min = FX_DEFAULT_RCOND;
+}
+
+int FX(control_init)(const FX(control_params) *p, FX(control_state) *s,
+                     const flexarm_real theta0[FX_NJ])
+{
+    int i;
+    if (p->mode != FLEXARM_MODE_FIXED && p->mode != FLEXARM_MODE_FIXED_FULL
+        && p->mode != FLEXARM_MODE_ADAPTIVE) {
+        return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+    }
+    if (!flexarm_all_finite(p->Kp, FX_NT * FX_NT) || !flexarm_all_finite(p->Kd, FX_NT * FX_NT)
+        || !flexarm_all_finite(p->Lambda, FX_NT * FX_NT) || !flexarm_all_finite(p->alpha0, FX_NP)
+        || !flexarm_all_finite(p->Gamma, FX_NP) || !flexarm_all_finite(p->Kn, FX_NJ)
+        || !isfinite(p->mu) || !(p->dt > 0) || !isfinite(p->dt) || !(p->ik_tolerance > 0)
+        || p->ik_max_iterations < 1 || !(p->ik_damping >= 0) || !(p->rcond_min >= 0)) {
+        return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+    }
+    for (i = 0; i < FX_NP; ++i) {
+        if (p->Gamma[i] < 0 || (p->adapt[i] != 0 && p->adapt[i] != 1)) {
+            return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+        }
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        if (p->Kn[i] < 0) {
+            return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+        }
+    }
+    if (!flexarm_all_finite(theta0, FX_NJ)) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
+    }
+    for (i = 0; i < FX_NP; ++i) {
+        s->alpha_hat[i] = p->alpha0[i];
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        s->theta_warm[i] = theta0[i];
+        s->tau_ff[i] = 0;
+        s->tau_fb[i] = 0;
+    }
+    for (i = 0; i < FX_NE1; ++i) {
+        s->q_ed[i] = 0;
+        s->q_ed_dot[i] = 0;
+    }
+    for (i = 0; i < FX_NT; ++i) {
+        s->s_mu[i] = 0;
+        s->error_mu[i] = 0;
+    }
+    s->steps = 0;
+    return FLEXARM_CONTROL_OK;
+}
+
+int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3],
+                           const flexarm_real theta_warm[FX_NJ], flexarm_real theta[FX_NJ])
+{
+#if FX_IK == FLEXARM_IK_ANGLE
+    /* one joint tracking the end-effector angle: phi = theta_1 */
+    (void)p;
+    if (!flexarm_all_finite(rho, 3) || !flexarm_all_finite(theta_warm, 1)) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
+    }
+    theta[0] = rho[2];
+    return FLEXARM_CONTROL_OK;
+#elif FX_IK == FLEXARM_IK_NEWTON
+    flexarm_real full[3], r[FX_NT], J3[3 * FX_NJ], J[FX_NT * FX_NJ];
+    flexarm_real A[FX_NT * FX_NT], y[FX_NT], work[FX_NT], step[FX_NJ];
+    int perm[FX_NT], it, i, j, k;
+    if (!flexarm_all_finite(rho, 3) || !flexarm_all_finite(theta_warm, FX_NJ)) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        theta[i] = theta_warm[i];
+    }
+    /* damped least squares: theta -= J^T (J J^T + lambda^2 I)^-1 (F_r(theta) - rho) */
+    for (it = 0; it <= p->ik_max_iterations; ++it) {
+        flexarm_real residual = 0;
+        FX(rigid_tip_pose)(theta, full);
+        for (i = 0; i < FX_NT; ++i) {
+            r[i] = full[FX(task_rows)[i]] - rho[FX(task_rows)[i]];
+            if (FLEXARM_FABS(r[i]) > residual) {
+                residual = FLEXARM_FABS(r[i]);
+            }
+        }
+        if (!isfinite(residual)) {
+            return FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED;
+        }
+        if (residual <= p->ik_tolerance) {
+            return FLEXARM_CONTROL_OK;
+        }
+        if (it == p->ik_max_iterations) {
+            break;
+        }
+        FX(rigid_jacobian)(theta, J3);
+        FX(task_matrix)(J3, J);
+        for (i = 0; i < FX_NT; ++i) {
+            for (j = 0; j < FX_NT; ++j) {
+                flexarm_real sum = (i == j) ? p->ik_damping * p->ik_damping : 0;
+                for (k = 0; k < FX_NJ; ++k) {
+                    sum += J[i * FX_NJ + k] * J[j * FX_NJ + k];
+                }
+                A[i * FX_NT + j] = sum;
+            }
+        }
+        if (flexarm_lu(FX_NT, A, perm, 0) != FLEXARM_OK) {
+            return FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED;
+        }
+        flexarm_lu_solve(FX_NT, A, perm, r, y, work);
+        flexarm_matvec_transposed(FX_NT, FX_NJ, J, y, step);
+        for (i = 0; i < FX_NJ; ++i) {
+            theta[i] -= step[i];
+        }
+    }
+    return FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED;
+#else
+    /* closed form: the wrist point, then the planar 2R triangle; the branch nearest the warm start */
+    const flexarm_ik_planar *g = &FX(ik_planar);
+    flexarm_real tx, ty, c2, beta, best = 0, cand[FX_NJ];
+    int branch, i, have = 0;
+    (void)p;
+    if (!flexarm_all_finite(rho, 3) || !flexarm_all_finite(theta_warm, FX_NJ)) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        cand[i] = theta_warm[i];
+    }
+#if FX_IK == FLEXARM_IK_PLANAR3
+    {
+        flexarm_real cphi = FLEXARM_COS(rho[2]), sphi = FLEXARM_SIN(rho[2]);
+        tx = rho[0] - (cphi * g->d3x - sphi * g->d3y) - g->bx;
+        ty = rho[1] - (sphi * g->d3x + cphi * g->d3y) - g->by;
+    }
+#else
+    tx = rho[0] - g->bx;
+    ty = rho[1] - g->by;
+#endif
+    c2 = (tx * tx + ty * ty - g->l1sq - g->l2sq) / g->two_l1l2;
+    if (c2 > g->reach_hi || c2 < g->reach_lo) {
+        return FLEXARM_CONTROL_ERR_IK_UNREACHABLE;
+    }
+    c2 = (c2 > 1) ? 1 : (c2 < -1) ? -1 : c2;
+    beta = FLEXARM_ACOS(c2);
+    for (branch = 0; branch < 2; ++branch) {
+        flexarm_real t1, t2, ex, ey, dist = 0, sol[FX_NJ];
+        t2 = (branch == 0 ? beta : -beta) - g->a2 + g->a1;
+        ex = g->d1x + FLEXARM_COS(t2) * g->d2x - FLEXARM_SIN(t2) * g->d2y;
+        ey = g->d1y + FLEXARM_SIN(t2) * g->d2x + FLEXARM_COS(t2) * g->d2y;
+        t1 = FLEXARM_ATAN2(ty, tx) - FLEXARM_ATAN2(ey, ex);
+        sol[0] = theta_warm[0] + flexarm_wrap_angle(t1 - theta_warm[0]);
+        sol[1] = theta_warm[1] + flexarm_wrap_angle(t2 - theta_warm[1]);
+#if FX_IK == FLEXARM_IK_PLANAR3
+        sol[2] = rho[2] - sol[0] - sol[1];
+#endif
+        for (i = 0; i < FX_NJ; ++i) {
+            dist += (sol[i] - theta_warm[i]) * (sol[i] - theta_warm[i]);
+        }
+        if (!have || dist < best) {
+            best = dist;
+            have = 1;
+            for (i = 0; i < FX_NJ; ++i) {
+                cand[i] = sol[i];
+            }
+        }
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        theta[i] = cand[i];
+    }
+    return FLEXARM_CONTROL_OK;
+#endif
+}
+
+#if FX_NE > 0 || FX_NT < FX_NJ
+/* M = M(q) and the LU factors of its joint block M_tt, in Mtt and perm. */
+static int FX(joint_inertia_lu)(const flexarm_real q[FX_NQ], flexarm_real M[FX_NQ * FX_NQ],
+                                flexarm_real Mtt[FX_NJ * FX_NJ], int perm[FX_NJ])
+{
+    int i, j;
+    FX(mass_matrix)(q, M);
+    for (i = 0; i < FX_NJ; ++i) {
+        for (j = 0; j < FX_NJ; ++j) {
+            Mtt[i * FX_NJ + j] = M[i * FX_NQ + j];
+        }
+    }
+    return flexarm_lu(FX_NJ, Mtt, perm, 0) == FLEXARM_OK ? FLEXARM_CONTROL_OK
+                                                         : FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+}
+#endif
+
+#if FX_NE > 0
+
+/* Eq. 12 without C_e: Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^-T tau_d, by one
+   backward-Euler step (stable at any sample time, unlike an explicit step against the stiff
+   elastic modes), with Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at the measured q (eq. 9). */
+static int FX(estimator_step)(const FX(control_params) *p, const FX(control_state) *s,
+                              const FX(measurement) *m, const FX(jfactor) *fj,
+                              const flexarm_real Je[FX_NT * FX_NE], const flexarm_real tau_d[FX_NJ],
+                              flexarm_real q_next[FX_NE], flexarm_real qd_next[FX_NE])
+{
+    flexarm_real q[FX_NQ], M[FX_NQ * FX_NQ], Mtt[FX_NJ * FX_NJ], X[FX_NJ * FX_NE];
+    flexarm_real col[FX_NJ], work[FX_NQ], A[FX_NE * FX_NE], rhs[FX_NE], z[FX_NT];
+    flexarm_real f[FX_NE], dt = p->dt;
+    int perm_t[FX_NJ], perm_a[FX_NE], i, j, k;
+    for (i = 0; i < FX_NJ; ++i) {
+        q[i] = m->theta[i];
+    }
+    for (i = 0; i < FX_NE; ++i) {
+        q[FX_NJ + i] = m->q_e[i];
+    }
+    if (FX(joint_inertia_lu)(q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+    for (j = 0; j < FX_NE; ++j) {
+        for (i = 0; i < FX_NJ; ++i) {
+            col[i] = M[i * FX_NQ + FX_NJ + j];
+        }
+        flexarm_lu_solve(FX_NJ, Mtt, perm_t, col, col, work);
+        for (i = 0; i < FX_NJ; ++i) {
+            X[i * FX_NE + j] = col[i];
+        }
+    }
+    FX(jsolve_transposed)(fj, tau_d, z);
+    flexarm_matvec_transposed(FX_NT, FX_NE, Je, z, f);
+    for (i = 0; i < FX_NE; ++i) {
+        flexarm_real r = 0;
+        for (j = 0; j < FX_NE; ++j) {
+            flexarm_real mhat = M[(FX_NJ + i) * FX_NQ + FX_NJ + j];
+            for (k = 0; k < FX_NJ; ++k) {
+                mhat -= M[k * FX_NQ + FX_NJ + i] * X[k * FX_NE + j];
+            }
+            A[i * FX_NE + j] =
+                mhat + dt * FX(D_ee)[i * FX_NE + j] + dt * dt * FX(K_ee)[i * FX_NE + j];
+            r += mhat * s->q_ed_dot[j] - dt * FX(K_ee)[i * FX_NE + j] * s->q_ed[j];
+        }
+        rhs[i] = r - dt * f[i];
+    }
+    if (flexarm_lu(FX_NE, A, perm_a, 0) != FLEXARM_OK) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+    flexarm_lu_solve(FX_NE, A, perm_a, rhs, qd_next, work);
+    for (i = 0; i < FX_NE; ++i) {
+        q_next[i] = s->q_ed[i] + dt * qd_next[i];
+    }
+    return (flexarm_all_finite(q_next, FX_NE) && flexarm_all_finite(qd_next, FX_NE))
+               ? FLEXARM_CONTROL_OK
+               : FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+}
+#endif
+
+#if FX_NT < FX_NJ
+/* A redundant arm's self-motion, which no task error sees, damped in the dynamically consistent
+   null space of the task (Khatib 1987): tau_n = -(I - J^T Jbar^T) Kn thetadot with
+   Jbar^T = (J M^-1 J^T)^-1 J M^-1, M = M_tt(theta, 0), so that tau_n accelerates no task row. */
+static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measurement) *m,
+                                   const flexarm_real J[FX_NT * FX_NJ], flexarm_real tau_n[FX_NJ])
+{
+    flexarm_real q[FX_NQ], M[FX_NQ * FX_NQ], Mtt[FX_NJ * FX_NJ], X[FX_NJ * FX_NT];
+    flexarm_real A[FX_NT * FX_NT], col[FX_NJ], y[FX_NJ], r[FX_NT], w[FX_NJ], work[FX_NJ];
+    int perm_t[FX_NJ], perm_a[FX_NT], i, j, k;
+    for (i = 0; i < FX_NQ; ++i) {
+        q[i] = (i < FX_NJ) ? m->theta[i] : 0;
+    }
+    if (FX(joint_inertia_lu)(q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+    for (j = 0; j < FX_NT; ++j) { /* X = M^-1 J^T */
+        for (i = 0; i < FX_NJ; ++i) {
+            col[i] = J[j * FX_NJ + i];
+        }
+        flexarm_lu_solve(FX_NJ, Mtt, perm_t, col, col, work);
+        for (i = 0; i < FX_NJ; ++i) {
+            X[i * FX_NT + j] = col[i];
+        }
+    }
+    for (i = 0; i < FX_NT; ++i) { /* A = J M^-1 J^T */
+        for (j = 0; j < FX_NT; ++j) {
+            flexarm_real sum = 0;
+            for (k = 0; k < FX_NJ; ++k) {
+                sum += J[i * FX_NJ + k] * X[k * FX_NT + j];
+            }
+            A[i * FX_NT + j] = sum;
+        }
+    }
+    if (flexarm_lu(FX_NT, A, perm_a, p->rcond_min * p->rcond_min) != FLEXARM_OK) {
+        return FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN; /* like J J^T: the condition squared */
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        w[i] = p->Kn[i] * m->thetadot[i];
+    }
+    flexarm_lu_solve(FX_NJ, Mtt, perm_t, w, y, work);
+    flexarm_matvec(FX_NT, FX_NJ, J, y, r);
+    flexarm_lu_solve(FX_NT, A, perm_a, r, r, work);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, J, r, y);
+    for (i = 0; i < FX_NJ; ++i) {
+        tau_n[i] = y[i] - w[i];
+    }
+    return FLEXARM_CONTROL_OK;
+}
+#endif
+
+int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_real t,
+                     const FX(measurement) *m, const FX(desired) *d, flexarm_real tau[FX_NJ])
+{
+    flexarm_real theta_t[FX_NJ], thetadot_t[FX_NJ], J3[3 * FX_NJ], Jt[FX_NT * FX_NJ];
+    flexarm_real Jdot3[3 * FX_NJ], Jdot_t[FX_NT * FX_NJ], J[FX_NT * FX_NJ];
+    flexarm_real rhodot_t[FX_NT], e[FX_NT], edot[FX_NT], fb[FX_NT], z[FX_NT];
+    flexarm_real rd_task[FX_NT], rdd_task[FX_NT], tmp[FX_NT];
+    flexarm_real u[FX_NJ], v[FX_NJ], a[FX_NJ], tau_ff[FX_NJ], tau_fb[FX_NJ];
+    flexarm_real alpha[FX_NP], alpha_next[FX_NP], Y[FX_NJ * FX_NP], w[FX_NJ], smu[FX_NT];
+#if FX_NT < FX_NJ
+    flexarm_real task_part[FX_NJ];
+#endif
+#if FX_NE > 0
+    flexarm_real Je_full[3 * FX_NE], Je[FX_NT * FX_NE], q_next[FX_NE], qd_next[FX_NE];
+#endif
+    FX(jfactor) ft;
+#if FX_NE > 0
+    FX(jfactor) fj;
+#endif
+    int status, i, j;
+    int full = p->mode == FLEXARM_MODE_FIXED_FULL, adaptive = p->mode == FLEXARM_MODE_ADAPTIVE;
+    (void)t;
+    for (i = 0; i < FX_NJ; ++i) {
+        tau[i] = 0;
+    }
+    flexarm_zero(smu,
+                 FX_NT); /* set in the adaptive mode only; zeroed so every path reads a value */
+#if FX_NE > 0
+    for (i = 0; i < FX_NT * FX_NE; ++i) {
+        Je[i] = 0; /* set in the full form; zeroed so every path reads a value */
+    }
+#endif
+    if (!flexarm_all_finite(m->theta, FX_NJ) || !flexarm_all_finite(m->thetadot, FX_NJ)
+        || !flexarm_all_finite(m->rho, 3) || !flexarm_all_finite(m->rhodot, 3)
+        || !flexarm_all_finite(d->rho, 3) || !flexarm_all_finite(d->rhodot, 3)
+        || !flexarm_all_finite(d->rhoddot, 3)
+        || (full
+            && (!flexarm_all_finite(m->q_e, FX_NE1) || !flexarm_all_finite(m->q_edot, FX_NE1)))) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
+    }
+
+    /* theta_t = F_r^-1(rho) of the measured tip, thetadot_t = J_t^-1 rhodot (section 4.2) */
+    status = FX(inverse_kinematics)(p, m->rho, s->theta_warm, theta_t);
+    if (status != FLEXARM_CONTROL_OK) {
+        return status;
+    }
+    FX(rigid_jacobian)(theta_t, J3);
+    FX(task_matrix)(J3, Jt);
+    if ((status = FX(jfactor_init)(&ft, Jt, p->rcond_min)) != FLEXARM_CONTROL_OK) {
+        return status;
+    }
+#if FX_NE > 0
+    fj = ft; /* replaced by the factor of J_theta(theta, q_e) in the full form */
+#endif
+    FX(task_vector)(m->rhodot, rhodot_t);
+    FX(jsolve)(&ft, rhodot_t, thetadot_t);
+    FX(rigid_jacobian_dot)(theta_t, thetadot_t, Jdot3);
+    FX(task_matrix)(Jdot3, Jdot_t);
+
+    /* mu-tip errors rho~_mu, rhodot~_mu and the J_theta of tau = J_theta^T [...] */
+    if (full) {
+#if FX_NE > 0
+        flexarm_real q[FX_NQ], rho_mu[3], rhodot_mu[3], Jth3[3 * FX_NJ], shift[3], shift_dot[3];
+        for (i = 0; i < FX_NJ; ++i) {
+            q[i] = m->theta[i];
+        }
+        for (i = 0; i < FX_NE; ++i) {
+            q[FX_NJ + i] = p->mu * m->q_e[i];
+        }
+        FX(tip_pose)(q, rho_mu); /* the mu-scaled deflection's tip */
+        for (i = 0; i < FX_NE; ++i) {
+            q[FX_NJ + i] = m->q_e[i];
+        }
+        FX(jacobians)(q, Jth3, Je_full);
+        flexarm_matvec(3, FX_NJ, Jth3, m->thetadot, rhodot_mu);
+        flexarm_matvec(3, FX_NE, Je_full, m->q_edot, shift_dot);
+        for (i = 0; i < 3; ++i) {
+            rhodot_mu[i] += p->mu * shift_dot[i]; /* eq. 5 */
+        }
+        flexarm_matvec(3, FX_NE, Je_full, s->q_ed, shift);
+        flexarm_matvec(3, FX_NE, Je_full, s->q_ed_dot, shift_dot);
+        for (i = 0; i < FX_NT; ++i) {
+            int r = FX(task_rows)[i];
+            e[i] = rho_mu[r] - (d->rho[r] - (1 - p->mu) * shift[r]);
+            edot[i] = rhodot_mu[r] - (d->rhodot[r] - (1 - p->mu) * shift_dot[r]); /* eqs. 13-14 */
+        }
+        FX(task_matrix)(Jth3, J);
+        FX(task_rows_of)(Je_full, FX_NE, Je);
+        if ((status = FX(jfactor_init)(&fj, J, p->rcond_min)) != FLEXARM_CONTROL_OK) {
+            return status;
+        }
+#else
+        return FLEXARM_CONTROL_ERR_BAD_PARAMETERS; /* a rigid arm has no elastic estimator */
+#endif
+    } else {
+        /* eq. 50: J_theta(theta, 0), rho_mu ~ mu rho + (1 - mu) F_r(theta) */
+        flexarm_real rho_r[3], rhodot_r[3];
+        FX(rigid_tip_pose)(m->theta, rho_r);
+        FX(rigid_jacobian)(m->theta, J3);
+        flexarm_matvec(3, FX_NJ, J3, m->thetadot, rhodot_r);
+        for (i = 0; i < FX_NT; ++i) {
+            int r = FX(task_rows)[i];
+            e[i] = p->mu * m->rho[r] + (1 - p->mu) * rho_r[r] - d->rho[r];
+            edot[i] = p->mu * m->rhodot[r] + (1 - p->mu) * rhodot_r[r] - d->rhodot[r];
+        }
+        FX(task_matrix)(J3, J);
+    }
+    FX(task_vector)(d->rhodot, rd_task);
+    FX(task_vector)(d->rhoddot, rdd_task);
+
+    if (adaptive) {
+        /* eq. 29: rhodot_r = rhodot_d - Lambda rho~_mu, s_mu = rhodot~_mu + Lambda rho~_mu */
+        for (i = 0; i < FX_NT; ++i) {
+            flexarm_real le = 0, ledot = 0;
+            for (j = 0; j < FX_NT; ++j) {
+                le += p->Lambda[i * FX_NT + j] * e[j];
+                ledot += p->Lambda[i * FX_NT + j] * edot[j];
+            }
+            rd_task[i] -= le;
+            rdd_task[i] -= ledot;
+            smu[i] = edot[i] + le;
+        }
+    }
+    /* fictitious joint rates at theta_t: eqs. 25-26 (fixed) or 44-45 (adaptive, reference rates) */
+    FX(jsolve)(&ft, rd_task, v);
+    flexarm_matvec(FX_NT, FX_NJ, Jdot_t, v, tmp);
+    for (i = 0; i < FX_NT; ++i) {
+        tmp[i] = rdd_task[i] - tmp[i];
+    }
+    FX(jsolve)(&ft, tmp, a);
+    /* the rigid robot through its regressor in every mode, M_tt a + C_t v = Y alpha (eq. 47):
+       alpha holds the estimates of the adapted parameters and, read at every step, the run-time
+       values p->alpha0 of the known ones. The fixed modes need only the product, one kernel; the
+       adaptive law needs Y itself (eq. 49). */
+    for (j = 0; j < FX_NP; ++j) {
+        alpha[j] = (adaptive && p->adapt[j]) ? s->alpha_hat[j] : p->alpha0[j];
+    }
+    if (adaptive) {
+        FX(rigid_regressor)(theta_t, thetadot_t, v, a, Y);
+        flexarm_matvec(FX_NJ, FX_NP, Y, alpha, u);
+        flexarm_matvec(FX_NT, FX_NT, p->Kd, smu, fb);
+        FX(jsolve)(&ft, smu, w); /* eq. 49 */
+        for (j = 0; j < FX_NP; ++j) {
+            flexarm_real g = 0;
+            for (i = 0; i < FX_NJ; ++i) {
+                g += Y[i * FX_NP + j] * w[i];
+            }
+            alpha_next[j] = p->adapt[j] ? alpha[j] - p->dt * p->Gamma[j] * g : alpha[j];
+        }
+        for (i = 0; i < FX_NT; ++i) {
+            edot[i] = smu[i]; /* logged as s_mu */
+        }
+    } else {
+        FX(rigid_regressor_product)(theta_t, thetadot_t, v, a, alpha, u);
+        for (i = 0; i < FX_NT; ++i) {
+            flexarm_real sum = 0;
+            for (j = 0; j < FX_NT; ++j) {
+                sum += p->Kp[i * FX_NT + j] * e[j] + p->Kd[i * FX_NT + j] * edot[j];
+            }
+            fb[i] = sum; /* eq. 20 */
+        }
+        for (j = 0; j < FX_NP; ++j) {
+            alpha_next[j] = alpha[j];
+        }
+    }
+    /* tau_d = J_theta^T J_t^-T u, tau_fb = -J_theta^T fb */
+    FX(jsolve_transposed)(&ft, u, z);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, J, z, tau_ff);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, J, fb, tau_fb);
+    for (i = 0; i < FX_NJ; ++i) {
+        tau_fb[i] = -tau_fb[i];
+    }
+#if FX_NT < FX_NJ
+    /* a redundant arm: the part of u that no task force carries (its component in the null space
+       of J_t, (I - J_t^T J_t^+T) u) is applied as it is, so that the rigid robot gets the joint
+       acceleration a that u was computed for; with a square J_t that part is zero */
+    flexarm_matvec_transposed(FX_NT, FX_NJ, Jt, z, task_part);
+    for (i = 0; i < FX_NJ; ++i) {
+        tau_ff[i] += u[i] - task_part[i];
+    }
+    if (!flexarm_all_zero(p->Kn, FX_NJ)) {
+        if ((status = FX(self_motion_damping)(p, m, J, task_part)) != FLEXARM_CONTROL_OK) {
+            return status;
+        }
+        for (i = 0; i < FX_NJ; ++i) {
+            tau_fb[i] += task_part[i];
+        }
+    }
+#endif
+    if (!flexarm_all_finite(tau_ff, FX_NJ) || !flexarm_all_finite(tau_fb, FX_NJ)
+        || !flexarm_all_finite(alpha_next, FX_NP)) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+#if FX_NE > 0
+    if (full) {
+        status = FX(estimator_step)(p, s, m, &fj, Je, tau_ff, q_next, qd_next);
+        if (status != FLEXARM_CONTROL_OK) {
+            return status;
+        }
+        for (i = 0; i < FX_NE; ++i) {
+            s->q_ed[i] = q_next[i];
+            s->q_ed_dot[i] = qd_next[i];
+        }
+    }
+#endif
+
+    /* commit */
+    for (i = 0; i < FX_NJ; ++i) {
+        tau[i] = tau_ff[i] + tau_fb[i];
+        s->tau_ff[i] = tau_ff[i];
+        s->tau_fb[i] = tau_fb[i];
+        s->theta_warm[i] = theta_t[i];
+    }
+    for (j = 0; j < FX_NP; ++j) {
+        s->alpha_hat[j] = alpha_next[j];
+    }
+    for (i = 0; i < FX_NT; ++i) {
+        s->error_mu[i] = e[i];
+        s->s_mu[i] = edot[i];
+    }
+    s->steps += 1;
+    return FLEXARM_CONTROL_OK;
+}
+
+/* OK if the desired point is finite; else it is zeroed and the status says so (huge finite end
+   points can overflow). */
+static int FX(desired_checked)(FX(desired) *d)
+{
+    if (flexarm_all_finite(d->rho, 3) && flexarm_all_finite(d->rhodot, 3)
+        && flexarm_all_finite(d->rhoddot, 3)) {
+        return FLEXARM_CONTROL_OK;
+    }
+    flexarm_zero(d->rho, 3);
+    flexarm_zero(d->rhodot, 3);
+    flexarm_zero(d->rhoddot, 3);
+    return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+}
+
+int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *d)
+{
+    flexarm_real lam, lamd, lamdd;
+    int i;
+    if (!(tr->move_time > 0) || !(tr->rest_time >= 0) || tr->moves < 1 || !isfinite(t)
+        || !flexarm_all_finite(tr->start, FX_NJ3) || !flexarm_all_finite(tr->end, FX_NJ3)) {
+        return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+    }
+    flexarm_back_and_forth(t, tr->move_time, tr->rest_time, tr->moves, &lam, &lamd, &lamdd);
+    if (tr->kind == FLEXARM_TRAJ_TASK_QUINTIC) {
+        for (i = 0; i < 3; ++i) {
+            flexarm_real delta = tr->end[i] - tr->start[i];
+            d->rho[i] = tr->start[i] + lam * delta;
+            d->rhodot[i] = lamd * delta;
+            d->rhoddot[i] = lamdd * delta;
+        }
+        return FX(desired_checked)(d);
+    }
+    if (tr->kind == FLEXARM_TRAJ_JOINT_QUINTIC) {
+        flexarm_real th[FX_NJ], thd[FX_NJ], thdd[FX_NJ], J[3 * FX_NJ], Jd[3 * FX_NJ], extra[3];
+        for (i = 0; i < FX_NJ; ++i) {
+            flexarm_real delta = tr->end[i] - tr->start[i];
+            th[i] = tr->start[i] + lam * delta;
+            thd[i] = lamd * delta;
+            thdd[i] = lamdd * delta;
+        }
+        /* rho_d = F_r(theta), rhodot_d = J theta', rhoddot_d = J theta'' + Jdot theta' */
+        FX(rigid_tip_pose)(th, d->rho);
+        FX(rigid_jacobian)(th, J);
+        FX(rigid_jacobian_dot)(th, thd, Jd);
+        flexarm_matvec(3, FX_NJ, J, thd, d->rhodot);
+        flexarm_matvec(3, FX_NJ, J, thdd, d->rhoddot);
+        flexarm_matvec(3, FX_NJ, Jd, thd, extra);
+        for (i = 0; i < 3; ++i) {
+            d->rhoddot[i] += extra[i];
+        }
+        return FX(desired_checked)(d);
+    }
+    return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+}
+
+int FX(plant_dynamics)(void *context, flexarm_real t, const flexarm_real *x, const flexarm_real *u,
+                       flexarm_real *xdot)
+{
+    int i;
+    (void)context;
+    (void)t;
+    if (FX(forward_dynamics)(x, x + FX_NQ, u, xdot + FX_NQ) != FX_MODEL_OK) {
+        return FLEXARM_CONTROL_ERR_PLANT;
+    }
+    for (i = 0; i < FX_NQ; ++i) {
+        xdot[i] = x[FX_NQ + i];
+    }
+    return FLEXARM_CONTROL_OK;
+}
+
+int FX(loop_controller)(void *context, flexarm_real t, const flexarm_real *x, flexarm_real *u)
+{
+    FX(loop) *loop = (FX(loop) *)context;
+    FX(measurement) m;
+    FX(desired) d;
+    int status = FX(trajectory_point)(loop->trajectory, t, &d);
+    if (status != FLEXARM_CONTROL_OK) {
+        return status;
+    }
+    FX(measure_ideal)(x, &m);
+    return FX(control_step)(loop->params, loop->state, t, &m, &d, u);
+}
+
+void FX(measure_ideal)(const flexarm_real x[2 * FX_NQ], FX(measurement) *m)
+{
+    flexarm_real Jt[3 * FX_NJ], Je[3 * FX_NE1], shift[3];
+    int i;
+    for (i = 0; i < FX_NJ; ++i) {
+        m->theta[i] = x[i];
+        m->thetadot[i] = x[FX_NQ + i];
+    }
+    FX(tip_pose)(x, m->rho);
+    FX(jacobians)(x, Jt, Je);
+    flexarm_matvec(3, FX_NJ, Jt, m->thetadot, m->rhodot);
+    flexarm_matvec(3, FX_NE, Je, x + FX_NQ + FX_NJ, shift);
+    for (i = 0; i < 3; ++i) {
+        m->rhodot[i] += shift[i];
+    }
+    for (i = 0; i < FX_NE1; ++i) {
+        m->q_e[i] = (i < FX_NE) ? x[FX_NJ + i] : 0;
+        m->q_edot[i] = (i < FX_NE) ? x[FX_NQ + FX_NJ + i] : 0;
+    }
+}
+#if FX_NB > 0
+
+/* Strain-gauge reconstruction of beam `beam` (eq. 51): tip (u(L), u'(L)) = G curvature, G the
+   least-squares fit of the cubic to the curvatures at the gauges (the model's gauge data). */
+static void FX(gauge_tip)(int beam, const flexarm_real curvature[FX_GAUGES], flexarm_real tip[2])
+{
+    int r, i;
+    for (r = 0; r < 2; ++r) {
+        flexarm_real sum = FX(gauge_fit)[beam][r][0] * curvature[0];
+        for (i = 1; i < FX_GAUGES; ++i) {
+            sum += FX(gauge_fit)[beam][r][i] * curvature[i];
+        }
+        tip[r] = sum;
+    }
+}
+#endif
+
+#undef FX
+#undef FX_NQ
+#undef FX_NJ
+#undef FX_NE
+#undef FX_NP
+#undef FX_NB
+#undef FX_NT
+#undef FX_NE1
+#undef FX_NJ3
+#undef FX_GAUGES
+#undef FX_IK
+#undef FX_MODEL_OK
+#undef FX_DEFAULT_IK_TOLERANCE
+#undef FX_DEFAULT_RCOND
+
+#else
+/* No arm is bound: ISO C wants at least one declaration in a translation unit. */
+typedef int flexarm_control_unbound;
+#endif /* FLEXARM_ARM */

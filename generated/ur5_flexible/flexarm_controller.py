@@ -1,0 +1,727 @@
+"""The controllers of Christoforou & Damaren 2000 for any emitted arm, in plain Python: the functions,
+structures and status codes of NAME_control.h, step for step, so the two agree to rounding.
+
+One module serves every arm: an Arm holds the emitted NAME_model.py module and the arm's data
+(task rows, the elastic K_ee and D_ee, the inverse-kinematics geometry, the strain-gauge fits),
+and a Controller runs the algorithms on it. Where NAME_control.c is specialised at generation
+time (redundant or square Jacobian, the inverse-kinematics kind, a rigid or flexible arm) this
+module branches at run time on the same sizes, with the same floating-point operations in the
+same order.
+* MODE_FIXED: feedforward (eq. 27) + mu-tip PD (eq. 20) with the simplifications of eq. 50.
+* MODE_FIXED_FULL: eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14).
+* MODE_ADAPTIVE: eqs. 44-49 with the simplifications of eq. 50, any subset of parameters adapted.
+In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha with the rigid regressor
+(eq. 47), so the parameters the fixed modes use are the run-time alpha0, never those of generation.
+
+Needs the standard library and numpy only: the same file is copied beside every emitted arm as
+flexarm_controller.py and loaded by path from there.
+"""
+import functools
+import math
+
+import numpy as np
+
+(OK, ERR_NONFINITE_INPUT, ERR_BAD_PARAMETERS, ERR_IK_UNREACHABLE, ERR_IK_NOT_CONVERGED,
+ ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT) = (0, 17, 18, 19, 20, 21, 22, 23)
+MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = 0, 1, 2
+TRAJ_TASK_QUINTIC = 0    # rho_d: quintic in task space between two poses (eq. 52)
+TRAJ_JOINT_QUINTIC = 1   # rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54)
+GAUGES = 3               # strain gauges per beam (paper section 7.1)
+
+IK_KINDS = ("angle", "planar2", "planar3", "newton")
+PLANAR_GEOMETRY = ("bx", "by", "d1x", "d1y", "d2x", "d2y", "d3x", "d3y", "l1sq", "l2sq", "two_l1l2",
+                   "a1", "a2", "reach_hi", "reach_lo")
+
+
+class Arm:
+    """What the controllers need of one arm: the emitted model module and plain data.
+
+    model: the emitted NAME_model.py module (NQ, NJ, NE, NP, NB, PARAM_VALUES, ModelError and the
+      rigid and flexible kinematics, regressor, mass matrix and forward dynamics).
+    task_rows: the controlled rows of rho = (x, y, phi).
+    K_ee, D_ee: the NE x NE elastic stiffness and damping of the eq. 12 estimator.
+    ik_kind: "angle" (phi = theta_1), "planar2" (closed-form 2R), "planar3" (wrist point, then
+      the 2R triangle) or "newton" (damped least squares from the warm start).
+    ik_geometry: for the planar kinds the floats PLANAR_GEOMETRY: base bx, by; link reaches
+      d1, d2, d3 (the end-effector offset folded into the last); l1^2, l2^2, 2 l1 l2; the reach
+      angles a1, a2; the bounds on cos(theta_2) allowed past +-1 by rounding. {} otherwise.
+    gauge_fits: beam name -> the 2 x GAUGES matrix G of tip (u(L), u'(L)) = G curvature (eq. 51),
+      in the model's beam order.
+    gauge_positions: max(NB, 1) x GAUGES gauge positions along each beam (m), zeros when NB = 0.
+    defaults: the ControlParams defaults {"Kp", "Kd", "Lambda" (NT x NT row-major), "Kn" (NJ),
+      "mu", "dt"}
+      (the tuned ones flexarm emits); None: zero gains, mu = 0, 200 Hz.
+    """
+
+    def __init__(self, model, task_rows, K_ee, D_ee, ik_kind, ik_geometry, gauge_fits, gauge_positions,
+                 defaults=None):
+        self.model = model
+        self.task_rows = tuple(int(r) for r in task_rows)
+        ne = model.NE
+        self.K_ee = np.array(K_ee, dtype=float).reshape(ne, ne)
+        self.D_ee = np.array(D_ee, dtype=float).reshape(ne, ne)
+        self.ik_kind = ik_kind
+        self.ik_geometry = {k: float(v) for k, v in ik_geometry.items()}
+        self.gauge_fits = {name: _rows(G, 2, GAUGES) for name, G in gauge_fits.items()}
+        self.gauge_positions = np.array(gauge_positions, dtype=float).reshape(max(model.NB, 1), GAUGES)
+        nt = len(self.task_rows)
+        d = defaults or {"Kp": np.zeros(nt * nt), "Kd": np.zeros(nt * nt), "Lambda": np.zeros(nt * nt),
+                         "Kn": np.zeros(model.NJ), "mu": 0.0, "dt": 0.005}
+        self.defaults = {k: (np.array(d[k], dtype=float).reshape(nt, nt) if k in ("Kp", "Kd", "Lambda")
+                             else np.array(d[k], dtype=float) if k == "Kn" else float(d[k]))
+                         for k in ("Kp", "Kd", "Lambda", "Kn", "mu", "dt")}
+        if not self.task_rows or any(r not in (0, 1, 2) for r in self.task_rows) \
+                or len(set(self.task_rows)) != len(self.task_rows) or len(self.task_rows) > model.NJ:
+            raise ValueError(f"task_rows {self.task_rows}: distinct rows of (x, y, phi), at most NJ")
+        if ik_kind not in IK_KINDS:
+            raise ValueError(f"ik_kind {ik_kind!r}: one of {', '.join(IK_KINDS)}")
+        needs = {"angle": 1, "planar2": 2, "planar3": 3}.get(ik_kind)
+        if needs is not None and model.NJ != needs:
+            raise ValueError(f"ik_kind {ik_kind!r} needs {needs} joints, the model has {model.NJ}")
+        missing = [k for k in PLANAR_GEOMETRY if k not in self.ik_geometry]
+        if ik_kind.startswith("planar") and missing:
+            raise ValueError(f"ik_geometry of {ik_kind!r}: missing {', '.join(missing)}")
+        if len(self.gauge_fits) != model.NB:
+            raise ValueError(f"gauge_fits: {len(self.gauge_fits)} beams, the model has {model.NB}")
+
+
+class ControlParams:
+    """Gains and settings (NAME_control_default_params): the arm's default NT x NT gains, mu and
+    period (Arm.defaults), nothing adapted (alpha0 = the arm's parameter values, which the fixed
+    modes use as known)."""
+
+    def __init__(self, defaults, alpha0):
+        self.mode = MODE_FIXED
+        self.Kp = defaults["Kp"].copy()
+        self.Kd = defaults["Kd"].copy()
+        self.Lambda = defaults["Lambda"].copy()
+        self.mu = defaults["mu"]
+        self.Kn = defaults["Kn"].copy()             # self-motion damping of a redundant arm
+        self.Gamma = np.zeros(len(alpha0))          # diagonal adaptation gains
+        self.adapt = np.zeros(len(alpha0), dtype=int)  # 1: adapted, 0: known
+        self.alpha0 = np.array(alpha0, dtype=float)
+        self.dt = defaults["dt"]
+        self.ik_tolerance = 1e-10
+        self.ik_max_iterations = 50
+        self.ik_damping = 1e-06
+        self.rcond_min = 1e-06
+
+
+class ControlState:
+    """Caller-owned controller state: the estimates, the warm start, the eq. 12 estimator and the
+    last step's torques and errors (s_mu: the filtered error when adaptive, else the rate error)."""
+
+    def __init__(self, nj, nt, ne1, np_):
+        self.alpha_hat = np.zeros(np_)
+        self.theta_warm = np.zeros(nj)
+        self.q_ed = np.zeros(ne1)
+        self.q_ed_dot = np.zeros(ne1)
+        self.tau_ff = np.zeros(nj)
+        self.tau_fb = np.zeros(nj)
+        self.s_mu = np.zeros(nt)
+        self.error_mu = np.zeros(nt)
+        self.steps = 0
+
+
+class Measurement:
+    """What the controller measures; q_e and q_edot (NE1 long) are read only in MODE_FIXED_FULL."""
+
+    def __init__(self, nj, ne1, theta=None, thetadot=None, rho=None, rhodot=None, q_e=None, q_edot=None):
+        self.theta = np.zeros(nj) if theta is None else np.asarray(theta, dtype=float)
+        self.thetadot = np.zeros(nj) if thetadot is None else np.asarray(thetadot, dtype=float)
+        self.rho = np.zeros(3) if rho is None else np.asarray(rho, dtype=float)
+        self.rhodot = np.zeros(3) if rhodot is None else np.asarray(rhodot, dtype=float)
+        self.q_e = np.zeros(ne1) if q_e is None else np.asarray(q_e, dtype=float)
+        self.q_edot = np.zeros(ne1) if q_edot is None else np.asarray(q_edot, dtype=float)
+
+
+class Desired:
+    """A desired task-space point (all three components; the controller uses its task rows)."""
+
+    def __init__(self, rho=None, rhodot=None, rhoddot=None):
+        self.rho = np.zeros(3) if rho is None else np.asarray(rho, dtype=float)
+        self.rhodot = np.zeros(3) if rhodot is None else np.asarray(rhodot, dtype=float)
+        self.rhoddot = np.zeros(3) if rhoddot is None else np.asarray(rhoddot, dtype=float)
+
+
+class Trajectory:
+    """start and end: rho (3) or theta (NJ), zero-padded to NJ3; moves > 1 goes back and forth
+    with rest_time between the moves."""
+
+    def __init__(self, nj3, kind, start, end, move_time, rest_time=0.0, moves=1):
+        self.kind, self.move_time, self.rest_time, self.moves = kind, move_time, rest_time, moves
+        self.start = np.zeros(nj3)
+        self.end = np.zeros(nj3)
+        self.start[:len(start)] = start
+        self.end[:len(end)] = end
+
+
+def _finite(x):
+    return bool(np.all(np.isfinite(np.asarray(x, dtype=float))))
+
+
+def _wrap(angle):
+    two_pi = 2.0 * math.pi
+    return angle - two_pi * math.floor((angle + math.pi) / two_pi)
+
+
+def _lu(A, rcond_min):
+    """flexarm_lu: in-place partial pivoting on a list of lists; (status, LU, perm), status 2 when
+    a pivot is zero or not finite or the smallest is below rcond_min times the largest."""
+    n = len(A)
+    perm = list(range(n))
+    pmax = pmin = 0.0
+    for k in range(n):
+        p = k
+        best = abs(A[k][k])
+        for i in range(k + 1, n):
+            if abs(A[i][k]) > best:
+                best, p = abs(A[i][k]), i
+        if p != k:
+            perm[k], perm[p] = perm[p], perm[k]
+            A[k], A[p] = A[p], A[k]
+        if k == 0 or best > pmax:
+            pmax = best
+        if k == 0 or best < pmin:
+            pmin = best
+        if not (best > 0.0) or not math.isfinite(best):
+            return 2, A, perm
+        for i in range(k + 1, n):
+            f = A[i][k] / A[k][k]
+            A[i][k] = f
+            for j in range(k + 1, n):
+                A[i][j] -= f * A[k][j]
+    return (2 if pmin < rcond_min * pmax else 0), A, perm
+
+
+def _lu_solve(LU, perm, b):
+    n = len(LU)
+    work = [0.0] * n
+    x = [0.0] * n
+    for i in range(n):
+        s = b[perm[i]]
+        for j in range(i):
+            s -= LU[i][j] * work[j]
+        work[i] = s
+    for i in range(n - 1, -1, -1):
+        s = work[i]
+        for j in range(i + 1, n):
+            s -= LU[i][j] * x[j]
+        x[i] = s / LU[i][i]
+    return x
+
+
+def _lu_solve_transposed(LU, perm, b):
+    n = len(LU)
+    work = [0.0] * n
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= LU[j][i] * work[j]
+        work[i] = s / LU[i][i]
+    for i in range(n - 1, -1, -1):
+        s = work[i]
+        for j in range(i + 1, n):
+            s -= LU[j][i] * work[j]
+        work[i] = s
+    x = [0.0] * n
+    for i in range(n):
+        x[perm[i]] = work[i]
+    return x
+
+
+def _matvec(A, x):
+    return [sum(A[i][j] * x[j] for j in range(len(x))) if len(x) else 0.0 for i in range(len(A))]
+
+
+def _matvec_t(A, x):
+    rows = len(A)
+    cols = len(A[0]) if rows else 0
+    out = []
+    for j in range(cols):
+        s = 0.0
+        for i in range(rows):
+            s += A[i][j] * x[i]
+        out.append(s)
+    return out
+
+
+def _rows(M, rows, cols):
+    M = np.asarray(M, dtype=float).reshape(rows, cols)
+    return [list(map(float, r)) for r in M]
+
+
+def _task_vector(full, task_rows):
+    return [float(full[r]) for r in task_rows]
+
+
+def _task_matrix(full, task_rows):
+    full = np.asarray(full, dtype=float).reshape(3, -1)
+    return [list(map(float, full[r])) for r in task_rows]
+
+
+class _JFactor:
+    """J^+ of an NT x NJ Jacobian: J^-1 when square, J^T (J J^T)^-1 when redundant (NT < NJ), where
+    J J^T squares the condition number and so the rcond_min it is held to."""
+
+    def __init__(self, J, rcond_min):
+        self.J = [list(r) for r in J]
+        nt, nj = len(J), len(J[0])
+        self.redundant = nt < nj
+        if self.redundant:
+            A = []
+            for i in range(nt):
+                row = []
+                for j in range(nt):
+                    s = 0.0
+                    for k in range(nj):
+                        s += J[i][k] * J[j][k]
+                    row.append(s)
+                A.append(row)
+            rcond_min = rcond_min * rcond_min
+        else:
+            A = [list(r) for r in J]
+        self.status, self.LU, self.perm = _lu(A, rcond_min)
+
+    def solve(self, b):
+        """J^+ b."""
+        if self.redundant:
+            return _matvec_t(self.J, _lu_solve(self.LU, self.perm, b))
+        return _lu_solve(self.LU, self.perm, b)
+
+    def solve_transposed(self, y):
+        """J^+T y."""
+        if self.redundant:
+            return _lu_solve(self.LU, self.perm, _matvec(self.J, y))
+        return _lu_solve_transposed(self.LU, self.perm, y)
+
+
+def _quintic(t, T):
+    """The rest-to-rest quintic 10 r^3 - 15 r^4 + 6 r^5, r = t / T clamped to [0, 1], and its
+    first two time derivatives."""
+    r = t / T
+    if not (r > 0.0):
+        return 0.0, 0.0, 0.0
+    if r >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (r * r * r * (10.0 + r * (-15.0 + 6.0 * r)), r * r * (30.0 + r * (-60.0 + 30.0 * r)) / T,
+            r * (60.0 + r * (-180.0 + 120.0 * r)) / (T * T))
+
+
+def _back_and_forth(t, T_move, T_rest, n_moves):
+    """The path parameter of n_moves quintics alternately 0 -> 1 and 1 -> 0, each followed by a
+    rest; after the last it holds where that move ended."""
+    period = T_move + T_rest
+    k = int(math.floor(t / period)) if t > 0.0 else 0
+    if k >= n_moves:
+        return (1.0 if n_moves % 2 == 1 else 0.0), 0.0, 0.0
+    s, sd, sdd = _quintic(t - k * period, T_move)
+    return (s, sd, sdd) if k % 2 == 0 else (1.0 - s, -sd, -sdd)
+
+
+def _status_on_arithmetic(status, empty):
+    """Where the C computes on with an infinity or a NaN, Python's math raises (cos(inf), x / 0,
+    exp overflow): return the status the C returns on that path, with `empty(self)` as the result
+    (the state is committed only at the end of each function, so it is left as it was)."""
+    def wrap(method):
+        @functools.wraps(method)
+        def run(self, *args):
+            try:
+                return method(self, *args)
+            except (ArithmeticError, ValueError):
+                return status, empty(self)
+        return run
+    return wrap
+
+
+def _checked(d):
+    """(OK, d) if the desired point is finite, else the C's (ERR_NONFINITE_RESULT, zeros)."""
+    if _finite(d.rho) and _finite(d.rhodot) and _finite(d.rhoddot):
+        return OK, d
+    return ERR_NONFINITE_RESULT, Desired()
+
+
+class Controller:
+    """The controllers of one Arm, with the functions and structures of NAME_control.h.
+
+    Sizes: NQ = NJ + NE coordinates, NT task rows, NE1 = max(NE, 1) and NJ3 = max(NJ, 3) for the
+    arrays that would otherwise be empty or too short. The structures come from the factories
+    ControlParams(), ControlState(), Measurement(...), Desired(...) and Trajectory(...), sized for
+    the arm. control_init, inverse_kinematics, control_step and trajectory_point return a status
+    (OK or one of the ERR_ codes) as the C does; on an error tau is zero and the state is left as
+    it was. plant_dynamics raises the model's ModelError instead (the C's ERR_PLANT).
+    """
+
+    (OK, ERR_NONFINITE_INPUT, ERR_BAD_PARAMETERS, ERR_IK_UNREACHABLE, ERR_IK_NOT_CONVERGED,
+     ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT) = (
+        OK, ERR_NONFINITE_INPUT, ERR_BAD_PARAMETERS, ERR_IK_UNREACHABLE, ERR_IK_NOT_CONVERGED,
+        ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT)
+    MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE
+    TRAJ_TASK_QUINTIC, TRAJ_JOINT_QUINTIC = TRAJ_TASK_QUINTIC, TRAJ_JOINT_QUINTIC
+    GAUGES = GAUGES
+    Desired = Desired
+
+    def __init__(self, arm):
+        self.arm = arm
+        self.model = model = arm.model
+        self.NQ, self.NJ, self.NE, self.NP, self.NB = model.NQ, model.NJ, model.NE, model.NP, model.NB
+        self.NT = len(arm.task_rows)
+        self.NE1, self.NJ3 = max(self.NE, 1), max(self.NJ, 3)
+        self.TASK_ROWS = arm.task_rows
+        self.K_EE, self.D_EE = arm.K_ee, arm.D_ee
+        self.GAUGE_POSITIONS = arm.gauge_positions
+
+    def ControlParams(self):
+        return ControlParams(self.arm.defaults, self.model.PARAM_VALUES)
+
+    def ControlState(self):
+        return ControlState(self.NJ, self.NT, self.NE1, self.NP)
+
+    def Measurement(self, theta=None, thetadot=None, rho=None, rhodot=None, q_e=None, q_edot=None):
+        return Measurement(self.NJ, self.NE1, theta, thetadot, rho, rhodot, q_e, q_edot)
+
+    def Trajectory(self, kind, start, end, move_time, rest_time=0.0, moves=1):
+        return Trajectory(self.NJ3, kind, start, end, move_time, rest_time, moves)
+
+    def control_init(self, p, s, theta0):
+        """Check the parameters and start the state at joint angles theta0 (the warm start), with
+        alpha_hat = alpha0 and the estimator at rest; a status."""
+        if p.mode not in (MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE):
+            return ERR_BAD_PARAMETERS
+        if not all(_finite(x) for x in (p.Kp, p.Kd, p.Lambda, p.alpha0, p.Gamma, p.Kn)) or not math.isfinite(p.mu) \
+                or not (p.dt > 0.0) or not math.isfinite(p.dt) or not (p.ik_tolerance > 0.0) \
+                or p.ik_max_iterations < 1 or not (p.ik_damping >= 0.0) or not (p.rcond_min >= 0.0):
+            return ERR_BAD_PARAMETERS
+        if np.any(np.asarray(p.Gamma) < 0.0) or np.any(np.asarray(p.Kn) < 0.0) \
+                or not all(a in (0, 1) for a in p.adapt):
+            return ERR_BAD_PARAMETERS
+        if not _finite(theta0):
+            return ERR_NONFINITE_INPUT
+        s.alpha_hat = np.array(p.alpha0, dtype=float)
+        s.theta_warm = np.array(theta0, dtype=float)
+        s.tau_ff, s.tau_fb = np.zeros(self.NJ), np.zeros(self.NJ)
+        s.q_ed, s.q_ed_dot = np.zeros(self.NE1), np.zeros(self.NE1)
+        s.s_mu, s.error_mu = np.zeros(self.NT), np.zeros(self.NT)
+        s.steps = 0
+        return OK
+
+    @_status_on_arithmetic(ERR_IK_NOT_CONVERGED, lambda self: np.zeros(self.NJ))
+    def inverse_kinematics(self, p, rho, theta_warm):
+        """(status, theta): the rigid inverse kinematics F_r^-1(rho) of the arm's kind, the solution
+        nearest theta_warm: "angle" theta_1 = phi; "planar2" and "planar3" the closed form of the
+        2R triangle (for three joints of the wrist point rho - R(phi) d3, then theta_3 = phi -
+        theta_1 - theta_2), theta_1 and theta_2 within pi of the warm start, the elbow branch
+        nearer to it; "newton" damped least squares from the warm start (ERR_IK_NOT_CONVERGED
+        past p.ik_max_iterations)."""
+        nj, rows = self.NJ, self.TASK_ROWS
+        if not _finite(rho) or not _finite(theta_warm):
+            return ERR_NONFINITE_INPUT, np.zeros(nj)
+        rho = [float(x) for x in rho]
+        kind = self.arm.ik_kind
+        if kind == "angle":
+            return OK, np.array([rho[2]])
+        warm = [float(x) for x in theta_warm]
+        if kind == "newton":
+            theta = list(warm)
+            for it in range(p.ik_max_iterations + 1):
+                full = self.model.rigid_tip_pose(theta)
+                r = [float(full[rows[i]]) - rho[rows[i]] for i in range(self.NT)]
+                residual = 0.0
+                for v in r:
+                    if abs(v) > residual:
+                        residual = abs(v)
+                if not math.isfinite(residual):
+                    return ERR_IK_NOT_CONVERGED, np.array(theta)
+                if residual <= p.ik_tolerance:
+                    return OK, np.array(theta)
+                if it == p.ik_max_iterations:
+                    break
+                # theta -= J^T (J J^T + damping^2 I)^-1 r
+                J = _task_matrix(self.model.rigid_jacobian(theta), rows)
+                A = []
+                for i in range(self.NT):
+                    row = []
+                    for j in range(self.NT):
+                        s = p.ik_damping * p.ik_damping if i == j else 0.0
+                        for k in range(nj):
+                            s += J[i][k] * J[j][k]
+                        row.append(s)
+                    A.append(row)
+                status, LU, perm = _lu(A, 0.0)
+                if status:
+                    return ERR_IK_NOT_CONVERGED, np.array(theta)
+                step = _matvec_t(J, _lu_solve(LU, perm, r))
+                theta = [theta[i] - step[i] for i in range(nj)]
+            return ERR_IK_NOT_CONVERGED, np.array(theta)
+        g = self.arm.ik_geometry
+        if kind == "planar3":
+            cphi, sphi = math.cos(rho[2]), math.sin(rho[2])
+            tx = rho[0] - (cphi * g["d3x"] - sphi * g["d3y"]) - g["bx"]
+            ty = rho[1] - (sphi * g["d3x"] + cphi * g["d3y"]) - g["by"]
+        else:
+            tx = rho[0] - g["bx"]
+            ty = rho[1] - g["by"]
+        c2 = (tx * tx + ty * ty - g["l1sq"] - g["l2sq"]) / g["two_l1l2"]
+        if c2 > g["reach_hi"] or c2 < g["reach_lo"]:
+            return ERR_IK_UNREACHABLE, np.zeros(nj)
+        c2 = 1.0 if c2 > 1.0 else (-1.0 if c2 < -1.0 else c2)
+        beta = math.acos(c2)
+        best, cand = 0.0, None
+        for branch in range(2):
+            t2 = (beta if branch == 0 else -beta) - g["a2"] + g["a1"]
+            ex = g["d1x"] + math.cos(t2) * g["d2x"] - math.sin(t2) * g["d2y"]
+            ey = g["d1y"] + math.sin(t2) * g["d2x"] + math.cos(t2) * g["d2y"]
+            t1 = math.atan2(ty, tx) - math.atan2(ey, ex)
+            sol = [warm[0] + _wrap(t1 - warm[0]), warm[1] + _wrap(t2 - warm[1])]
+            if kind == "planar3":
+                sol.append(rho[2] - sol[0] - sol[1])
+            dist = 0.0
+            for i in range(nj):
+                dist += (sol[i] - warm[i]) * (sol[i] - warm[i])
+            if cand is None or dist < best:
+                best, cand = dist, sol
+        return OK, np.array(cand)
+
+    def _estimator_step(self, p, s, m, fj, Je, tau_d):
+        """Eq. 12 without C_e, Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^+T tau_d, by one
+        backward-Euler step (stable at any sample time, unlike an explicit step against the stiff
+        elastic modes), with Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at the measured q (eq. 9);
+        (status, q_ed, q_ed_dot) of the next period. Only for NE > 0."""
+        NJ, NE, NQ = self.NJ, self.NE, self.NQ
+        q = np.concatenate([m.theta, m.q_e[:NE]])
+        M = _rows(self.model.mass_matrix(q), NQ, NQ)
+        Mtt = [row[:NJ] for row in M[:NJ]]
+        status, LUt, perm_t = _lu(Mtt, 0.0)
+        if status:
+            return ERR_NONFINITE_RESULT, None, None
+        X = [[0.0] * NE for _ in range(NJ)]   # M_tt^-1 M_te
+        for j in range(NE):
+            col = _lu_solve(LUt, perm_t, [M[i][NJ + j] for i in range(NJ)])
+            for i in range(NJ):
+                X[i][j] = col[i]
+        f = _matvec_t(Je, fj.solve_transposed([float(x) for x in tau_d]))
+        dt = p.dt
+        A, rhs = [], []
+        for i in range(NE):
+            r = 0.0
+            row = []
+            for j in range(NE):
+                mhat = M[NJ + i][NJ + j]
+                for k in range(NJ):
+                    mhat -= M[k][NJ + i] * X[k][j]
+                row.append(mhat + dt * self.D_EE[i, j] + dt * dt * self.K_EE[i, j])
+                r += mhat * s.q_ed_dot[j] - dt * self.K_EE[i, j] * s.q_ed[j]
+            A.append(row)
+            rhs.append(r - dt * f[i])
+        status, LUa, perm_a = _lu(A, 0.0)
+        if status:
+            return ERR_NONFINITE_RESULT, None, None
+        qd_next = _lu_solve(LUa, perm_a, rhs)
+        q_next = [s.q_ed[i] + dt * qd_next[i] for i in range(NE)]
+        if not (_finite(q_next) and _finite(qd_next)):
+            return ERR_NONFINITE_RESULT, None, None
+        return OK, q_next, qd_next
+
+    def _self_motion_damping(self, p, m, J):
+        """(status, tau_n): a redundant arm's self-motion, which no task error sees, damped in the
+        dynamically consistent null space of the task (Khatib 1987), tau_n = -(I - J^T Jbar^T)
+        Kn thetadot with Jbar^T = (J M^-1 J^T)^-1 J M^-1, M = M_tt(theta, 0): tau_n accelerates no
+        task row."""
+        NJ, NT = self.NJ, self.NT
+        q = np.concatenate([np.asarray(m.theta, dtype=float), np.zeros(self.NE)])
+        M = _rows(self.model.mass_matrix(q), self.NQ, self.NQ)
+        status, LU, perm = _lu([list(row[:NJ]) for row in M[:NJ]], 0.0)
+        if status:
+            return ERR_NONFINITE_RESULT, None
+        X = [_lu_solve(LU, perm, [J[j][i] for i in range(NJ)]) for j in range(NT)]   # M^-1 J^T, by columns
+        A = [[sum(J[i][k] * X[j][k] for k in range(NJ)) for j in range(NT)] for i in range(NT)]
+        status, LUa, perm_a = _lu(A, p.rcond_min * p.rcond_min)   # like J J^T: squared condition
+        if status:
+            return ERR_SINGULAR_JACOBIAN, None
+        w = [float(p.Kn[i]) * float(m.thetadot[i]) for i in range(NJ)]
+        y = _lu_solve(LU, perm, w)
+        y = _matvec_t(J, _lu_solve(LUa, perm_a, _matvec(J, y)))
+        return OK, [y[i] - w[i] for i in range(NJ)]
+
+    @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: np.zeros(self.NJ))
+    def control_step(self, p, s, t, m, d):
+        """(status, tau) for one control period at time t; on an error tau is zero and s unchanged.
+
+        theta_t = F_r^-1(rho) of the measured tip and thetadot_t = J_t^+ rhodot (section 4.2), with
+        J_t = J_theta(theta_t, 0). The fictitious desired joint motion v = J_t^+ rhodot_r,
+        a = J_t^+ (rhoddot_r - Jdot_t v) gives the feedforward tau_d = J_theta^T J_t^+T Y alpha_hat
+        (eq. 27) and the feedback -J_theta^T fb:
+        * fixed modes: rhodot_r = rhodot_d, fb = Kp rho~_mu + Kd rhodot~_mu (eq. 20), alpha_hat the
+          known alpha0; MODE_FIXED takes rho_mu ~ mu rho + (1 - mu) F_r(theta) and
+          J_theta(theta, 0) (eq. 50), MODE_FIXED_FULL rho_mu at the measured mu-scaled q_e,
+          J_theta(theta, q_e) and desired points shifted by the estimated q_ed (eqs. 12-14);
+        * MODE_ADAPTIVE: rhodot_r = rhodot_d - Lambda rho~_mu, s_mu = rhodot~_mu + Lambda rho~_mu,
+          fb = Kd s_mu, and alpha_hat -= dt Gamma Y^T J_t^+ s_mu on the adapted entries (eqs. 44-49,
+          eq. 50 simplifications).
+        """
+        NJ, NE, NP, NT, rows, model = self.NJ, self.NE, self.NP, self.NT, self.TASK_ROWS, self.model
+        zero = np.zeros(NJ)
+        full = p.mode == MODE_FIXED_FULL
+        adaptive = p.mode == MODE_ADAPTIVE
+        if not all(_finite(x) for x in (m.theta, m.thetadot, m.rho, m.rhodot, d.rho, d.rhodot, d.rhoddot)) \
+                or (full and not (_finite(m.q_e) and _finite(m.q_edot))):
+            return ERR_NONFINITE_INPUT, zero
+        status, theta_t = self.inverse_kinematics(p, m.rho, s.theta_warm)
+        if status:
+            return status, zero
+        theta_t = [float(x) for x in theta_t]
+        Jt = _task_matrix(model.rigid_jacobian(theta_t), rows)
+        ft = _JFactor(Jt, p.rcond_min)
+        if ft.status:
+            return ERR_SINGULAR_JACOBIAN, zero
+        thetadot_t = ft.solve(_task_vector(m.rhodot, rows))
+        Jdot_t = _task_matrix(model.rigid_jacobian_dot(theta_t, thetadot_t), rows)
+        mu = float(p.mu)
+        if full:
+            if not NE:
+                return ERR_BAD_PARAMETERS, zero   # a rigid arm has no elastic estimator
+            q = np.concatenate([m.theta, mu * m.q_e[:NE]])
+            rho_mu = model.tip_pose(q)   # the mu-scaled deflection's tip
+            q = np.concatenate([m.theta, m.q_e[:NE]])
+            Jth3, Je_full = model.jacobians(q)
+            Jth3, Je_full = _rows(Jth3, 3, NJ), _rows(Je_full, 3, NE)
+            rhodot_mu = _matvec(Jth3, [float(x) for x in m.thetadot])
+            shift_dot = _matvec(Je_full, [float(x) for x in m.q_edot[:NE]])
+            rhodot_mu = [rhodot_mu[i] + mu * shift_dot[i] for i in range(3)]   # eq. 5
+            shift = _matvec(Je_full, [float(x) for x in s.q_ed[:NE]])
+            shift_dot = _matvec(Je_full, [float(x) for x in s.q_ed_dot[:NE]])
+            e = [float(rho_mu[r]) - (float(d.rho[r]) - (1.0 - mu) * shift[r]) for r in rows]
+            edot = [rhodot_mu[r] - (float(d.rhodot[r]) - (1.0 - mu) * shift_dot[r]) for r in rows]
+            J = [Jth3[r] for r in rows]
+            Je = [Je_full[r] for r in rows]
+            fj = _JFactor(J, p.rcond_min)
+            if fj.status:
+                return ERR_SINGULAR_JACOBIAN, zero
+        else:
+            rho_r = model.rigid_tip_pose(m.theta)
+            J3 = _rows(model.rigid_jacobian(m.theta), 3, NJ)
+            rhodot_r = _matvec(J3, [float(x) for x in m.thetadot])
+            e = [mu * float(m.rho[r]) + (1.0 - mu) * float(rho_r[r]) - float(d.rho[r]) for r in rows]
+            edot = [mu * float(m.rhodot[r]) + (1.0 - mu) * rhodot_r[r] - float(d.rhodot[r]) for r in rows]
+            J = [J3[r] for r in rows]
+        rd_task = _task_vector(d.rhodot, rows)
+        rdd_task = _task_vector(d.rhoddot, rows)
+        Kp, Kd, Lam = (_rows(x, NT, NT) for x in (p.Kp, p.Kd, p.Lambda))
+        # the estimates of the adapted parameters and, read at every step, the run-time values
+        # p.alpha0 of the known ones
+        alpha_hat = [float(s.alpha_hat[j]) if adaptive and p.adapt[j] else float(p.alpha0[j])
+                     for j in range(NP)]
+        if adaptive:   # eq. 29
+            smu = []
+            for i in range(NT):
+                le = ledot = 0.0
+                for j in range(NT):
+                    le += Lam[i][j] * e[j]
+                    ledot += Lam[i][j] * edot[j]
+                rd_task[i] -= le
+                rdd_task[i] -= ledot
+                smu.append(edot[i] + le)
+        # fictitious joint rates at theta_t: eqs. 25-26 (fixed) or 44-45 (adaptive, reference rates)
+        v = ft.solve(rd_task)
+        tmp = _matvec(Jdot_t, v)
+        a = ft.solve([rdd_task[i] - tmp[i] for i in range(NT)])
+        # M_tt a + C_t v = Y alpha_hat (eq. 47) in every mode, so known parameters set at run time
+        # count; the fixed modes need only the product (one kernel), the adaptive law Y (eq. 49)
+        if adaptive:
+            Y = _rows(model.rigid_regressor(theta_t, thetadot_t, v, a), NJ, NP)
+            u = _matvec(Y, alpha_hat)
+            fb = _matvec(Kd, smu)
+            w = ft.solve(smu)   # eq. 49
+            alpha_next = []
+            for j in range(NP):
+                g = 0.0
+                for i in range(NJ):
+                    g += Y[i][j] * w[i]
+                alpha_next.append(alpha_hat[j] - p.dt * p.Gamma[j] * g if p.adapt[j] else alpha_hat[j])
+            edot = smu   # logged as s_mu
+        else:
+            u = [float(x) for x in model.rigid_regressor_product(theta_t, thetadot_t, v, a, alpha_hat)]
+            fb = []
+            for i in range(NT):
+                s_ = 0.0
+                for j in range(NT):
+                    s_ += Kp[i][j] * e[j] + Kd[i][j] * edot[j]
+                fb.append(s_)   # eq. 20
+            alpha_next = alpha_hat
+        z = ft.solve_transposed(u)
+        tau_ff = _matvec_t(J, z)
+        tau_fb = [-x for x in _matvec_t(J, fb)]
+        if NT < NJ:   # the part of u no task force carries, (I - J_t^T J_t^+T) u, as it is
+            row_part = _matvec_t(Jt, z)
+            tau_ff = [tau_ff[i] + (u[i] - row_part[i]) for i in range(NJ)]
+            if any(float(k) != 0.0 for k in p.Kn):
+                status, tau_n = self._self_motion_damping(p, m, J)
+                if status:
+                    return status, zero
+                tau_fb = [tau_fb[i] + tau_n[i] for i in range(NJ)]
+        if not (_finite(tau_ff) and _finite(tau_fb) and _finite(alpha_next)):
+            return ERR_NONFINITE_RESULT, zero
+        if full:
+            status, q_next, qd_next = self._estimator_step(p, s, m, fj, Je, tau_ff)
+            if status:
+                return status, zero
+            s.q_ed, s.q_ed_dot = np.array(q_next), np.array(qd_next)
+        tau = np.array([tau_ff[i] + tau_fb[i] for i in range(NJ)])
+        s.tau_ff, s.tau_fb = np.array(tau_ff), np.array(tau_fb)
+        s.theta_warm = np.array(theta_t)
+        s.alpha_hat = np.array(alpha_next, dtype=float)
+        s.error_mu, s.s_mu = np.array(e), np.array(edot)
+        s.steps += 1
+        return OK, tau
+
+    @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: Desired())
+    def trajectory_point(self, tr, t):
+        """(status, Desired) of a trajectory at time t: TRAJ_TASK_QUINTIC rho_d between two poses
+        (eq. 52), TRAJ_JOINT_QUINTIC rho_d = F_r(theta_bar) with its rates J theta_bar' and
+        J theta_bar'' + Jdot theta_bar' (eqs. 53-54), theta_bar a joint quintic."""
+        if not (tr.move_time > 0.0) or not (tr.rest_time >= 0.0) or tr.moves < 1 or not math.isfinite(t) \
+                or not (_finite(tr.start) and _finite(tr.end)):
+            return ERR_BAD_PARAMETERS, Desired()
+        lam, lamd, lamdd = _back_and_forth(t, tr.move_time, tr.rest_time, tr.moves)
+        if tr.kind == TRAJ_TASK_QUINTIC:
+            delta = tr.end[:3] - tr.start[:3]
+            return _checked(Desired(tr.start[:3] + lam * delta, lamd * delta, lamdd * delta))
+        if tr.kind == TRAJ_JOINT_QUINTIC:
+            NJ, model = self.NJ, self.model
+            delta = tr.end[:NJ] - tr.start[:NJ]
+            th, thd, thdd = tr.start[:NJ] + lam * delta, lamd * delta, lamdd * delta
+            J = model.rigid_jacobian(th)
+            Jd = model.rigid_jacobian_dot(th, thd)
+            return _checked(Desired(model.rigid_tip_pose(th), J @ thd, J @ thdd + Jd @ thd))
+        return ERR_BAD_PARAMETERS, Desired()
+
+    def plant_dynamics(self, t, x, u):
+        """xdot = (qd, qdd) of the plant, x = (q, qd), u = tau; raises model.ModelError like
+        forward_dynamics."""
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([x[self.NQ:], self.model.forward_dynamics(x[:self.NQ], x[self.NQ:], u)])
+
+    def measure_ideal(self, x):
+        """Ideal sensing: the Measurement of the plant state x = (q, qd), with rhodot = J_theta
+        thetadot + J_e q_edot (eq. 3)."""
+        NJ, NE = self.NJ, self.NE
+        x = np.asarray(x, dtype=float)
+        q, qd = x[:self.NQ], x[self.NQ:]
+        Jt, Je = self.model.jacobians(q)
+        rhodot = Jt @ qd[:NJ] + (Je @ qd[NJ:] if NE else 0.0)
+        pad = np.zeros(self.NE1 - NE)
+        return self.Measurement(q[:NJ], qd[:NJ], self.model.tip_pose(q), rhodot,
+                                np.concatenate([q[NJ:], pad]), np.concatenate([qd[NJ:], pad]))
+
+    def gauges(self, beam_name, curvature):
+        """np.array([u(L), u'(L)]) of a beam's tip from the curvatures u''(x_i) at its GAUGES gauges
+        (strain = -(thickness / 2) u''), by the least-squares cubic of section 7.1 (eq. 51)."""
+        G = self.arm.gauge_fits[beam_name]
+        c = [float(x) for x in curvature]
+        tip = []
+        for row in G:
+            s = row[0] * c[0]
+            for i in range(1, len(row)):
+                s += row[i] * c[i]
+            tip.append(s)
+        return np.array(tip)
