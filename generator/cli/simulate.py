@@ -7,7 +7,7 @@ import sys
 
 from ..errors import FlexarmError
 from . import EXIT_OK
-from .common import (UsageError, add_verbose, check_output_file, check_output_folder,
+from .common import (UsageError, add_verbose, check_output_file, check_output_folder, refuse_spatial,
                      spec_warnings)
 
 EXIT_INTERRUPTED = 130      # 128 + SIGINT, as a shell reports a command stopped by Ctrl-C
@@ -57,6 +57,7 @@ def _run(args) -> int:
     # simulate always shows its derived/simulated/wrote stage lines; -v adds the loading stages
     progress = Progress(True)
     spec = load_spec(args.spec)
+    refuse_spatial(spec, "simulate")
     if args.verbose:
         progress.stage(f"loaded {args.spec}")
     spec_warnings(args, spec)

@@ -14,7 +14,7 @@ import sys
 import threading
 
 from . import EXIT_OK
-from .common import UsageError, add_verbose, progress, spec_warnings
+from .common import UsageError, add_verbose, progress, spec_warnings, refuse_spatial
 
 MAX_SAMPLES = 100_000   # Monte Carlo points: days of runs on a cluster; more is a typo
 
@@ -103,6 +103,7 @@ def _run(args, points, client) -> int:
 
     stages = progress(args)    # the loading stages, shown with -v
     spec = load_spec(args.spec)
+    refuse_spatial(spec, "sweep")
     spec_warnings(args, spec)
     stages.stage(f"loaded {args.spec}")
     scenario = load_scenario(args.scenario)

@@ -7,7 +7,7 @@ import math
 import sys
 
 from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_file, progress, spec_warnings
+from .common import UsageError, add_verbose, check_output_file, progress, spec_warnings, refuse_spatial
 
 
 def register(subparsers):
@@ -56,6 +56,7 @@ def run(args) -> int:
     check_output_file(args.json, "--json")
     stages = progress(args)
     spec = load_spec(args.spec)
+    refuse_spatial(spec, "tune")
     stages.stage(f"loaded {args.spec}")
     spec_warnings(args, spec)
     base = load_scenario(args.scenario) if args.scenario else None

@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 
 from . import EXIT_FAILURE, EXIT_OK
-from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings
+from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings, refuse_spatial
 
 
 def register(subparsers):
@@ -27,6 +27,7 @@ def run(args) -> int:
 
     stages = progress(args)
     spec = load_spec(args.spec)
+    refuse_spatial(spec, "verify")
     stages.stage(f"loaded {args.spec}")
     spec_warnings(args, spec)
     theta = parse_pose(args.pose, len(spec.joints), [j.name for j in spec.joints])
