@@ -240,14 +240,16 @@ def spec_page() -> str:
         ("Spec", "gravity"): "The plant model includes g(q); the controllers do not compensate "
                              "it (the paper's arm moves in a horizontal plane).",
         ("RigidBody", "first_moment"): "c_x = m times the x of the centre of mass.",
-        ("RigidBody", "inertia"): "Must be at least (c_x^2 + c_y^2) / m.",
-        ("Payload", "inertia"): "Must be at least (c_x^2 + c_y^2) / m.",
+        ("RigidBody", "inertia"): "A number must be at least (c_x^2 + c_y^2) / m; a tensor's "
+        "inertia about the centre of mass must be positive semidefinite and obey the triangle "
+        "inequalities.",
+        ("Payload", "inertia"): "As for a rigid body.",
         ("Flexible", "modes"): f"At most {t.MAX_POLYNOMIAL_MODES} with polynomial shapes.",
         ("Joint", "name"): "Joint and body names are unique, compared without case.",
     }
     example = without_header(EXAMPLE_SPEC.read_text(encoding="utf-8"))
     parts = [BANNER, "", "# Spec language", "",
-             "A spec is a YAML file that describes one planar serial arm: its chain of joints "
+             "A spec is a YAML file that describes one serial arm, planar or spatial: its chain of joints "
              "and bodies from the base outwards, the payload at the end, the controlled point "
              "and gravity. `flexarm check SPEC` validates it and summarises the arm; every other "
              "command reads the same file. The physical meaning of every quantity (frames, "

@@ -69,6 +69,27 @@ def test_casadi_path_equals_the_independent_reference(spatial):
             assert relative_error(got, want) < VS_REFERENCE
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_random_flexible_spatial_chains_equal_the_reference(seed):
+    """Random chains (axes off z, rotated offsets, full tensors, gravity) whose beams bend in one
+    or two planes, twist and foreshorten, with every shape family, at deflected states."""
+    text, _, _ = random_chain(seed, flexible=True)
+    spec = load_spec_text(text)
+    m, ref = flexarm.derive(spec), SpatialReferenceModel(spec)
+    num = m.numeric()
+    assert relative_error(num.stiffness(), ref.stiffness()) < VS_REFERENCE
+    for q, qd in random_states(m, 3, seed=seed):
+        M = ref.mass_matrix(q)
+        assert relative_error(num.mass_matrix(q), M) < VS_REFERENCE
+        assert np.linalg.norm(num.bias(q, qd) - ref.bias(q, qd)) < VS_REFERENCE * _bias_scale(M, qd)
+        assert relative_error(num.gravity(q), ref.gravity(q)) < VS_REFERENCE
+        assert relative_error(num.tip_transform(q), ref.tip_transform(q)) < VS_REFERENCE
+        for got, want in zip(num.jacobians(q), ref.jacobians(q)):
+            assert got.shape == want.shape
+            if want.size:
+                assert relative_error(got, want) < VS_REFERENCE
+
+
 # the sympy path derives the 16-coordinate UR5 in minutes: checked on the two smaller arms
 @pytest.mark.parametrize("name", ["spinning_beam", "spatial_3dof"])
 def test_sympy_path_equals_the_independent_reference(name):

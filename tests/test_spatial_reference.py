@@ -287,9 +287,11 @@ def test_shape_normalisation_and_signs():
 
 
 def _spatial_3dof(foreshortening):
+    """The bundled arm (its beams foreshorten), or the same arm without foreshortening."""
     text = (SPEC_DIR / "spatial_3dof.yaml").read_text()
-    if foreshortening:
-        text = text.replace("      torsion:", "      foreshortening: true\n      torsion:")
+    assert "foreshortening: true" in text
+    if not foreshortening:
+        text = text.replace("foreshortening: true", "foreshortening: false")
     return load_spec_text(text)
 
 
