@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from helpers import CModel, compile_shared, eigen_include, generate, import_module
-from helpers import ALL_SPEC_IDS, SPEC_IDS, model_of, random_states, reference_of, relative_error
+from helpers import ALL_SPEC_IDS, SPATIAL_SPEC_IDS, SPEC_IDS, model_of, random_states, reference_of, relative_error
 
 C_VS_PY = 1e-12
 VS_REFERENCE = 1e-10
@@ -220,3 +220,32 @@ def test_emitted_c_allocates_nothing_and_has_no_mutable_state():
             if head and "{" in body:
                 inner = body[body.index("{"):]
                 assert not re.search(rf"\b{re.escape(head.group(1))}\s*\(", inner), (path, head.group(1))
+
+
+@pytest.mark.parametrize("name", SPATIAL_SPEC_IDS)
+def test_spatial_c_equals_the_spatial_reference(name, root):
+    """A spatial arm's emitted plant alone (its controllers are not emitted yet): the transform and
+    six-row Jacobians against the independent 3-D model, the rigid robot's against numeric()."""
+    from flexarm.verify.reference_spatial import SpatialReferenceModel
+    m, ks, c, py, out = built(name, root)
+    assert not (out / f"{name}_control.c").exists()
+    ref, num = SpatialReferenceModel(m.spec), m.numeric()
+    for q, qd in random_states(m, 5, seed=63):
+        assert relative_error(c("tip_transform", q), ref.tip_transform(q)) < VS_REFERENCE
+        for got, want in zip(c("jacobians", q), ref.jacobians(q)):
+            assert relative_error(got, want) < VS_REFERENCE
+        assert relative_error(c("mass_matrix", q), ref.mass_matrix(q)) < VS_REFERENCE
+        theta = q[:m.nj]
+        assert relative_error(c("rigid_tip_transform", theta), num.rigid_tip_transform(theta)) < C_VS_PY
+        J_rigid = num.jacobians(np.concatenate([theta, np.zeros(m.ne)]))[0]
+        assert relative_error(c("rigid_jacobian", theta), J_rigid) < C_VS_PY
+
+
+@pytest.mark.parametrize("name", SPATIAL_SPEC_IDS)
+def test_a_spatial_header_names_the_twist_rows(name, root):
+    m, *_, out = built(name, root)
+    header = (out / f"{name}_model.h").read_text()
+    P = name.upper()
+    for k, row in enumerate(("X", "Y", "Z", "RX", "RY", "RZ")):
+        assert f"#define {P}_ROW_{row} {k}\n" in header
+    assert f"#define {P}_NT {len(m.task.rows)}\n" in header

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from helpers import ALL_SPEC_IDS, SPEC_IDS, model_of, random_states, reference_of
+from helpers import ALL_SPEC_IDS, model_of, random_states, reference_of
 from helpers import evaluator
+from flexarm.model.analysis import arm_frequencies
 
 # relative to ||Mdot|| + 2 ||C||, the size of what N is made of. The sympy trees are evaluated
 # as written (no CSE): thousands of operations with coefficients up to ~1e2 round to ~1e-12.
@@ -18,6 +19,16 @@ IDENTITY_TOLERANCE = 1e-13
 # Energy drift allowed along a DOP853 run at rtol = atol = 1e-12: the integrator's own error,
 # accumulated over a few thousand steps, stays far below this.
 ENERGY_TOLERANCE = 1e-9
+# Simulated time: 0.5 s, or 0.1 s for an arm whose fastest mode is above 400 Hz (the stiff spatial
+# arms: still thousands of steps, and tens of periods of their every mode)
+ENERGY_T_END, STIFF_T_END, STIFF_HZ = 0.5, 0.1, 400.0
+
+
+def _t_end(m):
+    if m.ne == 0:
+        return ENERGY_T_END
+    fastest = arm_frequencies(m, np.zeros(m.nj))["joints_locked"][-1]
+    return STIFF_T_END if fastest > STIFF_HZ else ENERGY_T_END
 
 
 def _mdot_sx(model):
@@ -133,7 +144,7 @@ def _simulate(m, torque, damping, t_end, seed):
 @pytest.mark.parametrize("name", ALL_SPEC_IDS)
 def test_energy_is_conserved_without_torque_or_damping(name):
     m = model_of(name)
-    E, work, scale = _simulate(m, lambda t: np.zeros(m.nj), damping=False, t_end=0.5, seed=15)
+    E, work, scale = _simulate(m, lambda t: np.zeros(m.nj), damping=False, t_end=_t_end(m), seed=15)
     assert np.all(work == 0.0)
     assert np.abs(E - E[0]).max() < ENERGY_TOLERANCE * scale
 
@@ -146,5 +157,5 @@ def test_energy_rate_is_input_power_minus_dissipation(name):
 
     def torque(t):
         return amplitude * np.sin(3.0 * t + np.arange(m.nj))
-    E, work, scale = _simulate(m, torque, damping=True, t_end=0.5, seed=16)
+    E, work, scale = _simulate(m, torque, damping=True, t_end=_t_end(m), seed=16)
     assert np.abs((E - E[0]) - work).max() < ENERGY_TOLERANCE * max(scale, np.abs(work).max())

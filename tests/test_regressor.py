@@ -50,7 +50,9 @@ def test_rigid_robot_is_the_frozen_flexible_arm(name):
         assert np.abs(num.rigid_gravity(theta) - g).max() <= TOLERANCE * max(1.0, np.abs(g).max())
 
 
-@pytest.mark.parametrize("name", ALL_SPEC_IDS)
+# sympy's Christoffel symbols of the six-joint UR5 take minutes; its regressor is checked on the
+# CasADi path against Pinocchio's (tests/test_urdf.py)
+@pytest.mark.parametrize("name", [n for n in ALL_SPEC_IDS if n != "ur5_flexible"])
 def test_sympy_regressor_matches_numeric(name):
     m = model_of(name)
     theta, thetadot, v, a, _ = m.rigid_symbols

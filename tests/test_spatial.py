@@ -1,9 +1,9 @@
 """Spatial arms (docs/physics.md, spatial arms): the model against references it did not write.
 
-* Every bundled spatial spec: the CasADi path (model.numeric()) and the emitted C against the
-  independent quadrature model flexarm.verify.reference_spatial (M, h, g, K, D, the end-effector
-  transform, both Jacobians) at random states; the sympy path against it on the arms it derives
-  in seconds.
+* Every bundled spatial spec and random flexible chains: the CasADi path (model.numeric())
+  against the independent quadrature model flexarm.verify.reference_spatial (M, h, g, K, D, the
+  end-effector transform, both Jacobians) at random states; the sympy path against it (the
+  emitted C against it: tests/test_generated_model.py).
 * Rigid spatial chains with axes off z, rotated offsets, full inertia tensors and gravity against
   Pinocchio: M, h, g, the end-effector pose and Jacobian, and the regressor (Y alpha against
   rnea, Y's columns against computeJointTorqueRegressor).
@@ -28,8 +28,7 @@ from flexarm.model.analysis import beam_frequencies, spin_frequencies
 from flexarm.spec import load_spec_text
 from flexarm.verify.reference_spatial import SpatialReferenceModel
 
-from helpers import (ROOT, SPATIAL_SPEC_IDS, CModel, compile_shared, generate, model_of,
-                     random_states, relative_error)
+from helpers import ROOT, SPATIAL_SPEC_IDS, model_of, random_states, relative_error
 from spatial_chains import random_chain
 
 VS_REFERENCE = 1e-10
@@ -90,50 +89,63 @@ def test_random_flexible_spatial_chains_equal_the_reference(seed):
                 assert relative_error(got, want) < VS_REFERENCE
 
 
-# the sympy path derives the 16-coordinate UR5 in minutes: checked on the two smaller arms
-@pytest.mark.parametrize("name", ["spinning_beam", "spatial_3dof"])
-def test_sympy_path_equals_the_independent_reference(name):
-    m = model_of(name)
+# a small spatial chain with every feature (axes off z, a rotated offset, products of inertia,
+# bending in two planes with two shape families, torsion, foreshortening, gravity off the axes)
+SMALL_SPATIAL = """\
+name: small_spatial
+chain:
+  - joint: {name: j1, rotor_inertia: 0.1}
+  - body: {name: hub, length: 0.1, mass: 0.5, first_moment: [0.02, 0.01, 0.005],
+           inertia: {xx: 0.002, yy: 0.003, zz: 0.003, xy: 0.0001}, offset: [0.1, 0.0, 0.05],
+           rotation: [0.2, -0.3, 0.4]}
+  - joint: {name: j2, axis: [0, 1, 1], rotor_inertia: 0.05}
+  - body:
+      name: beam
+      length: 0.6
+      mass: 0.4
+      flexible: {EI: 30.0, modes: 2, shape: clamped_mass, damping_ratio: 0.02}
+      bending_z: {EI: 45.0, modes: 1, shape: polynomial}
+      torsion: {GJ: 20.0, polar_inertia: 0.0002, modes: 1, shape: clamped_mass}
+      foreshortening: true
+payload: {mass: 1.5, first_moment: [0.05, 0.0, 0.02], inertia: {xx: 0.003, yy: 0.004, zz: 0.004}}
+end_effector: {offset: [0.05, 0.01, 0.0]}
+gravity: [0.0, -2.0, -9.81]
+"""
+
+
+def _sympy_against_reference(m, with_bias):
+    """The sympy model's M, g, T, J (and h) at random states against the reference."""
     ref = SpatialReferenceModel(m.spec)
     q_sym, qd_sym = m.symbols
-    f = sp.lambdify([list(q_sym), list(qd_sym)],
-                    [m.M, m.h, m.g, m.tip_transform, m.J_theta.row_join(m.J_e)], cse=True)
+    terms = [m.M, m.g, m.tip_transform, m.J_theta.row_join(m.J_e)] + ([m.h] if with_bias else [])
+    f = sp.lambdify([list(q_sym), list(qd_sym)], terms, cse=True)
     for q, qd in random_states(m, 3, seed=62):
-        M, h, g, T, J = (np.array(v, dtype=float) for v in f(q, qd))
+        M, g, T, J, *h = (np.array(v, dtype=float) for v in f(q, qd))
         want_M = ref.mass_matrix(q)
         assert relative_error(M, want_M) < VS_REFERENCE
-        assert np.linalg.norm(h.ravel() - ref.bias(q, qd)) < VS_REFERENCE * _bias_scale(want_M, qd)
         assert np.abs(g.ravel() - ref.gravity(q)).max() <= VS_REFERENCE * max(1.0, np.abs(g).max())
         assert relative_error(T, ref.tip_transform(q)) < VS_REFERENCE
         assert relative_error(J, np.hstack(ref.jacobians(q))) < VS_REFERENCE
+        if with_bias:
+            assert np.linalg.norm(h[0].ravel() - ref.bias(q, qd)) < VS_REFERENCE * _bias_scale(want_M, qd)
 
 
-def test_emitted_c_equals_the_reference(spatial, tmp_path):
-    m, ref = spatial
-    made = generate(m, tmp_path / m.name)
-    assert f"{m.name}_control.c" not in made.files   # the plant alone: no controller yet
-    lib = compile_shared(made.outdir, [f"{m.name}_model.c"], f"{m.name}_model")
-    c = CModel(lib, made.kernels)
-    num = m.numeric()
-    for q, qd in random_states(m, 5, seed=63):
-        assert relative_error(c("tip_transform", q), ref.tip_transform(q)) < VS_REFERENCE
-        Jt, Je = c("jacobians", q)
-        want_t, want_e = ref.jacobians(q)
-        assert relative_error(Jt, want_t) < VS_REFERENCE and relative_error(Je, want_e) < VS_REFERENCE
-        assert relative_error(c("mass_matrix", q), ref.mass_matrix(q)) < VS_REFERENCE
-        theta = q[:m.nj]
-        assert relative_error(c("rigid_tip_transform", theta), num.rigid_tip_transform(theta)) < 1e-12
-        J_rigid = num.jacobians(np.concatenate([theta, np.zeros(m.ne)]))[0]
-        assert relative_error(c("rigid_jacobian", theta), J_rigid) < 1e-12
+def test_sympy_path_equals_the_independent_reference():
+    """Every term of the sympy path, and its regressor against the CasADi path's."""
+    m = flexarm.derive(load_spec_text(SMALL_SPATIAL))
+    _sympy_against_reference(m, with_bias=True)
+    theta, thetadot, v, a, _ = m.rigid_symbols
+    Y = sp.lambdify([list(theta), list(thetadot), list(v), list(a)], m.Y, cse=True)
+    rng = np.random.default_rng(65)
+    for _ in range(3):
+        state = [rng.standard_normal(m.nj) for _ in range(4)]
+        assert relative_error(Y(*state), m.numeric().rigid_regressor(*state)) < 1e-12
 
 
-def test_the_header_names_the_twist_rows(spatial, tmp_path):
-    m, _ = spatial
-    header = generate(m, tmp_path / m.name).files[f"{m.name}_model.h"].decode()
-    P = m.name.upper()
-    for k, row in enumerate(("X", "Y", "Z", "RX", "RY", "RZ")):
-        assert f"#define {P}_ROW_{row} {k}\n" in header
-    assert f"#define {P}_NT {len(m.task.rows)}\n" in header
+def test_sympy_path_of_the_bundled_spatial_arm():
+    """spatial_3dof's sympy M, g, T and Jacobians (its sympy h, by the same code as the small
+    chain's, takes a minute: its CasADi h is checked above)."""
+    _sympy_against_reference(model_of("spatial_3dof"), with_bias=False)
 
 
 # ------------------------------------------------------------------------------------ Pinocchio
