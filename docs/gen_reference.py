@@ -237,8 +237,8 @@ def spec_page() -> str:
     notes = {
         ("Spec", "name"): "The emitted files are NAME_model.h, NAME_control.h, ... and every C "
                           "identifier starts with NAME_ (macros with its capitals).",
-        ("Spec", "gravity"): "The plant model includes g(q); the controllers do not compensate "
-                             "it (the paper's arm moves in a horizontal plane).",
+        ("Spec", "gravity"): "The plant model includes g(q); the controllers compensate it "
+                             "through the rigid robot's gravity term (eq. 47).",
         ("RigidBody", "first_moment"): "c_x = m times the x of the centre of mass.",
         ("RigidBody", "inertia"): "A number must be at least (c_x^2 + c_y^2) / m; a tensor's "
         "inertia about the centre of mass must be positive semidefinite and obey the triangle "

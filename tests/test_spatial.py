@@ -142,6 +142,19 @@ def test_sympy_path_equals_the_independent_reference():
         assert relative_error(Y(*state), m.numeric().rigid_regressor(*state)) < 1e-12
 
 
+def test_sympy_mdot_minus_2c_is_skew():
+    """On the sympy model of the small chain: Mdot from sympy's diff of M, C from model.C."""
+    m = flexarm.derive(load_spec_text(SMALL_SPATIAL))
+    q, qd = m.symbols
+    Mdot = sum((m.M.diff(q[k]) * qd[k] for k in range(1, m.n)), m.M.diff(q[0]) * qd[0])
+    f = sp.lambdify([list(q), list(qd)], [Mdot, m.C], cse=True)
+    for qv, qdv in random_states(m, 5, seed=66):
+        Md, C = (np.array(v, dtype=float) for v in f(qv, qdv))
+        N = Md - 2 * C
+        assert np.linalg.norm(N + N.T) < 1e-11 * (np.linalg.norm(Md) + 2 * np.linalg.norm(C))
+        assert np.linalg.norm(N) > 0
+
+
 def test_sympy_path_of_the_bundled_spatial_arm():
     """spatial_3dof's sympy M, g, T and Jacobians (its sympy h, by the same code as the small
     chain's, takes a minute: its CasADi h is checked above)."""
@@ -260,7 +273,10 @@ def test_clamped_mass_shapes_are_the_exact_roots_of_each_family():
 # Hamza-Cherif & Houmat, "Natural frequencies of rotating cantilever flexible beams by using the
 # p-version of the finite element method", 24th ICAS Congress (2004), table 2 (hub radius 0,
 # slenderness 70): dimensionless gamma -> (flapwise 1, chordwise 1) in w sqrt(rhoA L^4 / EI).
-# Their chordwise values are of the axially extensible beam.
+# Their chordwise values are of the axially extensible beam. (Read from the table's transcription in
+# the test suite of an Octave finite-element package; the flapwise values agree to 1e-4 with the
+# classic inextensible ones of Wright, Smith, Thresher & Wang, J. Appl. Mech. 49 (1982), as
+# reproduced by Banerjee, J. Sound Vib. 233 (2000).)
 HAMZA_CHERIF_HOUMAT = {2: (4.1373, 3.6195), 4: (5.5850, 3.888), 6: (7.3603, 4.2393),
                        8: (9.2568, 4.6105), 10: (11.2023, 4.97)}
 RITZ_TOLERANCE = 0.005       # the issue's 0.5 % flapwise (5 modes: 0.03 % seen at gamma 10)
@@ -364,6 +380,14 @@ def test_a_good_spatial_spec_loads():
     assert not spec.is_planar and spec.beams[0].modes == 2
 
 
+def test_every_problem_of_a_spatial_spec_is_reported_at_once():
+    """A zero axis and a number for an inertia tensor, both reported in one pass."""
+    with pytest.raises(flexarm.SpecError) as info:
+        load_spec_text(_spatial_text(AXIS="[0, 0, 0]", INERTIA="0.03"), "arm.yaml")
+    text = str(info.value)
+    assert "arm.yaml:3: chain[0].joint.axis" in text and "arm.yaml:4: chain[1].body.inertia" in text
+
+
 @pytest.mark.parametrize("change, line, key, fragment", [
     ({"AXIS": "[0, 0, 0]"}, 3, "chain[0].joint.axis", "has no direction"),
     ({"AXIS": "[0, 1]"}, 3, "chain[0].joint.axis", "three numbers"),
@@ -375,6 +399,10 @@ def test_a_good_spatial_spec_loads():
      "did you mean"),
     ({"TORSION": "torsion: {GJ: 10.0, modes: 1}"}, 10, "chain[2].body.torsion.polar_inertia",
      "missing required key"),
+    ({"TORSION": "torsion: {GJ: 10.0, polar_inertia: 0.0001, modes: 9, shape: polynomial}"}, 10,
+     "chain[2].body.torsion.modes", "at most 7 modes"),
+    ({"AXIS": "[0, 1, 0], lower_limit: 1.0, upper_limit: -1.0"}, 3, "chain[0].joint.lower_limit",
+     "above upper_limit"),
     ({"PAYLOAD": "0.001"}, 11, "payload.inertia", "only a planar chain"),
 ])
 def test_each_bad_spatial_input_names_file_line_and_key(change, line, key, fragment):

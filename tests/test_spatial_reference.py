@@ -45,11 +45,7 @@ def states(nj, ne, count, seed, elastic=0.02):
 # ----------------------------------------------------------------------------- (1) planar
 @pytest.mark.parametrize("name", PLANAR)
 def test_planar_specs_match_planar_reference(name):
-    path = SPEC_DIR / f"{name}.yaml"
-    try:
-        spec = load_spec(path)
-    except Exception as exc:    # a spec the loader currently refuses is not this test's subject
-        pytest.skip(f"{name} does not load: {exc}")
+    spec = load_spec(SPEC_DIR / f"{name}.yaml")
     assert spec.is_planar
     ref, sp = ReferenceModel(spec), SpatialReferenceModel(spec)
     assert (sp.n, sp.nj, sp.ne) == (ref.n, ref.nj, ref.ne)

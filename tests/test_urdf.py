@@ -340,11 +340,8 @@ def test_derived_flexible_ur5():
     import flexarm
 
     spec = load_spec(ROOT / "robot_specs/ur5_flexible.yaml")
-    try:
-        model = flexarm.derive(spec)
-        num = model.numeric()
-    except Exception as exc:     # noqa: BLE001
-        pytest.skip(f"flexarm.derive does not model spatial arms yet ({type(exc).__name__}: {exc})")
+    model = flexarm.derive(spec)
+    num = model.numeric()
     assert (model.nj, model.ne) == (6, 10)
     chain = ChainDynamics(spec)
     for theta, thetadot in _states(6, 5, seed=13):
@@ -393,25 +390,13 @@ def derived(robot):
         out = Path(folder) / "spec.yaml"
         assert main(["import-urdf", str(urdf), *options, "-o", str(out)]) == 0
         spec = load_spec(out)
-    try:
-        model = flexarm.derive(spec)
-        num = model.numeric()
-        num.tip_transform(np.zeros(model.n))
-    except Exception as exc:     # noqa: BLE001 - any failure: derive has no spatial arms yet
-        return None, f"flexarm.derive does not model spatial arms yet ({type(exc).__name__}: {exc})"
-    return (model, num), None
-
-
-def _derived_or_skip(robot):
-    found, reason = derived(robot)
-    if found is None:
-        pytest.skip(reason)
-    return found
+    model = flexarm.derive(spec)
+    return model, model.numeric()
 
 
 @pytest.mark.parametrize("robot", list(CASES))
 def test_derived_model_equals_pinocchio(robot):
-    model, num = _derived_or_skip(robot)
+    model, num = derived(robot)
     assert model.ne == 0
     for q, qd in _states(model.n, 10, seed=9):
         M, h, g, T, J = pinocchio_state(robot, q, qd)
@@ -427,7 +412,7 @@ PIN_ORDER = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
 
 def test_ur5_regressor_equals_pinocchio():
-    model, num = _derived_or_skip("ur5")
+    model, num = derived("ur5")
     pmodel, _ = pinocchio_of("ur5")
     data = pmodel.createData()
     names = list(model.parameter_names)

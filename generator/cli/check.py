@@ -96,7 +96,9 @@ def check_summary(model, theta, spin=None) -> dict:
     if spin is not None:
         joint, rate = spin
         result = analysis.spin_frequencies(model, joint, rate, theta)
-        summary["spin"] = {"joint": model.joint_names[joint], "rate_rad_s": rate, **result}
+        summary["spin"] = {"joint": model.joint_names[joint], "rate_rad_s": rate, **result,
+                           "foreshortening": all(b.foreshortening for b in model.spec.beams),
+                           "gravity_across": analysis.gravity_across_spin(model, joint, theta)}
     return summary
 
 
@@ -141,7 +143,13 @@ def _spin_lines(spin) -> list:
     for m in spin["modes"]:
         state = words[m["state"]].format(abs(m["growth_per_s"]))
         lines.append(f"  {m['frequency_hz']:10.5g} Hz  {m['family']:<24} {state}")
-    lines.append("  stable about the spin" if spin["stable"] else
-                 "  NOT stable about the spin: a mode grows (a beam without foreshortening softens "
-                 "without bound as it spins; try foreshortening: true)")
+    if spin["stable"]:
+        lines.append("  stable about the spin")
+    else:
+        lines.append("  NOT stable about the spin: a mode grows" + (
+            " (a beam without foreshortening softens without bound as it spins: try "
+            "foreshortening: true)" if not spin["foreshortening"] else ""))
+    if spin["gravity_across"]:
+        lines.append("  gravity is not along the spin axis: the state is not steady, and this is "
+                     "the linearisation at the instant of the pose")
     return lines

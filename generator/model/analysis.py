@@ -7,6 +7,8 @@ import math
 import numpy as np
 from scipy.linalg import eigh
 
+from ..errors import FlexarmError
+
 from .shapes import exact_tip_loaded_frequencies, tip_loaded_frequencies
 from .spatial_beam import exact_torsion_frequencies
 
@@ -91,12 +93,14 @@ def payload_dominance(model, theta):
     q = np.concatenate([theta, np.zeros(model.ne)])
     M = num.mass_matrix(q)
     Jt, Je = num.jacobians(q)
-    nj, rows = model.nj, list(model.task.rows)
-    Jt, Je = Jt[rows], Je[rows]
+    nj = model.nj
+    if not model.planar:          # a spatial arm's Jacobians have six rows: its task rows
+        rows = list(model.task.rows)
+        Jt, Je = Jt[rows], Je[rows]
     if np.linalg.cond(Jt) > SINGULAR_CONDITION:
         return None
     Mtt, Mte = M[:nj, :nj], M[:nj, nj:]
-    Jinv = np.linalg.solve(Jt, Je) if nj == len(rows) else np.linalg.pinv(Jt) @ Je
+    Jinv = np.linalg.solve(Jt, Je) if Jt.shape == (nj, nj) else np.linalg.pinv(Jt) @ Je
     return float(np.linalg.norm(Mtt @ Jinv - Mte) / np.linalg.norm(Mte))
 
 
@@ -136,7 +140,8 @@ def rigid_pose(num, target, theta, rows, tolerance=1e-12, iterations=30):
 
 
 SPIN_EQUILIBRIUM_TOLERANCE = 1e-12   # relative residual of the elastic equations at equilibrium
-SPIN_GROWTH_TOLERANCE = 1e-9         # |Re lambda| / max|lambda| below which a mode is neutral
+SPIN_GROWTH_TOLERANCE = 1e-9         # |Re lambda| / |lambda| below which a mode is neutral
+SPIN_NEWTON_ITERATIONS = 50
 
 
 def spin_frequencies(model, joint: int, rate: float, theta=None) -> dict:
@@ -163,12 +168,17 @@ def spin_frequencies(model, joint: int, rate: float, theta=None) -> dict:
     qd[joint] = rate
     q = np.concatenate([theta, np.zeros(ne)])
     scale = max(np.abs(model.K).max(), 1.0)
-    for _ in range(50):
+    for _ in range(SPIN_NEWTON_ITERATIONS):
         r, Kq, _, _ = (np.array(v) for v in f(q, qd))
         if np.abs(r).max() <= SPIN_EQUILIBRIUM_TOLERANCE * scale:
             break
         q[nj:] -= np.linalg.solve(Kq, r.ravel())
     r, K_eff, G, M = (np.array(v) for v in f(q, qd))
+    if not np.abs(r).max() <= SPIN_EQUILIBRIUM_TOLERANCE * scale:
+        raise FlexarmError(f"no deflected equilibrium of the beams about a spin of {rate:g} rad/s: "
+                           f"Newton's method left a residual of {np.abs(r).max():.3g} N after "
+                           f"{SPIN_NEWTON_ITERATIONS} steps (past a buckling or divergence speed, "
+                           "the spin has no steady state)")
     D = model.D[nj:, nj:]
     A = np.block([[np.zeros((ne, ne)), np.eye(ne)],
                   [-np.linalg.solve(M, K_eff), -np.linalg.solve(M, D + G)]])
@@ -183,12 +193,26 @@ def spin_frequencies(model, joint: int, rate: float, theta=None) -> dict:
         energy = np.abs(np.conj(x) * (M @ x))
         owner = max(families, key=lambda name: energy[list(families[name])].sum())
         growth = float(lam[k].real)
-        state = ("neutral" if abs(growth) <= SPIN_GROWTH_TOLERANCE * size else
+        # neutral relative to the mode's own |lambda| (a slow divergence is its own scale), with
+        # the rounding of the largest as the floor
+        neutral = SPIN_GROWTH_TOLERANCE * max(abs(lam[k]), 1e-3 * size)
+        state = ("neutral" if abs(growth) <= neutral else
                  "growing" if growth > 0 else "decaying")
         modes.append({"frequency_hz": abs(lam[k].imag) / TWO_PI, "growth_per_s": growth,
                       "state": state, "family": owner})
     growing = any(m["state"] == "growing" for m in modes)
     return {"modes": modes, "stable": not growing, "equilibrium": list(q[nj:])}
+
+
+def gravity_across_spin(model, joint: int, theta) -> bool:
+    """True when the spec's gravity has a component across the spinning joint's axis (in the
+    world, at the pose): the spin then has no steady state."""
+    g = np.array(model.spec.gravity3)
+    if not g.any():
+        return False
+    q = np.concatenate([np.asarray(theta, dtype=float), np.zeros(model.ne)])
+    axis = model.numeric().jacobians(q)[0][3:, joint] if not model.planar else np.array([0, 0, 1.0])
+    return bool(np.linalg.norm(g - (g @ axis) * axis) > 1e-12 * np.linalg.norm(g))
 
 
 def _family_labels(model) -> dict:

@@ -169,7 +169,10 @@ class ArmData:
         """(macro suffix, index): ("Q_J2", 1), ("MODE_B5_1", 5), from the spec's own names."""
         macros = [(f"Q_{j.upper()}", i) for i, j in enumerate(self.joint_names)]
         for beam, coords in self.beam_coords:
-            macros += [(f"MODE_{beam.upper()}_{k + 1}", idx) for k, idx in enumerate(coords)]
+            # the coordinate's name after q_<beam>_: the mode number, or a spatial family's y1, t1
+            prefix = f"q_{beam}_"
+            macros += [(f"MODE_{beam.upper()}_{self.coordinate_names[idx][len(prefix):].upper()}", idx)
+                       for idx in coords]
         return tuple(macros)
 
 

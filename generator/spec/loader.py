@@ -253,10 +253,12 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
     """Validate spec text; `source` names it in messages."""
     root, reader, problems = read_document(text, source, "spec")
     spec = reader.entity(Spec, root, "")
-    _check_semantics(reader, root, problems)  # on whatever parsed, so all problems show at once
-    problems.raise_if_any()
-    for node, path, message in spatial_problems(spec, reader, root):
-        problems.add(node, path, message)
+    planar = spec.is_planar if spec is not None else True
+    # on whatever parsed, so all problems show at once
+    _check_semantics(reader, root, problems, planar)
+    if spec is not None:
+        for node, path, message in spatial_problems(spec, reader, root):
+            problems.add(node, path, message)
     problems.raise_if_any()
     for index, message in structural_problems(list(spec.chain), spec.payload,
                                               spec.end_effector.offset[:2], spec.is_planar):
@@ -569,7 +571,7 @@ def identifier_problem(text: str):
     return None
 
 
-def _check_semantics(reader: _Reader, root, problems: _Problems):
+def _check_semantics(reader: _Reader, root, problems: _Problems, planar: bool = True):
     """Checks across fields (physical bodies, a joint present, unique names), run on every entry
     that parsed even when others did not."""
     if reader.chain_keys is not None and "joint" not in reader.chain_keys:
@@ -585,26 +587,35 @@ def _check_semantics(reader: _Reader, root, problems: _Problems):
         else:
             seen[folded] = path
         if isinstance(entry, RigidBody):
-            _check_physical(entry, node, path, problems)
+            _check_physical(entry, node, path, problems, planar)
+        if isinstance(entry, Joint) and None not in (entry.lower_limit, entry.upper_limit) \
+                and entry.lower_limit > entry.upper_limit:
+            problems.add(_key_node(node, "lower_limit"), f"{path}.lower_limit",
+                         f"lower_limit {entry.lower_limit:g} is above upper_limit "
+                         f"{entry.upper_limit:g} rad")
         if isinstance(entry, Joint) and entry.axis is not None \
                 and math.sqrt(sum(a * a for a in entry.axis)) < MIN_AXIS_NORM:
             problems.add(_key_node(node, "axis", value=True), f"{path}.axis",
                          f"the axis {list(entry.axis)} has no direction: give a nonzero vector "
                          "(it is normalised)")
-        if isinstance(entry, FlexibleBody) and entry.flexible.shape == "polynomial" \
-                and entry.modes > MAX_POLYNOMIAL_MODES:
-            problems.add(_key_node(_key_node(node, "flexible", value=True), "modes", value=True),
-                         f"{path}.flexible.modes",
-                         f"polynomial shapes allow at most {MAX_POLYNOMIAL_MODES} modes (monomials "
-                         "beyond that are numerically dependent); use clamped_free or clamped_mass")
+        if isinstance(entry, FlexibleBody):
+            for key, family in (("flexible", entry.flexible), ("bending_z", entry.bending_z),
+                                ("torsion", entry.torsion)):
+                if family is not None and family.shape == "polynomial" \
+                        and family.modes > MAX_POLYNOMIAL_MODES:
+                    problems.add(_key_node(_key_node(node, key, value=True), "modes", value=True),
+                                 f"{path}.{key}.modes",
+                                 f"polynomial shapes allow at most {MAX_POLYNOMIAL_MODES} modes "
+                                 "(monomials beyond that are numerically dependent); use "
+                                 "clamped_free or clamped_mass")
     payload_node = _key_node(root, "payload", value=True)
     if payload_node is not root:
         payload = reader.entity_quiet(Payload, payload_node)
         if payload is not None:
-            _check_physical(payload, payload_node, "payload", problems)
+            _check_physical(payload, payload_node, "payload", problems, planar)
 
 
-def _check_physical(body, node, path, problems):
+def _check_physical(body, node, path, problems, planar=True):
     """The body's inertia about its centre of mass, I_o - (|s|^2 1 - s s^T)/m, must be positive
     semidefinite with principal moments obeying the triangle inequalities (docs/physics.md)."""
     m, s = body.mass, np.array(body.moment3)
@@ -613,6 +624,8 @@ def _check_physical(body, node, path, problems):
             problems.add(node, path, "unphysical rigid body: a first moment without mass")
             return
     if body.inertia_products is None:     # a number: the planar check on zz alone
+        if not planar:
+            return                        # a spatial chain refuses the number (spatial_problems)
         c2 = s[0] ** 2 + s[1] ** 2
         if m > 0.0 and body.inertia < c2 / m * (1.0 - PHYSICAL_TOLERANCE):
             problems.add(node, path, f"unphysical rigid body: inertia {body.inertia:g} < "
@@ -627,7 +640,8 @@ def _check_physical(body, node, path, problems):
     if a < -slack:
         problems.add(node, path, "unphysical rigid body: the inertia about the centre of mass "
                      f"has a negative principal moment {a:.6g} kg m^2 (the tensor is about the "
-                     "body frame's origin, products xy = -int x y dm as in URDF)")
+                     "body frame's origin, products xy = -int x y dm as in URDF, and the entries "
+                     "not written are 0)")
     elif a + b < c - slack:
         problems.add(node, path, "unphysical rigid body: the principal moments about the centre "
                      f"of mass ({a:.6g}, {b:.6g}, {c:.6g}) kg m^2 break the triangle inequality "

@@ -70,6 +70,8 @@ class Joint:
         if self.axis is None:
             return PLANAR_AXIS
         norm = math.sqrt(sum(a * a for a in self.axis))
+        if norm == 0.0:
+            return tuple(self.axis)       # refused by the loader: no direction
         return tuple(a / norm for a in self.axis)
 
 
