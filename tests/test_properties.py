@@ -19,16 +19,17 @@ IDENTITY_TOLERANCE = 1e-13
 # Energy drift allowed along a DOP853 run at rtol = atol = 1e-12: the integrator's own error,
 # accumulated over a few thousand steps, stays far below this.
 ENERGY_TOLERANCE = 1e-9
-# Simulated time: 0.5 s, or 0.1 s for an arm whose fastest mode is above 400 Hz (the stiff spatial
-# arms: still thousands of steps, and tens of periods of their every mode)
-ENERGY_T_END, STIFF_T_END, STIFF_HZ = 0.5, 0.1, 400.0
+# Simulated time: 0.5 s for a planar arm; a spatial arm's stiff beams (the UR5's fastest mode is
+# above 3 kHz) make DOP853 take thousands of steps per 0.1 s, so it runs 50 periods of its fastest
+# mode (0.016 s for the UR5, 0.16 s for spatial_3dof), every mode exchanging energy many times over
+ENERGY_T_END, SPATIAL_PERIODS = 0.5, 50
 
 
 def _t_end(m):
-    if m.ne == 0:
+    if m.planar or m.ne == 0:
         return ENERGY_T_END
-    fastest = arm_frequencies(m, np.zeros(m.nj))["joints_locked"][-1]
-    return STIFF_T_END if fastest > STIFF_HZ else ENERGY_T_END
+    fastest = arm_frequencies(m, np.zeros(m.nj))["joints_free"][-1]
+    return min(ENERGY_T_END, SPATIAL_PERIODS / fastest)
 
 
 def _mdot_sx(model):

@@ -17,19 +17,19 @@ extern "C" {
 #define SPATIAL_3DOF_Q_J1 0
 #define SPATIAL_3DOF_Q_J2 1
 #define SPATIAL_3DOF_Q_J3 2
-#define SPATIAL_3DOF_MODE_UPPER_1 3
-#define SPATIAL_3DOF_MODE_UPPER_2 4
-#define SPATIAL_3DOF_MODE_UPPER_3 5
-#define SPATIAL_3DOF_MODE_UPPER_4 6
-#define SPATIAL_3DOF_MODE_UPPER_5 7
-#define SPATIAL_3DOF_MODE_FORE_1 8
-#define SPATIAL_3DOF_MODE_FORE_2 9
-#define SPATIAL_3DOF_MODE_FORE_3 10
-#define SPATIAL_3DOF_MODE_FORE_4 11
-#define SPATIAL_3DOF_MODE_FORE_5 12
+#define SPATIAL_3DOF_MODE_UPPER_Y1 3
+#define SPATIAL_3DOF_MODE_UPPER_Y2 4
+#define SPATIAL_3DOF_MODE_UPPER_Z1 5
+#define SPATIAL_3DOF_MODE_UPPER_Z2 6
+#define SPATIAL_3DOF_MODE_UPPER_T1 7
+#define SPATIAL_3DOF_MODE_FORE_Y1 8
+#define SPATIAL_3DOF_MODE_FORE_Y2 9
+#define SPATIAL_3DOF_MODE_FORE_Z1 10
+#define SPATIAL_3DOF_MODE_FORE_Z2 11
+#define SPATIAL_3DOF_MODE_FORE_T1 12
 
-/* Rows of the Jacobians: the end effector's linear velocity, then its angular velocity, both in
-   the base frame. The controlled task rows are x, y, z. */
+/* Rows of the Jacobians: the end effector's linear velocity (x, y, z), then its angular velocity
+   (rx, ry, rz), both in the base frame. NT: the task rows of this arm (x, y, z). */
 #define SPATIAL_3DOF_ROW_X 0
 #define SPATIAL_3DOF_ROW_Y 1
 #define SPATIAL_3DOF_ROW_Z 2

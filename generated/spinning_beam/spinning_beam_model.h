@@ -15,19 +15,19 @@ extern "C" {
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define SPINNING_BEAM_Q_J1 0
-#define SPINNING_BEAM_MODE_BAR_1 1
-#define SPINNING_BEAM_MODE_BAR_2 2
-#define SPINNING_BEAM_MODE_BAR_3 3
-#define SPINNING_BEAM_MODE_BAR_4 4
-#define SPINNING_BEAM_MODE_BAR_5 5
-#define SPINNING_BEAM_MODE_BAR_6 6
-#define SPINNING_BEAM_MODE_BAR_7 7
-#define SPINNING_BEAM_MODE_BAR_8 8
-#define SPINNING_BEAM_MODE_BAR_9 9
-#define SPINNING_BEAM_MODE_BAR_10 10
+#define SPINNING_BEAM_MODE_BAR_Y1 1
+#define SPINNING_BEAM_MODE_BAR_Y2 2
+#define SPINNING_BEAM_MODE_BAR_Y3 3
+#define SPINNING_BEAM_MODE_BAR_Y4 4
+#define SPINNING_BEAM_MODE_BAR_Y5 5
+#define SPINNING_BEAM_MODE_BAR_Z1 6
+#define SPINNING_BEAM_MODE_BAR_Z2 7
+#define SPINNING_BEAM_MODE_BAR_Z3 8
+#define SPINNING_BEAM_MODE_BAR_Z4 9
+#define SPINNING_BEAM_MODE_BAR_Z5 10
 
-/* Rows of the Jacobians: the end effector's linear velocity, then its angular velocity, both in
-   the base frame. The controlled task rows are x, y, z. */
+/* Rows of the Jacobians: the end effector's linear velocity (x, y, z), then its angular velocity
+   (rx, ry, rz), both in the base frame. NT: the task rows of this arm (x, y, z). */
 #define SPINNING_BEAM_ROW_X 0
 #define SPINNING_BEAM_ROW_Y 1
 #define SPINNING_BEAM_ROW_Z 2

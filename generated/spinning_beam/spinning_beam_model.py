@@ -9,16 +9,16 @@ import numpy as np
 
 NQ, NJ, NE, NP, NB = 11, 1, 10, 11, 1
 Q_J1 = 0
-MODE_BAR_1 = 1
-MODE_BAR_2 = 2
-MODE_BAR_3 = 3
-MODE_BAR_4 = 4
-MODE_BAR_5 = 5
-MODE_BAR_6 = 6
-MODE_BAR_7 = 7
-MODE_BAR_8 = 8
-MODE_BAR_9 = 9
-MODE_BAR_10 = 10
+MODE_BAR_Y1 = 1
+MODE_BAR_Y2 = 2
+MODE_BAR_Y3 = 3
+MODE_BAR_Y4 = 4
+MODE_BAR_Y5 = 5
+MODE_BAR_Z1 = 6
+MODE_BAR_Z2 = 7
+MODE_BAR_Z3 = 8
+MODE_BAR_Z4 = 9
+MODE_BAR_Z5 = 10
 PARAM_NAMES = (
     "link1.m",
     "link1.mx",

@@ -20,19 +20,19 @@ extern "C" {
 #define UR5_FLEXIBLE_Q_WRIST_1_JOINT 3
 #define UR5_FLEXIBLE_Q_WRIST_2_JOINT 4
 #define UR5_FLEXIBLE_Q_WRIST_3_JOINT 5
-#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_1 6
-#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_2 7
-#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_3 8
-#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_4 9
-#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_5 10
-#define UR5_FLEXIBLE_MODE_FOREARM_LINK_1 11
-#define UR5_FLEXIBLE_MODE_FOREARM_LINK_2 12
-#define UR5_FLEXIBLE_MODE_FOREARM_LINK_3 13
-#define UR5_FLEXIBLE_MODE_FOREARM_LINK_4 14
-#define UR5_FLEXIBLE_MODE_FOREARM_LINK_5 15
+#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_Y1 6
+#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_Y2 7
+#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_Z1 8
+#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_Z2 9
+#define UR5_FLEXIBLE_MODE_UPPER_ARM_LINK_T1 10
+#define UR5_FLEXIBLE_MODE_FOREARM_LINK_Y1 11
+#define UR5_FLEXIBLE_MODE_FOREARM_LINK_Y2 12
+#define UR5_FLEXIBLE_MODE_FOREARM_LINK_Z1 13
+#define UR5_FLEXIBLE_MODE_FOREARM_LINK_Z2 14
+#define UR5_FLEXIBLE_MODE_FOREARM_LINK_T1 15
 
-/* Rows of the Jacobians: the end effector's linear velocity, then its angular velocity, both in
-   the base frame. The controlled task rows are x, y, z, rx, ry, rz. */
+/* Rows of the Jacobians: the end effector's linear velocity (x, y, z), then its angular velocity
+   (rx, ry, rz), both in the base frame. NT: the task rows of this arm (x, y, z, rx, ry, rz). */
 #define UR5_FLEXIBLE_ROW_X 0
 #define UR5_FLEXIBLE_ROW_Y 1
 #define UR5_FLEXIBLE_ROW_Z 2
