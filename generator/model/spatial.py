@@ -176,15 +176,18 @@ def _tip_angle_rates(bi, qd_y, qd_z, qd_t):
     return (_lin(bi.slope_y_tip, qd_y), -_lin(bi.slope_z_tip, qd_z), _lin(bi.chi_tip, qd_t))
 
 
-def _relative_rate(ops, angles, rates):
-    """The angular velocity of E = Rz(a) Ry(b) Rx(c) relative to the root, in the tip's axes:
-    Rx(c)^T Ry(b)^T e_z adot + Rx(c)^T e_y bdot + e_x cdot."""
+def _rate_axes(ops, angles):
+    """The axes of E = Rz(a) Ry(b) Rx(c)'s three turns in the tip's axes, Rx(c)^T Ry(b)^T e_z,
+    Rx(c)^T e_y and e_x: E's angular velocity relative to the root is their sum weighted by
+    (adot, bdot, cdot)."""
     _, b, c = angles
-    ad, bd, cd = rates
     Rx, Ry = _rx(ops, c), _ry(ops, b)
-    ez_tip = _matTvec(Rx, _matTvec(Ry, [0, 0, 1]))
-    ey_tip = _matTvec(Rx, [0, 1, 0])
-    return _add(_scale(ad, ez_tip), _scale(bd, ey_tip), [cd, 0, 0])
+    return _matTvec(Rx, _matTvec(Ry, [0, 0, 1])), _matTvec(Rx, [0, 1, 0]), [1, 0, 0]
+
+
+def _relative_rate(ops, angles, rates):
+    """E's angular velocity relative to the root, in the tip's axes (_rate_axes)."""
+    return _add(*(_scale(rate, axis) for rate, axis in zip(rates, _rate_axes(ops, angles))))
 
 
 def beam_moments(bi, st: _BeamState):
@@ -280,10 +283,6 @@ class SpatialKinematics:
     ee_jacobian: object   # 6 x n: (v; w) of the end effector in the world frame
 
 
-def _m(ops, rows):
-    return ops.matrix(rows)
-
-
 def _row_selector(ops, n, coords, coefficients):
     """1 x n: sum_k c_k e_{coords[k]}^T."""
     out = ops.zeros(1, n)
@@ -304,7 +303,7 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0, 0.0)) -> SpatialK
         if isinstance(el, SpatialJoint):
             rotors.append((el.index, el.rotor_inertia))
             Rot = axis_rotation(ops, el.axis, q[el.index])
-            RotT = _m(ops, [[Rot[j][i] for j in range(3)] for i in range(3)])
+            RotT = ops.matrix([[Rot[j][i] for j in range(3)] for i in range(3)])
             J_v = RotT @ J_v
             J_w = RotT @ J_w
             for i in range(3):
@@ -314,9 +313,9 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0, 0.0)) -> SpatialK
         elif isinstance(el, SpatialRigid):
             bodies.append(SpatialBody(el, J_v, J_w, R, p))
             o = [float(x) for x in el.offset]
-            RoT = _m(ops, [[float(el.rotation[j][i]) for j in range(3)] for i in range(3)])
+            RoT = ops.matrix([[float(el.rotation[j][i]) for j in range(3)] for i in range(3)])
             if any(o):
-                J_v = J_v - _m(ops, _skew(o)) @ J_w
+                J_v = J_v - ops.matrix(_skew(o)) @ J_w
             J_v, J_w = RoT @ J_v, RoT @ J_w
             p = _add(p, _matvec(R, o))
             R = _matmul(R, [[float(x) for x in row] for row in el.rotation])
@@ -332,26 +331,22 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0, 0.0)) -> SpatialK
                 _foreshortening_rate_row(ops, n, bi, st, coords[:ny + nz]),
                 _row_selector(ops, n, coords[:ny], bi.psi_y_tip),
                 _row_selector(ops, n, coords[ny:ny + nz], bi.psi_z_tip))
-            ET = _m(ops, [[E[j][i] for j in range(3)] for i in range(3)])
-            J_v = ET @ (J_v - _m(ops, _skew(r)) @ J_w + rdot)
+            ET = ops.matrix([[E[j][i] for j in range(3)] for i in range(3)])
+            J_v = ET @ (J_v - ops.matrix(_skew(r)) @ J_w + rdot)
             rates = (_row_selector(ops, n, coords[:ny], bi.slope_y_tip),
                      -1 * _row_selector(ops, n, coords[ny:ny + nz], bi.slope_z_tip),
                      _row_selector(ops, n, coords[ny + nz:], bi.chi_tip))
-            _, b_angle, c_angle = angles
-            Rx, Ry = _rx(ops, c_angle), _ry(ops, b_angle)
-            ez_tip = _matTvec(Rx, _matTvec(Ry, [0, 0, 1]))
-            ey_tip = _matTvec(Rx, [0, 1, 0])
-            w_rel = (_m(ops, [[x] for x in ez_tip]) @ rates[0]
-                     + _m(ops, [[x] for x in ey_tip]) @ rates[1]
-                     + _m(ops, [[1], [0], [0]]) @ rates[2])
+            w_rel = 0
+            for rate, axis in zip(rates, _rate_axes(ops, angles)):
+                w_rel = w_rel + ops.matrix([[x] for x in axis]) @ rate
             J_w = ET @ J_w + w_rel
             p = _add(p, _matvec(R, r))
             R = _matmul(R, E)
     e = [float(x) for x in ee_offset]
     if any(e):
-        J_v = J_v - _m(ops, _skew(e)) @ J_w
+        J_v = J_v - ops.matrix(_skew(e)) @ J_w
     p_ee = _add(p, _matvec(R, e))
-    Rm = _m(ops, R)
+    Rm = ops.matrix(R)
     return SpatialKinematics(bodies, rotors, p_ee, R, ops.vstack(Rm @ J_v, Rm @ J_w))
 
 
