@@ -336,7 +336,7 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0, 0.0)) -> SpatialK
             rates = (_row_selector(ops, n, coords[:ny], bi.slope_y_tip),
                      -1 * _row_selector(ops, n, coords[ny:ny + nz], bi.slope_z_tip),
                      _row_selector(ops, n, coords[ny + nz:], bi.chi_tip))
-            w_rel = 0
+            w_rel = ops.zeros(3, n)
             for rate, axis in zip(rates, _rate_axes(ops, angles)):
                 w_rel = w_rel + ops.matrix([[x] for x in axis]) @ rate
             J_w = ET @ J_w + w_rel
