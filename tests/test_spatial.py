@@ -442,3 +442,13 @@ gravity: [0, -9.81, 0]
         for f in ("mass_matrix", "gravity", "tip_pose", "tip_transform"):
             assert np.array_equal(getattr(a, f)(q), getattr(b, f)(q)), f
         assert np.array_equal(a.bias(q, qd), b.bias(q, qd))
+
+
+def test_implausible_stiffness_of_every_family_warns():
+    """bending_z's EI and torsion's GJ get the check flexible.EI has: a first clamped mode outside
+    0.01 Hz to 10 kHz is a unit mistake (torsion's first mode: sqrt(GJ / rhoJ_p) / 4L)."""
+    spec = load_spec_text(_spatial_text(TORSION="bending_z: {EI: 1e11, modes: 1}\n      "
+                                        "torsion: {GJ: 1e-6, polar_inertia: 1.0, modes: 1}"), "arm.yaml")
+    text = "\n".join(spec.warnings)
+    assert "chain[2].body.bending_z.EI: EI = 1e+11 N m^2" in text
+    assert "chain[2].body.torsion.GJ: GJ = 1e-06 N m^2" in text and "0.0005 Hz" in text   # sqrt(1e-6 / 1) / (4 x 0.5 m)

@@ -426,3 +426,29 @@ def test_ur5_regressor_equals_pinocchio():
         for i in range(6):
             cols = [names.index(f"link{i + 1}.{p}") for p in PIN_ORDER]
             assert _close(Y[:, cols], Y_pin[:, 10 * i:10 * i + 10])
+
+
+MIMIC_URDF = """<robot name="m">
+  <link name="base"/>
+  <link name="a"><inertial><mass value="1"/><origin xyz="0.1 0 0"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="b"><inertial><mass value="1"/><origin xyz="0.1 0 0"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="2"/></joint>
+  <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0.3 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="2"/>
+    <mimic joint="j1" multiplier="1"/></joint>
+</robot>
+"""
+
+
+def test_a_mimic_joint_is_imported_as_an_independent_joint_with_a_warning(tmp_path, capsys):
+    urdf = tmp_path / "mimic.urdf"
+    urdf.write_text(MIMIC_URDF)
+    out = tmp_path / "mimic.yaml"
+    assert main(["import-urdf", str(urdf), "--tip", "b", "-o", str(out)]) == 0
+    assert "joint 'j2' mimics 'j1' in the URDF: imported as an independent joint" in capsys.readouterr().err
+    spec = load_spec(out)
+    assert [j.name for j in spec.joints] == ["j1", "j2"]
+    assert spec.joints[1].lower_limit == -1.0 and spec.joints[1].torque_limit == 10.0

@@ -19,10 +19,12 @@ MAX_PAYLOAD_RATIO = 1000.0        # payload / arm mass: the paper's arm carries 
 FIRST_ROOT = 1.8751040687119611   # the clamped-free beam's first root, b_1 L
 
 
-def first_cantilever_hz(beam: FlexibleBody) -> float:
-    """The first clamped-free frequency of the beam alone: the scale of its stiffness."""
+def first_cantilever_hz(beam: FlexibleBody, EI=None) -> float:
+    """The first clamped-free frequency of the beam alone (its flexible.EI, or the EI given): the
+    scale of its stiffness."""
+    EI = beam.flexible.EI if EI is None else EI
     rho_a = beam.mass / beam.length
-    return FIRST_ROOT ** 2 / (2 * math.pi) * math.sqrt(beam.flexible.EI / (rho_a * beam.length ** 4))
+    return FIRST_ROOT ** 2 / (2 * math.pi) * math.sqrt(EI / (rho_a * beam.length ** 4))
 
 
 def spec_warnings(spec) -> list:
@@ -40,11 +42,21 @@ def spec_warnings(spec) -> list:
                 out.append((f"chain[{i}].body.mass", f"the beam's mass per length is {density:.3g} "
                             f"kg/m (expected {MIN_BEAM_DENSITY:g} to {MAX_BEAM_DENSITY:g} kg/m; masses "
                             "are in kg, lengths in m)"))
-            f1 = first_cantilever_hz(entry)
-            if not MIN_MODE_HZ <= f1 <= MAX_MODE_HZ:
-                out.append((f"chain[{i}].body.flexible.EI", f"EI = {entry.flexible.EI:g} N m^2 with "
-                            f"this mass and length puts the beam's first clamped mode at {f1:.3g} Hz "
-                            f"(expected {MIN_MODE_HZ:g} Hz to {MAX_MODE_HZ:g} Hz; EI is in N m^2)"))
+            for key, EI in (("flexible", entry.flexible.EI),
+                            ("bending_z", entry.bending_z.EI if entry.bending_z else None)):
+                f1 = first_cantilever_hz(entry, EI) if EI is not None else None
+                if f1 is not None and not MIN_MODE_HZ <= f1 <= MAX_MODE_HZ:
+                    out.append((f"chain[{i}].body.{key}.EI", f"EI = {EI:g} N m^2 with this mass and "
+                                f"length puts the beam's first clamped mode at {f1:.3g} Hz (expected "
+                                f"{MIN_MODE_HZ:g} Hz to {MAX_MODE_HZ:g} Hz; EI is in N m^2)"))
+            if entry.torsion is not None:
+                t = entry.torsion
+                f1 = math.sqrt(t.GJ / t.polar_inertia) / (4 * entry.length)   # (pi / 2L) c / 2 pi
+                if not MIN_MODE_HZ <= f1 <= MAX_MODE_HZ:
+                    out.append((f"chain[{i}].body.torsion.GJ", f"GJ = {t.GJ:g} N m^2 and "
+                                f"polar_inertia = {t.polar_inertia:g} kg m put the shaft's first "
+                                f"clamped mode at {f1:.3g} Hz (expected {MIN_MODE_HZ:g} Hz to "
+                                f"{MAX_MODE_HZ:g} Hz; GJ is in N m^2, polar_inertia in kg m)"))
         elif isinstance(entry, RigidBody) and entry.length > 0:
             density = entry.mass / entry.length
             if density > MAX_RIGID_DENSITY:

@@ -85,6 +85,7 @@ class UrdfJoint:
     upper: float | None = None
     effort: float | None = None
     velocity: float | None = None
+    mimic: str | None = None   # the joint this one mimics, if any
 
 
 @dataclass
@@ -125,6 +126,7 @@ def robot_from_yourdfpy(urdf, source: str) -> UrdfRobot:
             lower=None if limit is None else limit.lower,
             upper=None if limit is None else limit.upper,
             effort=None if limit is None else limit.effort,
+            mimic=None if getattr(j, "mimic", None) is None else j.mimic.joint,
             velocity=None if limit is None else limit.velocity))
     return UrdfRobot(robot.name or "robot", links, joints, source)
 
@@ -398,6 +400,10 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
 
     on_path = {j.name for j in path}
     warnings, merged = [], {}
+    for j in path:
+        if j.mimic is not None and j.type in MOVABLE:
+            warnings.append(f"{robot.source}: warning: joint '{j.name}' mimics '{j.mimic}' in the "
+                            "URDF: imported as an independent joint (a spec has no coupled joints)")
     names = _Names()
     spec_name = names(name if name is not None else robot.name)
     entries = []        # (kind, dict, comment)
