@@ -380,6 +380,16 @@ def test_a_good_spatial_spec_loads():
     assert not spec.is_planar and spec.beams[0].modes == 2
 
 
+def test_an_inertia_left_out_is_the_zero_tensor():
+    """A body with a first moment and no inertia has none about its centre of mass either: refused
+    (a point mass off the origin has m (|c|^2 1 - c c^T) about it)."""
+    text = _spatial_text().replace(", inertia: {xx: 0.001, yy: 0.03, zz: 0.03}}", "}")
+    with pytest.raises(flexarm.SpecError) as info:
+        load_spec_text(text, "arm.yaml")
+    assert "arm.yaml:4: chain[1].body: unphysical rigid body" in str(info.value)
+    assert "the entries not written are 0" in str(info.value)
+
+
 def test_every_problem_of_a_spatial_spec_is_reported_at_once():
     """A zero axis and a number for an inertia tensor, both reported in one pass."""
     with pytest.raises(flexarm.SpecError) as info:

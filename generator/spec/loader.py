@@ -623,9 +623,10 @@ def _check_physical(body, node, path, problems, planar=True):
         if np.any(s != 0.0):
             problems.add(node, path, "unphysical rigid body: a first moment without mass")
             return
-    if body.inertia_products is None:     # a number: the planar check on zz alone
-        if not planar:
-            return                        # a spatial chain refuses the number (spatial_problems)
+    if body.inertia_products is None and not planar \
+            and _key_node(node, "inertia", value=True) is not node:
+        return                            # a spatial chain refuses the number (spatial_problems)
+    if body.inertia_products is None and planar:   # a number: the planar check on zz alone
         c2 = s[0] ** 2 + s[1] ** 2
         if m > 0.0 and body.inertia < c2 / m * (1.0 - PHYSICAL_TOLERANCE):
             problems.add(node, path, f"unphysical rigid body: inertia {body.inertia:g} < "
