@@ -325,13 +325,13 @@ def test_without_foreshortening_the_spinning_beam_softens_until_it_diverges():
     w0 = CLAMPED_FREE[0] ** 2
     below = spin_frequencies(m, 0, 3.0 * unit)
     assert below["stable"]
-    assert _first(below["modes"], "bar bending z", unit) == pytest.approx(w0, rel=1e-6)
-    assert _first(below["modes"], "bar bending y", unit) == pytest.approx(np.sqrt(w0**2 - 9.0), rel=1e-6)
+    assert _first(below["modes"], "bar bending z", unit) == pytest.approx(w0, rel=1e-9)
+    assert _first(below["modes"], "bar bending y", unit) == pytest.approx(np.sqrt(w0**2 - 9.0), rel=1e-9)
     above = spin_frequencies(m, 0, 4.0 * unit)
     assert not above["stable"]
     growing = [x for x in above["modes"] if x["state"] == "growing"]
     assert [x["family"] for x in growing] == ["bar bending y"]
-    assert growing[0]["growth_per_s"] == pytest.approx(np.sqrt(16.0 - w0**2) * unit, rel=1e-6)
+    assert growing[0]["growth_per_s"] == pytest.approx(np.sqrt(16.0 - w0**2) * unit, rel=1e-9)
     # with foreshortening the same speed is stable
     assert spin_frequencies(_spinning()[0], 0, 4.0 * _spinning()[1])["stable"]
 

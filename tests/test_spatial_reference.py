@@ -266,7 +266,8 @@ def test_shape_normalisation_and_signs():
     L = 0.6
     x = np.linspace(0, L, 20001)
     w = np.full(x.size, x[1] - x[0])
-    w[[0, -1]] /= 2                       # trapezoid, independent of the Gauss rules
+    w[[0, -1]] /= 2                       # trapezoid, independent of the Gauss rules: its
+    # error, about h^2 times the curvature of psi^2, is 1e-7 for the eighth mode, hence rtol 1e-6
     for family in ("clamped_free", "clamped_mass"):
         b = BendingShapes(family, L, 8, rho_a=1.0, tip_mass=0.7, tip_inertia=0.01)
         psi, _, d2 = b.values(x)

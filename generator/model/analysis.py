@@ -9,7 +9,7 @@ from scipy.linalg import eigh
 
 from ..errors import FlexarmError
 
-from .shapes import exact_tip_loaded_frequencies, tip_loaded_frequencies
+from .shapes import exact_tip_loaded_frequencies, loaded_frequencies, tip_loaded_frequencies
 from .spatial_beam import exact_torsion_frequencies
 
 TWO_PI = 2.0 * np.pi
@@ -48,20 +48,18 @@ def _spatial_beam_frequencies(model, beam) -> list:
     out = []
     for family, stiffness, modes, shape in beam.families:
         if family == "t":
-            J_t = inertia[0, 0]
-            own = eigh(bi.K_t, bi.M_tt + J_t * np.outer(bi.chi_tip, bi.chi_tip), eigvals_only=True)
+            tip_inertia = inertia[0, 0]
+            own = loaded_frequencies(bi.M_tt, bi.K_t, (tip_inertia, bi.chi_tip))
             exact = exact_torsion_frequencies(modes, beam.length, stiffness,
-                                              beam.torsion.polar_inertia, J_t)
-            tip_inertia = J_t
+                                              beam.torsion.polar_inertia, tip_inertia)
         else:
             M, K, psi, slope, tip_inertia = families[family]
-            own = eigh(K, M + load.m * np.outer(psi, psi) + tip_inertia * np.outer(slope, slope),
-                       eigvals_only=True)
+            own = loaded_frequencies(M, K, (load.m, psi), (tip_inertia, slope))
             exact = exact_tip_loaded_frequencies(modes, beam.length, beam.mass, stiffness, load.m,
                                                  tip_inertia)
         out.append({"name": beam.name, "family": FAMILY_WORDS[family], "shape": shape,
                     "modes": modes, "tip_mass": load.m, "tip_inertia": float(tip_inertia),
-                    "frequencies_hz": list(np.sqrt(np.clip(own, 0, None)) / TWO_PI),
+                    "frequencies_hz": list(own / TWO_PI),
                     "exact_hz": list(exact / TWO_PI)})
     return out
 

@@ -257,7 +257,7 @@ class Model:
         qe = q[self.nj:, :]
         elastic = (qe.T * sp.Matrix(self.K[self.nj:, self.nj:]) * qe)[0, 0] / 2 if self.ne else 0
         kin, _ = self._sympy_chain
-        return elastic + self.formulation.gravity_potential(fm.SympyOps, kin, q, self._gravity)
+        return elastic + self.formulation.gravity_potential(fm.SympyOps, kin, q, self.gravity_vector)
 
     @cached_property
     def _sympy_dynamics(self):
@@ -283,11 +283,12 @@ class Model:
         """Gravity vector dV_g/dq (zero without gravity)."""
         q, _ = self.symbols
         kin, _ = self._sympy_chain
-        Vg = self.formulation.gravity_potential(fm.SympyOps, kin, q, self._gravity)
+        Vg = self.formulation.gravity_potential(fm.SympyOps, kin, q, self.gravity_vector)
         return sp.Matrix([Vg]).jacobian(q).T if Vg != 0 else sp.zeros(self.n, 1)
 
     @property
-    def _gravity(self):
+    def gravity_vector(self):
+        """The spec's gravity as its formulation takes it: (gx, gy) planar, (gx, gy, gz) spatial."""
         return self.spec.gravity3[:2] if self.planar else self.spec.gravity3
 
     @cached_property
@@ -362,7 +363,7 @@ class Model:
         Cr, _ = _sympy_coriolis_and_bias(inertias, theta, thetadot, self.nj)
         gr = sp.zeros(self.nj, 1)
         if self.spec.has_gravity:
-            Vg = self.formulation.gravity_potential(fm.SympyOps, kin, theta, self._gravity)
+            Vg = self.formulation.gravity_potential(fm.SympyOps, kin, theta, self.gravity_vector)
             gr = sp.Matrix([sp.diff(Vg, t) for t in theta])
         Y = (Mr * a + Cr * v + gr).jacobian(alpha)
         return Mr, Cr, Y

@@ -191,25 +191,44 @@ def beam_integrals(shapes: ModeShapes, mass: float, EI: float) -> BeamIntegrals:
 def isolated_modes(integrals: BeamIntegrals):
     """(w, Phi) of the beam alone (clamped, nothing at the tip): K Phi = M Phi diag(w^2),
     Phi^T Mpp Phi = I."""
-    w2, phi = eigh(integrals.Kb, integrals.Mpp)
+    return clamped_modes(integrals.Mpp, integrals.Kb)
+
+
+def clamped_modes(M, K):
+    """(w, Phi) of K Phi = M Phi diag(w^2), Phi^T M Phi = I: a family's modes in its own basis."""
+    w2, phi = eigh(K, M)
     return np.sqrt(np.clip(w2, 0.0, None)), phi
+
+
+def modal_damping(M, K, zeta: float) -> np.ndarray:
+    """M Phi diag(2 zeta w_k) Phi^T M of the modes (w, Phi) = clamped_modes(M, K): the damping
+    that gives each of them the ratio zeta."""
+    w, phi = clamped_modes(M, K)
+    m_phi = M @ phi
+    return without_quadrature_noise(m_phi @ np.diag(2.0 * zeta * w) @ m_phi.T)
 
 
 def damping_matrix(integrals: BeamIntegrals, zeta: float) -> np.ndarray:
     """D_b = M_b Phi diag(2 zeta w_k) Phi^T M_b (docs/physics.md): modal damping zeta of
     the isolated beam's modes."""
-    w, phi = isolated_modes(integrals)
-    m_phi = integrals.Mpp @ phi
-    return without_quadrature_noise(m_phi @ np.diag(2.0 * zeta * w) @ m_phi.T)
+    return modal_damping(integrals.Mpp, integrals.Kb, zeta)
+
+
+def loaded_frequencies(M, K, *loads) -> np.ndarray:
+    """Rayleigh-Ritz natural frequencies (rad/s) of K Phi = (M + sum c v v^T) Phi w^2: the family
+    in its own basis carrying rigid tip loads, each (c, v) an inertia c on the tip value v^T q
+    (a mass on the tip deflection, a rotary inertia on the tip slope or twist)."""
+    loaded = np.array(M, dtype=float)
+    for c, v in loads:
+        loaded = loaded + c * np.outer(v, v)
+    return np.sqrt(np.clip(eigh(K, loaded, eigvals_only=True), 0.0, None))
 
 
 def tip_loaded_frequencies(integrals: BeamIntegrals, tip_mass: float, tip_inertia: float):
     """Rayleigh-Ritz natural frequencies (rad/s) of the clamped beam in its own basis, loaded at
     the tip by a rigid mass and rotary inertia."""
-    m = (integrals.Mpp + tip_mass * np.outer(integrals.psi_tip, integrals.psi_tip)
-         + tip_inertia * np.outer(integrals.slope_tip, integrals.slope_tip))
-    w2 = eigh(integrals.Kb, m, eigvals_only=True)
-    return np.sqrt(np.clip(w2, 0.0, None))
+    return loaded_frequencies(integrals.Mpp, integrals.Kb, (tip_mass, integrals.psi_tip),
+                              (tip_inertia, integrals.slope_tip))
 
 
 def exact_tip_loaded_frequencies(n, length, mass, EI, tip_mass, tip_inertia):

@@ -16,10 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh
 from scipy.optimize import brentq
 
-from .shapes import QUADRATURE_POINTS, _quadrature, isolated_modes, without_quadrature_noise
+from .shapes import QUADRATURE_POINTS, _quadrature, modal_damping, without_quadrature_noise
 
 FORESHORTENING_POINTS = 80   # the inner rule of G(x): the slopes are smooth, 80 is exact to 1e-15
 
@@ -242,27 +241,5 @@ def _foreshortening_integrals(shapes_y, shapes_z, x, w, rho_a, psi_y, psi_z):
 def family_damping(bi: SpatialBeamIntegrals, zeta: float) -> np.ndarray:
     """D_b = blockdiag over the families of M Phi diag(2 zeta w) Phi^T M, each family damped as an
     isolated clamped beam (docs/physics.md)."""
-    blocks = []
-    for M, K in ((bi.M_yy, bi.K_y), (bi.M_zz, bi.K_z), (bi.M_tt, bi.K_t)):
-        if M.shape[0] == 0:
-            blocks.append(np.zeros((0, 0)))
-            continue
-        w2, phi = eigh(K, M)
-        wk = np.sqrt(np.clip(w2, 0.0, None))
-        m_phi = M @ phi
-        blocks.append(without_quadrature_noise(m_phi @ np.diag(2.0 * zeta * wk) @ m_phi.T))
-    return _blockdiag(*blocks)
-
-
-def family_frequencies(bi: SpatialBeamIntegrals) -> dict:
-    """Each family's clamped frequencies (rad/s) in its own basis, nothing at the tip."""
-    out = {}
-    for name, M, K in (("y", bi.M_yy, bi.K_y), ("z", bi.M_zz, bi.K_z), ("t", bi.M_tt, bi.K_t)):
-        if M.shape[0]:
-            out[name] = np.sqrt(np.clip(eigh(K, M, eigvals_only=True), 0.0, None))
-    return out
-
-
-__all__ = ["TorsionShapes", "torsion_shapes", "torsion_roots", "exact_torsion_frequencies",
-           "SpatialBeamIntegrals", "spatial_beam_integrals", "family_damping",
-           "family_frequencies", "isolated_modes"]
+    return _blockdiag(*(modal_damping(M, K, zeta) if M.shape[0] else np.zeros((0, 0))
+                        for M, K in ((bi.M_yy, bi.K_y), (bi.M_zz, bi.K_z), (bi.M_tt, bi.K_t))))

@@ -62,12 +62,8 @@ def _rigid_gravity(model, kin, theta):
     without gravity)."""
     if not model.spec.has_gravity:
         return ca.SX(model.nj, 1)
-    return ca.gradient(model.formulation.gravity_potential(fm.CasadiOps, kin, theta, _gravity(model)),
-                       theta)
-
-
-def _gravity(model):
-    return model.spec.gravity3[:2] if model.planar else model.spec.gravity3
+    Vg = model.formulation.gravity_potential(fm.CasadiOps, kin, theta, model.gravity_vector)
+    return ca.gradient(Vg, theta)
 
 
 def _pose(model, kin):
@@ -92,7 +88,7 @@ def build_sx(model) -> SXModel:
     T = form.kinetic_energy(fm.CasadiOps, model.elements(), q, qd)
     M, h, C = lagrangian_terms(T, q, qd)
     kin = form.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
-    Vg = form.gravity_potential(fm.CasadiOps, kin, q, _gravity(model))
+    Vg = form.gravity_potential(fm.CasadiOps, kin, q, model.gravity_vector)
     g = ca.gradient(Vg, q) if model.spec.has_gravity else ca.SX(n, 1)
     rho, tip_transform = _pose(model, kin)
     J = kin.ee_jacobian
