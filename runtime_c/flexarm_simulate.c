@@ -45,10 +45,11 @@ typedef struct {
 static int plant_dynamics(void *context, flexarm_real t, const flexarm_real *x,
                           const flexarm_real *u, flexarm_real *xdot)
 {
+    /* context: the plant's runtime parameters */
+    const FLEXARM_PLANT(params) *plant = (const FLEXARM_PLANT(params) *)context;
     int i;
-    (void)context;
     (void)t;
-    if (FLEXARM_PLANT(forward_dynamics)(x, x + SIM_NQ, u, xdot + SIM_NQ) != 0) {
+    if (FLEXARM_PLANT(forward_dynamics)(plant, x, x + SIM_NQ, u, xdot + SIM_NQ) != 0) {
         return FLEXARM_CONTROL_ERR_PLANT;
     }
     for (i = 0; i < SIM_NQ; ++i) {
@@ -62,8 +63,9 @@ static void true_tip(const flexarm_real x[2 * SIM_NQ], flexarm_real rho[3], flex
 {
     flexarm_real Jt[3 * SIM_NJ], Je[3 * SIM_NE1], shift[3];
     int i;
-    FLEXARM_PLANT(tip_pose)(x, rho);
-    FLEXARM_PLANT(jacobians)(x, Jt, Je);
+    /* kinematics: no runtime parameter enters them */
+    FLEXARM_PLANT(tip_pose)(&FLEXARM_PLANT(params_default), x, rho);
+    FLEXARM_PLANT(jacobians)(&FLEXARM_PLANT(params_default), x, Jt, Je);
     flexarm_matvec(3, SIM_NJ, Jt, x + SIM_NQ, rhodot);
     flexarm_matvec(3, SIM_NE, Je, x + SIM_NQ + SIM_NJ, shift);
     for (i = 0; i < 3; ++i) {
@@ -138,7 +140,7 @@ static void sense(const FX(sim_sensing) *cfg, sim_sensor_state *ss,
     (void)noise;
 #endif
     tips[2 * SIM_NB] = 0;
-    FX(tip_pose_from_beam_tips)(theta, tips, m->rho);
+    FX(tip_pose_from_beam_tips)(&FX(params_default), theta, tips, m->rho);
     for (i = 0; i < 3; ++i) {
         m->rhodot[i] = flexarm_rate_step(&ss->filter, &ss->tip[i], m->rho[i], dt);
     }
@@ -191,13 +193,15 @@ int FX(simulate_init)(const FX(control_params) *p, const FX(sim_sensing) *cfg,
 }
 
 /* Continue a run (st from NAME_simulate_init, x updated in place) up to control period `until`
-   (absolute, from the run's start). noise: NB * GAUGES gauge curvature noise values per step of
-   the whole run, or NULL. log: the whole run's rows of SIM_LOG_WIDTH; this call writes rows
+   (absolute, from the run's start), the plant with the runtime parameters `plant` (which may
+   change between chunks: a payload grasped or released). noise: NB * GAUGES gauge curvature
+   noise values per step of the whole run, or NULL. log: the whole run's rows of SIM_LOG_WIDTH; this call writes rows
    st->done to until - 1. Returns 0 or the first error's status; *done (and st->done) is the number
    of completed periods of the run. */
-int FX(simulate_chunk)(const FX(control_params) *p, const FX(trajectory) *tr,
-                       const FX(sim_sensing) *cfg, FX(sim_state) *st, long until, int substeps,
-                       flexarm_real *x, const flexarm_real *noise, flexarm_real *log, long *done)
+int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant,
+                       const FX(trajectory) *tr, const FX(sim_sensing) *cfg, FX(sim_state) *st,
+                       long until, int substeps, flexarm_real *x, const flexarm_real *noise,
+                       flexarm_real *log, long *done)
 {
     FX(measurement) m;
     FX(desired) d;
@@ -233,8 +237,8 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FX(trajectory) *tr,
         for (i = 0; i < SIM_NP; ++i) {
             row[SIM_COL_ALPHA_HAT + i] = st->control.alpha_hat[i];
         }
-        if ((status = flexarm_zoh_advance(plant_dynamics, 0, t, p->dt, substeps, 2 * SIM_NQ, x, tau,
-                                          work))
+        if ((status = flexarm_zoh_advance(plant_dynamics, (void *)plant, t, p->dt, substeps,
+                                          2 * SIM_NQ, x, tau, work))
             != 0) {
             break;
         }
@@ -248,9 +252,9 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FX(trajectory) *tr,
    one NAME_simulate_chunk. noise: NB * GAUGES gauge curvature noise values per step, or NULL.
    log: n_steps rows of SIM_LOG_WIDTH. Returns 0 or the first error's status; *done is the number
    of completed periods. */
-int FX(simulate)(const FX(control_params) *p, const FX(trajectory) *tr, const FX(sim_sensing) *cfg,
-                 int n_steps, int substeps, flexarm_real *x, const flexarm_real *noise,
-                 flexarm_real *log, int *done)
+int FX(simulate)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant,
+                 const FX(trajectory) *tr, const FX(sim_sensing) *cfg, int n_steps, int substeps,
+                 flexarm_real *x, const flexarm_real *noise, flexarm_real *log, int *done)
 {
     FX(sim_state) st;
     long completed = 0;
@@ -259,7 +263,8 @@ int FX(simulate)(const FX(control_params) *p, const FX(trajectory) *tr, const FX
     if ((status = FX(simulate_init)(p, cfg, x, &st)) != 0) {
         return status;
     }
-    status = FX(simulate_chunk)(p, tr, cfg, &st, n_steps, substeps, x, noise, log, &completed);
+    status =
+        FX(simulate_chunk)(p, plant, tr, cfg, &st, n_steps, substeps, x, noise, log, &completed);
     *done = (int)completed;
     return status;
 }

@@ -236,7 +236,7 @@ int main(int argc, char **argv)
         for (i = 0; i < {P}_NP; ++i) {{
             par.Gamma[i] = gamma[i];
             par.adapt[i] = adapt[i];
-            par.alpha0[i] = adapt[i] ? 0 : {p}_param_values[i];
+            par.alpha0[i] = adapt[i] ? 0 : par.alpha0[i];
         }}
         tr.rest_time = 3;
         tr.moves = 8;

@@ -121,12 +121,18 @@ def _mock_model():
     class ModelError(ArithmeticError):
         pass
 
+    def with_params(f):
+        """The emitted API: the runtime parameters first (the mock has none)."""
+        return lambda p, *args: f(*args)
+
     return types.SimpleNamespace(
-        NQ=2, NJ=2, NE=0, NP=10, NB=0, PARAM_VALUES=MOCK_ALPHA.copy(), ModelError=ModelError,
-        rigid_tip_pose=fk, rigid_jacobian=jac, rigid_jacobian_dot=jac_dot,
-        rigid_regressor=regressor, rigid_regressor_product=product, tip_pose=fk,
-        jacobians=lambda q: (jac(q), np.zeros((3, 0))), mass_matrix=None,
-        forward_dynamics=forward_dynamics, mass_and_coriolis=mass_and_coriolis)
+        NQ=2, NJ=2, NE=0, NP=10, NB=0, Params=types.SimpleNamespace,
+        rigid_parameters=lambda p: MOCK_ALPHA.copy(), ModelError=ModelError,
+        rigid_tip_pose=with_params(fk), rigid_jacobian=with_params(jac),
+        rigid_jacobian_dot=with_params(jac_dot), rigid_regressor=with_params(regressor),
+        rigid_regressor_product=with_params(product), tip_pose=with_params(fk),
+        jacobians=with_params(lambda q: (jac(q), np.zeros((3, 0)))), mass_matrix=None,
+        forward_dynamics=with_params(forward_dynamics), mass_and_coriolis=mass_and_coriolis)
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +143,7 @@ def mock(tmp_path_factory):
                     str(ROOT / "tests" / "c" / "mock2r.c"), "-o", str(lib), "-lm"],
                    check=True, capture_output=True, text=True)
     ks = types.SimpleNamespace(name="mock2r", nj=2, ne=0, np=10,
-                               arm=types.SimpleNamespace(task=types.SimpleNamespace(rows=(0, 1))))
+                               arm=types.SimpleNamespace(task=types.SimpleNamespace(rows=(0, 1)), runtime=()))
     model = _mock_model()
     geometry = dict(bx=0.0, by=0.0, d1x=L1, d1y=0.0, d2x=L2, d2y=0.0, d3x=0.0, d3y=0.0,
                     l1sq=L1 * L1, l2sq=L2 * L2, two_l1l2=2 * L1 * L2, a1=0.0, a2=0.0,
@@ -195,14 +201,14 @@ def test_library_on_a_hand_written_arm_is_the_law_and_equals_python(mock, mode):
         worst = max(worst, float(np.abs(tau_c - tau).max() / max(np.abs(tau).max(), 1e-12)))
         if mode == 0:
             th, thd = meas.theta, meas.thetadot
-            J = model.rigid_jacobian(th)[:2]
+            J = model.rigid_jacobian(None, th)[:2]
             v = np.linalg.solve(J, des.rhodot[:2])                                   # eq. 25
-            a = np.linalg.solve(J, des.rhoddot[:2] - model.rigid_jacobian_dot(th, thd)[:2] @ v)  # eq. 26
+            a = np.linalg.solve(J, des.rhoddot[:2] - model.rigid_jacobian_dot(None, th, thd)[:2] @ v)  # eq. 26
             M, C = model.mass_and_coriolis(th, thd, MOCK_ALPHA)
             e, edot = meas.rho[:2] - des.rho[:2], meas.rhodot[:2] - des.rhodot[:2]
             want = J.T @ np.linalg.solve(J.T, M @ a + C @ v) - J.T @ (p_py.Kp @ e + p_py.Kd @ edot)
             assert np.allclose(tau, want, rtol=1e-9, atol=1e-12)
-        f = lambda x, u: np.concatenate([x[2:], model.forward_dynamics(x[:2], x[2:], u)])  # noqa: E731
+        f = lambda x, u: np.concatenate([x[2:], model.forward_dynamics(None, x[:2], x[2:], u)])  # noqa: E731
         h = 0.005 / 5
         for _ in range(5):
             k1 = f(x, tau)
@@ -211,7 +217,7 @@ def test_library_on_a_hand_written_arm_is_the_law_and_equals_python(mock, mode):
             k4 = f(x + h * k3, tau)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     assert worst < 1e-12
-    assert np.abs(model.rigid_tip_pose(x[:2]) - model.rigid_tip_pose(end))[:2].max() < 2e-3
+    assert np.abs(model.rigid_tip_pose(None, x[:2]) - model.rigid_tip_pose(None, end))[:2].max() < 2e-3
 
 
 def test_library_inverse_kinematics_on_a_hand_written_arm(mock):
@@ -222,7 +228,7 @@ def test_library_inverse_kinematics_on_a_hand_written_arm(mock):
     rng = np.random.default_rng(3)
     for _ in range(50):
         theta = np.array([rng.uniform(-3, 3), rng.choice([-1, 1]) * rng.uniform(0.2, 2.8)])
-        status, got = c.inverse_kinematics(p_c, model.rigid_tip_pose(theta), theta + 0.05)
+        status, got = c.inverse_kinematics(p_c, model.rigid_tip_pose(None, theta), theta + 0.05)
         assert status == 0 and np.abs(got - theta).max() < 1e-9
     assert c.inverse_kinematics(p_c, np.array([1.0, 0.0, 0.0]), np.zeros(2))[0] == \
         flexarm_controller.ERR_IK_UNREACHABLE

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from helpers import ROOT
@@ -383,3 +384,63 @@ def test_output_that_is_not_writable_exits_2(tmp_path, capsys, no_work, monkeypa
     out = tmp_path / "sweep"
     assert main(["sweep", PAPER, "--scenario", FIXED, "--grid", "mu=1", "-o", str(out)]) == 2
     assert "is not writable" in capsys.readouterr().err and not out.exists()
+
+
+def _rows_before(spec, scenario, points):
+    """The rows of the payload points as the sweep made them before runtime parameters: one arm
+    derived and built per payload (sim.run.plant_variant, the payload folded into its code)."""
+    from flexarm.model import derive
+    from flexarm.sim.run import metrics, plant_variant, simulate
+    out = []
+    for point in points:
+        arm = derive(plant_variant(spec, point["payload_scale"], name=spec.name))
+        out.append(metrics(simulate(arm, scenario, "c")))
+    return out
+
+
+def test_a_payload_sweep_compiles_once_and_gives_the_rows_of_one_build_per_payload(
+        tmp_path, monkeypatch):
+    """payload_scale and a runtime value (payload.mass) are runtime parameters of one build: a
+    fresh cache compiles one simulation library for the whole grid (COMPILE_COUNT), where the
+    folded payloads needed one each; the rows are those of the folded builds (the paper's arm has
+    clamped_free shapes, which no payload changes) to 1e-9 relative: the arithmetic differs only
+    in the order of its rounding."""
+    from flexarm.sim import backends
+    monkeypatch.setenv("FLEXARM_CACHE", str(tmp_path / "cache"))
+    spec, scenario = load_spec(PAPER), load_scenario(FIXED)
+    points = sw.parse_grid("payload_scale=0.5,1,2,4", sw.runtime_dimensions(spec))
+    before = backends.COMPILE_COUNT[0]
+    rows = sw.sweep(spec, scenario, points, workers=1)
+    assert backends.COMPILE_COUNT[0] - before == 1
+    for row, old in zip(rows, _rows_before(spec, scenario, points)):
+        assert row["completed"] and old["completed"]
+        error = old["residual_error_after_motion"]
+        for got, expected in ((row["residual_position_error"], np.hypot(error[0], error[1])),
+                              (row["max_torque"], max(old["max_torque"])),
+                              (row["max_tracking_position_error"],
+                               np.hypot(*old["max_tracking_error"][:2]))):
+            assert abs(got - expected) <= 1e-9 * expected
+    masses = sw.parse_grid("payload.mass=2,8.66,20", sw.runtime_dimensions(spec))
+    before = backends.COMPILE_COUNT[0]
+    by_mass = sw.sweep(spec, scenario, masses, workers=1)
+    assert backends.COMPILE_COUNT[0] == before          # the same library, already built
+    assert [r["payload.mass"] for r in by_mass] == [2.0, 8.66, 20.0]
+    assert all(r["completed"] for r in by_mass)
+    assert by_mass[1]["residual_position_error"] == rows[1]["residual_position_error"]
+
+
+def test_runtime_values_in_the_grid_are_checked_and_written(tmp_path):
+    spec = load_spec(PAPER)
+    runtime = sw.runtime_dimensions(spec)
+    assert set(runtime) == {"payload.mass", "payload.first_moment.x", "payload.first_moment.y",
+                            "payload.inertia"}
+    for bad, words in (("payload.mass=-1", "payload.mass must be >= 0"),
+                       ("payload.mas=1", "expected NAME=VALUES")):
+        with pytest.raises(FlexarmError, match=words):
+            sw.parse_grid(bad, runtime)
+    out = tmp_path / "sweep"
+    assert main(["sweep", PAPER, "--scenario", FIXED, "--grid", "payload.mass=4,8",
+                 "--workers", "1", "-o", str(out)]) == 0
+    with open(out / "sweep.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["payload.mass"]) for r in rows] == [4.0, 8.0]

@@ -66,6 +66,7 @@ static const double canterbury_arm_gauge_fit[CANTERBURY_ARM_NB][2][CANTERBURY_AR
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define CANTERBURY_ARM_IK FLEXARM_IK_PLANAR3
+#define CANTERBURY_ARM_RUNTIME_ELASTIC 0
 #define FLEXARM_ARM(name) canterbury_arm_##name
 #define FLEXARM_ARM_MACRO(name) CANTERBURY_ARM_##name
 #include "flexarm_control.c"

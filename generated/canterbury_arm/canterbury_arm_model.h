@@ -12,6 +12,7 @@ extern "C" {
 #define CANTERBURY_ARM_NE 4
 #define CANTERBURY_ARM_NP 15
 #define CANTERBURY_ARM_NB 2
+#define CANTERBURY_ARM_NR 4 /* runtime parameter values in all (canterbury_arm_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define CANTERBURY_ARM_Q_J1 0
@@ -22,8 +23,8 @@ extern "C" {
 #define CANTERBURY_ARM_MODE_B5_1 5
 #define CANTERBURY_ARM_MODE_B5_2 6
 
-/* Index of each rigid-robot parameter in canterbury_arm_param_values: per joint i, the lumped link
-   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (canterbury_arm_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define CANTERBURY_ARM_P_LINK1_M 0
 #define CANTERBURY_ARM_P_LINK1_MX 1
 #define CANTERBURY_ARM_P_LINK1_MY 2
@@ -40,97 +41,131 @@ extern "C" {
 #define CANTERBURY_ARM_P_LINK3_IZZ 13
 #define CANTERBURY_ARM_P_ROTOR3_I 14
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; canterbury_arm_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define CANTERBURY_ARM_PAYLOAD_FIRST_MOMENT_SIZE 2
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m) */
+    double payload_first_moment[CANTERBURY_ARM_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin (kg m^2) */
+    double payload_inertia;
+} canterbury_arm_params;
+extern const canterbury_arm_params canterbury_arm_params_default;
+
 /* Status codes of canterbury_arm_forward_dynamics. */
 /* success */
 #define CANTERBURY_ARM_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define CANTERBURY_ARM_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define CANTERBURY_ARM_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define CANTERBURY_ARM_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   canterbury_arm_rigid_parameters(p, alpha). */
 extern const char *const canterbury_arm_param_names[CANTERBURY_ARM_NP];
-extern const double canterbury_arm_param_values[CANTERBURY_ARM_NP];
 
-/* mass matrix M(q). In: q[7]. Out: M[7x7 row-major]. 598 arithmetic operations. */
-void canterbury_arm_mass_matrix(const double q[CANTERBURY_ARM_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[7]. Out: M[7x7 row-major]. 649 arithmetic operations. */
+void canterbury_arm_mass_matrix(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
                                 double M[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[7], qd[7]. Out: h[7]. 409 arithmetic operations. */
-void canterbury_arm_bias(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ],
-                         double h[CANTERBURY_ARM_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[7], qd[7]. Out: h[7]. 418 arithmetic operations. */
+void canterbury_arm_bias(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
+                         const double qd[CANTERBURY_ARM_NQ], double h[CANTERBURY_ARM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[7], qd[7]. Out: C[7x7 row-major]. 2192 arithmetic operations. */
-void canterbury_arm_coriolis(const double q[CANTERBURY_ARM_NQ], const double qd[CANTERBURY_ARM_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[7], qd[7]. Out: C[7x7 row-major]. 2274 arithmetic operations. */
+void canterbury_arm_coriolis(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
+                             const double qd[CANTERBURY_ARM_NQ],
                              double C[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* gravity vector g(q). In: q[7]. Out: g[7]. 0 arithmetic operations. */
-void canterbury_arm_gravity(const double q[CANTERBURY_ARM_NQ], double g[CANTERBURY_ARM_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[7]. Out: g[7]. 0 arithmetic operations. */
+void canterbury_arm_gravity(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
+                            double g[CANTERBURY_ARM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[7x7 row-major]. 0 arithmetic operations. */
-void canterbury_arm_stiffness(double K[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[7x7 row-major]. 0 arithmetic operations. */
+void canterbury_arm_stiffness(const canterbury_arm_params *p,
+                              double K[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[7x7 row-major]. 0 arithmetic operations. */
-void canterbury_arm_damping(double D[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[7x7 row-major]. 0 arithmetic operations. */
+void canterbury_arm_damping(const canterbury_arm_params *p,
+                            double D[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[7]. Out: rho[3]. 52 arithmetic operations. */
-void canterbury_arm_tip_pose(const double q[CANTERBURY_ARM_NQ], double rho[3]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[15]. 9 arithmetic operations. */
+void canterbury_arm_rigid_parameters(const canterbury_arm_params *p,
+                                     double alpha[CANTERBURY_ARM_NP]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[7]. Out: J_theta[3x3 row-major], J_e[3x4 row-major]. 179 arithmetic operations. */
-void canterbury_arm_jacobians(const double q[CANTERBURY_ARM_NQ],
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[7]. Out: rho[3]. 52 arithmetic operations. */
+void canterbury_arm_tip_pose(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
+                             double rho[3]);
+
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[7]. Out: J_theta[3x3 row-major], J_e[3x4 row-major]. 179 arithmetic operations. */
+void canterbury_arm_jacobians(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
                               double J_theta[3 * CANTERBURY_ARM_NJ],
                               double J_e[3 * CANTERBURY_ARM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[7], qd[7]. Out: Jdot_theta[3x3 row-major]. 202 arithmetic operations. */
-void canterbury_arm_jacobian_dot_theta(const double q[CANTERBURY_ARM_NQ],
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[7], qd[7]. Out: Jdot_theta[3x3 row-major]. 202 arithmetic operations. */
+void canterbury_arm_jacobian_dot_theta(const canterbury_arm_params *p,
+                                       const double q[CANTERBURY_ARM_NQ],
                                        const double qd[CANTERBURY_ARM_NQ],
                                        double Jdot_theta[3 * CANTERBURY_ARM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[3], thetadot[3], v[3], a[3]. Out: Y[3x15 row-major]. 377 arithmetic operations. */
-void canterbury_arm_rigid_regressor(const double theta[CANTERBURY_ARM_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3]. Out: Y[3x15 row-major]. 377 arithmetic operations. */
+void canterbury_arm_rigid_regressor(const canterbury_arm_params *p,
+                                    const double theta[CANTERBURY_ARM_NJ],
                                     const double thetadot[CANTERBURY_ARM_NJ],
                                     const double v[CANTERBURY_ARM_NJ],
                                     const double a[CANTERBURY_ARM_NJ],
                                     double Y[CANTERBURY_ARM_NJ * CANTERBURY_ARM_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[3], thetadot[3], v[3], a[3], alpha[15]. Out: tau[3]. 363 arithmetic operations. */
-void canterbury_arm_rigid_regressor_product(const double theta[CANTERBURY_ARM_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3], alpha[15]. Out: tau[3]. 363 arithmetic operations. */
+void canterbury_arm_rigid_regressor_product(const canterbury_arm_params *p,
+                                            const double theta[CANTERBURY_ARM_NJ],
                                             const double thetadot[CANTERBURY_ARM_NJ],
                                             const double v[CANTERBURY_ARM_NJ],
                                             const double a[CANTERBURY_ARM_NJ],
                                             const double alpha[CANTERBURY_ARM_NP],
                                             double tau[CANTERBURY_ARM_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3]. 286 arithmetic operations. */
-void canterbury_arm_rigid_inverse_dynamics(const double theta[CANTERBURY_ARM_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3]. Out: tau[3]. 327 arithmetic operations. */
+void canterbury_arm_rigid_inverse_dynamics(const canterbury_arm_params *p,
+                                           const double theta[CANTERBURY_ARM_NJ],
                                            const double thetadot[CANTERBURY_ARM_NJ],
                                            const double v[CANTERBURY_ARM_NJ],
                                            const double a[CANTERBURY_ARM_NJ],
                                            double tau[CANTERBURY_ARM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[3]. Out: rho[3]. 18 arithmetic operations. */
-void canterbury_arm_rigid_tip_pose(const double theta[CANTERBURY_ARM_NJ], double rho[3]);
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[3]. Out: rho[3]. 18 arithmetic operations. */
+void canterbury_arm_rigid_tip_pose(const canterbury_arm_params *p,
+                                   const double theta[CANTERBURY_ARM_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[3]. Out: J[3x3 row-major]. 36 arithmetic operations. */
-void canterbury_arm_rigid_jacobian(const double theta[CANTERBURY_ARM_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[3]. Out: J[3x3 row-major]. 36 arithmetic operations. */
+void canterbury_arm_rigid_jacobian(const canterbury_arm_params *p,
+                                   const double theta[CANTERBURY_ARM_NJ],
                                    double J[3 * CANTERBURY_ARM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[3], thetadot[3]. Out: Jdot[3x3 row-major]. 79 arithmetic operations. */
-void canterbury_arm_rigid_jacobian_dot(const double theta[CANTERBURY_ARM_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[3], thetadot[3]. Out: Jdot[3x3 row-major]. 79 arithmetic operations. */
+void canterbury_arm_rigid_jacobian_dot(const canterbury_arm_params *p,
+                                       const double theta[CANTERBURY_ARM_NJ],
                                        const double thetadot[CANTERBURY_ARM_NJ],
                                        double Jdot[3 * CANTERBURY_ARM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[3], tips[4]. Out: rho[3]. 40 arithmetic operations. */
-void canterbury_arm_tip_pose_from_beam_tips(const double theta[CANTERBURY_ARM_NJ],
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[3], tips[4]. Out: rho[3]. 40 arithmetic operations. */
+void canterbury_arm_tip_pose_from_beam_tips(const canterbury_arm_params *p,
+                                            const double theta[CANTERBURY_ARM_NJ],
                                             const double tips[2 * CANTERBURY_ARM_NB],
                                             double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[7], qd[7], tau[3]. Out: qdd[7] (zero on failure). Returns CANTERBURY_ARM_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int canterbury_arm_forward_dynamics(const double q[CANTERBURY_ARM_NQ],
+   In: p, q[7], qd[7], tau[3]. Out: qdd[7] (zero on failure). Returns CANTERBURY_ARM_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int canterbury_arm_forward_dynamics(const canterbury_arm_params *p,
+                                    const double q[CANTERBURY_ARM_NQ],
                                     const double qd[CANTERBURY_ARM_NQ],
                                     const double tau[CANTERBURY_ARM_NJ],
                                     double qdd[CANTERBURY_ARM_NQ]);

@@ -12,13 +12,15 @@ extern "C" {
    the paper's section 3 and Theorem 1's storage, where the task Jacobian is square. */
 #define CANTERBURY_ARM_HAS_PAYLOAD_DOMINATED 1
 
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[14], tau[3]. Out: xdot[14]. 1881 arithmetic operations. */
-void canterbury_arm_payload_dominated_dynamics(const double x[2 * CANTERBURY_ARM_NQ],
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: p (the runtime parameters), x[14], tau[3]. Out: xdot[14]. 1955 arithmetic operations. */
+void canterbury_arm_payload_dominated_dynamics(const canterbury_arm_params *p,
+                                               const double x[2 * CANTERBURY_ARM_NQ],
                                                const double tau[CANTERBURY_ARM_NJ],
                                                double xdot[2 * CANTERBURY_ARM_NQ]);
 
-/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[14], tau[3], mu[1]. Out: terms[3]. 745 arithmetic operations. */
-void canterbury_arm_payload_dominated_storage(const double x[2 * CANTERBURY_ARM_NQ],
+/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: p (the runtime parameters), x[14], tau[3], mu[1]. Out: terms[3]. 790 arithmetic operations. */
+void canterbury_arm_payload_dominated_storage(const canterbury_arm_params *p,
+                                              const double x[2 * CANTERBURY_ARM_NQ],
                                               const double tau[CANTERBURY_ARM_NJ],
                                               const double mu[1], double terms[3]);
 

@@ -22,11 +22,12 @@ static void measure(const double x[2 * CANTERBURY_ARM_NQ], canterbury_arm_measur
     canterbury_arm_measure_ideal(x, m);
 }
 
-/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
-static int apply(double x[2 * CANTERBURY_ARM_NQ], const double tau[CANTERBURY_ARM_NJ], double t,
-                 double dt, double *work)
+/* the torque held over one period while the stand-in robot, with the runtime parameters `robot`
+   (its payload, ...), moves; work[5 * 2 NQ] is RK4's */
+static int apply(canterbury_arm_params *robot, double x[2 * CANTERBURY_ARM_NQ],
+                 const double tau[CANTERBURY_ARM_NJ], double t, double dt, double *work)
 {
-    return flexarm_zoh_advance(canterbury_arm_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
+    return flexarm_zoh_advance(canterbury_arm_plant_dynamics, robot, t, dt, PLANT_SUBSTEPS,
                                2 * CANTERBURY_ARM_NQ, x, tau, work);
 }
 
@@ -37,6 +38,9 @@ int main(void)
                                                            0.7853981633974483 };
     static const double theta_end[CANTERBURY_ARM_NJ] = { 0.3, 1.0853981633974483,
                                                          1.0853981633974483 };
+    /* the robot carries the payload the spec was written with; for another one, change it here
+       (and in p.model below, with p.alpha0 recomputed, if the controller is to know it) */
+    canterbury_arm_params robot = canterbury_arm_params_default;
     canterbury_arm_control_params p;
     canterbury_arm_control_state s;
     canterbury_arm_trajectory tr;
@@ -87,7 +91,7 @@ int main(void)
         if ((status = canterbury_arm_trajectory_point(&tr, t, &d)) != CANTERBURY_ARM_CONTROL_OK
             || (status = canterbury_arm_control_step(&p, &s, t, &m, &d, tau))
                    != CANTERBURY_ARM_CONTROL_OK
-            || (status = apply(x, tau, t, p.dt, work)) != CANTERBURY_ARM_CONTROL_OK) {
+            || (status = apply(&robot, x, tau, t, p.dt, work)) != CANTERBURY_ARM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, canterbury_arm_status_string(status));
             return 1;
         }
@@ -97,7 +101,7 @@ int main(void)
                    (double)(m.rho[2] - d.rho[2]));
         }
     }
-    canterbury_arm_rigid_tip_pose(theta_end, rho_end);
+    canterbury_arm_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
     printf(
         "done: canterbury_arm ran %d control periods; final tip error x %+.3e y %+.3e phi %+.3e\n",

@@ -11,13 +11,16 @@
                               (NAME_model.h), its structures (NAME_control.h) and its tables,
      FLEXARM_ARM_MACRO(name)  NAME_##name in capitals: its sizes NQ, NJ, NE, NP, NB (NAME_model.h),
                               NT, NE1, NJ3, GAUGES (NAME_control.h), OK (the model's success
-                              code) and IK (one of FLEXARM_IK_*),
+                              code), IK (one of FLEXARM_IK_*) and RUNTIME_ELASTIC (1 where a
+                              runtime parameter changes K or D),
    and the tables
      static const int NAME_task_rows[NT]                      rows of rho = (x, y, phi) controlled
      static const flexarm_real NAME_default_Kp[NT * NT], NAME_default_Kd, NAME_default_Lambda
      static const flexarm_real NAME_default_Kn[NJ]             with NAME_DEFAULT_MU and
                                                               NAME_DEFAULT_DT, the defaults
-     static const flexarm_real NAME_K_ee[NE * NE], NAME_D_ee  K_ee and D_ee (if NE > 0)
+     static const flexarm_real NAME_K_ee[NE * NE], NAME_D_ee  K_ee and D_ee (if NE > 0 and
+                                                              RUNTIME_ELASTIC is 0: no runtime
+                                                              parameter changes K or D)
      static const flexarm_ik_planar NAME_ik_planar             (if IK is PLANAR2 or PLANAR3)
      static const flexarm_real NAME_gauge_fit[NB][2][GAUGES]  (if NB > 0)
    Why a prefix instead of a table of function pointers: every size is a compile-time constant,
@@ -45,6 +48,7 @@
 #define FX_GAUGES FLEXARM_ARM_MACRO(GAUGES)
 #define FX_IK FLEXARM_ARM_MACRO(IK)
 #define FX_MODEL_OK FLEXARM_ARM_MACRO(OK)
+#define FX_RUNTIME_ELASTIC FLEXARM_ARM_MACRO(RUNTIME_ELASTIC)
 
 /* Defaults of NAME_control_default_params that depend on the precision. */
 #ifdef FLEXARM_SINGLE
@@ -152,7 +156,7 @@ const char *FX(status_string)(int status)
     case FLEXARM_CONTROL_OK:
         return "success";
     case FLEXARM_ARM_MACRO(ERR_NONFINITE_INPUT):
-        return "q, qd or tau is NaN or infinite";
+        return "p, q, qd or tau is NaN or infinite";
     case FLEXARM_ARM_MACRO(ERR_NOT_POSITIVE_DEFINITE):
         return "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)";
     case FLEXARM_ARM_MACRO(ERR_NONFINITE_RESULT):
@@ -200,10 +204,11 @@ void FX(control_default_params)(FX(control_params) *p)
     for (i = 0; i < FX_NJ; ++i) {
         p->Kn[i] = FX(default_Kn)[i];
     }
+    p->model = FX(params_default);
+    FX(rigid_parameters)(&p->model, p->alpha0);
     for (i = 0; i < FX_NP; ++i) {
         p->Gamma[i] = 0;
         p->adapt[i] = 0;
-        p->alpha0[i] = FX(param_values)[i];
     }
     p->dt = FLEXARM_ARM_MACRO(DEFAULT_DT);
     p->ik_tolerance = FX_DEFAULT_IK_TOLERANCE;
@@ -284,7 +289,7 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3
     /* damped least squares: theta -= J^T (J J^T + lambda^2 I)^-1 (F_r(theta) - rho) */
     for (it = 0; it <= p->ik_max_iterations; ++it) {
         flexarm_real residual = 0;
-        FX(rigid_tip_pose)(theta, full);
+        FX(rigid_tip_pose)(&p->model, theta, full);
         for (i = 0; i < FX_NT; ++i) {
             r[i] = full[FX(task_rows)[i]] - rho[FX(task_rows)[i]];
             if (FLEXARM_FABS(r[i]) > residual) {
@@ -300,7 +305,7 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3
         if (it == p->ik_max_iterations) {
             break;
         }
-        FX(rigid_jacobian)(theta, J3);
+        FX(rigid_jacobian)(&p->model, theta, J3);
         FX(task_matrix)(J3, J);
         for (i = 0; i < FX_NT; ++i) {
             for (j = 0; j < FX_NT; ++j) {
@@ -380,11 +385,12 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3
 
 #if FX_NE > 0 || FX_NT < FX_NJ
 /* M = M(q) and the LU factors of its joint block M_tt, in Mtt and perm. */
-static int FX(joint_inertia_lu)(const flexarm_real q[FX_NQ], flexarm_real M[FX_NQ * FX_NQ],
-                                flexarm_real Mtt[FX_NJ * FX_NJ], int perm[FX_NJ])
+static int FX(joint_inertia_lu)(const FX(params) *model, const flexarm_real q[FX_NQ],
+                                flexarm_real M[FX_NQ * FX_NQ], flexarm_real Mtt[FX_NJ * FX_NJ],
+                                int perm[FX_NJ])
 {
     int i, j;
-    FX(mass_matrix)(q, M);
+    FX(mass_matrix)(model, q, M);
     for (i = 0; i < FX_NJ; ++i) {
         for (j = 0; j < FX_NJ; ++j) {
             Mtt[i * FX_NJ + j] = M[i * FX_NQ + j];
@@ -409,13 +415,28 @@ static int FX(estimator_step)(const FX(control_params) *p, const FX(control_stat
     flexarm_real col[FX_NJ], work[FX_NQ], A[FX_NE * FX_NE], rhs[FX_NE], z[FX_NT];
     flexarm_real f[FX_NE], dt = p->dt;
     int perm_t[FX_NJ], perm_a[FX_NE], i, j, k;
+#if FX_RUNTIME_ELASTIC
+    /* K and D depend on runtime parameters: their elastic blocks from p->model */
+    flexarm_real K_full[FX_NQ * FX_NQ], D_full[FX_NQ * FX_NQ], K_ee[FX_NE * FX_NE],
+        D_ee[FX_NE * FX_NE];
+    FX(stiffness)(&p->model, K_full);
+    FX(damping)(&p->model, D_full);
+    for (i = 0; i < FX_NE; ++i) {
+        for (j = 0; j < FX_NE; ++j) {
+            K_ee[i * FX_NE + j] = K_full[(FX_NJ + i) * FX_NQ + FX_NJ + j];
+            D_ee[i * FX_NE + j] = D_full[(FX_NJ + i) * FX_NQ + FX_NJ + j];
+        }
+    }
+#else
+    const flexarm_real *K_ee = FX(K_ee), *D_ee = FX(D_ee);
+#endif
     for (i = 0; i < FX_NJ; ++i) {
         q[i] = m->theta[i];
     }
     for (i = 0; i < FX_NE; ++i) {
         q[FX_NJ + i] = m->q_e[i];
     }
-    if (FX(joint_inertia_lu)(q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
+    if (FX(joint_inertia_lu)(&p->model, q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
     }
     for (j = 0; j < FX_NE; ++j) {
@@ -436,9 +457,8 @@ static int FX(estimator_step)(const FX(control_params) *p, const FX(control_stat
             for (k = 0; k < FX_NJ; ++k) {
                 mhat -= M[k * FX_NQ + FX_NJ + i] * X[k * FX_NE + j];
             }
-            A[i * FX_NE + j] =
-                mhat + dt * FX(D_ee)[i * FX_NE + j] + dt * dt * FX(K_ee)[i * FX_NE + j];
-            r += mhat * s->q_ed_dot[j] - dt * FX(K_ee)[i * FX_NE + j] * s->q_ed[j];
+            A[i * FX_NE + j] = mhat + dt * D_ee[i * FX_NE + j] + dt * dt * K_ee[i * FX_NE + j];
+            r += mhat * s->q_ed_dot[j] - dt * K_ee[i * FX_NE + j] * s->q_ed[j];
         }
         rhs[i] = r - dt * f[i];
     }
@@ -468,7 +488,7 @@ static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measure
     for (i = 0; i < FX_NQ; ++i) {
         q[i] = (i < FX_NJ) ? m->theta[i] : 0;
     }
-    if (FX(joint_inertia_lu)(q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
+    if (FX(joint_inertia_lu)(&p->model, q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
     }
     for (j = 0; j < FX_NT; ++j) { /* X = M^-1 J^T */
@@ -552,7 +572,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     if (status != FLEXARM_CONTROL_OK) {
         return status;
     }
-    FX(rigid_jacobian)(theta_t, J3);
+    FX(rigid_jacobian)(&p->model, theta_t, J3);
     FX(task_matrix)(J3, Jt);
     if ((status = FX(jfactor_init)(&ft, Jt, p->rcond_min)) != FLEXARM_CONTROL_OK) {
         return status;
@@ -562,7 +582,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #endif
     FX(task_vector)(m->rhodot, rhodot_t);
     FX(jsolve)(&ft, rhodot_t, thetadot_t);
-    FX(rigid_jacobian_dot)(theta_t, thetadot_t, Jdot3);
+    FX(rigid_jacobian_dot)(&p->model, theta_t, thetadot_t, Jdot3);
     FX(task_matrix)(Jdot3, Jdot_t);
 
     /* mu-tip errors rho~_mu, rhodot~_mu and the J_theta of tau = J_theta^T [...] */
@@ -575,11 +595,11 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         for (i = 0; i < FX_NE; ++i) {
             q[FX_NJ + i] = p->mu * m->q_e[i];
         }
-        FX(tip_pose)(q, rho_mu); /* the mu-scaled deflection's tip */
+        FX(tip_pose)(&p->model, q, rho_mu); /* the mu-scaled deflection's tip */
         for (i = 0; i < FX_NE; ++i) {
             q[FX_NJ + i] = m->q_e[i];
         }
-        FX(jacobians)(q, Jth3, Je_full);
+        FX(jacobians)(&p->model, q, Jth3, Je_full);
         flexarm_matvec(3, FX_NJ, Jth3, m->thetadot, rhodot_mu);
         flexarm_matvec(3, FX_NE, Je_full, m->q_edot, shift_dot);
         for (i = 0; i < 3; ++i) {
@@ -603,8 +623,8 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     } else {
         /* eq. 50: J_theta(theta, 0), rho_mu ~ mu rho + (1 - mu) F_r(theta) */
         flexarm_real rho_r[3], rhodot_r[3];
-        FX(rigid_tip_pose)(m->theta, rho_r);
-        FX(rigid_jacobian)(m->theta, J3);
+        FX(rigid_tip_pose)(&p->model, m->theta, rho_r);
+        FX(rigid_jacobian)(&p->model, m->theta, J3);
         flexarm_matvec(3, FX_NJ, J3, m->thetadot, rhodot_r);
         for (i = 0; i < FX_NT; ++i) {
             int r = FX(task_rows)[i];
@@ -644,7 +664,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         alpha[j] = (adaptive && p->adapt[j]) ? s->alpha_hat[j] : p->alpha0[j];
     }
     if (adaptive) {
-        FX(rigid_regressor)(theta_t, thetadot_t, v, a, Y);
+        FX(rigid_regressor)(&p->model, theta_t, thetadot_t, v, a, Y);
         flexarm_matvec(FX_NJ, FX_NP, Y, alpha, u);
         flexarm_matvec(FX_NT, FX_NT, p->Kd, smu, fb);
         FX(jsolve)(&ft, smu, w); /* eq. 49 */
@@ -659,7 +679,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
             edot[i] = smu[i]; /* logged as s_mu */
         }
     } else {
-        FX(rigid_regressor_product)(theta_t, thetadot_t, v, a, alpha, u);
+        FX(rigid_regressor_product)(&p->model, theta_t, thetadot_t, v, a, alpha, u);
         for (i = 0; i < FX_NT; ++i) {
             flexarm_real sum = 0;
             for (j = 0; j < FX_NT; ++j) {
@@ -770,10 +790,11 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
             thd[i] = lamd * delta;
             thdd[i] = lamdd * delta;
         }
-        /* rho_d = F_r(theta), rhodot_d = J theta', rhoddot_d = J theta'' + Jdot theta' */
-        FX(rigid_tip_pose)(th, d->rho);
-        FX(rigid_jacobian)(th, J);
-        FX(rigid_jacobian_dot)(th, thd, Jd);
+        /* rho_d = F_r(theta), rhodot_d = J theta', rhoddot_d = J theta'' + Jdot theta' (rigid
+           kinematics: no runtime parameter enters them, so the spec's values serve) */
+        FX(rigid_tip_pose)(&FX(params_default), th, d->rho);
+        FX(rigid_jacobian)(&FX(params_default), th, J);
+        FX(rigid_jacobian_dot)(&FX(params_default), th, thd, Jd);
         flexarm_matvec(3, FX_NJ, J, thd, d->rhodot);
         flexarm_matvec(3, FX_NJ, J, thdd, d->rhoddot);
         flexarm_matvec(3, FX_NJ, Jd, thd, extra);
@@ -788,10 +809,11 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
 int FX(plant_dynamics)(void *context, flexarm_real t, const flexarm_real *x, const flexarm_real *u,
                        flexarm_real *xdot)
 {
+    /* the plant's runtime parameters: context, or the spec's values where it is NULL */
+    const FX(params) *plant = context ? (const FX(params) *)context : &FX(params_default);
     int i;
-    (void)context;
     (void)t;
-    if (FX(forward_dynamics)(x, x + FX_NQ, u, xdot + FX_NQ) != FX_MODEL_OK) {
+    if (FX(forward_dynamics)(plant, x, x + FX_NQ, u, xdot + FX_NQ) != FX_MODEL_OK) {
         return FLEXARM_CONTROL_ERR_PLANT;
     }
     for (i = 0; i < FX_NQ; ++i) {
@@ -821,8 +843,9 @@ void FX(measure_ideal)(const flexarm_real x[2 * FX_NQ], FX(measurement) *m)
         m->theta[i] = x[i];
         m->thetadot[i] = x[FX_NQ + i];
     }
-    FX(tip_pose)(x, m->rho);
-    FX(jacobians)(x, Jt, Je);
+    /* kinematics: no runtime parameter enters them */
+    FX(tip_pose)(&FX(params_default), x, m->rho);
+    FX(jacobians)(&FX(params_default), x, Jt, Je);
     flexarm_matvec(3, FX_NJ, Jt, m->thetadot, m->rhodot);
     flexarm_matvec(3, FX_NE, Je, x + FX_NQ + FX_NJ, shift);
     for (i = 0; i < 3; ++i) {
@@ -862,6 +885,7 @@ static void FX(gauge_tip)(int beam, const flexarm_real curvature[FX_GAUGES], fle
 #undef FX_GAUGES
 #undef FX_IK
 #undef FX_MODEL_OK
+#undef FX_RUNTIME_ELASTIC
 #undef FX_DEFAULT_IK_TOLERANCE
 #undef FX_DEFAULT_RCOND
 

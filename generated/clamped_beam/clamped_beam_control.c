@@ -36,6 +36,7 @@ static const double clamped_beam_gauge_fit[CLAMPED_BEAM_NB][2][CLAMPED_BEAM_GAUG
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define CLAMPED_BEAM_IK FLEXARM_IK_ANGLE
+#define CLAMPED_BEAM_RUNTIME_ELASTIC 0
 #define FLEXARM_ARM(name) clamped_beam_##name
 #define FLEXARM_ARM_MACRO(name) CLAMPED_BEAM_##name
 #include "flexarm_control.c"

@@ -66,6 +66,8 @@ typedef struct {
     double Gamma[CLAMPED_BEAM_NP];
     /* 1: adapted, 0: known */
     int adapt[CLAMPED_BEAM_NP];
+    /* the runtime parameters the controller knows (its mass matrix, K and D); where they change, set alpha0 = NAME_rigid_parameters(&model) too */
+    clamped_beam_params model;
     /* initial estimates of the adapted, values of the known (every mode) */
     double alpha0[CLAMPED_BEAM_NP];
     /* sample time (s) */

@@ -12,6 +12,7 @@ extern "C" {
 #define CLAMPED_BEAM_NE 3
 #define CLAMPED_BEAM_NP 5
 #define CLAMPED_BEAM_NB 1
+#define CLAMPED_BEAM_NR 4 /* runtime parameter values in all (clamped_beam_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define CLAMPED_BEAM_Q_J1 0
@@ -19,102 +20,132 @@ extern "C" {
 #define CLAMPED_BEAM_MODE_BEAM_2 2
 #define CLAMPED_BEAM_MODE_BEAM_3 3
 
-/* Index of each rigid-robot parameter in clamped_beam_param_values: per joint i, the lumped link
-   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (clamped_beam_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define CLAMPED_BEAM_P_LINK1_M 0
 #define CLAMPED_BEAM_P_LINK1_MX 1
 #define CLAMPED_BEAM_P_LINK1_MY 2
 #define CLAMPED_BEAM_P_LINK1_IZZ 3
 #define CLAMPED_BEAM_P_ROTOR1_I 4
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; clamped_beam_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define CLAMPED_BEAM_PAYLOAD_FIRST_MOMENT_SIZE 2
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m) */
+    double payload_first_moment[CLAMPED_BEAM_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin (kg m^2) */
+    double payload_inertia;
+} clamped_beam_params;
+extern const clamped_beam_params clamped_beam_params_default;
+
 /* Status codes of clamped_beam_forward_dynamics. */
 /* success */
 #define CLAMPED_BEAM_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define CLAMPED_BEAM_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define CLAMPED_BEAM_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define CLAMPED_BEAM_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   clamped_beam_rigid_parameters(p, alpha). */
 extern const char *const clamped_beam_param_names[CLAMPED_BEAM_NP];
-extern const double clamped_beam_param_values[CLAMPED_BEAM_NP];
 
-/* mass matrix M(q). In: q[4]. Out: M[4x4 row-major]. 69 arithmetic operations. */
-void clamped_beam_mass_matrix(const double q[CLAMPED_BEAM_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[4]. Out: M[4x4 row-major]. 139 arithmetic operations. */
+void clamped_beam_mass_matrix(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                               double M[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[4], qd[4]. Out: h[4]. 122 arithmetic operations. */
-void clamped_beam_bias(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ],
-                       double h[CLAMPED_BEAM_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[4], qd[4]. Out: h[4]. 137 arithmetic operations. */
+void clamped_beam_bias(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
+                       const double qd[CLAMPED_BEAM_NQ], double h[CLAMPED_BEAM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[4], qd[4]. Out: C[4x4 row-major]. 257 arithmetic operations. */
-void clamped_beam_coriolis(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[4], qd[4]. Out: C[4x4 row-major]. 435 arithmetic operations. */
+void clamped_beam_coriolis(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
+                           const double qd[CLAMPED_BEAM_NQ],
                            double C[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* gravity vector g(q). In: q[4]. Out: g[4]. 0 arithmetic operations. */
-void clamped_beam_gravity(const double q[CLAMPED_BEAM_NQ], double g[CLAMPED_BEAM_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[4]. Out: g[4]. 0 arithmetic operations. */
+void clamped_beam_gravity(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
+                          double g[CLAMPED_BEAM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[4x4 row-major]. 0 arithmetic operations. */
-void clamped_beam_stiffness(double K[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[4x4 row-major]. 0 arithmetic operations. */
+void clamped_beam_stiffness(const clamped_beam_params *p,
+                            double K[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[4x4 row-major]. 0 arithmetic operations. */
-void clamped_beam_damping(double D[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[4x4 row-major]. 0 arithmetic operations. */
+void clamped_beam_damping(const clamped_beam_params *p,
+                          double D[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[4]. Out: rho[3]. 19 arithmetic operations. */
-void clamped_beam_tip_pose(const double q[CLAMPED_BEAM_NQ], double rho[3]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[5]. 9 arithmetic operations. */
+void clamped_beam_rigid_parameters(const clamped_beam_params *p, double alpha[CLAMPED_BEAM_NP]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[4]. Out: J_theta[3x1 row-major], J_e[3x3 row-major]. 49 arithmetic operations. */
-void clamped_beam_jacobians(const double q[CLAMPED_BEAM_NQ], double J_theta[3 * CLAMPED_BEAM_NJ],
-                            double J_e[3 * CLAMPED_BEAM_NE]);
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[4]. Out: rho[3]. 19 arithmetic operations. */
+void clamped_beam_tip_pose(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
+                           double rho[3]);
 
-/* time derivative of J_theta(q) along qd. In: q[4], qd[4]. Out: Jdot_theta[3x1 row-major]. 60 arithmetic operations. */
-void clamped_beam_jacobian_dot_theta(const double q[CLAMPED_BEAM_NQ],
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[4]. Out: J_theta[3x1 row-major], J_e[3x3 row-major]. 49 arithmetic operations. */
+void clamped_beam_jacobians(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
+                            double J_theta[3 * CLAMPED_BEAM_NJ], double J_e[3 * CLAMPED_BEAM_NE]);
+
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[4], qd[4]. Out: Jdot_theta[3x1 row-major]. 60 arithmetic operations. */
+void clamped_beam_jacobian_dot_theta(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                                      const double qd[CLAMPED_BEAM_NQ],
                                      double Jdot_theta[3 * CLAMPED_BEAM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 0 arithmetic operations. */
-void clamped_beam_rigid_regressor(const double theta[CLAMPED_BEAM_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 0 arithmetic operations. */
+void clamped_beam_rigid_regressor(const clamped_beam_params *p, const double theta[CLAMPED_BEAM_NJ],
                                   const double thetadot[CLAMPED_BEAM_NJ],
                                   const double v[CLAMPED_BEAM_NJ], const double a[CLAMPED_BEAM_NJ],
                                   double Y[CLAMPED_BEAM_NJ * CLAMPED_BEAM_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 3 arithmetic operations. */
-void clamped_beam_rigid_regressor_product(const double theta[CLAMPED_BEAM_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 3 arithmetic operations. */
+void clamped_beam_rigid_regressor_product(const clamped_beam_params *p,
+                                          const double theta[CLAMPED_BEAM_NJ],
                                           const double thetadot[CLAMPED_BEAM_NJ],
                                           const double v[CLAMPED_BEAM_NJ],
                                           const double a[CLAMPED_BEAM_NJ],
                                           const double alpha[CLAMPED_BEAM_NP],
                                           double tau[CLAMPED_BEAM_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 1 arithmetic operations. */
-void clamped_beam_rigid_inverse_dynamics(const double theta[CLAMPED_BEAM_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 7 arithmetic operations. */
+void clamped_beam_rigid_inverse_dynamics(const clamped_beam_params *p,
+                                         const double theta[CLAMPED_BEAM_NJ],
                                          const double thetadot[CLAMPED_BEAM_NJ],
                                          const double v[CLAMPED_BEAM_NJ],
                                          const double a[CLAMPED_BEAM_NJ],
                                          double tau[CLAMPED_BEAM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. 4 arithmetic operations. */
-void clamped_beam_rigid_tip_pose(const double theta[CLAMPED_BEAM_NJ], double rho[3]);
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[1]. Out: rho[3]. 4 arithmetic operations. */
+void clamped_beam_rigid_tip_pose(const clamped_beam_params *p, const double theta[CLAMPED_BEAM_NJ],
+                                 double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
-void clamped_beam_rigid_jacobian(const double theta[CLAMPED_BEAM_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
+void clamped_beam_rigid_jacobian(const clamped_beam_params *p, const double theta[CLAMPED_BEAM_NJ],
                                  double J[3 * CLAMPED_BEAM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
-void clamped_beam_rigid_jacobian_dot(const double theta[CLAMPED_BEAM_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
+void clamped_beam_rigid_jacobian_dot(const clamped_beam_params *p,
+                                     const double theta[CLAMPED_BEAM_NJ],
                                      const double thetadot[CLAMPED_BEAM_NJ],
                                      double Jdot[3 * CLAMPED_BEAM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[2]. Out: rho[3]. 9 arithmetic operations. */
-void clamped_beam_tip_pose_from_beam_tips(const double theta[CLAMPED_BEAM_NJ],
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[1], tips[2]. Out: rho[3]. 9 arithmetic operations. */
+void clamped_beam_tip_pose_from_beam_tips(const clamped_beam_params *p,
+                                          const double theta[CLAMPED_BEAM_NJ],
                                           const double tips[2 * CLAMPED_BEAM_NB], double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[4], qd[4], tau[1]. Out: qdd[4] (zero on failure). Returns CLAMPED_BEAM_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int clamped_beam_forward_dynamics(const double q[CLAMPED_BEAM_NQ], const double qd[CLAMPED_BEAM_NQ],
+   In: p, q[4], qd[4], tau[1]. Out: qdd[4] (zero on failure). Returns CLAMPED_BEAM_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int clamped_beam_forward_dynamics(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
+                                  const double qd[CLAMPED_BEAM_NQ],
                                   const double tau[CLAMPED_BEAM_NJ], double qdd[CLAMPED_BEAM_NQ]);
 
 #ifdef __cplusplus

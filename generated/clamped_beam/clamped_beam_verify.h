@@ -12,13 +12,15 @@ extern "C" {
    the paper's section 3 and Theorem 1's storage, where the task Jacobian is square. */
 #define CLAMPED_BEAM_HAS_PAYLOAD_DOMINATED 1
 
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[8], tau[1]. Out: xdot[8]. 31 arithmetic operations. */
-void clamped_beam_payload_dominated_dynamics(const double x[2 * CLAMPED_BEAM_NQ],
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: p (the runtime parameters), x[8], tau[1]. Out: xdot[8]. 154 arithmetic operations. */
+void clamped_beam_payload_dominated_dynamics(const clamped_beam_params *p,
+                                             const double x[2 * CLAMPED_BEAM_NQ],
                                              const double tau[CLAMPED_BEAM_NJ],
                                              double xdot[2 * CLAMPED_BEAM_NQ]);
 
-/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[8], tau[1], mu[1]. Out: terms[3]. 53 arithmetic operations. */
-void clamped_beam_payload_dominated_storage(const double x[2 * CLAMPED_BEAM_NQ],
+/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: p (the runtime parameters), x[8], tau[1], mu[1]. Out: terms[3]. 137 arithmetic operations. */
+void clamped_beam_payload_dominated_storage(const clamped_beam_params *p,
+                                            const double x[2 * CLAMPED_BEAM_NQ],
                                             const double tau[CLAMPED_BEAM_NJ], const double mu[1],
                                             double terms[3]);
 

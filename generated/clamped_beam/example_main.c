@@ -22,11 +22,12 @@ static void measure(const double x[2 * CLAMPED_BEAM_NQ], clamped_beam_measuremen
     clamped_beam_measure_ideal(x, m);
 }
 
-/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
-static int apply(double x[2 * CLAMPED_BEAM_NQ], const double tau[CLAMPED_BEAM_NJ], double t,
-                 double dt, double *work)
+/* the torque held over one period while the stand-in robot, with the runtime parameters `robot`
+   (its payload, ...), moves; work[5 * 2 NQ] is RK4's */
+static int apply(clamped_beam_params *robot, double x[2 * CLAMPED_BEAM_NQ],
+                 const double tau[CLAMPED_BEAM_NJ], double t, double dt, double *work)
 {
-    return flexarm_zoh_advance(clamped_beam_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
+    return flexarm_zoh_advance(clamped_beam_plant_dynamics, robot, t, dt, PLANT_SUBSTEPS,
                                2 * CLAMPED_BEAM_NQ, x, tau, work);
 }
 
@@ -35,6 +36,9 @@ int main(void)
     /* a joint quintic between two configurations (rad), 2.0 s */
     static const double theta_start[CLAMPED_BEAM_NJ] = { 0.0 };
     static const double theta_end[CLAMPED_BEAM_NJ] = { 0.3 };
+    /* the robot carries the payload the spec was written with; for another one, change it here
+       (and in p.model below, with p.alpha0 recomputed, if the controller is to know it) */
+    clamped_beam_params robot = clamped_beam_params_default;
     clamped_beam_control_params p;
     clamped_beam_control_state s;
     clamped_beam_trajectory tr;
@@ -77,7 +81,7 @@ int main(void)
         if ((status = clamped_beam_trajectory_point(&tr, t, &d)) != CLAMPED_BEAM_CONTROL_OK
             || (status = clamped_beam_control_step(&p, &s, t, &m, &d, tau))
                    != CLAMPED_BEAM_CONTROL_OK
-            || (status = apply(x, tau, t, p.dt, work)) != CLAMPED_BEAM_CONTROL_OK) {
+            || (status = apply(&robot, x, tau, t, p.dt, work)) != CLAMPED_BEAM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, clamped_beam_status_string(status));
             return 1;
         }
@@ -85,7 +89,7 @@ int main(void)
             printf("t = %5.2f s  tip error phi %+.3e\n", (double)t, (double)(m.rho[2] - d.rho[2]));
         }
     }
-    clamped_beam_rigid_tip_pose(theta_end, rho_end);
+    clamped_beam_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
     printf("done: clamped_beam ran %d control periods; final tip error phi %+.3e\n", steps,
            (double)(m.rho[2] - rho_end[2]));

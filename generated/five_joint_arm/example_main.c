@@ -22,11 +22,12 @@ static void measure(const double x[2 * FIVE_JOINT_ARM_NQ], five_joint_arm_measur
     five_joint_arm_measure_ideal(x, m);
 }
 
-/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
-static int apply(double x[2 * FIVE_JOINT_ARM_NQ], const double tau[FIVE_JOINT_ARM_NJ], double t,
-                 double dt, double *work)
+/* the torque held over one period while the stand-in robot, with the runtime parameters `robot`
+   (its payload, ...), moves; work[5 * 2 NQ] is RK4's */
+static int apply(five_joint_arm_params *robot, double x[2 * FIVE_JOINT_ARM_NQ],
+                 const double tau[FIVE_JOINT_ARM_NJ], double t, double dt, double *work)
 {
-    return flexarm_zoh_advance(five_joint_arm_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
+    return flexarm_zoh_advance(five_joint_arm_plant_dynamics, robot, t, dt, PLANT_SUBSTEPS,
                                2 * FIVE_JOINT_ARM_NQ, x, tau, work);
 }
 
@@ -39,6 +40,9 @@ int main(void)
     static const double theta_end[FIVE_JOINT_ARM_NJ] = { 0.3, 1.0853981633974483,
                                                          1.0853981633974483, 1.0853981633974483,
                                                          1.0853981633974483 };
+    /* the robot carries the payload the spec was written with; for another one, change it here
+       (and in p.model below, with p.alpha0 recomputed, if the controller is to know it) */
+    five_joint_arm_params robot = five_joint_arm_params_default;
     five_joint_arm_control_params p;
     five_joint_arm_control_state s;
     five_joint_arm_trajectory tr;
@@ -89,7 +93,7 @@ int main(void)
         if ((status = five_joint_arm_trajectory_point(&tr, t, &d)) != FIVE_JOINT_ARM_CONTROL_OK
             || (status = five_joint_arm_control_step(&p, &s, t, &m, &d, tau))
                    != FIVE_JOINT_ARM_CONTROL_OK
-            || (status = apply(x, tau, t, p.dt, work)) != FIVE_JOINT_ARM_CONTROL_OK) {
+            || (status = apply(&robot, x, tau, t, p.dt, work)) != FIVE_JOINT_ARM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, five_joint_arm_status_string(status));
             return 1;
         }
@@ -99,7 +103,7 @@ int main(void)
                    (double)(m.rho[2] - d.rho[2]));
         }
     }
-    five_joint_arm_rigid_tip_pose(theta_end, rho_end);
+    five_joint_arm_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
     printf(
         "done: five_joint_arm ran %d control periods; final tip error x %+.3e y %+.3e phi %+.3e\n",

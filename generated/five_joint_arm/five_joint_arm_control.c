@@ -209,6 +209,7 @@ static const double five_joint_arm_gauge_fit[FIVE_JOINT_ARM_NB][2][FIVE_JOINT_AR
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define FIVE_JOINT_ARM_IK FLEXARM_IK_NEWTON
+#define FIVE_JOINT_ARM_RUNTIME_ELASTIC 0
 #define FLEXARM_ARM(name) five_joint_arm_##name
 #define FLEXARM_ARM_MACRO(name) FIVE_JOINT_ARM_##name
 #include "flexarm_control.c"

@@ -12,6 +12,7 @@ extern "C" {
 #define FIVE_JOINT_ARM_NE 9
 #define FIVE_JOINT_ARM_NP 25
 #define FIVE_JOINT_ARM_NB 3
+#define FIVE_JOINT_ARM_NR 4 /* runtime parameter values in all (five_joint_arm_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define FIVE_JOINT_ARM_Q_J1 0
@@ -29,8 +30,8 @@ extern "C" {
 #define FIVE_JOINT_ARM_MODE_BEAM4_2 12
 #define FIVE_JOINT_ARM_MODE_BEAM4_3 13
 
-/* Index of each rigid-robot parameter in five_joint_arm_param_values: per joint i, the lumped link
-   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (five_joint_arm_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define FIVE_JOINT_ARM_P_LINK1_M 0
 #define FIVE_JOINT_ARM_P_LINK1_MX 1
 #define FIVE_JOINT_ARM_P_LINK1_MY 2
@@ -57,97 +58,131 @@ extern "C" {
 #define FIVE_JOINT_ARM_P_LINK5_IZZ 23
 #define FIVE_JOINT_ARM_P_ROTOR5_I 24
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; five_joint_arm_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define FIVE_JOINT_ARM_PAYLOAD_FIRST_MOMENT_SIZE 2
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m) */
+    double payload_first_moment[FIVE_JOINT_ARM_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin (kg m^2) */
+    double payload_inertia;
+} five_joint_arm_params;
+extern const five_joint_arm_params five_joint_arm_params_default;
+
 /* Status codes of five_joint_arm_forward_dynamics. */
 /* success */
 #define FIVE_JOINT_ARM_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define FIVE_JOINT_ARM_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define FIVE_JOINT_ARM_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define FIVE_JOINT_ARM_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   five_joint_arm_rigid_parameters(p, alpha). */
 extern const char *const five_joint_arm_param_names[FIVE_JOINT_ARM_NP];
-extern const double five_joint_arm_param_values[FIVE_JOINT_ARM_NP];
 
-/* mass matrix M(q). In: q[14]. Out: M[14x14 row-major]. 1679 arithmetic operations. */
-void five_joint_arm_mass_matrix(const double q[FIVE_JOINT_ARM_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[14]. Out: M[14x14 row-major]. 1761 arithmetic operations. */
+void five_joint_arm_mass_matrix(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                                 double M[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[14], qd[14]. Out: h[14]. 763 arithmetic operations. */
-void five_joint_arm_bias(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ],
-                         double h[FIVE_JOINT_ARM_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[14], qd[14]. Out: h[14]. 772 arithmetic operations. */
+void five_joint_arm_bias(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
+                         const double qd[FIVE_JOINT_ARM_NQ], double h[FIVE_JOINT_ARM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[14], qd[14]. Out: C[14x14 row-major]. 7026 arithmetic operations. */
-void five_joint_arm_coriolis(const double q[FIVE_JOINT_ARM_NQ], const double qd[FIVE_JOINT_ARM_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[14], qd[14]. Out: C[14x14 row-major]. 6994 arithmetic operations. */
+void five_joint_arm_coriolis(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
+                             const double qd[FIVE_JOINT_ARM_NQ],
                              double C[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* gravity vector g(q). In: q[14]. Out: g[14]. 0 arithmetic operations. */
-void five_joint_arm_gravity(const double q[FIVE_JOINT_ARM_NQ], double g[FIVE_JOINT_ARM_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[14]. Out: g[14]. 0 arithmetic operations. */
+void five_joint_arm_gravity(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
+                            double g[FIVE_JOINT_ARM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[14x14 row-major]. 0 arithmetic operations. */
-void five_joint_arm_stiffness(double K[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[14x14 row-major]. 0 arithmetic operations. */
+void five_joint_arm_stiffness(const five_joint_arm_params *p,
+                              double K[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[14x14 row-major]. 0 arithmetic operations. */
-void five_joint_arm_damping(double D[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[14x14 row-major]. 0 arithmetic operations. */
+void five_joint_arm_damping(const five_joint_arm_params *p,
+                            double D[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[14]. Out: rho[3]. 74 arithmetic operations. */
-void five_joint_arm_tip_pose(const double q[FIVE_JOINT_ARM_NQ], double rho[3]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[25]. 9 arithmetic operations. */
+void five_joint_arm_rigid_parameters(const five_joint_arm_params *p,
+                                     double alpha[FIVE_JOINT_ARM_NP]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major]. 475 arithmetic operations. */
-void five_joint_arm_jacobians(const double q[FIVE_JOINT_ARM_NQ],
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[14]. Out: rho[3]. 74 arithmetic operations. */
+void five_joint_arm_tip_pose(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
+                             double rho[3]);
+
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major]. 475 arithmetic operations. */
+void five_joint_arm_jacobians(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                               double J_theta[3 * FIVE_JOINT_ARM_NJ],
                               double J_e[3 * FIVE_JOINT_ARM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[14], qd[14]. Out: Jdot_theta[3x5 row-major]. 490 arithmetic operations. */
-void five_joint_arm_jacobian_dot_theta(const double q[FIVE_JOINT_ARM_NQ],
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[14], qd[14]. Out: Jdot_theta[3x5 row-major]. 490 arithmetic operations. */
+void five_joint_arm_jacobian_dot_theta(const five_joint_arm_params *p,
+                                       const double q[FIVE_JOINT_ARM_NQ],
                                        const double qd[FIVE_JOINT_ARM_NQ],
                                        double Jdot_theta[3 * FIVE_JOINT_ARM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major]. 1194 arithmetic operations. */
-void five_joint_arm_rigid_regressor(const double theta[FIVE_JOINT_ARM_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major]. 1194 arithmetic operations. */
+void five_joint_arm_rigid_regressor(const five_joint_arm_params *p,
+                                    const double theta[FIVE_JOINT_ARM_NJ],
                                     const double thetadot[FIVE_JOINT_ARM_NJ],
                                     const double v[FIVE_JOINT_ARM_NJ],
                                     const double a[FIVE_JOINT_ARM_NJ],
                                     double Y[FIVE_JOINT_ARM_NJ * FIVE_JOINT_ARM_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[5], thetadot[5], v[5], a[5], alpha[25]. Out: tau[5]. 799 arithmetic operations. */
-void five_joint_arm_rigid_regressor_product(const double theta[FIVE_JOINT_ARM_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[5], thetadot[5], v[5], a[5], alpha[25]. Out: tau[5]. 799 arithmetic operations. */
+void five_joint_arm_rigid_regressor_product(const five_joint_arm_params *p,
+                                            const double theta[FIVE_JOINT_ARM_NJ],
                                             const double thetadot[FIVE_JOINT_ARM_NJ],
                                             const double v[FIVE_JOINT_ARM_NJ],
                                             const double a[FIVE_JOINT_ARM_NJ],
                                             const double alpha[FIVE_JOINT_ARM_NP],
                                             double tau[FIVE_JOINT_ARM_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[5], thetadot[5], v[5], a[5]. Out: tau[5]. 660 arithmetic operations. */
-void five_joint_arm_rigid_inverse_dynamics(const double theta[FIVE_JOINT_ARM_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[5], thetadot[5], v[5], a[5]. Out: tau[5]. 701 arithmetic operations. */
+void five_joint_arm_rigid_inverse_dynamics(const five_joint_arm_params *p,
+                                           const double theta[FIVE_JOINT_ARM_NJ],
                                            const double thetadot[FIVE_JOINT_ARM_NJ],
                                            const double v[FIVE_JOINT_ARM_NJ],
                                            const double a[FIVE_JOINT_ARM_NJ],
                                            double tau[FIVE_JOINT_ARM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[5]. Out: rho[3]. 32 arithmetic operations. */
-void five_joint_arm_rigid_tip_pose(const double theta[FIVE_JOINT_ARM_NJ], double rho[3]);
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[5]. Out: rho[3]. 32 arithmetic operations. */
+void five_joint_arm_rigid_tip_pose(const five_joint_arm_params *p,
+                                   const double theta[FIVE_JOINT_ARM_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[5]. Out: J[3x5 row-major]. 95 arithmetic operations. */
-void five_joint_arm_rigid_jacobian(const double theta[FIVE_JOINT_ARM_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[5]. Out: J[3x5 row-major]. 95 arithmetic operations. */
+void five_joint_arm_rigid_jacobian(const five_joint_arm_params *p,
+                                   const double theta[FIVE_JOINT_ARM_NJ],
                                    double J[3 * FIVE_JOINT_ARM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[5], thetadot[5]. Out: Jdot[3x5 row-major]. 234 arithmetic operations. */
-void five_joint_arm_rigid_jacobian_dot(const double theta[FIVE_JOINT_ARM_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[5], thetadot[5]. Out: Jdot[3x5 row-major]. 234 arithmetic operations. */
+void five_joint_arm_rigid_jacobian_dot(const five_joint_arm_params *p,
+                                       const double theta[FIVE_JOINT_ARM_NJ],
                                        const double thetadot[FIVE_JOINT_ARM_NJ],
                                        double Jdot[3 * FIVE_JOINT_ARM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[5], tips[6]. Out: rho[3]. 47 arithmetic operations. */
-void five_joint_arm_tip_pose_from_beam_tips(const double theta[FIVE_JOINT_ARM_NJ],
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[5], tips[6]. Out: rho[3]. 47 arithmetic operations. */
+void five_joint_arm_tip_pose_from_beam_tips(const five_joint_arm_params *p,
+                                            const double theta[FIVE_JOINT_ARM_NJ],
                                             const double tips[2 * FIVE_JOINT_ARM_NB],
                                             double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[14], qd[14], tau[5]. Out: qdd[14] (zero on failure). Returns FIVE_JOINT_ARM_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int five_joint_arm_forward_dynamics(const double q[FIVE_JOINT_ARM_NQ],
+   In: p, q[14], qd[14], tau[5]. Out: qdd[14] (zero on failure). Returns FIVE_JOINT_ARM_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int five_joint_arm_forward_dynamics(const five_joint_arm_params *p,
+                                    const double q[FIVE_JOINT_ARM_NQ],
                                     const double qd[FIVE_JOINT_ARM_NQ],
                                     const double tau[FIVE_JOINT_ARM_NJ],
                                     double qdd[FIVE_JOINT_ARM_NQ]);

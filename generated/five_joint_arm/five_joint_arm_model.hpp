@@ -16,152 +16,171 @@ constexpr int NJ = FIVE_JOINT_ARM_NJ;
 constexpr int NE = FIVE_JOINT_ARM_NE;
 constexpr int NP = FIVE_JOINT_ARM_NP;
 constexpr int NB = FIVE_JOINT_ARM_NB;
+constexpr int NR = FIVE_JOINT_ARM_NR;
+
+// The runtime parameters; five_joint_arm::params_default() the spec's values.
+using Params = five_joint_arm_params;
+inline const Params &params_default()
+{
+    return five_joint_arm_params_default;
+}
 
 using VectorQ = Eigen::Matrix<double, 14, 1>;
 using MatrixQ = Eigen::Matrix<double, 14, 14, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 25, 1>;
 using Vector3 = Eigen::Matrix<double, 3, 1>;
 using Matrix3J = Eigen::Matrix<double, 3, 5, Eigen::RowMajor>;
 using Matrix3E = Eigen::Matrix<double, 3, 9, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 5, 1>;
 using MatrixJP = Eigen::Matrix<double, 5, 25, Eigen::RowMajor>;
-using VectorP = Eigen::Matrix<double, 25, 1>;
 using VectorTips = Eigen::Matrix<double, 6, 1>;
 
-// mass matrix M(q). In: q[14]. Out: M[14x14 row-major].
-inline MatrixQ mass_matrix(const VectorQ &q)
+// mass matrix M(q). In: p (the runtime parameters), q[14]. Out: M[14x14 row-major].
+inline MatrixQ mass_matrix(const Params &p, const VectorQ &q)
 {
     MatrixQ M;
-    five_joint_arm_mass_matrix(q.data(), M.data());
+    five_joint_arm_mass_matrix(&p, q.data(), M.data());
     return M;
 }
 
-// bias h = C(q, qd) qd. In: q[14], qd[14]. Out: h[14].
-inline VectorQ bias(const VectorQ &q, const VectorQ &qd)
+// bias h = C(q, qd) qd. In: p (the runtime parameters), q[14], qd[14]. Out: h[14].
+inline VectorQ bias(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     VectorQ h;
-    five_joint_arm_bias(q.data(), qd.data(), h.data());
+    five_joint_arm_bias(&p, q.data(), qd.data(), h.data());
     return h;
 }
 
-// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[14], qd[14]. Out: C[14x14 row-major].
-inline MatrixQ coriolis(const VectorQ &q, const VectorQ &qd)
+// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[14], qd[14]. Out: C[14x14 row-major].
+inline MatrixQ coriolis(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     MatrixQ C;
-    five_joint_arm_coriolis(q.data(), qd.data(), C.data());
+    five_joint_arm_coriolis(&p, q.data(), qd.data(), C.data());
     return C;
 }
 
-// gravity vector g(q). In: q[14]. Out: g[14].
-inline VectorQ gravity(const VectorQ &q)
+// gravity vector g(q). In: p (the runtime parameters), q[14]. Out: g[14].
+inline VectorQ gravity(const Params &p, const VectorQ &q)
 {
     VectorQ g;
-    five_joint_arm_gravity(q.data(), g.data());
+    five_joint_arm_gravity(&p, q.data(), g.data());
     return g;
 }
 
-// stiffness matrix K. In: none. Out: K[14x14 row-major].
-inline MatrixQ stiffness()
+// stiffness matrix K. In: p (the runtime parameters). Out: K[14x14 row-major].
+inline MatrixQ stiffness(const Params &p)
 {
     MatrixQ K;
-    five_joint_arm_stiffness(K.data());
+    five_joint_arm_stiffness(&p, K.data());
     return K;
 }
 
-// structural damping matrix D. In: none. Out: D[14x14 row-major].
-inline MatrixQ damping()
+// structural damping matrix D. In: p (the runtime parameters). Out: D[14x14 row-major].
+inline MatrixQ damping(const Params &p)
 {
     MatrixQ D;
-    five_joint_arm_damping(D.data());
+    five_joint_arm_damping(&p, D.data());
     return D;
 }
 
-// end-effector pose rho = (x, y, phi). In: q[14]. Out: rho[3].
-inline Vector3 tip_pose(const VectorQ &q)
+// the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[25].
+inline VectorP rigid_parameters(const Params &p)
+{
+    VectorP alpha;
+    five_joint_arm_rigid_parameters(&p, alpha.data());
+    return alpha;
+}
+
+// end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[14]. Out: rho[3].
+inline Vector3 tip_pose(const Params &p, const VectorQ &q)
 {
     Vector3 rho;
-    five_joint_arm_tip_pose(q.data(), rho.data());
+    five_joint_arm_tip_pose(&p, q.data(), rho.data());
     return rho;
 }
 
-// rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major].
-inline void jacobians(const VectorQ &q, Matrix3J &J_theta, Matrix3E &J_e)
+// rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major].
+inline void jacobians(const Params &p, const VectorQ &q, Matrix3J &J_theta, Matrix3E &J_e)
 {
-    five_joint_arm_jacobians(q.data(), J_theta.data(), J_e.data());
+    five_joint_arm_jacobians(&p, q.data(), J_theta.data(), J_e.data());
 }
 
-// time derivative of J_theta(q) along qd. In: q[14], qd[14]. Out: Jdot_theta[3x5 row-major].
-inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
+// time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[14], qd[14]. Out: Jdot_theta[3x5 row-major].
+inline Matrix3J jacobian_dot_theta(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     Matrix3J Jdot_theta;
-    five_joint_arm_jacobian_dot_theta(q.data(), qd.data(), Jdot_theta.data());
+    five_joint_arm_jacobian_dot_theta(&p, q.data(), qd.data(), Jdot_theta.data());
     return Jdot_theta;
 }
 
-// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
-                                const VectorJ &a)
+// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[5], thetadot[5], v[5], a[5]. Out: Y[5x25 row-major].
+inline MatrixJP rigid_regressor(const Params &p, const VectorJ &theta, const VectorJ &thetadot,
+                                const VectorJ &v, const VectorJ &a)
 {
     MatrixJP Y;
-    five_joint_arm_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
+    five_joint_arm_rigid_regressor(&p, theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[5], thetadot[5], v[5], a[5], alpha[25]. Out: tau[5].
-inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
-                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[5], thetadot[5], v[5], a[5], alpha[25]. Out: tau[5].
+inline VectorJ rigid_regressor_product(const Params &p, const VectorJ &theta,
+                                       const VectorJ &thetadot, const VectorJ &v, const VectorJ &a,
+                                       const VectorP &alpha)
 {
     VectorJ tau;
-    five_joint_arm_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+    five_joint_arm_rigid_regressor_product(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                            alpha.data(), tau.data());
     return tau;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[5], thetadot[5], v[5], a[5]. Out: tau[5].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
-                                      const VectorJ &v, const VectorJ &a)
+// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[5], thetadot[5], v[5], a[5]. Out: tau[5].
+inline VectorJ rigid_inverse_dynamics(const Params &p, const VectorJ &theta,
+                                      const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
 {
     VectorJ tau;
-    five_joint_arm_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(),
+    five_joint_arm_rigid_inverse_dynamics(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                           tau.data());
     return tau;
 }
 
-// rigid forward kinematics F_r(theta). In: theta[5]. Out: rho[3].
-inline Vector3 rigid_tip_pose(const VectorJ &theta)
+// rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[5]. Out: rho[3].
+inline Vector3 rigid_tip_pose(const Params &p, const VectorJ &theta)
 {
     Vector3 rho;
-    five_joint_arm_rigid_tip_pose(theta.data(), rho.data());
+    five_joint_arm_rigid_tip_pose(&p, theta.data(), rho.data());
     return rho;
 }
 
-// rigid Jacobian J_theta(theta, 0). In: theta[5]. Out: J[3x5 row-major].
-inline Matrix3J rigid_jacobian(const VectorJ &theta)
+// rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[5]. Out: J[3x5 row-major].
+inline Matrix3J rigid_jacobian(const Params &p, const VectorJ &theta)
 {
     Matrix3J J;
-    five_joint_arm_rigid_jacobian(theta.data(), J.data());
+    five_joint_arm_rigid_jacobian(&p, theta.data(), J.data());
     return J;
 }
 
-// d/dt J_theta(theta, 0) along thetadot. In: theta[5], thetadot[5]. Out: Jdot[3x5 row-major].
-inline Matrix3J rigid_jacobian_dot(const VectorJ &theta, const VectorJ &thetadot)
+// d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[5], thetadot[5]. Out: Jdot[3x5 row-major].
+inline Matrix3J rigid_jacobian_dot(const Params &p, const VectorJ &theta, const VectorJ &thetadot)
 {
     Matrix3J Jdot;
-    five_joint_arm_rigid_jacobian_dot(theta.data(), thetadot.data(), Jdot.data());
+    five_joint_arm_rigid_jacobian_dot(&p, theta.data(), thetadot.data(), Jdot.data());
     return Jdot;
 }
 
-// end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[5], tips[6]. Out: rho[3].
-inline Vector3 tip_pose_from_beam_tips(const VectorJ &theta, const VectorTips &tips)
+// end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[5], tips[6]. Out: rho[3].
+inline Vector3 tip_pose_from_beam_tips(const Params &p, const VectorJ &theta,
+                                       const VectorTips &tips)
 {
     Vector3 rho;
-    five_joint_arm_tip_pose_from_beam_tips(theta.data(), tips.data(), rho.data());
+    five_joint_arm_tip_pose_from_beam_tips(&p, theta.data(), tips.data(), rho.data());
     return rho;
 }
 
 // Forward dynamics; returns the C status code (FIVE_JOINT_ARM_OK on success).
-inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &tau, VectorQ &qdd)
+inline int forward_dynamics(const Params &p, const VectorQ &q, const VectorQ &qd,
+                            const VectorJ &tau, VectorQ &qdd)
 {
-    return five_joint_arm_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
+    return five_joint_arm_forward_dynamics(&p, q.data(), qd.data(), tau.data(), qdd.data());
 }
 
 } // namespace five_joint_arm

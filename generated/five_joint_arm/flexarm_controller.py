@@ -36,8 +36,9 @@ PLANAR_GEOMETRY = ("bx", "by", "d1x", "d1y", "d2x", "d2y", "d3x", "d3y", "l1sq",
 class Arm:
     """What the controllers need of one arm: the emitted model module and plain data.
 
-    model: the emitted NAME_model.py module (NQ, NJ, NE, NP, NB, PARAM_VALUES, ModelError and the
-      rigid and flexible kinematics, regressor, mass matrix and forward dynamics).
+    model: the emitted NAME_model.py module (NQ, NJ, NE, NP, NB, Params, ModelError and the
+      rigid and flexible kinematics, regressor, mass matrix, K, D and forward dynamics, each
+      taking the runtime parameters first).
     task_rows: the controlled rows of rho = (x, y, phi).
     K_ee, D_ee: the NE x NE elastic stiffness and damping of the eq. 12 estimator.
     ik_kind: "angle" (phi = theta_1), "planar2" (closed-form 2R), "planar3" (wrist point, then
@@ -87,11 +88,13 @@ class Arm:
 
 class ControlParams:
     """Gains and settings (NAME_control_default_params): the arm's default NT x NT gains, mu and
-    period (Arm.defaults), nothing adapted (alpha0 = the arm's parameter values, which the fixed
-    modes use as known)."""
+    period (Arm.defaults), the runtime parameters the controller knows (`model`, the emitted
+    Params) and nothing adapted (alpha0 = rigid_parameters(model), which the fixed modes use as
+    known)."""
 
-    def __init__(self, defaults, alpha0):
+    def __init__(self, defaults, model, alpha0):
         self.mode = MODE_FIXED
+        self.model = model
         self.Kp = defaults["Kp"].copy()
         self.Kd = defaults["Kd"].copy()
         self.Lambda = defaults["Lambda"].copy()
@@ -370,9 +373,11 @@ class Controller:
         self.TASK_ROWS = arm.task_rows
         self.K_EE, self.D_EE = arm.K_ee, arm.D_ee
         self.GAUGE_POSITIONS = arm.gauge_positions
+        self.DEFAULT_MODEL = model.Params()     # the spec's runtime values
 
     def ControlParams(self):
-        return ControlParams(self.arm.defaults, self.model.PARAM_VALUES)
+        return ControlParams(self.arm.defaults, self.model.Params(),
+                             self.model.rigid_parameters(self.model.Params()))
 
     def ControlState(self):
         return ControlState(self.NJ, self.NT, self.NE1, self.NP)
@@ -489,7 +494,7 @@ class Controller:
         (status, q_ed, q_ed_dot) of the next period. Only for NE > 0."""
         NJ, NE, NQ = self.NJ, self.NE, self.NQ
         q = np.concatenate([m.theta, m.q_e[:NE]])
-        M = _rows(self.model.mass_matrix(q), NQ, NQ)
+        M = _rows(self.model.mass_matrix(p.model, q), NQ, NQ)
         Mtt = [row[:NJ] for row in M[:NJ]]
         status, LUt, perm_t = _lu(Mtt, 0.0)
         if status:
@@ -501,6 +506,8 @@ class Controller:
                 X[i][j] = col[i]
         f = _matvec_t(Je, fj.solve_transposed([float(x) for x in tau_d]))
         dt = p.dt
+        K_ee = self.model.stiffness(p.model)[NJ:, NJ:]   # as the C's tables, or its kernels where
+        D_ee = self.model.damping(p.model)[NJ:, NJ:]     # a runtime parameter changes K or D
         A, rhs = [], []
         for i in range(NE):
             r = 0.0
@@ -509,8 +516,8 @@ class Controller:
                 mhat = M[NJ + i][NJ + j]
                 for k in range(NJ):
                     mhat -= M[k][NJ + i] * X[k][j]
-                row.append(mhat + dt * self.D_EE[i, j] + dt * dt * self.K_EE[i, j])
-                r += mhat * s.q_ed_dot[j] - dt * self.K_EE[i, j] * s.q_ed[j]
+                row.append(mhat + dt * D_ee[i, j] + dt * dt * K_ee[i, j])
+                r += mhat * s.q_ed_dot[j] - dt * K_ee[i, j] * s.q_ed[j]
             A.append(row)
             rhs.append(r - dt * f[i])
         status, LUa, perm_a = _lu(A, 0.0)
@@ -529,7 +536,7 @@ class Controller:
         task row."""
         NJ, NT = self.NJ, self.NT
         q = np.concatenate([np.asarray(m.theta, dtype=float), np.zeros(self.NE)])
-        M = _rows(self.model.mass_matrix(q), self.NQ, self.NQ)
+        M = _rows(self.model.mass_matrix(p.model, q), self.NQ, self.NQ)
         status, LU, perm = _lu([list(row[:NJ]) for row in M[:NJ]], 0.0)
         if status:
             return ERR_NONFINITE_RESULT, None
@@ -570,20 +577,20 @@ class Controller:
         if status:
             return status, zero
         theta_t = [float(x) for x in theta_t]
-        Jt = _task_matrix(model.rigid_jacobian(theta_t), rows)
+        Jt = _task_matrix(model.rigid_jacobian(p.model, theta_t), rows)
         ft = _JFactor(Jt, p.rcond_min)
         if ft.status:
             return ERR_SINGULAR_JACOBIAN, zero
         thetadot_t = ft.solve(_task_vector(m.rhodot, rows))
-        Jdot_t = _task_matrix(model.rigid_jacobian_dot(theta_t, thetadot_t), rows)
+        Jdot_t = _task_matrix(model.rigid_jacobian_dot(p.model, theta_t, thetadot_t), rows)
         mu = float(p.mu)
         if full:
             if not NE:
                 return ERR_BAD_PARAMETERS, zero   # a rigid arm has no elastic estimator
             q = np.concatenate([m.theta, mu * m.q_e[:NE]])
-            rho_mu = model.tip_pose(q)   # the mu-scaled deflection's tip
+            rho_mu = model.tip_pose(p.model, q)   # the mu-scaled deflection's tip
             q = np.concatenate([m.theta, m.q_e[:NE]])
-            Jth3, Je_full = model.jacobians(q)
+            Jth3, Je_full = model.jacobians(p.model, q)
             Jth3, Je_full = _rows(Jth3, 3, NJ), _rows(Je_full, 3, NE)
             rhodot_mu = _matvec(Jth3, [float(x) for x in m.thetadot])
             shift_dot = _matvec(Je_full, [float(x) for x in m.q_edot[:NE]])
@@ -598,8 +605,8 @@ class Controller:
             if fj.status:
                 return ERR_SINGULAR_JACOBIAN, zero
         else:
-            rho_r = model.rigid_tip_pose(m.theta)
-            J3 = _rows(model.rigid_jacobian(m.theta), 3, NJ)
+            rho_r = model.rigid_tip_pose(p.model, m.theta)
+            J3 = _rows(model.rigid_jacobian(p.model, m.theta), 3, NJ)
             rhodot_r = _matvec(J3, [float(x) for x in m.thetadot])
             e = [mu * float(m.rho[r]) + (1.0 - mu) * float(rho_r[r]) - float(d.rho[r]) for r in rows]
             edot = [mu * float(m.rhodot[r]) + (1.0 - mu) * rhodot_r[r] - float(d.rhodot[r]) for r in rows]
@@ -628,7 +635,7 @@ class Controller:
         # M_tt a + C_t v = Y alpha_hat (eq. 47) in every mode, so known parameters set at run time
         # count; the fixed modes need only the product (one kernel), the adaptive law Y (eq. 49)
         if adaptive:
-            Y = _rows(model.rigid_regressor(theta_t, thetadot_t, v, a), NJ, NP)
+            Y = _rows(model.rigid_regressor(p.model, theta_t, thetadot_t, v, a), NJ, NP)
             u = _matvec(Y, alpha_hat)
             fb = _matvec(Kd, smu)
             w = ft.solve(smu)   # eq. 49
@@ -640,7 +647,7 @@ class Controller:
                 alpha_next.append(alpha_hat[j] - p.dt * p.Gamma[j] * g if p.adapt[j] else alpha_hat[j])
             edot = smu   # logged as s_mu
         else:
-            u = [float(x) for x in model.rigid_regressor_product(theta_t, thetadot_t, v, a, alpha_hat)]
+            u = [float(x) for x in model.rigid_regressor_product(p.model, theta_t, thetadot_t, v, a, alpha_hat)]
             fb = []
             for i in range(NT):
                 s_ = 0.0
@@ -690,16 +697,21 @@ class Controller:
             NJ, model = self.NJ, self.model
             delta = tr.end[:NJ] - tr.start[:NJ]
             th, thd, thdd = tr.start[:NJ] + lam * delta, lamd * delta, lamdd * delta
-            J = model.rigid_jacobian(th)
-            Jd = model.rigid_jacobian_dot(th, thd)
-            return _checked(Desired(model.rigid_tip_pose(th), J @ thd, J @ thdd + Jd @ thd))
+            # rigid kinematics: no runtime parameter enters them, so the spec's values serve
+            spec = self.DEFAULT_MODEL
+            J = model.rigid_jacobian(spec, th)
+            Jd = model.rigid_jacobian_dot(spec, th, thd)
+            return _checked(Desired(model.rigid_tip_pose(spec, th), J @ thd, J @ thdd + Jd @ thd))
         return ERR_BAD_PARAMETERS, Desired()
 
-    def plant_dynamics(self, t, x, u):
-        """xdot = (qd, qdd) of the plant, x = (q, qd), u = tau; raises model.ModelError like
+    def plant_dynamics(self, t, x, u, plant=None):
+        """xdot = (qd, qdd) of the plant, x = (q, qd), u = tau, with the runtime parameters
+        `plant` (the model's Params; default the spec's values); raises model.ModelError like
         forward_dynamics."""
         x = np.asarray(x, dtype=float)
-        return np.concatenate([x[self.NQ:], self.model.forward_dynamics(x[:self.NQ], x[self.NQ:], u)])
+        plant = self.DEFAULT_MODEL if plant is None else plant
+        return np.concatenate([x[self.NQ:],
+                               self.model.forward_dynamics(plant, x[:self.NQ], x[self.NQ:], u)])
 
     def measure_ideal(self, x):
         """Ideal sensing: the Measurement of the plant state x = (q, qd), with rhodot = J_theta
@@ -707,10 +719,10 @@ class Controller:
         NJ, NE = self.NJ, self.NE
         x = np.asarray(x, dtype=float)
         q, qd = x[:self.NQ], x[self.NQ:]
-        Jt, Je = self.model.jacobians(q)
+        Jt, Je = self.model.jacobians(self.DEFAULT_MODEL, q)   # kinematics: no runtime parameter
         rhodot = Jt @ qd[:NJ] + (Je @ qd[NJ:] if NE else 0.0)
         pad = np.zeros(self.NE1 - NE)
-        return self.Measurement(q[:NJ], qd[:NJ], self.model.tip_pose(q), rhodot,
+        return self.Measurement(q[:NJ], qd[:NJ], self.model.tip_pose(self.DEFAULT_MODEL, q), rhodot,
                                 np.concatenate([q[NJ:], pad]), np.concatenate([qd[NJ:], pad]))
 
     def gauges(self, beam_name, curvature):

@@ -21,12 +21,13 @@ static void measure(const double x[2 * PENDULUM_NQ], pendulum_measurement *m)
     pendulum_measure_ideal(x, m);
 }
 
-/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
-static int apply(double x[2 * PENDULUM_NQ], const double tau[PENDULUM_NJ], double t, double dt,
-                 double *work)
+/* the torque held over one period while the stand-in robot, with the runtime parameters `robot`
+   (its payload, ...), moves; work[5 * 2 NQ] is RK4's */
+static int apply(pendulum_params *robot, double x[2 * PENDULUM_NQ], const double tau[PENDULUM_NJ],
+                 double t, double dt, double *work)
 {
-    return flexarm_zoh_advance(pendulum_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS, 2 * PENDULUM_NQ,
-                               x, tau, work);
+    return flexarm_zoh_advance(pendulum_plant_dynamics, robot, t, dt, PLANT_SUBSTEPS,
+                               2 * PENDULUM_NQ, x, tau, work);
 }
 
 int main(void)
@@ -34,6 +35,9 @@ int main(void)
     /* a joint quintic between two configurations (rad), 2.0 s */
     static const double theta_start[PENDULUM_NJ] = { 0.0 };
     static const double theta_end[PENDULUM_NJ] = { 0.3 };
+    /* the robot carries the payload the spec was written with; for another one, change it here
+       (and in p.model below, with p.alpha0 recomputed, if the controller is to know it) */
+    pendulum_params robot = pendulum_params_default;
     pendulum_control_params p;
     pendulum_control_state s;
     pendulum_trajectory tr;
@@ -75,7 +79,7 @@ int main(void)
         measure(x, &m);
         if ((status = pendulum_trajectory_point(&tr, t, &d)) != PENDULUM_CONTROL_OK
             || (status = pendulum_control_step(&p, &s, t, &m, &d, tau)) != PENDULUM_CONTROL_OK
-            || (status = apply(x, tau, t, p.dt, work)) != PENDULUM_CONTROL_OK) {
+            || (status = apply(&robot, x, tau, t, p.dt, work)) != PENDULUM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, pendulum_status_string(status));
             return 1;
         }
@@ -83,7 +87,7 @@ int main(void)
             printf("t = %5.2f s  tip error phi %+.3e\n", (double)t, (double)(m.rho[2] - d.rho[2]));
         }
     }
-    pendulum_rigid_tip_pose(theta_end, rho_end);
+    pendulum_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
     printf("done: pendulum ran %d control periods; final tip error phi %+.3e\n", steps,
            (double)(m.rho[2] - rho_end[2]));

@@ -21,6 +21,7 @@ const double pendulum_gauge_positions[PENDULUM_NB > 0 ? PENDULUM_NB : 1][PENDULU
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define PENDULUM_IK FLEXARM_IK_ANGLE
+#define PENDULUM_RUNTIME_ELASTIC 0
 #define FLEXARM_ARM(name) pendulum_##name
 #define FLEXARM_ARM_MACRO(name) PENDULUM_##name
 #include "flexarm_control.c"

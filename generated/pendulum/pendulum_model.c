@@ -8,71 +8,146 @@ const char *const pendulum_param_names[PENDULUM_NP] = {
     "link1.m", "link1.mx", "link1.my", "link1.Izz", "rotor1.I",
 };
 
-const double pendulum_param_values[PENDULUM_NP] = {
-    1.5, 0.5, 0.0, 0.20833333333333331, 0.002,
+/* The spec's values of the runtime parameters. */
+const pendulum_params pendulum_params_default = {
+    0.5, /* payload.mass */
+    { 0.0, 0.0 }, /* payload.first_moment */
+    0.0, /* payload.inertia */
 };
 
-/* mass matrix M(q). In: q[1]. Out: M[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_mass_matrix(const double q[PENDULUM_NQ], double M[PENDULUM_NQ * PENDULUM_NQ])
+/* Every runtime parameter finite. */
+static int pendulum_params_finite(const pendulum_params *p)
 {
-    double w0;
-    (void)q;
-    w0 = 0.21033333333333332;
-    M[0] = w0;
+    if (!isfinite(p->payload_mass)) {
+        return 0;
+    }
+    if (!flexarm_all_finite(p->payload_first_moment, 2)) {
+        return 0;
+    }
+    if (!isfinite(p->payload_inertia)) {
+        return 0;
+    }
+    (void)p;
+    return 1;
 }
 
-/* bias h = C(q, qd) qd. In: q[1], qd[1]. Out: h[1]. 0 arithmetic operations. */
-void pendulum_bias(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ], double h[PENDULUM_NQ])
+/* mass matrix M(q). In: p (the runtime parameters), q[1]. Out: M[1x1 row-major]. 4 arithmetic operations. */
+void pendulum_mass_matrix(const pendulum_params *p, const double q[PENDULUM_NQ],
+                          double M[PENDULUM_NQ * PENDULUM_NQ])
+{
+    double w0, w1, w2;
+    (void)q;
+    w0 = p->payload_inertia;
+    w1 = p->payload_first_moment[0];
+    w2 = p->payload_mass;
+    w1 = w0 + w1;
+    w0 = 0.25;
+    w0 = w0 * w2;
+    w0 = w1 + w0;
+    w1 = 0.0853333333333333;
+    w1 = w0 + w1;
+    M[0] = w1;
+}
+
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[1], qd[1]. Out: h[1]. 0 arithmetic operations. */
+void pendulum_bias(const pendulum_params *p, const double q[PENDULUM_NQ],
+                   const double qd[PENDULUM_NQ], double h[PENDULUM_NQ])
 {
     double w0;
+    (void)p;
     (void)q;
     (void)qd;
     w0 = 0.0;
     h[0] = w0;
 }
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[1], qd[1]. Out: C[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_coriolis(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                       double C[PENDULUM_NQ * PENDULUM_NQ])
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[1], qd[1]. Out: C[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_coriolis(const pendulum_params *p, const double q[PENDULUM_NQ],
+                       const double qd[PENDULUM_NQ], double C[PENDULUM_NQ * PENDULUM_NQ])
 {
     int i;
+    (void)p;
     (void)q;
     (void)qd;
     for (i = 0; i < 1; ++i)
         C[i] = 0.0;
 }
 
-/* gravity vector g(q). In: q[1]. Out: g[1]. 2 arithmetic operations. */
-void pendulum_gravity(const double q[PENDULUM_NQ], double g[PENDULUM_NQ])
+/* gravity vector g(q). In: p (the runtime parameters), q[1]. Out: g[1]. 10 arithmetic operations. */
+void pendulum_gravity(const pendulum_params *p, const double q[PENDULUM_NQ], double g[PENDULUM_NQ])
 {
-    double w0, w1;
-    w0 = 4.905;
-    w1 = q[0];
-    w1 = cos(w1);
-    w0 = w0 * w1;
-    g[0] = w0;
+    double w0, w1, w2, w3, w4, w5;
+    w0 = q[0];
+    w1 = cos(w0);
+    w2 = 9.81;
+    w3 = 0.25;
+    w4 = 0.5;
+    w5 = p->payload_mass;
+    w4 = w4 * w5;
+    w3 = w3 + w4;
+    w4 = p->payload_first_moment[0];
+    w3 = w3 + w4;
+    w3 = w2 * w3;
+    w1 = w1 * w3;
+    w0 = sin(w0);
+    w3 = p->payload_first_moment[1];
+    w2 = w2 * w3;
+    w0 = w0 * w2;
+    w1 = w1 - w0;
+    g[0] = w1;
 }
 
-/* stiffness matrix K. In: none. Out: K[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_stiffness(double K[PENDULUM_NQ * PENDULUM_NQ])
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_stiffness(const pendulum_params *p, double K[PENDULUM_NQ * PENDULUM_NQ])
 {
     double w0;
+    (void)p;
     w0 = 0.0;
     K[0] = w0;
 }
 
-/* structural damping matrix D. In: none. Out: D[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_damping(double D[PENDULUM_NQ * PENDULUM_NQ])
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_damping(const pendulum_params *p, double D[PENDULUM_NQ * PENDULUM_NQ])
 {
     double w0;
+    (void)p;
     w0 = 0.0;
     D[0] = w0;
 }
 
-/* end-effector pose rho = (x, y, phi). In: q[1]. Out: rho[3]. 4 arithmetic operations. */
-void pendulum_tip_pose(const double q[PENDULUM_NQ], double rho[3])
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[5]. 8 arithmetic operations. */
+void pendulum_rigid_parameters(const pendulum_params *p, double alpha[PENDULUM_NP])
+{
+    double w0, w1, w2, w3;
+    w0 = 1.0;
+    w1 = p->payload_mass;
+    w0 = w0 + w1;
+    alpha[0] = w0;
+    w0 = 0.25;
+    w2 = 0.5;
+    w2 = w2 * w1;
+    w3 = p->payload_first_moment[0];
+    w2 = w2 + w3;
+    w2 = w0 + w2;
+    alpha[1] = w2;
+    w2 = p->payload_first_moment[1];
+    alpha[2] = w2;
+    w2 = 0.0833333333333333;
+    w0 = w0 * w1;
+    w0 = w0 + w3;
+    w3 = p->payload_inertia;
+    w0 = w0 + w3;
+    w2 = w2 + w0;
+    alpha[3] = w2;
+    w2 = 0.002;
+    alpha[4] = w2;
+}
+
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[1]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_tip_pose(const pendulum_params *p, const double q[PENDULUM_NQ], double rho[3])
 {
     double w0, w1, w2;
+    (void)p;
     w0 = 0.5;
     w1 = q[0];
     w2 = cos(w1);
@@ -84,10 +159,12 @@ void pendulum_tip_pose(const double q[PENDULUM_NQ], double rho[3])
     rho[2] = w1;
 }
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]. 4 arithmetic operations. */
-void pendulum_jacobians(const double q[PENDULUM_NQ], double J_theta[3 * PENDULUM_NJ], double *J_e)
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]. 4 arithmetic operations. */
+void pendulum_jacobians(const pendulum_params *p, const double q[PENDULUM_NQ],
+                        double J_theta[3 * PENDULUM_NJ], double *J_e)
 {
     double w0, w1, w2;
+    (void)p;
     (void)J_e;
     w0 = q[0];
     w1 = sin(w0);
@@ -102,11 +179,12 @@ void pendulum_jacobians(const double q[PENDULUM_NQ], double J_theta[3 * PENDULUM
     J_theta[2] = w2;
 }
 
-/* time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. 6 arithmetic operations. */
-void pendulum_jacobian_dot_theta(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                                 double Jdot_theta[3 * PENDULUM_NJ])
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. 6 arithmetic operations. */
+void pendulum_jacobian_dot_theta(const pendulum_params *p, const double q[PENDULUM_NQ],
+                                 const double qd[PENDULUM_NQ], double Jdot_theta[3 * PENDULUM_NJ])
 {
     double w0, w1, w2, w3;
+    (void)p;
     w0 = q[0];
     w1 = cos(w0);
     w2 = qd[0];
@@ -123,13 +201,14 @@ void pendulum_jacobian_dot_theta(const double q[PENDULUM_NQ], const double qd[PE
     Jdot_theta[2] = w2;
 }
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 4 arithmetic operations. */
-void pendulum_rigid_regressor(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ],
-                              const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
-                              double Y[PENDULUM_NJ * PENDULUM_NP])
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 4 arithmetic operations. */
+void pendulum_rigid_regressor(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                              const double thetadot[PENDULUM_NJ], const double v[PENDULUM_NJ],
+                              const double a[PENDULUM_NJ], double Y[PENDULUM_NJ * PENDULUM_NP])
 {
     double w0, w1, w2;
     int i;
+    (void)p;
     (void)thetadot;
     (void)v;
     for (i = 0; i < 5; ++i)
@@ -148,13 +227,14 @@ void pendulum_rigid_regressor(const double theta[PENDULUM_NJ], const double thet
     Y[4] = w2;
 }
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 11 arithmetic operations. */
-void pendulum_rigid_regressor_product(const double theta[PENDULUM_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 11 arithmetic operations. */
+void pendulum_rigid_regressor_product(const pendulum_params *p, const double theta[PENDULUM_NJ],
                                       const double thetadot[PENDULUM_NJ],
                                       const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
                                       const double alpha[PENDULUM_NP], double tau[PENDULUM_NJ])
 {
     double w0, w1, w2, w3, w4;
+    (void)p;
     (void)thetadot;
     (void)v;
     w0 = alpha[3];
@@ -179,30 +259,55 @@ void pendulum_rigid_regressor_product(const double theta[PENDULUM_NJ],
     tau[0] = w0;
 }
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 4 arithmetic operations. */
-void pendulum_rigid_inverse_dynamics(const double theta[PENDULUM_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 18 arithmetic operations. */
+void pendulum_rigid_inverse_dynamics(const pendulum_params *p, const double theta[PENDULUM_NJ],
                                      const double thetadot[PENDULUM_NJ],
                                      const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
                                      double tau[PENDULUM_NJ])
 {
-    double w0, w1, w2;
+    double w0, w1, w2, w3, w4, w5, w6;
     (void)thetadot;
     (void)v;
-    w0 = a[0];
-    w1 = theta[0];
-    w1 = cos(w1);
-    w2 = 0.21033333333333332;
-    w2 = w2 * w0;
-    w0 = 4.905;
+    w0 = p->payload_mass;
+    w1 = p->payload_first_moment[0];
+    w2 = p->payload_inertia;
+    w3 = 0.25;
+    w3 = w3 * w0;
+    w3 = w3 + w1;
+    w3 = w3 + w2;
+    w2 = 0.0833333333333333;
+    w2 = w3 + w2;
+    w3 = a[0];
+    w2 = w2 * w3;
+    w4 = theta[0];
+    w5 = cos(w4);
+    w6 = 4.905;
+    w6 = w6 * w0;
+    w0 = 9.81;
     w0 = w0 * w1;
-    w0 = w2 + w0;
+    w6 = w6 + w0;
+    w0 = 2.4525;
+    w0 = w6 + w0;
+    w5 = w5 * w0;
+    w4 = sin(w4);
+    w0 = p->payload_first_moment[1];
+    w0 = w4 * w0;
+    w4 = 0.002;
+    w3 = w4 * w3;
+    w2 = w3 + w2;
+    w5 = w2 + w5;
+    w2 = -9.81;
+    w0 = w2 * w0;
+    w0 = w5 + w0;
     tau[0] = w0;
 }
 
-/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. 4 arithmetic operations. */
-void pendulum_rigid_tip_pose(const double theta[PENDULUM_NJ], double rho[3])
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[1]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_rigid_tip_pose(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                             double rho[3])
 {
     double w0, w1, w2;
+    (void)p;
     w0 = 0.5;
     w1 = theta[0];
     w2 = cos(w1);
@@ -214,10 +319,12 @@ void pendulum_rigid_tip_pose(const double theta[PENDULUM_NJ], double rho[3])
     rho[2] = w1;
 }
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
-void pendulum_rigid_jacobian(const double theta[PENDULUM_NJ], double J[3 * PENDULUM_NJ])
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
+void pendulum_rigid_jacobian(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                             double J[3 * PENDULUM_NJ])
 {
     double w0, w1, w2;
+    (void)p;
     w0 = theta[0];
     w1 = sin(w0);
     w2 = -0.5;
@@ -231,11 +338,12 @@ void pendulum_rigid_jacobian(const double theta[PENDULUM_NJ], double J[3 * PENDU
     J[2] = w2;
 }
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
-void pendulum_rigid_jacobian_dot(const double theta[PENDULUM_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
+void pendulum_rigid_jacobian_dot(const pendulum_params *p, const double theta[PENDULUM_NJ],
                                  const double thetadot[PENDULUM_NJ], double Jdot[3 * PENDULUM_NJ])
 {
     double w0, w1, w2, w3;
+    (void)p;
     w0 = theta[0];
     w1 = cos(w0);
     w2 = thetadot[0];
@@ -252,11 +360,12 @@ void pendulum_rigid_jacobian_dot(const double theta[PENDULUM_NJ],
     Jdot[2] = w2;
 }
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]. 4 arithmetic operations. */
-void pendulum_tip_pose_from_beam_tips(const double theta[PENDULUM_NJ], const double *tips,
-                                      double rho[3])
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[1], tips[0]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_tip_pose_from_beam_tips(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                                      const double *tips, double rho[3])
 {
     double w0, w1, w2;
+    (void)p;
     (void)tips;
     w0 = 0.5;
     w1 = theta[0];
@@ -269,37 +378,57 @@ void pendulum_tip_pose_from_beam_tips(const double theta[PENDULUM_NJ], const dou
     rho[2] = w1;
 }
 
-/* qdd and the LDL^T pivots of M. In: q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]. 4 arithmetic operations. */
-static void pendulum_forward_dynamics_kernel(const double q[PENDULUM_NQ],
+/* qdd and the LDL^T pivots of M. In: p (the runtime parameters), q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]. 16 arithmetic operations. */
+static void pendulum_forward_dynamics_kernel(const pendulum_params *p, const double q[PENDULUM_NQ],
                                              const double qd[PENDULUM_NQ],
                                              const double tau[PENDULUM_NJ], double qdd[PENDULUM_NQ],
                                              double pivots[PENDULUM_NQ])
 {
-    double w0, w1, w2, w3;
+    double w0, w1, w2, w3, w4, w5, w6;
     (void)qd;
-    w0 = 4.754358161648178;
-    w1 = tau[0];
-    w2 = 4.905;
-    w3 = q[0];
-    w3 = cos(w3);
-    w2 = w2 * w3;
-    w1 = w1 - w2;
-    w0 = w0 * w1;
-    qdd[0] = w0;
-    w0 = 0.21033333333333332;
-    pivots[0] = w0;
+    w0 = tau[0];
+    w1 = q[0];
+    w2 = cos(w1);
+    w3 = p->payload_mass;
+    w4 = p->payload_first_moment[0];
+    w5 = 4.905;
+    w5 = w5 * w3;
+    w6 = 9.81;
+    w6 = w6 * w4;
+    w5 = w5 + w6;
+    w6 = 2.4525;
+    w6 = w5 + w6;
+    w6 = w2 * w6;
+    w1 = sin(w1);
+    w2 = p->payload_first_moment[1];
+    w2 = w1 * w2;
+    w1 = p->payload_inertia;
+    w5 = 0.25;
+    w3 = w5 * w3;
+    w4 = w3 + w4;
+    w4 = w4 + w1;
+    w1 = 0.0853333333333333;
+    w1 = w4 + w1;
+    w6 = w0 - w6;
+    w0 = 9.81;
+    w2 = w0 * w2;
+    w6 = w6 + w2;
+    w6 = w6 / w1;
+    qdd[0] = w6;
+    pivots[0] = w1;
 }
 
-int pendulum_forward_dynamics(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                              const double tau[PENDULUM_NJ], double qdd[PENDULUM_NQ])
+int pendulum_forward_dynamics(const pendulum_params *p, const double q[PENDULUM_NQ],
+                              const double qd[PENDULUM_NQ], const double tau[PENDULUM_NJ],
+                              double qdd[PENDULUM_NQ])
 {
     double pivots[PENDULUM_NQ];
-    if (!flexarm_all_finite(q, PENDULUM_NQ) || !flexarm_all_finite(qd, PENDULUM_NQ)
-        || !flexarm_all_finite(tau, PENDULUM_NJ)) {
+    if (!pendulum_params_finite(p) || !flexarm_all_finite(q, PENDULUM_NQ)
+        || !flexarm_all_finite(qd, PENDULUM_NQ) || !flexarm_all_finite(tau, PENDULUM_NJ)) {
         flexarm_zero(qdd, PENDULUM_NQ);
         return PENDULUM_ERR_NONFINITE_INPUT;
     }
-    pendulum_forward_dynamics_kernel(q, qd, tau, qdd, pivots);
+    pendulum_forward_dynamics_kernel(p, q, qd, tau, qdd, pivots);
     if (!flexarm_all_positive(pivots, PENDULUM_NQ)) {
         flexarm_zero(qdd, PENDULUM_NQ);
         return PENDULUM_ERR_NOT_POSITIVE_DEFINITE;

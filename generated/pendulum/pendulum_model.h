@@ -12,98 +12,123 @@ extern "C" {
 #define PENDULUM_NE 0
 #define PENDULUM_NP 5
 #define PENDULUM_NB 0
+#define PENDULUM_NR 4 /* runtime parameter values in all (pendulum_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define PENDULUM_Q_J1 0
 
-/* Index of each rigid-robot parameter in pendulum_param_values: per joint i, the lumped link
-   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (pendulum_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define PENDULUM_P_LINK1_M 0
 #define PENDULUM_P_LINK1_MX 1
 #define PENDULUM_P_LINK1_MY 2
 #define PENDULUM_P_LINK1_IZZ 3
 #define PENDULUM_P_ROTOR1_I 4
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; pendulum_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define PENDULUM_PAYLOAD_FIRST_MOMENT_SIZE 2
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m) */
+    double payload_first_moment[PENDULUM_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin (kg m^2) */
+    double payload_inertia;
+} pendulum_params;
+extern const pendulum_params pendulum_params_default;
+
 /* Status codes of pendulum_forward_dynamics. */
 /* success */
 #define PENDULUM_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define PENDULUM_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define PENDULUM_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define PENDULUM_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   pendulum_rigid_parameters(p, alpha). */
 extern const char *const pendulum_param_names[PENDULUM_NP];
-extern const double pendulum_param_values[PENDULUM_NP];
 
-/* mass matrix M(q). In: q[1]. Out: M[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_mass_matrix(const double q[PENDULUM_NQ], double M[PENDULUM_NQ * PENDULUM_NQ]);
+/* mass matrix M(q). In: p (the runtime parameters), q[1]. Out: M[1x1 row-major]. 4 arithmetic operations. */
+void pendulum_mass_matrix(const pendulum_params *p, const double q[PENDULUM_NQ],
+                          double M[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[1], qd[1]. Out: h[1]. 0 arithmetic operations. */
-void pendulum_bias(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                   double h[PENDULUM_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[1], qd[1]. Out: h[1]. 0 arithmetic operations. */
+void pendulum_bias(const pendulum_params *p, const double q[PENDULUM_NQ],
+                   const double qd[PENDULUM_NQ], double h[PENDULUM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[1], qd[1]. Out: C[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_coriolis(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                       double C[PENDULUM_NQ * PENDULUM_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[1], qd[1]. Out: C[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_coriolis(const pendulum_params *p, const double q[PENDULUM_NQ],
+                       const double qd[PENDULUM_NQ], double C[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* gravity vector g(q). In: q[1]. Out: g[1]. 2 arithmetic operations. */
-void pendulum_gravity(const double q[PENDULUM_NQ], double g[PENDULUM_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[1]. Out: g[1]. 10 arithmetic operations. */
+void pendulum_gravity(const pendulum_params *p, const double q[PENDULUM_NQ], double g[PENDULUM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_stiffness(double K[PENDULUM_NQ * PENDULUM_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_stiffness(const pendulum_params *p, double K[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[1x1 row-major]. 0 arithmetic operations. */
-void pendulum_damping(double D[PENDULUM_NQ * PENDULUM_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[1x1 row-major]. 0 arithmetic operations. */
+void pendulum_damping(const pendulum_params *p, double D[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[1]. Out: rho[3]. 4 arithmetic operations. */
-void pendulum_tip_pose(const double q[PENDULUM_NQ], double rho[3]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[5]. 8 arithmetic operations. */
+void pendulum_rigid_parameters(const pendulum_params *p, double alpha[PENDULUM_NP]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]. 4 arithmetic operations. */
-void pendulum_jacobians(const double q[PENDULUM_NQ], double J_theta[3 * PENDULUM_NJ], double *J_e);
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[1]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_tip_pose(const pendulum_params *p, const double q[PENDULUM_NQ], double rho[3]);
 
-/* time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. 6 arithmetic operations. */
-void pendulum_jacobian_dot_theta(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                                 double Jdot_theta[3 * PENDULUM_NJ]);
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]. 4 arithmetic operations. */
+void pendulum_jacobians(const pendulum_params *p, const double q[PENDULUM_NQ],
+                        double J_theta[3 * PENDULUM_NJ], double *J_e);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 4 arithmetic operations. */
-void pendulum_rigid_regressor(const double theta[PENDULUM_NJ], const double thetadot[PENDULUM_NJ],
-                              const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
-                              double Y[PENDULUM_NJ * PENDULUM_NP]);
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[1], qd[1]. Out: Jdot_theta[3x1 row-major]. 6 arithmetic operations. */
+void pendulum_jacobian_dot_theta(const pendulum_params *p, const double q[PENDULUM_NQ],
+                                 const double qd[PENDULUM_NQ], double Jdot_theta[3 * PENDULUM_NJ]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 11 arithmetic operations. */
-void pendulum_rigid_regressor_product(const double theta[PENDULUM_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]. 4 arithmetic operations. */
+void pendulum_rigid_regressor(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                              const double thetadot[PENDULUM_NJ], const double v[PENDULUM_NJ],
+                              const double a[PENDULUM_NJ], double Y[PENDULUM_NJ * PENDULUM_NP]);
+
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]. 11 arithmetic operations. */
+void pendulum_rigid_regressor_product(const pendulum_params *p, const double theta[PENDULUM_NJ],
                                       const double thetadot[PENDULUM_NJ],
                                       const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
                                       const double alpha[PENDULUM_NP], double tau[PENDULUM_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 4 arithmetic operations. */
-void pendulum_rigid_inverse_dynamics(const double theta[PENDULUM_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 18 arithmetic operations. */
+void pendulum_rigid_inverse_dynamics(const pendulum_params *p, const double theta[PENDULUM_NJ],
                                      const double thetadot[PENDULUM_NJ],
                                      const double v[PENDULUM_NJ], const double a[PENDULUM_NJ],
                                      double tau[PENDULUM_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]. 4 arithmetic operations. */
-void pendulum_rigid_tip_pose(const double theta[PENDULUM_NJ], double rho[3]);
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[1]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_rigid_tip_pose(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                             double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
-void pendulum_rigid_jacobian(const double theta[PENDULUM_NJ], double J[3 * PENDULUM_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[1]. Out: J[3x1 row-major]. 4 arithmetic operations. */
+void pendulum_rigid_jacobian(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                             double J[3 * PENDULUM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
-void pendulum_rigid_jacobian_dot(const double theta[PENDULUM_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[1], thetadot[1]. Out: Jdot[3x1 row-major]. 6 arithmetic operations. */
+void pendulum_rigid_jacobian_dot(const pendulum_params *p, const double theta[PENDULUM_NJ],
                                  const double thetadot[PENDULUM_NJ], double Jdot[3 * PENDULUM_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]. 4 arithmetic operations. */
-void pendulum_tip_pose_from_beam_tips(const double theta[PENDULUM_NJ], const double *tips,
-                                      double rho[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[1], tips[0]. Out: rho[3]. 4 arithmetic operations. */
+void pendulum_tip_pose_from_beam_tips(const pendulum_params *p, const double theta[PENDULUM_NJ],
+                                      const double *tips, double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[1], qd[1], tau[1]. Out: qdd[1] (zero on failure). Returns PENDULUM_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int pendulum_forward_dynamics(const double q[PENDULUM_NQ], const double qd[PENDULUM_NQ],
-                              const double tau[PENDULUM_NJ], double qdd[PENDULUM_NQ]);
+   In: p, q[1], qd[1], tau[1]. Out: qdd[1] (zero on failure). Returns PENDULUM_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int pendulum_forward_dynamics(const pendulum_params *p, const double q[PENDULUM_NQ],
+                              const double qd[PENDULUM_NQ], const double tau[PENDULUM_NJ],
+                              double qdd[PENDULUM_NQ]);
 
 #ifdef __cplusplus
 }

@@ -3,11 +3,12 @@
 The plant, kinematics and regressor of pendulum in plain Python on numpy arrays: the same
 functions as pendulum_model.h without the prefix. Importable on its own (needs numpy only).
 """
+from dataclasses import dataclass
 from math import sqrt, sin, cos, tan, exp, log, fabs, atan, asin, acos, sinh, cosh, tanh, atan2  # noqa: F401
 
 import numpy as np
 
-NQ, NJ, NE, NP, NB = 1, 1, 0, 5, 0
+NQ, NJ, NE, NP, NB, NR = 1, 1, 0, 5, 0, 4
 Q_J1 = 0
 PARAM_NAMES = (
     "link1.m",
@@ -16,16 +17,26 @@ PARAM_NAMES = (
     "link1.Izz",
     "rotor1.I",
 )
-PARAM_VALUES = np.array([
-    1.5,
-    0.5,
-    0.0,
-    0.20833333333333331,
-    0.002,
-])
+
+
+@dataclass
+class Params:
+    """The runtime parameters (the C NAME_params): the spec's values that stay parameters of this
+    build. The defaults are the spec's values; mode shapes stay those they give."""
+    payload_mass: float = 0.5  # payload.mass: the payload's mass (kg)
+    payload_first_moment: tuple = (0.0, 0.0)  # payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m)
+    payload_inertia: float = 0.0  # payload.inertia: the payload's inertia about the body frame's origin (kg m^2)
+
+
+# (field, number of values, a vector) of Params, in the order the kernels read them
+PARAM_FIELDS = (
+    ("payload_mass", 1, False),
+    ("payload_first_moment", 2, True),
+    ("payload_inertia", 1, False),
+)
 
 OK = 0  # success
-ERR_NONFINITE_INPUT = 1  # q, qd or tau is NaN or infinite
+ERR_NONFINITE_INPUT = 1  # p, q, qd or tau is NaN or infinite
 ERR_NOT_POSITIVE_DEFINITE = 2  # the mass matrix is not positive definite (a pivot of its LDL^T <= 0)
 ERR_NONFINITE_RESULT = 3  # qdd came out NaN or infinite
 
@@ -50,23 +61,42 @@ def _vector(x, n, name):
     return values.tolist()
 
 
+def _params_vector(p):
+    """The runtime parameters as the kernels read them: one list, PARAM_FIELDS' order."""
+    try:
+        return [float(p.payload_mass), *_vector(p.payload_first_moment, 2, "p.payload_first_moment"), float(p.payload_inertia)]
+    except AttributeError as exc:
+        raise TypeError(f"p: expected the runtime parameters (Params), got {type(p).__name__}: "
+                        f"{exc}") from None
+
+
 def _matrix(values, rows, cols):
     return np.array(values, dtype=float).reshape(rows, cols)
 
 
-def mass_matrix(q):
-    """mass matrix M(q). In: q[1]. Out: M[1x1 row-major]."""
+def mass_matrix(p, q):
+    """mass matrix M(q). In: p (the runtime parameters), q[1]. Out: M[1x1 row-major]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     try:
         M = [0.0] * 1
-        w0 = 0.21033333333333332
-        M[0] = w0
+        w0 = p[3]
+        w1 = p[1]
+        w2 = p[0]
+        w1 = w0 + w1
+        w0 = 0.25
+        w0 = w0*w2
+        w0 = w1 + w0
+        w1 = 0.0853333333333333
+        w1 = w0 + w1
+        M[0] = w1
     except _ARITHMETIC:
         M = [_NAN] * 1
     return _matrix(M, 1, 1)
 
-def bias(q, qd):
-    """bias h = C(q, qd) qd. In: q[1], qd[1]. Out: h[1]."""
+def bias(p, q, qd):
+    """bias h = C(q, qd) qd. In: p (the runtime parameters), q[1], qd[1]. Out: h[1]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
     try:
@@ -77,8 +107,9 @@ def bias(q, qd):
         h = [_NAN] * 1
     return np.array(h)
 
-def coriolis(q, qd):
-    """Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[1], qd[1]. Out: C[1x1 row-major]."""
+def coriolis(p, q, qd):
+    """Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[1], qd[1]. Out: C[1x1 row-major]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
     try:
@@ -87,22 +118,37 @@ def coriolis(q, qd):
         C = [_NAN] * 1
     return _matrix(C, 1, 1)
 
-def gravity(q):
-    """gravity vector g(q). In: q[1]. Out: g[1]."""
+def gravity(p, q):
+    """gravity vector g(q). In: p (the runtime parameters), q[1]. Out: g[1]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     try:
         g = [0.0] * 1
-        w0 = 4.905
-        w1 = q[0]
-        w1 = cos(w1)
-        w0 = w0*w1
-        g[0] = w0
+        w0 = q[0]
+        w1 = cos(w0)
+        w2 = 9.81
+        w3 = 0.25
+        w4 = 0.5
+        w5 = p[0]
+        w4 = w4*w5
+        w3 = w3 + w4
+        w4 = p[1]
+        w3 = w3 + w4
+        w3 = w2*w3
+        w1 = w1*w3
+        w0 = sin(w0)
+        w3 = p[2]
+        w2 = w2*w3
+        w0 = w0*w2
+        w1 = w1 - w0
+        g[0] = w1
     except _ARITHMETIC:
         g = [_NAN] * 1
     return np.array(g)
 
-def stiffness():
-    """stiffness matrix K. In: none. Out: K[1x1 row-major]."""
+def stiffness(p):
+    """stiffness matrix K. In: p (the runtime parameters). Out: K[1x1 row-major]."""
+    p = _params_vector(p)
     try:
         K = [0.0] * 1
         w0 = 0.0
@@ -111,8 +157,9 @@ def stiffness():
         K = [_NAN] * 1
     return _matrix(K, 1, 1)
 
-def damping():
-    """structural damping matrix D. In: none. Out: D[1x1 row-major]."""
+def damping(p):
+    """structural damping matrix D. In: p (the runtime parameters). Out: D[1x1 row-major]."""
+    p = _params_vector(p)
     try:
         D = [0.0] * 1
         w0 = 0.0
@@ -121,8 +168,40 @@ def damping():
         D = [_NAN] * 1
     return _matrix(D, 1, 1)
 
-def tip_pose(q):
-    """end-effector pose rho = (x, y, phi). In: q[1]. Out: rho[3]."""
+def rigid_parameters(p):
+    """the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[5]."""
+    p = _params_vector(p)
+    try:
+        alpha = [0.0] * 5
+        w0 = 1.0
+        w1 = p[0]
+        w0 = w0 + w1
+        alpha[0] = w0
+        w0 = 0.25
+        w2 = 0.5
+        w2 = w2*w1
+        w3 = p[1]
+        w2 = w2 + w3
+        w2 = w0 + w2
+        alpha[1] = w2
+        w2 = p[2]
+        alpha[2] = w2
+        w2 = 0.0833333333333333
+        w0 = w0*w1
+        w0 = w0 + w3
+        w3 = p[3]
+        w0 = w0 + w3
+        w2 = w2 + w0
+        alpha[3] = w2
+        w2 = 0.002
+        alpha[4] = w2
+    except _ARITHMETIC:
+        alpha = [_NAN] * 5
+    return np.array(alpha)
+
+def tip_pose(p, q):
+    """end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[1]. Out: rho[3]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     try:
         rho = [0.0] * 3
@@ -139,8 +218,9 @@ def tip_pose(q):
         rho = [_NAN] * 3
     return np.array(rho)
 
-def jacobians(q):
-    """rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]."""
+def jacobians(p, q):
+    """rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[1]. Out: J_theta[3x1 row-major], J_e[3x0 row-major]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     try:
         J_theta = [0.0] * 3
@@ -161,8 +241,9 @@ def jacobians(q):
         J_e = [_NAN] * 0
     return (_matrix(J_theta, 3, 1), _matrix(J_e, 3, 0))
 
-def jacobian_dot_theta(q, qd):
-    """time derivative of J_theta(q) along qd. In: q[1], qd[1]. Out: Jdot_theta[3x1 row-major]."""
+def jacobian_dot_theta(p, q, qd):
+    """time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[1], qd[1]. Out: Jdot_theta[3x1 row-major]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
     try:
@@ -185,8 +266,9 @@ def jacobian_dot_theta(q, qd):
         Jdot_theta = [_NAN] * 3
     return _matrix(Jdot_theta, 3, 1)
 
-def rigid_regressor(theta, thetadot, v, a):
-    """rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]."""
+def rigid_regressor(p, theta, thetadot, v, a):
+    """rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: Y[1x5 row-major]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
     v = _vector(v, 1, "v")
@@ -209,8 +291,9 @@ def rigid_regressor(theta, thetadot, v, a):
         Y = [_NAN] * 5
     return _matrix(Y, 1, 5)
 
-def rigid_regressor_product(theta, thetadot, v, a, alpha):
-    """Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]."""
+def rigid_regressor_product(p, theta, thetadot, v, a, alpha):
+    """Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1], alpha[5]. Out: tau[1]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
     v = _vector(v, 1, "v")
@@ -242,29 +325,54 @@ def rigid_regressor_product(theta, thetadot, v, a, alpha):
         tau = [_NAN] * 1
     return np.array(tau)
 
-def rigid_inverse_dynamics(theta, thetadot, v, a):
-    """M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]."""
+def rigid_inverse_dynamics(p, theta, thetadot, v, a):
+    """M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: tau[1]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
     v = _vector(v, 1, "v")
     a = _vector(a, 1, "a")
     try:
         tau = [0.0] * 1
-        w0 = a[0]
-        w1 = theta[0]
-        w1 = cos(w1)
-        w2 = 0.21033333333333332
-        w2 = w2*w0
-        w0 = 4.905
+        w0 = p[0]
+        w1 = p[1]
+        w2 = p[3]
+        w3 = 0.25
+        w3 = w3*w0
+        w3 = w3 + w1
+        w3 = w3 + w2
+        w2 = 0.0833333333333333
+        w2 = w3 + w2
+        w3 = a[0]
+        w2 = w2*w3
+        w4 = theta[0]
+        w5 = cos(w4)
+        w6 = 4.905
+        w6 = w6*w0
+        w0 = 9.81
         w0 = w0*w1
-        w0 = w2 + w0
+        w6 = w6 + w0
+        w0 = 2.4525
+        w0 = w6 + w0
+        w5 = w5*w0
+        w4 = sin(w4)
+        w0 = p[2]
+        w0 = w4*w0
+        w4 = 0.002
+        w3 = w4*w3
+        w2 = w3 + w2
+        w5 = w2 + w5
+        w2 = -9.81
+        w0 = w2*w0
+        w0 = w5 + w0
         tau[0] = w0
     except _ARITHMETIC:
         tau = [_NAN] * 1
     return np.array(tau)
 
-def rigid_tip_pose(theta):
-    """rigid forward kinematics F_r(theta). In: theta[1]. Out: rho[3]."""
+def rigid_tip_pose(p, theta):
+    """rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[1]. Out: rho[3]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     try:
         rho = [0.0] * 3
@@ -281,8 +389,9 @@ def rigid_tip_pose(theta):
         rho = [_NAN] * 3
     return np.array(rho)
 
-def rigid_jacobian(theta):
-    """rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[3x1 row-major]."""
+def rigid_jacobian(p, theta):
+    """rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[1]. Out: J[3x1 row-major]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     try:
         J = [0.0] * 3
@@ -301,8 +410,9 @@ def rigid_jacobian(theta):
         J = [_NAN] * 3
     return _matrix(J, 3, 1)
 
-def rigid_jacobian_dot(theta, thetadot):
-    """d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[3x1 row-major]."""
+def rigid_jacobian_dot(p, theta, thetadot):
+    """d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[1], thetadot[1]. Out: Jdot[3x1 row-major]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     thetadot = _vector(thetadot, 1, "thetadot")
     try:
@@ -325,8 +435,9 @@ def rigid_jacobian_dot(theta, thetadot):
         Jdot = [_NAN] * 3
     return _matrix(Jdot, 3, 1)
 
-def tip_pose_from_beam_tips(theta, tips):
-    """end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[1], tips[0]. Out: rho[3]."""
+def tip_pose_from_beam_tips(p, theta, tips):
+    """end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[1], tips[0]. Out: rho[3]."""
+    p = _params_vector(p)
     theta = _vector(theta, 1, "theta")
     tips = _vector(tips, 0, "tips")
     try:
@@ -344,38 +455,58 @@ def tip_pose_from_beam_tips(theta, tips):
         rho = [_NAN] * 3
     return np.array(rho)
 
-def _forward_dynamics_kernel(q, qd, tau):
-    """qdd and the LDL^T pivots of M. In: q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]."""
+def _forward_dynamics_kernel(p, q, qd, tau):
+    """qdd and the LDL^T pivots of M. In: p (the runtime parameters), q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]."""
+    p = _params_vector(p)
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")
     tau = _vector(tau, 1, "tau")
     try:
         qdd = [0.0] * 1
         pivots = [0.0] * 1
-        w0 = 4.754358161648178
-        w1 = tau[0]
-        w2 = 4.905
-        w3 = q[0]
-        w3 = cos(w3)
-        w2 = w2*w3
-        w1 = w1 - w2
-        w0 = w0*w1
-        qdd[0] = w0
-        w0 = 0.21033333333333332
-        pivots[0] = w0
+        w0 = tau[0]
+        w1 = q[0]
+        w2 = cos(w1)
+        w3 = p[0]
+        w4 = p[1]
+        w5 = 4.905
+        w5 = w5*w3
+        w6 = 9.81
+        w6 = w6*w4
+        w5 = w5 + w6
+        w6 = 2.4525
+        w6 = w5 + w6
+        w6 = w2*w6
+        w1 = sin(w1)
+        w2 = p[2]
+        w2 = w1*w2
+        w1 = p[3]
+        w5 = 0.25
+        w3 = w5*w3
+        w4 = w3 + w4
+        w4 = w4 + w1
+        w1 = 0.0853333333333333
+        w1 = w4 + w1
+        w6 = w0 - w6
+        w0 = 9.81
+        w2 = w0*w2
+        w6 = w6 + w2
+        w6 = w6/w1
+        qdd[0] = w6
+        pivots[0] = w1
     except _ARITHMETIC:
         qdd = [_NAN] * 1
         pivots = [_NAN] * 1
     return (np.array(qdd), np.array(pivots))
 
 
-def forward_dynamics(q, qd, tau):
+def forward_dynamics(p, q, qd, tau):
     """qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T. Raises
     ModelError with the C status code where pendulum_forward_dynamics returns one."""
-    values = [np.asarray(x, dtype=float) for x in (q, qd, tau)]
+    values = [np.asarray(x, dtype=float) for x in (q, qd, tau)] + [np.array(_params_vector(p))]
     if not all(np.all(np.isfinite(v)) for v in values):
         raise ModelError(ERR_NONFINITE_INPUT, "forward_dynamics: non-finite input")
-    qdd, pivots = _forward_dynamics_kernel(q, qd, tau)
+    qdd, pivots = _forward_dynamics_kernel(p, q, qd, tau)
     if not np.all(pivots > 0.0) or not np.all(np.isfinite(pivots)):
         raise ModelError(ERR_NOT_POSITIVE_DEFINITE, "forward_dynamics: M is not positive definite")
     if not np.all(np.isfinite(qdd)):

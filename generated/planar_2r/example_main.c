@@ -21,12 +21,13 @@ static void measure(const double x[2 * PLANAR_2R_NQ], planar_2r_measurement *m)
     planar_2r_measure_ideal(x, m);
 }
 
-/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
-static int apply(double x[2 * PLANAR_2R_NQ], const double tau[PLANAR_2R_NJ], double t, double dt,
-                 double *work)
+/* the torque held over one period while the stand-in robot, with the runtime parameters `robot`
+   (its payload, ...), moves; work[5 * 2 NQ] is RK4's */
+static int apply(planar_2r_params *robot, double x[2 * PLANAR_2R_NQ],
+                 const double tau[PLANAR_2R_NJ], double t, double dt, double *work)
 {
-    return flexarm_zoh_advance(planar_2r_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS, 2 * PLANAR_2R_NQ,
-                               x, tau, work);
+    return flexarm_zoh_advance(planar_2r_plant_dynamics, robot, t, dt, PLANT_SUBSTEPS,
+                               2 * PLANAR_2R_NQ, x, tau, work);
 }
 
 int main(void)
@@ -34,6 +35,9 @@ int main(void)
     /* a joint quintic between two configurations (rad), 2.0 s */
     static const double theta_start[PLANAR_2R_NJ] = { 0.0, 0.7853981633974483 };
     static const double theta_end[PLANAR_2R_NJ] = { 0.3, 1.0853981633974483 };
+    /* the robot carries the payload the spec was written with; for another one, change it here
+       (and in p.model below, with p.alpha0 recomputed, if the controller is to know it) */
+    planar_2r_params robot = planar_2r_params_default;
     planar_2r_control_params p;
     planar_2r_control_state s;
     planar_2r_trajectory tr;
@@ -77,7 +81,7 @@ int main(void)
         measure(x, &m);
         if ((status = planar_2r_trajectory_point(&tr, t, &d)) != PLANAR_2R_CONTROL_OK
             || (status = planar_2r_control_step(&p, &s, t, &m, &d, tau)) != PLANAR_2R_CONTROL_OK
-            || (status = apply(x, tau, t, p.dt, work)) != PLANAR_2R_CONTROL_OK) {
+            || (status = apply(&robot, x, tau, t, p.dt, work)) != PLANAR_2R_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, planar_2r_status_string(status));
             return 1;
         }
@@ -86,7 +90,7 @@ int main(void)
                    (double)(m.rho[0] - d.rho[0]), (double)(m.rho[1] - d.rho[1]));
         }
     }
-    planar_2r_rigid_tip_pose(theta_end, rho_end);
+    planar_2r_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
     printf("done: planar_2r ran %d control periods; final tip error x %+.3e y %+.3e\n", steps,
            (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]));

@@ -43,6 +43,7 @@ const double planar_2r_gauge_positions[PLANAR_2R_NB > 0 ? PLANAR_2R_NB : 1][PLAN
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define PLANAR_2R_IK FLEXARM_IK_PLANAR2
+#define PLANAR_2R_RUNTIME_ELASTIC 0
 #define FLEXARM_ARM(name) planar_2r_##name
 #define FLEXARM_ARM_MACRO(name) PLANAR_2R_##name
 #include "flexarm_control.c"

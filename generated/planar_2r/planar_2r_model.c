@@ -9,345 +9,402 @@ const char *const planar_2r_param_names[PLANAR_2R_NP] = {
     "link2.m", "link2.mx", "link2.my", "link2.Izz", "rotor2.I",
 };
 
-const double planar_2r_param_values[PLANAR_2R_NP] = {
-    2.0, 0.4, 0.02, 0.11, 0.05, 2.0, 0.45999999999999996, 0.0, 0.13599999999999998, 0.02,
+/* The spec's values of the runtime parameters. */
+const planar_2r_params planar_2r_params_default = {
+    0.8, /* payload.mass */
+    { 0.04, 0.0 }, /* payload.first_moment */
+    0.004, /* payload.inertia */
 };
 
-/* mass matrix M(q). In: q[2]. Out: M[2x2 row-major]. 28 arithmetic operations. */
-void planar_2r_mass_matrix(const double q[PLANAR_2R_NQ], double M[PLANAR_2R_NQ * PLANAR_2R_NQ])
+/* Every runtime parameter finite. */
+static int planar_2r_params_finite(const planar_2r_params *p)
 {
-    double w0, w1, w2, w3, w4, w5, w6, w7;
-    w0 = q[1];
-    w1 = sin(w0);
-    w0 = cos(w0);
-    w2 = 0.03;
-    w2 = w2 * w1;
-    w3 = 0.4;
-    w3 = w3 * w0;
+    if (!isfinite(p->payload_mass)) {
+        return 0;
+    }
+    if (!flexarm_all_finite(p->payload_first_moment, 2)) {
+        return 0;
+    }
+    if (!isfinite(p->payload_inertia)) {
+        return 0;
+    }
+    (void)p;
+    return 1;
+}
+
+/* mass matrix M(q). In: p (the runtime parameters), q[2]. Out: M[2x2 row-major]. 55 arithmetic operations. */
+void planar_2r_mass_matrix(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                           double M[PLANAR_2R_NQ * PLANAR_2R_NQ])
+{
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12;
+    w0 = p->payload_mass;
+    w1 = p->payload_first_moment[0];
+    w2 = 0.3;
+    w2 = w2 * w0;
+    w2 = w2 + w1;
+    w3 = 0.18;
     w3 = w2 + w3;
-    w2 = 2.0;
-    w2 = w2 * w3;
-    w4 = 0.45999999999999996;
-    w4 = w2 + w4;
-    w2 = w1 * w4;
-    w5 = 0.4;
-    w5 = w5 * w1;
-    w6 = -0.03;
-    w6 = w6 * w0;
-    w5 = w5 + w6;
-    w6 = w0 * w5;
-    w4 = w0 * w4;
-    w5 = w1 * w5;
-    w7 = 0.45999999999999996;
-    w3 = w7 * w3;
-    w7 = 0.03;
-    w7 = w7 * w2;
-    w3 = w3 + w7;
-    w7 = -0.06;
-    w6 = w7 * w6;
-    w6 = w3 + w6;
-    w3 = 0.4;
-    w3 = w3 * w4;
-    w3 = w6 + w3;
-    w6 = 0.8;
-    w5 = w6 * w5;
-    w3 = w3 + w5;
-    w5 = 0.296;
-    w5 = w3 + w5;
-    M[0] = w5;
-    w5 = 0.013799999999999998;
-    w5 = w5 * w1;
-    w1 = 0.184;
-    w0 = w1 * w0;
-    w5 = w5 + w0;
-    w0 = 0.13599999999999998;
-    w0 = w5 + w0;
-    M[1] = w0;
-    M[2] = w0;
-    w0 = 0.156;
-    M[3] = w0;
-}
-
-/* bias h = C(q, qd) qd. In: q[2], qd[2]. Out: h[2]. 62 arithmetic operations. */
-void planar_2r_bias(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
-                    double h[PLANAR_2R_NQ])
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15;
-    w0 = qd[0];
-    w1 = q[1];
-    w2 = cos(w1);
-    w3 = qd[1];
-    w4 = w2 * w3;
-    w5 = w0 * w4;
-    w1 = sin(w1);
-    w6 = w1 * w3;
-    w7 = w0 * w6;
-    w8 = 0.03;
-    w8 = w8 * w5;
-    w9 = -0.4;
-    w9 = w9 * w7;
-    w9 = w8 + w9;
-    w3 = w0 + w3;
-    w8 = w1 * w0;
-    w10 = w2 * w0;
-    w11 = 0.03;
-    w11 = w11 * w8;
-    w12 = 0.4;
-    w12 = w12 * w10;
-    w12 = w11 + w12;
-    w11 = 0.45999999999999996;
-    w3 = w11 * w3;
-    w11 = 2.0;
-    w12 = w11 * w12;
-    w3 = w3 + w12;
-    w12 = w3 * w4;
-    w11 = w1 * w9;
-    w13 = 0.4;
-    w13 = w13 * w5;
+    w2 = q[1];
+    w4 = sin(w2);
+    w2 = cos(w2);
     w5 = 0.03;
-    w5 = w5 * w7;
-    w13 = w13 + w5;
-    w5 = w2 * w13;
-    w7 = 0.4;
-    w8 = w7 * w8;
-    w7 = -0.03;
-    w7 = w7 * w10;
-    w7 = w8 + w7;
-    w8 = w7 * w6;
-    w10 = w2 * w9;
-    w6 = w3 * w6;
-    w4 = w7 * w4;
-    w13 = w1 * w13;
-    w14 = 0.45999999999999996;
-    w14 = w14 * w9;
-    w15 = 0.03;
-    w15 = w15 * w12;
-    w14 = w14 + w15;
-    w15 = 0.06;
-    w11 = w15 * w11;
-    w11 = w14 + w11;
-    w14 = -0.06;
-    w14 = w14 * w5;
-    w14 = w11 + w14;
-    w11 = 0.06;
-    w8 = w11 * w8;
-    w14 = w14 + w8;
-    w8 = 0.8;
-    w8 = w8 * w10;
-    w8 = w14 + w8;
-    w14 = -0.4;
-    w14 = w14 * w6;
-    w14 = w8 + w14;
-    w8 = 0.8;
-    w4 = w8 * w4;
-    w4 = w14 + w4;
-    w14 = 0.8;
-    w13 = w14 * w13;
-    w13 = w4 + w13;
-    h[0] = w13;
-    w3 = w0 * w3;
-    w7 = w0 * w7;
-    w0 = 0.03;
-    w0 = w0 * w3;
-    w13 = 0.8;
-    w13 = w13 * w7;
-    w13 = w0 + w13;
-    w13 = w2 * w13;
-    w2 = 0.4;
-    w3 = w2 * w3;
-    w2 = -0.06;
-    w2 = w2 * w7;
-    w2 = w3 + w2;
-    w1 = w1 * w2;
-    w2 = 0.45999999999999996;
-    w2 = w2 * w9;
-    w2 = w2 - w13;
-    w1 = w2 + w1;
-    h[1] = w1;
-}
-
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[2], qd[2]. Out: C[2x2 row-major]. 94 arithmetic operations. */
-void planar_2r_coriolis(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
-                        double C[PLANAR_2R_NQ * PLANAR_2R_NQ])
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15;
-    w0 = q[1];
-    w1 = cos(w0);
-    w2 = qd[1];
-    w3 = w1 * w2;
-    w0 = sin(w0);
-    w4 = w0 * w2;
-    w5 = 0.03;
-    w5 = w5 * w3;
-    w6 = -0.4;
-    w6 = w6 * w4;
-    w5 = w5 + w6;
+    w5 = w5 * w4;
     w6 = 0.4;
-    w6 = w6 * w1;
-    w7 = 0.03;
-    w7 = w7 * w0;
-    w7 = w6 + w7;
-    w6 = 2.0;
-    w7 = w6 * w7;
-    w6 = 0.45999999999999996;
-    w6 = w7 + w6;
-    w7 = w6 * w3;
-    w8 = w0 * w5;
-    w9 = 0.4;
-    w9 = w9 * w3;
-    w10 = 0.03;
-    w10 = w10 * w4;
-    w9 = w9 + w10;
-    w10 = w1 * w9;
-    w11 = -0.03;
-    w11 = w11 * w1;
-    w12 = 0.4;
-    w12 = w12 * w0;
-    w12 = w11 + w12;
-    w11 = w12 * w4;
-    w13 = w1 * w5;
-    w6 = w6 * w4;
-    w12 = w12 * w3;
-    w9 = w0 * w9;
-    w14 = 0.22999999999999998;
-    w14 = w14 * w5;
-    w15 = 0.015;
-    w7 = w15 * w7;
-    w14 = w14 + w7;
-    w7 = 0.03;
-    w8 = w7 * w8;
-    w8 = w14 + w8;
-    w14 = -0.03;
-    w14 = w14 * w10;
-    w14 = w8 + w14;
-    w8 = 0.03;
-    w11 = w8 * w11;
-    w11 = w14 + w11;
-    w14 = 0.4;
-    w14 = w14 * w13;
-    w14 = w11 + w14;
-    w11 = -0.2;
-    w11 = w11 * w6;
-    w14 = w14 + w11;
-    w11 = 0.4;
-    w12 = w11 * w12;
-    w12 = w14 + w12;
-    w14 = 0.4;
-    w14 = w14 * w9;
-    w14 = w12 + w14;
-    C[0] = w14;
-    w14 = qd[0];
-    w12 = w14 * w1;
-    w9 = w14 * w0;
-    w11 = 0.03;
-    w11 = w11 * w12;
-    w6 = -0.4;
-    w6 = w6 * w9;
-    w6 = w11 + w6;
-    w2 = w2 + w14;
-    w14 = 0.4;
-    w14 = w14 * w12;
-    w11 = 0.03;
-    w11 = w11 * w9;
-    w11 = w14 + w11;
-    w14 = 0.45999999999999996;
-    w14 = w14 * w2;
-    w2 = 2.0;
-    w11 = w2 * w11;
-    w11 = w14 + w11;
-    w14 = w11 * w1;
-    w2 = w0 * w6;
-    w13 = 0.4;
-    w13 = w13 * w12;
-    w8 = 0.03;
-    w8 = w8 * w9;
-    w13 = w13 + w8;
-    w8 = w1 * w13;
-    w10 = -0.03;
-    w10 = w10 * w12;
-    w12 = 0.4;
-    w12 = w12 * w9;
-    w12 = w10 + w12;
-    w10 = w12 * w0;
-    w9 = w1 * w6;
+    w6 = w6 * w2;
+    w6 = w5 + w6;
+    w5 = w3 * w6;
+    w7 = p->payload_first_moment[1];
+    w8 = 0.4;
+    w8 = w8 * w4;
+    w9 = -0.03;
+    w9 = w9 * w2;
+    w9 = w8 + w9;
+    w8 = w7 * w9;
+    w10 = p->payload_inertia;
+    w11 = 0.09;
     w11 = w11 * w0;
-    w1 = w12 * w1;
-    w0 = w0 * w13;
-    w13 = 0.45999999999999996;
-    w13 = w13 * w6;
-    w6 = 0.03;
-    w14 = w6 * w14;
-    w13 = w13 + w14;
-    w14 = 0.06;
-    w2 = w14 * w2;
-    w2 = w13 + w2;
-    w13 = -0.06;
-    w13 = w13 * w8;
-    w13 = w2 + w13;
-    w2 = 0.06;
-    w10 = w2 * w10;
-    w10 = w13 + w10;
-    w13 = 0.8;
-    w13 = w13 * w9;
-    w13 = w10 + w13;
-    w10 = -0.4;
-    w10 = w10 * w11;
-    w13 = w13 + w10;
-    w10 = 0.8;
-    w1 = w10 * w1;
-    w1 = w13 + w1;
-    w13 = 0.8;
-    w13 = w13 * w0;
-    w13 = w1 + w13;
-    w1 = 0.22999999999999998;
-    w5 = w1 * w5;
-    w1 = -0.5;
-    w1 = w1 * w13;
-    w1 = w5 + w1;
-    C[2] = w1;
-    w1 = 0.006899999999999999;
-    w1 = w1 * w3;
-    w3 = -0.092;
-    w4 = w3 * w4;
-    w1 = w1 + w4;
-    w4 = 0.5;
-    w13 = w4 * w13;
-    w13 = w1 + w13;
-    C[1] = w13;
-    w13 = 0.0;
-    C[3] = w13;
+    w12 = 0.6;
+    w12 = w12 * w1;
+    w12 = w11 + w12;
+    w10 = w12 + w10;
+    w12 = 0.036;
+    w12 = w10 + w12;
+    w10 = 0.5;
+    w0 = w10 * w0;
+    w10 = 0.6;
+    w10 = w0 + w10;
+    w6 = w10 * w6;
+    w0 = 2.0;
+    w0 = w0 * w6;
+    w0 = w3 + w0;
+    w6 = w4 * w0;
+    w9 = w10 * w9;
+    w10 = -w7;
+    w11 = 2.0;
+    w11 = w11 * w9;
+    w11 = w10 + w11;
+    w10 = w2 * w11;
+    w0 = w2 * w0;
+    w11 = w4 * w11;
+    w5 = w5 - w8;
+    w5 = w5 + w12;
+    w8 = 0.03;
+    w8 = w8 * w6;
+    w8 = w5 + w8;
+    w5 = -0.03;
+    w5 = w5 * w10;
+    w5 = w8 + w5;
+    w8 = 0.4;
+    w0 = w8 * w0;
+    w0 = w5 + w0;
+    w5 = 0.4;
+    w5 = w5 * w11;
+    w5 = w0 + w5;
+    w0 = 0.16;
+    w0 = w5 + w0;
+    M[0] = w0;
+    w0 = w4 * w3;
+    w5 = w2 * w7;
+    w3 = w2 * w3;
+    w7 = w4 * w7;
+    w4 = 0.03;
+    w4 = w4 * w0;
+    w4 = w12 + w4;
+    w0 = 0.03;
+    w5 = w0 * w5;
+    w5 = w4 + w5;
+    w4 = 0.4;
+    w3 = w4 * w3;
+    w3 = w5 + w3;
+    w5 = -0.4;
+    w5 = w5 * w7;
+    w3 = w3 + w5;
+    M[1] = w3;
+    M[2] = w3;
+    w3 = 0.02;
+    w12 = w12 + w3;
+    M[3] = w12;
 }
 
-/* gravity vector g(q). In: q[2]. Out: g[2]. 10 arithmetic operations. */
-void planar_2r_gravity(const double q[PLANAR_2R_NQ], double g[PLANAR_2R_NQ])
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[2], qd[2]. Out: h[2]. 67 arithmetic operations. */
+void planar_2r_bias(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                    const double qd[PLANAR_2R_NQ], double h[PLANAR_2R_NQ])
 {
-    double w0, w1, w2, w3, w4;
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15, w16, w17, w18;
+    w0 = 0.18;
+    w1 = 0.3;
+    w2 = p->payload_mass;
+    w1 = w1 * w2;
+    w0 = w0 + w1;
+    w1 = p->payload_first_moment[0];
+    w0 = w0 + w1;
+    w1 = 0.03;
+    w3 = qd[0];
+    w4 = w1 * w3;
+    w5 = q[1];
+    w6 = cos(w5);
+    w7 = qd[1];
+    w8 = w6 * w7;
+    w9 = w4 * w8;
+    w10 = 0.4;
+    w11 = w10 * w3;
+    w5 = sin(w5);
+    w12 = w5 * w7;
+    w13 = w11 * w12;
+    w9 = w9 - w13;
+    w13 = w0 * w9;
+    w14 = p->payload_first_moment[1];
+    w15 = w11 * w8;
+    w16 = w4 * w12;
+    w15 = w15 + w16;
+    w16 = w14 * w15;
+    w13 = w13 - w16;
+    w3 = w3 + w7;
+    w0 = w0 * w3;
+    w7 = w5 * w4;
+    w16 = w6 * w11;
+    w7 = w7 + w16;
+    w7 = 2.0 * w7;
+    w16 = 0.5;
+    w17 = 1.2;
+    w17 = w17 + w2;
+    w16 = w16 * w17;
+    w7 = w7 * w16;
+    w0 = w0 + w7;
+    w7 = w0 * w8;
+    w9 = 2.0 * w9;
+    w9 = w16 * w9;
+    w17 = w5 * w9;
+    w7 = w7 + w17;
+    w15 = 2.0 * w15;
+    w15 = w16 * w15;
+    w17 = w6 * w15;
+    w2 = w5 * w11;
+    w18 = w6 * w4;
+    w2 = w2 - w18;
+    w2 = 2.0 * w2;
+    w2 = w2 * w16;
+    w14 = w14 * w3;
+    w2 = w2 - w14;
+    w14 = w2 * w12;
+    w17 = w17 - w14;
+    w7 = w7 - w17;
+    w1 = w1 * w7;
+    w1 = w13 + w1;
+    w9 = w6 * w9;
+    w12 = w0 * w12;
+    w9 = w9 - w12;
+    w8 = w2 * w8;
+    w15 = w5 * w15;
+    w8 = w8 + w15;
+    w9 = w9 + w8;
+    w10 = w10 * w9;
+    w1 = w1 + w10;
+    h[0] = w1;
+    w1 = w4 * w0;
+    w10 = w11 * w2;
+    w1 = w1 + w10;
+    w6 = w6 * w1;
+    w11 = w11 * w0;
+    w4 = w4 * w2;
+    w11 = w11 - w4;
+    w5 = w5 * w11;
+    w6 = w6 - w5;
+    w13 = w13 - w6;
+    h[1] = w13;
+}
+
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[2], qd[2]. Out: C[2x2 row-major]. 114 arithmetic operations. */
+void planar_2r_coriolis(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                        const double qd[PLANAR_2R_NQ], double C[PLANAR_2R_NQ * PLANAR_2R_NQ])
+{
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15, w16, w17, w18, w19;
+    w0 = 0.5;
+    w1 = 0.18;
+    w2 = 0.3;
+    w3 = p->payload_mass;
+    w2 = w2 * w3;
+    w1 = w1 + w2;
+    w2 = p->payload_first_moment[0];
+    w1 = w1 + w2;
+    w2 = 0.03;
+    w4 = q[1];
+    w5 = cos(w4);
+    w6 = qd[1];
+    w7 = w5 * w6;
+    w8 = w2 * w7;
+    w9 = 0.4;
+    w4 = sin(w4);
+    w10 = w4 * w6;
+    w11 = w9 * w10;
+    w8 = w8 - w11;
+    w11 = w1 * w8;
+    w12 = p->payload_first_moment[1];
+    w13 = w9 * w7;
+    w14 = w2 * w10;
+    w13 = w13 + w14;
+    w14 = w12 * w13;
+    w11 = w11 - w14;
+    w14 = 1.2;
+    w14 = w14 + w3;
+    w14 = w0 * w14;
+    w3 = w2 * w4;
+    w15 = w9 * w5;
+    w3 = w3 + w15;
+    w3 = 2.0 * w3;
+    w3 = w14 * w3;
+    w3 = w1 + w3;
+    w15 = w3 * w7;
+    w8 = 2.0 * w8;
+    w8 = w14 * w8;
+    w16 = w4 * w8;
+    w15 = w15 + w16;
+    w13 = 2.0 * w13;
+    w13 = w14 * w13;
+    w16 = w5 * w13;
+    w17 = w9 * w4;
+    w18 = w2 * w5;
+    w17 = w17 - w18;
+    w17 = 2.0 * w17;
+    w17 = w14 * w17;
+    w17 = w17 - w12;
+    w18 = w17 * w10;
+    w16 = w16 - w18;
+    w15 = w15 - w16;
+    w15 = w2 * w15;
+    w15 = w11 + w15;
+    w8 = w5 * w8;
+    w3 = w3 * w10;
+    w8 = w8 - w3;
+    w17 = w17 * w7;
+    w13 = w4 * w13;
+    w17 = w17 + w13;
+    w8 = w8 + w17;
+    w8 = w9 * w8;
+    w15 = w15 + w8;
+    w15 = w0 * w15;
+    C[0] = w15;
+    w15 = qd[0];
+    w8 = w2 * w15;
+    w17 = w8 * w5;
+    w13 = w9 * w15;
+    w3 = w13 * w4;
+    w17 = w17 - w3;
+    w3 = w1 * w17;
+    w16 = w13 * w5;
+    w18 = w8 * w4;
+    w16 = w16 + w18;
+    w18 = w12 * w16;
+    w3 = w3 - w18;
+    w15 = w15 + w6;
+    w6 = w1 * w15;
+    w18 = w4 * w8;
+    w19 = w5 * w13;
+    w18 = w18 + w19;
+    w18 = 2.0 * w18;
+    w18 = w18 * w14;
+    w6 = w6 + w18;
+    w18 = w6 * w5;
+    w17 = 2.0 * w17;
+    w17 = w14 * w17;
+    w19 = w4 * w17;
+    w18 = w18 + w19;
+    w16 = 2.0 * w16;
+    w16 = w14 * w16;
+    w19 = w5 * w16;
+    w13 = w4 * w13;
+    w8 = w5 * w8;
+    w13 = w13 - w8;
+    w13 = 2.0 * w13;
+    w13 = w13 * w14;
+    w15 = w12 * w15;
+    w13 = w13 - w15;
+    w15 = w13 * w4;
+    w19 = w19 - w15;
+    w18 = w18 - w19;
+    w18 = w2 * w18;
+    w3 = w3 + w18;
+    w17 = w5 * w17;
+    w6 = w6 * w4;
+    w17 = w17 - w6;
+    w13 = w13 * w5;
+    w4 = w4 * w16;
+    w13 = w13 + w4;
+    w17 = w17 + w13;
+    w17 = w9 * w17;
+    w3 = w3 + w17;
+    w11 = w11 - w3;
+    w11 = w0 * w11;
+    C[2] = w11;
+    w11 = w1 * w7;
+    w17 = w12 * w10;
+    w11 = w11 - w17;
+    w2 = w2 * w11;
+    w1 = w1 * w10;
+    w12 = w12 * w7;
+    w1 = w1 + w12;
+    w9 = w9 * w1;
+    w2 = w2 - w9;
+    w2 = w2 + w3;
+    w0 = w0 * w2;
+    C[1] = w0;
+    w0 = 0.0;
+    C[3] = w0;
+}
+
+/* gravity vector g(q). In: p (the runtime parameters), q[2]. Out: g[2]. 24 arithmetic operations. */
+void planar_2r_gravity(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                       double g[PLANAR_2R_NQ])
+{
+    double w0, w1, w2, w3, w4, w5, w6;
     w0 = q[0];
     w1 = q[1];
     w1 = w0 + w1;
-    w1 = cos(w1);
-    w2 = sin(w0);
+    w2 = cos(w1);
+    w3 = 9.81;
+    w4 = 0.18;
+    w5 = 0.3;
+    w6 = p->payload_mass;
+    w5 = w5 * w6;
+    w4 = w4 + w5;
+    w5 = p->payload_first_moment[0];
+    w4 = w4 + w5;
+    w4 = w3 * w4;
+    w2 = w2 * w4;
+    w1 = sin(w1);
+    w4 = p->payload_first_moment[1];
+    w3 = w3 * w4;
+    w1 = w1 * w3;
+    w2 = w2 - w1;
+    w1 = sin(w0);
+    w3 = 0.2943;
+    w4 = 1.2;
+    w4 = w4 + w6;
+    w3 = w3 * w4;
+    w3 = w1 * w3;
+    w3 = w2 - w3;
     w0 = cos(w0);
-    w3 = 4.5126;
-    w3 = w3 * w1;
-    w4 = -0.7848;
-    w2 = w4 * w2;
-    w3 = w3 + w2;
-    w2 = 11.772000000000002;
-    w0 = w2 * w0;
-    w0 = w3 + w0;
-    g[0] = w0;
-    w0 = 4.5126;
-    w0 = w0 * w1;
-    g[1] = w0;
+    w6 = 3.9240000000000004;
+    w4 = w6 * w4;
+    w4 = w0 * w4;
+    w3 = w3 + w4;
+    w4 = 0.1962;
+    w4 = w4 * w1;
+    w3 = w3 - w4;
+    w6 = w6 * w0;
+    w3 = w3 + w6;
+    g[0] = w3;
+    g[1] = w2;
 }
 
-/* stiffness matrix K. In: none. Out: K[2x2 row-major]. 0 arithmetic operations. */
-void planar_2r_stiffness(double K[PLANAR_2R_NQ * PLANAR_2R_NQ])
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[2x2 row-major]. 0 arithmetic operations. */
+void planar_2r_stiffness(const planar_2r_params *p, double K[PLANAR_2R_NQ * PLANAR_2R_NQ])
 {
     double w0;
+    (void)p;
     w0 = 0.0;
     K[0] = w0;
     K[2] = w0;
@@ -355,10 +412,11 @@ void planar_2r_stiffness(double K[PLANAR_2R_NQ * PLANAR_2R_NQ])
     K[3] = w0;
 }
 
-/* structural damping matrix D. In: none. Out: D[2x2 row-major]. 0 arithmetic operations. */
-void planar_2r_damping(double D[PLANAR_2R_NQ * PLANAR_2R_NQ])
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[2x2 row-major]. 0 arithmetic operations. */
+void planar_2r_damping(const planar_2r_params *p, double D[PLANAR_2R_NQ * PLANAR_2R_NQ])
 {
     double w0;
+    (void)p;
     w0 = 0.0;
     D[0] = w0;
     D[2] = w0;
@@ -366,10 +424,53 @@ void planar_2r_damping(double D[PLANAR_2R_NQ * PLANAR_2R_NQ])
     D[3] = w0;
 }
 
-/* end-effector pose rho = (x, y, phi). In: q[2]. Out: rho[3]. 19 arithmetic operations. */
-void planar_2r_tip_pose(const double q[PLANAR_2R_NQ], double rho[3])
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[10]. 10 arithmetic operations. */
+void planar_2r_rigid_parameters(const planar_2r_params *p, double alpha[PLANAR_2R_NP])
+{
+    double w0, w1, w2, w3, w4;
+    w0 = 2.0;
+    alpha[0] = w0;
+    w0 = 0.4;
+    alpha[1] = w0;
+    w0 = 0.02;
+    alpha[2] = w0;
+    w1 = 0.11;
+    alpha[3] = w1;
+    w1 = 0.05;
+    alpha[4] = w1;
+    w1 = 1.2;
+    w2 = 1.0000000000000002;
+    w3 = p->payload_mass;
+    w2 = w2 * w3;
+    w1 = w1 + w2;
+    alpha[5] = w1;
+    w1 = 0.18;
+    w2 = 0.3;
+    w2 = w2 * w3;
+    w4 = p->payload_first_moment[0];
+    w2 = w2 + w4;
+    w1 = w1 + w2;
+    alpha[6] = w1;
+    w1 = p->payload_first_moment[1];
+    alpha[7] = w1;
+    w1 = 0.036;
+    w2 = 0.09;
+    w2 = w2 * w3;
+    w3 = 0.6;
+    w3 = w3 * w4;
+    w2 = w2 + w3;
+    w3 = p->payload_inertia;
+    w2 = w2 + w3;
+    w1 = w1 + w2;
+    alpha[8] = w1;
+    alpha[9] = w0;
+}
+
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[2]. Out: rho[3]. 19 arithmetic operations. */
+void planar_2r_tip_pose(const planar_2r_params *p, const double q[PLANAR_2R_NQ], double rho[3])
 {
     double w0, w1, w2, w3, w4, w5, w6;
+    (void)p;
     w0 = q[0];
     w1 = cos(w0);
     w2 = sin(w0);
@@ -404,11 +505,12 @@ void planar_2r_tip_pose(const double q[PLANAR_2R_NQ], double rho[3])
     rho[2] = w3;
 }
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[2]. Out: J_theta[3x2 row-major], J_e[3x0 row-major]. 25 arithmetic operations. */
-void planar_2r_jacobians(const double q[PLANAR_2R_NQ], double J_theta[3 * PLANAR_2R_NJ],
-                         double *J_e)
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[2]. Out: J_theta[3x2 row-major], J_e[3x0 row-major]. 25 arithmetic operations. */
+void planar_2r_jacobians(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                         double J_theta[3 * PLANAR_2R_NJ], double *J_e)
 {
     double w0, w1, w2, w3, w4, w5, w6;
+    (void)p;
     (void)J_e;
     w0 = q[0];
     w1 = q[1];
@@ -456,12 +558,14 @@ void planar_2r_jacobians(const double q[PLANAR_2R_NQ], double J_theta[3 * PLANAR
     J_theta[5] = w6;
 }
 
-/* time derivative of J_theta(q) along qd. In: q[2], qd[2]. Out: Jdot_theta[3x2 row-major]. 44 arithmetic operations. */
-void planar_2r_jacobian_dot_theta(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[2], qd[2]. Out: Jdot_theta[3x2 row-major]. 44 arithmetic operations. */
+void planar_2r_jacobian_dot_theta(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                                  const double qd[PLANAR_2R_NQ],
                                   double Jdot_theta[3 * PLANAR_2R_NJ])
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12;
+    (void)p;
     w0 = q[0];
     w1 = q[1];
     w0 = w0 + w1;
@@ -533,8 +637,8 @@ void planar_2r_jacobian_dot_theta(const double q[PLANAR_2R_NQ], const double qd[
     Jdot_theta[5] = w0;
 }
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 175 arithmetic operations. */
-void planar_2r_rigid_regressor(const double theta[PLANAR_2R_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 175 arithmetic operations. */
+void planar_2r_rigid_regressor(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                const double thetadot[PLANAR_2R_NJ], const double v[PLANAR_2R_NJ],
                                const double a[PLANAR_2R_NJ], double Y[PLANAR_2R_NJ * PLANAR_2R_NP])
 {
@@ -543,6 +647,7 @@ void planar_2r_rigid_regressor(const double theta[PLANAR_2R_NJ],
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37;
     int i;
+    (void)p;
     for (i = 0; i < 20; ++i)
         Y[i] = 0.0;
     w0 = 9.81;
@@ -755,8 +860,8 @@ void planar_2r_rigid_regressor(const double theta[PLANAR_2R_NJ],
     Y[19] = w35;
 }
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 214 arithmetic operations. */
-void planar_2r_rigid_regressor_product(const double theta[PLANAR_2R_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 214 arithmetic operations. */
+void planar_2r_rigid_regressor_product(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                        const double thetadot[PLANAR_2R_NJ],
                                        const double v[PLANAR_2R_NJ], const double a[PLANAR_2R_NJ],
                                        const double alpha[PLANAR_2R_NP], double tau[PLANAR_2R_NJ])
@@ -764,6 +869,7 @@ void planar_2r_rigid_regressor_product(const double theta[PLANAR_2R_NJ],
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
+    (void)p;
     w0 = alpha[6];
     w1 = theta[1];
     w2 = sin(w1);
@@ -1005,210 +1111,268 @@ void planar_2r_rigid_regressor_product(const double theta[PLANAR_2R_NJ],
     tau[1] = w10;
 }
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 166 arithmetic operations. */
-void planar_2r_rigid_inverse_dynamics(const double theta[PLANAR_2R_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 214 arithmetic operations. */
+void planar_2r_rigid_inverse_dynamics(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                       const double thetadot[PLANAR_2R_NJ],
                                       const double v[PLANAR_2R_NJ], const double a[PLANAR_2R_NJ],
                                       double tau[PLANAR_2R_NJ])
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w27, w28, w29, w30, w31;
-    w0 = 0.45999999999999996;
+    double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
+    w0 = 0.18;
+    w1 = 0.3;
+    w2 = p->payload_mass;
+    w1 = w1 * w2;
+    w3 = p->payload_first_moment[0];
+    w1 = w1 + w3;
+    w0 = w0 + w1;
     w1 = theta[1];
-    w2 = sin(w1);
-    w3 = 0.03;
-    w4 = a[0];
-    w5 = w3 * w4;
-    w6 = w2 * w5;
-    w7 = cos(w1);
-    w8 = 0.4;
-    w9 = w8 * w4;
-    w10 = w7 * w9;
-    w6 = w6 + w10;
-    w10 = w0 * w6;
-    w11 = 0.06799999999999999;
-    w12 = a[1];
-    w13 = w4 + w12;
-    w11 = w11 * w13;
-    w10 = w10 + w11;
-    w10 = w10 + w11;
-    w13 = w0 * w13;
-    w6 = 2.0 * w6;
-    w13 = w13 + w6;
-    w6 = w2 * w13;
-    w9 = w2 * w9;
-    w5 = w7 * w5;
-    w9 = w9 - w5;
-    w9 = 2.0 * w9;
-    w5 = w7 * w9;
-    w6 = w6 - w5;
-    w6 = w3 * w6;
-    w6 = w10 + w6;
-    w13 = w7 * w13;
-    w9 = w2 * w9;
-    w13 = w13 + w9;
-    w13 = w8 * w13;
-    w6 = w6 + w13;
-    w13 = 0.055;
-    w13 = w13 * w4;
-    w6 = w6 + w13;
-    w6 = w6 + w13;
-    w13 = 0.025;
-    w13 = w13 * w4;
-    w6 = w6 + w13;
-    w6 = w6 + w13;
-    w13 = 0.5;
-    w4 = v[0];
-    w9 = w3 * w4;
-    w5 = thetadot[1];
-    w11 = w7 * w5;
-    w14 = w9 * w11;
-    w15 = w8 * w4;
-    w16 = w2 * w5;
-    w17 = w15 * w16;
-    w14 = w14 - w17;
-    w17 = w0 * w14;
-    w18 = v[1];
-    w4 = w4 + w18;
-    w4 = w0 * w4;
-    w19 = w2 * w9;
-    w20 = w7 * w15;
-    w19 = w19 + w20;
-    w19 = 2.0 * w19;
-    w4 = w4 + w19;
-    w19 = w4 * w11;
-    w14 = 2.0 * w14;
-    w20 = w2 * w14;
-    w19 = w19 + w20;
-    w20 = w15 * w11;
-    w21 = w9 * w16;
-    w20 = w20 + w21;
-    w20 = 2.0 * w20;
-    w21 = w7 * w20;
-    w22 = w2 * w15;
-    w23 = w7 * w9;
-    w22 = w22 - w23;
-    w22 = 2.0 * w22;
-    w23 = w22 * w16;
-    w21 = w21 - w23;
-    w19 = w19 - w21;
-    w19 = w3 * w19;
-    w19 = w17 + w19;
-    w14 = w7 * w14;
-    w16 = w4 * w16;
-    w14 = w14 - w16;
-    w11 = w22 * w11;
-    w20 = w2 * w20;
-    w11 = w11 + w20;
+    w4 = sin(w1);
+    w5 = 0.03;
+    w6 = a[0];
+    w7 = w5 * w6;
+    w8 = w4 * w7;
+    w9 = cos(w1);
+    w10 = 0.4;
+    w11 = w10 * w6;
+    w12 = w9 * w11;
+    w8 = w8 + w12;
+    w12 = w0 * w8;
+    w13 = p->payload_first_moment[1];
+    w11 = w4 * w11;
+    w7 = w9 * w7;
+    w11 = w11 - w7;
+    w7 = w13 * w11;
+    w12 = w12 - w7;
+    w7 = 0.5;
+    w14 = 0.036;
+    w15 = 0.09;
+    w15 = w15 * w2;
+    w16 = 0.6;
+    w16 = w16 * w3;
+    w15 = w15 + w16;
+    w16 = p->payload_inertia;
+    w15 = w15 + w16;
+    w14 = w14 + w15;
+    w15 = a[1];
+    w16 = w6 + w15;
+    w3 = w14 * w16;
+    w3 = w7 * w3;
+    w12 = w12 + w3;
+    w3 = w7 * w16;
+    w14 = w14 * w3;
+    w12 = w12 + w14;
+    w14 = w0 * w16;
+    w3 = 1.2;
+    w17 = 1.0000000000000002;
+    w17 = w17 * w2;
+    w3 = w3 + w17;
+    w17 = w7 * w3;
+    w8 = 2.0 * w8;
+    w8 = w17 * w8;
+    w14 = w14 + w8;
+    w8 = w4 * w14;
+    w11 = 2.0 * w11;
+    w11 = w17 * w11;
+    w16 = w13 * w16;
+    w11 = w11 - w16;
+    w16 = w9 * w11;
+    w8 = w8 - w16;
+    w8 = w5 * w8;
+    w8 = w12 + w8;
+    w14 = w9 * w14;
+    w11 = w4 * w11;
     w14 = w14 + w11;
-    w14 = w8 * w14;
-    w19 = w19 + w14;
-    w14 = thetadot[0];
-    w11 = w3 * w14;
-    w20 = w7 * w18;
-    w16 = w11 * w20;
-    w21 = w8 * w14;
-    w18 = w2 * w18;
-    w23 = w21 * w18;
-    w16 = w16 - w23;
-    w23 = w0 * w16;
-    w24 = w14 + w5;
-    w24 = w0 * w24;
-    w25 = w2 * w11;
-    w26 = w7 * w21;
-    w27 = w25 + w26;
-    w27 = 2.0 * w27;
-    w24 = w24 + w27;
-    w27 = w24 * w20;
-    w16 = 2.0 * w16;
-    w28 = w2 * w16;
-    w27 = w27 + w28;
-    w28 = w21 * w20;
-    w29 = w11 * w18;
-    w28 = w28 + w29;
-    w28 = 2.0 * w28;
-    w29 = w7 * w28;
-    w30 = w2 * w21;
-    w31 = w7 * w11;
-    w30 = w30 - w31;
-    w30 = 2.0 * w30;
-    w31 = w30 * w18;
-    w29 = w29 - w31;
-    w27 = w27 - w29;
-    w3 = w3 * w27;
-    w3 = w23 + w3;
-    w16 = w7 * w16;
-    w24 = w24 * w18;
-    w16 = w16 - w24;
-    w20 = w30 * w20;
-    w28 = w2 * w28;
-    w20 = w20 + w28;
-    w16 = w16 + w20;
-    w8 = w8 * w16;
-    w3 = w3 + w8;
-    w19 = w19 + w3;
-    w19 = w13 * w19;
-    w6 = w6 + w19;
-    w19 = 4.5126;
-    w3 = theta[0];
-    w1 = w3 + w1;
-    w1 = cos(w1);
-    w19 = w19 * w1;
-    w1 = 0.5886;
-    w8 = sin(w3);
-    w1 = w1 * w8;
-    w1 = w19 - w1;
-    w16 = 7.848000000000001;
-    w3 = cos(w3);
-    w16 = w16 * w3;
-    w1 = w1 + w16;
-    w16 = 0.1962;
-    w16 = w16 * w8;
-    w1 = w1 - w16;
-    w16 = 3.9240000000000004;
-    w16 = w16 * w3;
-    w1 = w1 + w16;
-    w6 = w6 + w1;
-    tau[0] = w6;
-    w6 = 0.01;
-    w6 = w6 * w12;
-    w10 = w10 + w6;
-    w10 = w10 + w6;
-    w17 = w17 + w23;
-    w23 = w22 * w21;
-    w6 = w15 * w30;
-    w23 = w23 + w6;
-    w6 = w4 * w11;
-    w23 = w23 + w6;
-    w26 = w26 + w25;
+    w14 = w10 * w14;
+    w8 = w8 + w14;
+    w14 = 0.055;
+    w14 = w14 * w6;
+    w8 = w8 + w14;
+    w8 = w8 + w14;
+    w14 = 0.025;
+    w14 = w14 * w6;
+    w8 = w8 + w14;
+    w8 = w8 + w14;
+    w14 = v[0];
+    w6 = w5 * w14;
+    w11 = thetadot[1];
+    w16 = w9 * w11;
+    w2 = w6 * w16;
+    w18 = w10 * w14;
+    w19 = w4 * w11;
+    w20 = w18 * w19;
+    w2 = w2 - w20;
+    w20 = w0 * w2;
+    w21 = w18 * w16;
+    w22 = w6 * w19;
+    w21 = w21 + w22;
+    w22 = w13 * w21;
+    w20 = w20 - w22;
+    w22 = v[1];
+    w14 = w14 + w22;
+    w23 = w0 * w14;
+    w24 = w4 * w6;
+    w25 = w9 * w18;
+    w24 = w24 + w25;
+    w24 = 2.0 * w24;
+    w24 = w17 * w24;
+    w23 = w23 + w24;
+    w24 = w23 * w16;
+    w2 = 2.0 * w2;
+    w2 = w17 * w2;
+    w25 = w4 * w2;
+    w24 = w24 + w25;
+    w21 = 2.0 * w21;
+    w21 = w17 * w21;
+    w25 = w9 * w21;
+    w26 = w4 * w18;
+    w27 = w9 * w6;
+    w26 = w26 - w27;
     w26 = 2.0 * w26;
-    w5 = w5 + w14;
-    w0 = w0 * w5;
-    w26 = w26 + w0;
-    w0 = w9 * w26;
-    w23 = w23 + w0;
-    w7 = w7 * w23;
-    w4 = w4 * w21;
-    w22 = w22 * w11;
-    w4 = w4 - w22;
-    w9 = w9 * w30;
-    w4 = w4 - w9;
-    w15 = w15 * w26;
-    w4 = w4 + w15;
-    w2 = w2 * w4;
-    w7 = w7 - w2;
-    w17 = w17 - w7;
-    w13 = w13 * w17;
-    w10 = w10 + w13;
+    w26 = w17 * w26;
+    w14 = w13 * w14;
+    w26 = w26 - w14;
+    w14 = w26 * w19;
+    w25 = w25 - w14;
+    w24 = w24 - w25;
+    w24 = w5 * w24;
+    w24 = w20 + w24;
+    w2 = w9 * w2;
+    w19 = w23 * w19;
+    w2 = w2 - w19;
+    w16 = w26 * w16;
+    w21 = w4 * w21;
+    w16 = w16 + w21;
+    w2 = w2 + w16;
+    w2 = w10 * w2;
+    w24 = w24 + w2;
+    w2 = thetadot[0];
+    w16 = w5 * w2;
+    w21 = w9 * w22;
+    w19 = w16 * w21;
+    w25 = w10 * w2;
+    w22 = w4 * w22;
+    w14 = w25 * w22;
+    w19 = w19 - w14;
+    w14 = w0 * w19;
+    w27 = w25 * w21;
+    w28 = w16 * w22;
+    w27 = w27 + w28;
+    w28 = w13 * w27;
+    w14 = w14 - w28;
+    w28 = w2 + w11;
+    w29 = w0 * w28;
+    w30 = w4 * w16;
+    w31 = w9 * w25;
+    w32 = w30 + w31;
+    w32 = 2.0 * w32;
+    w32 = w32 * w17;
+    w29 = w29 + w32;
+    w32 = w29 * w21;
+    w19 = 2.0 * w19;
+    w19 = w17 * w19;
+    w33 = w4 * w19;
+    w32 = w32 + w33;
+    w27 = 2.0 * w27;
+    w27 = w17 * w27;
+    w33 = w9 * w27;
+    w34 = w4 * w25;
+    w35 = w9 * w16;
+    w34 = w34 - w35;
+    w35 = 2.0 * w34;
+    w35 = w35 * w17;
+    w28 = w13 * w28;
+    w35 = w35 - w28;
+    w28 = w35 * w22;
+    w33 = w33 - w28;
+    w32 = w32 - w33;
+    w5 = w5 * w32;
+    w5 = w14 + w5;
+    w19 = w9 * w19;
+    w29 = w29 * w22;
+    w19 = w19 - w29;
+    w35 = w35 * w21;
+    w27 = w4 * w27;
+    w35 = w35 + w27;
+    w19 = w19 + w35;
+    w10 = w10 * w19;
+    w5 = w5 + w10;
+    w24 = w24 + w5;
+    w24 = w7 * w24;
+    w8 = w8 + w24;
+    w24 = theta[0];
+    w1 = w24 + w1;
+    w5 = cos(w1);
+    w10 = 9.81;
+    w19 = w10 * w0;
+    w5 = w5 * w19;
+    w1 = sin(w1);
+    w10 = w10 * w13;
+    w1 = w1 * w10;
+    w5 = w5 - w1;
+    w1 = sin(w24);
+    w10 = 0.2943;
+    w10 = w10 * w3;
+    w10 = w1 * w10;
+    w10 = w5 - w10;
+    w24 = cos(w24);
+    w19 = 3.9240000000000004;
+    w3 = w19 * w3;
+    w3 = w24 * w3;
+    w10 = w10 + w3;
+    w3 = 0.1962;
+    w3 = w3 * w1;
+    w10 = w10 - w3;
+    w19 = w19 * w24;
     w10 = w10 + w19;
-    tau[1] = w10;
+    w8 = w8 + w10;
+    tau[0] = w8;
+    w8 = 0.01;
+    w8 = w8 * w15;
+    w12 = w12 + w8;
+    w12 = w12 + w8;
+    w20 = w20 + w14;
+    w14 = w26 * w25;
+    w8 = w23 * w16;
+    w14 = w14 + w8;
+    w34 = w17 * w34;
+    w34 = 2.0 * w34;
+    w11 = w11 + w2;
+    w13 = w13 * w11;
+    w34 = w34 - w13;
+    w13 = w18 * w34;
+    w14 = w14 + w13;
+    w31 = w31 + w30;
+    w17 = w17 * w31;
+    w17 = 2.0 * w17;
+    w0 = w0 * w11;
+    w17 = w17 + w0;
+    w0 = w6 * w17;
+    w14 = w14 + w0;
+    w9 = w9 * w14;
+    w23 = w23 * w25;
+    w26 = w26 * w16;
+    w23 = w23 - w26;
+    w6 = w6 * w34;
+    w23 = w23 - w6;
+    w18 = w18 * w17;
+    w23 = w23 + w18;
+    w4 = w4 * w23;
+    w9 = w9 - w4;
+    w20 = w20 - w9;
+    w7 = w7 * w20;
+    w12 = w12 + w7;
+    w12 = w12 + w5;
+    tau[1] = w12;
 }
 
-/* rigid forward kinematics F_r(theta). In: theta[2]. Out: rho[3]. 19 arithmetic operations. */
-void planar_2r_rigid_tip_pose(const double theta[PLANAR_2R_NJ], double rho[3])
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[2]. Out: rho[3]. 19 arithmetic operations. */
+void planar_2r_rigid_tip_pose(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
+                              double rho[3])
 {
     double w0, w1, w2, w3, w4, w5, w6;
+    (void)p;
     w0 = theta[0];
     w1 = cos(w0);
     w2 = sin(w0);
@@ -1243,10 +1407,12 @@ void planar_2r_rigid_tip_pose(const double theta[PLANAR_2R_NJ], double rho[3])
     rho[2] = w3;
 }
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[2]. Out: J[3x2 row-major]. 25 arithmetic operations. */
-void planar_2r_rigid_jacobian(const double theta[PLANAR_2R_NJ], double J[3 * PLANAR_2R_NJ])
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[2]. Out: J[3x2 row-major]. 25 arithmetic operations. */
+void planar_2r_rigid_jacobian(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
+                              double J[3 * PLANAR_2R_NJ])
 {
     double w0, w1, w2, w3, w4, w5, w6;
+    (void)p;
     w0 = theta[0];
     w1 = theta[1];
     w0 = w0 + w1;
@@ -1293,13 +1459,14 @@ void planar_2r_rigid_jacobian(const double theta[PLANAR_2R_NJ], double J[3 * PLA
     J[5] = w6;
 }
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 44 arithmetic operations. */
-void planar_2r_rigid_jacobian_dot(const double theta[PLANAR_2R_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 44 arithmetic operations. */
+void planar_2r_rigid_jacobian_dot(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                   const double thetadot[PLANAR_2R_NJ],
                                   double Jdot[3 * PLANAR_2R_NJ])
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12;
+    (void)p;
     w0 = theta[0];
     w1 = theta[1];
     w0 = w0 + w1;
@@ -1371,11 +1538,12 @@ void planar_2r_rigid_jacobian_dot(const double theta[PLANAR_2R_NJ],
     Jdot[5] = w0;
 }
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[0]. Out: rho[3]. 19 arithmetic operations. */
-void planar_2r_tip_pose_from_beam_tips(const double theta[PLANAR_2R_NJ], const double *tips,
-                                       double rho[3])
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[2], tips[0]. Out: rho[3]. 19 arithmetic operations. */
+void planar_2r_tip_pose_from_beam_tips(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
+                                       const double *tips, double rho[3])
 {
     double w0, w1, w2, w3, w4, w5, w6;
+    (void)p;
     (void)tips;
     w0 = theta[0];
     w1 = cos(w0);
@@ -1411,193 +1579,209 @@ void planar_2r_tip_pose_from_beam_tips(const double theta[PLANAR_2R_NJ], const d
     rho[2] = w3;
 }
 
-/* qdd and the LDL^T pivots of M. In: q[2], qd[2], tau[2]. Out: qdd[2], pivots[2]. 113 arithmetic operations. */
-static void planar_2r_forward_dynamics_kernel(const double q[PLANAR_2R_NQ],
+/* qdd and the LDL^T pivots of M. In: p (the runtime parameters), q[2], qd[2], tau[2]. Out: qdd[2], pivots[2]. 150 arithmetic operations. */
+static void planar_2r_forward_dynamics_kernel(const planar_2r_params *p,
+                                              const double q[PLANAR_2R_NQ],
                                               const double qd[PLANAR_2R_NQ],
                                               const double tau[PLANAR_2R_NJ],
                                               double qdd[PLANAR_2R_NQ], double pivots[PLANAR_2R_NQ])
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18;
+    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
+    double w24, w25;
     w0 = tau[0];
-    w1 = qd[0];
-    w2 = q[1];
-    w3 = cos(w2);
-    w4 = qd[1];
-    w5 = w3 * w4;
-    w6 = w1 * w5;
-    w7 = sin(w2);
-    w8 = w7 * w4;
-    w9 = w1 * w8;
-    w10 = 0.03;
-    w10 = w10 * w6;
-    w11 = -0.4;
-    w11 = w11 * w9;
-    w11 = w10 + w11;
-    w4 = w1 + w4;
-    w10 = w7 * w1;
-    w12 = w3 * w1;
-    w13 = 0.03;
-    w13 = w13 * w10;
-    w14 = 0.4;
-    w14 = w14 * w12;
-    w14 = w13 + w14;
-    w13 = 0.45999999999999996;
-    w13 = w13 * w4;
-    w4 = 2.0;
-    w14 = w4 * w14;
-    w14 = w13 + w14;
-    w13 = w14 * w5;
-    w4 = w7 * w11;
-    w15 = 0.4;
-    w6 = w15 * w6;
-    w15 = 0.03;
-    w9 = w15 * w9;
-    w6 = w6 + w9;
-    w9 = w3 * w6;
-    w15 = 0.4;
-    w15 = w15 * w10;
-    w10 = -0.03;
-    w10 = w10 * w12;
-    w10 = w15 + w10;
-    w15 = w10 * w8;
-    w12 = w3 * w11;
-    w8 = w14 * w8;
-    w5 = w10 * w5;
-    w6 = w7 * w6;
-    w16 = q[0];
-    w2 = w2 + w16;
-    w2 = cos(w2);
-    w17 = sin(w16);
-    w16 = cos(w16);
-    w18 = -0.45999999999999996;
-    w18 = w18 * w11;
-    w18 = w0 + w18;
-    w0 = -0.03;
-    w0 = w0 * w13;
-    w0 = w18 + w0;
-    w18 = -0.06;
-    w4 = w18 * w4;
-    w4 = w0 + w4;
-    w0 = 0.06;
-    w0 = w0 * w9;
-    w0 = w4 + w0;
-    w4 = -0.06;
-    w4 = w4 * w15;
-    w0 = w0 + w4;
-    w4 = -0.8;
-    w12 = w4 * w12;
-    w12 = w0 + w12;
-    w0 = 0.4;
-    w0 = w0 * w8;
-    w0 = w12 + w0;
-    w12 = -0.8;
-    w5 = w12 * w5;
-    w0 = w0 + w5;
-    w5 = -0.8;
-    w6 = w5 * w6;
-    w6 = w0 + w6;
-    w0 = -4.5126;
-    w0 = w0 * w2;
-    w0 = w6 + w0;
-    w6 = 0.7848;
-    w17 = w6 * w17;
-    w17 = w0 + w17;
-    w0 = -11.772000000000002;
-    w0 = w0 * w16;
-    w0 = w17 + w0;
-    w17 = 0.4;
-    w17 = w17 * w3;
-    w16 = 0.03;
-    w16 = w16 * w7;
-    w16 = w17 + w16;
-    w17 = 2.0;
-    w17 = w17 * w16;
-    w6 = 0.45999999999999996;
-    w6 = w17 + w6;
-    w17 = w7 * w6;
-    w5 = -0.03;
-    w5 = w5 * w3;
+    w1 = 0.18;
+    w2 = 0.3;
+    w3 = p->payload_mass;
+    w2 = w2 * w3;
+    w1 = w1 + w2;
+    w2 = p->payload_first_moment[0];
+    w1 = w1 + w2;
+    w4 = 0.03;
+    w5 = qd[0];
+    w6 = w4 * w5;
+    w7 = q[1];
+    w8 = cos(w7);
+    w9 = qd[1];
+    w10 = w8 * w9;
+    w11 = w6 * w10;
     w12 = 0.4;
-    w12 = w12 * w7;
-    w12 = w5 + w12;
-    w5 = w3 * w12;
-    w6 = w3 * w6;
-    w12 = w7 * w12;
-    w8 = 0.45999999999999996;
-    w16 = w8 * w16;
-    w8 = 0.03;
-    w8 = w8 * w17;
-    w8 = w16 + w8;
-    w16 = -0.06;
-    w16 = w16 * w5;
-    w16 = w8 + w16;
-    w8 = 0.4;
-    w6 = w8 * w6;
-    w6 = w16 + w6;
-    w16 = 0.8;
-    w16 = w16 * w12;
-    w16 = w6 + w16;
-    w6 = 0.296;
-    w6 = w16 + w6;
-    w16 = w0 / w6;
-    w12 = 0.184;
-    w12 = w12 * w3;
-    w8 = 0.013799999999999998;
-    w8 = w8 * w7;
-    w8 = w12 + w8;
-    w12 = 0.13599999999999998;
-    w12 = w8 + w12;
-    w12 = w12 / w6;
-    w8 = tau[1];
-    w14 = w1 * w14;
-    w1 = w1 * w10;
-    w10 = 0.03;
-    w10 = w10 * w14;
-    w5 = 0.8;
-    w5 = w5 * w1;
-    w10 = w10 + w5;
-    w3 = w3 * w10;
-    w10 = 0.4;
-    w14 = w10 * w14;
-    w10 = -0.06;
-    w10 = w10 * w1;
-    w10 = w14 + w10;
-    w7 = w7 * w10;
-    w0 = w12 * w0;
-    w10 = w12 * w12;
-    w10 = w10 * w6;
-    w14 = -0.45999999999999996;
-    w11 = w14 * w11;
-    w14 = -4.5126;
-    w14 = w14 * w2;
-    w14 = w11 + w14;
-    w8 = w14 + w8;
-    w3 = w8 + w3;
-    w3 = w3 - w7;
-    w3 = w3 - w0;
-    w10 = -w10;
-    w0 = 0.156;
-    w0 = w10 + w0;
-    w3 = w3 / w0;
-    w12 = w12 * w3;
-    w12 = w16 - w12;
-    qdd[0] = w12;
-    qdd[1] = w3;
-    pivots[0] = w6;
-    pivots[1] = w0;
+    w13 = w12 * w5;
+    w14 = sin(w7);
+    w15 = w14 * w9;
+    w16 = w13 * w15;
+    w11 = w11 - w16;
+    w16 = w1 * w11;
+    w17 = p->payload_first_moment[1];
+    w18 = w13 * w10;
+    w19 = w6 * w15;
+    w18 = w18 + w19;
+    w19 = w17 * w18;
+    w16 = w16 - w19;
+    w5 = w5 + w9;
+    w9 = w1 * w5;
+    w19 = w14 * w6;
+    w20 = w8 * w13;
+    w19 = w19 + w20;
+    w19 = 2.0 * w19;
+    w20 = 0.5;
+    w21 = 1.2;
+    w21 = w21 + w3;
+    w22 = w20 * w21;
+    w19 = w19 * w22;
+    w9 = w9 + w19;
+    w19 = w9 * w10;
+    w11 = 2.0 * w11;
+    w11 = w22 * w11;
+    w23 = w14 * w11;
+    w19 = w19 + w23;
+    w18 = 2.0 * w18;
+    w18 = w22 * w18;
+    w23 = w8 * w18;
+    w24 = w14 * w13;
+    w25 = w8 * w6;
+    w24 = w24 - w25;
+    w24 = 2.0 * w24;
+    w24 = w24 * w22;
+    w5 = w17 * w5;
+    w24 = w24 - w5;
+    w5 = w24 * w15;
+    w23 = w23 - w5;
+    w19 = w19 - w23;
+    w19 = w4 * w19;
+    w19 = w16 + w19;
+    w11 = w8 * w11;
+    w15 = w9 * w15;
+    w11 = w11 - w15;
+    w10 = w24 * w10;
+    w18 = w14 * w18;
+    w10 = w10 + w18;
+    w11 = w11 + w10;
+    w11 = w12 * w11;
+    w19 = w19 + w11;
+    w11 = q[0];
+    w7 = w11 + w7;
+    w10 = cos(w7);
+    w18 = 9.81;
+    w15 = w18 * w1;
+    w10 = w10 * w15;
+    w7 = sin(w7);
+    w18 = w18 * w17;
+    w7 = w7 * w18;
+    w10 = w10 - w7;
+    w7 = sin(w11);
+    w18 = 0.2943;
+    w18 = w18 * w21;
+    w18 = w7 * w18;
+    w18 = w10 - w18;
+    w11 = cos(w11);
+    w15 = 3.9240000000000004;
+    w21 = w15 * w21;
+    w21 = w11 * w21;
+    w18 = w18 + w21;
+    w21 = 0.1962;
+    w21 = w21 * w7;
+    w18 = w18 - w21;
+    w15 = w15 * w11;
+    w18 = w18 + w15;
+    w19 = w19 + w18;
+    w0 = w0 - w19;
+    w19 = w4 * w14;
+    w18 = w12 * w8;
+    w19 = w19 + w18;
+    w18 = w1 * w19;
+    w15 = w12 * w14;
+    w11 = w4 * w8;
+    w15 = w15 - w11;
+    w11 = w17 * w15;
+    w18 = w18 - w11;
+    w11 = 0.036;
+    w21 = p->payload_inertia;
+    w11 = w11 + w21;
+    w21 = 0.6;
+    w21 = w21 * w2;
+    w11 = w11 + w21;
+    w21 = 0.09;
+    w21 = w21 * w3;
+    w11 = w11 + w21;
+    w20 = w20 * w11;
+    w18 = w18 + w20;
+    w18 = w18 + w20;
+    w19 = 2.0 * w19;
+    w19 = w22 * w19;
+    w19 = w1 + w19;
+    w20 = w14 * w19;
+    w15 = 2.0 * w15;
+    w22 = w22 * w15;
+    w22 = w22 - w17;
+    w15 = w8 * w22;
+    w20 = w20 - w15;
+    w20 = w4 * w20;
+    w18 = w18 + w20;
+    w19 = w8 * w19;
+    w22 = w14 * w22;
+    w19 = w19 + w22;
+    w19 = w12 * w19;
+    w18 = w18 + w19;
+    w19 = 0.055;
+    w18 = w18 + w19;
+    w18 = w18 + w19;
+    w19 = 0.025;
+    w18 = w18 + w19;
+    w18 = w18 + w19;
+    w19 = w0 / w18;
+    w22 = w14 * w1;
+    w20 = w8 * w17;
+    w22 = w22 + w20;
+    w4 = w4 * w22;
+    w4 = w11 + w4;
+    w1 = w8 * w1;
+    w17 = w14 * w17;
+    w1 = w1 - w17;
+    w12 = w12 * w1;
+    w4 = w4 + w12;
+    w4 = w4 / w18;
+    w12 = tau[1];
+    w1 = w6 * w9;
+    w17 = w13 * w24;
+    w1 = w1 + w17;
+    w8 = w8 * w1;
+    w13 = w13 * w9;
+    w6 = w6 * w24;
+    w13 = w13 - w6;
+    w14 = w14 * w13;
+    w8 = w8 - w14;
+    w16 = w16 - w8;
+    w16 = w16 + w10;
+    w12 = w12 - w16;
+    w0 = w4 * w0;
+    w12 = w12 - w0;
+    w0 = 0.01;
+    w11 = w11 + w0;
+    w11 = w11 + w0;
+    w0 = w4 * w4;
+    w0 = w0 * w18;
+    w11 = w11 - w0;
+    w12 = w12 / w11;
+    w4 = w4 * w12;
+    w19 = w19 - w4;
+    qdd[0] = w19;
+    qdd[1] = w12;
+    pivots[0] = w18;
+    pivots[1] = w11;
 }
 
-int planar_2r_forward_dynamics(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
-                               const double tau[PLANAR_2R_NJ], double qdd[PLANAR_2R_NQ])
+int planar_2r_forward_dynamics(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                               const double qd[PLANAR_2R_NQ], const double tau[PLANAR_2R_NJ],
+                               double qdd[PLANAR_2R_NQ])
 {
     double pivots[PLANAR_2R_NQ];
-    if (!flexarm_all_finite(q, PLANAR_2R_NQ) || !flexarm_all_finite(qd, PLANAR_2R_NQ)
-        || !flexarm_all_finite(tau, PLANAR_2R_NJ)) {
+    if (!planar_2r_params_finite(p) || !flexarm_all_finite(q, PLANAR_2R_NQ)
+        || !flexarm_all_finite(qd, PLANAR_2R_NQ) || !flexarm_all_finite(tau, PLANAR_2R_NJ)) {
         flexarm_zero(qdd, PLANAR_2R_NQ);
         return PLANAR_2R_ERR_NONFINITE_INPUT;
     }
-    planar_2r_forward_dynamics_kernel(q, qd, tau, qdd, pivots);
+    planar_2r_forward_dynamics_kernel(p, q, qd, tau, qdd, pivots);
     if (!flexarm_all_positive(pivots, PLANAR_2R_NQ)) {
         flexarm_zero(qdd, PLANAR_2R_NQ);
         return PLANAR_2R_ERR_NOT_POSITIVE_DEFINITE;

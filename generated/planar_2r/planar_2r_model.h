@@ -12,13 +12,14 @@ extern "C" {
 #define PLANAR_2R_NE 0
 #define PLANAR_2R_NP 10
 #define PLANAR_2R_NB 0
+#define PLANAR_2R_NR 4 /* runtime parameter values in all (planar_2r_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define PLANAR_2R_Q_SHOULDER 0
 #define PLANAR_2R_Q_ELBOW 1
 
-/* Index of each rigid-robot parameter in planar_2r_param_values: per joint i, the lumped link
-   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (planar_2r_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define PLANAR_2R_P_LINK1_M 0
 #define PLANAR_2R_P_LINK1_MX 1
 #define PLANAR_2R_P_LINK1_MY 2
@@ -30,88 +31,113 @@ extern "C" {
 #define PLANAR_2R_P_LINK2_IZZ 8
 #define PLANAR_2R_P_ROTOR2_I 9
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; planar_2r_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define PLANAR_2R_PAYLOAD_FIRST_MOMENT_SIZE 2
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m) */
+    double payload_first_moment[PLANAR_2R_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin (kg m^2) */
+    double payload_inertia;
+} planar_2r_params;
+extern const planar_2r_params planar_2r_params_default;
+
 /* Status codes of planar_2r_forward_dynamics. */
 /* success */
 #define PLANAR_2R_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define PLANAR_2R_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define PLANAR_2R_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define PLANAR_2R_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   planar_2r_rigid_parameters(p, alpha). */
 extern const char *const planar_2r_param_names[PLANAR_2R_NP];
-extern const double planar_2r_param_values[PLANAR_2R_NP];
 
-/* mass matrix M(q). In: q[2]. Out: M[2x2 row-major]. 28 arithmetic operations. */
-void planar_2r_mass_matrix(const double q[PLANAR_2R_NQ], double M[PLANAR_2R_NQ * PLANAR_2R_NQ]);
+/* mass matrix M(q). In: p (the runtime parameters), q[2]. Out: M[2x2 row-major]. 55 arithmetic operations. */
+void planar_2r_mass_matrix(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                           double M[PLANAR_2R_NQ * PLANAR_2R_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[2], qd[2]. Out: h[2]. 62 arithmetic operations. */
-void planar_2r_bias(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
-                    double h[PLANAR_2R_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[2], qd[2]. Out: h[2]. 67 arithmetic operations. */
+void planar_2r_bias(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                    const double qd[PLANAR_2R_NQ], double h[PLANAR_2R_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[2], qd[2]. Out: C[2x2 row-major]. 94 arithmetic operations. */
-void planar_2r_coriolis(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
-                        double C[PLANAR_2R_NQ * PLANAR_2R_NQ]);
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[2], qd[2]. Out: C[2x2 row-major]. 114 arithmetic operations. */
+void planar_2r_coriolis(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                        const double qd[PLANAR_2R_NQ], double C[PLANAR_2R_NQ * PLANAR_2R_NQ]);
 
-/* gravity vector g(q). In: q[2]. Out: g[2]. 10 arithmetic operations. */
-void planar_2r_gravity(const double q[PLANAR_2R_NQ], double g[PLANAR_2R_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[2]. Out: g[2]. 24 arithmetic operations. */
+void planar_2r_gravity(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                       double g[PLANAR_2R_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[2x2 row-major]. 0 arithmetic operations. */
-void planar_2r_stiffness(double K[PLANAR_2R_NQ * PLANAR_2R_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[2x2 row-major]. 0 arithmetic operations. */
+void planar_2r_stiffness(const planar_2r_params *p, double K[PLANAR_2R_NQ * PLANAR_2R_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[2x2 row-major]. 0 arithmetic operations. */
-void planar_2r_damping(double D[PLANAR_2R_NQ * PLANAR_2R_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[2x2 row-major]. 0 arithmetic operations. */
+void planar_2r_damping(const planar_2r_params *p, double D[PLANAR_2R_NQ * PLANAR_2R_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[2]. Out: rho[3]. 19 arithmetic operations. */
-void planar_2r_tip_pose(const double q[PLANAR_2R_NQ], double rho[3]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[10]. 10 arithmetic operations. */
+void planar_2r_rigid_parameters(const planar_2r_params *p, double alpha[PLANAR_2R_NP]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[2]. Out: J_theta[3x2 row-major], J_e[3x0 row-major]. 25 arithmetic operations. */
-void planar_2r_jacobians(const double q[PLANAR_2R_NQ], double J_theta[3 * PLANAR_2R_NJ],
-                         double *J_e);
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[2]. Out: rho[3]. 19 arithmetic operations. */
+void planar_2r_tip_pose(const planar_2r_params *p, const double q[PLANAR_2R_NQ], double rho[3]);
 
-/* time derivative of J_theta(q) along qd. In: q[2], qd[2]. Out: Jdot_theta[3x2 row-major]. 44 arithmetic operations. */
-void planar_2r_jacobian_dot_theta(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[2]. Out: J_theta[3x2 row-major], J_e[3x0 row-major]. 25 arithmetic operations. */
+void planar_2r_jacobians(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                         double J_theta[3 * PLANAR_2R_NJ], double *J_e);
+
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[2], qd[2]. Out: Jdot_theta[3x2 row-major]. 44 arithmetic operations. */
+void planar_2r_jacobian_dot_theta(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                                  const double qd[PLANAR_2R_NQ],
                                   double Jdot_theta[3 * PLANAR_2R_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 175 arithmetic operations. */
-void planar_2r_rigid_regressor(const double theta[PLANAR_2R_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 175 arithmetic operations. */
+void planar_2r_rigid_regressor(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                const double thetadot[PLANAR_2R_NJ], const double v[PLANAR_2R_NJ],
                                const double a[PLANAR_2R_NJ], double Y[PLANAR_2R_NJ * PLANAR_2R_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 214 arithmetic operations. */
-void planar_2r_rigid_regressor_product(const double theta[PLANAR_2R_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 214 arithmetic operations. */
+void planar_2r_rigid_regressor_product(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                        const double thetadot[PLANAR_2R_NJ],
                                        const double v[PLANAR_2R_NJ], const double a[PLANAR_2R_NJ],
                                        const double alpha[PLANAR_2R_NP], double tau[PLANAR_2R_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 166 arithmetic operations. */
-void planar_2r_rigid_inverse_dynamics(const double theta[PLANAR_2R_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 214 arithmetic operations. */
+void planar_2r_rigid_inverse_dynamics(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                       const double thetadot[PLANAR_2R_NJ],
                                       const double v[PLANAR_2R_NJ], const double a[PLANAR_2R_NJ],
                                       double tau[PLANAR_2R_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[2]. Out: rho[3]. 19 arithmetic operations. */
-void planar_2r_rigid_tip_pose(const double theta[PLANAR_2R_NJ], double rho[3]);
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[2]. Out: rho[3]. 19 arithmetic operations. */
+void planar_2r_rigid_tip_pose(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
+                              double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[2]. Out: J[3x2 row-major]. 25 arithmetic operations. */
-void planar_2r_rigid_jacobian(const double theta[PLANAR_2R_NJ], double J[3 * PLANAR_2R_NJ]);
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[2]. Out: J[3x2 row-major]. 25 arithmetic operations. */
+void planar_2r_rigid_jacobian(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
+                              double J[3 * PLANAR_2R_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 44 arithmetic operations. */
-void planar_2r_rigid_jacobian_dot(const double theta[PLANAR_2R_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 44 arithmetic operations. */
+void planar_2r_rigid_jacobian_dot(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                   const double thetadot[PLANAR_2R_NJ],
                                   double Jdot[3 * PLANAR_2R_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[0]. Out: rho[3]. 19 arithmetic operations. */
-void planar_2r_tip_pose_from_beam_tips(const double theta[PLANAR_2R_NJ], const double *tips,
-                                       double rho[3]);
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[2], tips[0]. Out: rho[3]. 19 arithmetic operations. */
+void planar_2r_tip_pose_from_beam_tips(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
+                                       const double *tips, double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[2], qd[2], tau[2]. Out: qdd[2] (zero on failure). Returns PLANAR_2R_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int planar_2r_forward_dynamics(const double q[PLANAR_2R_NQ], const double qd[PLANAR_2R_NQ],
-                               const double tau[PLANAR_2R_NJ], double qdd[PLANAR_2R_NQ]);
+   In: p, q[2], qd[2], tau[2]. Out: qdd[2] (zero on failure). Returns PLANAR_2R_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int planar_2r_forward_dynamics(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
+                               const double qd[PLANAR_2R_NQ], const double tau[PLANAR_2R_NJ],
+                               double qdd[PLANAR_2R_NQ]);
 
 #ifdef __cplusplus
 }

@@ -16,151 +16,171 @@ constexpr int NJ = PLANAR_2R_NJ;
 constexpr int NE = PLANAR_2R_NE;
 constexpr int NP = PLANAR_2R_NP;
 constexpr int NB = PLANAR_2R_NB;
+constexpr int NR = PLANAR_2R_NR;
+
+// The runtime parameters; planar_2r::params_default() the spec's values.
+using Params = planar_2r_params;
+inline const Params &params_default()
+{
+    return planar_2r_params_default;
+}
 
 using VectorQ = Eigen::Matrix<double, 2, 1>;
 using MatrixQ = Eigen::Matrix<double, 2, 2, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 10, 1>;
 using Vector3 = Eigen::Matrix<double, 3, 1>;
 using Matrix3J = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
 using Matrix3E = Eigen::Matrix<double, 3, 0, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 2, 1>;
 using MatrixJP = Eigen::Matrix<double, 2, 10, Eigen::RowMajor>;
-using VectorP = Eigen::Matrix<double, 10, 1>;
 using VectorTips = Eigen::Matrix<double, 0, 1>;
 
-// mass matrix M(q). In: q[2]. Out: M[2x2 row-major].
-inline MatrixQ mass_matrix(const VectorQ &q)
+// mass matrix M(q). In: p (the runtime parameters), q[2]. Out: M[2x2 row-major].
+inline MatrixQ mass_matrix(const Params &p, const VectorQ &q)
 {
     MatrixQ M;
-    planar_2r_mass_matrix(q.data(), M.data());
+    planar_2r_mass_matrix(&p, q.data(), M.data());
     return M;
 }
 
-// bias h = C(q, qd) qd. In: q[2], qd[2]. Out: h[2].
-inline VectorQ bias(const VectorQ &q, const VectorQ &qd)
+// bias h = C(q, qd) qd. In: p (the runtime parameters), q[2], qd[2]. Out: h[2].
+inline VectorQ bias(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     VectorQ h;
-    planar_2r_bias(q.data(), qd.data(), h.data());
+    planar_2r_bias(&p, q.data(), qd.data(), h.data());
     return h;
 }
 
-// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[2], qd[2]. Out: C[2x2 row-major].
-inline MatrixQ coriolis(const VectorQ &q, const VectorQ &qd)
+// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[2], qd[2]. Out: C[2x2 row-major].
+inline MatrixQ coriolis(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     MatrixQ C;
-    planar_2r_coriolis(q.data(), qd.data(), C.data());
+    planar_2r_coriolis(&p, q.data(), qd.data(), C.data());
     return C;
 }
 
-// gravity vector g(q). In: q[2]. Out: g[2].
-inline VectorQ gravity(const VectorQ &q)
+// gravity vector g(q). In: p (the runtime parameters), q[2]. Out: g[2].
+inline VectorQ gravity(const Params &p, const VectorQ &q)
 {
     VectorQ g;
-    planar_2r_gravity(q.data(), g.data());
+    planar_2r_gravity(&p, q.data(), g.data());
     return g;
 }
 
-// stiffness matrix K. In: none. Out: K[2x2 row-major].
-inline MatrixQ stiffness()
+// stiffness matrix K. In: p (the runtime parameters). Out: K[2x2 row-major].
+inline MatrixQ stiffness(const Params &p)
 {
     MatrixQ K;
-    planar_2r_stiffness(K.data());
+    planar_2r_stiffness(&p, K.data());
     return K;
 }
 
-// structural damping matrix D. In: none. Out: D[2x2 row-major].
-inline MatrixQ damping()
+// structural damping matrix D. In: p (the runtime parameters). Out: D[2x2 row-major].
+inline MatrixQ damping(const Params &p)
 {
     MatrixQ D;
-    planar_2r_damping(D.data());
+    planar_2r_damping(&p, D.data());
     return D;
 }
 
-// end-effector pose rho = (x, y, phi). In: q[2]. Out: rho[3].
-inline Vector3 tip_pose(const VectorQ &q)
+// the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[10].
+inline VectorP rigid_parameters(const Params &p)
+{
+    VectorP alpha;
+    planar_2r_rigid_parameters(&p, alpha.data());
+    return alpha;
+}
+
+// end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[2]. Out: rho[3].
+inline Vector3 tip_pose(const Params &p, const VectorQ &q)
 {
     Vector3 rho;
-    planar_2r_tip_pose(q.data(), rho.data());
+    planar_2r_tip_pose(&p, q.data(), rho.data());
     return rho;
 }
 
-// rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[2]. Out: J_theta[3x2 row-major], J_e[3x0 row-major].
-inline void jacobians(const VectorQ &q, Matrix3J &J_theta, Matrix3E &J_e)
+// rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[2]. Out: J_theta[3x2 row-major], J_e[3x0 row-major].
+inline void jacobians(const Params &p, const VectorQ &q, Matrix3J &J_theta, Matrix3E &J_e)
 {
-    planar_2r_jacobians(q.data(), J_theta.data(), J_e.data());
+    planar_2r_jacobians(&p, q.data(), J_theta.data(), J_e.data());
 }
 
-// time derivative of J_theta(q) along qd. In: q[2], qd[2]. Out: Jdot_theta[3x2 row-major].
-inline Matrix3J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
+// time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[2], qd[2]. Out: Jdot_theta[3x2 row-major].
+inline Matrix3J jacobian_dot_theta(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     Matrix3J Jdot_theta;
-    planar_2r_jacobian_dot_theta(q.data(), qd.data(), Jdot_theta.data());
+    planar_2r_jacobian_dot_theta(&p, q.data(), qd.data(), Jdot_theta.data());
     return Jdot_theta;
 }
 
-// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
-                                const VectorJ &a)
+// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major].
+inline MatrixJP rigid_regressor(const Params &p, const VectorJ &theta, const VectorJ &thetadot,
+                                const VectorJ &v, const VectorJ &a)
 {
     MatrixJP Y;
-    planar_2r_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
+    planar_2r_rigid_regressor(&p, theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2].
-inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
-                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2].
+inline VectorJ rigid_regressor_product(const Params &p, const VectorJ &theta,
+                                       const VectorJ &thetadot, const VectorJ &v, const VectorJ &a,
+                                       const VectorP &alpha)
 {
     VectorJ tau;
-    planar_2r_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+    planar_2r_rigid_regressor_product(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                       alpha.data(), tau.data());
     return tau;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
-                                      const VectorJ &v, const VectorJ &a)
+// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: tau[2].
+inline VectorJ rigid_inverse_dynamics(const Params &p, const VectorJ &theta,
+                                      const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
 {
     VectorJ tau;
-    planar_2r_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(), tau.data());
+    planar_2r_rigid_inverse_dynamics(&p, theta.data(), thetadot.data(), v.data(), a.data(),
+                                     tau.data());
     return tau;
 }
 
-// rigid forward kinematics F_r(theta). In: theta[2]. Out: rho[3].
-inline Vector3 rigid_tip_pose(const VectorJ &theta)
+// rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[2]. Out: rho[3].
+inline Vector3 rigid_tip_pose(const Params &p, const VectorJ &theta)
 {
     Vector3 rho;
-    planar_2r_rigid_tip_pose(theta.data(), rho.data());
+    planar_2r_rigid_tip_pose(&p, theta.data(), rho.data());
     return rho;
 }
 
-// rigid Jacobian J_theta(theta, 0). In: theta[2]. Out: J[3x2 row-major].
-inline Matrix3J rigid_jacobian(const VectorJ &theta)
+// rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[2]. Out: J[3x2 row-major].
+inline Matrix3J rigid_jacobian(const Params &p, const VectorJ &theta)
 {
     Matrix3J J;
-    planar_2r_rigid_jacobian(theta.data(), J.data());
+    planar_2r_rigid_jacobian(&p, theta.data(), J.data());
     return J;
 }
 
-// d/dt J_theta(theta, 0) along thetadot. In: theta[2], thetadot[2]. Out: Jdot[3x2 row-major].
-inline Matrix3J rigid_jacobian_dot(const VectorJ &theta, const VectorJ &thetadot)
+// d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[2], thetadot[2]. Out: Jdot[3x2 row-major].
+inline Matrix3J rigid_jacobian_dot(const Params &p, const VectorJ &theta, const VectorJ &thetadot)
 {
     Matrix3J Jdot;
-    planar_2r_rigid_jacobian_dot(theta.data(), thetadot.data(), Jdot.data());
+    planar_2r_rigid_jacobian_dot(&p, theta.data(), thetadot.data(), Jdot.data());
     return Jdot;
 }
 
-// end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[0]. Out: rho[3].
-inline Vector3 tip_pose_from_beam_tips(const VectorJ &theta, const VectorTips &tips)
+// end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[2], tips[0]. Out: rho[3].
+inline Vector3 tip_pose_from_beam_tips(const Params &p, const VectorJ &theta,
+                                       const VectorTips &tips)
 {
     Vector3 rho;
-    planar_2r_tip_pose_from_beam_tips(theta.data(), tips.data(), rho.data());
+    planar_2r_tip_pose_from_beam_tips(&p, theta.data(), tips.data(), rho.data());
     return rho;
 }
 
 // Forward dynamics; returns the C status code (PLANAR_2R_OK on success).
-inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &tau, VectorQ &qdd)
+inline int forward_dynamics(const Params &p, const VectorQ &q, const VectorQ &qd,
+                            const VectorJ &tau, VectorQ &qdd)
 {
-    return planar_2r_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
+    return planar_2r_forward_dynamics(&p, q.data(), qd.data(), tau.data(), qdd.data());
 }
 
 } // namespace planar_2r

@@ -12,6 +12,7 @@ extern "C" {
 #define SPATIAL_3DOF_NE 10
 #define SPATIAL_3DOF_NP 33
 #define SPATIAL_3DOF_NB 2
+#define SPATIAL_3DOF_NR 10 /* runtime parameter values in all (spatial_3dof_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define SPATIAL_3DOF_Q_J1 0
@@ -38,9 +39,9 @@ extern "C" {
 #define SPATIAL_3DOF_ROW_RZ 5
 #define SPATIAL_3DOF_NT 3
 
-/* Index of each rigid-robot parameter in spatial_3dof_param_values: per joint i, the lumped link
-   i's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about joint i's frame (after its rotation; the
-   inertia about the frame's origin), then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (spatial_3dof_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about joint i's frame (after its
+   rotation; the inertia about the frame's origin), then the rotor inertia. */
 #define SPATIAL_3DOF_P_LINK1_M 0
 #define SPATIAL_3DOF_P_LINK1_MX 1
 #define SPATIAL_3DOF_P_LINK1_MY 2
@@ -75,90 +76,120 @@ extern "C" {
 #define SPATIAL_3DOF_P_LINK3_IZZ 31
 #define SPATIAL_3DOF_P_ROTOR3_I 32
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; spatial_3dof_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define SPATIAL_3DOF_PAYLOAD_FIRST_MOMENT_SIZE 3
+#define SPATIAL_3DOF_PAYLOAD_INERTIA_SIZE 6
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y, z] (kg m) */
+    double payload_first_moment[SPATIAL_3DOF_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin [xx, yy, zz, xy, xz, yz] (kg m^2) */
+    double payload_inertia[SPATIAL_3DOF_PAYLOAD_INERTIA_SIZE];
+} spatial_3dof_params;
+extern const spatial_3dof_params spatial_3dof_params_default;
+
 /* Status codes of spatial_3dof_forward_dynamics. */
 /* success */
 #define SPATIAL_3DOF_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define SPATIAL_3DOF_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define SPATIAL_3DOF_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define SPATIAL_3DOF_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   spatial_3dof_rigid_parameters(p, alpha). */
 extern const char *const spatial_3dof_param_names[SPATIAL_3DOF_NP];
-extern const double spatial_3dof_param_values[SPATIAL_3DOF_NP];
 
-/* mass matrix M(q). In: q[13]. Out: M[13x13 row-major]. 3868 arithmetic operations. */
-void spatial_3dof_mass_matrix(const double q[SPATIAL_3DOF_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[13]. Out: M[13x13 row-major]. 4352 arithmetic operations. */
+void spatial_3dof_mass_matrix(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
                               double M[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[13], qd[13]. Out: h[13]. 4850 arithmetic operations. */
-void spatial_3dof_bias(const double q[SPATIAL_3DOF_NQ], const double qd[SPATIAL_3DOF_NQ],
-                       double h[SPATIAL_3DOF_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[13], qd[13]. Out: h[13]. 4894 arithmetic operations. */
+void spatial_3dof_bias(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
+                       const double qd[SPATIAL_3DOF_NQ], double h[SPATIAL_3DOF_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[13], qd[13]. Out: C[13x13 row-major]. 21632 arithmetic operations. */
-void spatial_3dof_coriolis(const double q[SPATIAL_3DOF_NQ], const double qd[SPATIAL_3DOF_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[13], qd[13]. Out: C[13x13 row-major]. 22912 arithmetic operations. */
+void spatial_3dof_coriolis(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
+                           const double qd[SPATIAL_3DOF_NQ],
                            double C[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
 
-/* gravity vector g(q). In: q[13]. Out: g[13]. 290 arithmetic operations. */
-void spatial_3dof_gravity(const double q[SPATIAL_3DOF_NQ], double g[SPATIAL_3DOF_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[13]. Out: g[13]. 468 arithmetic operations. */
+void spatial_3dof_gravity(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
+                          double g[SPATIAL_3DOF_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[13x13 row-major]. 0 arithmetic operations. */
-void spatial_3dof_stiffness(double K[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[13x13 row-major]. 0 arithmetic operations. */
+void spatial_3dof_stiffness(const spatial_3dof_params *p,
+                            double K[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[13x13 row-major]. 0 arithmetic operations. */
-void spatial_3dof_damping(double D[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[13x13 row-major]. 0 arithmetic operations. */
+void spatial_3dof_damping(const spatial_3dof_params *p,
+                          double D[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
 
-/* end-effector transform T = [R p; 0 0 0 1], row-major. In: q[13]. Out: T[4x4 row-major]. 270 arithmetic operations. */
-void spatial_3dof_tip_transform(const double q[SPATIAL_3DOF_NQ], double T[4 * 4]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[33]. 18 arithmetic operations. */
+void spatial_3dof_rigid_parameters(const spatial_3dof_params *p, double alpha[SPATIAL_3DOF_NP]);
 
-/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: q[13]. Out: J_theta[6x3 row-major], J_e[6x10 row-major]. 1121 arithmetic operations. */
-void spatial_3dof_jacobians(const double q[SPATIAL_3DOF_NQ], double J_theta[6 * SPATIAL_3DOF_NJ],
-                            double J_e[6 * SPATIAL_3DOF_NE]);
+/* end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), q[13]. Out: T[4x4 row-major]. 270 arithmetic operations. */
+void spatial_3dof_tip_transform(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
+                                double T[4 * 4]);
 
-/* time derivative of J_theta(q) along qd. In: q[13], qd[13]. Out: Jdot_theta[6x3 row-major]. 1362 arithmetic operations. */
-void spatial_3dof_jacobian_dot_theta(const double q[SPATIAL_3DOF_NQ],
+/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[13]. Out: J_theta[6x3 row-major], J_e[6x10 row-major]. 1121 arithmetic operations. */
+void spatial_3dof_jacobians(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
+                            double J_theta[6 * SPATIAL_3DOF_NJ], double J_e[6 * SPATIAL_3DOF_NE]);
+
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[13], qd[13]. Out: Jdot_theta[6x3 row-major]. 1362 arithmetic operations. */
+void spatial_3dof_jacobian_dot_theta(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
                                      const double qd[SPATIAL_3DOF_NQ],
                                      double Jdot_theta[6 * SPATIAL_3DOF_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[3], thetadot[3], v[3], a[3]. Out: Y[3x33 row-major]. 665 arithmetic operations. */
-void spatial_3dof_rigid_regressor(const double theta[SPATIAL_3DOF_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3]. Out: Y[3x33 row-major]. 665 arithmetic operations. */
+void spatial_3dof_rigid_regressor(const spatial_3dof_params *p, const double theta[SPATIAL_3DOF_NJ],
                                   const double thetadot[SPATIAL_3DOF_NJ],
                                   const double v[SPATIAL_3DOF_NJ], const double a[SPATIAL_3DOF_NJ],
                                   double Y[SPATIAL_3DOF_NJ * SPATIAL_3DOF_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[3], thetadot[3], v[3], a[3], alpha[33]. Out: tau[3]. 652 arithmetic operations. */
-void spatial_3dof_rigid_regressor_product(const double theta[SPATIAL_3DOF_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3], alpha[33]. Out: tau[3]. 652 arithmetic operations. */
+void spatial_3dof_rigid_regressor_product(const spatial_3dof_params *p,
+                                          const double theta[SPATIAL_3DOF_NJ],
                                           const double thetadot[SPATIAL_3DOF_NJ],
                                           const double v[SPATIAL_3DOF_NJ],
                                           const double a[SPATIAL_3DOF_NJ],
                                           const double alpha[SPATIAL_3DOF_NP],
                                           double tau[SPATIAL_3DOF_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3]. 345 arithmetic operations. */
-void spatial_3dof_rigid_inverse_dynamics(const double theta[SPATIAL_3DOF_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3]. Out: tau[3]. 588 arithmetic operations. */
+void spatial_3dof_rigid_inverse_dynamics(const spatial_3dof_params *p,
+                                         const double theta[SPATIAL_3DOF_NJ],
                                          const double thetadot[SPATIAL_3DOF_NJ],
                                          const double v[SPATIAL_3DOF_NJ],
                                          const double a[SPATIAL_3DOF_NJ],
                                          double tau[SPATIAL_3DOF_NJ]);
 
-/* rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: theta[3]. Out: T[4x4 row-major]. 40 arithmetic operations. */
-void spatial_3dof_rigid_tip_transform(const double theta[SPATIAL_3DOF_NJ], double T[4 * 4]);
+/* rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), theta[3]. Out: T[4x4 row-major]. 40 arithmetic operations. */
+void spatial_3dof_rigid_tip_transform(const spatial_3dof_params *p,
+                                      const double theta[SPATIAL_3DOF_NJ], double T[4 * 4]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[3]. Out: J[6x3 row-major]. 63 arithmetic operations. */
-void spatial_3dof_rigid_jacobian(const double theta[SPATIAL_3DOF_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[3]. Out: J[6x3 row-major]. 63 arithmetic operations. */
+void spatial_3dof_rigid_jacobian(const spatial_3dof_params *p, const double theta[SPATIAL_3DOF_NJ],
                                  double J[6 * SPATIAL_3DOF_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[3], thetadot[3]. Out: Jdot[6x3 row-major]. 162 arithmetic operations. */
-void spatial_3dof_rigid_jacobian_dot(const double theta[SPATIAL_3DOF_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[3], thetadot[3]. Out: Jdot[6x3 row-major]. 162 arithmetic operations. */
+void spatial_3dof_rigid_jacobian_dot(const spatial_3dof_params *p,
+                                     const double theta[SPATIAL_3DOF_NJ],
                                      const double thetadot[SPATIAL_3DOF_NJ],
                                      double Jdot[6 * SPATIAL_3DOF_NJ]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[13], qd[13], tau[3]. Out: qdd[13] (zero on failure). Returns SPATIAL_3DOF_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int spatial_3dof_forward_dynamics(const double q[SPATIAL_3DOF_NQ], const double qd[SPATIAL_3DOF_NQ],
+   In: p, q[13], qd[13], tau[3]. Out: qdd[13] (zero on failure). Returns SPATIAL_3DOF_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int spatial_3dof_forward_dynamics(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
+                                  const double qd[SPATIAL_3DOF_NQ],
                                   const double tau[SPATIAL_3DOF_NJ], double qdd[SPATIAL_3DOF_NQ]);
 
 #ifdef __cplusplus

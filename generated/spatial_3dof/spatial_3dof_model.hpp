@@ -16,143 +16,161 @@ constexpr int NJ = SPATIAL_3DOF_NJ;
 constexpr int NE = SPATIAL_3DOF_NE;
 constexpr int NP = SPATIAL_3DOF_NP;
 constexpr int NB = SPATIAL_3DOF_NB;
+constexpr int NR = SPATIAL_3DOF_NR;
+
+// The runtime parameters; spatial_3dof::params_default() the spec's values.
+using Params = spatial_3dof_params;
+inline const Params &params_default()
+{
+    return spatial_3dof_params_default;
+}
 
 using VectorQ = Eigen::Matrix<double, 13, 1>;
 using MatrixQ = Eigen::Matrix<double, 13, 13, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 33, 1>;
 using Matrix4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
 using Matrix6J = Eigen::Matrix<double, 6, 3, Eigen::RowMajor>;
 using Matrix6E = Eigen::Matrix<double, 6, 10, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 3, 1>;
 using MatrixJP = Eigen::Matrix<double, 3, 33, Eigen::RowMajor>;
-using VectorP = Eigen::Matrix<double, 33, 1>;
 
-// mass matrix M(q). In: q[13]. Out: M[13x13 row-major].
-inline MatrixQ mass_matrix(const VectorQ &q)
+// mass matrix M(q). In: p (the runtime parameters), q[13]. Out: M[13x13 row-major].
+inline MatrixQ mass_matrix(const Params &p, const VectorQ &q)
 {
     MatrixQ M;
-    spatial_3dof_mass_matrix(q.data(), M.data());
+    spatial_3dof_mass_matrix(&p, q.data(), M.data());
     return M;
 }
 
-// bias h = C(q, qd) qd. In: q[13], qd[13]. Out: h[13].
-inline VectorQ bias(const VectorQ &q, const VectorQ &qd)
+// bias h = C(q, qd) qd. In: p (the runtime parameters), q[13], qd[13]. Out: h[13].
+inline VectorQ bias(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     VectorQ h;
-    spatial_3dof_bias(q.data(), qd.data(), h.data());
+    spatial_3dof_bias(&p, q.data(), qd.data(), h.data());
     return h;
 }
 
-// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[13], qd[13]. Out: C[13x13 row-major].
-inline MatrixQ coriolis(const VectorQ &q, const VectorQ &qd)
+// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[13], qd[13]. Out: C[13x13 row-major].
+inline MatrixQ coriolis(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     MatrixQ C;
-    spatial_3dof_coriolis(q.data(), qd.data(), C.data());
+    spatial_3dof_coriolis(&p, q.data(), qd.data(), C.data());
     return C;
 }
 
-// gravity vector g(q). In: q[13]. Out: g[13].
-inline VectorQ gravity(const VectorQ &q)
+// gravity vector g(q). In: p (the runtime parameters), q[13]. Out: g[13].
+inline VectorQ gravity(const Params &p, const VectorQ &q)
 {
     VectorQ g;
-    spatial_3dof_gravity(q.data(), g.data());
+    spatial_3dof_gravity(&p, q.data(), g.data());
     return g;
 }
 
-// stiffness matrix K. In: none. Out: K[13x13 row-major].
-inline MatrixQ stiffness()
+// stiffness matrix K. In: p (the runtime parameters). Out: K[13x13 row-major].
+inline MatrixQ stiffness(const Params &p)
 {
     MatrixQ K;
-    spatial_3dof_stiffness(K.data());
+    spatial_3dof_stiffness(&p, K.data());
     return K;
 }
 
-// structural damping matrix D. In: none. Out: D[13x13 row-major].
-inline MatrixQ damping()
+// structural damping matrix D. In: p (the runtime parameters). Out: D[13x13 row-major].
+inline MatrixQ damping(const Params &p)
 {
     MatrixQ D;
-    spatial_3dof_damping(D.data());
+    spatial_3dof_damping(&p, D.data());
     return D;
 }
 
-// end-effector transform T = [R p; 0 0 0 1], row-major. In: q[13]. Out: T[4x4 row-major].
-inline Matrix4 tip_transform(const VectorQ &q)
+// the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[33].
+inline VectorP rigid_parameters(const Params &p)
+{
+    VectorP alpha;
+    spatial_3dof_rigid_parameters(&p, alpha.data());
+    return alpha;
+}
+
+// end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), q[13]. Out: T[4x4 row-major].
+inline Matrix4 tip_transform(const Params &p, const VectorQ &q)
 {
     Matrix4 T;
-    spatial_3dof_tip_transform(q.data(), T.data());
+    spatial_3dof_tip_transform(&p, q.data(), T.data());
     return T;
 }
 
-// rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: q[13]. Out: J_theta[6x3 row-major], J_e[6x10 row-major].
-inline void jacobians(const VectorQ &q, Matrix6J &J_theta, Matrix6E &J_e)
+// rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[13]. Out: J_theta[6x3 row-major], J_e[6x10 row-major].
+inline void jacobians(const Params &p, const VectorQ &q, Matrix6J &J_theta, Matrix6E &J_e)
 {
-    spatial_3dof_jacobians(q.data(), J_theta.data(), J_e.data());
+    spatial_3dof_jacobians(&p, q.data(), J_theta.data(), J_e.data());
 }
 
-// time derivative of J_theta(q) along qd. In: q[13], qd[13]. Out: Jdot_theta[6x3 row-major].
-inline Matrix6J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
+// time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[13], qd[13]. Out: Jdot_theta[6x3 row-major].
+inline Matrix6J jacobian_dot_theta(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     Matrix6J Jdot_theta;
-    spatial_3dof_jacobian_dot_theta(q.data(), qd.data(), Jdot_theta.data());
+    spatial_3dof_jacobian_dot_theta(&p, q.data(), qd.data(), Jdot_theta.data());
     return Jdot_theta;
 }
 
-// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[3], thetadot[3], v[3], a[3]. Out: Y[3x33 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
-                                const VectorJ &a)
+// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3]. Out: Y[3x33 row-major].
+inline MatrixJP rigid_regressor(const Params &p, const VectorJ &theta, const VectorJ &thetadot,
+                                const VectorJ &v, const VectorJ &a)
 {
     MatrixJP Y;
-    spatial_3dof_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
+    spatial_3dof_rigid_regressor(&p, theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[3], thetadot[3], v[3], a[3], alpha[33]. Out: tau[3].
-inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
-                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3], alpha[33]. Out: tau[3].
+inline VectorJ rigid_regressor_product(const Params &p, const VectorJ &theta,
+                                       const VectorJ &thetadot, const VectorJ &v, const VectorJ &a,
+                                       const VectorP &alpha)
 {
     VectorJ tau;
-    spatial_3dof_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+    spatial_3dof_rigid_regressor_product(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                          alpha.data(), tau.data());
     return tau;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[3], thetadot[3], v[3], a[3]. Out: tau[3].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
-                                      const VectorJ &v, const VectorJ &a)
+// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[3], thetadot[3], v[3], a[3]. Out: tau[3].
+inline VectorJ rigid_inverse_dynamics(const Params &p, const VectorJ &theta,
+                                      const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
 {
     VectorJ tau;
-    spatial_3dof_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(),
+    spatial_3dof_rigid_inverse_dynamics(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                         tau.data());
     return tau;
 }
 
-// rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: theta[3]. Out: T[4x4 row-major].
-inline Matrix4 rigid_tip_transform(const VectorJ &theta)
+// rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), theta[3]. Out: T[4x4 row-major].
+inline Matrix4 rigid_tip_transform(const Params &p, const VectorJ &theta)
 {
     Matrix4 T;
-    spatial_3dof_rigid_tip_transform(theta.data(), T.data());
+    spatial_3dof_rigid_tip_transform(&p, theta.data(), T.data());
     return T;
 }
 
-// rigid Jacobian J_theta(theta, 0). In: theta[3]. Out: J[6x3 row-major].
-inline Matrix6J rigid_jacobian(const VectorJ &theta)
+// rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[3]. Out: J[6x3 row-major].
+inline Matrix6J rigid_jacobian(const Params &p, const VectorJ &theta)
 {
     Matrix6J J;
-    spatial_3dof_rigid_jacobian(theta.data(), J.data());
+    spatial_3dof_rigid_jacobian(&p, theta.data(), J.data());
     return J;
 }
 
-// d/dt J_theta(theta, 0) along thetadot. In: theta[3], thetadot[3]. Out: Jdot[6x3 row-major].
-inline Matrix6J rigid_jacobian_dot(const VectorJ &theta, const VectorJ &thetadot)
+// d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[3], thetadot[3]. Out: Jdot[6x3 row-major].
+inline Matrix6J rigid_jacobian_dot(const Params &p, const VectorJ &theta, const VectorJ &thetadot)
 {
     Matrix6J Jdot;
-    spatial_3dof_rigid_jacobian_dot(theta.data(), thetadot.data(), Jdot.data());
+    spatial_3dof_rigid_jacobian_dot(&p, theta.data(), thetadot.data(), Jdot.data());
     return Jdot;
 }
 
 // Forward dynamics; returns the C status code (SPATIAL_3DOF_OK on success).
-inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &tau, VectorQ &qdd)
+inline int forward_dynamics(const Params &p, const VectorQ &q, const VectorQ &qd,
+                            const VectorJ &tau, VectorQ &qdd)
 {
-    return spatial_3dof_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
+    return spatial_3dof_forward_dynamics(&p, q.data(), qd.data(), tau.data(), qdd.data());
 }
 
 } // namespace spatial_3dof

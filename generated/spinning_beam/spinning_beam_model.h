@@ -12,6 +12,7 @@ extern "C" {
 #define SPINNING_BEAM_NE 10
 #define SPINNING_BEAM_NP 11
 #define SPINNING_BEAM_NB 1
+#define SPINNING_BEAM_NR 10 /* runtime parameter values in all (spinning_beam_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define SPINNING_BEAM_Q_J1 0
@@ -36,9 +37,9 @@ extern "C" {
 #define SPINNING_BEAM_ROW_RZ 5
 #define SPINNING_BEAM_NT 3
 
-/* Index of each rigid-robot parameter in spinning_beam_param_values: per joint i, the lumped link
-   i's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about joint i's frame (after its rotation; the
-   inertia about the frame's origin), then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (spinning_beam_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about joint i's frame (after its
+   rotation; the inertia about the frame's origin), then the rotor inertia. */
 #define SPINNING_BEAM_P_LINK1_M 0
 #define SPINNING_BEAM_P_LINK1_MX 1
 #define SPINNING_BEAM_P_LINK1_MY 2
@@ -51,91 +52,124 @@ extern "C" {
 #define SPINNING_BEAM_P_LINK1_IZZ 9
 #define SPINNING_BEAM_P_ROTOR1_I 10
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; spinning_beam_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define SPINNING_BEAM_PAYLOAD_FIRST_MOMENT_SIZE 3
+#define SPINNING_BEAM_PAYLOAD_INERTIA_SIZE 6
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y, z] (kg m) */
+    double payload_first_moment[SPINNING_BEAM_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin [xx, yy, zz, xy, xz, yz] (kg m^2) */
+    double payload_inertia[SPINNING_BEAM_PAYLOAD_INERTIA_SIZE];
+} spinning_beam_params;
+extern const spinning_beam_params spinning_beam_params_default;
+
 /* Status codes of spinning_beam_forward_dynamics. */
 /* success */
 #define SPINNING_BEAM_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define SPINNING_BEAM_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define SPINNING_BEAM_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define SPINNING_BEAM_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   spinning_beam_rigid_parameters(p, alpha). */
 extern const char *const spinning_beam_param_names[SPINNING_BEAM_NP];
-extern const double spinning_beam_param_values[SPINNING_BEAM_NP];
 
-/* mass matrix M(q). In: q[11]. Out: M[11x11 row-major]. 4334 arithmetic operations. */
-void spinning_beam_mass_matrix(const double q[SPINNING_BEAM_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[11]. Out: M[11x11 row-major]. 5592 arithmetic operations. */
+void spinning_beam_mass_matrix(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                                double M[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[11], qd[11]. Out: h[11]. 11081 arithmetic operations. */
-void spinning_beam_bias(const double q[SPINNING_BEAM_NQ], const double qd[SPINNING_BEAM_NQ],
-                        double h[SPINNING_BEAM_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[11], qd[11]. Out: h[11]. 11803 arithmetic operations. */
+void spinning_beam_bias(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
+                        const double qd[SPINNING_BEAM_NQ], double h[SPINNING_BEAM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[11], qd[11]. Out: C[11x11 row-major]. 20574 arithmetic operations. */
-void spinning_beam_coriolis(const double q[SPINNING_BEAM_NQ], const double qd[SPINNING_BEAM_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[11], qd[11]. Out: C[11x11 row-major]. 28638 arithmetic operations. */
+void spinning_beam_coriolis(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
+                            const double qd[SPINNING_BEAM_NQ],
                             double C[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* gravity vector g(q). In: q[11]. Out: g[11]. 0 arithmetic operations. */
-void spinning_beam_gravity(const double q[SPINNING_BEAM_NQ], double g[SPINNING_BEAM_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[11]. Out: g[11]. 0 arithmetic operations. */
+void spinning_beam_gravity(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
+                           double g[SPINNING_BEAM_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[11x11 row-major]. 0 arithmetic operations. */
-void spinning_beam_stiffness(double K[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[11x11 row-major]. 0 arithmetic operations. */
+void spinning_beam_stiffness(const spinning_beam_params *p,
+                             double K[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[11x11 row-major]. 0 arithmetic operations. */
-void spinning_beam_damping(double D[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[11x11 row-major]. 0 arithmetic operations. */
+void spinning_beam_damping(const spinning_beam_params *p,
+                           double D[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* end-effector transform T = [R p; 0 0 0 1], row-major. In: q[11]. Out: T[4x4 row-major]. 164 arithmetic operations. */
-void spinning_beam_tip_transform(const double q[SPINNING_BEAM_NQ], double T[4 * 4]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[11]. 11 arithmetic operations. */
+void spinning_beam_rigid_parameters(const spinning_beam_params *p, double alpha[SPINNING_BEAM_NP]);
 
-/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: q[11]. Out: J_theta[6x1 row-major], J_e[6x10 row-major]. 536 arithmetic operations. */
-void spinning_beam_jacobians(const double q[SPINNING_BEAM_NQ], double J_theta[6 * SPINNING_BEAM_NJ],
+/* end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), q[11]. Out: T[4x4 row-major]. 164 arithmetic operations. */
+void spinning_beam_tip_transform(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
+                                 double T[4 * 4]);
+
+/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[11]. Out: J_theta[6x1 row-major], J_e[6x10 row-major]. 536 arithmetic operations. */
+void spinning_beam_jacobians(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
+                             double J_theta[6 * SPINNING_BEAM_NJ],
                              double J_e[6 * SPINNING_BEAM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[11], qd[11]. Out: Jdot_theta[6x1 row-major]. 454 arithmetic operations. */
-void spinning_beam_jacobian_dot_theta(const double q[SPINNING_BEAM_NQ],
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[11], qd[11]. Out: Jdot_theta[6x1 row-major]. 454 arithmetic operations. */
+void spinning_beam_jacobian_dot_theta(const spinning_beam_params *p,
+                                      const double q[SPINNING_BEAM_NQ],
                                       const double qd[SPINNING_BEAM_NQ],
                                       double Jdot_theta[6 * SPINNING_BEAM_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[1], thetadot[1], v[1], a[1]. Out: Y[1x11 row-major]. 0 arithmetic operations. */
-void spinning_beam_rigid_regressor(const double theta[SPINNING_BEAM_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: Y[1x11 row-major]. 0 arithmetic operations. */
+void spinning_beam_rigid_regressor(const spinning_beam_params *p,
+                                   const double theta[SPINNING_BEAM_NJ],
                                    const double thetadot[SPINNING_BEAM_NJ],
                                    const double v[SPINNING_BEAM_NJ],
                                    const double a[SPINNING_BEAM_NJ],
                                    double Y[SPINNING_BEAM_NJ * SPINNING_BEAM_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[1], thetadot[1], v[1], a[1], alpha[11]. Out: tau[1]. 3 arithmetic operations. */
-void spinning_beam_rigid_regressor_product(const double theta[SPINNING_BEAM_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1], alpha[11]. Out: tau[1]. 3 arithmetic operations. */
+void spinning_beam_rigid_regressor_product(const spinning_beam_params *p,
+                                           const double theta[SPINNING_BEAM_NJ],
                                            const double thetadot[SPINNING_BEAM_NJ],
                                            const double v[SPINNING_BEAM_NJ],
                                            const double a[SPINNING_BEAM_NJ],
                                            const double alpha[SPINNING_BEAM_NP],
                                            double tau[SPINNING_BEAM_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 1 arithmetic operations. */
-void spinning_beam_rigid_inverse_dynamics(const double theta[SPINNING_BEAM_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[1], thetadot[1], v[1], a[1]. Out: tau[1]. 7 arithmetic operations. */
+void spinning_beam_rigid_inverse_dynamics(const spinning_beam_params *p,
+                                          const double theta[SPINNING_BEAM_NJ],
                                           const double thetadot[SPINNING_BEAM_NJ],
                                           const double v[SPINNING_BEAM_NJ],
                                           const double a[SPINNING_BEAM_NJ],
                                           double tau[SPINNING_BEAM_NJ]);
 
-/* rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: theta[1]. Out: T[4x4 row-major]. 3 arithmetic operations. */
-void spinning_beam_rigid_tip_transform(const double theta[SPINNING_BEAM_NJ], double T[4 * 4]);
+/* rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), theta[1]. Out: T[4x4 row-major]. 3 arithmetic operations. */
+void spinning_beam_rigid_tip_transform(const spinning_beam_params *p,
+                                       const double theta[SPINNING_BEAM_NJ], double T[4 * 4]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[1]. Out: J[6x1 row-major]. 3 arithmetic operations. */
-void spinning_beam_rigid_jacobian(const double theta[SPINNING_BEAM_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[1]. Out: J[6x1 row-major]. 3 arithmetic operations. */
+void spinning_beam_rigid_jacobian(const spinning_beam_params *p,
+                                  const double theta[SPINNING_BEAM_NJ],
                                   double J[6 * SPINNING_BEAM_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[1], thetadot[1]. Out: Jdot[6x1 row-major]. 6 arithmetic operations. */
-void spinning_beam_rigid_jacobian_dot(const double theta[SPINNING_BEAM_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[1], thetadot[1]. Out: Jdot[6x1 row-major]. 6 arithmetic operations. */
+void spinning_beam_rigid_jacobian_dot(const spinning_beam_params *p,
+                                      const double theta[SPINNING_BEAM_NJ],
                                       const double thetadot[SPINNING_BEAM_NJ],
                                       double Jdot[6 * SPINNING_BEAM_NJ]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[11], qd[11], tau[1]. Out: qdd[11] (zero on failure). Returns SPINNING_BEAM_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int spinning_beam_forward_dynamics(const double q[SPINNING_BEAM_NQ],
+   In: p, q[11], qd[11], tau[1]. Out: qdd[11] (zero on failure). Returns SPINNING_BEAM_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int spinning_beam_forward_dynamics(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                                    const double qd[SPINNING_BEAM_NQ],
                                    const double tau[SPINNING_BEAM_NJ],
                                    double qdd[SPINNING_BEAM_NQ]);

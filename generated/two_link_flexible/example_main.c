@@ -22,11 +22,12 @@ static void measure(const double x[2 * TWO_LINK_FLEXIBLE_NQ], two_link_flexible_
     two_link_flexible_measure_ideal(x, m);
 }
 
-/* the torque held over one period while the stand-in robot moves; work[5 * 2 NQ] is RK4's */
-static int apply(double x[2 * TWO_LINK_FLEXIBLE_NQ], const double tau[TWO_LINK_FLEXIBLE_NJ],
-                 double t, double dt, double *work)
+/* the torque held over one period while the stand-in robot, with the runtime parameters `robot`
+   (its payload, ...), moves; work[5 * 2 NQ] is RK4's */
+static int apply(two_link_flexible_params *robot, double x[2 * TWO_LINK_FLEXIBLE_NQ],
+                 const double tau[TWO_LINK_FLEXIBLE_NJ], double t, double dt, double *work)
 {
-    return flexarm_zoh_advance(two_link_flexible_plant_dynamics, 0, t, dt, PLANT_SUBSTEPS,
+    return flexarm_zoh_advance(two_link_flexible_plant_dynamics, robot, t, dt, PLANT_SUBSTEPS,
                                2 * TWO_LINK_FLEXIBLE_NQ, x, tau, work);
 }
 
@@ -35,6 +36,9 @@ int main(void)
     /* a joint quintic between two configurations (rad), 2.0 s */
     static const double theta_start[TWO_LINK_FLEXIBLE_NJ] = { 0.0, 0.7853981633974483 };
     static const double theta_end[TWO_LINK_FLEXIBLE_NJ] = { 0.3, 1.0853981633974483 };
+    /* the robot carries the payload the spec was written with; for another one, change it here
+       (and in p.model below, with p.alpha0 recomputed, if the controller is to know it) */
+    two_link_flexible_params robot = two_link_flexible_params_default;
     two_link_flexible_control_params p;
     two_link_flexible_control_state s;
     two_link_flexible_trajectory tr;
@@ -83,7 +87,7 @@ int main(void)
                 != TWO_LINK_FLEXIBLE_CONTROL_OK
             || (status = two_link_flexible_control_step(&p, &s, t, &m, &d, tau))
                    != TWO_LINK_FLEXIBLE_CONTROL_OK
-            || (status = apply(x, tau, t, p.dt, work)) != TWO_LINK_FLEXIBLE_CONTROL_OK) {
+            || (status = apply(&robot, x, tau, t, p.dt, work)) != TWO_LINK_FLEXIBLE_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t,
                    two_link_flexible_status_string(status));
             return 1;
@@ -93,7 +97,7 @@ int main(void)
                    (double)(m.rho[0] - d.rho[0]), (double)(m.rho[1] - d.rho[1]));
         }
     }
-    two_link_flexible_rigid_tip_pose(theta_end, rho_end);
+    two_link_flexible_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
     printf("done: two_link_flexible ran %d control periods; final tip error x %+.3e y %+.3e\n",
            steps, (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]));

@@ -81,6 +81,7 @@ static const double
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define TWO_LINK_FLEXIBLE_IK FLEXARM_IK_PLANAR2
+#define TWO_LINK_FLEXIBLE_RUNTIME_ELASTIC 0
 #define FLEXARM_ARM(name) two_link_flexible_##name
 #define FLEXARM_ARM_MACRO(name) TWO_LINK_FLEXIBLE_##name
 #include "flexarm_control.c"

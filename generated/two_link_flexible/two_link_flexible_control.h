@@ -66,6 +66,8 @@ typedef struct {
     double Gamma[TWO_LINK_FLEXIBLE_NP];
     /* 1: adapted, 0: known */
     int adapt[TWO_LINK_FLEXIBLE_NP];
+    /* the runtime parameters the controller knows (its mass matrix, K and D); where they change, set alpha0 = NAME_rigid_parameters(&model) too */
+    two_link_flexible_params model;
     /* initial estimates of the adapted, values of the known (every mode) */
     double alpha0[TWO_LINK_FLEXIBLE_NP];
     /* sample time (s) */

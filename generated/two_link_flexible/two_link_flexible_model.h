@@ -12,6 +12,7 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_NE 4
 #define TWO_LINK_FLEXIBLE_NP 10
 #define TWO_LINK_FLEXIBLE_NB 2
+#define TWO_LINK_FLEXIBLE_NR 4 /* runtime parameter values in all (two_link_flexible_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define TWO_LINK_FLEXIBLE_Q_J1 0
@@ -21,8 +22,8 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_MODE_LINK2_1 4
 #define TWO_LINK_FLEXIBLE_MODE_LINK2_2 5
 
-/* Index of each rigid-robot parameter in two_link_flexible_param_values: per joint i, the lumped link
-   i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (two_link_flexible_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, Izz about joint i's frame, then the rotor inertia. */
 #define TWO_LINK_FLEXIBLE_P_LINK1_M 0
 #define TWO_LINK_FLEXIBLE_P_LINK1_MX 1
 #define TWO_LINK_FLEXIBLE_P_LINK1_MY 2
@@ -34,99 +35,135 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_P_LINK2_IZZ 8
 #define TWO_LINK_FLEXIBLE_P_ROTOR2_I 9
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; two_link_flexible_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define TWO_LINK_FLEXIBLE_PAYLOAD_FIRST_MOMENT_SIZE 2
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m) */
+    double payload_first_moment[TWO_LINK_FLEXIBLE_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin (kg m^2) */
+    double payload_inertia;
+} two_link_flexible_params;
+extern const two_link_flexible_params two_link_flexible_params_default;
+
 /* Status codes of two_link_flexible_forward_dynamics. */
 /* success */
 #define TWO_LINK_FLEXIBLE_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define TWO_LINK_FLEXIBLE_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define TWO_LINK_FLEXIBLE_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define TWO_LINK_FLEXIBLE_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   two_link_flexible_rigid_parameters(p, alpha). */
 extern const char *const two_link_flexible_param_names[TWO_LINK_FLEXIBLE_NP];
-extern const double two_link_flexible_param_values[TWO_LINK_FLEXIBLE_NP];
 
-/* mass matrix M(q). In: q[6]. Out: M[6x6 row-major]. 385 arithmetic operations. */
-void two_link_flexible_mass_matrix(const double q[TWO_LINK_FLEXIBLE_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[6]. Out: M[6x6 row-major]. 424 arithmetic operations. */
+void two_link_flexible_mass_matrix(const two_link_flexible_params *p,
+                                   const double q[TWO_LINK_FLEXIBLE_NQ],
                                    double M[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[6], qd[6]. Out: h[6]. 341 arithmetic operations. */
-void two_link_flexible_bias(const double q[TWO_LINK_FLEXIBLE_NQ],
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[6], qd[6]. Out: h[6]. 344 arithmetic operations. */
+void two_link_flexible_bias(const two_link_flexible_params *p, const double q[TWO_LINK_FLEXIBLE_NQ],
                             const double qd[TWO_LINK_FLEXIBLE_NQ], double h[TWO_LINK_FLEXIBLE_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[6], qd[6]. Out: C[6x6 row-major]. 1453 arithmetic operations. */
-void two_link_flexible_coriolis(const double q[TWO_LINK_FLEXIBLE_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[6], qd[6]. Out: C[6x6 row-major]. 1514 arithmetic operations. */
+void two_link_flexible_coriolis(const two_link_flexible_params *p,
+                                const double q[TWO_LINK_FLEXIBLE_NQ],
                                 const double qd[TWO_LINK_FLEXIBLE_NQ],
                                 double C[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* gravity vector g(q). In: q[6]. Out: g[6]. 0 arithmetic operations. */
-void two_link_flexible_gravity(const double q[TWO_LINK_FLEXIBLE_NQ],
+/* gravity vector g(q). In: p (the runtime parameters), q[6]. Out: g[6]. 0 arithmetic operations. */
+void two_link_flexible_gravity(const two_link_flexible_params *p,
+                               const double q[TWO_LINK_FLEXIBLE_NQ],
                                double g[TWO_LINK_FLEXIBLE_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[6x6 row-major]. 0 arithmetic operations. */
-void two_link_flexible_stiffness(double K[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[6x6 row-major]. 0 arithmetic operations. */
+void two_link_flexible_stiffness(const two_link_flexible_params *p,
+                                 double K[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[6x6 row-major]. 0 arithmetic operations. */
-void two_link_flexible_damping(double D[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[6x6 row-major]. 0 arithmetic operations. */
+void two_link_flexible_damping(const two_link_flexible_params *p,
+                               double D[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* end-effector pose rho = (x, y, phi). In: q[6]. Out: rho[3]. 33 arithmetic operations. */
-void two_link_flexible_tip_pose(const double q[TWO_LINK_FLEXIBLE_NQ], double rho[3]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[10]. 9 arithmetic operations. */
+void two_link_flexible_rigid_parameters(const two_link_flexible_params *p,
+                                        double alpha[TWO_LINK_FLEXIBLE_NP]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: q[6]. Out: J_theta[3x2 row-major], J_e[3x4 row-major]. 123 arithmetic operations. */
-void two_link_flexible_jacobians(const double q[TWO_LINK_FLEXIBLE_NQ],
+/* end-effector pose rho = (x, y, phi). In: p (the runtime parameters), q[6]. Out: rho[3]. 33 arithmetic operations. */
+void two_link_flexible_tip_pose(const two_link_flexible_params *p,
+                                const double q[TWO_LINK_FLEXIBLE_NQ], double rho[3]);
+
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[6]. Out: J_theta[3x2 row-major], J_e[3x4 row-major]. 123 arithmetic operations. */
+void two_link_flexible_jacobians(const two_link_flexible_params *p,
+                                 const double q[TWO_LINK_FLEXIBLE_NQ],
                                  double J_theta[3 * TWO_LINK_FLEXIBLE_NJ],
                                  double J_e[3 * TWO_LINK_FLEXIBLE_NE]);
 
-/* time derivative of J_theta(q) along qd. In: q[6], qd[6]. Out: Jdot_theta[3x2 row-major]. 149 arithmetic operations. */
-void two_link_flexible_jacobian_dot_theta(const double q[TWO_LINK_FLEXIBLE_NQ],
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[6], qd[6]. Out: Jdot_theta[3x2 row-major]. 149 arithmetic operations. */
+void two_link_flexible_jacobian_dot_theta(const two_link_flexible_params *p,
+                                          const double q[TWO_LINK_FLEXIBLE_NQ],
                                           const double qd[TWO_LINK_FLEXIBLE_NQ],
                                           double Jdot_theta[3 * TWO_LINK_FLEXIBLE_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 99 arithmetic operations. */
-void two_link_flexible_rigid_regressor(const double theta[TWO_LINK_FLEXIBLE_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: Y[2x10 row-major]. 99 arithmetic operations. */
+void two_link_flexible_rigid_regressor(const two_link_flexible_params *p,
+                                       const double theta[TWO_LINK_FLEXIBLE_NJ],
                                        const double thetadot[TWO_LINK_FLEXIBLE_NJ],
                                        const double v[TWO_LINK_FLEXIBLE_NJ],
                                        const double a[TWO_LINK_FLEXIBLE_NJ],
                                        double Y[TWO_LINK_FLEXIBLE_NJ * TWO_LINK_FLEXIBLE_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 131 arithmetic operations. */
-void two_link_flexible_rigid_regressor_product(const double theta[TWO_LINK_FLEXIBLE_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2], alpha[10]. Out: tau[2]. 131 arithmetic operations. */
+void two_link_flexible_rigid_regressor_product(const two_link_flexible_params *p,
+                                               const double theta[TWO_LINK_FLEXIBLE_NJ],
                                                const double thetadot[TWO_LINK_FLEXIBLE_NJ],
                                                const double v[TWO_LINK_FLEXIBLE_NJ],
                                                const double a[TWO_LINK_FLEXIBLE_NJ],
                                                const double alpha[TWO_LINK_FLEXIBLE_NP],
                                                double tau[TWO_LINK_FLEXIBLE_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 95 arithmetic operations. */
-void two_link_flexible_rigid_inverse_dynamics(const double theta[TWO_LINK_FLEXIBLE_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[2], thetadot[2], v[2], a[2]. Out: tau[2]. 138 arithmetic operations. */
+void two_link_flexible_rigid_inverse_dynamics(const two_link_flexible_params *p,
+                                              const double theta[TWO_LINK_FLEXIBLE_NJ],
                                               const double thetadot[TWO_LINK_FLEXIBLE_NJ],
                                               const double v[TWO_LINK_FLEXIBLE_NJ],
                                               const double a[TWO_LINK_FLEXIBLE_NJ],
                                               double tau[TWO_LINK_FLEXIBLE_NJ]);
 
-/* rigid forward kinematics F_r(theta). In: theta[2]. Out: rho[3]. 11 arithmetic operations. */
-void two_link_flexible_rigid_tip_pose(const double theta[TWO_LINK_FLEXIBLE_NJ], double rho[3]);
+/* rigid forward kinematics F_r(theta). In: p (the runtime parameters), theta[2]. Out: rho[3]. 11 arithmetic operations. */
+void two_link_flexible_rigid_tip_pose(const two_link_flexible_params *p,
+                                      const double theta[TWO_LINK_FLEXIBLE_NJ], double rho[3]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[2]. Out: J[3x2 row-major]. 17 arithmetic operations. */
-void two_link_flexible_rigid_jacobian(const double theta[TWO_LINK_FLEXIBLE_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[2]. Out: J[3x2 row-major]. 17 arithmetic operations. */
+void two_link_flexible_rigid_jacobian(const two_link_flexible_params *p,
+                                      const double theta[TWO_LINK_FLEXIBLE_NJ],
                                       double J[3 * TWO_LINK_FLEXIBLE_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 33 arithmetic operations. */
-void two_link_flexible_rigid_jacobian_dot(const double theta[TWO_LINK_FLEXIBLE_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[2], thetadot[2]. Out: Jdot[3x2 row-major]. 33 arithmetic operations. */
+void two_link_flexible_rigid_jacobian_dot(const two_link_flexible_params *p,
+                                          const double theta[TWO_LINK_FLEXIBLE_NJ],
                                           const double thetadot[TWO_LINK_FLEXIBLE_NJ],
                                           double Jdot[3 * TWO_LINK_FLEXIBLE_NJ]);
 
-/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: theta[2], tips[4]. Out: rho[3]. 21 arithmetic operations. */
-void two_link_flexible_tip_pose_from_beam_tips(const double theta[TWO_LINK_FLEXIBLE_NJ],
+/* end-effector pose from the joint angles and each beam's tip deflection and slope (u_L, u'_L). In: p (the runtime parameters), theta[2], tips[4]. Out: rho[3]. 21 arithmetic operations. */
+void two_link_flexible_tip_pose_from_beam_tips(const two_link_flexible_params *p,
+                                               const double theta[TWO_LINK_FLEXIBLE_NJ],
                                                const double tips[2 * TWO_LINK_FLEXIBLE_NB],
                                                double rho[3]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[6], qd[6], tau[2]. Out: qdd[6] (zero on failure). Returns TWO_LINK_FLEXIBLE_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int two_link_flexible_forward_dynamics(const double q[TWO_LINK_FLEXIBLE_NQ],
+   In: p, q[6], qd[6], tau[2]. Out: qdd[6] (zero on failure). Returns TWO_LINK_FLEXIBLE_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int two_link_flexible_forward_dynamics(const two_link_flexible_params *p,
+                                       const double q[TWO_LINK_FLEXIBLE_NQ],
                                        const double qd[TWO_LINK_FLEXIBLE_NQ],
                                        const double tau[TWO_LINK_FLEXIBLE_NJ],
                                        double qdd[TWO_LINK_FLEXIBLE_NQ]);

@@ -12,13 +12,15 @@ extern "C" {
    the paper's section 3 and Theorem 1's storage, where the task Jacobian is square. */
 #define TWO_LINK_FLEXIBLE_HAS_PAYLOAD_DOMINATED 1
 
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: x[12], tau[2]. Out: xdot[12]. 772 arithmetic operations. */
-void two_link_flexible_payload_dominated_dynamics(const double x[2 * TWO_LINK_FLEXIBLE_NQ],
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: p (the runtime parameters), x[12], tau[2]. Out: xdot[12]. 1043 arithmetic operations. */
+void two_link_flexible_payload_dominated_dynamics(const two_link_flexible_params *p,
+                                                  const double x[2 * TWO_LINK_FLEXIBLE_NQ],
                                                   const double tau[TWO_LINK_FLEXIBLE_NJ],
                                                   double xdot[2 * TWO_LINK_FLEXIBLE_NQ]);
 
-/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: x[12], tau[2], mu[1]. Out: terms[3]. 332 arithmetic operations. */
-void two_link_flexible_payload_dominated_storage(const double x[2 * TWO_LINK_FLEXIBLE_NQ],
+/* Theorem 1: storage S_mu (eq. 17), supply rhodot_mu^T tauhat and dissipation (1 - mu) q_ed^T D q_ed (eq. 18). In: p (the runtime parameters), x[12], tau[2], mu[1]. Out: terms[3]. 477 arithmetic operations. */
+void two_link_flexible_payload_dominated_storage(const two_link_flexible_params *p,
+                                                 const double x[2 * TWO_LINK_FLEXIBLE_NQ],
                                                  const double tau[TWO_LINK_FLEXIBLE_NJ],
                                                  const double mu[1], double terms[3]);
 

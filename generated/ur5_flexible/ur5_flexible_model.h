@@ -12,6 +12,7 @@ extern "C" {
 #define UR5_FLEXIBLE_NE 10
 #define UR5_FLEXIBLE_NP 66
 #define UR5_FLEXIBLE_NB 2
+#define UR5_FLEXIBLE_NR 10 /* runtime parameter values in all (ur5_flexible_params) */
 
 /* Index of each coordinate in q (joints, then each beam's modes from the base). */
 #define UR5_FLEXIBLE_Q_SHOULDER_PAN_JOINT 0
@@ -41,9 +42,9 @@ extern "C" {
 #define UR5_FLEXIBLE_ROW_RZ 5
 #define UR5_FLEXIBLE_NT 6
 
-/* Index of each rigid-robot parameter in ur5_flexible_param_values: per joint i, the lumped link
-   i's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about joint i's frame (after its rotation; the
-   inertia about the frame's origin), then the rotor inertia. */
+/* Index of each rigid-robot parameter in alpha (ur5_flexible_rigid_parameters): per joint i, the
+   lumped link i's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about joint i's frame (after its
+   rotation; the inertia about the frame's origin), then the rotor inertia. */
 #define UR5_FLEXIBLE_P_LINK1_M 0
 #define UR5_FLEXIBLE_P_LINK1_MX 1
 #define UR5_FLEXIBLE_P_LINK1_MY 2
@@ -111,90 +112,120 @@ extern "C" {
 #define UR5_FLEXIBLE_P_LINK6_IZZ 64
 #define UR5_FLEXIBLE_P_ROTOR6_I 65
 
+/* Runtime parameters: the values of the spec that stay parameters of this build instead of
+   constants (the spec's `runtime:` list). Every function below takes them first; ur5_flexible_params_default holds
+   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
+   the modes of the payload it was generated with). Everything else is folded into the code. */
+#define UR5_FLEXIBLE_PAYLOAD_FIRST_MOMENT_SIZE 3
+#define UR5_FLEXIBLE_PAYLOAD_INERTIA_SIZE 6
+typedef struct {
+    /* payload.mass: the payload's mass (kg) */
+    double payload_mass;
+    /* payload.first_moment: the payload's first moment about the body frame's origin [x, y, z] (kg m) */
+    double payload_first_moment[UR5_FLEXIBLE_PAYLOAD_FIRST_MOMENT_SIZE];
+    /* payload.inertia: the payload's inertia about the body frame's origin [xx, yy, zz, xy, xz, yz] (kg m^2) */
+    double payload_inertia[UR5_FLEXIBLE_PAYLOAD_INERTIA_SIZE];
+} ur5_flexible_params;
+extern const ur5_flexible_params ur5_flexible_params_default;
+
 /* Status codes of ur5_flexible_forward_dynamics. */
 /* success */
 #define UR5_FLEXIBLE_OK 0
-/* q, qd or tau is NaN or infinite */
+/* p, q, qd or tau is NaN or infinite */
 #define UR5_FLEXIBLE_ERR_NONFINITE_INPUT 1
 /* the mass matrix is not positive definite (a pivot of its LDL^T <= 0) */
 #define UR5_FLEXIBLE_ERR_NOT_POSITIVE_DEFINITE 2
 /* qdd came out NaN or infinite */
 #define UR5_FLEXIBLE_ERR_NONFINITE_RESULT 3
 
-/* Parameter names ("link2.mx", ...) and the values of the arm as specified. */
+/* Parameter names ("link2.mx", ...); their values for given runtime parameters are
+   ur5_flexible_rigid_parameters(p, alpha). */
 extern const char *const ur5_flexible_param_names[UR5_FLEXIBLE_NP];
-extern const double ur5_flexible_param_values[UR5_FLEXIBLE_NP];
 
-/* mass matrix M(q). In: q[16]. Out: M[16x16 row-major]. 5513 arithmetic operations. */
-void ur5_flexible_mass_matrix(const double q[UR5_FLEXIBLE_NQ],
+/* mass matrix M(q). In: p (the runtime parameters), q[16]. Out: M[16x16 row-major]. 6455 arithmetic operations. */
+void ur5_flexible_mass_matrix(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
                               double M[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* bias h = C(q, qd) qd. In: q[16], qd[16]. Out: h[16]. 2607 arithmetic operations. */
-void ur5_flexible_bias(const double q[UR5_FLEXIBLE_NQ], const double qd[UR5_FLEXIBLE_NQ],
-                       double h[UR5_FLEXIBLE_NQ]);
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[16], qd[16]. Out: h[16]. 2735 arithmetic operations. */
+void ur5_flexible_bias(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
+                       const double qd[UR5_FLEXIBLE_NQ], double h[UR5_FLEXIBLE_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[16], qd[16]. Out: C[16x16 row-major]. 24204 arithmetic operations. */
-void ur5_flexible_coriolis(const double q[UR5_FLEXIBLE_NQ], const double qd[UR5_FLEXIBLE_NQ],
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[16], qd[16]. Out: C[16x16 row-major]. 26856 arithmetic operations. */
+void ur5_flexible_coriolis(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
+                           const double qd[UR5_FLEXIBLE_NQ],
                            double C[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* gravity vector g(q). In: q[16]. Out: g[16]. 337 arithmetic operations. */
-void ur5_flexible_gravity(const double q[UR5_FLEXIBLE_NQ], double g[UR5_FLEXIBLE_NQ]);
+/* gravity vector g(q). In: p (the runtime parameters), q[16]. Out: g[16]. 436 arithmetic operations. */
+void ur5_flexible_gravity(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
+                          double g[UR5_FLEXIBLE_NQ]);
 
-/* stiffness matrix K. In: none. Out: K[16x16 row-major]. 0 arithmetic operations. */
-void ur5_flexible_stiffness(double K[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
+/* stiffness matrix K. In: p (the runtime parameters). Out: K[16x16 row-major]. 0 arithmetic operations. */
+void ur5_flexible_stiffness(const ur5_flexible_params *p,
+                            double K[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* structural damping matrix D. In: none. Out: D[16x16 row-major]. 0 arithmetic operations. */
-void ur5_flexible_damping(double D[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
+/* structural damping matrix D. In: p (the runtime parameters). Out: D[16x16 row-major]. 0 arithmetic operations. */
+void ur5_flexible_damping(const ur5_flexible_params *p,
+                          double D[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* end-effector transform T = [R p; 0 0 0 1], row-major. In: q[16]. Out: T[4x4 row-major]. 382 arithmetic operations. */
-void ur5_flexible_tip_transform(const double q[UR5_FLEXIBLE_NQ], double T[4 * 4]);
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[66]. 39 arithmetic operations. */
+void ur5_flexible_rigid_parameters(const ur5_flexible_params *p, double alpha[UR5_FLEXIBLE_NP]);
 
-/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: q[16]. Out: J_theta[6x6 row-major], J_e[6x10 row-major]. 2194 arithmetic operations. */
-void ur5_flexible_jacobians(const double q[UR5_FLEXIBLE_NQ], double J_theta[6 * UR5_FLEXIBLE_NJ],
-                            double J_e[6 * UR5_FLEXIBLE_NE]);
+/* end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), q[16]. Out: T[4x4 row-major]. 382 arithmetic operations. */
+void ur5_flexible_tip_transform(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
+                                double T[4 * 4]);
 
-/* time derivative of J_theta(q) along qd. In: q[16], qd[16]. Out: Jdot_theta[6x6 row-major]. 2394 arithmetic operations. */
-void ur5_flexible_jacobian_dot_theta(const double q[UR5_FLEXIBLE_NQ],
+/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[16]. Out: J_theta[6x6 row-major], J_e[6x10 row-major]. 2194 arithmetic operations. */
+void ur5_flexible_jacobians(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
+                            double J_theta[6 * UR5_FLEXIBLE_NJ], double J_e[6 * UR5_FLEXIBLE_NE]);
+
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[16], qd[16]. Out: Jdot_theta[6x6 row-major]. 2394 arithmetic operations. */
+void ur5_flexible_jacobian_dot_theta(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
                                      const double qd[UR5_FLEXIBLE_NQ],
                                      double Jdot_theta[6 * UR5_FLEXIBLE_NJ]);
 
-/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[6], thetadot[6], v[6], a[6]. Out: Y[6x66 row-major]. 5447 arithmetic operations. */
-void ur5_flexible_rigid_regressor(const double theta[UR5_FLEXIBLE_NJ],
+/* rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[6], thetadot[6], v[6], a[6]. Out: Y[6x66 row-major]. 5447 arithmetic operations. */
+void ur5_flexible_rigid_regressor(const ur5_flexible_params *p, const double theta[UR5_FLEXIBLE_NJ],
                                   const double thetadot[UR5_FLEXIBLE_NJ],
                                   const double v[UR5_FLEXIBLE_NJ], const double a[UR5_FLEXIBLE_NJ],
                                   double Y[UR5_FLEXIBLE_NJ * UR5_FLEXIBLE_NP]);
 
-/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[6], thetadot[6], v[6], a[6], alpha[66]. Out: tau[6]. 2976 arithmetic operations. */
-void ur5_flexible_rigid_regressor_product(const double theta[UR5_FLEXIBLE_NJ],
+/* Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[6], thetadot[6], v[6], a[6], alpha[66]. Out: tau[6]. 2976 arithmetic operations. */
+void ur5_flexible_rigid_regressor_product(const ur5_flexible_params *p,
+                                          const double theta[UR5_FLEXIBLE_NJ],
                                           const double thetadot[UR5_FLEXIBLE_NJ],
                                           const double v[UR5_FLEXIBLE_NJ],
                                           const double a[UR5_FLEXIBLE_NJ],
                                           const double alpha[UR5_FLEXIBLE_NP],
                                           double tau[UR5_FLEXIBLE_NJ]);
 
-/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[6], thetadot[6], v[6], a[6]. Out: tau[6]. 2148 arithmetic operations. */
-void ur5_flexible_rigid_inverse_dynamics(const double theta[UR5_FLEXIBLE_NJ],
+/* M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[6], thetadot[6], v[6], a[6]. Out: tau[6]. 2452 arithmetic operations. */
+void ur5_flexible_rigid_inverse_dynamics(const ur5_flexible_params *p,
+                                         const double theta[UR5_FLEXIBLE_NJ],
                                          const double thetadot[UR5_FLEXIBLE_NJ],
                                          const double v[UR5_FLEXIBLE_NJ],
                                          const double a[UR5_FLEXIBLE_NJ],
                                          double tau[UR5_FLEXIBLE_NJ]);
 
-/* rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: theta[6]. Out: T[4x4 row-major]. 161 arithmetic operations. */
-void ur5_flexible_rigid_tip_transform(const double theta[UR5_FLEXIBLE_NJ], double T[4 * 4]);
+/* rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), theta[6]. Out: T[4x4 row-major]. 161 arithmetic operations. */
+void ur5_flexible_rigid_tip_transform(const ur5_flexible_params *p,
+                                      const double theta[UR5_FLEXIBLE_NJ], double T[4 * 4]);
 
-/* rigid Jacobian J_theta(theta, 0). In: theta[6]. Out: J[6x6 row-major]. 416 arithmetic operations. */
-void ur5_flexible_rigid_jacobian(const double theta[UR5_FLEXIBLE_NJ],
+/* rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[6]. Out: J[6x6 row-major]. 416 arithmetic operations. */
+void ur5_flexible_rigid_jacobian(const ur5_flexible_params *p, const double theta[UR5_FLEXIBLE_NJ],
                                  double J[6 * UR5_FLEXIBLE_NJ]);
 
-/* d/dt J_theta(theta, 0) along thetadot. In: theta[6], thetadot[6]. Out: Jdot[6x6 row-major]. 1043 arithmetic operations. */
-void ur5_flexible_rigid_jacobian_dot(const double theta[UR5_FLEXIBLE_NJ],
+/* d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[6], thetadot[6]. Out: Jdot[6x6 row-major]. 1043 arithmetic operations. */
+void ur5_flexible_rigid_jacobian_dot(const ur5_flexible_params *p,
+                                     const double theta[UR5_FLEXIBLE_NJ],
                                      const double thetadot[UR5_FLEXIBLE_NJ],
                                      double Jdot[6 * UR5_FLEXIBLE_NJ]);
 
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
-   In: q[16], qd[16], tau[6]. Out: qdd[16] (zero on failure). Returns UR5_FLEXIBLE_OK, or
-   an error code for a non-finite input or result or a mass matrix that is not positive definite. */
-int ur5_flexible_forward_dynamics(const double q[UR5_FLEXIBLE_NQ], const double qd[UR5_FLEXIBLE_NQ],
+   In: p, q[16], qd[16], tau[6]. Out: qdd[16] (zero on failure). Returns UR5_FLEXIBLE_OK,
+   or an error code for a non-finite input (runtime parameters included) or result or a mass
+   matrix that is not positive definite. */
+int ur5_flexible_forward_dynamics(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
+                                  const double qd[UR5_FLEXIBLE_NQ],
                                   const double tau[UR5_FLEXIBLE_NJ], double qdd[UR5_FLEXIBLE_NQ]);
 
 #ifdef __cplusplus

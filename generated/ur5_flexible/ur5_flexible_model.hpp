@@ -16,143 +16,161 @@ constexpr int NJ = UR5_FLEXIBLE_NJ;
 constexpr int NE = UR5_FLEXIBLE_NE;
 constexpr int NP = UR5_FLEXIBLE_NP;
 constexpr int NB = UR5_FLEXIBLE_NB;
+constexpr int NR = UR5_FLEXIBLE_NR;
+
+// The runtime parameters; ur5_flexible::params_default() the spec's values.
+using Params = ur5_flexible_params;
+inline const Params &params_default()
+{
+    return ur5_flexible_params_default;
+}
 
 using VectorQ = Eigen::Matrix<double, 16, 1>;
 using MatrixQ = Eigen::Matrix<double, 16, 16, Eigen::RowMajor>;
+using VectorP = Eigen::Matrix<double, 66, 1>;
 using Matrix4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
 using Matrix6J = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
 using Matrix6E = Eigen::Matrix<double, 6, 10, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 6, 1>;
 using MatrixJP = Eigen::Matrix<double, 6, 66, Eigen::RowMajor>;
-using VectorP = Eigen::Matrix<double, 66, 1>;
 
-// mass matrix M(q). In: q[16]. Out: M[16x16 row-major].
-inline MatrixQ mass_matrix(const VectorQ &q)
+// mass matrix M(q). In: p (the runtime parameters), q[16]. Out: M[16x16 row-major].
+inline MatrixQ mass_matrix(const Params &p, const VectorQ &q)
 {
     MatrixQ M;
-    ur5_flexible_mass_matrix(q.data(), M.data());
+    ur5_flexible_mass_matrix(&p, q.data(), M.data());
     return M;
 }
 
-// bias h = C(q, qd) qd. In: q[16], qd[16]. Out: h[16].
-inline VectorQ bias(const VectorQ &q, const VectorQ &qd)
+// bias h = C(q, qd) qd. In: p (the runtime parameters), q[16], qd[16]. Out: h[16].
+inline VectorQ bias(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     VectorQ h;
-    ur5_flexible_bias(q.data(), qd.data(), h.data());
+    ur5_flexible_bias(&p, q.data(), qd.data(), h.data());
     return h;
 }
 
-// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: q[16], qd[16]. Out: C[16x16 row-major].
-inline MatrixQ coriolis(const VectorQ &q, const VectorQ &qd)
+// Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[16], qd[16]. Out: C[16x16 row-major].
+inline MatrixQ coriolis(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     MatrixQ C;
-    ur5_flexible_coriolis(q.data(), qd.data(), C.data());
+    ur5_flexible_coriolis(&p, q.data(), qd.data(), C.data());
     return C;
 }
 
-// gravity vector g(q). In: q[16]. Out: g[16].
-inline VectorQ gravity(const VectorQ &q)
+// gravity vector g(q). In: p (the runtime parameters), q[16]. Out: g[16].
+inline VectorQ gravity(const Params &p, const VectorQ &q)
 {
     VectorQ g;
-    ur5_flexible_gravity(q.data(), g.data());
+    ur5_flexible_gravity(&p, q.data(), g.data());
     return g;
 }
 
-// stiffness matrix K. In: none. Out: K[16x16 row-major].
-inline MatrixQ stiffness()
+// stiffness matrix K. In: p (the runtime parameters). Out: K[16x16 row-major].
+inline MatrixQ stiffness(const Params &p)
 {
     MatrixQ K;
-    ur5_flexible_stiffness(K.data());
+    ur5_flexible_stiffness(&p, K.data());
     return K;
 }
 
-// structural damping matrix D. In: none. Out: D[16x16 row-major].
-inline MatrixQ damping()
+// structural damping matrix D. In: p (the runtime parameters). Out: D[16x16 row-major].
+inline MatrixQ damping(const Params &p)
 {
     MatrixQ D;
-    ur5_flexible_damping(D.data());
+    ur5_flexible_damping(&p, D.data());
     return D;
 }
 
-// end-effector transform T = [R p; 0 0 0 1], row-major. In: q[16]. Out: T[4x4 row-major].
-inline Matrix4 tip_transform(const VectorQ &q)
+// the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[66].
+inline VectorP rigid_parameters(const Params &p)
+{
+    VectorP alpha;
+    ur5_flexible_rigid_parameters(&p, alpha.data());
+    return alpha;
+}
+
+// end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), q[16]. Out: T[4x4 row-major].
+inline Matrix4 tip_transform(const Params &p, const VectorQ &q)
 {
     Matrix4 T;
-    ur5_flexible_tip_transform(q.data(), T.data());
+    ur5_flexible_tip_transform(&p, q.data(), T.data());
     return T;
 }
 
-// rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: q[16]. Out: J_theta[6x6 row-major], J_e[6x10 row-major].
-inline void jacobians(const VectorQ &q, Matrix6J &J_theta, Matrix6E &J_e)
+// rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[16]. Out: J_theta[6x6 row-major], J_e[6x10 row-major].
+inline void jacobians(const Params &p, const VectorQ &q, Matrix6J &J_theta, Matrix6E &J_e)
 {
-    ur5_flexible_jacobians(q.data(), J_theta.data(), J_e.data());
+    ur5_flexible_jacobians(&p, q.data(), J_theta.data(), J_e.data());
 }
 
-// time derivative of J_theta(q) along qd. In: q[16], qd[16]. Out: Jdot_theta[6x6 row-major].
-inline Matrix6J jacobian_dot_theta(const VectorQ &q, const VectorQ &qd)
+// time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[16], qd[16]. Out: Jdot_theta[6x6 row-major].
+inline Matrix6J jacobian_dot_theta(const Params &p, const VectorQ &q, const VectorQ &qd)
 {
     Matrix6J Jdot_theta;
-    ur5_flexible_jacobian_dot_theta(q.data(), qd.data(), Jdot_theta.data());
+    ur5_flexible_jacobian_dot_theta(&p, q.data(), qd.data(), Jdot_theta.data());
     return Jdot_theta;
 }
 
-// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: theta[6], thetadot[6], v[6], a[6]. Out: Y[6x66 row-major].
-inline MatrixJP rigid_regressor(const VectorJ &theta, const VectorJ &thetadot, const VectorJ &v,
-                                const VectorJ &a)
+// rigid regressor: Y alpha = M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta). In: p (the runtime parameters), theta[6], thetadot[6], v[6], a[6]. Out: Y[6x66 row-major].
+inline MatrixJP rigid_regressor(const Params &p, const VectorJ &theta, const VectorJ &thetadot,
+                                const VectorJ &v, const VectorJ &a)
 {
     MatrixJP Y;
-    ur5_flexible_rigid_regressor(theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
+    ur5_flexible_rigid_regressor(&p, theta.data(), thetadot.data(), v.data(), a.data(), Y.data());
     return Y;
 }
 
-// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: theta[6], thetadot[6], v[6], a[6], alpha[66]. Out: tau[6].
-inline VectorJ rigid_regressor_product(const VectorJ &theta, const VectorJ &thetadot,
-                                       const VectorJ &v, const VectorJ &a, const VectorP &alpha)
+// Y(theta, thetadot, v, a) alpha = M_tt(theta; alpha) a + C_t(theta, thetadot; alpha) v + g_t(theta; alpha) for any parameter vector alpha (eq. 47). In: p (the runtime parameters), theta[6], thetadot[6], v[6], a[6], alpha[66]. Out: tau[6].
+inline VectorJ rigid_regressor_product(const Params &p, const VectorJ &theta,
+                                       const VectorJ &thetadot, const VectorJ &v, const VectorJ &a,
+                                       const VectorP &alpha)
 {
     VectorJ tau;
-    ur5_flexible_rigid_regressor_product(theta.data(), thetadot.data(), v.data(), a.data(),
+    ur5_flexible_rigid_regressor_product(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                          alpha.data(), tau.data());
     return tau;
 }
 
-// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: theta[6], thetadot[6], v[6], a[6]. Out: tau[6].
-inline VectorJ rigid_inverse_dynamics(const VectorJ &theta, const VectorJ &thetadot,
-                                      const VectorJ &v, const VectorJ &a)
+// M_tt(theta) a + C_t(theta, thetadot) v + g_t(theta) of the rigid robot with the spec's parameters. In: p (the runtime parameters), theta[6], thetadot[6], v[6], a[6]. Out: tau[6].
+inline VectorJ rigid_inverse_dynamics(const Params &p, const VectorJ &theta,
+                                      const VectorJ &thetadot, const VectorJ &v, const VectorJ &a)
 {
     VectorJ tau;
-    ur5_flexible_rigid_inverse_dynamics(theta.data(), thetadot.data(), v.data(), a.data(),
+    ur5_flexible_rigid_inverse_dynamics(&p, theta.data(), thetadot.data(), v.data(), a.data(),
                                         tau.data());
     return tau;
 }
 
-// rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: theta[6]. Out: T[4x4 row-major].
-inline Matrix4 rigid_tip_transform(const VectorJ &theta)
+// rigid forward kinematics F_r(theta): the end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), theta[6]. Out: T[4x4 row-major].
+inline Matrix4 rigid_tip_transform(const Params &p, const VectorJ &theta)
 {
     Matrix4 T;
-    ur5_flexible_rigid_tip_transform(theta.data(), T.data());
+    ur5_flexible_rigid_tip_transform(&p, theta.data(), T.data());
     return T;
 }
 
-// rigid Jacobian J_theta(theta, 0). In: theta[6]. Out: J[6x6 row-major].
-inline Matrix6J rigid_jacobian(const VectorJ &theta)
+// rigid Jacobian J_theta(theta, 0). In: p (the runtime parameters), theta[6]. Out: J[6x6 row-major].
+inline Matrix6J rigid_jacobian(const Params &p, const VectorJ &theta)
 {
     Matrix6J J;
-    ur5_flexible_rigid_jacobian(theta.data(), J.data());
+    ur5_flexible_rigid_jacobian(&p, theta.data(), J.data());
     return J;
 }
 
-// d/dt J_theta(theta, 0) along thetadot. In: theta[6], thetadot[6]. Out: Jdot[6x6 row-major].
-inline Matrix6J rigid_jacobian_dot(const VectorJ &theta, const VectorJ &thetadot)
+// d/dt J_theta(theta, 0) along thetadot. In: p (the runtime parameters), theta[6], thetadot[6]. Out: Jdot[6x6 row-major].
+inline Matrix6J rigid_jacobian_dot(const Params &p, const VectorJ &theta, const VectorJ &thetadot)
 {
     Matrix6J Jdot;
-    ur5_flexible_rigid_jacobian_dot(theta.data(), thetadot.data(), Jdot.data());
+    ur5_flexible_rigid_jacobian_dot(&p, theta.data(), thetadot.data(), Jdot.data());
     return Jdot;
 }
 
 // Forward dynamics; returns the C status code (UR5_FLEXIBLE_OK on success).
-inline int forward_dynamics(const VectorQ &q, const VectorQ &qd, const VectorJ &tau, VectorQ &qdd)
+inline int forward_dynamics(const Params &p, const VectorQ &q, const VectorQ &qd,
+                            const VectorJ &tau, VectorQ &qdd)
 {
-    return ur5_flexible_forward_dynamics(q.data(), qd.data(), tau.data(), qdd.data());
+    return ur5_flexible_forward_dynamics(&p, q.data(), qd.data(), tau.data(), qdd.data());
 }
 
 } // namespace ur5_flexible

@@ -173,10 +173,22 @@ def format_summary(r) -> str:
         lines.append("  RMS position error per cycle (mm): "
                      + (", ".join(number(None if v is None else 1e3 * v, ".2f")
                                   for v in r["cycle_rms_position_error"]) or "n/a"))
+    for k, phase in enumerate(r.get("phases", ())):
+        mass = phase["payload_mass_kg"]
+        lines.append(
+            f"  phase {k + 1} ({phase['start_s']:g} to {phase['end_s']:g} s, "
+            + (f"payload {mass:g} kg, " if mass is not None else "")
+            + f"{'told' if phase['controller_told'] else 'not told'}, mu {phase['mu']:g}): "
+            f"tip position error RMS {number(_mm(phase['rms_position_error_m']), '.3f')} mm, "
+            f"largest {number(_mm(phase['max_position_error_m']), '.3f')} mm")
     lines.append(f"  status: {_status_words(r)}")
     if "verdict" in r:
         lines.append(f"verdict: {_verdict_line(r)}")
     return "\n".join(lines)
+
+
+def _mm(metres):
+    return None if metres is None else 1e3 * metres
 
 
 def _status_words(r) -> str:

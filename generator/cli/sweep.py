@@ -26,8 +26,11 @@ def register(subparsers):
     sweep.add_argument("spec", help="the arm's YAML spec")
     sweep.add_argument("--scenario", required=True, help="the scenario's YAML file")
     sweep.add_argument("--grid", help='e.g. "mu=0,0.5,0.92,1;payload_scale=1,10" (names: mu, '
-                       "payload_scale, parameter_error, gain_scale)")
-    sweep.add_argument("--ranges", help='Monte Carlo bounds, e.g. "payload_scale=0.5:3;mu=0.8:1"')
+                       "payload_scale, parameter_error, gain_scale, and the spec's runtime "
+                       'values: "payload.mass=2,8.66,20", payload.first_moment.x, b2.EI, ...; '
+                       "these and payload_scale reuse one build)")
+    sweep.add_argument("--ranges", help='Monte Carlo bounds, e.g. "payload_scale=0.5:3;mu=0.8:1" '
+                       "(the same names)")
     sweep.add_argument("--samples", type=int, default=16, help="Monte Carlo sample size")
     sweep.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
     sweep.add_argument("--backend", choices=("c", "python"), default="c")
@@ -47,9 +50,12 @@ def register(subparsers):
 def run(args) -> int:
     from ..sim import sweep as sw
 
+    from .. import load_spec
+
     check_arguments(args)
-    points = sw.parse_grid(args.grid) if args.grid else sw.parse_ranges(args.ranges, args.samples,
-                                                                         args.seed)
+    runtime = sw.runtime_dimensions(load_spec(args.spec))
+    points = sw.parse_grid(args.grid, runtime) if args.grid else \
+        sw.parse_ranges(args.ranges, args.samples, args.seed, runtime)
     client = dask_client(args.dask) if args.dask else None
     try:
         return _run(args, points, client)
@@ -121,7 +127,7 @@ def _run(args, points, client) -> int:
                           "ranges": args.ranges, "samples": args.samples, "seed": args.seed,
                           "backend": args.backend}}
     try:
-        log = sw.RowLog(args.output, meta, done)
+        log = sw.RowLog(args.output, meta, done, sw.columns_of(points))
     except OSError as exc:
         raise UsageError(f"-o {args.output}: cannot write there ({exc})") from None
     bar = Progress(True)  # the sweep's own line is always shown, timed from here

@@ -30,7 +30,7 @@ CONTROL_STATUS = (
 )
 MODEL_STATUS = (
     Code("OK", 0, "success"),
-    Code("ERR_NONFINITE_INPUT", 1, "q, qd or tau is NaN or infinite"),
+    Code("ERR_NONFINITE_INPUT", 1, "p, q, qd or tau is NaN or infinite"),
     Code("ERR_NOT_POSITIVE_DEFINITE", 2, "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)"),
     Code("ERR_NONFINITE_RESULT", 3, "qdd came out NaN or infinite"),
 )
@@ -76,6 +76,8 @@ STRUCTS = (
               "in the task's null space; unused when NT = NJ"),
         Field("real", "Gamma", "NP", "diagonal adaptation gains (eq. 49)"),
         Field("int", "adapt", "NP", "1: adapted, 0: known"),
+        Field("params", "model", "", "the runtime parameters the controller knows (its mass matrix, K "
+              "and D); where they change, set alpha0 = NAME_rigid_parameters(&model) too"),
         Field("real", "alpha0", "NP", "initial estimates of the adapted, values of the known (every mode)"),
         Field("real", "dt", "", "sample time (s)"),
         Field("real", "ik_tolerance", "", "inverse kinematics: residual (m, rad)"),
@@ -118,19 +120,20 @@ STRUCTS = (
 )
 
 
-def c_declaration(field: Field, prefix_upper: str, real: str) -> str:
+def c_declaration(field: Field, prefix: str, real: str) -> str:
     """`double Kp[NAME_NT * NAME_NT];` for a field of an arm."""
-    ctype = real if field.ctype == "real" else field.ctype
+    prefix_upper = prefix.upper()
+    ctype = {"real": real, "params": f"{prefix}_params"}.get(field.ctype, field.ctype)
     if not field.size:
         return f"{ctype} {field.name};"
     size = " * ".join(part if part.isdigit() else f"{prefix_upper}_{part}" for part in field.size.split("*"))
     return f"{ctype} {field.name}[{size}];"
 
 
-def api_context(prefix_upper: str, real) -> dict:
+def api_context(prefix: str, real) -> dict:
     """The tables above for the templates: codes as they are, structures with declarations."""
     structs = [{"name": s.name, "doc": s.doc,
-                "fields": [{"declaration": c_declaration(f, prefix_upper, real.name), "doc": f.doc}
+                "fields": [{"declaration": c_declaration(f, prefix, real.name), "doc": f.doc}
                            for f in s.fields]} for s in STRUCTS]
     return {"modes": MODES, "control_status": CONTROL_STATUS, "trajectories": TRAJECTORIES,
             "model_status": MODEL_STATUS, "structs": structs}

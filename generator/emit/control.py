@@ -44,6 +44,7 @@ def control_context(arm, real: RealType, defaults=None) -> dict:
         "K_ee": _c_list(K_ee, real), "D_ee": _c_list(D_ee, real),
         "py_K_ee": _py_list(K_ee), "py_D_ee": _py_list(D_ee),
         "beams": beams, "gauge_zero_row": zero_row, "single": real.name == "float",
+        "runtime_elastic": arm.runtime_elastic,
     }
     if defaults is not None:
         d = defaults

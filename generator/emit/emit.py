@@ -128,7 +128,8 @@ def _eigen_types(kernels):
     seen = {}
     for k in kernels:
         for arg in k.inputs + k.outputs:
-            seen.setdefault(_eigen_name(arg), arg)
+            if not arg.params:
+                seen.setdefault(_eigen_name(arg), arg)
     out = []
     for name, arg in seen.items():
         # Eigen requires column-major storage for compile-time column vectors
@@ -139,12 +140,14 @@ def _eigen_types(kernels):
 
 def _function_context(kernel, prefix, real: RealType, section_operations):
     head = f"void {prefix}_{kernel.name}({', '.join(c_arguments(kernel, prefix, real)) or 'void'})"
-    py_prelude = [f'{a.name} = _vector({a.name}, {a.size}, "{a.name}")' for a in kernel.inputs]
+    py_prelude = [f"{a.name} = _params_vector({a.name})" if a.params else
+                  f'{a.name} = _vector({a.name}, {a.size}, "{a.name}")' for a in kernel.inputs]
     returns = [f"_matrix({a.name}, {a.rows}, {a.cols})" if a.is_matrix else f"np.array({a.name})"
                for a in kernel.outputs]
     py_return = returns[0] if len(returns) == 1 else "(" + ", ".join(returns) + ")"
-    cpp_args = [f"const {_eigen_name(a)} &{a.name}" for a in kernel.inputs]
-    call_args = [f"{a.name}.data()" for a in kernel.inputs]
+    cpp_args = [f"const Params &{a.name}" if a.params else f"const {_eigen_name(a)} &{a.name}"
+                for a in kernel.inputs]
+    call_args = [f"&{a.name}" if a.params else f"{a.name}.data()" for a in kernel.inputs]
     if len(kernel.outputs) == 1:
         out = kernel.outputs[0]
         cpp_return = _eigen_name(out)
@@ -205,10 +208,10 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS, d
     c_functions = _c_file_functions(functions)
     c_verify_functions = _c_file_functions(verify_functions)
     fd = ks.kernel("forward_dynamics_kernel")
-    fd_args = [c_array_declaration(a, prefix.upper(), real, True) for a in fd.inputs] + \
-        [c_array_declaration(fd.outputs[0], prefix.upper(), real, False)]
+    fd_args = [c_array_declaration(a, prefix, real, True) for a in fd.inputs] + \
+        [c_array_declaration(fd.outputs[0], prefix, real, False)]
     context = control_context(arm, real, defaults)
-    context.update(api_context(prefix.upper(), real))
+    context.update(api_context(prefix, real))
     context.update({
         "name": ks.name,
         "prefix": prefix,
@@ -218,12 +221,18 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS, d
                   f"{arm.spec_sha256[:16]}). Do not edit: regenerate with `flexarm generate`.",
         "real": real.name,
         "nq": arm.nq, "nj": arm.nj, "ne": arm.ne, "np": arm.np, "nb": arm.nb,
+        "nr": sum(r.size for r in arm.runtime),
+        "py_params_items": ", ".join(
+            f'*_vector(p.{r.field}, {r.size}, "p.{r.field}")' if r.components else
+            f"float(p.{r.field})" for r in arm.runtime),
+        "runtime": [{"key": r.key, "field": r.field, "size": r.size, "doc": r.doc,
+                     "components": list(r.components),
+                     "c_values": [real.literal(v) for v in r.values],
+                     "py_values": [repr(float(v)) for v in r.values]} for r in arm.runtime],
         "coordinate_macros": list(arm.coordinate_macros),
         "parameter_macros": [("P_" + n.upper().replace(".", "_"), i)
                              for i, n in enumerate(arm.parameter_names)],
         "parameter_names": list(arm.parameter_names),
-        "parameter_values": [real.literal(v) for v in arm.parameter_values],
-        "py_parameter_values": [repr(float(v)) for v in arm.parameter_values],
         "functions": [f for f, k in zip(functions, model_kernels) if k.public],
         "all_functions": functions,
         "c_functions": c_functions,
@@ -303,6 +312,9 @@ def render(ks, real: str = "double", section_operations: int = C_SECTION_OPERATI
         "generator": "flexarm",
         "version": __version__,
         "spec": {"name": ks.name, "source": ks.arm.source, "sha256": ks.arm.spec_sha256},
+        # the runtime parameters: their spec key, NAME_params member, components and defaults
+        "runtime": [{"key": r.key, "field": r.field, "components": list(r.components),
+                     "default": list(r.values), "unit": r.unit} for r in ks.arm.runtime],
         "real": real,
         "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())},
     }

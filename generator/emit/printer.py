@@ -43,17 +43,27 @@ class RealType:
         return text + ("f" if self.name == "float" else "")
 
 
-def _op_statements(kernel, literal, unary, binary, end, fields, ops=None) -> list:
+def _c_input(arg, element) -> str:
+    """An input element in C: `q[3]`, or the runtime parameters' struct member `p->payload_mass`."""
+    return f"{arg.name}->{arg.members[element]}" if arg.params else f"{arg.name}[{element}]"
+
+
+def _py_input(arg, element) -> str:
+    """An input element in Python: every input, the parameters too, is a list of floats."""
+    return f"{arg.name}[{element}]"
+
+
+def _op_statements(kernel, literal, unary, binary, end, fields, ops=None, read=_c_input) -> list:
     """One statement per operation, the same for every language: `literal` prints a constant,
-    `unary`/`binary` are the pattern tables, `end` closes a statement, `fields` fills patterns.
-    `ops` (default: all of the kernel's) is the run of operations to print."""
-    in_names = [a.name for a in kernel.inputs]
+    `unary`/`binary` are the pattern tables, `end` closes a statement, `fields` fills patterns,
+    `read` prints an input element. `ops` (default: all of the kernel's) is the run of
+    operations to print."""
     out_names = [a.name for a in kernel.outputs]
     lines = []
     for op in kernel.ops if ops is None else ops:
         kind = op[0]
         if kind == "input":
-            rhs = f"{in_names[op[2]]}[{op[3]}]"
+            rhs = read(kernel.inputs[op[2]], op[3])
         elif kind == "const":
             rhs = literal(op[2])
         elif kind == "unary":
@@ -79,8 +89,8 @@ def _c_declarations(real: RealType, names) -> list:
 
 def c_arguments(kernel, prefix: str, real: RealType) -> list:
     """The C parameter declarations of a kernel: its inputs (const), then its outputs."""
-    return [c_array_declaration(a, prefix.upper(), real, True) for a in kernel.inputs] + \
-        [c_array_declaration(a, prefix.upper(), real, False) for a in kernel.outputs]
+    return [c_array_declaration(a, prefix, real, True) for a in kernel.inputs] + \
+        [c_array_declaration(a, prefix, real, False) for a in kernel.outputs]
 
 
 def _c_zero_fill(kernel, real: RealType) -> list:
@@ -169,16 +179,20 @@ def c_sections(kernel, real: RealType, prefix: str, limit: int = C_SECTION_OPERA
 def py_statements(kernel) -> list:
     """Python statements of a kernel body, on lists of floats (inputs already converted)."""
     lines = [f"{arg.name} = [0.0] * {arg.size}" for arg in kernel.outputs]
-    return lines + _op_statements(kernel, lambda v: repr(float(v)), _PY_UNARY, _PY_BINARY, "", {})
+    return lines + _op_statements(kernel, lambda v: repr(float(v)), _PY_UNARY, _PY_BINARY, "", {},
+                                  read=_py_input)
 
 
 def c_array_declaration(arg, prefix: str, real: RealType, const: bool) -> str:
     """`const double q[NAME_NQ]`; a pointer where the array is empty (ISO C has no zero-size
-    arrays: J_e of a rigid arm)."""
+    arrays: J_e of a rigid arm); `const NAME_params *p` for the runtime parameters."""
     qualifier = "const " if const else ""
+    if arg.params:
+        return f"const {prefix}_params *{arg.name}"
     if arg.size == 0:
         return f"{qualifier}{real.name} *{arg.name}"
-    dims = "*".join(d if d.isdigit() else _prefixed(d, prefix) for d in arg.dims) if arg.dims \
+    upper = prefix.upper()
+    dims = "*".join(d if d.isdigit() else _prefixed(d, upper) for d in arg.dims) if arg.dims \
         else str(arg.size)
     return f"{qualifier}{real.name} {arg.name}[{dims}]"
 
@@ -191,6 +205,7 @@ def _prefixed(dim: str, prefix: str) -> str:
 
 def signature_comment(kernel) -> str:
     """One line: inputs and outputs with sizes and storage order."""
-    ins = ", ".join(f"{a.name}[{a.shape_text}]" for a in kernel.inputs) or "none"
+    ins = ", ".join("p (the runtime parameters)" if a.params else f"{a.name}[{a.shape_text}]"
+                    for a in kernel.inputs) or "none"
     outs = ", ".join(f"{a.name}[{a.shape_text}]" for a in kernel.outputs)
     return f"{kernel.doc}. In: {ins}. Out: {outs}."

@@ -17,6 +17,10 @@ class Arg:
     doc: str = ""
     symmetric: bool = False   # outputs only: computed once per pair (i, j), (j, i)
     dims: tuple = ()          # the sizes by name, e.g. ("NQ", "NQ"), for emitted declarations
+    # the runtime parameters (NAME_params): each element's member in the emitted struct, e.g.
+    # ("payload_mass", "payload_first_moment[0]", ...)
+    params: bool = False
+    members: tuple = ()
 
     @property
     def size(self) -> int:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..model.payload_dominated import payload_dominated
 from .affine import fold_affine
 from .kernels import Arg, Kernel, KernelSet, count_arithmetic
 
@@ -73,6 +74,13 @@ def kernel_from_sx(name, doc, inputs, outputs, public=True, group="model", fold=
     unused = tuple(arg.name for i, (arg, _) in enumerate(inputs) if i not in used)
     return Kernel(name, doc, tuple(a for a, _ in inputs), tuple(a for a, _ in outputs), ops,
                   n_slots, tuple(zero_fill), unused, public, group)
+
+
+def runtime_members(runtime) -> tuple:
+    """Each runtime component's member of the emitted NAME_params, in the order of the flat
+    runtime vector: `payload_mass`, `payload_first_moment[0]`, ..."""
+    return tuple(r.field if not r.components else f"{r.field}[{i}]"
+                 for r in runtime for i in range(r.size))
 
 
 def ldl_solve(M, b):
@@ -137,7 +145,7 @@ def lower(model, progress=None, fold=True) -> KernelSet:
     """Every emitted function of `model` as a kernel. progress(done, total, name), if given, is
     called as each kernel is lowered; `fold=False` keeps CasADi's operations as they are (for
     comparison). Reads only the model's expressions and its ArmData, never the spec."""
-    sx, arm = model.sx, model.arm_data
+    sx, arm = model.sx_runtime, model.arm_data
     n, nj, ne, npar, nb = arm.nq, arm.nj, arm.ne, arm.np, arm.nb
     q, qd, theta, thetadot, v, a, tau = sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.tau
     Q = Arg("q", n, dims=("NQ",), doc="generalized coordinates (theta, q_e)")
@@ -148,7 +156,10 @@ def lower(model, progress=None, fold=True) -> KernelSet:
     A = Arg("a", nj, dims=("NJ",), doc="acceleration-like argument")
     TAU = Arg("tau", nj, dims=("NJ",), doc="joint torques")
     ALPHA = Arg("alpha", npar, dims=("NP",), doc="rigid-robot parameters (parameter_names order)")
-    K, D = ca.DM(np.array(arm.K)), ca.DM(np.array(arm.D))
+    K, D = sx.K, sx.D
+    PARAMS = Arg("p", len(model.runtime_defaults), dims=("NR",), params=True,
+                 members=runtime_members(model.runtime),
+                 doc="runtime parameters (NAME_params: the payload's values, ...)")
 
     rhs = -sx.h - D @ qd - K @ q - sx.g
     rhs = rhs + ca.vertcat(tau, ca.SX(ne, 1))
@@ -162,6 +173,9 @@ def lower(model, progress=None, fold=True) -> KernelSet:
         ("gravity", "gravity vector g(q)", [(Q, q)], [(Arg("g", n, dims=("NQ",)), sx.g)]),
         ("stiffness", "stiffness matrix K", [], [(Arg("K", n, n, dims=("NQ", "NQ")), K)]),
         ("damping", "structural damping matrix D", [], [(Arg("D", n, n, dims=("NQ", "NQ")), D)]),
+        ("rigid_parameters", "the rigid-robot parameters alpha (parameter_names order) of the arm "
+         "with the runtime values p, the known parameters of the controllers", [],
+         [(Arg("alpha", npar, dims=("NP",)), sx.alpha_known)]),
         ("tip_pose", "end-effector pose rho = (x, y, phi)", [(Q, q)], [(Arg("rho", 3, dims=("3",)), sx.rho)]),
         ("jacobians", "rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3)",
           [(Q, q)], [(Arg("J_theta", 3, nj, dims=("3", "NJ")), sx.J_theta), (Arg("J_e", 3, ne, dims=("3", "NE")), sx.J_e)]),
@@ -189,7 +203,7 @@ def lower(model, progress=None, fold=True) -> KernelSet:
     ]
     if not arm.planar:
         specs = _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne)
-    pd = model.payload_dominated
+    pd = payload_dominated(model, sx) if model.planar else None
     if pd is not None:
         X = Arg("x", 2 * n, dims=("2*NQ",), doc="(theta, q_e, thetadot, q_edot)")
         MU = Arg("mu", 1, dims=("1",), doc="mu of the mu-tip output")
@@ -201,10 +215,10 @@ def lower(model, progress=None, fold=True) -> KernelSet:
              [(Arg("terms", 3, dims=("3",)), pd.terms)], True, "verify"),
         ]
     kernels = []
-    for i, spec in enumerate(specs):
+    for i, (name, doc, inputs, *rest) in enumerate(specs):
         if progress:
-            progress(i, len(specs), spec[0])
-        kernels.append(kernel_from_sx(*spec, fold=fold))
+            progress(i, len(specs), name)
+        kernels.append(kernel_from_sx(name, doc, [(PARAMS, sx.P)] + list(inputs), *rest, fold=fold))
     if progress:
         progress(len(specs), len(specs), "")
     return KernelSet(arm=arm, kernels=tuple(kernels))

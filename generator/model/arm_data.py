@@ -146,6 +146,12 @@ class ArmData:
     gauges: tuple                   # GaugeBeam per flexible link, from the base
     example: "ExampleLoop" = None   # the emitted example_main.c's move and gains
     planar: bool = True             # False: a spatial arm (6-row Jacobians, tip transform)
+    runtime: tuple = ()             # spec.runtime.RuntimeValue per runtime parameter
+
+    @property
+    def runtime_elastic(self) -> bool:
+        """K or D depends on a runtime value (a beam's stiffness, mass or damping ratio)."""
+        return any(r.owner in self.beam_names for r in self.runtime)
 
     @property
     def nb(self) -> int:

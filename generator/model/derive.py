@@ -17,14 +17,18 @@ n^3). Mdot - 2C = (dp/dq)^T - dp/dq is skew-symmetric by construction.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from functools import cached_property
+from typing import Optional
 
+import casadi as ca
 import numpy as np
 import sympy as sp
 
 from ..errors import SpecError
 from ..spec import Joint, RigidBody, Spec
 from ..spec.geometry import rpy_matrix
+from ..spec.runtime import runtime_values, with_values
 from . import formulation as fm
 from . import spatial as sp_fm
 from .arm_data import (ArmData, InverseKinematics, example_loop, gauge_beam, inverse_kinematics,
@@ -32,7 +36,7 @@ from .arm_data import (ArmData, InverseKinematics, example_loop, gauge_beam, inv
 from .lumping import beam_tip_load, beam_tip_load3, rigid_links, rigid_links3
 from .payload_dominated import payload_dominated
 from .parameters import base_parameters, link_values, parameter_names, parameter_values
-from .shapes import beam_integrals, damping_matrix, mode_shapes
+from .shapes import beam_integrals, damping_matrix, modal_damping, mode_shapes
 from .spatial_beam import family_damping, spatial_beam_integrals, torsion_shapes
 from .sx import build_sx
 
@@ -45,7 +49,7 @@ class Model:
     Sizes: nj joints, ne elastic coordinates, n = nj + ne; q = col(theta, q_e), joints first, then
     each beam's modes from the base (docs/physics.md)."""
 
-    def __init__(self, spec: Spec):
+    def __init__(self, spec: Spec, shapes_from: Optional[Spec] = None):
         t0 = time.perf_counter()
         self.spec = spec
         self.name = spec.name
@@ -57,32 +61,46 @@ class Model:
         self.n = self.nj + self.ne
         self.coordinate_names = [f"theta_{j}" for j in self.joint_names] + [
             name for b in spec.beams for name in _beam_coordinate_names(b, self.planar)]
+        # the values that stay symbols of the emitted code (spec/runtime.py), flat in that order
+        self.runtime = runtime_values(spec)
+        self.runtime_defaults = np.array([v for r in self.runtime for v in r.values], dtype=float)
 
-        # beams: shapes, modal integrals, K and D blocks
+        # beams: shapes (those of `shapes_from`'s values where given: a runtime value's shapes
+        # stay the spec's), modal integrals, K and D blocks
+        shape_source = shapes_from or spec
         self.shapes, self.integrals, self.tip_loads = {}, {}, {}
         self.K = np.zeros((self.n, self.n))
         self.D = np.zeros((self.n, self.n))
-        self.beam_coords = {}
+        self.beam_coords, self.family_blocks = {}, []
         offset = self.nj
         for beam in spec.beams:
+            shaped = next(b for b in shape_source.beams if b.name == beam.name)
+            zeta = beam.flexible.damping_ratio
             if self.planar:
-                load = beam_tip_load(spec, beam)
+                load = beam_tip_load(shape_source, shaped)
                 shapes = mode_shapes(beam.flexible.shape, beam.length, beam.modes,
-                                     tip_mass=load.m, tip_inertia=load.Izz, beam_mass=beam.mass)
+                                     tip_mass=load.m, tip_inertia=load.Izz, beam_mass=shaped.mass)
                 bi = beam_integrals(shapes, beam.mass, beam.flexible.EI)
-                Kb, Db = bi.Kb, damping_matrix(bi, beam.flexible.damping_ratio)
+                Kb, Db = bi.Kb, damping_matrix(bi, zeta)
+                families = [(0, beam.modes, bi.Kb, damping_matrix(bi, 1.0), "EI",
+                             beam.flexible.EI, True)]
             else:
-                load = beam_tip_load3(spec, beam)
-                shapes = spatial_beam_shapes(beam, load)
+                load = beam_tip_load3(shape_source, shaped)
+                shapes = spatial_beam_shapes(shaped, load)
                 bi = spatial_beam_integrals(
                     shapes["y"], shapes.get("z"), shapes.get("t"), beam.mass, beam.flexible.EI,
                     beam.bending_z.EI if beam.bending_z else 0.0,
                     beam.torsion.GJ if beam.torsion else 0.0,
                     beam.torsion.polar_inertia if beam.torsion else 0.0, beam.foreshortening)
-                Kb, Db = bi.stiffness(), family_damping(bi, beam.flexible.damping_ratio)
+                Kb, Db = bi.stiffness(), family_damping(bi, zeta)
+                families = _spatial_family_blocks(beam, bi)
             sl = slice(offset, offset + beam.modes)
             self.K[sl, sl] = Kb
             self.D[sl, sl] = Db
+            for start, stop, K0, D1, key, stiffness, mass_scaled in families:
+                self.family_blocks.append(FamilyBlock(
+                    beam.name, offset + start, offset + stop, K0, D1, f"{beam.name}.{key}",
+                    stiffness, beam.mass if mass_scaled else None, zeta))
             self.shapes[beam.name], self.integrals[beam.name] = shapes, bi
             self.tip_loads[beam.name] = load
             self.beam_coords[beam.name] = tuple(range(sl.start, sl.stop))
@@ -109,39 +127,116 @@ class Model:
         return fm if self.planar else sp_fm
 
     # -- chain descriptions handed to the formulation -------------------------------------
-    def elements(self):
-        """The flexible chain as formulation elements, with the payload as its last rigid body."""
-        if not self.planar:
-            return self._spatial_elements()
-        out, k = [], 0
-        for entry in self.spec.chain:
-            if isinstance(entry, Joint):
-                out.append(fm.JointElement(k, entry.rotor_inertia))
-                k += 1
-            elif isinstance(entry, RigidBody):
-                out.append(fm.RigidElement(entry.mass, entry.first_moment, entry.first_moment_y,
-                                           entry.inertia, entry.attachment))
-            else:
-                out.append(fm.BeamElement(self.integrals[entry.name], self.beam_coords[entry.name]))
-        p = self.spec.payload
-        out.append(fm.RigidElement(p.mass, p.first_moment, p.first_moment_y, p.inertia, (0.0, 0.0)))
+    def runtime_entries(self, P=None) -> dict:
+        """{key: [the entries of P]} of each runtime value; {} for P None (the spec's numbers)."""
+        if P is None:
+            return {}
+        out, k = {}, 0
+        for r in self.runtime:
+            out[r.key] = [P[k + i] for i in range(r.size)]
+            k += r.size
         return out
 
-    def _spatial_elements(self):
+    def _mass_properties(self, owner, body, entries):
+        """(m, first moment, inertia) of a rigid body or the payload: planar (m, (cx, cy), Izz),
+        spatial (m, s (3), 3 x 3 tensor), each a runtime symbol where `entries` has one."""
+        m = entries.get(f"{owner}.mass", [body.mass])[0]
+        moment = entries.get(f"{owner}.first_moment")
+        inertia = entries.get(f"{owner}.inertia")
+        if self.planar:
+            return (m, tuple(moment) if moment else (body.first_moment, body.first_moment_y),
+                    inertia[0] if inertia else body.inertia)
+        if inertia:
+            xx, yy, zz, xy, xz, yz = inertia
+            tensor = ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
+        else:
+            tensor = body.tensor
+        return m, tuple(moment) if moment else body.moment3, tensor
+
+    def elements(self, P=None):
+        """The flexible chain as formulation elements, with the payload as its last rigid body;
+        with P (the runtime vector, CasADi SX) the runtime values are its entries."""
+        entries = self.runtime_entries(P)
         out, k = [], 0
         for entry in self.spec.chain:
             if isinstance(entry, Joint):
-                out.append(sp_fm.SpatialJoint(k, entry.unit_axis, entry.rotor_inertia))
+                out.append(fm.JointElement(k, entry.rotor_inertia) if self.planar else
+                           sp_fm.SpatialJoint(k, entry.unit_axis, entry.rotor_inertia))
                 k += 1
             elif isinstance(entry, RigidBody):
-                out.append(sp_fm.SpatialRigid(entry.mass, entry.moment3, entry.tensor,
-                                              entry.attachment3,
+                m, s, inertia = self._mass_properties(entry.name, entry, entries)
+                out.append(fm.RigidElement(m, *s, inertia, entry.attachment) if self.planar else
+                           sp_fm.SpatialRigid(m, s, inertia, entry.attachment3,
                                               sp_fm.rotation_numeric(rpy_matrix(entry.rotation3))))
             else:
-                out.append(sp_fm.SpatialBeam(self.integrals[entry.name], self.beam_coords[entry.name]))
-        p = self.spec.payload
-        out.append(sp_fm.SpatialRigid(p.mass, p.moment3, p.tensor))
-        return out
+                mass = entries.get(f"{entry.name}.mass")
+                scale = mass[0] / entry.mass if mass else 1.0
+                element = fm.BeamElement if self.planar else sp_fm.SpatialBeam
+                out.append(element(self.integrals[entry.name], self.beam_coords[entry.name], scale))
+        m, s, inertia = self._mass_properties("payload", self.spec.payload, entries)
+        out.append(fm.RigidElement(m, *s, inertia, (0.0, 0.0)) if self.planar else
+                   sp_fm.SpatialRigid(m, s, inertia))
+        if self.planar:
+            return fm.merged(out, fm.RigidElement, fm.merge_rigid)
+        return fm.merged(out, sp_fm.SpatialRigid, sp_fm.merge_rigid)
+
+    def stiffness_damping(self, P=None):
+        """(K, D): numpy arrays for P None, else CasADi SX of the runtime vector P. Each family's
+        blocks scale exactly with its runtime values, the shapes fixed: K with EI (or GJ), D =
+        M Phi diag(2 zeta w) Phi^T M with zeta sqrt(EI m) (rhoA m / L in M, w = sqrt(EI / m)...;
+        the torsion's rhoJ_p is not the beam's mass)."""
+        entries = self.runtime_entries(P)
+        if not entries:
+            return self.K.copy(), self.D.copy()
+        K, D = ca.SX(ca.DM(self.K)), ca.SX(ca.DM(self.D))
+        for b in self.family_blocks:
+            stiffness = entries.get(b.stiffness_key)
+            mass = entries.get(f"{b.beam}.mass") if b.mass is not None else None
+            zeta = entries.get(f"{b.beam}.damping_ratio")
+            if not (stiffness or mass or zeta):
+                continue
+            ks = stiffness[0] / b.stiffness if stiffness else 1.0
+            ms = mass[0] / b.mass if mass else 1.0
+            z = zeta[0] if zeta else b.zeta
+            sl = slice(b.start, b.stop)
+            K[sl, sl] = ks * ca.sparsify(ca.DM(b.K0))
+            D[sl, sl] = z * ca.sqrt(ks * ms) * ca.sparsify(ca.DM(b.D1))
+        return K, D
+
+    @cached_property
+    def rigid_parameter_map(self):
+        """(alpha_fixed, A) with alpha(p) = alpha_fixed + A p for the runtime vector p: the
+        rigid-robot parameters are linear in every mass property (lumping.py sums them with
+        parallel-axis shifts of fixed geometry), so the columns are exact differences."""
+        zero = {r.key: (0.0,) * r.size for r in self.runtime}
+        fixed = parameter_values(with_values(self.spec, zero))
+        columns, k = [], 0
+        for r in self.runtime:
+            for i in range(r.size):
+                unit = dict(zero)
+                unit[r.key] = tuple(1.0 if j == i else 0.0 for j in range(r.size))
+                columns.append(parameter_values(with_values(self.spec, unit)) - fixed)
+                k += 1
+        A = np.column_stack(columns) if columns else np.zeros((len(fixed), 0))
+        return fixed, A
+
+    def rigid_parameters(self, p=None):
+        """alpha at the runtime values p (numpy; default the spec's values), or as CasADi SX of a
+        symbolic p."""
+        fixed, A = self.rigid_parameter_map
+        if p is None:
+            return self.parameter_values.copy()
+        if isinstance(p, (ca.SX, ca.MX)):
+            return ca.DM(fixed) + ca.mtimes(ca.sparsify(ca.DM(A)), p)
+        return fixed + A @ np.asarray(p, dtype=float)
+
+    @cached_property
+    def sx_runtime(self):
+        """The CasADi model with the runtime values as the symbols `sx.P`: what the emitter
+        lowers (the spec's model itself when nothing is runtime)."""
+        if not self.runtime:
+            return self.sx
+        return build_sx(self, ca.SX.sym("p", len(self.runtime_defaults)))
 
     def rigid_elements(self, alpha):
         """The corresponding rigid robot, its link parameters given by `alpha` (numbers or
@@ -191,7 +286,7 @@ class Model:
             parameter_values=tuple(float(v) for v in self.parameter_values),
             K=tuple(tuple(float(v) for v in row) for row in self.K),
             D=tuple(tuple(float(v) for v in row) for row in self.D),
-            task=self.task, ik=ik, gauges=gauges, example=example)
+            task=self.task, ik=ik, gauges=gauges, example=example, runtime=self.runtime)
 
     @cached_property
     def controller_defaults(self):
@@ -393,6 +488,39 @@ def _beam_coordinate_names(beam, planar) -> list:
             for k in range(modes)]
 
 
+@dataclass(frozen=True)
+class FamilyBlock:
+    """One deformation family's block of K and D, for runtime values: q[start:stop], K0 at the
+    spec's stiffness, D1 the modal damping at zeta = 1; `stiffness_key` (NAME.EI, NAME.GJ, ...)
+    with its spec value, the beam's mass (None where rhoA does not weight the family: torsion)
+    and damping ratio."""
+    beam: str
+    start: int
+    stop: int
+    K0: np.ndarray
+    D1: np.ndarray
+    stiffness_key: str
+    stiffness: float
+    mass: Optional[float]
+    zeta: float
+
+
+def _spatial_family_blocks(beam, bi) -> list:
+    """(start, stop, K0, D1, stiffness key, stiffness, mass-weighted) per family of a spatial
+    beam, in coordinate order."""
+    out, k = [], 0
+    families = [(bi.M_yy, bi.K_y, "EI", beam.flexible.EI, True)]
+    if beam.bending_z is not None:
+        families.append((bi.M_zz, bi.K_z, "bending_z.EI", beam.bending_z.EI, True))
+    if beam.torsion is not None:
+        families.append((bi.M_tt, bi.K_t, "GJ", beam.torsion.GJ, False))
+    for M, K, key, stiffness, mass_scaled in families:
+        m = M.shape[0]
+        out.append((k, k + m, K, modal_damping(M, K, 1.0), key, stiffness, mass_scaled))
+        k += m
+    return out
+
+
 def spatial_beam_shapes(beam, load) -> dict:
     """Each family's shapes; a clamped_mass family takes the outboard mass and the outboard
     inertia about the tip axis it turns the tip about: z for bending along y, y for bending along
@@ -469,13 +597,15 @@ def _sympy_coriolis_and_bias(inertias, q, qd, n):
 NUMERIC_FAILURES = (ArithmeticError, ValueError, np.linalg.LinAlgError)
 
 
-def derive(spec: Spec) -> Model:
+def derive(spec: Spec, shapes_from: Optional[Spec] = None) -> Model:
     """The equations of motion, kinematics and rigid-robot regressor of the arm `spec`. Values
     inside the spec's bounds whose combination still leaves double precision (a 1e6 kg payload
-    on a 1 mg beam, say) are a SpecError naming the file, not a traceback."""
+    on a 1 mg beam, say) are a SpecError naming the file, not a traceback. `shapes_from`: a spec
+    of the same chain whose values set the clamped_mass shapes (the arm a runtime build was
+    generated for), else `spec` itself."""
     try:
         with np.errstate(all="ignore"):
-            return Model(spec)
+            return Model(spec, shapes_from)
     except NUMERIC_FAILURES as exc:
         raise SpecError([numeric_failure(spec.source, exc)]) from None
 

@@ -43,6 +43,41 @@ class RigidElement:
 class BeamElement:
     integrals: BeamIntegrals
     coords: tuple             # indices of this beam's elastic coordinates in q
+    # the beam's mass over the mass its integrals were computed with (a runtime mass: every
+    # inertial integral is proportional to rhoA, the shapes stay those of the spec's value)
+    mass_scale: object = 1.0
+
+
+def scaled(k, x):
+    """k x, without an operation where k is the number 1."""
+    return x if isinstance(k, (int, float)) and k == 1 else k * x
+
+
+def merge_rigid(a: RigidElement, b: RigidElement) -> RigidElement:
+    """Two rigid bodies with no joint or beam between them (b's frame at a's attachment, same
+    orientation) as one about a's frame, by the parallel-axis shift. Exact; it keeps a runtime
+    payload's terms to a few operations on its parameters instead of one set per coordinate."""
+    ox, oy = a.attach
+    return RigidElement(a.m + b.m, a.cx + _times(b.m, ox) + b.cx, a.cy + _times(b.m, oy) + b.cy,
+                        a.inertia + b.inertia + _times(b.cx, 2.0 * ox) + _times(b.cy, 2.0 * oy)
+                        + _times(b.m, ox * ox + oy * oy),
+                        (ox + b.attach[0], oy + b.attach[1]))
+
+
+def _times(x, c: float):
+    """x c, without an operation where the number c is 0 or 1."""
+    return 0.0 if c == 0 else x if c == 1 else x * c
+
+
+def merged(elements, rigid_type, merge) -> list:
+    """`elements` with each run of consecutive rigid bodies merged into one (merge_rigid)."""
+    out = []
+    for el in elements:
+        if out and isinstance(el, rigid_type) and isinstance(out[-1], rigid_type):
+            out[-1] = merge(out[-1], el)
+        else:
+            out.append(el)
+    return out
 
 
 class SympyOps:
@@ -190,11 +225,16 @@ def body_mass_matrix(ops, body: BodyState, q):
          [-s^T q_b, S1,  J0 + q_b^T Mpp q_b,   sx^T],
          [0,        s,   sx,                   Mpp ]]."""
     el = body.element
-    n = ops.size(body.J_v)[1]
     if isinstance(el, RigidElement):
         J = ops.vstack(body.J_v, body.J_w)
         Mi = ops.matrix([[el.m, 0, -el.cy], [0, el.m, el.cx], [-el.cy, el.cx, el.inertia]])
         return J, Mi
+    J, Mi = _beam_mass_matrix(ops, el, body, q)
+    return J, scaled(el.mass_scale, Mi)
+
+
+def _beam_mass_matrix(ops, el, body, q):
+    n = ops.size(body.J_v)[1]
     bi = el.integrals
     nb = len(el.coords)
     qb = [q[c] for c in el.coords]
@@ -234,8 +274,9 @@ def kinetic_energy(ops, elements, q, qd):
             dot = lambda a, b: sum(float(x) * y for x, y in zip(a, b))  # noqa: E731
             quad = lambda x: sum(float(bi.Mpp[i, j]) * x[i] * x[j]       # noqa: E731
                                  for i in range(nb) for j in range(nb))
-            T = T + (bi.mass * (vx * vx + vy * vy) + w * w * (bi.J0 + quad(qb)) + quad(qdb)) / 2 \
+            T_beam = (bi.mass * (vx * vx + vy * vy) + w * w * (bi.J0 + quad(qb)) + quad(qdb)) / 2 \
                 + w * (vy * bi.S1 - vx * dot(bi.s, qb)) + vy * dot(bi.s, qdb) + w * dot(bi.sx, qdb)
+            T = T + scaled(el.mass_scale, T_beam)
             u_tip, slope = dot(bi.psi_tip, qb), dot(bi.slope_tip, qb)
             tx, ty = vx - w * u_tip, vy + w * bi.length + dot(bi.psi_tip, qdb)
             c, s = ops.cos(slope), ops.sin(slope)
@@ -256,8 +297,9 @@ def gravity_potential(ops, kin: ChainKinematics, q, gravity):
             m, c = el.m, ops.matrix([[el.cx], [el.cy]])
         else:
             bi = el.integrals
-            m = bi.mass
-            c = ops.matrix([[bi.S1], [sum(float(a) * q[k] for a, k in zip(bi.s, el.coords))]])
+            m = scaled(el.mass_scale, bi.mass)
+            c = scaled(el.mass_scale, ops.matrix(
+                [[bi.S1], [sum(float(a) * q[k] for a, k in zip(bi.s, el.coords))]]))
         first = m * body.p + _rotate(ops, body.phi, c)
         V = V - (gx * first[0] + gy * first[1])
     return V

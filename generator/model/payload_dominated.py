@@ -25,14 +25,15 @@ class PayloadDominated:
     terms: ca.SX      # (S_mu, supply rhodot_mu^T tauhat, dissipation (1 - mu) q_ed^T D q_ed)
 
 
-def payload_dominated(model):
+def payload_dominated(model, sx=None):
     """The expressions of the module docstring, or None where they do not exist: a rigid arm,
-    or a task Jacobian that is not square."""
+    or a task Jacobian that is not square. `sx`: the model's CasADi expressions to build on
+    (default model.sx; model.sx_runtime makes them functions of the runtime values too)."""
     nj, ne, n = model.nj, model.ne, model.n
     rows = list(model.task.rows)
     if ne == 0 or len(rows) != nj:
         return None
-    sx = model.sx
+    sx = model.sx if sx is None else sx
     x = ca.SX.sym("x", 2 * n)
     mu = ca.SX.sym("mu", 1)
     tau = sx.tau
@@ -47,7 +48,7 @@ def payload_dominated(model):
     tauhat = ca.solve(J.T, tau)
     bias = ca.substitute(ca.substitute(sx.h, sx.q, straight), sx.qd, rigid_rates)[:nj]
     Ce = 0.5 * ca.jtimes(Mhat, theta, thd)
-    Kee, Dee = ca.DM(model.K[nj:, nj:]), ca.DM(model.D[nj:, nj:])
+    Kee, Dee = sx.K[nj:, nj:], sx.D[nj:, nj:]
     thdd = ca.solve(Mtt, tau - bias)
     qedd = ca.solve(Mhat, -Je.T @ tauhat - (Ce + Dee) @ qed - Kee @ qe)
     storage = 0.5 * ca.dot(thd, Mtt @ thd) + 0.5 * (1 - mu) * (ca.dot(qed, Mhat @ qed) + ca.dot(qe, Kee @ qe))

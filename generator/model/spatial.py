@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .formulation import scaled
+
 
 @dataclass(frozen=True)
 class SpatialJoint:
@@ -48,6 +50,35 @@ class SpatialRigid:
 class SpatialBeam:
     integrals: object         # spatial_beam.SpatialBeamIntegrals
     coords: tuple             # q indices: (q_y..., q_z..., q_t...)
+    mass_scale: object = 1.0  # as formulation.BeamElement's: scales the rhoA integrals, not rhoJ_p
+
+
+def merge_rigid(a: SpatialRigid, b: SpatialRigid) -> SpatialRigid:
+    """Two rigid bodies with no joint or beam between them (b's frame at a's offset, turned by a's
+    rotation R) as one about a's frame: s = s_a + m_b o + R s_b and the parallel-axis shift of
+    lumping.lump3, I = I_a + R I_b R^T + m_b (|o|^2 1 - o o^T) + 2 (o . R s_b) 1 - o (R s_b)^T -
+    (R s_b) o^T. Exact; it keeps a runtime payload's terms to a few operations."""
+    R, o = a.rotation, [float(x) for x in a.offset]
+    ws = _matvec(R, list(b.s))
+    RI = [[_lin([R[i][k] for k in range(3)], [b.inertia[k][j] for k in range(3)])
+           for j in range(3)] for i in range(3)]
+    RIRt = [[_lin([R[j][k] for k in range(3)], RI[i]) for j in range(3)] for i in range(3)]
+    oo, ows = sum(x * x for x in o), _lin(o, ws)
+    inertia = []
+    for i in range(3):
+        row = []
+        for j in range(3):
+            shift = (oo if i == j else 0.0) - o[i] * o[j]
+            value = a.inertia[i][j] + RIRt[i][j] + (b.m * shift if shift else 0.0)
+            if i == j:
+                value = value + 2.0 * ows
+            value = value - _lin([o[i]], [ws[j]]) - _lin([o[j]], [ws[i]])
+            row.append(value)
+        inertia.append(tuple(row))
+    s = tuple(a.s[i] + (b.m * o[i] if o[i] else 0.0) + ws[i] for i in range(3))
+    offset = tuple(o[i] + _lin(R[i], b.offset) for i in range(3))
+    rotation = rotation_numeric(np.asarray(R) @ np.asarray(b.rotation))
+    return SpatialRigid(a.m + b.m, s, tuple(inertia), offset, rotation)
 
 
 # -- small 3-vector algebra on lists of backend scalars ------------------------------------------
@@ -206,8 +237,9 @@ def beam_moments(bi, st: _BeamState):
     return S, P
 
 
-def beam_kinetic_energy(bi, st: _BeamState, v, w):
-    """T of a beam from its root frame's (v, w) in that frame (module docstring)."""
+def beam_kinetic_energy(bi, st: _BeamState, v, w, mass_scale=1.0):
+    """T of a beam from its root frame's (v, w) in that frame (module docstring); mass_scale
+    multiplies the rhoA terms (a runtime beam mass), not the torsion's rhoJ_p ones."""
     qy, qz, qdy, qdz = st.qy, st.qz, st.qdy, st.qdz
     S, P = beam_moments(bi, st)
     Sdot = [0, _lin(bi.s_y, qdy), _lin(bi.s_z, qdz)]
@@ -223,8 +255,8 @@ def beam_kinetic_energy(bi, st: _BeamState, v, w):
         rdot2 = rdot2 + _quad(bi.Q4, zd, zd) / 4
     trace = P[0][0] + P[1][1] + P[2][2]
     theta_w = [trace * w[i] - sum(P[i][j] * w[j] for j in range(3)) for i in range(3)]
-    T = (bi.mass * _dot(v, v) / 2 + _dot(v, _add(_cross(w, S), Sdot)) + _dot(w, theta_w) / 2
-         + _dot(w, [Hx, Hy, Hz]) + rdot2 / 2)
+    T = scaled(mass_scale, bi.mass * _dot(v, v) / 2 + _dot(v, _add(_cross(w, S), Sdot))
+               + _dot(w, theta_w) / 2 + _dot(w, [Hx, Hy, Hz]) + rdot2 / 2)
     if bi.nt:
         T = T + (bi.polar * w[0] * w[0] / 2 + w[0] * _lin(bi.j_t, st.qdt)
                  + _quad(bi.M_tt, st.qdt, st.qdt) / 2)
@@ -254,7 +286,7 @@ def kinetic_energy(ops, elements, q, qd):
         else:
             bi = el.integrals
             st = _BeamState(bi, [q[c] for c in el.coords], [qd[c] for c in el.coords])
-            T = T + beam_kinetic_energy(bi, st, v, w)
+            T = T + beam_kinetic_energy(bi, st, v, w, el.mass_scale)
             r, E, angles = st.tip(ops)
             rdot = [-_lin(bi.G_tip, st.zd) / 2 if bi.foreshortening else 0,
                     _lin(bi.psi_y_tip, st.qdy), _lin(bi.psi_z_tip, st.qdz)]
@@ -386,7 +418,7 @@ def body_velocity_inertia(ops, body: SpatialBody, q, symbols):
         bi = el.integrals
         ed = list(symbols("ed", len(el.coords)))
         st = _BeamState(bi, [q[c] for c in el.coords], ed)
-        T = beam_kinetic_energy(bi, st, v, w)
+        T = beam_kinetic_energy(bi, st, v, w, el.mass_scale)
         placeholders = v + w + ed
         sel = ops.zeros(len(el.coords), n)
         for i, c in enumerate(el.coords):
@@ -407,8 +439,9 @@ def gravity_potential(ops, kin: SpatialKinematics, q, gravity):
             m, s = el.m, list(el.s)
         else:
             bi = el.integrals
-            m = bi.mass
+            m = scaled(el.mass_scale, bi.mass)
             s, _ = beam_moments(bi, _BeamState(bi, [q[c] for c in el.coords], None))
+            s = [scaled(el.mass_scale, x) for x in s]
         first = _add(_scale(m, body.p), _matvec(body.R, s))
         V = V - _dot(g, first)
     return V

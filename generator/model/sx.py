@@ -78,16 +78,19 @@ def _pose(model, kin):
     return None, ca.vertcat(ca.horzcat(R, p), ca.horzcat(0, 0, 0, 1))
 
 
-def build_sx(model) -> SXModel:
+def build_sx(model, P=None) -> SXModel:
     """The CasADi path: T by velocity propagation (formulation.kinetic_energy), everything else by
-    AD of it; kinematics by the Jacobian recursion. Independent of the sympy path's assembly of M."""
+    AD of it; kinematics by the Jacobian recursion. Independent of the sympy path's assembly of M.
+    With P (an SX column of the runtime values, Model.runtime) every expression is a function of
+    it too, and `functions` is not built (its users evaluate the spec's model)."""
     sx = SXModel()
     form = model.formulation
     n, nj = model.n, model.nj
     q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
-    T = form.kinetic_energy(fm.CasadiOps, model.elements(), q, qd)
+    elements = model.elements(P)
+    T = form.kinetic_energy(fm.CasadiOps, elements, q, qd)
     M, h, C = lagrangian_terms(T, q, qd)
-    kin = form.chain_kinematics(fm.CasadiOps, model.elements(), q, n, model.ee_offset)
+    kin = form.chain_kinematics(fm.CasadiOps, elements, q, n, model.ee_offset)
     Vg = form.gravity_potential(fm.CasadiOps, kin, q, model.gravity_vector)
     g = ca.gradient(Vg, q) if model.spec.has_gravity else ca.SX(n, 1)
     rho, tip_transform = _pose(model, kin)
@@ -109,7 +112,8 @@ def build_sx(model) -> SXModel:
 
     # the rigid robot with the spec's parameter values: its inverse dynamics (eq. 47 at the known
     # alpha) and kinematics F_r(theta), J_theta(theta, 0) and its rate, for the controllers
-    known = model.rigid_elements(list(model.parameter_values))
+    alpha_known = model.rigid_parameters(P)
+    known = model.rigid_elements([alpha_known[k] for k in range(alpha.numel())])
     rigid = form.chain_kinematics(fm.CasadiOps, known, theta, nj, model.ee_offset)
     tau_rigid = inverse_dynamics(form.kinetic_energy(fm.CasadiOps, known, theta, thetadot),
                                  theta, thetadot, v, a) + _rigid_gravity(model, rigid, theta)
@@ -120,11 +124,18 @@ def build_sx(model) -> SXModel:
     sx.tips, sx.rho_from_tips = _tip_from_beam_tips(model, theta) if model.planar else (None, None)
 
     sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
+    sx.P = ca.SX.sym("p", 0) if P is None else P
+    sx.K, sx.D = (ca.DM(x) for x in model.stiffness_damping()) if P is None \
+        else model.stiffness_damping(P)
+    sx.alpha_known = ca.DM(alpha_known) if P is None else alpha_known
     sx.tau = ca.SX.sym("tau", nj)
     sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
     sx.tip_transform, sx.Vg = tip_transform, Vg
     sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta
     sx.T_rigid, sx.M_rigid, sx.C_rigid, sx.g_rigid, sx.Y, sx.Y_alpha = Tr, Mr, Cr, gr, Y, Y_alpha
+    if P is not None:
+        sx.functions = None
+        return sx
     F = ca.Function
     sx.functions = {
         "mass_matrix": F("mass_matrix", [q], [M]),

@@ -31,7 +31,7 @@ from ..cache import cache_root, file_sha256, in_fallback, use_fallback, write_fi
 from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator_sources
 from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
-from .cstructs import control_structs, fill
+from .cstructs import control_structs, fill, model_params_struct, set_model_params
 
 CC = os.environ.get("CC", "cc")
 C_FLAGS = ["-std=c99", "-O2", "-shared", "-fPIC"]
@@ -136,7 +136,12 @@ def _c_key(files) -> str:
     return digest.hexdigest()[:32]
 
 
+# simulation libraries this process compiled (a sweep over runtime values compiles one)
+COMPILE_COUNT = [0]
+
+
 def _compile(files, directory: Path):
+    COMPILE_COUNT[0] += 1
     for name, data in files.items():
         (directory / name).write_bytes(data)
     c_files = [str(directory / n) for n in sorted(files) if n.endswith(".c") and n != SIMULATOR_RUNTIME]
@@ -218,6 +223,22 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
     getattr(lib, f"{name}_control_default_params")(ctypes.byref(p))
     fill(p, mode=setup.mode, Kp=setup.Kp, Kd=setup.Kd, Lambda=setup.Lambda, Kn=setup.Kn, mu=setup.mu,
          Gamma=setup.Gamma, adapt=setup.adapt, alpha0=setup.alpha0, dt=setup.dt)
+    set_model_params(p.model, controller_ks.arm.runtime, setup.model_params)
+    plant_arm = plant.kernels.arm
+    plant_params = set_model_params(model_params_struct(plant_arm)(), plant_arm.runtime,
+                                    setup.plant_params)
+    events = list(setup.events)
+
+    def apply_events(done):
+        """The payload events due before control period `done`, applied in place."""
+        while events and events[0].step <= done:
+            event = events.pop(0)
+            set_model_params(plant_params, plant_arm.runtime, event.plant_params)
+            if event.model_params is not None:
+                set_model_params(p.model, controller_ks.arm.runtime, event.model_params)
+                fill(p, alpha0=event.alpha0)
+            if event.mu is not None:
+                p.mu = event.mu
     tr = fill(Trajectory(), kind=setup.trajectory_kind, start=setup.trajectory_start,
               end=setup.trajectory_end, move_time=setup.move_time, rest_time=setup.rest_time,
               moves=setup.moves)
@@ -232,12 +253,13 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
     noise_p = None if noise is None else noise.ctypes.data_as(D)
     x_p, log_p = x.ctypes.data_as(D), log.ctypes.data_as(D)
     start = time.perf_counter()
-    if chunk == 0:
+    if chunk == 0 and not events:
         done = ctypes.c_int(0)
         fn = getattr(lib, f"{name}_simulate")
         fn.restype = ctypes.c_int
-        status = fn(ctypes.byref(p), ctypes.byref(tr), ctypes.byref(sensing), n, setup.substeps,
-                    x_p, noise_p, log_p, ctypes.byref(done))
+        status = fn(ctypes.byref(p), ctypes.byref(plant_params), ctypes.byref(tr),
+                    ctypes.byref(sensing), n, setup.substeps, x_p, noise_p, log_p,
+                    ctypes.byref(done))
         if timer is not None:
             timer.append(time.perf_counter() - start)
         return status, done.value, log[:done.value]
@@ -249,16 +271,20 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
     step = getattr(lib, f"{name}_simulate_chunk")
     step.restype = ctypes.c_int
     step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                     ctypes.c_long, ctypes.c_int, D, D, D, ctypes.POINTER(ctypes.c_long)]
+                     ctypes.c_void_p, ctypes.c_long, ctypes.c_int, D, D, D,
+                     ctypes.POINTER(ctypes.c_long)]
     done = ctypes.c_long(0)
     periods = chunk or max(1, FIRST_CHUNK_PLANT_STEPS // setup.substeps)
     with _InterruptFlag() as interrupt:
         try:
+            apply_events(0)
             status = init(ctypes.byref(p), ctypes.byref(sensing), x_p, ctypes.byref(state))
             while status == 0 and done.value < n and not interrupt.set:
                 began = time.perf_counter()
-                status = step(ctypes.byref(p), ctypes.byref(tr), ctypes.byref(sensing),
-                              ctypes.byref(state), min(n, done.value + periods), setup.substeps,
+                apply_events(done.value)
+                until = min(n, done.value + periods, events[0].step if events else n)
+                status = step(ctypes.byref(p), ctypes.byref(plant_params), ctypes.byref(tr),
+                              ctypes.byref(sensing), ctypes.byref(state), until, setup.substeps,
                               x_p, noise_p, log_p, ctypes.byref(done))
                 if not chunk:
                     periods = _next_chunk(periods, time.perf_counter() - began)
@@ -314,6 +340,15 @@ def controller_for(model_module, arm):
     return flexarm_controller.Controller(data)
 
 
+def params_of(model_module, values):
+    """The emitted Python module's Params holding the flat runtime vector `values`."""
+    out, k = {}, 0
+    for name, size, vector in model_module.PARAM_FIELDS:
+        out[name] = tuple(float(v) for v in values[k:k + size]) if vector else float(values[k])
+        k += size
+    return model_module.Params(**out)
+
+
 def butter2_design(cutoff_hz, sample_hz) -> tuple:
     """(b0, b1, b2, a1, a2) of flexarm_butter2_design (flexarm_filter.h), the same operations."""
     k = np.tan(np.pi * cutoff_hz / sample_hz)
@@ -359,6 +394,21 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
     p.mode, p.Kp, p.Kd, p.Lambda, p.mu = setup.mode, setup.Kp, setup.Kd, setup.Lambda, setup.mu
     p.Kn = setup.Kn
     p.Gamma, p.adapt, p.alpha0, p.dt = setup.Gamma, setup.adapt, setup.alpha0, setup.dt
+    p.model = params_of(ctl.model, setup.model_params)
+    plant_params = params_of(plant, setup.plant_params)
+    events = list(setup.events)
+
+    def apply_events(k):
+        nonlocal plant_params
+        while events and events[0].step <= k:
+            event = events.pop(0)
+            plant_params = params_of(plant, event.plant_params)
+            if event.model_params is not None:
+                p.model, p.alpha0 = params_of(ctl.model, event.model_params), event.alpha0
+            if event.mu is not None:
+                p.mu = event.mu
+
+    apply_events(0)
     tr = ctl.Trajectory(setup.trajectory_kind, setup.trajectory_start, setup.trajectory_end,
                         setup.move_time, setup.rest_time, setup.moves)
     s = ctl.ControlState()
@@ -376,9 +426,9 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
 
     def true_tip(x):
         q, qd = x[:nq], x[nq:]
-        Jt, Je = plant.jacobians(q)
+        Jt, Je = plant.jacobians(plant_params, q)
         rhodot = Jt @ qd[:nj] + (Je @ qd[nj:] if ne else 0.0)
-        return plant.tip_pose(q), rhodot
+        return plant.tip_pose(plant_params, q), rhodot
 
     def sense(x, noise):
         rho, rhodot = true_tip(x)
@@ -394,13 +444,13 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
             kappa = psi2 @ x[coords[0]:coords[-1] + 1] + noise[b * GAUGES_PER_BEAM:(b + 1) * GAUGES_PER_BEAM]
             tips += list(ctl.gauges(name, kappa))
             qe[coords[0] - nj:coords[-1] + 1 - nj] = from_curvature @ kappa
-        rho_m = ctl.model.tip_pose_from_beam_tips(theta, np.array(tips))
+        rho_m = ctl.model.tip_pose_from_beam_tips(p.model, theta, np.array(tips))
         rhodot_m = np.array([filt.rate(channels["tip"][i], rho_m[i], setup.dt) for i in range(3)])
         qedot = np.array([filt.rate(channels["modes"][i], qe[i], setup.dt) for i in range(len(qe))])
         return ctl.Measurement(theta, thetadot, rho_m, rhodot_m, qe, qedot)
 
     def f(x, u):
-        return np.concatenate([x[nq:], plant.forward_dynamics(x[:nq], x[nq:], u)])
+        return np.concatenate([x[nq:], plant.forward_dynamics(plant_params, x[:nq], x[nq:], u)])
 
     h = setup.dt / setup.substeps
     no_noise = np.zeros(len(beams) * GAUGES_PER_BEAM)
@@ -408,6 +458,7 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
     try:
         for k in range(setup.n_steps):
             t = k * setup.dt
+            apply_events(k)
             m = sense(x, no_noise if setup.noise is None else setup.noise[k])
             status, d = ctl.trajectory_point(tr, t)
             if status:

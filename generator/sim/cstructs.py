@@ -6,13 +6,35 @@ import ctypes
 from ..emit.api import STRUCTS
 
 
+def model_params_struct(arm, real="double"):
+    """The ctypes class of the emitted NAME_params (the runtime parameters) of an ArmData."""
+    R = ctypes.c_double if real == "double" else ctypes.c_float
+    fields = [(r.field, R * r.size if r.components else R) for r in arm.runtime]
+    return type("params", (ctypes.Structure,), {"_fields_": fields or [("unused", ctypes.c_char)]})
+
+
+def set_model_params(struct, runtime, values):
+    """Write the flat runtime vector `values` (Model.runtime order) into a NAME_params mirror."""
+    k = 0
+    for r in runtime:
+        if r.components:
+            field = getattr(struct, r.field)
+            for i in range(r.size):
+                field[i] = float(values[k + i])
+        else:
+            setattr(struct, r.field, float(values[k]))
+        k += r.size
+    return struct
+
+
 def control_structs(ks, real="double"):
     """(Params, State, Measurement, Desired, Trajectory) ctypes Structure classes for `ks`."""
     R = ctypes.c_double if real == "double" else ctypes.c_float
     nt, nj, ne1, np_, nj3 = len(ks.arm.task.rows), ks.nj, max(ks.ne, 1), ks.np, max(ks.nj, 3)
 
     sizes = {"NT": nt, "NJ": nj, "NE1": ne1, "NP": np_, "NJ3": nj3}
-    types = {"real": R, "int": ctypes.c_int, "long": ctypes.c_long}
+    types = {"real": R, "int": ctypes.c_int, "long": ctypes.c_long,
+             "params": model_params_struct(ks.arm, real)}
 
     def mirror(struct_name):
         """The ctypes class of NAME_<struct_name>, from the API table the header is rendered from."""

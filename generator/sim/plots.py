@@ -35,6 +35,22 @@ def _mark_motion_end(ax, t_end):
     ax.axvline(t_end, color="0.5", ls=":", lw=1.0, label="end of motion")
 
 
+def _mark_events(ax, setup):
+    """A dash-dot line at each payload event after the start (a grasp or a release)."""
+    for k, event in enumerate(e for e in setup.events if e.step > 0):
+        ax.axvline(event.step * setup.dt, color="tab:purple", ls="-.", lw=1.0,
+                   label="payload event" if k == 0 else None)
+
+
+def _true_parameters(run):
+    """The rigid parameters of the plant at every sample (they change at the payload events)."""
+    setup, m = run.setup, run.model
+    alpha = np.tile(m.rigid_parameters(setup.plant_params), (len(run.t), 1))
+    for event in setup.events:
+        alpha[event.step:] = m.rigid_parameters(event.plant_params)
+    return alpha
+
+
 def _mark_verdict(ax, verdict, dt):
     """A dashed line at the verdict's sample, labelled with the verdict (none without a sample)."""
     if verdict.sample is None:
@@ -74,7 +90,11 @@ def write_plots(run: Run, directory) -> list:
     x = run["x"]
     theta, thetadot = x[:, :nj], x[:, m.n:m.n + nj]
     rigid_theta, rigid_rate = rigid_joint_motion(run)
-    title = f"{m.name}, {run.scenario.name}, mu = {run.setup.mu:g}"
+    scheduled = [e.mu for e in run.setup.events if e.mu is not None]
+    title = f"{m.name}, {run.scenario.name}, mu = " + (
+        " then ".join(f"{v:g}" for v in ([] if run.setup.events and run.setup.events[0].step == 0
+                                          and run.setup.events[0].mu is not None
+                                          else [run.setup.mu]) + scheduled))
     paths = []
 
     def save(fig, name):
@@ -101,6 +121,7 @@ def write_plots(run: Run, directory) -> list:
             ax.plot(t, run["rho_measured"][:, i], "-", lw=0.8, alpha=0.8, label="measured")
         ax.plot(t, run["rho_d"][:, i], "--", label="desired")
         _mark_motion_end(ax, t_end)
+        _mark_events(ax, run.setup)
         _mark_verdict(ax, verdict, run.setup.dt)
         ax.set(xlabel="time (s)", ylabel=f"{name} ({unit})", title=f"tip {name}")
         ax.legend(fontsize=8)
@@ -127,6 +148,7 @@ def write_plots(run: Run, directory) -> list:
                     label="measured")
         ax.axhline(0.0, color="0.6", lw=0.8)
         _mark_motion_end(ax, t_end)
+        _mark_events(ax, run.setup)
         _mark_verdict(ax, verdict, run.setup.dt)
         ax.set(ylabel=f"{name} error ({shown})")
         ax.legend(fontsize=8, loc="upper right")
@@ -159,6 +181,7 @@ def write_plots(run: Run, directory) -> list:
             u = x[:, coords] @ m.integrals[beam.name].psi_tip
             axes[b, 0].plot(t, 1e3 * u, label="tip deflection")
             _mark_motion_end(axes[b, 0], t_end)
+            _mark_events(axes[b, 0], run.setup)
             _mark_verdict(axes[b, 0], verdict, run.setup.dt)
             axes[b, 0].set(ylabel=f"{beam.name} tip deflection (mm)")
             axes[b, 0].legend(fontsize=8, loc="upper right")
@@ -172,6 +195,7 @@ def write_plots(run: Run, directory) -> list:
         ax.plot(t, run["tau_ff"][:, j], label="feedforward")
         ax.plot(t, run["tau_fb"][:, j], label="feedback")
         ax.plot(t, run["tau"][:, j], ":", color="0.3", label="total")
+        _mark_events(ax, run.setup)
         ax.set(ylabel=f"tau_{j + 1} (N m)")
         ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set(xlabel="time (s)")
@@ -181,13 +205,16 @@ def write_plots(run: Run, directory) -> list:
         from .run import cycle_rms_position_error
         # Fig. 8: parameter estimates (dashed: the arm's values)
         adapted = [i for i, a in enumerate(run.setup.adapt) if a]
+        true = _true_parameters(run)
         cols = 2
         rows = (len(adapted) + 1) // cols
         fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True, squeeze=False)
         for k, i in enumerate(adapted):
             ax = axes[k // cols, k % cols]
-            ax.plot(t, run["alpha_hat"][:, i])
-            ax.axhline(m.parameter_values[i], ls="--", color="0.5")
+            ax.plot(t, run["alpha_hat"][:, i], label="estimate")
+            ax.plot(t, true[:, i], ls="--", color="0.5", label="the plant's")
+            if k == 0:
+                ax.legend(fontsize=8)
             unit = {"m": "kg", "mx": "kg m", "my": "kg m", "Izz": "kg m^2", "I": "kg m^2"}[
                 m.parameter_names[i].split(".")[1]]
             ax.set(ylabel=f"{m.parameter_names[i]} ({unit})")
@@ -202,4 +229,27 @@ def write_plots(run: Run, directory) -> list:
         ax.bar(np.arange(1, len(rms) + 1), 1e3 * np.array(rms))
         ax.set(xlabel="move (with the rest after it)", ylabel="RMS position error (mm)")
         save(fig, "cycles.png")
+    if run.setup.events:
+        save(_phase_figure(plt, run), "phases.png")
     return paths
+
+
+def _phase_figure(plt, run):
+    """Per phase of a run with payload events: the RMS and the largest tip position error (mm),
+    each bar labelled with the payload the plant carries and whether the controller knew it."""
+    from .run import phase_metrics
+    phases = phase_metrics(run)
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    k = np.arange(len(phases))
+    rms = [1e3 * (p["rms_position_error_m"] or np.nan) for p in phases]
+    peak = [1e3 * (p["max_position_error_m"] or np.nan) for p in phases]
+    ax.bar(k - 0.2, rms, 0.4, label="RMS")
+    ax.bar(k + 0.2, peak, 0.4, label="largest")
+    labels = [f"{p['start_s']:g}-{p['end_s']:g} s\n"
+              + (f"payload {p['payload_mass_kg']:g} kg" if p["payload_mass_kg"] is not None else "")
+              + f"\n{'told' if p['controller_told'] else 'not told'}, mu {p['mu']:g}"
+              for p in phases]
+    ax.set_xticks(k, labels, fontsize=8)
+    ax.set(ylabel="tip position error (mm)", title="tracking error per phase")
+    ax.legend(fontsize=8)
+    return fig

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -96,19 +97,35 @@ def plant_variant(spec, payload_scale=1.0, name=None):
     return dataclasses.replace(spec, name=name or f"{spec.name}_plant", payload=payload)
 
 
-def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None) -> Run:
+_RENDERED = weakref.WeakKeyDictionary()
+
+
+def rendered(model, model_only=False):
+    """pipeline.render(model), once per model (runs of one arm with other gains or runtime
+    values reuse its code, and so its compiled library)."""
+    made = _RENDERED.setdefault(model, {})
+    if model_only not in made:
+        made[model_only] = pipeline.render(model, model_only=model_only)
+    return made[model_only]
+
+
+def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None,
+             plant_params=None, model_params=None) -> Run:
     """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's),
-    over the code the pipeline emits for each. A run the controller or the plant stops early is
+    over the code the pipeline emits for each. plant_params and model_params: the runtime values
+    (flat, Model.runtime order) of the plant and of what the controller knows, default the
+    spec's: another payload without another build. A run the controller or the plant stops early is
     returned with its status and the samples before the stop; one beyond the limits of
     flexarm.sim.setup is refused (RunRefused) before anything is allocated. Ctrl-C during the run
     raises Interrupted (a KeyboardInterrupt) whose .run is the partial Run."""
     check_against_model(scenario, model, len(model.task.rows))
     if backend not in ("c", "python"):
         raise FlexarmError(f"unknown backend {backend!r}: pick one of c, python")
-    setup = make_setup(scenario, model, mu=mu, duration=duration, backend=backend)
-    controller = pipeline.render(model)
+    setup = make_setup(scenario, model, mu=mu, duration=duration, backend=backend,
+                       plant_params=plant_params, model_params=model_params)
+    controller = rendered(model)
     plant = controller if plant_model is None or plant_model is model \
-        else pipeline.render(plant_model, model_only=True)
+        else rendered(plant_model, model_only=True)
     ks = controller.kernels
     x0 = np.concatenate([setup.theta0, np.zeros(model.ne), np.zeros(model.n)])
     timer = []
@@ -168,6 +185,8 @@ def metrics(run: Run) -> dict:
         deflections[beam.name] = None if deflection is None else deflection[0]
     out["max_tip_deflection"] = deflections
     out["max_torque"] = _abs_max(run["tau"])
+    if setup.events:
+        out["phases"] = phase_metrics(run)
     if run.scenario.controller.mode == "adaptive":
         out["cycle_rms_position_error"] = cycle_rms_position_error(run)
         names = m.parameter_names
@@ -183,6 +202,49 @@ def metrics(run: Run) -> dict:
     out["verdict_sample"] = verdict.sample         # an int, or None (too short to judge)
     out["verdict_reason"] = verdict.reason
     return out
+
+
+def phase_metrics(run: Run) -> list:
+    """Per phase of a run with payload events (from the start or an event to the next event or
+    the end): its span, the payload mass the plant carries (kg) and whether the controller knew
+    it, the RMS and largest tip position tracking error sqrt(e_x^2 + e_y^2) (m; the angle's
+    largest |e_phi| in rad) and the largest torque per joint (N m)."""
+    setup, m = run.setup, run.model
+    t, e = run.t, run["rho"] - run["rho_d"]
+    mass_index = _payload_mass_index(m)
+    starts = [0] + [ev.step for ev in setup.events if ev.step > 0]
+    masses = [setup.plant_params] + [ev.plant_params for ev in setup.events]
+    told = [True] + [ev.model_params is not None for ev in setup.events]
+    mus, mu = [setup.mu], setup.mu
+    for ev in setup.events:
+        mu = ev.mu if ev.mu is not None else mu
+        mus.append(mu)
+    if setup.events and setup.events[0].step == 0:
+        masses, told, mus = masses[1:], told[1:], mus[1:]
+    out = []
+    for k, start in enumerate(starts):
+        stop = starts[k + 1] if k + 1 < len(starts) else setup.n_steps
+        inside = (t >= start * setup.dt - 1e-12) & (t < stop * setup.dt - 1e-12)
+        position = np.hypot(e[inside, 0], e[inside, 1]) if inside.any() else np.zeros(0)
+        out.append({
+            "start_s": start * setup.dt, "end_s": stop * setup.dt,
+            "payload_mass_kg": None if mass_index is None else float(masses[k][mass_index]),
+            "controller_told": told[k], "mu": mus[k],
+            "rms_position_error_m": float(np.sqrt(np.mean(position ** 2))) if position.size else None,
+            "max_position_error_m": float(position.max()) if position.size else None,
+            "max_angle_error_rad": float(np.abs(e[inside, 2]).max()) if position.size else None,
+            "max_torque_Nm": _abs_max(run["tau"][inside]),
+        })
+    return out
+
+
+def _payload_mass_index(model):
+    k = 0
+    for r in model.runtime:
+        if r.key == "payload.mass":
+            return k
+        k += r.size
+    return None
 
 
 def cycle_rms_position_error(run: Run) -> list:

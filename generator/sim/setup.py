@@ -10,6 +10,7 @@ import numpy as np
 from ..emit.simulate import log_width
 from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
+from ..spec.runtime import with_payload
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
 TRAJECTORIES = {"task_quintic": 0, "joint_quintic": 1}
@@ -57,6 +58,21 @@ class Setup:
     encoder_step: float
     cutoff_hz: float
     noise: np.ndarray | None       # n_steps x (NB * gauges) curvature noise, None when none
+    plant_params: np.ndarray = None   # the plant's runtime values at the start (Model.runtime)
+    model_params: np.ndarray = None   # those the controller knows at the start
+    events: tuple = ()                # ParameterEvent per payload event, in time order
+
+
+@dataclass(frozen=True)
+class ParameterEvent:
+    """Before control period `step`: the plant's runtime values become `plant_params`; where the
+    controller is told, its own become `model_params` and its known rigid parameters `alpha0`;
+    its mu becomes `mu` where given."""
+    step: int
+    plant_params: np.ndarray
+    model_params: np.ndarray = None
+    alpha0: np.ndarray = None
+    mu: float = None
 
 
 def gain_matrix(value, n, default_identity):
@@ -124,8 +140,31 @@ def too_large(scenario, model, duration=None, backend="c"):
                          f"{what}, or lower sample_rate or substeps")
 
 
-def make_setup(scenario, model, mu=None, duration=None, backend="c") -> Setup:
-    """The run's numbers; refuses (RunRefused) a run beyond the limits before allocating it."""
+def known_parameters(model, model_params, zeroed):
+    """alpha0: the rigid parameters of the runtime values the controller knows, those adapted
+    from zero (`zeroed`, a mask) set to 0 (they are read only when the controller starts)."""
+    alpha0 = model.rigid_parameters(model_params)
+    alpha0[zeroed] = 0.0
+    return alpha0
+
+
+def parameter_events(scenario, model, dt, plant_params, zeroed) -> tuple:
+    """The scenario's payload events as ParameterEvent, each from the plant's values before it."""
+    out, current = [], plant_params
+    for event in scenario.events:
+        payload = None if event.action == "release" else (event.payload or model.spec.payload)
+        current = with_payload(model.runtime, current, payload, model.planar)
+        told = current if event.told else None
+        alpha0 = known_parameters(model, told, zeroed) if event.told else None
+        out.append(ParameterEvent(int(round(event.time / dt)), current, told, alpha0, event.mu))
+    return tuple(out)
+
+
+def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_params=None,
+               model_params=None) -> Setup:
+    """The run's numbers; refuses (RunRefused) a run beyond the limits before allocating it.
+    plant_params and model_params: the plant's and the controller's runtime values (flat, in
+    Model.runtime order; default the spec's)."""
     too_large(scenario, model, duration, backend)
     nt = len(model.task.rows)
     ctl, tr, sensing = scenario.controller, scenario.trajectory, scenario.sensing
@@ -133,9 +172,10 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c") -> Setup:
     gamma = np.zeros(len(model.parameter_names))
     for name, g in zip(ctl.adapt, ctl.Gamma):
         gamma[model.parameter_names.index(name)] = g
-    alpha0 = model.parameter_values.copy()
-    if ctl.mode == "adaptive" and ctl.initial == "zero":
-        alpha0[adapt == 1] = 0.0
+    plant_params = model.runtime_defaults if plant_params is None else np.asarray(plant_params, float)
+    model_params = model.runtime_defaults if model_params is None else np.asarray(model_params, float)
+    zeroed = (adapt == 1) if ctl.mode == "adaptive" and ctl.initial == "zero" else (adapt < 0)
+    alpha0 = known_parameters(model, model_params, zeroed)
     start, end = np.array(tr.start), np.array(tr.end)
     nj3 = max(model.nj, 3)
     if tr.kind == "task_quintic":
@@ -160,7 +200,8 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c") -> Setup:
         move_time=tr.move_time, rest_time=tr.rest_time, moves=tr.moves,
         theta0=np.array(tr.start), realistic=realistic,
         encoder_step=2 * np.pi / sensing.encoder_counts, cutoff_hz=sensing.rate_cutoff_hz,
-        noise=noise)
+        noise=noise, plant_params=plant_params, model_params=model_params,
+        events=parameter_events(scenario, model, dt, plant_params, zeroed))
 
 
 def last_move_end(setup: Setup) -> float:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import hashlib
 import io
 import json
@@ -56,11 +57,51 @@ WORKER_DIED = ("the worker process died while running this point (a crash in the
                "or it was killed)")
 
 
-def parse_grid(text: str) -> list:
-    """"mu=0,0.5,0.92;payload_scale=1,10" -> the points of the full grid (dicts). Every problem
-    (a name not swept, an empty or non-numeric value, a value outside DOMAINS) is a SpecError."""
+def runtime_dimensions(spec) -> dict:
+    """{name: (the values that make sense, in words; the test)} of the spec's runtime values a
+    sweep can set without a new build: `payload.mass`, a vector's component
+    `payload.first_moment.x`, a beam's `b2.EI`, ..."""
+    from ..spec.runtime import runtime_values
+    domains = {"mass": (">= 0", lambda v: v >= 0), "EI": ("> 0", lambda v: v > 0),
+               "bending_z.EI": ("> 0", lambda v: v > 0), "GJ": ("> 0", lambda v: v > 0),
+               "damping_ratio": ("in [0, 1)", lambda v: 0 <= v < 1)}
+    out = {}
+    for r in runtime_values(spec):
+        domain = domains.get(r.quantity, ("a finite number", lambda v: True))
+        for name in ([f"{r.key}.{c}" for c in r.components] if r.components else [r.key]):
+            out[name] = domain
+    return out
+
+
+def runtime_point_values(model, values, base):
+    """The flat runtime vector `base` (Model.runtime order) with the point's runtime values
+    (names of runtime_dimensions) written in."""
+    out, k = np.array(base, dtype=float), 0
+    for r in model.runtime:
+        names = [f"{r.key}.{c}" for c in r.components] if r.components else [r.key]
+        for i, name in enumerate(names):
+            if name in values:
+                out[k + i] = values[name]
+        k += r.size
+    return out
+
+
+def columns_of(rows) -> list:
+    """The table's columns for rows (or points) that may also set runtime values: COLUMNS with
+    those names after the sweep's own dimensions."""
+    extra = []
+    for row in rows:
+        extra += [k for k in row if k not in COLUMNS and k not in extra and k != "index"]
+    at = COLUMNS.index("gain_scale") + 1
+    return COLUMNS[:at] + extra + COLUMNS[at:]
+
+
+def parse_grid(text: str, runtime=None) -> list:
+    """"mu=0,0.5,0.92;payload_scale=1,10" -> the points of the full grid (dicts). `runtime`: the
+    spec's runtime dimensions (runtime_dimensions), which may be swept too. Every problem (a name
+    not swept, an empty or non-numeric value, a value outside DOMAINS) is a SpecError."""
     problems = []
-    axes = _parse_assignments(text, "grid", problems)
+    axes = _parse_assignments(text, "grid", problems, runtime or {})
     values = {}
     for name, listed in axes.items():
         values[name] = []
@@ -73,7 +114,7 @@ def parse_grid(text: str) -> list:
             if v is None:
                 problems.append(f"--grid: {name}={item}: not a number")
                 continue
-            bad = value_problem(name, v)
+            bad = value_problem(name, v, runtime)
             if bad:
                 problems.append(f"--grid: {name}={item}: {bad}")
             values[name].append(v)
@@ -83,12 +124,12 @@ def parse_grid(text: str) -> list:
     return [dict(zip(names, combo)) for combo in _product([values[n] for n in names])]
 
 
-def parse_ranges(text: str, samples: int, seed: int) -> list:
+def parse_ranges(text: str, samples: int, seed: int, runtime=None) -> list:
     """"mu=0.8:1;payload_scale=0.5:2" -> `samples` uniform random points (seeded)."""
     problems = []
     if samples < 1:
         problems.append(f"--samples: {samples}: must be >= 1")
-    axes = _parse_assignments(text, "ranges", problems)
+    axes = _parse_assignments(text, "ranges", problems, runtime or {})
     bounds = {}
     for name, r in axes.items():
         parts = [p.strip() for p in r.split(":")]
@@ -96,7 +137,7 @@ def parse_ranges(text: str, samples: int, seed: int) -> list:
         if len(parts) != 2 or None in b:
             problems.append(f"--ranges: {name}={r}: needs low:high, two numbers")
             continue
-        bad = value_problem(name, b[0]) or value_problem(name, b[1])
+        bad = value_problem(name, b[0], runtime) or value_problem(name, b[1], runtime)
         if bad:
             problems.append(f"--ranges: {name}={r}: {bad}")
         elif not b[0] <= b[1]:
@@ -108,9 +149,9 @@ def parse_ranges(text: str, samples: int, seed: int) -> list:
     return [{n: float(rng.uniform(*b)) for n, b in bounds.items()} for _ in range(samples)]
 
 
-def value_problem(name: str, v: float):
+def value_problem(name: str, v: float, runtime=None):
     """Why `v` makes no sense for the dimension `name` (None when it does)."""
-    words, ok = DOMAINS[name]
+    words, ok = DOMAINS[name] if name in DOMAINS else runtime[name]
     if not math.isfinite(v):
         return f"{name} must be finite" + ("" if name == "mu" else f" and {words}")
     if not ok(v):
@@ -125,14 +166,15 @@ def _number(text):
         return None
 
 
-def _parse_assignments(text, flag, problems):
+def _parse_assignments(text, flag, problems, runtime):
     out = {}
     for part in filter(None, (p.strip() for p in (text or "").split(";"))):
         name, eq, value = part.partition("=")
         name, value = name.strip(), value.strip()
-        if name not in DIMENSIONS or not eq or not value:
-            problems.append(f"--{flag}: '{part}': expected NAME=VALUES with NAME one of "
-                            f"{', '.join(DIMENSIONS)}")
+        if (name not in DIMENSIONS and name not in runtime) or not eq or not value:
+            names = ", ".join([*DIMENSIONS, *runtime])
+            problems.append(f"--{flag}: '{part}': expected NAME=VALUES with NAME one of {names}"
+                            + ("" if runtime else " (and the spec's runtime values)"))
         elif name in out:
             problems.append(f"--{flag}: {name} is given twice")
         else:
@@ -144,8 +186,8 @@ def _parse_assignments(text, flag, problems):
 
 def swept_dimensions(text) -> tuple:
     """The dimension names of a --grid or --ranges text (already validated), in its order."""
-    names = [part.partition("=")[0].strip() for part in (text or "").split(";") if part.strip()]
-    return tuple(n for n in names if n in DIMENSIONS)
+    return tuple(part.partition("=")[0].strip() for part in (text or "").split(";")
+                 if part.strip())
 
 
 def _product(lists):
@@ -178,19 +220,17 @@ def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
     """One sweep point (picklable in and out, for process pools and Dask workers). Raises on
     what stops the point before its run; a run that stops early is a row with completed false,
     its status and the reason."""
-    from ..model import derive
-    from .run import metrics, plant_variant, simulate
+    from .run import metrics, simulate
 
     values = {**DIMENSIONS, **point}
-    arm = plant_variant(spec, values["payload_scale"], name=spec.name)
-    controller = derive(perturbed_controller_spec(arm, values["parameter_error"]))
-    plant = controller if values["parameter_error"] == 0.0 else derive(plant_variant(arm))
+    controller, plant, plant_params = point_models(spec, values)
     ctl = scenario.controller
     g = values["gain_scale"]
     scaled = dataclasses.replace(
         scenario, controller=dataclasses.replace(
             ctl, Kp=_scale(ctl.Kp, g), Kd=_scale(ctl.Kd, g)))
-    run = simulate(controller, scaled, backend, mu=values["mu"], plant_model=plant)
+    run = simulate(controller, scaled, backend, mu=values["mu"], plant_model=plant,
+                   plant_params=plant_params, model_params=plant_params)
     r = metrics(run)
     row = dict(values)
     row["mu"] = run.setup.mu
@@ -205,6 +245,34 @@ def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
         "error": None if r["completed"] else run.verdict.line(),
     })
     return row
+
+
+def point_models(spec, values):
+    """(controller's model, plant's model, runtime values of both) of a point. The payload
+    scale and the runtime values are the runtime parameters of one build (the spec's model,
+    derived once per process); where the payload is not runtime, or the controller's model is
+    wrong (parameter_error), the arms are derived for the point, as separate builds."""
+    from ..spec.scenario import PAYLOAD_KEYS
+    from ..spec.runtime import scaled_payload
+    from .run import plant_variant
+    model = _derived(spec)
+    runtime = {r.key for r in model.runtime}
+    error, scale = values["parameter_error"], values["payload_scale"]
+    if error == 0.0 and (scale == 1.0 or all(k in runtime for k in PAYLOAD_KEYS)):
+        params = scaled_payload(model.runtime, model.runtime_defaults, scale)
+        return model, model, runtime_point_values(model, values, params)
+    arm = plant_variant(spec, scale, name=spec.name)
+    controller = _derived(perturbed_controller_spec(arm, error))
+    plant = controller if error == 0.0 else _derived(plant_variant(arm))
+    params = runtime_point_values(controller, values, controller.runtime_defaults)
+    return controller, plant, params
+
+
+@functools.lru_cache(maxsize=8)
+def _derived(spec):
+    """derive(spec), once per process for the points of a sweep."""
+    from ..model import derive
+    return derive(spec)
 
 
 def _position(error, rows):
@@ -474,7 +542,7 @@ def read_done(directory, key: str, points) -> dict:
             i = row.pop("index", None)
             if (isinstance(i, int) and 0 <= i < len(points) and i not in done
                     and all(row.get(k) == v for k, v in points[i].items())):
-                done[i] = {k: row.get(k) for k in COLUMNS}
+                done[i] = {k: row.get(k) for k in columns_of([points[i]])}
     return done
 
 
@@ -485,7 +553,7 @@ class RowLog:
     sweep.json and sweep.png of an earlier run are removed: they appear only when a sweep
     completes."""
 
-    def __init__(self, directory, meta: dict, done=None):
+    def __init__(self, directory, meta: dict, done=None, columns=None):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
         for name in (JSON, PNG):
@@ -493,11 +561,12 @@ class RowLog:
         _atomic_write(self.dir / META, json.dumps({"format": FORMAT, **meta}, indent=2,
                                                   sort_keys=True) + "\n")
         done = done or {}
+        self.columns = columns or COLUMNS
         _atomic_write(self.dir / JSONL, "".join(_jsonl_line(i, done[i]) for i in sorted(done)))
-        _atomic_write(self.dir / CSV, _csv_text([done[i] for i in sorted(done)]))
+        _atomic_write(self.dir / CSV, _csv_text([done[i] for i in sorted(done)], self.columns))
         self.jsonl = open(self.dir / JSONL, "a", encoding="utf-8")
         self.csv = open(self.dir / CSV, "a", encoding="utf-8", newline="")
-        self.writer = csv.DictWriter(self.csv, fieldnames=COLUMNS, lineterminator="\n",
+        self.writer = csv.DictWriter(self.csv, fieldnames=self.columns, lineterminator="\n",
                                      extrasaction="ignore")
         self.count = len(done)    # the rows on disk
 
@@ -505,7 +574,7 @@ class RowLog:
         self.jsonl.write(_jsonl_line(index, row))
         self.jsonl.flush()
         os.fsync(self.jsonl.fileno())
-        self.writer.writerow({k: row.get(k) for k in COLUMNS})
+        self.writer.writerow({k: row.get(k) for k in self.columns})
         self.csv.flush()
         os.fsync(self.csv.fileno())
         self.count += 1
@@ -522,15 +591,16 @@ class RowLog:
 
 
 def _jsonl_line(index, row):
-    return json.dumps({"index": index, **{k: row.get(k) for k in COLUMNS}}) + "\n"
+    return json.dumps({"index": index, **{k: row.get(k) for k in columns_of([row])}}) + "\n"
 
 
-def _csv_text(rows):
+def _csv_text(rows, columns=None):
+    columns = columns or columns_of(rows)
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n", extrasaction="ignore")
+    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n", extrasaction="ignore")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: row.get(k) for k in COLUMNS})
+        writer.writerow({k: row.get(k) for k in columns})
     return buffer.getvalue()
 
 
@@ -551,6 +621,16 @@ LABELS = {"mu": "mu", "payload_scale": "payload scale (x the spec's)",
           "parameter_error": "controller's parameter error (fraction)", "gain_scale": "gain scale"}
 
 
+def _label(dim):
+    """An axis label: the sweep's dimensions in words, a runtime value by its key and unit."""
+    if dim in LABELS:
+        return LABELS[dim]
+    from ..spec.runtime import UNITS
+    quantity = next((q for q in sorted(UNITS, key=len, reverse=True)
+                     if f".{q}" in f".{dim}"), None)
+    return f"{dim} ({UNITS[quantity]})" if quantity else dim
+
+
 def plot_sweep(rows, directory, swept=None, monte_carlo=False):
     """sweep.png: the residual position error after the motion (mm, log scale) over the swept
     dimensions `swept` (default: every dimension whose values differ). One swept dimension: a
@@ -561,7 +641,8 @@ def plot_sweep(rows, directory, swept=None, monte_carlo=False):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     if swept is None:
-        swept = [d for d in DIMENSIONS if len({r[d] for r in rows}) > 1] or ["mu"]
+        swept = [d for d in columns_of(rows)[:columns_of(rows).index("completed")]
+                 if len({r.get(d) for r in rows}) > 1] or ["mu"]
     ok = [r for r in rows if r["completed"] and r["residual_position_error"] is not None]
     bad = [r for r in rows if r not in ok]
     title = f"{len(rows)} {'samples' if monte_carlo else 'points'}" + \
@@ -579,7 +660,7 @@ def plot_sweep(rows, directory, swept=None, monte_carlo=False):
             top = max((p[1] for p in pts), default=1.0)
             if bad:
                 ax.plot([r[dim] for r in bad], [2 * top] * len(bad), "x", color="red", ms=8)
-            ax.set(xlabel=LABELS[dim], ylabel="residual position error after the motion (mm)")
+            ax.set(xlabel=_label(dim), ylabel="residual position error after the motion (mm)")
     fig.suptitle(title)
     fig.tight_layout()
     path = Path(directory) / PNG
@@ -610,5 +691,5 @@ def _heatmap(ax, rows, swept, fig):
         ax.text(j, i, "x", ha="center", va="center", color="red", fontsize=12)
     ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
     ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
-    ax.set(xlabel=LABELS[swept[0]], ylabel=LABELS[swept[1]])
+    ax.set(xlabel=_label(swept[0]), ylabel=_label(swept[1]))
     fig.colorbar(image, ax=ax, label="log10 residual position error after the motion (mm)")

@@ -21,6 +21,7 @@ from ..errors import SpecError
 from .expressions import number_expression
 from .plausibility import spec_warnings
 from .structure import structural_problems
+from .runtime import runtime_problems
 from .types import (MAX_POLYNOMIAL_MODES, FlexibleBody, Inertia, Joint, Payload, RigidBody,
                     Spec)
 
@@ -259,6 +260,9 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
     if spec is not None:
         for node, path, message in spatial_problems(spec, reader, root):
             problems.add(node, path, message)
+        for index, message in runtime_problems(spec):
+            path = "runtime" if index is None else f"runtime[{index}]"
+            problems.add_at(reader.lines.get(path, reader.lines.get("runtime", 1)), path, message)
     problems.raise_if_any()
     for index, message in structural_problems(list(spec.chain), spec.payload,
                                               spec.end_effector.offset[:2], spec.is_planar):
@@ -359,6 +363,8 @@ class _Reader:
             return _BAD if result is None else result
         if kind == "chain":
             return self.chain(node, path)
+        if kind == "entities":
+            return self.entities(meta["entity"], node, path)
         if kind in VECTOR_SIZES:
             return self.small_vector(meta, node, path, VECTOR_SIZES[kind])
         if kind == "moment":
@@ -488,6 +494,17 @@ class _Reader:
                                   f"{_printable(node.value)}")
                 return False
         return True
+
+    def entities(self, cls, node, path):
+        """A list of `cls` mappings (a scenario's events)."""
+        if not isinstance(node, yaml.SequenceNode):
+            self.problems.add(node, path, f"expected a list, got {_describe(node)}")
+            return _BAD
+        out = []
+        for i, item in enumerate(node.value):
+            self.lines[f"{path}[{i}]"] = item.start_mark.line + 1
+            out.append(self.entity(cls, item, f"{path}[{i}]"))
+        return _BAD if any(e is None for e in out) else tuple(out)
 
     def chain(self, node, path):
         if not isinstance(node, yaml.SequenceNode):

@@ -9,15 +9,17 @@ from __future__ import annotations
 import difflib
 import re
 from dataclasses import dataclass, field
+from typing import Optional
 
 from ..errors import SpecError
 from .loader import _quote, read_document, read_file  # the same reader as specs
-from .types import spec_field
+from .types import Payload, spec_field
 
 TRAJECTORIES = ("task_quintic", "joint_quintic")
 MODES = ("fixed", "fixed_full", "adaptive")
 SENSING = ("ideal", "realistic")
 INITIAL = ("zero", "true")
+ACTIONS = ("grasp", "release")
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,26 @@ class SensingSpec:
 
 
 @dataclass(frozen=True)
+class PayloadEvent:
+    """At `time` the plant's payload changes: grasped (`payload`, default the spec's) or released
+    (no payload); the controller is told (its known payload and rigid parameters become the new
+    ones) or not (a fixed-gain controller keeps what it knew, an adaptive one learns it)."""
+    time: float = spec_field("number", "When (s from the start); an event at 0 sets the payload the "
+                             "run starts with.", minimum=0.0)
+    action: str = spec_field("string", "grasp: the plant now carries `payload`; release: no payload.",
+                             choices=ACTIONS)
+    payload: Optional[Payload] = spec_field(
+        "entity", "The payload grasped (mass, first_moment, inertia as in a spec); default the "
+        "spec's.", None, entity=Payload)
+    told: bool = spec_field("boolean", "The controller is told of the change (its runtime "
+                            "parameters and known rigid parameters updated).", True)
+    mu: Optional[float] = spec_field(
+        "number", "The mu the controller switches to at the event, told or not (a gain schedule "
+        "on the gripper's state: mu near 1 needs a payload that dominates the arm, a light one a "
+        "smaller mu); default: unchanged.", None)
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str = spec_field("identifier", "Scenario name.")
     duration: float = spec_field("number", "Simulated time (s).", exclusive_minimum=0.0)
@@ -92,6 +114,9 @@ class Scenario:
         "gains (m, m, rad): the verdict is settled when the tip's error stays within it from "
         "settle_time after the last move to the end; each > 0. Default: 1 mm in position and 5 mrad in angle, "
         "[0.001, 0.001, 0.005] for three rows, [0.001, 0.001] for two, [0.005] for one.", ())
+    events: tuple = spec_field(
+        "entities", "Payload changes during the run (grasp, release), in time order.", (),
+        entity=PayloadEvent)
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     lines: tuple = field(default=(), metadata=dict(kind="internal"))   # ((key path, line), ...)
 
@@ -174,8 +199,26 @@ def check_against_model(scenario: Scenario, model, task_dimension: int):
             add(f"settle_tolerance[{i}]", f"expected a number > 0 (m or rad), got {value:g}")
     if ctl.mode == "fixed_full" and model.ne == 0:
         add("controller.mode", "fixed_full needs flexible links (this arm is rigid)")
+    runtime = {r.key for r in model.runtime}
+    missing = [k for k in PAYLOAD_KEYS if k not in runtime]
+    for i, event in enumerate(scenario.events):
+        if missing:
+            add(f"events[{i}]", f"a payload event needs the payload's values runtime in the spec "
+                f"({', '.join(missing)} folded: list them under `runtime:`, or leave `runtime:` out)")
+            break
+        if i and event.time < scenario.events[i - 1].time:
+            add(f"events[{i}].time", f"{event.time:g} s is before the previous event "
+                f"({scenario.events[i - 1].time:g} s): list the events in time order")
+        if event.time >= scenario.duration:
+            add(f"events[{i}].time", f"{event.time:g} s is not within the run (duration "
+                f"{scenario.duration:g} s)")
+        if event.action == "release" and event.payload is not None:
+            add(f"events[{i}].payload", "a release carries no payload: remove it")
     if problems:
         raise SpecError(problems)
+
+
+PAYLOAD_KEYS = ("payload.mass", "payload.first_moment", "payload.inertia")
 
 
 def _gain_shape_ok(value, n):

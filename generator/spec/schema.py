@@ -37,6 +37,8 @@ def _field_schema(f):
         out = {"oneOf": [{"type": "number"}, _entity_schema(Inertia)]}
     elif kind == "boolean":
         out = {"type": "boolean"}
+    elif kind == "names":
+        out = {"type": "array", "items": {"type": "string"}}
     elif kind == "identifier":
         out = dict(_IDENT)
     elif kind == "integer":

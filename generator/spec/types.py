@@ -270,6 +270,12 @@ class Spec:
                                            entity=EndEffector)
     gravity: tuple = spec_field("vec23", "Gravity [gx, gy] or [gx, gy, gz] in the base frame "
                                 "(m/s^2).", (0.0, 0.0), minimum=-1e3, maximum=1e3)
+    runtime: Optional[tuple] = spec_field(
+        "names", "Values that stay parameters of the emitted code instead of constants, by key "
+        "path: payload.mass, payload.first_moment, payload.inertia (payload: all three), a body's "
+        "NAME.mass, NAME.first_moment, NAME.inertia, a beam's NAME.mass, NAME.EI, "
+        "NAME.bending_z.EI, NAME.GJ, NAME.damping_ratio; [] folds every value. Default: the "
+        "payload's values.", None)
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     sha256: str = field(default="", metadata=dict(kind="internal"))
     # plausibility warnings (plausibility.py), each "file:line: warning: key: message"

@@ -11,19 +11,31 @@
 #define L1 MOCK2R_L1
 #define L2 MOCK2R_L2
 
-const double mock2r_param_values[MOCK2R_NP] = { 1.2, 0.3, 0.01, 0.12, 0.05,
-                                               0.8, 0.2, -0.02, 0.06, 0.03 };
+static const double mock2r_param_values[MOCK2R_NP] = { 1.2, 0.3, 0.01,  0.12, 0.05,
+                                                       0.8, 0.2, -0.02, 0.06, 0.03 };
+const mock2r_params mock2r_params_default = { 0 };
 
-void mock2r_rigid_tip_pose(const double theta[2], double rho[3])
+void mock2r_rigid_parameters(const mock2r_params *p, double alpha[MOCK2R_NP])
 {
+    int i;
+    (void)p;
+    for (i = 0; i < MOCK2R_NP; ++i) {
+        alpha[i] = mock2r_param_values[i];
+    }
+}
+
+void mock2r_rigid_tip_pose(const mock2r_params *p, const double theta[2], double rho[3])
+{
+    (void)p;
     double t12 = theta[0] + theta[1];
     rho[0] = L1 * cos(theta[0]) + L2 * cos(t12);
     rho[1] = L1 * sin(theta[0]) + L2 * sin(t12);
     rho[2] = t12;
 }
 
-void mock2r_rigid_jacobian(const double theta[2], double J[6])
+void mock2r_rigid_jacobian(const mock2r_params *p, const double theta[2], double J[6])
 {
+    (void)p;
     double t12 = theta[0] + theta[1];
     J[0] = -L1 * sin(theta[0]) - L2 * sin(t12);
     J[1] = -L2 * sin(t12);
@@ -33,8 +45,10 @@ void mock2r_rigid_jacobian(const double theta[2], double J[6])
     J[5] = 1;
 }
 
-void mock2r_rigid_jacobian_dot(const double theta[2], const double thetadot[2], double Jdot[6])
+void mock2r_rigid_jacobian_dot(const mock2r_params *p, const double theta[2],
+                               const double thetadot[2], double Jdot[6])
 {
+    (void)p;
     double t12 = theta[0] + theta[1], w12 = thetadot[0] + thetadot[1];
     Jdot[0] = -L1 * cos(theta[0]) * thetadot[0] - L2 * cos(t12) * w12;
     Jdot[1] = -L2 * cos(t12) * w12;
@@ -44,62 +58,65 @@ void mock2r_rigid_jacobian_dot(const double theta[2], const double thetadot[2], 
     Jdot[5] = 0;
 }
 
-void mock2r_rigid_regressor(const double theta[2], const double thetadot[2], const double v[2],
-                            const double a[2], double Y[20])
+void mock2r_rigid_regressor(const mock2r_params *p, const double theta[2], const double thetadot[2],
+                            const double v[2], const double a[2], double Y[20])
 {
     double c2 = cos(theta[1]), s2 = sin(theta[1]);
     /* the Coriolis part per unit of b: row 1 thd2 v1 + (thd1 + thd2) v2, row 2 -thd1 v1 */
     double w1 = thetadot[1] * v[0] + (thetadot[0] + thetadot[1]) * v[1], w2 = -thetadot[0] * v[0];
     int i;
+    (void)p;
     for (i = 0; i < 20; ++i) {
         Y[i] = 0;
     }
-    Y[3] = a[0];                                     /* link1.Izz */
-    Y[4] = a[0];                                     /* rotor1.I */
-    Y[5] = L1 * L1 * a[0];                           /* link2.m */
+    Y[3] = a[0]; /* link1.Izz */
+    Y[4] = a[0]; /* rotor1.I */
+    Y[5] = L1 * L1 * a[0]; /* link2.m */
     Y[6] = L1 * c2 * (2 * a[0] + a[1]) - L1 * s2 * w1; /* link2.mx */
     Y[16] = L1 * c2 * a[0] - L1 * s2 * w2;
     Y[7] = -L1 * s2 * (2 * a[0] + a[1]) - L1 * c2 * w1; /* link2.my */
     Y[17] = -L1 * s2 * a[0] - L1 * c2 * w2;
-    Y[8] = a[0] + a[1];                              /* link2.Izz */
+    Y[8] = a[0] + a[1]; /* link2.Izz */
     Y[18] = a[0] + a[1];
-    Y[19] = a[1];                                    /* rotor2.I */
+    Y[19] = a[1]; /* rotor2.I */
 }
 
-void mock2r_rigid_regressor_product(const double theta[2], const double thetadot[2],
-                                    const double v[2], const double a[2], const double alpha[10],
-                                    double tau[2])
+void mock2r_rigid_regressor_product(const mock2r_params *p, const double theta[2],
+                                    const double thetadot[2], const double v[2], const double a[2],
+                                    const double alpha[10], double tau[2])
 {
     double c2 = cos(theta[1]), s2 = sin(theta[1]);
     double k = L1 * (alpha[6] * c2 - alpha[7] * s2), b = -L1 * (alpha[6] * s2 + alpha[7] * c2);
     double M11 = alpha[3] + alpha[4] + alpha[8] + alpha[5] * L1 * L1 + 2 * k;
     double M12 = alpha[8] + k, M22 = alpha[8] + alpha[9];
-    tau[0] = M11 * a[0] + M12 * a[1] + b * thetadot[1] * v[0] + b * (thetadot[0] + thetadot[1]) * v[1];
+    (void)p;
+    tau[0] =
+        M11 * a[0] + M12 * a[1] + b * thetadot[1] * v[0] + b * (thetadot[0] + thetadot[1]) * v[1];
     tau[1] = M12 * a[0] + M22 * a[1] - b * thetadot[0] * v[0];
 }
 
-void mock2r_tip_pose(const double q[2], double rho[3])
+void mock2r_tip_pose(const mock2r_params *p, const double q[2], double rho[3])
 {
-    mock2r_rigid_tip_pose(q, rho);
+    mock2r_rigid_tip_pose(p, q, rho);
 }
 
-void mock2r_jacobians(const double q[2], double J_theta[6], double *J_e)
+void mock2r_jacobians(const mock2r_params *p, const double q[2], double J_theta[6], double *J_e)
 {
     (void)J_e;
-    mock2r_rigid_jacobian(q, J_theta);
+    mock2r_rigid_jacobian(p, q, J_theta);
 }
 
-int mock2r_forward_dynamics(const double q[2], const double qd[2], const double tau[2],
-                            double qdd[2])
+int mock2r_forward_dynamics(const mock2r_params *p, const double q[2], const double qd[2],
+                            const double tau[2], double qdd[2])
 {
     /* M qdd = tau - C qd: the rigid robot with the spec's parameters is the plant */
     const double zero[2] = { 0, 0 };
     double Ma[2], e0[2] = { 1, 0 }, e1[2] = { 0, 1 }, h[2], M[4], det;
-    mock2r_rigid_regressor_product(q, qd, qd, zero, mock2r_param_values, h);
-    mock2r_rigid_regressor_product(q, zero, zero, e0, mock2r_param_values, Ma);
+    mock2r_rigid_regressor_product(p, q, qd, qd, zero, mock2r_param_values, h);
+    mock2r_rigid_regressor_product(p, q, zero, zero, e0, mock2r_param_values, Ma);
     M[0] = Ma[0];
     M[2] = Ma[1];
-    mock2r_rigid_regressor_product(q, zero, zero, e1, mock2r_param_values, Ma);
+    mock2r_rigid_regressor_product(p, q, zero, zero, e1, mock2r_param_values, Ma);
     M[1] = Ma[0];
     M[3] = Ma[1];
     det = M[0] * M[3] - M[1] * M[2];
@@ -119,9 +136,9 @@ static const flexarm_real mock2r_default_Lambda[MOCK2R_NT * MOCK2R_NT] = { 5, 0,
 static const flexarm_real mock2r_default_Kn[MOCK2R_NJ] = { 0, 0 };
 #define MOCK2R_DEFAULT_MU 0
 #define MOCK2R_DEFAULT_DT ((flexarm_real)0.005)
-static const flexarm_ik_planar mock2r_ik_planar = {
-    0, 0, L1, 0, L2, 0, 0, 0, L1 * L1, L2 * L2, 2 * L1 * L2, 0, 0, 1 + 1e-9, -1 - 1e-9
-};
+static const flexarm_ik_planar mock2r_ik_planar = { 0,           0, L1, 0,        L2,
+                                                    0,           0, 0,  L1 * L1,  L2 * L2,
+                                                    2 * L1 * L2, 0, 0,  1 + 1e-9, -1 - 1e-9 };
 
 #define MOCK2R_IK FLEXARM_IK_PLANAR2
 #define FLEXARM_ARM(name) mock2r_##name

@@ -22,6 +22,13 @@
 #define MOCK2R_ERR_NONFINITE_RESULT 3
 #define MOCK2R_L1 0.5
 #define MOCK2R_L2 0.4
+#define MOCK2R_RUNTIME_ELASTIC 0
+
+/* no runtime parameters: every value is a constant of the hand-written code */
+typedef struct {
+    char unused;
+} mock2r_params;
+extern const mock2r_params mock2r_params_default;
 
 typedef struct {
     int mode;
@@ -32,6 +39,7 @@ typedef struct {
     double Kn[MOCK2R_NJ];
     double Gamma[MOCK2R_NP];
     int adapt[MOCK2R_NP];
+    mock2r_params model;
     double alpha0[MOCK2R_NP];
     double dt;
     double ik_tolerance;
@@ -82,20 +90,20 @@ typedef struct {
     const mock2r_trajectory *trajectory;
 } mock2r_loop;
 
-extern const double mock2r_param_values[MOCK2R_NP];
-
-void mock2r_rigid_tip_pose(const double theta[2], double rho[3]);
-void mock2r_rigid_jacobian(const double theta[2], double J[6]);
-void mock2r_rigid_jacobian_dot(const double theta[2], const double thetadot[2], double Jdot[6]);
-void mock2r_rigid_regressor(const double theta[2], const double thetadot[2], const double v[2],
-                            const double a[2], double Y[20]);
-void mock2r_rigid_regressor_product(const double theta[2], const double thetadot[2],
-                                    const double v[2], const double a[2], const double alpha[10],
-                                    double tau[2]);
-void mock2r_tip_pose(const double q[2], double rho[3]);
-void mock2r_jacobians(const double q[2], double J_theta[6], double *J_e);
-int mock2r_forward_dynamics(const double q[2], const double qd[2], const double tau[2],
-                            double qdd[2]);
+void mock2r_rigid_parameters(const mock2r_params *p, double alpha[MOCK2R_NP]);
+void mock2r_rigid_tip_pose(const mock2r_params *p, const double theta[2], double rho[3]);
+void mock2r_rigid_jacobian(const mock2r_params *p, const double theta[2], double J[6]);
+void mock2r_rigid_jacobian_dot(const mock2r_params *p, const double theta[2],
+                               const double thetadot[2], double Jdot[6]);
+void mock2r_rigid_regressor(const mock2r_params *p, const double theta[2], const double thetadot[2],
+                            const double v[2], const double a[2], double Y[20]);
+void mock2r_rigid_regressor_product(const mock2r_params *p, const double theta[2],
+                                    const double thetadot[2], const double v[2], const double a[2],
+                                    const double alpha[10], double tau[2]);
+void mock2r_tip_pose(const mock2r_params *p, const double q[2], double rho[3]);
+void mock2r_jacobians(const mock2r_params *p, const double q[2], double J_theta[6], double *J_e);
+int mock2r_forward_dynamics(const mock2r_params *p, const double q[2], const double qd[2],
+                            const double tau[2], double qdd[2]);
 
 const char *mock2r_status_string(int status);
 void mock2r_control_default_params(mock2r_control_params *p);
