@@ -45,3 +45,4 @@ nav:
       - verify: commands/verify.md
       - schema: commands/schema.md
       - import-urdf: commands/import-urdf.md
+      - identify: commands/identify.md

@@ -170,6 +170,11 @@ def write_bench_config(out, name, header, defines, arrays):
 
 
 QUICK_ARMS = ("paper (7)", "planar_4r (4)", "paper rigid 3R (3)")
+# the arms timed a second time with every value folded (`runtime: []`): the cost of the payload
+# as runtime parameters (the default) against code with it written in
+FOLDED = " folded"
+OVERHEAD_ARMS = ("paper (7)", "five_joint (14)", "six_joint (24)")
+OVERHEAD_KERNELS = ("mass_matrix", "bias", "forward_dynamics")
 
 
 def run_round_robin(binaries, repeats):
@@ -194,15 +199,20 @@ def compile_model(out, name) -> float:
     return time.perf_counter() - t0
 
 
-def build_emitted_c(calls, arms=tuple(ARMS)):
+def build_emitted_c(calls, arms=tuple(ARMS), folded=()):
     """Emit, compile (timed) and build the timing harness (bench/harness/emitted_kernels.c) of
-    each arm; returns (compile results, {arm: harness binary}, work directory)."""
+    each arm, and of the arms `folded` once more with every value folded (named arm + FOLDED);
+    returns (compile results, {arm: harness binary}, work directory)."""
     import flexarm
+    from flexarm.spec.runtime import with_values
     rows, results, binaries = [], {}, {}
     work = Path(tempfile.mkdtemp(prefix="flexarm-bench-"))
-    for arm in arms:
-        spec = flexarm.load_spec(ARMS[arm])
-        made = flexarm.generate(spec, work / spec.name, real="double")
+    for arm in list(arms) + [a + FOLDED for a in folded]:
+        spec = flexarm.load_spec(ARMS[arm.removesuffix(FOLDED)])
+        where = spec.name
+        if arm.endswith(FOLDED):
+            spec, where = with_values(spec, {}, runtime=()), spec.name + "_folded"
+        made = flexarm.generate(spec, work / where, real="double")
         model, out = made.model, made.outdir
         compile_s = compile_model(out, model.name)
         size = subprocess.run(["size", str(out / "model.o")], check=True, capture_output=True,
@@ -237,6 +247,34 @@ def report_emitted_c(results, timings, calls, repeats):
     table(f"Emitted C call time, ns (median of {repeats} runs of {calls} calls, inputs varied, "
           "arms and peers in turn)", ["arm"] + names, rows)
     return results
+
+
+def runtime_overhead(timings, compiled):
+    """{arm: {kernel: {"runtime_ns", "folded_ns", "ratio", "operations"...}}}: the payload as
+    runtime parameters (the default build) against every value folded, the medians of the
+    interleaved repeats, and the operation counts of both."""
+    out, rows = {}, []
+    for arm in timings:
+        if not arm.endswith(FOLDED):
+            continue
+        base = arm.removesuffix(FOLDED)
+        out[base] = {}
+        for kernel in OVERHEAD_KERNELS:
+            runtime = statistics.median(timings[base][kernel])
+            folded = statistics.median(timings[arm][kernel])
+            ops = {k: compiled[a]["operations"].get(k if kernel != "forward_dynamics"
+                                                    else "forward_dynamics_kernel")
+                   for k, a in (("runtime", base), ("folded", arm))}
+            out[base][kernel] = {"runtime_ns": runtime, "folded_ns": folded,
+                                 "ratio": runtime / folded, "runtime_operations": ops["runtime"],
+                                 "folded_operations": ops["folded"]}
+            rows.append([base, kernel, f"{runtime:.0f}", f"{folded:.0f}",
+                         f"{100 * (runtime / folded - 1):+.1f} %",
+                         f"{ops['runtime']} / {ops['folded']}"])
+    table("The payload as runtime parameters (the default build) against every value folded "
+          "(runtime: []), ns, medians of interleaved repeats",
+          ["arm", "kernel", "runtime", "folded", "overhead", "operations runtime / folded"], rows)
+    return out
 
 
 # -- operation counts against CasADi's own AD graph -------------------------------------------
@@ -448,6 +486,11 @@ def goals(r):
     goal("h operations vs CasADi's AD of T", f"{worst:.2f}x at worst", "<= 1x", worst <= 1.0)
     slower = max(("control_step_fixed", "control_step_adaptive"), key=paper.get)
     goal("controller step, paper's arm", timed("paper (7)", slower), "<= 2000 ns", paper[slower] <= 2000)
+    for arm, kernels in r["runtime_overhead"].items():
+        worst = max(kernels, key=lambda k: kernels[k]["ratio"])
+        ratio = kernels[worst]["ratio"]
+        goal(f"{arm}: runtime payload vs folded, worst of M, h, forward dynamics",
+             f"{100 * (ratio - 1):+.1f} % ({worst})", "<= +10 %", ratio <= 1.10)
     rtf = min(v["realtime_factor"] for k, v in r["closed_loop"].items() if k.endswith(" c"))
     goal("closed loop in C", f"{rtf:.0f}x real time", ">= 1000x", rtf >= 1000)
     slowest = max(c[a]["compile_seconds"] for a in c)
@@ -487,9 +530,11 @@ def main(argv=None):
     print(f"flexarm benchmarks on {results['machine']['cpu']} ({results['machine']['cores']} cores)"
           + (" -- quick smoke run" if args.quick else ""))
     results["generation"] = bench_generation(1 if args.quick else 5)
-    compiled, binaries, work = build_emitted_c(calls, QUICK_ARMS if args.quick else tuple(ARMS))
+    compiled, binaries, work = build_emitted_c(calls, QUICK_ARMS if args.quick else tuple(ARMS),
+                                               OVERHEAD_ARMS[:1] if args.quick else OVERHEAD_ARMS)
     timings = run_round_robin(binaries, repeats)
     results["emitted_c"] = report_emitted_c(compiled, timings, calls, repeats)
+    results["runtime_overhead"] = runtime_overhead(timings, compiled)
     results["operations"] = bench_operations(("paper (7)",) if args.quick else
                                              ("paper (7)", "five_joint (14)", "six_joint (24)"))
     if not args.quick:

@@ -117,6 +117,7 @@ KIND_TEXT = {
     "vector": "list of numbers",
     "matrix": "list (the diagonal) or list of rows",
     "names": "list of names",
+    "entities": "list of mappings: [event](#events)",
 }
 
 
@@ -151,6 +152,10 @@ def default_text(f) -> str:
     return code(value_text(f.default))
 
 
+# entities a page's keys take that another page documents
+EXTERNAL_ENTITIES = {"Payload": "mapping: [payload](spec.md#payload)"}
+
+
 def entity_table(entity, anchors, notes) -> str:
     rows = []
     for f in dataclasses.fields(entity.cls):
@@ -158,7 +163,9 @@ def entity_table(entity, anchors, notes) -> str:
         kind = meta.get("kind")
         if kind == "internal":
             continue
-        if kind == "entity":
+        if kind == "entity" and meta["entity"] not in anchors:    # documented on another page
+            type_text = EXTERNAL_ENTITIES[meta["entity"].__name__]
+        elif kind == "entity":
             anchor, title = anchors[meta["entity"]]
             type_text = f"mapping: [{title.lower()}](#{anchor})"
         elif kind == "chain":
@@ -246,6 +253,7 @@ def spec_page() -> str:
         ("Payload", "inertia"): "As for a rigid body.",
         ("Flexible", "modes"): f"At most {t.MAX_POLYNOMIAL_MODES} with polynomial shapes.",
         ("Joint", "name"): "Joint and body names are unique, compared without case.",
+        ("Spec", "runtime"): "See [runtime parameters](#runtime-parameters).",
     }
     example = without_header(EXAMPLE_SPEC.read_text(encoding="utf-8"))
     parts = [BANNER, "", "# Spec language", "",
@@ -307,6 +315,7 @@ def spec_page() -> str:
              "before it, makes the task Jacobian singular everywhere).",
              "",
              plausibility_section(),
+             runtime_section(),
              "## What a spec defines",
              "",
              "- The coordinates q = (theta, q_e): the joint angles in chain order, then each "
@@ -324,6 +333,36 @@ def spec_page() -> str:
     return "\n".join(parts)
 
 
+def runtime_section() -> str:
+    """The spec page's section on `runtime:`."""
+    from flexarm.spec.runtime import MEANING, UNITS
+    rows = [[code(f"NAME.{q}" if q not in ("bending_z.EI", "EI", "GJ", "damping_ratio")
+                  else f"BEAM.{q}"), cell(MEANING[q]), cell(UNITS[q])] for q in MEANING]
+    return "\n".join([
+        "## Runtime parameters", "",
+        "`runtime:` lists the values that stay parameters of the emitted code instead of "
+        "constants, so that one build serves every payload the arm picks up: a sweep over "
+        "payloads compiles once, a controller on a target is told a new payload by writing it "
+        "into a structure, and `flexarm identify` estimates them from logged data. Left out, "
+        "the payload's mass, first moment and inertia are runtime (`runtime: [payload]`); "
+        "`runtime: []` folds every value into the code. A key names the payload (`payload.mass`, "
+        "or `payload` for its three values) or a body by its name:", "",
+        table(["key", "the value", "unit"], rows), "",
+        "(NAME a rigid body's or the payload's name; a flexible body takes `mass` and the keys "
+        "marked BEAM.) In the emitted C each becomes a member of `NAME_params` named after the "
+        "key (`payload_mass`, `b2_EI`; a vector, `payload_first_moment[2]` planar or `[3]` "
+        "spatial, an inertia tensor `[6]` as xx, yy, zz, xy, xz, yz), the first argument of "
+        "every model function; `NAME_params_default` holds the spec's values, and "
+        "`NAME_rigid_parameters(p, alpha)` gives the rigid-robot parameters for them.", "",
+        "What stays as the spec wrote it: the mode shapes. A `clamped_mass` family keeps the "
+        "modes of the beam with the outboard mass the spec gives (its payload included): with "
+        "another payload the model is still exact in the assumed-mode sense, on a basis tuned "
+        "for the spec's payload, so give the spec the payload the arm carries most, or more "
+        "modes. Everything that does not depend on a runtime value is folded into the code as "
+        "before; a runtime payload costs a few per cent in M, h and forward dynamics (the "
+        "benchmarks measure it).", ""])
+
+
 def scenario_page() -> str:
     from flexarm.spec import scenario as s
 
@@ -332,6 +371,9 @@ def scenario_page() -> str:
         Entity(s.TrajectorySpec, "trajectory", "Trajectory", "The `trajectory:` mapping."),
         Entity(s.ControllerSpec, "controller", "Controller", "The `controller:` mapping."),
         Entity(s.SensingSpec, "sensing", "Sensing", "The `sensing:` mapping."),
+        Entity(s.PayloadEvent, "events", "Events", "Each entry of the `events:` list: a change of "
+               "the payload during the run, without a new build (the payload's values are the "
+               "spec's runtime parameters)."),
     ]
     notes = {
         ("Scenario", "substeps"): "The plant is integrated by RK4 at sample_rate x substeps; "
@@ -354,6 +396,12 @@ def scenario_page() -> str:
         ("SensingSpec", "curvature_noise"): "realistic only: Gaussian, added to every gauge at "
                                             "every sample.",
         ("SensingSpec", "seed"): "realistic only.",
+        ("PayloadEvent", "payload"): "A mapping like the spec's `payload:` (mass, first_moment, "
+                                     "inertia); needs the payload's values runtime in the spec "
+                                     "(its default).",
+        ("PayloadEvent", "told"): "true: the feedforward knows the new payload from the event "
+                                  "on; false: a fixed-gain controller keeps the old one, an "
+                                  "adaptive one learns it.",
     }
     examples = []
     for path in EXAMPLE_SCENARIOS:
@@ -430,8 +478,9 @@ CONTROL_FUNCTIONS = (
      "arm's default motion at 200 Hz (Kp, Kd, mu, the self-motion damping Kn of a redundant arm, "
      "and Lambda = Kd^-1 Kp for the adaptive law; NAME_control.h says how and gives their "
      "certificate; zero gains where none certify), nothing adapted (Gamma and adapt zero), "
-     "alpha0 = NAME_param_values (the arm's parameters as specified, which every mode's "
-     "feedforward uses for the known ones), dt = 0.005 s (200 Hz), ik_tolerance 1e-10 (1e-5 in "
+     "model = NAME_params_default and alpha0 = NAME_rigid_parameters(&model) (the arm's "
+     "parameters as specified, which every mode's feedforward uses for the known ones), dt = "
+     "0.005 s (200 Hz), ik_tolerance 1e-10 (1e-5 in "
      "float), ik_max_iterations 50, ik_damping 1e-6, rcond_min 1e-6 (1e-4 in float). Set your "
      "own gains after calling it for another motion, rate or payload.",
      "nothing"),
@@ -619,6 +668,8 @@ def kernel_prototype(kernel) -> str:
 
 
 def kernel_shape(arg) -> str:
+    if arg.params:
+        return "p (NAME_params)"
     dims = " x ".join(arg.dims) if arg.dims else str(arg.size)
     return f"{arg.name}[{dims}" + (", row-major]" if arg.is_matrix else "]")
 
@@ -737,9 +788,22 @@ def c_api_page() -> str:
            "- `NAME_P_LINK<i>_M`, `_MX`, `_MY`, `_IZZ` and `NAME_P_ROTOR<i>_I`: the index of each "
            "rigid-robot parameter in the parameter vectors (alpha0, alpha_hat, Gamma, adapt and "
            "the regressor's columns).",
-           "- `extern const char *const NAME_param_names[NAME_NP]` (`\"link2.mx\"`, ...) and "
-           "`extern const real NAME_param_values[NAME_NP]`, the parameters of the arm as "
-           "specified.",
+           "- `extern const char *const NAME_param_names[NAME_NP]` (`\"link2.mx\"`, ...); "
+           "their values for given runtime parameters are `NAME_rigid_parameters(p, alpha)`.",
+           "",
+           "### Runtime parameters",
+           "",
+           "`NAME_params`: one member per value of the spec's `runtime:` list (see the "
+           "[spec page](spec.md#runtime-parameters)), named after its key (`payload_mass`, "
+           "`payload_first_moment[NAME_PAYLOAD_FIRST_MOMENT_SIZE]`, ...; `char unused` when "
+           "nothing is runtime); `NAME_NR` counts the values; `extern const NAME_params "
+           "NAME_params_default` holds the spec's values. Every function below takes `const "
+           "NAME_params *p` first; the kinematics read nothing of it (no runtime value enters "
+           "them). The controller keeps its own copy in `NAME_control_params.model`; "
+           "`NAME_plant_dynamics` takes the plant's as its context (NULL: the spec's). For "
+           f"{prefix}: "
+           + (", ".join(code(f"{r.field}") + f" ({r.key}, {r.unit})" for r in arm.runtime)
+              or "none") + ".",
            "",
            "### Status codes of NAME_forward_dynamics",
            "",
@@ -750,12 +814,13 @@ def c_api_page() -> str:
            "Each reads its inputs and writes its outputs, nothing else; the emitted header gives "
            "every function's operation count. Inputs: q and qd the coordinates and their rates; "
            "theta and thetadot the joint angles and rates; v and a a joint velocity and "
-           "acceleration; alpha a parameter vector (NAME_param_names order); tips each flexible "
+           "acceleration; alpha a parameter vector (NAME_param_names order); p the runtime "
+           "parameters; tips each flexible "
            "body's tip deflection and slope (u(L), u'(L)), from the base.",
            "",
            table(["function", "computes", "in", "out"], kernel_rows(model_kernels)
                  + [[code("NAME_forward_dynamics"), cell(FORWARD_DYNAMICS[1]),
-                     cell("q[NQ], qd[NQ], tau[NJ]"),
+                     cell("p, q[NQ], qd[NQ], tau[NJ]"),
                      cell("qdd[NQ]; returns " + FORWARD_DYNAMICS[2])]]),
            "",
            "The prototypes:",

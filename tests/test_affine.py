@@ -47,21 +47,34 @@ def test_folding_keeps_every_kernels_values(name):
         assert folded.n_operations <= plain.n_operations
         sizes = [a.size for a in plain.outputs]
         for _ in range(5):
-            inputs = [rng.uniform(-1.5, 1.5, a.size) * (0.01 if a.name == "tips" else 1.0)
+            inputs = [m.runtime_defaults * rng.uniform(0.5, 1.5, a.size) if a.params else
+                      rng.uniform(-1.5, 1.5, a.size) * (0.01 if a.name == "tips" else 1.0)
                       for a in plain.inputs]
             want = interpret(plain.ops, plain.n_slots, inputs, sizes)
             got = interpret(folded.ops, folded.n_slots, inputs, sizes)
             # solves (forward dynamics) turn rounding differences into ~ u cond(M)
             solves = plain.name in ("forward_dynamics_kernel", "payload_dominated_dynamics")
-            bound = 1e-14 * np.linalg.cond(num.mass_matrix(inputs[0][:m.n])) if solves else 1e-13
+            bound = 1e-13
+            if solves:
+                q = next(x for a, x in zip(plain.inputs, inputs) if a.name in ("q", "x"))
+                bound = 1e-14 * np.linalg.cond(num.mass_matrix(q[:m.n]))
             for a, b in zip(got, want):
                 assert relative_error(a, b) < bound, plain.name
 
 
-def test_folding_merges_the_constants_of_the_rigid_mass_matrix():
-    """CasADi's M of the paper's arm held rigid adds each body's constant inertia terms one at a
-    time (`w = w + 0.000835; w = w + 0.000835; ...`); folded, each entry is its few distinct
-    terms, in well under the operations."""
-    rigid = flexarm.derive(flexarm.load_spec(ROOT / "bench" / "specs" / "canterbury_rigid.yaml"))
+def test_folding_merges_the_constants_of_the_rigid_mass_matrix(monkeypatch):
+    """CasADi's M of the paper's arm held rigid (every value folded) adds each body's constant
+    inertia terms one at a time (`w = w + 0.000835; w = w + 0.000835; ...`); folded, each entry
+    is its few distinct terms, in well under the operations. Merging the rigid bodies between
+    joints before CasADi sees them (formulation.merged, which a runtime payload needs) does that
+    work upstream and better."""
+    from flexarm.model import formulation
+    from flexarm.spec.runtime import with_values
+    spec = with_values(flexarm.load_spec(ROOT / "bench" / "specs" / "canterbury_rigid.yaml"), {},
+                       runtime=())
+    merged = lower(flexarm.derive(spec)).kernel("mass_matrix").n_operations
+    monkeypatch.setattr(formulation, "merged", lambda elements, *args: list(elements))
+    rigid = flexarm.derive(spec)
     plain, folded = (lower(rigid, fold=f).kernel("mass_matrix") for f in (False, True))
     assert folded.n_operations < 0.6 * plain.n_operations
+    assert merged < folded.n_operations

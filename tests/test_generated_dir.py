@@ -68,8 +68,8 @@ def test_generated_kernels_compute_what_a_fresh_generation_computes(name, tmp_pa
         if not kernel.public:
             continue
         for q, qd in random_states(m, 5, seed=6):
-            args = [q if a.name == "q" else qd if a.name == "qd" else rng.standard_normal(a.size)
-                    for a in kernel.inputs]
+            args = [m.runtime_defaults if a.params else q if a.name == "q" else
+                    qd if a.name == "qd" else rng.standard_normal(a.size) for a in kernel.inputs]
             want = getattr(new_py, kernel.name)(*args)
             for got in (c(kernel.name, *args), getattr(old_py, kernel.name)(*args)):
                 for a, b in zip(*(x if isinstance(x, tuple) else (x,) for x in (got, want))):

@@ -30,12 +30,14 @@ def root(tmp_path_factory):
     return str(tmp_path_factory.mktemp("generated"))
 
 
-def _inputs(kernel, q, qd, rng):
-    """Arguments of a kernel at a random state, by input name."""
+def _inputs(kernel, q, qd, rng, model):
+    """Arguments of a kernel at a random state, by input name; the runtime parameters the
+    spec's values, flat (test_runtime_params.py varies them)."""
     values = {"q": q, "qd": qd}
     out = []
     for arg in kernel.inputs:
-        out.append(values[arg.name] if arg.name in values else
+        out.append(model.runtime_defaults if arg.params else
+                   values[arg.name] if arg.name in values else
                    rng.uniform(-np.pi, np.pi, arg.size) if arg.name == "theta" else
                    0.02 * rng.standard_normal(arg.size) if arg.name == "tips" else
                    rng.standard_normal(arg.size))
@@ -50,7 +52,7 @@ def test_every_c_function_equals_python(name, root):
         if not kernel.public:
             continue
         for q, qd in random_states(m, 50, seed=42):
-            args = _inputs(kernel, q, qd, rng)
+            args = _inputs(kernel, q, qd, rng, m)
             got_c, got_py = c(kernel.name, *args), getattr(py, kernel.name)(*args)
             if not isinstance(got_c, tuple):
                 got_c, got_py = (got_c,), (got_py,)
@@ -112,13 +114,13 @@ def test_c_sections_compute_the_same_functions(tmp_path):
     for q, qd in random_states(m, 20, seed=48):
         for kernel in ks.group("model"):
             if kernel.public:
-                args = _inputs(kernel, q, qd, rng)
+                args = _inputs(kernel, q, qd, rng, m)
                 got_c, got_py = c(kernel.name, *args), getattr(py, kernel.name)(*args)
                 for a, b in zip(*((got_c, got_py) if isinstance(got_c, tuple) else ((got_c,), (got_py,)))):
                     assert relative_error(a, b) < C_VS_PY, kernel.name
         tau = rng.standard_normal(m.nj)
         status, qdd = c.forward_dynamics(q, qd, tau)
-        assert status == 0 and relative_error(qdd, py.forward_dynamics(q, qd, tau)) < C_VS_PY
+        assert status == 0 and relative_error(qdd, py.forward_dynamics(py.Params(), q, qd, tau)) < C_VS_PY
 
 
 @pytest.mark.parametrize("name", ALL_SPEC_IDS)
@@ -134,7 +136,7 @@ def test_forward_dynamics_c_python_numeric(name, root):
         # LDL^T against LAPACK's Cholesky: both backward-stable, so compare residuals' scale
         M = num.mass_matrix(q)
         assert np.linalg.norm(M @ (qdd - want)) < VS_REFERENCE * np.linalg.norm(M) * np.linalg.norm(want)
-        assert relative_error(py.forward_dynamics(q, qd, tau), qdd) < C_VS_PY * np.linalg.cond(M)
+        assert relative_error(py.forward_dynamics(py.Params(), q, qd, tau), qdd) < C_VS_PY * np.linalg.cond(M)
 
 
 @pytest.mark.parametrize("name", SPEC_IDS)
@@ -161,9 +163,10 @@ def test_cpp_wrapper_compiles_and_agrees(name, root, tmp_path):
 int main() {{
     {name}::VectorQ q;
     for (int i = 0; i < {name}::NQ; ++i) q(i) = 0.1 * (i + 1);
-    {name}::MatrixQ M = {name}::mass_matrix(q);
+    const {name}::Params &p = {name}::params_default();
+    {name}::MatrixQ M = {name}::mass_matrix(p, q);
     {name}::Matrix{rows}J Jt; {name}::Matrix{rows}E Je;
-    {name}::jacobians(q, Jt, Je);
+    {name}::jacobians(p, q, Jt, Je);
     std::printf("%.17g %.17g\\n", M(0, {m.n - 1}), Jt(1, 0));
     return 0;
 }}
@@ -189,7 +192,7 @@ def test_forward_dynamics_reports_bad_input(root):
             status, qdd = c.forward_dynamics(*args)
             assert status == 1 and np.all(qdd == 0.0)
             with pytest.raises(py.ModelError) as info:
-                py.forward_dynamics(*args)
+                py.forward_dynamics(py.Params(), *args)
             assert info.value.code == 1
     status, qdd = c.forward_dynamics(np.full(m.n, 1e300), qd, tau)   # finite but absurd
     assert status in (0, 2, 3) and np.all(np.isfinite(qdd))

@@ -89,5 +89,5 @@ def test_every_valid_arm_generates_finite_code_that_builds(text, tmp_path_factor
         loader = importlib.util.spec_from_file_location(f"prop_{module}", out / f"{module}.py")
         loaded = importlib.util.module_from_spec(loader)
         loader.loader.exec_module(loaded)
-    assert all(math.isfinite(v) for v in loaded.model.PARAM_VALUES)
+    assert all(math.isfinite(v) for v in loaded.model.rigid_parameters(loaded.model.Params()))
     GENERATED.append(text)

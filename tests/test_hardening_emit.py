@@ -196,10 +196,10 @@ def test_python_kernels_compute_on_with_infinities_as_the_c_does(paper):
     forward dynamics the C's status."""
     c, py, cm = paper
     q = np.array([0.3, np.inf, 0.1, 0.0, 0.0, 0.0, 0.0])
-    assert np.all(np.isnan(py.model.mass_matrix(q))) and np.any(np.isnan(cm("mass_matrix", q)))
-    assert np.all(np.isnan(py.model.tip_pose(q))) and np.any(np.isnan(cm("tip_pose", q)))
+    assert np.all(np.isnan(py.model.mass_matrix(py.model.Params(), q))) and np.any(np.isnan(cm("mass_matrix", q)))
+    assert np.all(np.isnan(py.model.tip_pose(py.model.Params(), q))) and np.any(np.isnan(cm("tip_pose", q)))
     with pytest.raises(py.model.ModelError) as error:
-        py.model.forward_dynamics(q, np.zeros(7), np.zeros(3))
+        py.model.forward_dynamics(py.model.Params(), q, np.zeros(7), np.zeros(3))
     assert error.value.code == py.model.ERR_NONFINITE_INPUT
 
 

@@ -18,16 +18,31 @@ SANITIZE = ["-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-pedantic",
 HOSTILE = ["NAN", "INFINITY", "-INFINITY", "1e300", "-1e300", "1e10", "-1e10", "0.0", "1e-300"]
 
 
+def _hostile_params(ks):
+    """C statements: `pp`, the runtime parameters, every value hostile in mode 0 (the spec's in
+    mode 1)."""
+    p = ks.name
+    lines = [f"{p}_params pp = {p}_params_default;"]
+    for r in ks.arm.runtime:
+        if r.components:
+            lines.append(f"if (mode == 0) fill(pp.{r.field}, {r.size}, hostile, 0);")
+        else:
+            lines.append(f"if (mode == 0) pp.{r.field} = hostile;")
+    return " ".join(lines)
+
+
 def driver(ks):
     p, P = ks.name, ks.name.upper()
     calls = []
     for k in ks.kernels:
         if not k.public:
             continue
-        decls = [f"double {a.name}[{max(a.size, 1)}];" for a in k.inputs + k.outputs]
-        fills = [f"fill({a.name}, {a.size}, hostile, mode);" for a in k.inputs]
-        args = ", ".join(a.name for a in k.inputs + k.outputs)
-        calls.append("{ " + " ".join(decls + fills) + f" {p}_{k.name}({args}); }}")
+        arrays = [a for a in k.inputs + k.outputs if not a.params]
+        decls = [f"double {a.name}[{max(a.size, 1)}];" for a in arrays]
+        fills = [f"fill({a.name}, {a.size}, hostile, mode);" for a in k.inputs if not a.params]
+        args = ", ".join("&pp" if a.params else a.name for a in k.inputs + k.outputs)
+        calls.append("{ " + _hostile_params(ks) + " " + " ".join(decls + fills)
+                     + f" {p}_{k.name}({args}); }}")
     nt = len(ks.arm.task.rows)
     return f"""
 #include <math.h>
@@ -66,10 +81,11 @@ int main(void)
             {{
                 double q[{P}_NQ], qd[{P}_NQ], tau[{P}_NJ], qdd[{P}_NQ];
                 int status;
+                {_hostile_params(ks)}
                 fill(q, {P}_NQ, hostile, mode);
                 fill(qd, {P}_NQ, hostile, mode);
                 fill(tau, {P}_NJ, hostile, mode);
-                status = {p}_forward_dynamics(q, qd, tau, qdd);
+                status = {p}_forward_dynamics(&pp, q, qd, tau, qdd);
                 if (!finite_all(qdd, {P}_NQ) || (!isfinite(hostile) && status != {P}_ERR_NONFINITE_INPUT)) {{
                     printf("forward_dynamics: x=%g mode=%d status=%d\\n", hostile, mode, status);
                     ++failures;

@@ -65,11 +65,11 @@ def test_random_arm_end_to_end(seed, tmp_path):
         qd = rng.standard_normal(m.n)
         want = ref.evaluate(q, qd)
         M = c("mass_matrix", q)
-        assert relative_error(M, py.mass_matrix(q)) < 1e-12
+        assert relative_error(M, py.mass_matrix(py.Params(), q)) < 1e-12
         assert relative_error(M, num.mass_matrix(q)) < 1e-10
         assert relative_error(M, want["M"]) < 1e-10
         h = c("bias", q, qd)
-        assert relative_error(h, py.bias(q, qd)) < 1e-12
+        assert relative_error(h, py.bias(py.Params(), q, qd)) < 1e-12
         assert np.linalg.norm(h - want["h"]) < 1e-10 * want["h_scale"]
         assert relative_error(c("tip_pose", q), want["rho"]) < 1e-10
         Jt, Je = c("jacobians", q)
@@ -79,6 +79,6 @@ def test_random_arm_end_to_end(seed, tmp_path):
         tau = rng.standard_normal(m.nj)
         status, qdd = c.forward_dynamics(q, qd, tau)
         assert status == 0
-        assert relative_error(qdd, py.forward_dynamics(q, qd, tau)) < 1e-12 * np.linalg.cond(M)
+        assert relative_error(qdd, py.forward_dynamics(py.Params(), q, qd, tau)) < 1e-12 * np.linalg.cond(M)
     assert relative_error(c("stiffness"), ref.K) < 1e-10
     assert relative_error(c("damping"), ref.D) < 1e-10

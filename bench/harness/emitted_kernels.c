@@ -51,6 +51,7 @@ int main(void) {
     static ARM(desired) des[SETS];
     ARM(control_params) fixed, adaptive;
     ARM(control_state) sf, sa;
+    const ARM(params) *P = &ARM(params_default);   /* the runtime parameters: the spec's */
     long k, N = BENCH_CALLS;
     int s, i;
     for (s = 0; s < SETS; ++s) {
@@ -69,12 +70,12 @@ int main(void) {
     { double t0 = now_ns(); \
         for (k = 0; k < N; ++k) { s = (int)(k & (SETS - 1)); call; } \
         printf("%s %.3f\n", name, (now_ns() - t0) / (double)N); }
-    TIME("mass_matrix", (ARM(mass_matrix)(bench_q[s], M), sink = M[1]))
-    TIME("bias", (ARM(bias)(bench_q[s], bench_qd[s], h), sink = h[0]))
-    TIME("coriolis", (ARM(coriolis)(bench_q[s], bench_qd[s], C), sink = C[1]))
-    TIME("jacobians", (ARM(jacobians)(bench_q[s], Jt, Je), sink = Jt[0]))
-    TIME("rigid_regressor", (ARM(rigid_regressor)(bench_theta[s], bench_qd[s], bench_qd[(s + 1) & (SETS - 1)], bench_qd[(s + 2) & (SETS - 1)], Y), sink = Y[0]))
-    TIME("forward_dynamics", (sink = ARM(forward_dynamics)(bench_q[s], bench_qd[s], bench_qd[(s + 3) & (SETS - 1)], qdd) + qdd[0]))
+    TIME("mass_matrix", (ARM(mass_matrix)(P, bench_q[s], M), sink = M[1]))
+    TIME("bias", (ARM(bias)(P, bench_q[s], bench_qd[s], h), sink = h[0]))
+    TIME("coriolis", (ARM(coriolis)(P, bench_q[s], bench_qd[s], C), sink = C[1]))
+    TIME("jacobians", (ARM(jacobians)(P, bench_q[s], Jt, Je), sink = Jt[0]))
+    TIME("rigid_regressor", (ARM(rigid_regressor)(P, bench_theta[s], bench_qd[s], bench_qd[(s + 1) & (SETS - 1)], bench_qd[(s + 2) & (SETS - 1)], Y), sink = Y[0]))
+    TIME("forward_dynamics", (sink = ARM(forward_dynamics)(P, bench_q[s], bench_qd[s], bench_qd[(s + 3) & (SETS - 1)], qdd) + qdd[0]))
     TIME("control_step_fixed", (sink = ARM(control_step)(&fixed, &sf, 0.0, &meas[s], &des[s], tau) + tau[0]))
     TIME("control_step_adaptive", (sink = ARM(control_step)(&adaptive, &sa, 0.0, &meas[s], &des[s], tau) + tau[0]))
     return 0;

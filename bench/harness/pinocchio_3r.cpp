@@ -88,14 +88,14 @@ int main() {
     // a round is measured under one machine load
     for (int r = 0; r < BENCH_ROUNDS; ++r) {
         bench(r, "crba", [&](int s) { crba(model, data, q[s]); sink = data.M(0, 1); });
-        bench(r, "flexarm_mass_matrix", [&](int s) { ARM(mass_matrix)(q[s].data(), M); sink = M[1]; });
+        bench(r, "flexarm_mass_matrix", [&](int s) { ARM(mass_matrix)(&ARM(params_default), q[s].data(), M); sink = M[1]; });
         bench(r, "nonLinearEffects", [&](int s) { nonLinearEffects(model, data, q[s], v[s]); sink = data.nle[0]; });
-        bench(r, "flexarm_bias", [&](int s) { ARM(bias)(q[s].data(), v[s].data(), h); sink = h[0]; });
+        bench(r, "flexarm_bias", [&](int s) { ARM(bias)(&ARM(params_default), q[s].data(), v[s].data(), h); sink = h[0]; });
         bench(r, "rnea", [&](int s) { rnea(model, data, q[s], v[s], a[s]); sink = data.tau[0]; });
         bench(r, "aba", [&](int s) { aba(model, data, q[s], v[s], tau); sink = data.ddq[0]; });
-        bench(r, "flexarm_forward_dynamics", [&](int s) { sink = ARM(forward_dynamics)(q[s].data(), v[s].data(), tau.data(), qdd) + qdd[0]; });
+        bench(r, "flexarm_forward_dynamics", [&](int s) { sink = ARM(forward_dynamics)(&ARM(params_default), q[s].data(), v[s].data(), tau.data(), qdd) + qdd[0]; });
         bench(r, "computeJointTorqueRegressor", [&](int s) { computeJointTorqueRegressor(model, data, q[s], v[s], a[s]); sink = data.jointTorqueRegressor(0, 0); });
-        bench(r, "flexarm_rigid_regressor", [&](int s) { ARM(rigid_regressor)(q[s].data(), v[s].data(), v[s].data(), a[s].data(), Y); sink = Y[0]; });
+        bench(r, "flexarm_rigid_regressor", [&](int s) { ARM(rigid_regressor)(&ARM(params_default), q[s].data(), v[s].data(), v[s].data(), a[s].data(), Y); sink = Y[0]; });
     }
     return 0;
 }

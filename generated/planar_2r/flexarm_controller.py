@@ -429,7 +429,7 @@ class Controller:
         if kind == "newton":
             theta = list(warm)
             for it in range(p.ik_max_iterations + 1):
-                full = self.model.rigid_tip_pose(theta)
+                full = self.model.rigid_tip_pose(p.model, theta)
                 r = [float(full[rows[i]]) - rho[rows[i]] for i in range(self.NT)]
                 residual = 0.0
                 for v in r:
@@ -442,7 +442,7 @@ class Controller:
                 if it == p.ik_max_iterations:
                     break
                 # theta -= J^T (J J^T + damping^2 I)^-1 r
-                J = _task_matrix(self.model.rigid_jacobian(theta), rows)
+                J = _task_matrix(self.model.rigid_jacobian(p.model, theta), rows)
                 A = []
                 for i in range(self.NT):
                     row = []

@@ -102,12 +102,17 @@ def _vector(x, n, name):
 
 
 def _params_vector(p):
-    """The runtime parameters as the kernels read them: one list, PARAM_FIELDS' order."""
+    """The runtime parameters as the kernels read them: one list in PARAM_FIELDS' order, from a
+    Params or from the NR values already flat in that order."""
     try:
         return [float(p.payload_mass), *_vector(p.payload_first_moment, 3, "p.payload_first_moment"), *_vector(p.payload_inertia, 6, "p.payload_inertia")]
-    except AttributeError as exc:
-        raise TypeError(f"p: expected the runtime parameters (Params), got {type(p).__name__}: "
-                        f"{exc}") from None
+    except AttributeError:
+        pass
+    try:
+        return _vector(p, NR, "p")
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"p: expected the runtime parameters (a Params, or their {NR} values "
+                        f"flat), got {type(p).__name__}: {exc}") from None
 
 
 def _matrix(values, rows, cols):

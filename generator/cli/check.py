@@ -85,6 +85,9 @@ def check_summary(model, theta, spin=None) -> dict:
         "coordinates": model.coordinate_names,
         "pose": list(map(float, theta)),
         "parameters": dict(zip(model.parameter_names, map(float, model.parameter_values))),
+        # the values the emitted code keeps as parameters (NAME_params), with the spec's values
+        "runtime": [{"key": r.key, "field": r.field, "components": list(r.components),
+                     "value": list(r.values), "unit": r.unit} for r in model.runtime],
         "base_parameters": [{"name": n, "expression": e, "value": float(v)} for n, e, v in
                             zip(model.base.names, model.base.expressions,
                                 model.base_parameter_values)],
@@ -111,6 +114,10 @@ def format_check(model, s) -> str:
              f"  spec {s['source']}  sha256 {s['spec_sha256'][:16]}",
              "coordinates q:"]
     lines += [f"  {k:2d}  {name}" for k, name in enumerate(s["coordinates"])]
+    lines.append("runtime parameters (NAME_params, the spec's values): " + (", ".join(
+        f"{r['key']} = " + (f"{r['value'][0]:.6g}" if not r["components"] else
+                            "[" + ", ".join(f"{v:.6g}" for v in r["value"]) + "]")
+        + f" {r['unit']}" for r in s["runtime"]) or "none (runtime: [], every value folded)"))
     lines.append("rigid-robot parameters (each link about its joint's frame; SI):")
     lines += [f"  {name:<12} {value: .6g}" for name, value in s["parameters"].items()]
     lines.append(f"base parameters ({len(s['base_parameters'])} of {len(s['parameters'])}):")

@@ -50,12 +50,9 @@ def register(subparsers):
 def run(args) -> int:
     from ..sim import sweep as sw
 
-    from .. import load_spec
-
     check_arguments(args)
-    runtime = sw.runtime_dimensions(load_spec(args.spec))
-    points = sw.parse_grid(args.grid, runtime) if args.grid else \
-        sw.parse_ranges(args.ranges, args.samples, args.seed, runtime)
+    points = sw.parse_grid(args.grid) if args.grid else sw.parse_ranges(args.ranges, args.samples,
+                                                                         args.seed)
     client = dask_client(args.dask) if args.dask else None
     try:
         return _run(args, points, client)
@@ -109,6 +106,7 @@ def _run(args, points, client) -> int:
 
     stages = progress(args)    # the loading stages, shown with -v
     spec = load_spec(args.spec)
+    sw.check_runtime(points, spec, "grid" if args.grid else "ranges")
     refuse_spatial(spec, "sweep")
     spec_warnings(args, spec)
     stages.stage(f"loaded {args.spec}")

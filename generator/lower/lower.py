@@ -11,7 +11,6 @@ the known size; structural zeros (the zero blocks of K, D, J_e ...) cost nothing
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
 from ..model.payload_dominated import payload_dominated
 from .affine import fold_affine

@@ -330,6 +330,22 @@ def python_modules(controller, plant):
     return controller_for(model, controller.kernels.arm), plant_model
 
 
+def model_module(made):
+    """The emitted NAME_model.py of `made` (pipeline output) alone, written into the cache and
+    imported: what needs the model's functions and no controller (a spatial arm has none yet)."""
+    name = f"{made.kernels.name}_model.py"
+    data = made.files[name]
+
+    def valid(entry):
+        try:
+            return (entry / name).read_bytes() == data
+        except OSError:
+            return False
+
+    target = cache_entry("py-" + hashlib.sha256(data).hexdigest()[:32], lambda d: (d / name).write_bytes(data), valid)
+    return _import(target / name, f"{made.kernels.name}_model_only")
+
+
 def controller_for(model_module, arm):
     """The package's Python controllers (flexarm.controller) on an emitted model module, with the
     model's ArmData."""

@@ -86,6 +86,24 @@ def runtime_point_values(model, values, base):
     return out
 
 
+def check_runtime(points, spec, flag):
+    """SpecError for a point's runtime value that the spec does not have, or outside its
+    domain (parse_grid and parse_ranges, before the spec is read, took any dotted name)."""
+    runtime = runtime_dimensions(spec)
+    problems = []
+    for name in dict.fromkeys(k for point in points for k in point if k not in DIMENSIONS):
+        if name not in runtime:
+            problems.append(f"--{flag}: {name}: not a runtime value of {spec.name} (its runtime "
+                            f"values: {', '.join(runtime) or 'none: its runtime: list is empty'})")
+            continue
+        for v in sorted({point[name] for point in points if name in point}):
+            bad = value_problem(name, v, runtime)
+            if bad:
+                problems.append(f"--{flag}: {name}={v:g}: {bad}")
+    if problems:
+        raise SpecError(problems)
+
+
 def columns_of(rows) -> list:
     """The table's columns for rows (or points) that may also set runtime values: COLUMNS with
     those names after the sweep's own dimensions."""
@@ -101,7 +119,7 @@ def parse_grid(text: str, runtime=None) -> list:
     spec's runtime dimensions (runtime_dimensions), which may be swept too. Every problem (a name
     not swept, an empty or non-numeric value, a value outside DOMAINS) is a SpecError."""
     problems = []
-    axes = _parse_assignments(text, "grid", problems, runtime or {})
+    axes = _parse_assignments(text, "grid", problems, runtime)
     values = {}
     for name, listed in axes.items():
         values[name] = []
@@ -129,7 +147,7 @@ def parse_ranges(text: str, samples: int, seed: int, runtime=None) -> list:
     problems = []
     if samples < 1:
         problems.append(f"--samples: {samples}: must be >= 1")
-    axes = _parse_assignments(text, "ranges", problems, runtime or {})
+    axes = _parse_assignments(text, "ranges", problems, runtime)
     bounds = {}
     for name, r in axes.items():
         parts = [p.strip() for p in r.split(":")]
@@ -150,8 +168,11 @@ def parse_ranges(text: str, samples: int, seed: int, runtime=None) -> list:
 
 
 def value_problem(name: str, v: float, runtime=None):
-    """Why `v` makes no sense for the dimension `name` (None when it does)."""
-    words, ok = DOMAINS[name] if name in DOMAINS else runtime[name]
+    """Why `v` makes no sense for the dimension `name` (None when it does). A runtime value
+    whose spec is not known yet (runtime None) needs only be finite (check_runtime checks it
+    against the spec)."""
+    words, ok = DOMAINS[name] if name in DOMAINS else \
+        (runtime or {}).get(name, ("a finite number", lambda v: True))
     if not math.isfinite(v):
         return f"{name} must be finite" + ("" if name == "mu" else f" and {words}")
     if not ok(v):
@@ -167,14 +188,18 @@ def _number(text):
 
 
 def _parse_assignments(text, flag, problems, runtime):
+    """NAME=VALUES parts; `runtime` the spec's runtime dimensions, or None before the spec is
+    read (a dotted name is then taken as one, for check_runtime)."""
     out = {}
     for part in filter(None, (p.strip() for p in (text or "").split(";"))):
         name, eq, value = part.partition("=")
         name, value = name.strip(), value.strip()
-        if (name not in DIMENSIONS and name not in runtime) or not eq or not value:
-            names = ", ".join([*DIMENSIONS, *runtime])
+        known = name in DIMENSIONS or (name in runtime if runtime is not None else "." in name)
+        if not known or not eq or not value:
+            names = ", ".join([*DIMENSIONS, *(runtime or ())])
             problems.append(f"--{flag}: '{part}': expected NAME=VALUES with NAME one of {names}"
-                            + ("" if runtime else " (and the spec's runtime values)"))
+                            + ("" if runtime else " or one of the spec's runtime values "
+                               "(payload.mass, ...)"))
         elif name in out:
             problems.append(f"--{flag}: {name} is given twice")
         else:

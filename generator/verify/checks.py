@@ -71,18 +71,20 @@ def codegen_agreement(b: Built, ref: ReferenceModel, count=20) -> dict:
     """Worst relative differences over `count` random states."""
     worst = {"c_vs_python": 0.0, "c_vs_reference": 0.0}
     rng = np.random.default_rng(7)
+    p = b.py.Params()      # the spec's runtime values, as the reference has them
     for q, qd in _states(b.model, count, 8):
         want = ref.evaluate(q, qd)
         Jt, Je = b.c("jacobians", q)
-        pairs = [(b.c("mass_matrix", q), b.py.mass_matrix(q), want["M"]),
-                 (b.c("tip_pose", q), b.py.tip_pose(q), want["rho"]),
-                 (Jt, b.py.jacobians(q)[0], want["J_theta"]), (Je, b.py.jacobians(q)[1], want["J_e"]),
-                 (b.c("gravity", q), b.py.gravity(q), want["g"])]
+        pairs = [(b.c("mass_matrix", q), b.py.mass_matrix(p, q), want["M"]),
+                 (b.c("tip_pose", q), b.py.tip_pose(p, q), want["rho"]),
+                 (Jt, b.py.jacobians(p, q)[0], want["J_theta"]),
+                 (Je, b.py.jacobians(p, q)[1], want["J_e"]),
+                 (b.c("gravity", q), b.py.gravity(p, q), want["g"])]
         for c_value, py_value, reference in pairs:
             worst["c_vs_python"] = max(worst["c_vs_python"], _rel(c_value, py_value))
             worst["c_vs_reference"] = max(worst["c_vs_reference"], _rel(c_value, reference))
         h = b.c("bias", q, qd)
-        worst["c_vs_python"] = max(worst["c_vs_python"], _rel(h, b.py.bias(q, qd)))
+        worst["c_vs_python"] = max(worst["c_vs_python"], _rel(h, b.py.bias(p, q, qd)))
         worst["c_vs_reference"] = max(worst["c_vs_reference"],
                                       float(np.linalg.norm(h - want["h"]) / want["h_scale"]))
         tau = rng.standard_normal(b.model.nj)
