@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from flexarm import derive
 from flexarm.sim.run import metrics, simulate
 from flexarm.spec.scenario import load_scenario
 from helpers import SPEC_DIR, model_of
@@ -90,3 +91,36 @@ def test_c_equals_python_across_the_events():
     assert c.completed and py.completed
     for name in ("x", "tau", "rho"):
         assert np.abs(c[name] - py[name]).max() < 1e-9, name
+
+
+def test_bad_events_are_reported_with_their_line(tmp_path):
+    from flexarm.errors import SpecError
+    from flexarm.spec import load_spec_text
+    from flexarm.spec.scenario import check_against_model, load_scenario_text
+    head = """name: ev
+duration: 2.0
+trajectory: {kind: joint_quintic, start: [0, 0, 0], end: [0.1, 0.1, 0.1], move_time: 1.0}
+controller: {mode: fixed, Kp: [1, 1, 1], Kd: [1, 1, 1]}
+events:
+"""
+    with pytest.raises(SpecError) as info:
+        load_scenario_text(head + "  - {time: 0.5, action: grasp, payload: {mass: 0.0, "
+                           "first_moment: 0.3}}\n  - {time: 1, action: releas}\n", "ev.yaml")
+    text = str(info.value)
+    assert "ev.yaml:7: events[1].action: unknown choice 'releas'" in text
+    with pytest.raises(SpecError, match="ev.yaml:6: events.0..payload: unphysical rigid body"):
+        load_scenario_text(head + "  - {time: 0.5, action: grasp, payload: {mass: 0.0, "
+                           "first_moment: 0.3}}\n", "ev.yaml")
+    scenario = load_scenario_text(head + "  - {time: 1.5, action: release}\n"
+                                  "  - {time: 0.5, action: grasp}\n  - {time: 3, action: grasp}\n",
+                                  "ev.yaml")
+    model = model_of("canterbury_arm")
+    with pytest.raises(SpecError) as info:
+        check_against_model(scenario, model, 3)
+    text = str(info.value)
+    assert "events[1].time: 0.5 s is before the previous event" in text
+    assert "events[2].time: 3 s is not within the run" in text
+    folded = derive(load_spec_text((SPEC_DIR / "canterbury_arm.yaml").read_text()
+                                   + "runtime: []\n", "folded.yaml"))
+    with pytest.raises(SpecError, match="needs the payload's values runtime"):
+        check_against_model(scenario, folded, 3)

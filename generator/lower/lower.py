@@ -7,6 +7,10 @@ Speed choices (issue: fastest emitted code): the bias h and C_theta(theta, theta
 by automatic differentiation of M v products, never from Christoffel symbols; M is computed on its
 upper triangle and mirrored; forward dynamics solves with an unrolled, square-root-free LDL^T of
 the known size; structural zeros (the zero blocks of K, D, J_e ...) cost nothing.
+
+Every kernel takes the runtime parameters p (Model.runtime: the payload's values by default)
+first, lowered from the model's expressions in them (Model.sx_runtime); whatever depends on no
+runtime value is folded into constants as before.
 """
 from __future__ import annotations
 

@@ -181,10 +181,11 @@ class Model:
         return fm.merged(out, sp_fm.SpatialRigid, sp_fm.merge_rigid)
 
     def stiffness_damping(self, P=None):
-        """(K, D): numpy arrays for P None, else CasADi SX of the runtime vector P. Each family's
-        blocks scale exactly with its runtime values, the shapes fixed: K with EI (or GJ), D =
-        M Phi diag(2 zeta w) Phi^T M with zeta sqrt(EI m) (rhoA m / L in M, w = sqrt(EI / m)...;
-        the torsion's rhoJ_p is not the beam's mass)."""
+        """(K, D): numpy arrays for P None, else CasADi SX of the runtime vector P. With the
+        shapes fixed each family's blocks scale exactly with its runtime values: K with its EI
+        (or GJ), and D = M Phi diag(2 zeta w) Phi^T M with zeta sqrt(EI m), as M grows with the
+        beam's mass m, Phi with 1 / sqrt(m) and w with sqrt(EI / m) (the torsion family's
+        inertia rhoJ_p is not the beam's mass: its D scales with zeta sqrt(GJ))."""
         entries = self.runtime_entries(P)
         if not entries:
             return self.K.copy(), self.D.copy()
@@ -210,13 +211,12 @@ class Model:
         parallel-axis shifts of fixed geometry), so the columns are exact differences."""
         zero = {r.key: (0.0,) * r.size for r in self.runtime}
         fixed = parameter_values(with_values(self.spec, zero))
-        columns, k = [], 0
+        columns = []
         for r in self.runtime:
             for i in range(r.size):
                 unit = dict(zero)
                 unit[r.key] = tuple(1.0 if j == i else 0.0 for j in range(r.size))
                 columns.append(parameter_values(with_values(self.spec, unit)) - fixed)
-                k += 1
         A = np.column_stack(columns) if columns else np.zeros((len(fixed), 0))
         return fixed, A
 

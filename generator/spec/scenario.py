@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from ..errors import SpecError
-from .loader import _quote, read_document, read_file  # the same reader as specs
+from .loader import _check_physical, _key_node, _quote, read_document, read_file  # as specs
 from .types import Payload, spec_field
 
 TRAJECTORIES = ("task_quintic", "joint_quintic")
@@ -131,6 +131,13 @@ def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
     root, reader, problems = read_document(text, source, "scenario")
     scenario = reader.entity(Scenario, root, "")
     problems.raise_if_any()
+    for i, event in enumerate(scenario.events):     # a grasped payload is physical, as a spec's
+        if event.payload is not None:
+            node = _key_node(_item_node(_key_node(root, "events", value=True), i), "payload",
+                             value=True)
+            _check_physical(event.payload, node, f"events[{i}].payload", problems,
+                            planar=event.payload.inertia_products is None)
+    problems.raise_if_any()
     sensing = scenario.sensing
     if sensing.model == "realistic" and not sensing.rate_cutoff_hz < scenario.sample_rate / 2:
         # above the Nyquist rate the Butterworth design does not exist (the rates would be raw)
@@ -138,6 +145,12 @@ def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
         raise SpecError([f"{source}:{line}: sensing.rate_cutoff_hz: {sensing.rate_cutoff_hz:g} Hz "
                          f"must be below half the sample rate ({scenario.sample_rate / 2:g} Hz)"])
     return dataclasses.replace(scenario, source=source, lines=tuple(sorted(reader.lines.items())))
+
+
+def _item_node(node, index):
+    """The index-th item of a sequence node (the node itself otherwise)."""
+    return node.value[index] if hasattr(node, "value") and isinstance(node.value, list) \
+        and index < len(node.value) else node
 
 
 def check_against_model(scenario: Scenario, model, task_dimension: int):
