@@ -250,9 +250,11 @@ def report_emitted_c(results, timings, calls, repeats):
 
 
 def runtime_overhead(timings, compiled):
-    """{arm: {kernel: {"runtime_ns", "folded_ns", "ratio", "operations"...}}}: the payload as
-    runtime parameters (the default build) against every value folded, the medians of the
-    interleaved repeats, and the operation counts of both."""
+    """{arm: {kernel: {...}}}: the payload as runtime parameters (the default build) against
+    every value folded. `timings` come from a round robin of the pairs alone: the ratio is the
+    median over the rounds of each round's ratio (the two builds timed back to back, so the
+    machine's drift cancels), beside the medians and the fastest runs of each build and the
+    operation counts of both."""
     out, rows = {}, []
     for arm in timings:
         if not arm.endswith(FOLDED):
@@ -260,20 +262,21 @@ def runtime_overhead(timings, compiled):
         base = arm.removesuffix(FOLDED)
         out[base] = {}
         for kernel in OVERHEAD_KERNELS:
-            runtime = statistics.median(timings[base][kernel])
-            folded = statistics.median(timings[arm][kernel])
-            ops = {k: compiled[a]["operations"].get(k if kernel != "forward_dynamics"
-                                                    else "forward_dynamics_kernel")
-                   for k, a in (("runtime", base), ("folded", arm))}
-            out[base][kernel] = {"runtime_ns": runtime, "folded_ns": folded,
-                                 "ratio": runtime / folded, "runtime_operations": ops["runtime"],
-                                 "folded_operations": ops["folded"]}
-            rows.append([base, kernel, f"{runtime:.0f}", f"{folded:.0f}",
-                         f"{100 * (runtime / folded - 1):+.1f} %",
-                         f"{ops['runtime']} / {ops['folded']}"])
+            runtime, folded = timings[base][kernel], timings[arm][kernel]
+            ratio = statistics.median(r / f for r, f in zip(runtime, folded))
+            name = "forward_dynamics_kernel" if kernel == "forward_dynamics" else kernel
+            ops = [compiled[a]["operations"][name] for a in (base, arm)]
+            out[base][kernel] = {"ratio": ratio, "runtime_ns": spread(runtime),
+                                 "folded_ns": spread(folded), "runtime_operations": ops[0],
+                                 "folded_operations": ops[1], "rounds": len(runtime)}
+            rows.append([base, kernel, f"{100 * (ratio - 1):+.1f} %",
+                         f"{statistics.median(runtime):.0f} / {statistics.median(folded):.0f}",
+                         f"{min(runtime):.0f} / {min(folded):.0f}",
+                         f"{ops[0]} / {ops[1]} ({100 * (ops[0] / ops[1] - 1):+.1f} %)"])
     table("The payload as runtime parameters (the default build) against every value folded "
-          "(runtime: []), ns, medians of interleaved repeats",
-          ["arm", "kernel", "runtime", "folded", "overhead", "operations runtime / folded"], rows)
+          "(runtime: []): the median over interleaved rounds of the time ratio",
+          ["arm", "kernel", "overhead", "median ns runtime / folded", "fastest ns",
+           "operations runtime / folded"], rows)
     return out
 
 
@@ -532,9 +535,15 @@ def main(argv=None):
     results["generation"] = bench_generation(1 if args.quick else 5)
     compiled, binaries, work = build_emitted_c(calls, QUICK_ARMS if args.quick else tuple(ARMS),
                                                OVERHEAD_ARMS[:1] if args.quick else OVERHEAD_ARMS)
-    timings = run_round_robin(binaries, repeats)
-    results["emitted_c"] = report_emitted_c(compiled, timings, calls, repeats)
-    results["runtime_overhead"] = runtime_overhead(timings, compiled)
+    pairs = [a for a in binaries if a.endswith(FOLDED)]
+    timings = run_round_robin({a: b for a, b in binaries.items() if a not in pairs}, repeats)
+    results["emitted_c"] = report_emitted_c({a: compiled[a] for a in timings}, timings, calls,
+                                            repeats)
+    # the runtime-parameter pairs back to back, three times the rounds: a few per cent to see
+    overhead = run_round_robin({a: binaries[n] for p in pairs
+                                for a, n in ((p.removesuffix(FOLDED), p.removesuffix(FOLDED)),
+                                             (p, p))}, 3 * repeats)
+    results["runtime_overhead"] = runtime_overhead(overhead, compiled)
     results["operations"] = bench_operations(("paper (7)",) if args.quick else
                                              ("paper (7)", "five_joint (14)", "six_joint (24)"))
     if not args.quick:
