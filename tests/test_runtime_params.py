@@ -162,3 +162,53 @@ def test_rigid_parameters_follow_the_payload():
     alpha = model.rigid_parameters(values)
     folded = flexarm.derive(with_values(spec, split_vector(model.runtime, values), runtime=()))
     assert relative_error(alpha, folded.parameter_values) < AGREEMENT
+
+
+def test_the_full_form_controller_reads_a_runtime_stiffness(tmp_path):
+    """With every value of the paper's arm runtime (its beams' EI, mass and damping ratio too),
+    the full-form controller's eq. 12 estimator takes K_ee and D_ee from NAME_stiffness and
+    NAME_damping of its `model` (RUNTIME_ELASTIC) instead of the tables: it gives the folded
+    build's torques and estimator state to 1e-12 over a few steps at the spec's values, and the
+    estimator's state follows the runtime EI when that is changed."""
+    from flexarm.sim.cstructs import set_model_params
+    from helpers import CControl, set_fields
+    spec = _all_runtime("canterbury_arm")
+    built = {}
+    for name, s in (("runtime", spec), ("folded", with_values(spec, {}, runtime=()))):
+        made = flexarm.generate(flexarm.derive(s), tmp_path / name)
+        files = ["canterbury_arm_model.c", "canterbury_arm_control.c"]
+        lib = compile_shared(made.outdir, files, f"full_{name}")
+        built[name] = CControl(lib, made.kernels)
+    assert "#define CANTERBURY_ARM_RUNTIME_ELASTIC 1" in \
+        (tmp_path / "runtime" / "canterbury_arm_control.c").read_text()
+    model = flexarm.derive(spec)
+    num = model.numeric()
+    q = np.array([0.2, 0.9, 0.3, 0.004, -0.001, 0.003, 0.0005])
+    qd = np.array([0.1, -0.2, 0.3, 0.05, 0.01, -0.04, 0.02])
+    Jt, Je = num.jacobians(q)
+    rho, rhodot = num.tip_pose(q), Jt @ qd[:3] + Je @ qd[3:]
+    taus, states = {}, {}
+    for name, c in built.items():
+        p = set_fields(c.default_params(), mode=1, mu=0.92, Kp=np.diag([420.0, 560.0, 16.8]),
+                       Kd=np.diag([12.0, 16.0, 0.48]))
+        status, state = c.init(p, q[:3])
+        assert status == 0
+        meas = set_fields(c.Measurement(), theta=q[:3], thetadot=qd[:3], rho=rho,
+                          rhodot=rhodot, q_e=q[3:], q_edot=qd[3:])
+        des = set_fields(c.Desired(), rho=rho + 0.001, rhodot=[0.01, 0.0, 0.0],
+                         rhoddot=[0.1, 0.0, 0.0])
+        out = [c.step(p, state, 0.005 * k, meas, des) for k in range(3)]
+        assert all(s == 0 for s, _ in out)
+        taus[name] = np.array([tau for _, tau in out])
+        states[name] = np.array(list(state.q_ed))
+        if name == "runtime":       # a stiffer beam: the estimator's deflection follows it
+            stiff = model.runtime_defaults.copy()
+            stiff[[r.key for r in model.runtime].index("b2.EI")] *= 4.0
+            set_model_params(p.model, model.runtime, stiff)
+            status, state = c.init(p, q[:3])
+            for k in range(3):
+                c.step(p, state, 0.005 * k, meas, des)
+            stiffer = np.array(list(state.q_ed))
+    assert relative_error(taus["runtime"], taus["folded"]) < AGREEMENT
+    assert relative_error(states["runtime"], states["folded"]) < AGREEMENT
+    assert relative_error(stiffer, states["runtime"]) > 1e-3

@@ -174,7 +174,8 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         gamma[model.parameter_names.index(name)] = g
     plant_params = model.runtime_defaults if plant_params is None else np.asarray(plant_params, float)
     model_params = model.runtime_defaults if model_params is None else np.asarray(model_params, float)
-    zeroed = (adapt == 1) if ctl.mode == "adaptive" and ctl.initial == "zero" else (adapt < 0)
+    zeroed = (adapt == 1) if ctl.mode == "adaptive" and ctl.initial == "zero" else \
+        np.zeros(adapt.size, dtype=bool)
     alpha0 = known_parameters(model, model_params, zeroed)
     start, end = np.array(tr.start), np.array(tr.end)
     nj3 = max(model.nj, 3)
