@@ -397,7 +397,8 @@ def scenario_page() -> str:
                                             "every sample.",
         ("SensingSpec", "seed"): "realistic only.",
         ("PayloadEvent", "payload"): "A mapping like the spec's `payload:` (mass, first_moment, "
-                                     "inertia); needs the payload's values runtime in the spec "
+                                     "inertia: the tensor for a spatial arm), physical as a "
+                                     "spec's; needs the payload's values runtime in the spec "
                                      "(its default).",
         ("PayloadEvent", "told"): "true: the feedforward knows the new payload from the event "
                                   "on; false: a fixed-gain controller keeps the old one, an "

@@ -124,3 +124,21 @@ events:
                                    + "runtime: []\n", "folded.yaml"))
     with pytest.raises(SpecError, match="needs the payload's values runtime"):
         check_against_model(scenario, folded, 3)
+
+
+def test_an_event_payload_fits_the_arm():
+    from flexarm.errors import SpecError
+    from flexarm.spec.scenario import check_against_model, load_scenario_text
+    scenario = load_scenario_text("""name: ev
+duration: 2.0
+trajectory: {kind: joint_quintic, start: [0, 0, 0], end: [0.1, 0.1, 0.1], move_time: 1.0}
+controller: {mode: fixed, Kp: [1, 1, 1], Kd: [1, 1, 1]}
+events:
+  - {time: 0.5, action: grasp, payload: {mass: 1.0, first_moment: [0.1, 0, 0.02],
+                                        inertia: {xx: 0.01, yy: 0.02, zz: 0.02}}}
+  - {time: 0.8, action: grasp, payload: {mass: 1.0, inertia: 0.01}}
+""", "ev.yaml")
+    with pytest.raises(SpecError, match="events.0..payload.first_moment: this arm is planar"):
+        check_against_model(scenario, model_of("canterbury_arm"), 3)
+    with pytest.raises(SpecError, match="events.1..payload.inertia: a number is I_zz alone"):
+        check_against_model(scenario, model_of("spatial_3dof"), 3)

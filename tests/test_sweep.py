@@ -438,6 +438,9 @@ def test_runtime_values_in_the_grid_are_checked_and_written(tmp_path):
                        ("payload.mas=1", "expected NAME=VALUES")):
         with pytest.raises(FlexarmError, match=words):
             sw.parse_grid(bad, runtime)
+    assert main(["sweep", PAPER, "--scenario", FIXED, "--grid", "b9.mass=1",
+                 "-o", str(tmp_path / "bad")]) == 2       # the spec has no such value
+    assert not (tmp_path / "bad").exists()
     out = tmp_path / "sweep"
     assert main(["sweep", PAPER, "--scenario", FIXED, "--grid", "payload.mass=4,8",
                  "--workers", "1", "-o", str(out)]) == 0

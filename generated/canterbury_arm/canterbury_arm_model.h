@@ -42,9 +42,10 @@ extern "C" {
 #define CANTERBURY_ARM_P_ROTOR3_I 14
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; canterbury_arm_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   canterbury_arm_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define CANTERBURY_ARM_PAYLOAD_FIRST_MOMENT_SIZE 2
 typedef struct {
     /* payload.mass: the payload's mass (kg) */

@@ -38,10 +38,14 @@ PARAM_NAMES = (
 @dataclass
 class Params:
     """The runtime parameters (the C NAME_params): the spec's values that stay parameters of this
-    build. The defaults are the spec's values; mode shapes stay those they give."""
-    payload_mass: float = 8.66  # payload.mass: the payload's mass (kg)
-    payload_first_moment: tuple = (0.97103, 0.0)  # payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m)
-    payload_inertia: float = 0.48036  # payload.inertia: the payload's inertia about the body frame's origin (kg m^2)
+    build, their defaults the spec's.
+    Mode shapes stay those the spec's values give."""
+    # payload.mass: the payload's mass (kg)
+    payload_mass: float = 8.66
+    # payload.first_moment: the payload's first moment about the body frame's origin [x, y] (kg m)
+    payload_first_moment: tuple = (0.97103, 0.0)
+    # payload.inertia: the payload's inertia about the body frame's origin (kg m^2)
+    payload_inertia: float = 0.48036
 
 
 # (field, number of values, a vector) of Params, in the order the kernels read them

@@ -59,9 +59,10 @@ extern "C" {
 #define FIVE_JOINT_ARM_P_ROTOR5_I 24
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; five_joint_arm_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   five_joint_arm_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define FIVE_JOINT_ARM_PAYLOAD_FIRST_MOMENT_SIZE 2
 typedef struct {
     /* payload.mass: the payload's mass (kg) */

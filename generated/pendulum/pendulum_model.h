@@ -26,9 +26,10 @@ extern "C" {
 #define PENDULUM_P_ROTOR1_I 4
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; pendulum_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   pendulum_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define PENDULUM_PAYLOAD_FIRST_MOMENT_SIZE 2
 typedef struct {
     /* payload.mass: the payload's mass (kg) */

@@ -32,9 +32,10 @@ extern "C" {
 #define PLANAR_2R_P_ROTOR2_I 9
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; planar_2r_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   planar_2r_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define PLANAR_2R_PAYLOAD_FIRST_MOMENT_SIZE 2
 typedef struct {
     /* payload.mass: the payload's mass (kg) */

@@ -53,9 +53,10 @@ extern "C" {
 #define SPINNING_BEAM_P_ROTOR1_I 10
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; spinning_beam_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   spinning_beam_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define SPINNING_BEAM_PAYLOAD_FIRST_MOMENT_SIZE 3
 #define SPINNING_BEAM_PAYLOAD_INERTIA_SIZE 6
 typedef struct {

@@ -36,9 +36,10 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_P_ROTOR2_I 9
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; two_link_flexible_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   two_link_flexible_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define TWO_LINK_FLEXIBLE_PAYLOAD_FIRST_MOMENT_SIZE 2
 typedef struct {
     /* payload.mass: the payload's mass (kg) */

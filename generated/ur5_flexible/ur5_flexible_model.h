@@ -113,9 +113,10 @@ extern "C" {
 #define UR5_FLEXIBLE_P_ROTOR6_I 65
 
 /* Runtime parameters: the values of the spec that stay parameters of this build instead of
-   constants (the spec's `runtime:` list). Every function below takes them first; ur5_flexible_params_default holds
-   the spec's values. Mode shapes stay those the spec's values give (a clamped_mass beam keeps
-   the modes of the payload it was generated with). Everything else is folded into the code. */
+   constants (the spec's `runtime:` list). Every function below takes them first;
+   ur5_flexible_params_default holds the spec's values. Mode shapes stay those the spec's values
+   give (a clamped_mass beam keeps the modes of the payload it was generated with). Everything
+   else is folded into the code. */
 #define UR5_FLEXIBLE_PAYLOAD_FIRST_MOMENT_SIZE 3
 #define UR5_FLEXIBLE_PAYLOAD_INERTIA_SIZE 6
 typedef struct {

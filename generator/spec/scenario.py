@@ -227,6 +227,14 @@ def check_against_model(scenario: Scenario, model, task_dimension: int):
                 f"{scenario.duration:g} s)")
         if event.action == "release" and event.payload is not None:
             add(f"events[{i}].payload", "a release carries no payload: remove it")
+        payload = event.payload
+        if payload is not None and not model.planar and payload.inertia_products is None \
+                and payload.inertia != 0.0:
+            add(f"events[{i}].payload.inertia", "a number is I_zz alone, which only a planar arm "
+                "takes: this arm is spatial, so give the tensor {xx, yy, zz, xy, xz, yz}")
+        if payload is not None and model.planar and payload.first_moment_z != 0.0:
+            add(f"events[{i}].payload.first_moment", "this arm is planar: a payload's first "
+                "moment has no z component here (sz = 0)")
     if problems:
         raise SpecError(problems)
 
