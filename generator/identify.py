@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SpecError
+from .spec.runtime import runtime_slices
 
 DEFAULT_WINDOW_S = 0.05     # s: passes motion below about 1.25 / window = 25 Hz
 MIN_WINDOW = 7              # samples: a cubic fit with some smoothing left
@@ -361,12 +362,7 @@ class Identification:
 def rigid_runtime_keys(model) -> list:
     """The runtime keys that enter the rigid model (their columns of A are not all zero)."""
     _, A = model.rigid_parameter_map
-    out, k = [], 0
-    for r in model.runtime:
-        if np.any(A[:, k:k + r.size] != 0):
-            out.append(r.key)
-        k += r.size
-    return out
+    return [r.key for r, at in runtime_slices(model.runtime) if np.any(A[:, at] != 0)]
 
 
 def _check_separable(model, chosen, option):
@@ -374,12 +370,11 @@ def _check_separable(model, chosen, option):
     an exciting motion, so they are separable exactly when base_map A's columns are independent
     (a beam's lumped mass against the payload's four values, say)."""
     _, A = model.rigid_parameter_map
-    names, columns, k = [], [], 0
-    for r in model.runtime:
+    names, columns = [], []
+    for r, at in runtime_slices(model.runtime):
         if r.key in chosen:
-            names += [f"{r.key}.{c}" for c in r.components] if r.components else [r.key]
-            columns += range(k, k + r.size)
-        k += r.size
+            names += r.names
+            columns += range(at.start, at.stop)
     if not columns:
         return
     B = model.base.base_map @ A[:, columns]
@@ -512,19 +507,17 @@ def _runtime_fit(model, W, b, chosen, confidence, log) -> Fit:
     fixed, A = model.rigid_parameter_map
     p = model.runtime_defaults
     columns, held_columns, rows = [], [], []
-    k, floors = 0, _scales(model)
-    for r in model.runtime:
-        cols = list(range(k, k + r.size))
+    floors = _scales(model)
+    for r, at in runtime_slices(model.runtime):
+        cols = list(range(at.start, at.stop))
         if r.key in chosen:
             scale = max(float(np.linalg.norm(r.values)), FLOOR_FRACTION * floors[r.quantity])
-            for c, (i, value) in enumerate(zip(cols, r.values)):
+            for c, (name, value) in enumerate(zip(r.names, r.values)):
                 component = r.components[c] if r.components else None
-                rows.append((f"{r.key}.{component}" if component else r.key, r.key, component,
-                             r.unit, float(value), scale))
+                rows.append((name, r.key, component, r.unit, float(value), scale))
             columns += cols
         else:
             held_columns += cols
-        k += r.size
     alpha_known = fixed + A[:, held_columns] @ p[held_columns]
     X, y = W @ A[:, columns], b - W @ alpha_known
     result = solve(X, y, confidence, model.nj)

@@ -10,7 +10,8 @@ from ..errors import SpecError
 from ..model import analysis
 from ..model.derive import NUMERIC_FAILURES, numeric_failure
 from ..spec.plausibility import mode_warnings
-from .common import UsageError, add_verbose, parse_angle, parse_pose, pose_warnings, progress, spec_warnings, warn
+from .common import (UsageError, add_verbose, load_model, parse_angle, parse_pose, pose_warnings,
+                     progress, warn)
 
 
 def register(subparsers):
@@ -30,14 +31,9 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    from .. import derive, load_spec
-
     stages = progress(args)
-    spec = load_spec(args.spec)
-    stages.stage(f"loaded {args.spec}")
-    spec_warnings(args, spec)
-    model = derive(spec)
-    stages.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
+    model = load_model(args, stages)
+    spec = model.spec
     theta = parse_pose(args.pose, model.nj, model.joint_names)
     pose_warnings(args, theta)
     spin = parse_spin(args.spin, model.joint_names)
@@ -86,8 +82,7 @@ def check_summary(model, theta, spin=None) -> dict:
         "pose": list(map(float, theta)),
         "parameters": dict(zip(model.parameter_names, map(float, model.parameter_values))),
         # the values the emitted code keeps as parameters (NAME_params), with the spec's values
-        "runtime": [{"key": r.key, "field": r.field, "components": list(r.components),
-                     "value": list(r.values), "unit": r.unit} for r in model.runtime],
+        "runtime": [r.to_json() for r in model.runtime],
         "base_parameters": [{"name": n, "expression": e, "value": float(v)} for n, e, v in
                             zip(model.base.names, model.base.expressions,
                                 model.base_parameter_values)],
@@ -115,8 +110,8 @@ def format_check(model, s) -> str:
              "coordinates q:"]
     lines += [f"  {k:2d}  {name}" for k, name in enumerate(s["coordinates"])]
     lines.append("runtime parameters (NAME_params, the spec's values): " + (", ".join(
-        f"{r['key']} = " + (f"{r['value'][0]:.6g}" if not r["components"] else
-                            "[" + ", ".join(f"{v:.6g}" for v in r["value"]) + "]")
+        f"{r['key']} = " + (f"{r['default'][0]:.6g}" if not r["components"] else
+                            "[" + ", ".join(f"{v:.6g}" for v in r["default"]) + "]")
         + f" {r['unit']}" for r in s["runtime"]) or "none (runtime: [], every value folded)"))
     lines.append("rigid-robot parameters (each link about its joint's frame; SI):")
     lines += [f"  {name:<12} {value: .6g}" for name, value in s["parameters"].items()]

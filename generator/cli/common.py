@@ -79,6 +79,18 @@ def spec_warnings(args, spec):
     warn(args, spec.warnings)
 
 
+def load_model(args, stages):
+    """args.spec loaded (its warnings printed) and derived, each stage shown with -v."""
+    from .. import derive, load_spec
+
+    spec = load_spec(args.spec)
+    stages.stage(f"loaded {args.spec}")
+    spec_warnings(args, spec)
+    model = derive(spec)
+    stages.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
+    return model
+
+
 def pose_warnings(args, pose):
     from ..spec.plausibility import pose_warnings as check
     warn(args, [f"{key}: warning: {message}" for key, message in check(pose)])

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_file, progress, spec_warnings, warn
+from .common import UsageError, add_verbose, check_output_file, load_model, progress, warn
 
 
 def register(subparsers):
@@ -38,7 +38,6 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    from .. import derive, load_spec
     from ..cache import write_file_atomically
     from ..identify import ArgumentError, identify
 
@@ -51,11 +50,7 @@ def run(args) -> int:
                                                    if k.strip()]
     check_output_file(args.json, "--json")
     stages = progress(args)
-    spec = load_spec(args.spec)
-    stages.stage(f"loaded {args.spec}")
-    spec_warnings(args, spec)
-    model = derive(spec)
-    stages.stage(f"derived {model.name}: {model.nj} joints, {model.ne} elastic coordinates")
+    model = load_model(args, stages)
     if model.ne:
         warn(args, [f"{args.log}: warning: {model.name} has {model.ne} elastic coordinates: the "
                     "rigid model leaves their coupling out, and the estimates carry its bias, which "

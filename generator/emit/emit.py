@@ -313,8 +313,7 @@ def render(ks, real: str = "double", section_operations: int = C_SECTION_OPERATI
         "version": __version__,
         "spec": {"name": ks.name, "source": ks.arm.source, "sha256": ks.arm.spec_sha256},
         # the runtime parameters: their spec key, NAME_params member, components and defaults
-        "runtime": [{"key": r.key, "field": r.field, "components": list(r.components),
-                     "default": list(r.values), "unit": r.unit} for r in ks.arm.runtime],
+        "runtime": [r.to_json() for r in ks.arm.runtime],
         "real": real,
         "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())},
     }

@@ -28,7 +28,7 @@ import sympy as sp
 from ..errors import SpecError
 from ..spec import Joint, RigidBody, Spec
 from ..spec.geometry import rpy_matrix
-from ..spec.runtime import runtime_values, with_values
+from ..spec.runtime import runtime_slices, runtime_values, with_values
 from . import formulation as fm
 from . import spatial as sp_fm
 from .arm_data import (ArmData, InverseKinematics, example_loop, gauge_beam, inverse_kinematics,
@@ -82,8 +82,7 @@ class Model:
                                      tip_mass=load.m, tip_inertia=load.Izz, beam_mass=shaped.mass)
                 bi = beam_integrals(shapes, beam.mass, beam.flexible.EI)
                 Kb, Db = bi.Kb, damping_matrix(bi, zeta)
-                families = [(0, beam.modes, bi.Kb, damping_matrix(bi, 1.0), "EI",
-                             beam.flexible.EI, True)]
+                families = [(0, beam.modes, bi.Mpp, bi.Kb, "EI", beam.flexible.EI, True)]
             else:
                 load = beam_tip_load3(shape_source, shaped)
                 shapes = spatial_beam_shapes(shaped, load)
@@ -97,9 +96,9 @@ class Model:
             sl = slice(offset, offset + beam.modes)
             self.K[sl, sl] = Kb
             self.D[sl, sl] = Db
-            for start, stop, K0, D1, key, stiffness, mass_scaled in families:
+            for start, stop, M0, K0, key, stiffness, mass_scaled in families:
                 self.family_blocks.append(FamilyBlock(
-                    beam.name, offset + start, offset + stop, K0, D1, f"{beam.name}.{key}",
+                    beam.name, offset + start, offset + stop, M0, K0, f"{beam.name}.{key}",
                     stiffness, beam.mass if mass_scaled else None, zeta))
             self.shapes[beam.name], self.integrals[beam.name] = shapes, bi
             self.tip_loads[beam.name] = load
@@ -131,11 +130,8 @@ class Model:
         """{key: [the entries of P]} of each runtime value; {} for P None (the spec's numbers)."""
         if P is None:
             return {}
-        out, k = {}, 0
-        for r in self.runtime:
-            out[r.key] = [P[k + i] for i in range(r.size)]
-            k += r.size
-        return out
+        return {r.key: [P[i] for i in range(at.start, at.stop)]
+                for r, at in runtime_slices(self.runtime)}
 
     def _mass_properties(self, owner, body, entries):
         """(m, first moment, inertia) of a rigid body or the payload: planar (m, (cx, cy), Izz),
@@ -201,7 +197,7 @@ class Model:
             z = zeta[0] if zeta else b.zeta
             sl = slice(b.start, b.stop)
             K[sl, sl] = ks * ca.sparsify(ca.DM(b.K0))
-            D[sl, sl] = z * ca.sqrt(ks * ms) * ca.sparsify(ca.DM(b.D1))
+            D[sl, sl] = z * ca.sqrt(ks * ms) * ca.sparsify(ca.DM(modal_damping(b.M0, b.K0, 1.0)))
         return K, D
 
     @cached_property
@@ -490,15 +486,16 @@ def _beam_coordinate_names(beam, planar) -> list:
 
 @dataclass(frozen=True)
 class FamilyBlock:
-    """One deformation family's block of K and D, for runtime values: q[start:stop], K0 at the
-    spec's stiffness, D1 the modal damping at zeta = 1; `stiffness_key` (NAME.EI, NAME.GJ, ...)
+    """One deformation family's block of K and D, for runtime values: q[start:stop], its mass
+    and stiffness matrices M0, K0 at the spec's values (D at zeta = 1 is modal_damping(M0, K0,
+    1), formed only where a runtime value needs it); `stiffness_key` (NAME.EI, NAME.GJ, ...)
     with its spec value, the beam's mass (None where rhoA does not weight the family: torsion)
     and damping ratio."""
     beam: str
     start: int
     stop: int
+    M0: np.ndarray
     K0: np.ndarray
-    D1: np.ndarray
     stiffness_key: str
     stiffness: float
     mass: Optional[float]
@@ -506,7 +503,7 @@ class FamilyBlock:
 
 
 def _spatial_family_blocks(beam, bi) -> list:
-    """(start, stop, K0, D1, stiffness key, stiffness, mass-weighted) per family of a spatial
+    """(start, stop, M0, K0, stiffness key, stiffness, mass-weighted) per family of a spatial
     beam, in coordinate order."""
     out, k = [], 0
     families = [(bi.M_yy, bi.K_y, "EI", beam.flexible.EI, True)]
@@ -516,7 +513,7 @@ def _spatial_family_blocks(beam, bi) -> list:
         families.append((bi.M_tt, bi.K_t, "GJ", beam.torsion.GJ, False))
     for M, K, key, stiffness, mass_scaled in families:
         m = M.shape[0]
-        out.append((k, k + m, K, modal_damping(M, K, 1.0), key, stiffness, mass_scaled))
+        out.append((k, k + m, M, K, key, stiffness, mass_scaled))
         k += m
     return out
 

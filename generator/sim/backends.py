@@ -305,12 +305,9 @@ def _import(path, name):
     return module
 
 
-def python_modules(controller, plant):
-    """(Controller of the package's flexarm.controller on the controller arm's emitted model,
-    the plant's emitted model module), the emitted .py files written into the cache (an entry
-    whose files differ from what was emitted is written again)."""
-    files = sources(controller, plant)
-    py = {n: data for n, data in files.items() if n.endswith(".py")}
+def _python_entry(py: dict) -> Path:
+    """The cache entry holding the .py files `py` (name -> bytes), by their content hash (an
+    entry whose files differ from them is written again)."""
     digest = hashlib.sha256(b"".join(py[n] for n in sorted(py)))
 
     def valid(entry):
@@ -323,7 +320,14 @@ def python_modules(controller, plant):
         for n, data in py.items():
             (directory / n).write_bytes(data)
 
-    target = cache_entry("py-" + digest.hexdigest()[:32], make, valid)
+    return cache_entry("py-" + digest.hexdigest()[:32], make, valid)
+
+
+def python_modules(controller, plant):
+    """(Controller of the package's flexarm.controller on the controller arm's emitted model,
+    the plant's emitted model module), the emitted .py files written into the cache."""
+    files = sources(controller, plant)
+    target = _python_entry({n: data for n, data in files.items() if n.endswith(".py")})
     name, plant_name = controller.kernels.name, plant.kernels.name
     model = _import(target / f"{name}_model.py", f"{name}_model")
     plant_model = _import(target / f"{plant_name}_model.py", f"{plant_name}_model_plant")
@@ -334,15 +338,7 @@ def model_module(made):
     """The emitted NAME_model.py of `made` (pipeline output) alone, written into the cache and
     imported: what needs the model's functions and no controller (a spatial arm has none yet)."""
     name = f"{made.kernels.name}_model.py"
-    data = made.files[name]
-
-    def valid(entry):
-        try:
-            return (entry / name).read_bytes() == data
-        except OSError:
-            return False
-
-    target = cache_entry("py-" + hashlib.sha256(data).hexdigest()[:32], lambda d: (d / name).write_bytes(data), valid)
+    target = _python_entry({name: made.files[name]})
     return _import(target / name, f"{made.kernels.name}_model_only")
 
 

@@ -15,15 +15,14 @@ def model_params_struct(arm, real="double"):
 
 def set_model_params(struct, runtime, values):
     """Write the flat runtime vector `values` (Model.runtime order) into a NAME_params mirror."""
-    k = 0
-    for r in runtime:
+    from ..spec.runtime import runtime_slices
+    for r, at in runtime_slices(runtime):
         if r.components:
             field = getattr(struct, r.field)
-            for i in range(r.size):
-                field[i] = float(values[k + i])
+            for i, value in enumerate(values[at]):
+                field[i] = float(value)
         else:
-            setattr(struct, r.field, float(values[k]))
-        k += r.size
+            setattr(struct, r.field, float(values[at.start]))
     return struct
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .run import Run
+from .run import Run, phases
 from .setup import last_move_end
 
 TASK = [("x", "m"), ("y", "m"), ("phi", "rad")]
@@ -44,10 +44,9 @@ def _mark_events(ax, setup):
 
 def _true_parameters(run):
     """The rigid parameters of the plant at every sample (they change at the payload events)."""
-    setup, m = run.setup, run.model
-    alpha = np.tile(m.rigid_parameters(setup.plant_params), (len(run.t), 1))
-    for event in setup.events:
-        alpha[event.step:] = m.rigid_parameters(event.plant_params)
+    alpha = np.zeros((len(run.t), len(run.model.parameter_names)))
+    for start, plant, _, _ in phases(run.setup):
+        alpha[start:] = run.model.rigid_parameters(plant)
     return alpha
 
 
@@ -90,11 +89,9 @@ def write_plots(run: Run, directory) -> list:
     x = run["x"]
     theta, thetadot = x[:, :nj], x[:, m.n:m.n + nj]
     rigid_theta, rigid_rate = rigid_joint_motion(run)
-    scheduled = [e.mu for e in run.setup.events if e.mu is not None]
-    title = f"{m.name}, {run.scenario.name}, mu = " + (
-        " then ".join(f"{v:g}" for v in ([] if run.setup.events and run.setup.events[0].step == 0
-                                          and run.setup.events[0].mu is not None
-                                          else [run.setup.mu]) + scheduled))
+    mus = [mu for _, _, _, mu in phases(run.setup)]
+    title = f"{m.name}, {run.scenario.name}, mu = " + " then ".join(
+        f"{mu:g}" for k, mu in enumerate(mus) if k == 0 or mu != mus[k - 1])
     paths = []
 
     def save(fig, name):

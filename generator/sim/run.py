@@ -204,32 +204,39 @@ def metrics(run: Run) -> dict:
     return out
 
 
+def phases(setup) -> list:
+    """(first control period, the plant's runtime values, the controller told, its mu) of each
+    phase of a run: from the start, or an event, to the next event or the end (an event at 0
+    replaces the start's)."""
+    out = [(0, setup.plant_params, True, setup.mu)]
+    for ev in setup.events:
+        phase = (ev.step, ev.plant_params, ev.model_params is not None,
+                 out[-1][3] if ev.mu is None else ev.mu)
+        if ev.step == 0:
+            out[-1] = phase
+        else:
+            out.append(phase)
+    return out
+
+
 def phase_metrics(run: Run) -> list:
-    """Per phase of a run with payload events (from the start or an event to the next event or
-    the end): its span, the payload mass the plant carries (kg) and whether the controller knew
-    it, the RMS and largest tip position tracking error sqrt(e_x^2 + e_y^2) (m; the angle's
-    largest |e_phi| in rad) and the largest torque per joint (N m)."""
+    """Per phase of a run with payload events (phases): its span, the payload mass the plant
+    carries (kg), whether the controller knew it and its mu, the RMS and largest tip position
+    tracking error sqrt(e_x^2 + e_y^2) (m; the angle's largest |e_phi| in rad) and the largest
+    torque per joint (N m)."""
     setup, m = run.setup, run.model
     t, e = run.t, run["rho"] - run["rho_d"]
     mass_index = _payload_mass_index(m)
-    starts = [0] + [ev.step for ev in setup.events if ev.step > 0]
-    masses = [setup.plant_params] + [ev.plant_params for ev in setup.events]
-    told = [True] + [ev.model_params is not None for ev in setup.events]
-    mus, mu = [setup.mu], setup.mu
-    for ev in setup.events:
-        mu = ev.mu if ev.mu is not None else mu
-        mus.append(mu)
-    if setup.events and setup.events[0].step == 0:
-        masses, told, mus = masses[1:], told[1:], mus[1:]
+    spans = phases(setup)
     out = []
-    for k, start in enumerate(starts):
-        stop = starts[k + 1] if k + 1 < len(starts) else setup.n_steps
+    for k, (start, plant, told, mu) in enumerate(spans):
+        stop = spans[k + 1][0] if k + 1 < len(spans) else setup.n_steps
         inside = (t >= start * setup.dt - 1e-12) & (t < stop * setup.dt - 1e-12)
         position = np.hypot(e[inside, 0], e[inside, 1]) if inside.any() else np.zeros(0)
         out.append({
             "start_s": start * setup.dt, "end_s": stop * setup.dt,
-            "payload_mass_kg": None if mass_index is None else float(masses[k][mass_index]),
-            "controller_told": told[k], "mu": mus[k],
+            "payload_mass_kg": None if mass_index is None else float(plant[mass_index]),
+            "controller_told": told, "mu": mu,
             "rms_position_error_m": float(np.sqrt(np.mean(position ** 2))) if position.size else None,
             "max_position_error_m": float(position.max()) if position.size else None,
             "max_angle_error_rad": float(np.abs(e[inside, 2]).max()) if position.size else None,
@@ -239,12 +246,9 @@ def phase_metrics(run: Run) -> list:
 
 
 def _payload_mass_index(model):
-    k = 0
-    for r in model.runtime:
-        if r.key == "payload.mass":
-            return k
-        k += r.size
-    return None
+    from ..spec.runtime import runtime_slices
+    return next((at.start for r, at in runtime_slices(model.runtime) if r.key == "payload.mass"),
+                None)
 
 
 def cycle_rms_position_error(run: Run) -> list:

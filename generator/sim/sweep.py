@@ -65,24 +65,19 @@ def runtime_dimensions(spec) -> dict:
     domains = {"mass": (">= 0", lambda v: v >= 0), "EI": ("> 0", lambda v: v > 0),
                "bending_z.EI": ("> 0", lambda v: v > 0), "GJ": ("> 0", lambda v: v > 0),
                "damping_ratio": ("in [0, 1)", lambda v: 0 <= v < 1)}
-    out = {}
-    for r in runtime_values(spec):
-        domain = domains.get(r.quantity, ("a finite number", lambda v: True))
-        for name in ([f"{r.key}.{c}" for c in r.components] if r.components else [r.key]):
-            out[name] = domain
-    return out
+    return {name: domains.get(r.quantity, ("a finite number", lambda v: True))
+            for r in runtime_values(spec) for name in r.names}
 
 
 def runtime_point_values(model, values, base):
     """The flat runtime vector `base` (Model.runtime order) with the point's runtime values
     (names of runtime_dimensions) written in."""
-    out, k = np.array(base, dtype=float), 0
-    for r in model.runtime:
-        names = [f"{r.key}.{c}" for c in r.components] if r.components else [r.key]
-        for i, name in enumerate(names):
+    from ..spec.runtime import runtime_slices
+    out = np.array(base, dtype=float)
+    for r, at in runtime_slices(model.runtime):
+        for i, name in zip(range(at.start, at.stop), r.names):
             if name in values:
-                out[k + i] = values[name]
-        k += r.size
+                out[i] = values[name]
     return out
 
 

@@ -49,6 +49,17 @@ class RuntimeValue:
     def size(self) -> int:
         return len(self.values)
 
+    def to_json(self) -> dict:
+        """What the manifest and `flexarm check --json` say of it: its key, its NAME_params
+        member, its components, the spec's values and their unit."""
+        return {"key": self.key, "field": self.field, "components": list(self.components),
+                "default": list(self.values), "unit": self.unit}
+
+    @property
+    def names(self) -> tuple:
+        """Each component's name, `payload.first_moment.x`, ...; the key alone for a number."""
+        return tuple(f"{self.key}.{c}" for c in self.components) or (self.key,)
+
     @property
     def unit(self) -> str:
         return UNITS[self.quantity]
@@ -205,33 +216,35 @@ def with_values(spec, values: dict, runtime=None):
     return dataclasses.replace(spec, **changes)
 
 
+def runtime_slices(runtime):
+    """(RuntimeValue, slice) of each runtime value: where its components sit in the flat
+    runtime vector (Model.runtime order)."""
+    k = 0
+    for r in runtime:
+        yield r, slice(k, k + r.size)
+        k += r.size
+
+
 def with_payload(runtime, vector, payload, planar: bool):
     """The flat runtime vector `vector` with the payload's entries those of `payload` (a spec
     Payload; None: no payload, every value 0)."""
-    out, k = np.array(vector, dtype=float), 0
-    for r in runtime:
+    out = np.array(vector, dtype=float)
+    for r, at in runtime_slices(runtime):
         if r.owner == "payload":
-            values = (0.0,) * r.size if payload is None else mass_values(payload, r.quantity,
-                                                                          planar)[1]
-            out[k:k + r.size] = values
-        k += r.size
+            out[at] = (0.0,) * r.size if payload is None else \
+                mass_values(payload, r.quantity, planar)[1]
     return out
 
 
 def scaled_payload(runtime, vector, k: float):
     """The flat runtime vector with the payload's entries times k."""
-    out, i = np.array(vector, dtype=float), 0
-    for r in runtime:
+    out = np.array(vector, dtype=float)
+    for r, at in runtime_slices(runtime):
         if r.owner == "payload":
-            out[i:i + r.size] *= k
-        i += r.size
+            out[at] *= k
     return out
 
 
 def split_vector(values: tuple, vector) -> dict:
     """{key: tuple of components} from one flat vector in the order of `values`."""
-    out, k = {}, 0
-    for v in values:
-        out[v.key] = tuple(float(x) for x in vector[k:k + v.size])
-        k += v.size
-    return out
+    return {r.key: tuple(float(x) for x in vector[at]) for r, at in runtime_slices(values)}
