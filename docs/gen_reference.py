@@ -326,8 +326,12 @@ def spec_page() -> str:
              "straight, about joint i's frame; the last link holds the payload) and `rotor{i}.I`. "
              "Scenarios name the parameters to adapt with these names; `flexarm check` lists them "
              "with their values.",
-             "- The controlled task: (x, y, phi) of the end effector for three joints or more "
-             "(right pseudo-inverses beyond three), (x, y) for two, phi for one.",
+             "- The controlled task (`task`, or by default): (x, y, phi) of the end effector for "
+             "three joints or more (right pseudo-inverses beyond three), (x, y) for two, phi for "
+             "one; a spatial arm's full pose (x, y, z, rx, ry, rz) from six joints on, its "
+             "position (x, y, z) below. A spec may choose any subset, at most one coordinate per "
+             "joint (a planar 2R or 3R chain with another task than the default solves its "
+             "inverse kinematics by damped least squares instead of the closed form).",
              ""]
     check_notes_used(notes, "spec.md")
     return "\n".join(parts)
@@ -379,7 +383,10 @@ def scenario_page() -> str:
         ("Scenario", "substeps"): "The plant is integrated by RK4 at sample_rate x substeps; "
                                   "keep about 10 steps per period of the arm's fastest mode "
                                   "(`flexarm check` prints the frequencies with the joints free).",
-        ("TrajectorySpec", "start"): "The arm starts at rest at these angles, beams undeflected.",
+        ("TrajectorySpec", "start"): "The arm starts at rest at these angles, its beams "
+                                     "undeflected, or under gravity sagging as they would at rest "
+                                     "(q_e = -K_ee^-1 g_e(theta, 0)); a task quintic's end points are "
+                                     "the tip of the arm at rest at `start` and at `end`.",
         ("TrajectorySpec", "end"): "For task_quintic the motion runs between the rigid tip "
                                    "poses F_r(start) and F_r(end).",
         ("ControllerSpec", "Kp"): "Empty: no position feedback. Not used by adaptive.",
@@ -508,14 +515,25 @@ CONTROL_FUNCTIONS = (
      "CONTROL_ERR_BAD_PARAMETERS (MODE_FIXED_FULL on a rigid arm). On any error tau is zero and "
      "s is left as it was."),
     ("inverse_kinematics",
-     "int NAME_inverse_kinematics(const NAME_control_params *p, const real rho[3], "
+     "int NAME_inverse_kinematics(const NAME_control_params *p, const real rho[NAME_NPOSE], "
      "const real theta_warm[NAME_NJ], real theta[NAME_NJ])",
-     "The rigid inverse kinematics theta = F_r^-1(rho) on the controlled task rows of rho, the "
-     "solution nearest theta_warm: theta_1 = phi for one joint, closed forms for planar 2R "
-     "and 3R chains (the header's comment says which), damped least squares from theta_warm "
-     "(p's ik_ settings) otherwise. NAME_control_step calls it on the measured tip.",
+     "The rigid inverse kinematics theta = F_r^-1(rho) on the controlled task rows of rho (a "
+     "spatial arm's rho: its 4 x 4 transform), the solution nearest theta_warm: theta_1 = phi "
+     "for one joint, closed forms for planar 2R and 3R chains with the default task (the "
+     "header's comment says which), damped least squares from theta_warm (p's ik_ settings) "
+     "otherwise, on the pose error's task rows (NAME_pose_error). NAME_control_step calls it on "
+     "the measured tip.",
      "CONTROL_OK, CONTROL_ERR_NONFINITE_INPUT, CONTROL_ERR_IK_UNREACHABLE (closed forms), "
-     "CONTROL_ERR_IK_NOT_CONVERGED (damped least squares)."),
+     "CONTROL_ERR_IK_NOT_CONVERGED (damped least squares: an unreachable pose, or one past "
+     "ik_max_iterations), CONTROL_ERR_SINGULAR_JACOBIAN (undamped, ik_damping = 0, at a "
+     "singular pose)."),
+    ("pose_error",
+     "void NAME_pose_error(const real a[NAME_NPOSE], const real b[NAME_NPOSE], real e[NAME_NV])",
+     "The error of pose a against pose b in the NV task coordinates: a - b on a planar arm; "
+     "(p_a - p_b, log(R_a R_b^T)) on a spatial one (m, rad: the rotation vector of the rotation "
+     "that takes b's orientation to a's, in the base frame). The controllers' tracking error is "
+     "NAME_pose_error(rho_mu, rho_d).",
+     "nothing"),
     ("trajectory_point",
      "int NAME_trajectory_point(const NAME_trajectory *tr, real t, NAME_desired *d)",
      "The desired pose, rate and acceleration of trajectory tr at time t (s, from the start of "
@@ -550,7 +568,10 @@ CONTROL_FUNCTIONS = (
      "u'' = -2 e / h), the tip "
      "deflection and slope tip = (u(L), u'(L)) of the least-squares cubic of eq. 51. "
      "NAME_tip_pose_from_beam_tips turns the tips of all bodies and the joint angles into the "
-     "end-effector pose.",
+     "end-effector pose. On a spatial arm the function reads GAUGES values per deformation "
+     "family the body has (v'' of bending along y, w'' along z, the twist rate phi' of torsion, "
+     "in that order) and returns tip[5] = (v(L), v'(L), w(L), w'(L), phi(L)), zero for a family "
+     "it lacks; NAME_tip_transform_from_beam_tips gives the end-effector transform.",
      "nothing"),
 )
 
@@ -631,6 +652,7 @@ EMITTED_FILES = {
     "flexarm_rk4.h": "runtime: RK4, the zero-order hold, the sampled-data closed loop",
     "flexarm_filter.h": "runtime: the Butterworth filter and filtered differencing",
     "flexarm_trajectory.h": "runtime: the quintic profile and its back-and-forth schedule",
+    "flexarm_so3.h": "runtime: rotations of a spatial task (exp, log, transforms, pose errors)",
     "flexarm_control.h": "runtime: the controller library's codes, modes and kinds",
     "flexarm_control.c": "the controller library, compiled through NAME_control.c (empty on "
                          "its own)",
@@ -744,12 +766,18 @@ def c_api_page() -> str:
         ("NQ", "NAME_model.h", "coordinates q = (theta, q_e)", arm.nq),
         ("NJ", "NAME_model.h", "joints", arm.nj),
         ("NE", "NAME_model.h", "elastic coordinates (every flexible body's modes)", arm.ne),
-        ("NP", "NAME_model.h", "rigid-robot parameters (5 per joint)", arm.np),
+        ("NP", "NAME_model.h", "rigid-robot parameters (5 per joint; a spatial arm's 11)", arm.np),
         ("NB", "NAME_model.h", "flexible bodies", arm.nb),
-        ("NT", "NAME_control.h", "controlled task coordinates: 3 (x, y, phi) for three joints or "
-         "more, 2 (x, y) for two, 1 (phi) for one", len(arm.task.rows)),
+        ("NT", "NAME_control.h", "controlled task coordinates (the spec's `task`, or: 3 (x, y, "
+         "phi) for three joints or more, 2 (x, y) for two, 1 (phi) for one; a spatial arm's 6 "
+         "from six joints on, else its 3 of position)", len(arm.task.rows)),
+        ("NV", "NAME_control.h", "task coordinates in all: 3 (x, y, phi), a spatial arm's 6 "
+         "(x, y, z, rx, ry, rz); the rows of the Jacobians and of a pose's rate", arm.task_dimension),
+        ("NPOSE", "NAME_control.h", "values of a pose: 3, a spatial arm's 16 (its 4 x 4 "
+         "transform, row-major)", arm.pose_size),
+        ("SPATIAL", "NAME_control.h", "1 for a spatial arm, 0 for a planar one", int(not arm.planar)),
         ("NE1", "NAME_control.h", "NE, or 1 where an array would be empty", max(arm.ne, 1)),
-        ("NJ3", "NAME_control.h", "max(NJ, 3): trajectory end points", max(arm.nj, 3)),
+        ("NJ3", "NAME_control.h", "max(NJ, NV): trajectory end points", arm.trajectory_size),
         ("GAUGES", "NAME_control.h", "strain gauges per flexible body", GAUGES_PER_BEAM),
     ]
 
@@ -881,8 +909,8 @@ def c_api_page() -> str:
             "## NAME_verify.h",
             "",
             "For `flexarm verify`, not for a target. `NAME_HAS_PAYLOAD_DOMINATED` is 1 when the "
-            "functions below exist: a flexible arm whose task Jacobian is square (one to three "
-            "joints); 0 otherwise. The state is x = (theta, q_e, thetadot, q_edot).",
+            "functions below exist: a flexible arm whose task Jacobian is square (as many task "
+            "coordinates as joints, planar or spatial); 0 otherwise. The state is x = (theta, q_e, thetadot, q_edot).",
             "",
             table(["function", "computes", "in", "out"], kernel_rows(verify_kernels)),
             "",

@@ -46,10 +46,8 @@ def model_of(spec, progress=None) -> Model:
 def render(spec, real: str = "double", progress=None,
            section_operations: int = C_SECTION_OPERATIONS, model_only: bool = False) -> Generated:
     """Every output file of `spec` (path, Spec or Model), in memory; model_only: the model's
-    files alone (a simulated plant: no controller, so no gain tuning; always for a spatial arm,
-    whose controllers are not emitted yet)."""
+    files alone (a simulated plant: no controller, so no gain tuning)."""
     model = model_of(spec, progress)
-    model_only = model_only or not model.planar   # a spatial arm's controllers are not emitted yet
     step = (lambda i, n, what: progress.step(i, n, f"lowering {what}")) if progress else None
     kernels = lower(model, progress=step)
     if progress:

@@ -13,12 +13,16 @@
      static const flexarm_real sim_psi2[]                      per beam, psi_k''(x_i): gauges x modes
      static const flexarm_real sim_modes_from_curvature[]      per beam, its pseudo-inverse
      static void (*const sim_gauges[NB])(const flexarm_real *, flexarm_real *)
-                                                               the arm's NAME_gauges_<beam> */
+                                                               the arm's NAME_gauges_<beam>
+   and for a spatial arm (whose sim_psi2 rows are each beam's readings: v'', w'', phi')
+     static const int sim_beam_readings[NB]                    each beam's readings per sample
+     SIM_READINGS                                              all of them */
 #ifdef FLEXARM_ARM
 
 #include "flexarm_filter.h"
 #include "flexarm_linalg.h"
 #include "flexarm_rk4.h"
+#include "flexarm_so3.h"
 
 #define FX(name) FLEXARM_ARM(name)
 #define SIM_NQ FLEXARM_ARM_MACRO(NQ)
@@ -28,6 +32,23 @@
 #define SIM_NP FLEXARM_ARM_MACRO(NP)
 #define SIM_NB FLEXARM_ARM_MACRO(NB)
 #define SIM_GAUGES FLEXARM_ARM_MACRO(GAUGES)
+#define SIM_NV FLEXARM_ARM_MACRO(NV)
+#define SIM_NPOSE FLEXARM_ARM_MACRO(NPOSE)
+#define SIM_SPATIAL FLEXARM_ARM_MACRO(SPATIAL)
+#if SIM_SPATIAL
+#define SIM_TIP_POSE FLEXARM_PLANT(tip_transform)
+#define SIM_TIPS 5 /* per beam (v, v', w, w', phi) at its tip */
+#define SIM_BEAM_READINGS_MAX (3 * SIM_GAUGES)
+#define SIM_BEAM_READINGS(b) sim_beam_readings[b]
+#else
+#define SIM_TIP_POSE FLEXARM_PLANT(tip_pose)
+#define SIM_TIPS 2 /* per beam (u, u') at its tip */
+#define SIM_BEAM_READINGS_MAX SIM_GAUGES
+#define SIM_BEAM_READINGS(b) SIM_GAUGES
+#endif
+#ifndef SIM_READINGS
+#define SIM_READINGS (SIM_NB * SIM_GAUGES) /* gauge readings per sample: the curvatures */
+#endif
 
 typedef struct {
     int realistic;
@@ -38,8 +59,12 @@ typedef struct {
 typedef struct {
     flexarm_butter2 filter;
     flexarm_rate_filter joints[SIM_NJ];
-    flexarm_rate_filter tip[3];
+    flexarm_rate_filter tip[SIM_NV];
     flexarm_rate_filter modes[SIM_NE1];
+#if SIM_SPATIAL
+    flexarm_real previous_rotation[9]; /* the measured tip's, for its angular velocity */
+    int rotation_primed;
+#endif
 } sim_sensor_state;
 
 static int plant_dynamics(void *context, flexarm_real t, const flexarm_real *x,
@@ -59,26 +84,65 @@ static int plant_dynamics(void *context, flexarm_real t, const flexarm_real *x,
 }
 
 /* the true tip and its rate, from the plant */
-static void true_tip(const flexarm_real x[2 * SIM_NQ], flexarm_real rho[3], flexarm_real rhodot[3])
+static void true_tip(const flexarm_real x[2 * SIM_NQ], flexarm_real rho[SIM_NPOSE],
+                     flexarm_real rhodot[SIM_NV])
 {
-    flexarm_real Jt[3 * SIM_NJ], Je[3 * SIM_NE1], shift[3];
+    flexarm_real Jt[SIM_NV * SIM_NJ], Je[SIM_NV * SIM_NE1], shift[SIM_NV];
     int i;
     /* kinematics: no runtime parameter enters them */
-    FLEXARM_PLANT(tip_pose)(&FLEXARM_PLANT(params_default), x, rho);
+    SIM_TIP_POSE(&FLEXARM_PLANT(params_default), x, rho);
     FLEXARM_PLANT(jacobians)(&FLEXARM_PLANT(params_default), x, Jt, Je);
-    flexarm_matvec(3, SIM_NJ, Jt, x + SIM_NQ, rhodot);
-    flexarm_matvec(3, SIM_NE, Je, x + SIM_NQ + SIM_NJ, shift);
-    for (i = 0; i < 3; ++i) {
+    flexarm_matvec(SIM_NV, SIM_NJ, Jt, x + SIM_NQ, rhodot);
+    flexarm_matvec(SIM_NV, SIM_NE, Je, x + SIM_NQ + SIM_NJ, shift);
+    for (i = 0; i < SIM_NV; ++i) {
         rhodot[i] += shift[i];
     }
 }
+
+/* a pose as the log's task coordinates: (x, y, phi), or a spatial arm's (p, log R) */
+static void log_pose(const flexarm_real pose[SIM_NPOSE], flexarm_real *out)
+{
+#if SIM_SPATIAL
+    flexarm_transform_coordinates(pose, out);
+#else
+    int i;
+    for (i = 0; i < 3; ++i) {
+        out[i] = pose[i];
+    }
+#endif
+}
+
+#if SIM_SPATIAL
+/* The measured tip's twist: the position's rate by filtered differencing, the angular velocity
+   (base frame) as log(R_k R_{k-1}^T) / dt through the same filter per component (zero on the
+   first sample), since a rotation has no coordinates to difference. */
+static void sim_twist_step(sim_sensor_state *ss, const flexarm_real T[16], flexarm_real dt,
+                           flexarm_real twist[6])
+{
+    flexarm_real R[9], p[3], E[9], w[3] = { 0, 0, 0 };
+    int i;
+    flexarm_transform_split(T, R, p);
+    if (ss->rotation_primed) {
+        flexarm_so3_mul_transposed(R, ss->previous_rotation, E);
+        flexarm_so3_log(E, w);
+    }
+    for (i = 0; i < 9; ++i) {
+        ss->previous_rotation[i] = R[i];
+    }
+    ss->rotation_primed = 1;
+    for (i = 0; i < 3; ++i) {
+        twist[i] = flexarm_rate_step(&ss->filter, &ss->tip[i], p[i], dt);
+        twist[3 + i] = flexarm_butter2_step(&ss->filter, &ss->tip[3 + i], w[i] / dt);
+    }
+}
+#endif
 
 static void sense(const FX(sim_sensing) *cfg, sim_sensor_state *ss,
                   const flexarm_real x[2 * SIM_NQ], const flexarm_real *noise, flexarm_real dt,
                   FX(measurement) *m)
 {
-    flexarm_real rho_true[3], rhodot_true[3], theta[SIM_NJ], tips[2 * SIM_NB + 1],
-        kappa[SIM_GAUGES];
+    flexarm_real rho_true[SIM_NPOSE], rhodot_true[SIM_NV], theta[SIM_NJ],
+        tips[SIM_TIPS * SIM_NB + 1], kappa[SIM_BEAM_READINGS_MAX];
     flexarm_real qe[SIM_NE1];
     int i, j, b;
     const flexarm_real *psi2 = 0, *from_curvature = 0;
@@ -88,8 +152,10 @@ static void sense(const FX(sim_sensing) *cfg, sim_sensor_state *ss,
             m->theta[i] = x[i];
             m->thetadot[i] = x[SIM_NQ + i];
         }
-        for (i = 0; i < 3; ++i) {
+        for (i = 0; i < SIM_NPOSE; ++i) {
             m->rho[i] = rho_true[i];
+        }
+        for (i = 0; i < SIM_NV; ++i) {
             m->rhodot[i] = rhodot_true[i];
         }
         for (i = 0; i < SIM_NE1; ++i) {
@@ -107,7 +173,8 @@ static void sense(const FX(sim_sensing) *cfg, sim_sensor_state *ss,
     for (i = 0; i < SIM_NE1; ++i) {
         qe[i] = 0;
     }
-    /* strain gauges: curvature at the gauges (+ noise), the cubic fit, forward kinematics */
+    /* strain gauges: readings at the gauges (+ noise), the fits, forward kinematics (a spatial
+       beam's readings: GAUGES per family it has, v'', w'', phi') */
     (void)kappa;
     (void)j;
     (void)psi2;
@@ -116,34 +183,40 @@ static void sense(const FX(sim_sensing) *cfg, sim_sensor_state *ss,
     psi2 = sim_psi2;
     from_curvature = sim_modes_from_curvature;
     for (b = 0; b < SIM_NB; ++b) {
-        int modes = sim_beam_modes[b], offset = sim_beam_offset[b];
-        for (i = 0; i < SIM_GAUGES; ++i) {
-            flexarm_real sum = noise ? noise[b * SIM_GAUGES + i] : 0;
+        int modes = sim_beam_modes[b], offset = sim_beam_offset[b], readings = SIM_BEAM_READINGS(b);
+        for (i = 0; i < readings; ++i) {
+            flexarm_real sum = noise ? noise[i] : 0;
             for (j = 0; j < modes; ++j) {
                 sum += psi2[i * modes + j] * x[offset + j];
             }
             kappa[i] = sum;
         }
-        sim_gauges[b](kappa, tips + 2 * b);
+        sim_gauges[b](kappa, tips + SIM_TIPS * b);
         for (j = 0; j < modes; ++j) {
             flexarm_real sum = 0;
-            for (i = 0; i < SIM_GAUGES; ++i) {
-                sum += from_curvature[j * SIM_GAUGES + i] * kappa[i];
+            for (i = 0; i < readings; ++i) {
+                sum += from_curvature[j * readings + i] * kappa[i];
             }
             qe[offset - SIM_NJ + j] = sum;
         }
-        psi2 += SIM_GAUGES * modes;
-        from_curvature += modes * SIM_GAUGES;
+        psi2 += readings * modes;
+        from_curvature += modes * readings;
+        noise = noise ? noise + readings : 0;
     }
 #else
     (void)b;
     (void)noise;
 #endif
-    tips[2 * SIM_NB] = 0;
+    tips[SIM_TIPS * SIM_NB] = 0;
+#if SIM_SPATIAL
+    FX(tip_transform_from_beam_tips)(&FX(params_default), theta, tips, m->rho);
+    sim_twist_step(ss, m->rho, dt, m->rhodot);
+#else
     FX(tip_pose_from_beam_tips)(&FX(params_default), theta, tips, m->rho);
     for (i = 0; i < 3; ++i) {
         m->rhodot[i] = flexarm_rate_step(&ss->filter, &ss->tip[i], m->rho[i], dt);
     }
+#endif
     for (i = 0; i < SIM_NE1; ++i) {
         m->q_e[i] = qe[i];
         m->q_edot[i] = flexarm_rate_step(&ss->filter, &ss->modes[i], qe[i], dt);
@@ -183,9 +256,12 @@ int FX(simulate_init)(const FX(control_params) *p, const FX(sim_sensing) *cfg,
     for (i = 0; i < SIM_NJ; ++i) {
         sim_reset_channel(&st->sensors.joints[i]);
     }
-    for (i = 0; i < 3; ++i) {
+    for (i = 0; i < SIM_NV; ++i) {
         sim_reset_channel(&st->sensors.tip[i]);
     }
+#if SIM_SPATIAL
+    st->sensors.rotation_primed = 0;
+#endif
     for (i = 0; i < SIM_NE1; ++i) {
         sim_reset_channel(&st->sensors.modes[i]);
     }
@@ -194,10 +270,11 @@ int FX(simulate_init)(const FX(control_params) *p, const FX(sim_sensing) *cfg,
 
 /* Continue a run (st from NAME_simulate_init, x updated in place) up to control period `until`
    (absolute, from the run's start), the plant with the runtime parameters `plant` (which may
-   change between chunks: a payload grasped or released). noise: NB * GAUGES gauge curvature
-   noise values per step of the whole run, or NULL. log: the whole run's rows of SIM_LOG_WIDTH; this call writes rows
-   st->done to until - 1. Returns 0 or the first error's status; *done (and st->done) is the number
-   of completed periods of the run. */
+   change between chunks: a payload grasped or released). noise: SIM_READINGS gauge reading
+   noise values (NB * GAUGES curvatures on a planar arm) per step of the whole run, or NULL.
+   log: the whole run's rows of SIM_LOG_WIDTH; this call writes rows st->done to until - 1.
+   Returns 0 or the first error's status; *done (and st->done) is the number of completed
+   periods of the run. */
 int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant,
                        const FX(trajectory) *tr, const FX(sim_sensing) *cfg, FX(sim_state) *st,
                        long until, int substeps, flexarm_real *x, const flexarm_real *noise,
@@ -205,12 +282,12 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) 
 {
     FX(measurement) m;
     FX(desired) d;
-    flexarm_real tau[SIM_NJ], work[10 * SIM_NQ], rho[3], rhodot[3];
+    flexarm_real tau[SIM_NJ], work[10 * SIM_NQ], rho[SIM_NPOSE], rhodot[SIM_NV];
     long k;
     int i, status = 0;
     for (k = st->done; k < until; ++k) {
         flexarm_real t = (flexarm_real)k * p->dt, *row = log + k * SIM_LOG_WIDTH;
-        sense(cfg, &st->sensors, x, noise ? noise + k * SIM_NB * SIM_GAUGES : 0, p->dt, &m);
+        sense(cfg, &st->sensors, x, noise ? noise + k * SIM_READINGS : 0, p->dt, &m);
         if ((status = FX(trajectory_point)(tr, t, &d)) != 0) {
             break;
         }
@@ -222,11 +299,11 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) 
         for (i = 0; i < 2 * SIM_NQ; ++i) {
             row[1 + i] = x[i];
         }
-        for (i = 0; i < 3; ++i) {
-            row[SIM_COL_RHO + i] = rho[i];
+        log_pose(rho, row + SIM_COL_RHO);
+        log_pose(m.rho, row + SIM_COL_RHO_MEASURED);
+        log_pose(d.rho, row + SIM_COL_RHO_D);
+        for (i = 0; i < SIM_NV; ++i) {
             row[SIM_COL_RHODOT + i] = rhodot[i];
-            row[SIM_COL_RHO_MEASURED + i] = m.rho[i];
-            row[SIM_COL_RHO_D + i] = d.rho[i];
             row[SIM_COL_RHODOT_D + i] = d.rhodot[i];
         }
         for (i = 0; i < SIM_NJ; ++i) {
@@ -249,7 +326,7 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) 
 }
 
 /* Run n_steps control periods from x (2 NQ, updated in place) in one call: NAME_simulate_init and
-   one NAME_simulate_chunk. noise: NB * GAUGES gauge curvature noise values per step, or NULL.
+   one NAME_simulate_chunk. noise: SIM_READINGS gauge reading noise values per step, or NULL.
    log: n_steps rows of SIM_LOG_WIDTH. Returns 0 or the first error's status; *done is the number
    of completed periods. */
 int FX(simulate)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant,

@@ -143,7 +143,8 @@ def mock(tmp_path_factory):
                     str(ROOT / "tests" / "c" / "mock2r.c"), "-o", str(lib), "-lm"],
                    check=True, capture_output=True, text=True)
     ks = types.SimpleNamespace(name="mock2r", nj=2, ne=0, np=10,
-                               arm=types.SimpleNamespace(task=types.SimpleNamespace(rows=(0, 1)), runtime=()))
+                               arm=types.SimpleNamespace(task=types.SimpleNamespace(rows=(0, 1)), runtime=(),
+                                                         trajectory_size=3, task_dimension=3, pose_size=3))
     model = _mock_model()
     geometry = dict(bx=0.0, by=0.0, d1x=L1, d1y=0.0, d2x=L2, d2y=0.0, d3x=0.0, d3y=0.0,
                     l1sq=L1 * L1, l2sq=L2 * L2, two_l1l2=2 * L1 * L2, a1=0.0, a2=0.0,

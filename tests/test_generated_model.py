@@ -227,11 +227,11 @@ def test_emitted_c_allocates_nothing_and_has_no_mutable_state():
 
 @pytest.mark.parametrize("name", SPATIAL_SPEC_IDS)
 def test_spatial_c_equals_the_spatial_reference(name, root):
-    """A spatial arm's emitted plant alone (its controllers are not emitted yet): the transform and
+    """A spatial arm's emitted plant (its controllers are emitted beside it): the transform and
     six-row Jacobians against the independent 3-D model, the rigid robot's against numeric()."""
     from flexarm.verify.reference_spatial import SpatialReferenceModel
     m, ks, c, py, out = built(name, root)
-    assert not (out / f"{name}_control.c").exists()
+    assert (out / f"{name}_control.c").exists()
     ref, num = SpatialReferenceModel(m.spec), m.numeric()
     for q, qd in random_states(m, 5, seed=63):
         assert relative_error(c("tip_transform", q), ref.tip_transform(q)) < VS_REFERENCE

@@ -303,10 +303,16 @@ def test_bundled_specs_load(path):
     assert flexarm.load_spec(path).joints
 
 
+# the arm each bundled scenario is written for (its file comment says so)
+SCENARIO_ARMS = {"spatial_fixed": "spatial_3dof", "spatial_adaptive": "spatial_3dof",
+                 "ur5_pose": "ur5_flexible"}
+
+
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_bundled_scenarios_load(path):
     scenario = load_scenario(path)
-    check_against_model(scenario, model_of("canterbury_arm"), 3)
+    model = model_of(SCENARIO_ARMS.get(path.stem, "canterbury_arm"))
+    check_against_model(scenario, model, len(model.task.rows))
 
 
 def test_a_rate_filter_cutoff_at_or_above_the_nyquist_rate_is_refused(tmp_path, capsys):

@@ -35,6 +35,7 @@ install(FILES
         flexarm_rk4.h
         flexarm_filter.h
         flexarm_trajectory.h
+        flexarm_so3.h
         flexarm_control.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/canterbury_arm)
 install(EXPORT canterbury_armTargets NAMESPACE canterbury_arm:: FILE canterbury_armConfig.cmake

@@ -3,7 +3,7 @@
    (flexarm_control.c, compiled here for this arm). */
 #include "canterbury_arm_control.h"
 
-/* Task rows of rho = (x, y, phi): x, y, phi. */
+/* Task rows of (x, y, phi): x, y, phi. */
 static const int canterbury_arm_task_rows[CANTERBURY_ARM_NT] = { 0, 1, 2 };
 
 /* The defaults of canterbury_arm_control_default_params (NT x NT row-major; canterbury_arm_control.h
@@ -67,6 +67,7 @@ static const double canterbury_arm_gauge_fit[CANTERBURY_ARM_NB][2][CANTERBURY_AR
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define CANTERBURY_ARM_IK FLEXARM_IK_PLANAR3
 #define CANTERBURY_ARM_RUNTIME_ELASTIC 0
+#define CANTERBURY_ARM_GRAVITY 0
 #define FLEXARM_ARM(name) canterbury_arm_##name
 #define FLEXARM_ARM_MACRO(name) CANTERBURY_ARM_##name
 #include "flexarm_control.c"

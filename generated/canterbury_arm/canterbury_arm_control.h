@@ -9,10 +9,15 @@
 extern "C" {
 #endif
 
-/* The controlled task coordinates: rows x, y, phi of rho = (x, y, phi). */
+/* A planar arm: a pose is rho = (x, y, phi), the task coordinates themselves. */
+#define CANTERBURY_ARM_SPATIAL 0
+#define CANTERBURY_ARM_NPOSE 3 /* values of a pose */
+#define CANTERBURY_ARM_NV 3 /* task coordinates: rows of the Jacobians and of a pose's rate */
+
+/* The controlled task coordinates: rows x, y, phi of (x, y, phi). */
 #define CANTERBURY_ARM_NT 3
 #define CANTERBURY_ARM_NE1 4 /* NE, or 1 where an array would be empty */
-#define CANTERBURY_ARM_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define CANTERBURY_ARM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define CANTERBURY_ARM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -110,33 +115,33 @@ typedef struct {
     double theta[CANTERBURY_ARM_NJ];
     /* joint rates (rad/s) */
     double thetadot[CANTERBURY_ARM_NJ];
-    /* end-effector pose (x, y, phi) (m, m, rad) */
-    double rho[3];
-    /* its rate */
-    double rhodot[3];
+    /* end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 transform [R p; 0 0 0 1] (row-major, m) on a spatial one */
+    double rho[CANTERBURY_ARM_NPOSE];
+    /* its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base frame (m/s, rad/s) */
+    double rhodot[CANTERBURY_ARM_NV];
     /* elastic coordinates */
     double q_e[CANTERBURY_ARM_NE1];
     /* their rates */
     double q_edot[CANTERBURY_ARM_NE1];
 } canterbury_arm_measurement;
 
-/* A desired task-space point (all three components; the controller uses its task rows). */
+/* A desired task-space point (every component; the controller uses its task rows). */
 typedef struct {
-    /* pose (x, y, phi) */
-    double rho[3];
-    /* rate */
-    double rhodot[3];
-    /* acceleration */
-    double rhoddot[3];
+    /* pose, as measurement.rho */
+    double rho[CANTERBURY_ARM_NPOSE];
+    /* rate, as measurement.rhodot */
+    double rhodot[CANTERBURY_ARM_NV];
+    /* acceleration (m/s^2, rad/s^2) */
+    double rhoddot[CANTERBURY_ARM_NV];
 } canterbury_arm_desired;
 
 /* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    /* rho (3) or theta (NJ) */
+    /* the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; r the rotation vector of the orientation), or theta (NJ) */
     double start[CANTERBURY_ARM_NJ3];
-    /* rho (3) or theta (NJ) */
+    /* as start */
     double end[CANTERBURY_ARM_NJ3];
     /* duration of one move (s) */
     double move_time;
@@ -175,10 +180,16 @@ int canterbury_arm_control_step(const canterbury_arm_control_params *p,
                                 const canterbury_arm_measurement *m,
                                 const canterbury_arm_desired *d, double tau[CANTERBURY_ARM_NJ]);
 
-/* Rigid inverse kinematics theta = F_r^-1(rho) (closed form: wrist point, then the 2R triangle), the solution nearest theta_warm. */
-int canterbury_arm_inverse_kinematics(const canterbury_arm_control_params *p, const double rho[3],
+/* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (closed form: wrist point, then the 2R triangle), the solution
+   nearest theta_warm. */
+int canterbury_arm_inverse_kinematics(const canterbury_arm_control_params *p,
+                                      const double rho[CANTERBURY_ARM_NPOSE],
                                       const double theta_warm[CANTERBURY_ARM_NJ],
                                       double theta[CANTERBURY_ARM_NJ]);
+
+/* The error of pose a against pose b in the NV task coordinates (x, y, phi): a - b (m, m, rad). */
+void canterbury_arm_pose_error(const double a[CANTERBURY_ARM_NPOSE],
+                               const double b[CANTERBURY_ARM_NPOSE], double e[CANTERBURY_ARM_NV]);
 
 /* The desired point of a trajectory at time t. */
 int canterbury_arm_trajectory_point(const canterbury_arm_trajectory *tr, double t,

@@ -50,11 +50,14 @@ ARM = _library.Arm(
     # tuned defaults: canterbury_arm_control.h says where they come from
     defaults={"Kp": [661.9, 84.43, -1.504, 84.43, 295.0, 18.46, -1.504, 18.46, 12.59], "Kd": [187.8, 23.95, -0.4267, 23.95, 83.7, 5.237, -0.4267, 5.237, 3.572],
               "Lambda": [3.524983, 0.0, 0.0, 0.0, 3.524983, 0.0, 0.0, 0.0, 3.524983], "Kn": [0.0, 0.0, 0.0], "mu": 0.92, "dt": 0.005},
+    spatial=False,
+    gravity=False,
 )
 controller = _library.Controller(ARM)
 
 NQ, NJ, NE, NP, NB = model.NQ, model.NJ, model.NE, model.NP, model.NB
 NT, NE1, NJ3, GAUGES = controller.NT, controller.NE1, controller.NJ3, controller.GAUGES
+SPATIAL, NV, NPOSE = controller.SPATIAL, controller.NV, controller.NPOSE
 TASK_ROWS, K_EE, D_EE = controller.TASK_ROWS, controller.K_EE, controller.D_EE
 GAUGE_POSITIONS = controller.GAUGE_POSITIONS
 MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = (_library.MODE_FIXED, _library.MODE_FIXED_FULL,
@@ -75,6 +78,7 @@ control_init = controller.control_init
 control_step = controller.control_step
 inverse_kinematics = controller.inverse_kinematics
 trajectory_point = controller.trajectory_point
+pose_error = controller.pose_error
 plant_dynamics = controller.plant_dynamics
 measure_ideal = controller.measure_ideal
 

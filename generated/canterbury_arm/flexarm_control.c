@@ -10,11 +10,16 @@
      FLEXARM_ARM(name)        NAME_##name, the arm's identifiers: its model kernels
                               (NAME_model.h), its structures (NAME_control.h) and its tables,
      FLEXARM_ARM_MACRO(name)  NAME_##name in capitals: its sizes NQ, NJ, NE, NP, NB (NAME_model.h),
-                              NT, NE1, NJ3, GAUGES (NAME_control.h), OK (the model's success
-                              code), IK (one of FLEXARM_IK_*) and RUNTIME_ELASTIC (1 where a
-                              runtime parameter changes K or D),
+                              NT, NV, NPOSE, NE1, NJ3, GAUGES (NAME_control.h), SPATIAL (0: a
+                              planar arm, rho = (x, y, phi); 1: a spatial arm, rho the 4 x 4 tip
+                              transform and its rate the twist (v; omega)), OK (the model's
+                              success code), IK (one of FLEXARM_IK_*), RUNTIME_ELASTIC (1 where
+                              a runtime parameter changes K or D) and GRAVITY (1: the spec has
+                              gravity),
    and the tables
-     static const int NAME_task_rows[NT]                      rows of rho = (x, y, phi) controlled
+     static const int NAME_task_rows[NT]                      the controlled rows of the NV task
+                                                              coordinates (x, y, phi) or
+                                                              (x, y, z, rx, ry, rz)
      static const flexarm_real NAME_default_Kp[NT * NT], NAME_default_Kd, NAME_default_Lambda
      static const flexarm_real NAME_default_Kn[NJ]             with NAME_DEFAULT_MU and
                                                               NAME_DEFAULT_DT, the defaults
@@ -23,17 +28,24 @@
                                                               parameter changes K or D)
      static const flexarm_ik_planar NAME_ik_planar             (if IK is PLANAR2 or PLANAR3)
      static const flexarm_real NAME_gauge_fit[NB][2][GAUGES]  (if NB > 0)
+     static const flexarm_real NAME_gauge_twist_fit[NB][GAUGES], static const int
+     NAME_gauge_families[NB][3]                               (if NB > 0 and the arm is spatial)
    Why a prefix instead of a table of function pointers: every size is a compile-time constant,
    so every array is fixed-size on the stack (no allocation, no variable-length arrays, no work
    arguments), every kernel call is direct (the call graph that -fstack-usage sums and static
-   analysers follow is known), and the loops over the task's three rows compile as they did when
-   this code was written out per arm. CasADi's generated code names its runtime the same way.
+   analysers follow is known), and the loops over the task's rows compile as they did when this
+   code was written out per arm.
+
+   A spatial arm's task coordinates are the position and the rotation vector: a pose error is
+   (p - p_d, log(R R_d^T)) (flexarm_so3.h), its rate the twist's difference, and every formula of
+   the planar rows holds row for row. CasADi's generated code names its runtime the same way.
    Compiled on its own, without a binding, this file is empty. */
 #include "flexarm_control.h"
 
 #ifdef FLEXARM_ARM
 
 #include "flexarm_linalg.h"
+#include "flexarm_so3.h"
 #include "flexarm_trajectory.h"
 
 #define FX(name) FLEXARM_ARM(name)
@@ -49,6 +61,17 @@
 #define FX_IK FLEXARM_ARM_MACRO(IK)
 #define FX_MODEL_OK FLEXARM_ARM_MACRO(OK)
 #define FX_RUNTIME_ELASTIC FLEXARM_ARM_MACRO(RUNTIME_ELASTIC)
+#define FX_GRAVITY FLEXARM_ARM_MACRO(GRAVITY)
+#define FX_NV FLEXARM_ARM_MACRO(NV)
+#define FX_NPOSE FLEXARM_ARM_MACRO(NPOSE)
+#define FX_SPATIAL FLEXARM_ARM_MACRO(SPATIAL)
+#if FX_SPATIAL
+#define FX_TIP_POSE FX(tip_transform)
+#define FX_RIGID_TIP_POSE FX(rigid_tip_transform)
+#else
+#define FX_TIP_POSE FX(tip_pose)
+#define FX_RIGID_TIP_POSE FX(rigid_tip_pose)
+#endif
 
 /* Defaults of NAME_control_default_params that depend on the precision. */
 #ifdef FLEXARM_SINGLE
@@ -59,7 +82,7 @@
 #define FX_DEFAULT_RCOND ((flexarm_real)1e-6)
 #endif
 
-static void FX(task_vector)(const flexarm_real full[3], flexarm_real out[FX_NT])
+static void FX(task_vector)(const flexarm_real full[FX_NV], flexarm_real out[FX_NT])
 {
     int i;
     for (i = 0; i < FX_NT; ++i) {
@@ -67,7 +90,7 @@ static void FX(task_vector)(const flexarm_real full[3], flexarm_real out[FX_NT])
     }
 }
 
-/* The task rows of a 3 x cols row-major matrix. */
+/* The task rows of an NV x cols row-major matrix. */
 static void FX(task_rows_of)(const flexarm_real *full, int cols, flexarm_real *out)
 {
     int i, j;
@@ -78,10 +101,51 @@ static void FX(task_rows_of)(const flexarm_real *full, int cols, flexarm_real *o
     }
 }
 
-static void FX(task_matrix)(const flexarm_real full[3 * FX_NJ], flexarm_real out[FX_NT * FX_NJ])
+static void FX(task_matrix)(const flexarm_real full[FX_NV * FX_NJ], flexarm_real out[FX_NT * FX_NJ])
 {
     FX(task_rows_of)(full, FX_NJ, out);
 }
+
+/* The error of pose a against pose b in all NV task coordinates: a - b on a planar arm,
+   (p_a - p_b, log(R_a R_b^T)) on a spatial one. */
+void FX(pose_error)(const flexarm_real a[FX_NPOSE], const flexarm_real b[FX_NPOSE],
+                    flexarm_real e[FX_NV])
+{
+#if FX_SPATIAL
+    flexarm_transform_error(a, b, e);
+#else
+    int i;
+    for (i = 0; i < FX_NV; ++i) {
+        e[i] = a[i] - b[i];
+    }
+#endif
+}
+#if FX_SPATIAL
+
+/* The eq. 50 error of a spatial arm, rho_mu - rho_d with rho_mu between the rigid tip (mu = 0)
+   and the measured one (mu = 1): its position mu p + (1 - mu) p_r, its orientation as far along
+   the geodesic from R_r to R, exp(mu log(R R_r^T)) R_r, as the planar angle mu phi + (1 - mu)
+   phi_r. */
+static void FX(blended_error)(flexarm_real mu, const flexarm_real measured[16],
+                              const flexarm_real rigid[16], const flexarm_real desired[16],
+                              flexarm_real e[6])
+{
+    flexarm_real Rm[9], Rr[9], pm[3], pr[3], D[9], w[3], Rmu[9], pose[16];
+    int i;
+    flexarm_transform_split(measured, Rm, pm);
+    flexarm_transform_split(rigid, Rr, pr);
+    flexarm_so3_mul_transposed(Rm, Rr, D);
+    flexarm_so3_log(D, w);
+    for (i = 0; i < 3; ++i) {
+        w[i] *= mu;
+        pm[i] = mu * pm[i] + (1 - mu) * pr[i];
+    }
+    flexarm_so3_exp(w, D);
+    flexarm_so3_mul(D, Rr, Rmu);
+    flexarm_transform_join(Rmu, pm, pose);
+    flexarm_transform_error(pose, desired, e);
+}
+#endif
 
 /* An NT x NJ Jacobian factored once for x = J^+ b and z = (J^+)^T y: J^-1 when square, the
    right pseudo-inverse J^T (J J^T)^-1 of a redundant arm. */
@@ -265,7 +329,7 @@ int FX(control_init)(const FX(control_params) *p, FX(control_state) *s,
     return FLEXARM_CONTROL_OK;
 }
 
-int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3],
+int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[FX_NPOSE],
                            const flexarm_real theta_warm[FX_NJ], flexarm_real theta[FX_NJ])
 {
 #if FX_IK == FLEXARM_IK_ANGLE
@@ -277,21 +341,23 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3
     theta[0] = rho[2];
     return FLEXARM_CONTROL_OK;
 #elif FX_IK == FLEXARM_IK_NEWTON
-    flexarm_real full[3], r[FX_NT], J3[3 * FX_NJ], J[FX_NT * FX_NJ];
+    flexarm_real full[FX_NPOSE], err[FX_NV], r[FX_NT], J3[FX_NV * FX_NJ], J[FX_NT * FX_NJ];
     flexarm_real A[FX_NT * FX_NT], y[FX_NT], work[FX_NT], step[FX_NJ];
     int perm[FX_NT], it, i, j, k;
-    if (!flexarm_all_finite(rho, 3) || !flexarm_all_finite(theta_warm, FX_NJ)) {
+    if (!flexarm_all_finite(rho, FX_NPOSE) || !flexarm_all_finite(theta_warm, FX_NJ)) {
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
     }
     for (i = 0; i < FX_NJ; ++i) {
         theta[i] = theta_warm[i];
     }
-    /* damped least squares: theta -= J^T (J J^T + lambda^2 I)^-1 (F_r(theta) - rho) */
+    /* damped least squares: theta -= J^T (J J^T + lambda^2 I)^-1 (F_r(theta) - rho), the pose
+       error's task rows (a spatial orientation's: log(R_r R^T), whose rate is omega) */
     for (it = 0; it <= p->ik_max_iterations; ++it) {
         flexarm_real residual = 0;
-        FX(rigid_tip_pose)(&p->model, theta, full);
+        FX_RIGID_TIP_POSE(&p->model, theta, full);
+        FX(pose_error)(full, rho, err);
         for (i = 0; i < FX_NT; ++i) {
-            r[i] = full[FX(task_rows)[i]] - rho[FX(task_rows)[i]];
+            r[i] = err[FX(task_rows)[i]];
             if (FLEXARM_FABS(r[i]) > residual) {
                 residual = FLEXARM_FABS(r[i]);
             }
@@ -317,7 +383,7 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[3
             }
         }
         if (flexarm_lu(FX_NT, A, perm, 0) != FLEXARM_OK) {
-            return FLEXARM_CONTROL_ERR_IK_NOT_CONVERGED;
+            return FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN; /* undamped, at a singular pose */
         }
         flexarm_lu_solve(FX_NT, A, perm, r, y, work);
         flexarm_matvec_transposed(FX_NT, FX_NJ, J, y, step);
@@ -406,19 +472,13 @@ static int FX(joint_inertia_lu)(const FX(params) *model, const flexarm_real q[FX
 /* Eq. 12 without C_e: Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^-T tau_d, by one
    backward-Euler step (stable at any sample time, unlike an explicit step against the stiff
    elastic modes), with Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at the measured q (eq. 9). */
-static int FX(estimator_step)(const FX(control_params) *p, const FX(control_state) *s,
-                              const FX(measurement) *m, const FX(jfactor) *fj,
-                              const flexarm_real Je[FX_NT * FX_NE], const flexarm_real tau_d[FX_NJ],
-                              flexarm_real q_next[FX_NE], flexarm_real qd_next[FX_NE])
+/* K_ee and D_ee: the arm's tables, or from p->model where a runtime parameter changes them. */
+static void FX(elastic_blocks)(const FX(control_params) *p, flexarm_real K_ee[FX_NE * FX_NE],
+                               flexarm_real D_ee[FX_NE * FX_NE])
 {
-    flexarm_real q[FX_NQ], M[FX_NQ * FX_NQ], Mtt[FX_NJ * FX_NJ], X[FX_NJ * FX_NE];
-    flexarm_real col[FX_NJ], work[FX_NQ], A[FX_NE * FX_NE], rhs[FX_NE], z[FX_NT];
-    flexarm_real f[FX_NE], dt = p->dt;
-    int perm_t[FX_NJ], perm_a[FX_NE], i, j, k;
+    int i, j;
 #if FX_RUNTIME_ELASTIC
-    /* K and D depend on runtime parameters: their elastic blocks from p->model */
-    flexarm_real K_full[FX_NQ * FX_NQ], D_full[FX_NQ * FX_NQ], K_ee[FX_NE * FX_NE],
-        D_ee[FX_NE * FX_NE];
+    flexarm_real K_full[FX_NQ * FX_NQ], D_full[FX_NQ * FX_NQ];
     FX(stiffness)(&p->model, K_full);
     FX(damping)(&p->model, D_full);
     for (i = 0; i < FX_NE; ++i) {
@@ -428,8 +488,84 @@ static int FX(estimator_step)(const FX(control_params) *p, const FX(control_stat
         }
     }
 #else
-    const flexarm_real *K_ee = FX(K_ee), *D_ee = FX(D_ee);
+    (void)p;
+    for (i = 0; i < FX_NE; ++i) {
+        for (j = 0; j < FX_NE; ++j) {
+            K_ee[i * FX_NE + j] = FX(K_ee)[i * FX_NE + j];
+            D_ee[i * FX_NE + j] = FX(D_ee)[i * FX_NE + j];
+        }
+    }
 #endif
+}
+#if FX_GRAVITY
+
+/* The arm at joint angles theta deflected by its own weight: q = (theta, q_es) with
+   K_ee q_es = -g_e(theta, 0). Its tip is the eq. 50 blend's rigid end, so that a gravity-loaded
+   arm at rest has its mu-tip output at its real tip for every mu (the rigid tip F_r(theta) would
+   leave (1 - mu) times the static sag as a steady error). */
+static int FX(static_deflection)(const FX(control_params) *p, const flexarm_real theta[FX_NJ],
+                                 flexarm_real q[FX_NQ])
+{
+    flexarm_real g[FX_NQ], K_ee[FX_NE * FX_NE], D_ee[FX_NE * FX_NE], rhs[FX_NE], work[FX_NE];
+    int perm[FX_NE], i;
+    for (i = 0; i < FX_NQ; ++i) {
+        q[i] = (i < FX_NJ) ? theta[i] : 0;
+    }
+    FX(gravity)(&p->model, q, g);
+    FX(elastic_blocks)(p, K_ee, D_ee);
+    for (i = 0; i < FX_NE; ++i) {
+        rhs[i] = -g[FX_NJ + i];
+    }
+    if (flexarm_lu(FX_NE, K_ee, perm, 0) != FLEXARM_OK) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+    flexarm_lu_solve(FX_NE, K_ee, perm, rhs, q + FX_NJ, work);
+    return FLEXARM_CONTROL_OK;
+}
+
+/* The fixed modes' gravity at rest made the arm's own: tau += g_theta(q_static) - (the rigid
+   robot's gravity at the fictitious joints as the feedforward maps it, J^T J_t^+T g_r(theta_t),
+   plus a redundant arm's null-space part). The rigid robot at theta_t holds the payload where the
+   real tip is, but its links are straight where the real ones sag, and the difference of their
+   weights would stay as a steady error K_p^-1 J^-T (g - g_r); the adaptive law keeps the paper's
+   feedforward, whose gravity it estimates. */
+static void FX(rest_gravity)(const FX(control_params) *p, const flexarm_real q_static[FX_NQ],
+                             const flexarm_real theta_t[FX_NJ], const FX(jfactor) *ft,
+                             const flexarm_real J[FX_NT * FX_NJ], const flexarm_real alpha[FX_NP],
+                             flexarm_real tau[FX_NJ])
+{
+    flexarm_real g[FX_NQ], zero[FX_NJ], g_r[FX_NJ], z[FX_NT], mapped[FX_NJ];
+    int i;
+    FX(gravity)(&p->model, q_static, g);
+    flexarm_zero(zero, FX_NJ);
+    FX(rigid_regressor_product)(&p->model, theta_t, zero, zero, zero, alpha, g_r);
+    FX(jsolve_transposed)(ft, g_r, z);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, J, z, mapped);
+#if FX_NT < FX_NJ
+    {
+        flexarm_real task_part[FX_NJ];
+        flexarm_matvec_transposed(FX_NT, FX_NJ, ft->J, z, task_part);
+        for (i = 0; i < FX_NJ; ++i) {
+            mapped[i] += g_r[i] - task_part[i];
+        }
+    }
+#endif
+    for (i = 0; i < FX_NJ; ++i) {
+        tau[i] += g[i] - mapped[i];
+    }
+}
+#endif
+
+static int FX(estimator_step)(const FX(control_params) *p, const FX(control_state) *s,
+                              const FX(measurement) *m, const FX(jfactor) *fj,
+                              const flexarm_real Je[FX_NT * FX_NE], const flexarm_real tau_d[FX_NJ],
+                              flexarm_real q_next[FX_NE], flexarm_real qd_next[FX_NE])
+{
+    flexarm_real q[FX_NQ], M[FX_NQ * FX_NQ], Mtt[FX_NJ * FX_NJ], X[FX_NJ * FX_NE];
+    flexarm_real col[FX_NJ], work[FX_NQ], A[FX_NE * FX_NE], rhs[FX_NE], z[FX_NT];
+    flexarm_real f[FX_NE], dt = p->dt, K_ee[FX_NE * FX_NE], D_ee[FX_NE * FX_NE];
+    int perm_t[FX_NJ], perm_a[FX_NE], i, j, k;
+    FX(elastic_blocks)(p, K_ee, D_ee);
     for (i = 0; i < FX_NJ; ++i) {
         q[i] = m->theta[i];
     }
@@ -529,8 +665,8 @@ static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measure
 int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_real t,
                      const FX(measurement) *m, const FX(desired) *d, flexarm_real tau[FX_NJ])
 {
-    flexarm_real theta_t[FX_NJ], thetadot_t[FX_NJ], J3[3 * FX_NJ], Jt[FX_NT * FX_NJ];
-    flexarm_real Jdot3[3 * FX_NJ], Jdot_t[FX_NT * FX_NJ], J[FX_NT * FX_NJ];
+    flexarm_real theta_t[FX_NJ], thetadot_t[FX_NJ], J3[FX_NV * FX_NJ], Jt[FX_NT * FX_NJ];
+    flexarm_real Jdot3[FX_NV * FX_NJ], Jdot_t[FX_NT * FX_NJ], J[FX_NT * FX_NJ];
     flexarm_real rhodot_t[FX_NT], e[FX_NT], edot[FX_NT], fb[FX_NT], z[FX_NT];
     flexarm_real rd_task[FX_NT], rdd_task[FX_NT], tmp[FX_NT];
     flexarm_real u[FX_NJ], v[FX_NJ], a[FX_NJ], tau_ff[FX_NJ], tau_fb[FX_NJ];
@@ -538,8 +674,14 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #if FX_NT < FX_NJ
     flexarm_real task_part[FX_NJ];
 #endif
+#if FX_SPATIAL
+    flexarm_real err[FX_NV]; /* the pose error in every task coordinate */
+#endif
+#if FX_GRAVITY && FX_NE > 0
+    flexarm_real q_static[FX_NQ]; /* the arm at the measured joints, sagging under its weight */
+#endif
 #if FX_NE > 0
-    flexarm_real Je_full[3 * FX_NE], Je[FX_NT * FX_NE], q_next[FX_NE], qd_next[FX_NE];
+    flexarm_real Je_full[FX_NV * FX_NE], Je[FX_NT * FX_NE], q_next[FX_NE], qd_next[FX_NE];
 #endif
     FX(jfactor) ft;
 #if FX_NE > 0
@@ -559,13 +701,18 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     }
 #endif
     if (!flexarm_all_finite(m->theta, FX_NJ) || !flexarm_all_finite(m->thetadot, FX_NJ)
-        || !flexarm_all_finite(m->rho, 3) || !flexarm_all_finite(m->rhodot, 3)
-        || !flexarm_all_finite(d->rho, 3) || !flexarm_all_finite(d->rhodot, 3)
-        || !flexarm_all_finite(d->rhoddot, 3)
+        || !flexarm_all_finite(m->rho, FX_NPOSE) || !flexarm_all_finite(m->rhodot, FX_NV)
+        || !flexarm_all_finite(d->rho, FX_NPOSE) || !flexarm_all_finite(d->rhodot, FX_NV)
+        || !flexarm_all_finite(d->rhoddot, FX_NV)
         || (full
             && (!flexarm_all_finite(m->q_e, FX_NE1) || !flexarm_all_finite(m->q_edot, FX_NE1)))) {
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
     }
+#if FX_GRAVITY && FX_NE > 0
+    if ((status = FX(static_deflection)(p, m->theta, q_static)) != FLEXARM_CONTROL_OK) {
+        return status;
+    }
+#endif
 
     /* theta_t = F_r^-1(rho) of the measured tip, thetadot_t = J_t^-1 rhodot (section 4.2) */
     status = FX(inverse_kinematics)(p, m->rho, s->theta_warm, theta_t);
@@ -588,28 +735,36 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     /* mu-tip errors rho~_mu, rhodot~_mu and the J_theta of tau = J_theta^T [...] */
     if (full) {
 #if FX_NE > 0
-        flexarm_real q[FX_NQ], rho_mu[3], rhodot_mu[3], Jth3[3 * FX_NJ], shift[3], shift_dot[3];
+        flexarm_real q[FX_NQ], rho_mu[FX_NPOSE], rhodot_mu[FX_NV], Jth3[FX_NV * FX_NJ];
+        flexarm_real shift[FX_NV], shift_dot[FX_NV];
         for (i = 0; i < FX_NJ; ++i) {
             q[i] = m->theta[i];
         }
         for (i = 0; i < FX_NE; ++i) {
             q[FX_NJ + i] = p->mu * m->q_e[i];
         }
-        FX(tip_pose)(&p->model, q, rho_mu); /* the mu-scaled deflection's tip */
+        FX_TIP_POSE(&p->model, q, rho_mu); /* the mu-scaled deflection's tip */
         for (i = 0; i < FX_NE; ++i) {
             q[FX_NJ + i] = m->q_e[i];
         }
         FX(jacobians)(&p->model, q, Jth3, Je_full);
-        flexarm_matvec(3, FX_NJ, Jth3, m->thetadot, rhodot_mu);
-        flexarm_matvec(3, FX_NE, Je_full, m->q_edot, shift_dot);
-        for (i = 0; i < 3; ++i) {
+        flexarm_matvec(FX_NV, FX_NJ, Jth3, m->thetadot, rhodot_mu);
+        flexarm_matvec(FX_NV, FX_NE, Je_full, m->q_edot, shift_dot);
+        for (i = 0; i < FX_NV; ++i) {
             rhodot_mu[i] += p->mu * shift_dot[i]; /* eq. 5 */
         }
-        flexarm_matvec(3, FX_NE, Je_full, s->q_ed, shift);
-        flexarm_matvec(3, FX_NE, Je_full, s->q_ed_dot, shift_dot);
+        flexarm_matvec(FX_NV, FX_NE, Je_full, s->q_ed, shift);
+        flexarm_matvec(FX_NV, FX_NE, Je_full, s->q_ed_dot, shift_dot);
+#if FX_SPATIAL
+        FX(pose_error)(rho_mu, d->rho, err);
+#endif
         for (i = 0; i < FX_NT; ++i) {
             int r = FX(task_rows)[i];
+#if FX_SPATIAL
+            e[i] = err[r] + (1 - p->mu) * shift[r]; /* the desired pose shifted by the estimate */
+#else
             e[i] = rho_mu[r] - (d->rho[r] - (1 - p->mu) * shift[r]);
+#endif
             edot[i] = rhodot_mu[r] - (d->rhodot[r] - (1 - p->mu) * shift_dot[r]); /* eqs. 13-14 */
         }
         FX(task_matrix)(Jth3, J);
@@ -622,13 +777,24 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #endif
     } else {
         /* eq. 50: J_theta(theta, 0), rho_mu ~ mu rho + (1 - mu) F_r(theta) */
-        flexarm_real rho_r[3], rhodot_r[3];
-        FX(rigid_tip_pose)(&p->model, m->theta, rho_r);
+        flexarm_real rho_r[FX_NPOSE], rhodot_r[FX_NV];
+#if FX_GRAVITY && FX_NE > 0
+        FX_TIP_POSE(&p->model, q_static, rho_r);
+#else
+        FX_RIGID_TIP_POSE(&p->model, m->theta, rho_r);
+#endif
         FX(rigid_jacobian)(&p->model, m->theta, J3);
-        flexarm_matvec(3, FX_NJ, J3, m->thetadot, rhodot_r);
+        flexarm_matvec(FX_NV, FX_NJ, J3, m->thetadot, rhodot_r);
+#if FX_SPATIAL
+        FX(blended_error)(p->mu, m->rho, rho_r, d->rho, err);
+#endif
         for (i = 0; i < FX_NT; ++i) {
             int r = FX(task_rows)[i];
+#if FX_SPATIAL
+            e[i] = err[r];
+#else
             e[i] = p->mu * m->rho[r] + (1 - p->mu) * rho_r[r] - d->rho[r];
+#endif
             edot[i] = p->mu * m->rhodot[r] + (1 - p->mu) * rhodot_r[r] - d->rhodot[r];
         }
         FX(task_matrix)(J3, J);
@@ -715,6 +881,11 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         }
     }
 #endif
+#if FX_GRAVITY && FX_NE > 0
+    if (!adaptive) {
+        FX(rest_gravity)(p, q_static, theta_t, &ft, J, alpha, tau_ff);
+    }
+#endif
     if (!flexarm_all_finite(tau_ff, FX_NJ) || !flexarm_all_finite(tau_fb, FX_NJ)
         || !flexarm_all_finite(alpha_next, FX_NP)) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
@@ -754,13 +925,13 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
    points can overflow). */
 static int FX(desired_checked)(FX(desired) *d)
 {
-    if (flexarm_all_finite(d->rho, 3) && flexarm_all_finite(d->rhodot, 3)
-        && flexarm_all_finite(d->rhoddot, 3)) {
+    if (flexarm_all_finite(d->rho, FX_NPOSE) && flexarm_all_finite(d->rhodot, FX_NV)
+        && flexarm_all_finite(d->rhoddot, FX_NV)) {
         return FLEXARM_CONTROL_OK;
     }
-    flexarm_zero(d->rho, 3);
-    flexarm_zero(d->rhodot, 3);
-    flexarm_zero(d->rhoddot, 3);
+    flexarm_zero(d->rho, FX_NPOSE);
+    flexarm_zero(d->rhodot, FX_NV);
+    flexarm_zero(d->rhoddot, FX_NV);
     return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
 }
 
@@ -774,16 +945,40 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
     }
     flexarm_back_and_forth(t, tr->move_time, tr->rest_time, tr->moves, &lam, &lamd, &lamdd);
     if (tr->kind == FLEXARM_TRAJ_TASK_QUINTIC) {
+#if FX_SPATIAL
+        /* the position a quintic line, the orientation R_0 exp(lam w) with w = log(R_0^T R_1) (a
+           quintic in the rotation vector of R_0^T R_1), whose angular rate is lam' R_0 w */
+        flexarm_real R0[9], R1[9], R[9], E[9], w[3], axis[3], p[3];
+        flexarm_so3_exp(tr->start + 3, R0);
+        flexarm_so3_exp(tr->end + 3, R1);
+        flexarm_so3_transposed_mul(R0, R1, E);
+        flexarm_so3_log(E, w);
+        flexarm_so3_apply(R0, w, axis);
+        for (i = 0; i < 3; ++i) {
+            flexarm_real delta = tr->end[i] - tr->start[i];
+            p[i] = tr->start[i] + lam * delta;
+            d->rhodot[i] = lamd * delta;
+            d->rhoddot[i] = lamdd * delta;
+            d->rhodot[3 + i] = lamd * axis[i];
+            d->rhoddot[3 + i] = lamdd * axis[i];
+            w[i] *= lam;
+        }
+        flexarm_so3_exp(w, E);
+        flexarm_so3_mul(R0, E, R);
+        flexarm_transform_join(R, p, d->rho);
+#else
         for (i = 0; i < 3; ++i) {
             flexarm_real delta = tr->end[i] - tr->start[i];
             d->rho[i] = tr->start[i] + lam * delta;
             d->rhodot[i] = lamd * delta;
             d->rhoddot[i] = lamdd * delta;
         }
+#endif
         return FX(desired_checked)(d);
     }
     if (tr->kind == FLEXARM_TRAJ_JOINT_QUINTIC) {
-        flexarm_real th[FX_NJ], thd[FX_NJ], thdd[FX_NJ], J[3 * FX_NJ], Jd[3 * FX_NJ], extra[3];
+        flexarm_real th[FX_NJ], thd[FX_NJ], thdd[FX_NJ], J[FX_NV * FX_NJ], Jd[FX_NV * FX_NJ];
+        flexarm_real extra[FX_NV];
         for (i = 0; i < FX_NJ; ++i) {
             flexarm_real delta = tr->end[i] - tr->start[i];
             th[i] = tr->start[i] + lam * delta;
@@ -792,13 +987,13 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
         }
         /* rho_d = F_r(theta), rhodot_d = J theta', rhoddot_d = J theta'' + Jdot theta' (rigid
            kinematics: no runtime parameter enters them, so the spec's values serve) */
-        FX(rigid_tip_pose)(&FX(params_default), th, d->rho);
+        FX_RIGID_TIP_POSE(&FX(params_default), th, d->rho);
         FX(rigid_jacobian)(&FX(params_default), th, J);
         FX(rigid_jacobian_dot)(&FX(params_default), th, thd, Jd);
-        flexarm_matvec(3, FX_NJ, J, thd, d->rhodot);
-        flexarm_matvec(3, FX_NJ, J, thdd, d->rhoddot);
-        flexarm_matvec(3, FX_NJ, Jd, thd, extra);
-        for (i = 0; i < 3; ++i) {
+        flexarm_matvec(FX_NV, FX_NJ, J, thd, d->rhodot);
+        flexarm_matvec(FX_NV, FX_NJ, J, thdd, d->rhoddot);
+        flexarm_matvec(FX_NV, FX_NJ, Jd, thd, extra);
+        for (i = 0; i < FX_NV; ++i) {
             d->rhoddot[i] += extra[i];
         }
         return FX(desired_checked)(d);
@@ -837,18 +1032,18 @@ int FX(loop_controller)(void *context, flexarm_real t, const flexarm_real *x, fl
 
 void FX(measure_ideal)(const flexarm_real x[2 * FX_NQ], FX(measurement) *m)
 {
-    flexarm_real Jt[3 * FX_NJ], Je[3 * FX_NE1], shift[3];
+    flexarm_real Jt[FX_NV * FX_NJ], Je[FX_NV * FX_NE1], shift[FX_NV];
     int i;
     for (i = 0; i < FX_NJ; ++i) {
         m->theta[i] = x[i];
         m->thetadot[i] = x[FX_NQ + i];
     }
     /* kinematics: no runtime parameter enters them */
-    FX(tip_pose)(&FX(params_default), x, m->rho);
+    FX_TIP_POSE(&FX(params_default), x, m->rho);
     FX(jacobians)(&FX(params_default), x, Jt, Je);
-    flexarm_matvec(3, FX_NJ, Jt, m->thetadot, m->rhodot);
-    flexarm_matvec(3, FX_NE, Je, x + FX_NQ + FX_NJ, shift);
-    for (i = 0; i < 3; ++i) {
+    flexarm_matvec(FX_NV, FX_NJ, Jt, m->thetadot, m->rhodot);
+    flexarm_matvec(FX_NV, FX_NE, Je, x + FX_NQ + FX_NJ, shift);
+    for (i = 0; i < FX_NV; ++i) {
         m->rhodot[i] += shift[i];
     }
     for (i = 0; i < FX_NE1; ++i) {
@@ -856,7 +1051,7 @@ void FX(measure_ideal)(const flexarm_real x[2 * FX_NQ], FX(measurement) *m)
         m->q_edot[i] = (i < FX_NE) ? x[FX_NQ + FX_NJ + i] : 0;
     }
 }
-#if FX_NB > 0
+#if FX_NB > 0 && !FX_SPATIAL
 
 /* Strain-gauge reconstruction of beam `beam` (eq. 51): tip (u(L), u'(L)) = G curvature, G the
    least-squares fit of the cubic to the curvatures at the gauges (the model's gauge data). */
@@ -869,6 +1064,34 @@ static void FX(gauge_tip)(int beam, const flexarm_real curvature[FX_GAUGES], fle
             sum += FX(gauge_fit)[beam][r][i] * curvature[i];
         }
         tip[r] = sum;
+    }
+}
+#endif
+#if FX_NB > 0 && FX_SPATIAL
+
+/* A spatial beam's gauges (section 7.1 per family): readings are FX_GAUGES per family the beam
+   has (NAME_gauge_families[beam]: bending along y, along z, torsion), tip = (v, v', w, w', phi)
+   at L, each bending plane by the fit of eq. 51 (NAME_gauge_fit, the same for both: it depends
+   on L alone), the twist by NAME_gauge_twist_fit; a family the beam lacks leaves its zeros. */
+static void FX(gauge_tip_spatial)(int beam, const flexarm_real *readings, flexarm_real tip[5])
+{
+    int f, r, i;
+    for (r = 0; r < 5; ++r) {
+        tip[r] = 0;
+    }
+    for (f = 0; f < 3; ++f) {
+        if (!FX(gauge_families)[beam][f]) {
+            continue;
+        }
+        for (r = 0; r < (f < 2 ? 2 : 1); ++r) {
+            const flexarm_real *row = f < 2 ? FX(gauge_fit)[beam][r] : FX(gauge_twist_fit)[beam];
+            flexarm_real sum = row[0] * readings[0];
+            for (i = 1; i < FX_GAUGES; ++i) {
+                sum += row[i] * readings[i];
+            }
+            tip[f < 2 ? 2 * f + r : 4] = sum;
+        }
+        readings += FX_GAUGES;
     }
 }
 #endif
@@ -886,6 +1109,12 @@ static void FX(gauge_tip)(int beam, const flexarm_real curvature[FX_GAUGES], fle
 #undef FX_IK
 #undef FX_MODEL_OK
 #undef FX_RUNTIME_ELASTIC
+#undef FX_GRAVITY
+#undef FX_NV
+#undef FX_NPOSE
+#undef FX_SPATIAL
+#undef FX_TIP_POSE
+#undef FX_RIGID_TIP_POSE
 #undef FX_DEFAULT_IK_TOLERANCE
 #undef FX_DEFAULT_RCOND
 

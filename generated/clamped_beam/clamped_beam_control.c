@@ -3,7 +3,7 @@
    (flexarm_control.c, compiled here for this arm). */
 #include "clamped_beam_control.h"
 
-/* Task rows of rho = (x, y, phi): phi. */
+/* Task rows of (x, y, phi): phi. */
 static const int clamped_beam_task_rows[CLAMPED_BEAM_NT] = { 2 };
 
 /* The defaults of clamped_beam_control_default_params (NT x NT row-major; clamped_beam_control.h
@@ -37,6 +37,7 @@ static const double clamped_beam_gauge_fit[CLAMPED_BEAM_NB][2][CLAMPED_BEAM_GAUG
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define CLAMPED_BEAM_IK FLEXARM_IK_ANGLE
 #define CLAMPED_BEAM_RUNTIME_ELASTIC 0
+#define CLAMPED_BEAM_GRAVITY 0
 #define FLEXARM_ARM(name) clamped_beam_##name
 #define FLEXARM_ARM_MACRO(name) CLAMPED_BEAM_##name
 #include "flexarm_control.c"

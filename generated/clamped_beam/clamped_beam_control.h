@@ -9,10 +9,15 @@
 extern "C" {
 #endif
 
-/* The controlled task coordinates: rows phi of rho = (x, y, phi). */
+/* A planar arm: a pose is rho = (x, y, phi), the task coordinates themselves. */
+#define CLAMPED_BEAM_SPATIAL 0
+#define CLAMPED_BEAM_NPOSE 3 /* values of a pose */
+#define CLAMPED_BEAM_NV 3 /* task coordinates: rows of the Jacobians and of a pose's rate */
+
+/* The controlled task coordinates: rows phi of (x, y, phi). */
 #define CLAMPED_BEAM_NT 1
 #define CLAMPED_BEAM_NE1 3 /* NE, or 1 where an array would be empty */
-#define CLAMPED_BEAM_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define CLAMPED_BEAM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define CLAMPED_BEAM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -110,33 +115,33 @@ typedef struct {
     double theta[CLAMPED_BEAM_NJ];
     /* joint rates (rad/s) */
     double thetadot[CLAMPED_BEAM_NJ];
-    /* end-effector pose (x, y, phi) (m, m, rad) */
-    double rho[3];
-    /* its rate */
-    double rhodot[3];
+    /* end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 transform [R p; 0 0 0 1] (row-major, m) on a spatial one */
+    double rho[CLAMPED_BEAM_NPOSE];
+    /* its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base frame (m/s, rad/s) */
+    double rhodot[CLAMPED_BEAM_NV];
     /* elastic coordinates */
     double q_e[CLAMPED_BEAM_NE1];
     /* their rates */
     double q_edot[CLAMPED_BEAM_NE1];
 } clamped_beam_measurement;
 
-/* A desired task-space point (all three components; the controller uses its task rows). */
+/* A desired task-space point (every component; the controller uses its task rows). */
 typedef struct {
-    /* pose (x, y, phi) */
-    double rho[3];
-    /* rate */
-    double rhodot[3];
-    /* acceleration */
-    double rhoddot[3];
+    /* pose, as measurement.rho */
+    double rho[CLAMPED_BEAM_NPOSE];
+    /* rate, as measurement.rhodot */
+    double rhodot[CLAMPED_BEAM_NV];
+    /* acceleration (m/s^2, rad/s^2) */
+    double rhoddot[CLAMPED_BEAM_NV];
 } clamped_beam_desired;
 
 /* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    /* rho (3) or theta (NJ) */
+    /* the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; r the rotation vector of the orientation), or theta (NJ) */
     double start[CLAMPED_BEAM_NJ3];
-    /* rho (3) or theta (NJ) */
+    /* as start */
     double end[CLAMPED_BEAM_NJ3];
     /* duration of one move (s) */
     double move_time;
@@ -172,10 +177,16 @@ int clamped_beam_control_step(const clamped_beam_control_params *p, clamped_beam
                               double t, const clamped_beam_measurement *m,
                               const clamped_beam_desired *d, double tau[CLAMPED_BEAM_NJ]);
 
-/* Rigid inverse kinematics theta = F_r^-1(rho) (phi = theta_1), the solution nearest theta_warm. */
-int clamped_beam_inverse_kinematics(const clamped_beam_control_params *p, const double rho[3],
+/* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (phi = theta_1), the solution
+   nearest theta_warm. */
+int clamped_beam_inverse_kinematics(const clamped_beam_control_params *p,
+                                    const double rho[CLAMPED_BEAM_NPOSE],
                                     const double theta_warm[CLAMPED_BEAM_NJ],
                                     double theta[CLAMPED_BEAM_NJ]);
+
+/* The error of pose a against pose b in the NV task coordinates (x, y, phi): a - b (m, m, rad). */
+void clamped_beam_pose_error(const double a[CLAMPED_BEAM_NPOSE], const double b[CLAMPED_BEAM_NPOSE],
+                             double e[CLAMPED_BEAM_NV]);
 
 /* The desired point of a trajectory at time t. */
 int clamped_beam_trajectory_point(const clamped_beam_trajectory *tr, double t,

@@ -34,11 +34,14 @@ ARM = _library.Arm(
     # tuned defaults: clamped_beam_control.h says where they come from
     defaults={"Kp": [49.39], "Kd": [9.932],
               "Lambda": [4.973327], "Kn": [0.0], "mu": 0.3, "dt": 0.005},
+    spatial=False,
+    gravity=False,
 )
 controller = _library.Controller(ARM)
 
 NQ, NJ, NE, NP, NB = model.NQ, model.NJ, model.NE, model.NP, model.NB
 NT, NE1, NJ3, GAUGES = controller.NT, controller.NE1, controller.NJ3, controller.GAUGES
+SPATIAL, NV, NPOSE = controller.SPATIAL, controller.NV, controller.NPOSE
 TASK_ROWS, K_EE, D_EE = controller.TASK_ROWS, controller.K_EE, controller.D_EE
 GAUGE_POSITIONS = controller.GAUGE_POSITIONS
 MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = (_library.MODE_FIXED, _library.MODE_FIXED_FULL,
@@ -59,6 +62,7 @@ control_init = controller.control_init
 control_step = controller.control_step
 inverse_kinematics = controller.inverse_kinematics
 trajectory_point = controller.trajectory_point
+pose_error = controller.pose_error
 plant_dynamics = controller.plant_dynamics
 measure_ideal = controller.measure_ideal
 

@@ -35,6 +35,7 @@ install(FILES
         flexarm_rk4.h
         flexarm_filter.h
         flexarm_trajectory.h
+        flexarm_so3.h
         flexarm_control.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/five_joint_arm)
 install(EXPORT five_joint_armTargets NAMESPACE five_joint_arm:: FILE five_joint_armConfig.cmake

@@ -11,7 +11,8 @@
 #include "flexarm_rk4.h"
 
 #define SAMPLE_HZ 200
-#define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
+#define PLANT_SUBSTEPS                                                                             \
+    15 /* RK4 steps of the stand-in plant per control period: 10 per period of its fastest mode */
 #define DURATION_S 3.0
 #define RK4_WORK                                                                                   \
     (5 * 2 * FIVE_JOINT_ARM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
@@ -48,7 +49,8 @@ int main(void)
     five_joint_arm_trajectory tr;
     five_joint_arm_measurement m;
     five_joint_arm_desired d;
-    double x[2 * FIVE_JOINT_ARM_NQ], work[RK4_WORK], tau[FIVE_JOINT_ARM_NJ], rho_end[3];
+    double x[2 * FIVE_JOINT_ARM_NQ], work[RK4_WORK], tau[FIVE_JOINT_ARM_NJ],
+        rho_end[FIVE_JOINT_ARM_NPOSE], error[FIVE_JOINT_ARM_NV];
     int i, k, status, steps;
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
@@ -98,16 +100,16 @@ int main(void)
             return 1;
         }
         if (k % (SAMPLE_HZ / 2) == 0) {
+            five_joint_arm_pose_error(m.rho, d.rho, error);
             printf("t = %5.2f s  tip error x %+.3e y %+.3e phi %+.3e\n", (double)t,
-                   (double)(m.rho[0] - d.rho[0]), (double)(m.rho[1] - d.rho[1]),
-                   (double)(m.rho[2] - d.rho[2]));
+                   (double)error[0], (double)error[1], (double)error[2]);
         }
     }
     five_joint_arm_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
+    five_joint_arm_pose_error(m.rho, rho_end, error);
     printf(
         "done: five_joint_arm ran %d control periods; final tip error x %+.3e y %+.3e phi %+.3e\n",
-        steps, (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]),
-        (double)(m.rho[2] - rho_end[2]));
+        steps, (double)error[0], (double)error[1], (double)error[2]);
     return 0;
 }

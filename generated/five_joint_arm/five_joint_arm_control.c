@@ -3,7 +3,7 @@
    (flexarm_control.c, compiled here for this arm). */
 #include "five_joint_arm_control.h"
 
-/* Task rows of rho = (x, y, phi): x, y, phi. */
+/* Task rows of (x, y, phi): x, y, phi. */
 static const int five_joint_arm_task_rows[FIVE_JOINT_ARM_NT] = { 0, 1, 2 };
 
 /* The defaults of five_joint_arm_control_default_params (NT x NT row-major; five_joint_arm_control.h
@@ -210,6 +210,7 @@ static const double five_joint_arm_gauge_fit[FIVE_JOINT_ARM_NB][2][FIVE_JOINT_AR
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define FIVE_JOINT_ARM_IK FLEXARM_IK_NEWTON
 #define FIVE_JOINT_ARM_RUNTIME_ELASTIC 0
+#define FIVE_JOINT_ARM_GRAVITY 0
 #define FLEXARM_ARM(name) five_joint_arm_##name
 #define FLEXARM_ARM_MACRO(name) FIVE_JOINT_ARM_##name
 #include "flexarm_control.c"

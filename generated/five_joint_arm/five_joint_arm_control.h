@@ -9,10 +9,15 @@
 extern "C" {
 #endif
 
-/* The controlled task coordinates: rows x, y, phi of rho = (x, y, phi). */
+/* A planar arm: a pose is rho = (x, y, phi), the task coordinates themselves. */
+#define FIVE_JOINT_ARM_SPATIAL 0
+#define FIVE_JOINT_ARM_NPOSE 3 /* values of a pose */
+#define FIVE_JOINT_ARM_NV 3 /* task coordinates: rows of the Jacobians and of a pose's rate */
+
+/* The controlled task coordinates: rows x, y, phi of (x, y, phi). */
 #define FIVE_JOINT_ARM_NT 3
 #define FIVE_JOINT_ARM_NE1 9 /* NE, or 1 where an array would be empty */
-#define FIVE_JOINT_ARM_NJ3 5 /* max(NJ, 3): trajectory end points */
+#define FIVE_JOINT_ARM_NJ3 5 /* max(NJ, NV): a trajectory's end points */
 #define FIVE_JOINT_ARM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -110,33 +115,33 @@ typedef struct {
     double theta[FIVE_JOINT_ARM_NJ];
     /* joint rates (rad/s) */
     double thetadot[FIVE_JOINT_ARM_NJ];
-    /* end-effector pose (x, y, phi) (m, m, rad) */
-    double rho[3];
-    /* its rate */
-    double rhodot[3];
+    /* end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 transform [R p; 0 0 0 1] (row-major, m) on a spatial one */
+    double rho[FIVE_JOINT_ARM_NPOSE];
+    /* its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base frame (m/s, rad/s) */
+    double rhodot[FIVE_JOINT_ARM_NV];
     /* elastic coordinates */
     double q_e[FIVE_JOINT_ARM_NE1];
     /* their rates */
     double q_edot[FIVE_JOINT_ARM_NE1];
 } five_joint_arm_measurement;
 
-/* A desired task-space point (all three components; the controller uses its task rows). */
+/* A desired task-space point (every component; the controller uses its task rows). */
 typedef struct {
-    /* pose (x, y, phi) */
-    double rho[3];
-    /* rate */
-    double rhodot[3];
-    /* acceleration */
-    double rhoddot[3];
+    /* pose, as measurement.rho */
+    double rho[FIVE_JOINT_ARM_NPOSE];
+    /* rate, as measurement.rhodot */
+    double rhodot[FIVE_JOINT_ARM_NV];
+    /* acceleration (m/s^2, rad/s^2) */
+    double rhoddot[FIVE_JOINT_ARM_NV];
 } five_joint_arm_desired;
 
 /* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    /* rho (3) or theta (NJ) */
+    /* the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; r the rotation vector of the orientation), or theta (NJ) */
     double start[FIVE_JOINT_ARM_NJ3];
-    /* rho (3) or theta (NJ) */
+    /* as start */
     double end[FIVE_JOINT_ARM_NJ3];
     /* duration of one move (s) */
     double move_time;
@@ -177,10 +182,16 @@ int five_joint_arm_control_step(const five_joint_arm_control_params *p,
                                 const five_joint_arm_measurement *m,
                                 const five_joint_arm_desired *d, double tau[FIVE_JOINT_ARM_NJ]);
 
-/* Rigid inverse kinematics theta = F_r^-1(rho) (damped least squares from the warm start (redundant arm)), the solution nearest theta_warm. */
-int five_joint_arm_inverse_kinematics(const five_joint_arm_control_params *p, const double rho[3],
+/* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (damped least squares from the warm start (redundant arm)), the solution
+   nearest theta_warm. */
+int five_joint_arm_inverse_kinematics(const five_joint_arm_control_params *p,
+                                      const double rho[FIVE_JOINT_ARM_NPOSE],
                                       const double theta_warm[FIVE_JOINT_ARM_NJ],
                                       double theta[FIVE_JOINT_ARM_NJ]);
+
+/* The error of pose a against pose b in the NV task coordinates (x, y, phi): a - b (m, m, rad). */
+void five_joint_arm_pose_error(const double a[FIVE_JOINT_ARM_NPOSE],
+                               const double b[FIVE_JOINT_ARM_NPOSE], double e[FIVE_JOINT_ARM_NV]);
 
 /* The desired point of a trajectory at time t. */
 int five_joint_arm_trajectory_point(const five_joint_arm_trajectory *tr, double t,

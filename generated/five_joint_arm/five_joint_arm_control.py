@@ -36,11 +36,14 @@ ARM = _library.Arm(
     # tuned defaults: five_joint_arm_control.h says where they come from
     defaults={"Kp": [16.18, -0.02065, -0.03541, -0.02065, 19.36, 0.217, -0.03541, 0.217, 0.3808], "Kd": [12.72, -0.01622, -0.02783, -0.01622, 15.21, 0.1705, -0.02783, 0.1705, 0.2992],
               "Lambda": [1.272516, 0.0, 0.0, 0.0, 1.272516, 0.0, 0.0, 0.0, 1.272516], "Kn": [22.91, 13.37, 6.651, 3.916, 0.3824], "mu": 0.85, "dt": 0.005},
+    spatial=False,
+    gravity=False,
 )
 controller = _library.Controller(ARM)
 
 NQ, NJ, NE, NP, NB = model.NQ, model.NJ, model.NE, model.NP, model.NB
 NT, NE1, NJ3, GAUGES = controller.NT, controller.NE1, controller.NJ3, controller.GAUGES
+SPATIAL, NV, NPOSE = controller.SPATIAL, controller.NV, controller.NPOSE
 TASK_ROWS, K_EE, D_EE = controller.TASK_ROWS, controller.K_EE, controller.D_EE
 GAUGE_POSITIONS = controller.GAUGE_POSITIONS
 MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = (_library.MODE_FIXED, _library.MODE_FIXED_FULL,
@@ -61,6 +64,7 @@ control_init = controller.control_init
 control_step = controller.control_step
 inverse_kinematics = controller.inverse_kinematics
 trajectory_point = controller.trajectory_point
+pose_error = controller.pose_error
 plant_dynamics = controller.plant_dynamics
 measure_ideal = controller.measure_ideal
 

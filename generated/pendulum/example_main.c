@@ -11,7 +11,8 @@
 #include "flexarm_rk4.h"
 
 #define SAMPLE_HZ 200
-#define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
+#define PLANT_SUBSTEPS                                                                             \
+    5 /* RK4 steps of the stand-in plant per control period: 10 per period of its fastest mode */
 #define DURATION_S 3.0
 #define RK4_WORK (5 * 2 * PENDULUM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
@@ -43,7 +44,8 @@ int main(void)
     pendulum_trajectory tr;
     pendulum_measurement m;
     pendulum_desired d;
-    double x[2 * PENDULUM_NQ], work[RK4_WORK], tau[PENDULUM_NJ], rho_end[3];
+    double x[2 * PENDULUM_NQ], work[RK4_WORK], tau[PENDULUM_NJ], rho_end[PENDULUM_NPOSE],
+        error[PENDULUM_NV];
     int i, k, status, steps;
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
@@ -84,12 +86,14 @@ int main(void)
             return 1;
         }
         if (k % (SAMPLE_HZ / 2) == 0) {
-            printf("t = %5.2f s  tip error phi %+.3e\n", (double)t, (double)(m.rho[2] - d.rho[2]));
+            pendulum_pose_error(m.rho, d.rho, error);
+            printf("t = %5.2f s  tip error phi %+.3e\n", (double)t, (double)error[2]);
         }
     }
     pendulum_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
+    pendulum_pose_error(m.rho, rho_end, error);
     printf("done: pendulum ran %d control periods; final tip error phi %+.3e\n", steps,
-           (double)(m.rho[2] - rho_end[2]));
+           (double)error[2]);
     return 0;
 }

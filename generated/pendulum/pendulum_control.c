@@ -3,7 +3,7 @@
    (flexarm_control.c, compiled here for this arm). */
 #include "pendulum_control.h"
 
-/* Task rows of rho = (x, y, phi): phi. */
+/* Task rows of (x, y, phi): phi. */
 static const int pendulum_task_rows[PENDULUM_NT] = { 2 };
 
 /* The defaults of pendulum_control_default_params (NT x NT row-major; pendulum_control.h
@@ -22,6 +22,7 @@ const double pendulum_gauge_positions[PENDULUM_NB > 0 ? PENDULUM_NB : 1][PENDULU
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define PENDULUM_IK FLEXARM_IK_ANGLE
 #define PENDULUM_RUNTIME_ELASTIC 0
+#define PENDULUM_GRAVITY 1
 #define FLEXARM_ARM(name) pendulum_##name
 #define FLEXARM_ARM_MACRO(name) PENDULUM_##name
 #include "flexarm_control.c"

@@ -9,10 +9,15 @@
 extern "C" {
 #endif
 
-/* The controlled task coordinates: rows phi of rho = (x, y, phi). */
+/* A planar arm: a pose is rho = (x, y, phi), the task coordinates themselves. */
+#define PENDULUM_SPATIAL 0
+#define PENDULUM_NPOSE 3 /* values of a pose */
+#define PENDULUM_NV 3 /* task coordinates: rows of the Jacobians and of a pose's rate */
+
+/* The controlled task coordinates: rows phi of (x, y, phi). */
 #define PENDULUM_NT 1
 #define PENDULUM_NE1 1 /* NE, or 1 where an array would be empty */
-#define PENDULUM_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define PENDULUM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define PENDULUM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -110,33 +115,33 @@ typedef struct {
     double theta[PENDULUM_NJ];
     /* joint rates (rad/s) */
     double thetadot[PENDULUM_NJ];
-    /* end-effector pose (x, y, phi) (m, m, rad) */
-    double rho[3];
-    /* its rate */
-    double rhodot[3];
+    /* end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 transform [R p; 0 0 0 1] (row-major, m) on a spatial one */
+    double rho[PENDULUM_NPOSE];
+    /* its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base frame (m/s, rad/s) */
+    double rhodot[PENDULUM_NV];
     /* elastic coordinates */
     double q_e[PENDULUM_NE1];
     /* their rates */
     double q_edot[PENDULUM_NE1];
 } pendulum_measurement;
 
-/* A desired task-space point (all three components; the controller uses its task rows). */
+/* A desired task-space point (every component; the controller uses its task rows). */
 typedef struct {
-    /* pose (x, y, phi) */
-    double rho[3];
-    /* rate */
-    double rhodot[3];
-    /* acceleration */
-    double rhoddot[3];
+    /* pose, as measurement.rho */
+    double rho[PENDULUM_NPOSE];
+    /* rate, as measurement.rhodot */
+    double rhodot[PENDULUM_NV];
+    /* acceleration (m/s^2, rad/s^2) */
+    double rhoddot[PENDULUM_NV];
 } pendulum_desired;
 
 /* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    /* rho (3) or theta (NJ) */
+    /* the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; r the rotation vector of the orientation), or theta (NJ) */
     double start[PENDULUM_NJ3];
-    /* rho (3) or theta (NJ) */
+    /* as start */
     double end[PENDULUM_NJ3];
     /* duration of one move (s) */
     double move_time;
@@ -172,9 +177,14 @@ int pendulum_control_step(const pendulum_control_params *p, pendulum_control_sta
                           const pendulum_measurement *m, const pendulum_desired *d,
                           double tau[PENDULUM_NJ]);
 
-/* Rigid inverse kinematics theta = F_r^-1(rho) (phi = theta_1), the solution nearest theta_warm. */
-int pendulum_inverse_kinematics(const pendulum_control_params *p, const double rho[3],
+/* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (phi = theta_1), the solution
+   nearest theta_warm. */
+int pendulum_inverse_kinematics(const pendulum_control_params *p, const double rho[PENDULUM_NPOSE],
                                 const double theta_warm[PENDULUM_NJ], double theta[PENDULUM_NJ]);
+
+/* The error of pose a against pose b in the NV task coordinates (x, y, phi): a - b (m, m, rad). */
+void pendulum_pose_error(const double a[PENDULUM_NPOSE], const double b[PENDULUM_NPOSE],
+                         double e[PENDULUM_NV]);
 
 /* The desired point of a trajectory at time t. */
 int pendulum_trajectory_point(const pendulum_trajectory *tr, double t, pendulum_desired *d);

@@ -33,11 +33,14 @@ ARM = _library.Arm(
     # tuned defaults: pendulum_control.h says where they come from
     defaults={"Kp": [84.13], "Kd": [8.413],
               "Lambda": [10.0], "Kn": [0.0], "mu": 0.0, "dt": 0.005},
+    spatial=False,
+    gravity=True,
 )
 controller = _library.Controller(ARM)
 
 NQ, NJ, NE, NP, NB = model.NQ, model.NJ, model.NE, model.NP, model.NB
 NT, NE1, NJ3, GAUGES = controller.NT, controller.NE1, controller.NJ3, controller.GAUGES
+SPATIAL, NV, NPOSE = controller.SPATIAL, controller.NV, controller.NPOSE
 TASK_ROWS, K_EE, D_EE = controller.TASK_ROWS, controller.K_EE, controller.D_EE
 GAUGE_POSITIONS = controller.GAUGE_POSITIONS
 MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = (_library.MODE_FIXED, _library.MODE_FIXED_FULL,
@@ -58,5 +61,6 @@ control_init = controller.control_init
 control_step = controller.control_step
 inverse_kinematics = controller.inverse_kinematics
 trajectory_point = controller.trajectory_point
+pose_error = controller.pose_error
 plant_dynamics = controller.plant_dynamics
 measure_ideal = controller.measure_ideal

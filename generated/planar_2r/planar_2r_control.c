@@ -3,7 +3,7 @@
    (flexarm_control.c, compiled here for this arm). */
 #include "planar_2r_control.h"
 
-/* Task rows of rho = (x, y, phi): x, y. */
+/* Task rows of (x, y, phi): x, y. */
 static const int planar_2r_task_rows[PLANAR_2R_NT] = { 0, 1 };
 
 /* The defaults of planar_2r_control_default_params (NT x NT row-major; planar_2r_control.h
@@ -44,6 +44,7 @@ const double planar_2r_gauge_positions[PLANAR_2R_NB > 0 ? PLANAR_2R_NB : 1][PLAN
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define PLANAR_2R_IK FLEXARM_IK_PLANAR2
 #define PLANAR_2R_RUNTIME_ELASTIC 0
+#define PLANAR_2R_GRAVITY 1
 #define FLEXARM_ARM(name) planar_2r_##name
 #define FLEXARM_ARM_MACRO(name) PLANAR_2R_##name
 #include "flexarm_control.c"

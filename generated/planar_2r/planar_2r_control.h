@@ -9,10 +9,15 @@
 extern "C" {
 #endif
 
-/* The controlled task coordinates: rows x, y of rho = (x, y, phi). */
+/* A planar arm: a pose is rho = (x, y, phi), the task coordinates themselves. */
+#define PLANAR_2R_SPATIAL 0
+#define PLANAR_2R_NPOSE 3 /* values of a pose */
+#define PLANAR_2R_NV 3 /* task coordinates: rows of the Jacobians and of a pose's rate */
+
+/* The controlled task coordinates: rows x, y of (x, y, phi). */
 #define PLANAR_2R_NT 2
 #define PLANAR_2R_NE1 1 /* NE, or 1 where an array would be empty */
-#define PLANAR_2R_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define PLANAR_2R_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define PLANAR_2R_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -110,33 +115,33 @@ typedef struct {
     double theta[PLANAR_2R_NJ];
     /* joint rates (rad/s) */
     double thetadot[PLANAR_2R_NJ];
-    /* end-effector pose (x, y, phi) (m, m, rad) */
-    double rho[3];
-    /* its rate */
-    double rhodot[3];
+    /* end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 transform [R p; 0 0 0 1] (row-major, m) on a spatial one */
+    double rho[PLANAR_2R_NPOSE];
+    /* its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base frame (m/s, rad/s) */
+    double rhodot[PLANAR_2R_NV];
     /* elastic coordinates */
     double q_e[PLANAR_2R_NE1];
     /* their rates */
     double q_edot[PLANAR_2R_NE1];
 } planar_2r_measurement;
 
-/* A desired task-space point (all three components; the controller uses its task rows). */
+/* A desired task-space point (every component; the controller uses its task rows). */
 typedef struct {
-    /* pose (x, y, phi) */
-    double rho[3];
-    /* rate */
-    double rhodot[3];
-    /* acceleration */
-    double rhoddot[3];
+    /* pose, as measurement.rho */
+    double rho[PLANAR_2R_NPOSE];
+    /* rate, as measurement.rhodot */
+    double rhodot[PLANAR_2R_NV];
+    /* acceleration (m/s^2, rad/s^2) */
+    double rhoddot[PLANAR_2R_NV];
 } planar_2r_desired;
 
 /* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    /* rho (3) or theta (NJ) */
+    /* the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; r the rotation vector of the orientation), or theta (NJ) */
     double start[PLANAR_2R_NJ3];
-    /* rho (3) or theta (NJ) */
+    /* as start */
     double end[PLANAR_2R_NJ3];
     /* duration of one move (s) */
     double move_time;
@@ -172,9 +177,15 @@ int planar_2r_control_step(const planar_2r_control_params *p, planar_2r_control_
                            const planar_2r_measurement *m, const planar_2r_desired *d,
                            double tau[PLANAR_2R_NJ]);
 
-/* Rigid inverse kinematics theta = F_r^-1(rho) (closed form (2R)), the solution nearest theta_warm. */
-int planar_2r_inverse_kinematics(const planar_2r_control_params *p, const double rho[3],
+/* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (closed form (2R)), the solution
+   nearest theta_warm. */
+int planar_2r_inverse_kinematics(const planar_2r_control_params *p,
+                                 const double rho[PLANAR_2R_NPOSE],
                                  const double theta_warm[PLANAR_2R_NJ], double theta[PLANAR_2R_NJ]);
+
+/* The error of pose a against pose b in the NV task coordinates (x, y, phi): a - b (m, m, rad). */
+void planar_2r_pose_error(const double a[PLANAR_2R_NPOSE], const double b[PLANAR_2R_NPOSE],
+                          double e[PLANAR_2R_NV]);
 
 /* The desired point of a trajectory at time t. */
 int planar_2r_trajectory_point(const planar_2r_trajectory *tr, double t, planar_2r_desired *d);

@@ -185,6 +185,12 @@ void spatial_3dof_rigid_jacobian_dot(const spatial_3dof_params *p,
                                      const double thetadot[SPATIAL_3DOF_NJ],
                                      double Jdot[6 * SPATIAL_3DOF_NJ]);
 
+/* the end-effector transform T = [R p; 0 0 0 1], row-major, from the joint angles and each beam's tip values (v_L, v'_L, w_L, w'_L, phi_L), zero for a family it lacks (its foreshortening that of eq. 51's cubic through them). In: p (the runtime parameters), theta[3], tips[10]. Out: T[4x4 row-major]. 244 arithmetic operations. */
+void spatial_3dof_tip_transform_from_beam_tips(const spatial_3dof_params *p,
+                                               const double theta[SPATIAL_3DOF_NJ],
+                                               const double tips[5 * SPATIAL_3DOF_NB],
+                                               double T[4 * 4]);
+
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: p, q[13], qd[13], tau[3]. Out: qdd[13] (zero on failure). Returns SPATIAL_3DOF_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass

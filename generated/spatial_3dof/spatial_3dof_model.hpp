@@ -33,6 +33,7 @@ using Matrix6J = Eigen::Matrix<double, 6, 3, Eigen::RowMajor>;
 using Matrix6E = Eigen::Matrix<double, 6, 10, Eigen::RowMajor>;
 using VectorJ = Eigen::Matrix<double, 3, 1>;
 using MatrixJP = Eigen::Matrix<double, 3, 33, Eigen::RowMajor>;
+using VectorTips = Eigen::Matrix<double, 10, 1>;
 
 // mass matrix M(q). In: p (the runtime parameters), q[13]. Out: M[13x13 row-major].
 inline MatrixQ mass_matrix(const Params &p, const VectorQ &q)
@@ -164,6 +165,15 @@ inline Matrix6J rigid_jacobian_dot(const Params &p, const VectorJ &theta, const 
     Matrix6J Jdot;
     spatial_3dof_rigid_jacobian_dot(&p, theta.data(), thetadot.data(), Jdot.data());
     return Jdot;
+}
+
+// the end-effector transform T = [R p; 0 0 0 1], row-major, from the joint angles and each beam's tip values (v_L, v'_L, w_L, w'_L, phi_L), zero for a family it lacks (its foreshortening that of eq. 51's cubic through them). In: p (the runtime parameters), theta[3], tips[10]. Out: T[4x4 row-major].
+inline Matrix4 tip_transform_from_beam_tips(const Params &p, const VectorJ &theta,
+                                            const VectorTips &tips)
+{
+    Matrix4 T;
+    spatial_3dof_tip_transform_from_beam_tips(&p, theta.data(), tips.data(), T.data());
+    return T;
 }
 
 // Forward dynamics; returns the C status code (SPATIAL_3DOF_OK on success).

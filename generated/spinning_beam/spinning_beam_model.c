@@ -82847,6 +82847,99 @@ void spinning_beam_rigid_jacobian_dot(const spinning_beam_params *p,
     Jdot[5] = w0;
 }
 
+/* the end-effector transform T = [R p; 0 0 0 1], row-major, from the joint angles and each beam's tip values (v_L, v'_L, w_L, w'_L, phi_L), zero for a family it lacks (its foreshortening that of eq. 51's cubic through them). In: p (the runtime parameters), theta[1], tips[5]. Out: T[4x4 row-major]. 56 arithmetic operations. */
+void spinning_beam_tip_transform_from_beam_tips(const spinning_beam_params *p,
+                                                const double theta[SPINNING_BEAM_NJ],
+                                                const double tips[5 * SPINNING_BEAM_NB],
+                                                double T[4 * 4])
+{
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
+    (void)p;
+    w0 = theta[0];
+    w1 = cos(w0);
+    w2 = tips[1];
+    w3 = cos(w2);
+    w4 = tips[3];
+    w5 = cos(w4);
+    w6 = w3 * w5;
+    w7 = w1 * w6;
+    w0 = sin(w0);
+    w8 = sin(w2);
+    w9 = w8 * w5;
+    w10 = w0 * w9;
+    w7 = w7 - w10;
+    T[0] = w7;
+    w6 = w0 * w6;
+    w9 = w1 * w9;
+    w6 = w6 + w9;
+    T[4] = w6;
+    w6 = -w4;
+    w6 = sin(w6);
+    w9 = -w6;
+    T[8] = w9;
+    w9 = 0.0;
+    T[12] = w9;
+    w7 = w1 * w8;
+    w10 = w0 * w3;
+    w7 = w7 + w10;
+    w7 = -w7;
+    T[1] = w7;
+    w7 = w1 * w3;
+    w10 = w0 * w8;
+    w7 = w7 - w10;
+    T[5] = w7;
+    T[9] = w9;
+    T[13] = w9;
+    w3 = w3 * w6;
+    w7 = w1 * w3;
+    w8 = w8 * w6;
+    w6 = w0 * w8;
+    w7 = w7 - w6;
+    T[2] = w7;
+    w3 = w0 * w3;
+    w8 = w1 * w8;
+    w3 = w3 + w8;
+    T[6] = w3;
+    T[10] = w5;
+    T[14] = w9;
+    w9 = 1.0;
+    w5 = 1.2000000000000002;
+    w3 = tips[0];
+    w8 = w3 * w3;
+    w8 = w5 * w8;
+    w7 = -0.20000000000000018;
+    w6 = w3 * w2;
+    w6 = w7 * w6;
+    w8 = w8 + w6;
+    w6 = 0.1333333333333333;
+    w2 = w2 * w2;
+    w2 = w6 * w2;
+    w8 = w8 + w2;
+    w2 = tips[2];
+    w10 = w2 * w2;
+    w5 = w5 * w10;
+    w8 = w8 + w5;
+    w5 = w2 * w4;
+    w7 = w7 * w5;
+    w8 = w8 + w7;
+    w4 = w4 * w4;
+    w6 = w6 * w4;
+    w8 = w8 + w6;
+    w6 = 2.0;
+    w8 = w8 / w6;
+    w8 = w9 - w8;
+    w6 = w1 * w8;
+    w4 = w0 * w3;
+    w6 = w6 - w4;
+    T[3] = w6;
+    w0 = w0 * w8;
+    w1 = w1 * w3;
+    w0 = w0 + w1;
+    T[7] = w0;
+    T[11] = w2;
+    T[15] = w9;
+}
+
 /* forward_dynamics_kernel, section 1 of 19 */
 static FLEXARM_NOINLINE void spinning_beam_forward_dynamics_kernel_section1(
     const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],

@@ -166,6 +166,12 @@ void spinning_beam_rigid_jacobian_dot(const spinning_beam_params *p,
                                       const double thetadot[SPINNING_BEAM_NJ],
                                       double Jdot[6 * SPINNING_BEAM_NJ]);
 
+/* the end-effector transform T = [R p; 0 0 0 1], row-major, from the joint angles and each beam's tip values (v_L, v'_L, w_L, w'_L, phi_L), zero for a family it lacks (its foreshortening that of eq. 51's cubic through them). In: p (the runtime parameters), theta[1], tips[5]. Out: T[4x4 row-major]. 56 arithmetic operations. */
+void spinning_beam_tip_transform_from_beam_tips(const spinning_beam_params *p,
+                                                const double theta[SPINNING_BEAM_NJ],
+                                                const double tips[5 * SPINNING_BEAM_NB],
+                                                double T[4 * 4]);
+
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: p, q[11], qd[11], tau[1]. Out: qdd[11] (zero on failure). Returns SPINNING_BEAM_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass

@@ -35,6 +35,7 @@ install(FILES
         flexarm_rk4.h
         flexarm_filter.h
         flexarm_trajectory.h
+        flexarm_so3.h
         flexarm_control.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/two_link_flexible)
 install(EXPORT two_link_flexibleTargets NAMESPACE two_link_flexible:: FILE two_link_flexibleConfig.cmake

@@ -11,7 +11,8 @@
 #include "flexarm_rk4.h"
 
 #define SAMPLE_HZ 200
-#define PLANT_SUBSTEPS 5 /* RK4 steps of the stand-in plant per control period */
+#define PLANT_SUBSTEPS                                                                             \
+    6 /* RK4 steps of the stand-in plant per control period: 10 per period of its fastest mode */
 #define DURATION_S 3.0
 #define RK4_WORK                                                                                   \
     (5 * 2 * TWO_LINK_FLEXIBLE_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
@@ -44,7 +45,8 @@ int main(void)
     two_link_flexible_trajectory tr;
     two_link_flexible_measurement m;
     two_link_flexible_desired d;
-    double x[2 * TWO_LINK_FLEXIBLE_NQ], work[RK4_WORK], tau[TWO_LINK_FLEXIBLE_NJ], rho_end[3];
+    double x[2 * TWO_LINK_FLEXIBLE_NQ], work[RK4_WORK], tau[TWO_LINK_FLEXIBLE_NJ],
+        rho_end[TWO_LINK_FLEXIBLE_NPOSE], error[TWO_LINK_FLEXIBLE_NV];
     int i, k, status, steps;
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
@@ -93,13 +95,15 @@ int main(void)
             return 1;
         }
         if (k % (SAMPLE_HZ / 2) == 0) {
-            printf("t = %5.2f s  tip error x %+.3e y %+.3e\n", (double)t,
-                   (double)(m.rho[0] - d.rho[0]), (double)(m.rho[1] - d.rho[1]));
+            two_link_flexible_pose_error(m.rho, d.rho, error);
+            printf("t = %5.2f s  tip error x %+.3e y %+.3e\n", (double)t, (double)error[0],
+                   (double)error[1]);
         }
     }
     two_link_flexible_rigid_tip_pose(&p.model, theta_end, rho_end);
     measure(x, &m);
+    two_link_flexible_pose_error(m.rho, rho_end, error);
     printf("done: two_link_flexible ran %d control periods; final tip error x %+.3e y %+.3e\n",
-           steps, (double)(m.rho[0] - rho_end[0]), (double)(m.rho[1] - rho_end[1]));
+           steps, (double)error[0], (double)error[1]);
     return 0;
 }

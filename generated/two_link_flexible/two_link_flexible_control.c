@@ -3,7 +3,7 @@
    (flexarm_control.c, compiled here for this arm). */
 #include "two_link_flexible_control.h"
 
-/* Task rows of rho = (x, y, phi): x, y. */
+/* Task rows of (x, y, phi): x, y. */
 static const int two_link_flexible_task_rows[TWO_LINK_FLEXIBLE_NT] = { 0, 1 };
 
 /* The defaults of two_link_flexible_control_default_params (NT x NT row-major; two_link_flexible_control.h
@@ -82,6 +82,7 @@ static const double
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define TWO_LINK_FLEXIBLE_IK FLEXARM_IK_PLANAR2
 #define TWO_LINK_FLEXIBLE_RUNTIME_ELASTIC 0
+#define TWO_LINK_FLEXIBLE_GRAVITY 0
 #define FLEXARM_ARM(name) two_link_flexible_##name
 #define FLEXARM_ARM_MACRO(name) TWO_LINK_FLEXIBLE_##name
 #include "flexarm_control.c"

@@ -9,10 +9,15 @@
 extern "C" {
 #endif
 
-/* The controlled task coordinates: rows x, y of rho = (x, y, phi). */
+/* A planar arm: a pose is rho = (x, y, phi), the task coordinates themselves. */
+#define TWO_LINK_FLEXIBLE_SPATIAL 0
+#define TWO_LINK_FLEXIBLE_NPOSE 3 /* values of a pose */
+#define TWO_LINK_FLEXIBLE_NV 3 /* task coordinates: rows of the Jacobians and of a pose's rate */
+
+/* The controlled task coordinates: rows x, y of (x, y, phi). */
 #define TWO_LINK_FLEXIBLE_NT 2
 #define TWO_LINK_FLEXIBLE_NE1 4 /* NE, or 1 where an array would be empty */
-#define TWO_LINK_FLEXIBLE_NJ3 3 /* max(NJ, 3): trajectory end points */
+#define TWO_LINK_FLEXIBLE_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define TWO_LINK_FLEXIBLE_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -110,33 +115,33 @@ typedef struct {
     double theta[TWO_LINK_FLEXIBLE_NJ];
     /* joint rates (rad/s) */
     double thetadot[TWO_LINK_FLEXIBLE_NJ];
-    /* end-effector pose (x, y, phi) (m, m, rad) */
-    double rho[3];
-    /* its rate */
-    double rhodot[3];
+    /* end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 transform [R p; 0 0 0 1] (row-major, m) on a spatial one */
+    double rho[TWO_LINK_FLEXIBLE_NPOSE];
+    /* its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base frame (m/s, rad/s) */
+    double rhodot[TWO_LINK_FLEXIBLE_NV];
     /* elastic coordinates */
     double q_e[TWO_LINK_FLEXIBLE_NE1];
     /* their rates */
     double q_edot[TWO_LINK_FLEXIBLE_NE1];
 } two_link_flexible_measurement;
 
-/* A desired task-space point (all three components; the controller uses its task rows). */
+/* A desired task-space point (every component; the controller uses its task rows). */
 typedef struct {
-    /* pose (x, y, phi) */
-    double rho[3];
-    /* rate */
-    double rhodot[3];
-    /* acceleration */
-    double rhoddot[3];
+    /* pose, as measurement.rho */
+    double rho[TWO_LINK_FLEXIBLE_NPOSE];
+    /* rate, as measurement.rhodot */
+    double rhodot[TWO_LINK_FLEXIBLE_NV];
+    /* acceleration (m/s^2, rad/s^2) */
+    double rhoddot[TWO_LINK_FLEXIBLE_NV];
 } two_link_flexible_desired;
 
 /* A rest-to-rest quintic, once or back and forth. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
-    /* rho (3) or theta (NJ) */
+    /* the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; r the rotation vector of the orientation), or theta (NJ) */
     double start[TWO_LINK_FLEXIBLE_NJ3];
-    /* rho (3) or theta (NJ) */
+    /* as start */
     double end[TWO_LINK_FLEXIBLE_NJ3];
     /* duration of one move (s) */
     double move_time;
@@ -176,11 +181,17 @@ int two_link_flexible_control_step(const two_link_flexible_control_params *p,
                                    const two_link_flexible_desired *d,
                                    double tau[TWO_LINK_FLEXIBLE_NJ]);
 
-/* Rigid inverse kinematics theta = F_r^-1(rho) (closed form (2R)), the solution nearest theta_warm. */
+/* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (closed form (2R)), the solution
+   nearest theta_warm. */
 int two_link_flexible_inverse_kinematics(const two_link_flexible_control_params *p,
-                                         const double rho[3],
+                                         const double rho[TWO_LINK_FLEXIBLE_NPOSE],
                                          const double theta_warm[TWO_LINK_FLEXIBLE_NJ],
                                          double theta[TWO_LINK_FLEXIBLE_NJ]);
+
+/* The error of pose a against pose b in the NV task coordinates (x, y, phi): a - b (m, m, rad). */
+void two_link_flexible_pose_error(const double a[TWO_LINK_FLEXIBLE_NPOSE],
+                                  const double b[TWO_LINK_FLEXIBLE_NPOSE],
+                                  double e[TWO_LINK_FLEXIBLE_NV]);
 
 /* The desired point of a trajectory at time t. */
 int two_link_flexible_trajectory_point(const two_link_flexible_trajectory *tr, double t,

@@ -13,6 +13,10 @@ same order.
 In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha with the rigid regressor
 (eq. 47), so the parameters the fixed modes use are the run-time alpha0, never those of generation.
 
+A spatial arm's poses are 4 x 4 end-effector transforms and its task coordinates (x, y, z, rx,
+ry, rz) the position and the rotation vector: a pose error is (p - p_d, log(R R_d^T)), and every
+planar formula holds row for row (flexarm_so3.h of the C runtime).
+
 Needs the standard library and numpy only: the same file is copied beside every emitted arm as
 flexarm_controller.py and loaded by path from there.
 """
@@ -39,7 +43,8 @@ class Arm:
     model: the emitted NAME_model.py module (NQ, NJ, NE, NP, NB, Params, ModelError and the
       rigid and flexible kinematics, regressor, mass matrix, K, D and forward dynamics, each
       taking the runtime parameters first).
-    task_rows: the controlled rows of rho = (x, y, phi).
+    task_rows: the controlled rows of the task coordinates (x, y, phi), or (x, y, z, rx, ry, rz)
+      of a spatial arm.
     K_ee, D_ee: the NE x NE elastic stiffness and damping of the eq. 12 estimator.
     ik_kind: "angle" (phi = theta_1), "planar2" (closed-form 2R), "planar3" (wrist point, then
       the 2R triangle) or "newton" (damped least squares from the warm start).
@@ -49,14 +54,22 @@ class Arm:
     gauge_fits: beam name -> the 2 x GAUGES matrix G of tip (u(L), u'(L)) = G curvature (eq. 51),
       in the model's beam order.
     gauge_positions: max(NB, 1) x GAUGES gauge positions along each beam (m), zeros when NB = 0.
+    gauge_twist_fits (spatial): beam name -> the GAUGES row T of phi(L) = T phi' (the shear
+      gauges' twist rates); gauge_families (spatial): beam name -> 3 flags, the families it has
+      gauges for (bending along y, along z, torsion); gauge_fits then serves both planes.
     defaults: the ControlParams defaults {"Kp", "Kd", "Lambda" (NT x NT row-major), "Kn" (NJ),
       "mu", "dt"}
       (the tuned ones flexarm emits); None: zero gains, mu = 0, 200 Hz.
+    spatial: the model is a spatial arm's (tip_transform, six-row Jacobians).
+    gravity: the arm has gravity (the eq. 50 blend takes the statically deflected tip).
     """
 
     def __init__(self, model, task_rows, K_ee, D_ee, ik_kind, ik_geometry, gauge_fits, gauge_positions,
-                 defaults=None):
+                 defaults=None, spatial=False, gravity=False, gauge_twist_fits=None,
+                 gauge_families=None):
         self.model = model
+        self.spatial = bool(spatial)
+        self.gravity = bool(gravity)
         self.task_rows = tuple(int(r) for r in task_rows)
         ne = model.NE
         self.K_ee = np.array(K_ee, dtype=float).reshape(ne, ne)
@@ -65,15 +78,22 @@ class Arm:
         self.ik_geometry = {k: float(v) for k, v in ik_geometry.items()}
         self.gauge_fits = {name: _rows(G, 2, GAUGES) for name, G in gauge_fits.items()}
         self.gauge_positions = np.array(gauge_positions, dtype=float).reshape(max(model.NB, 1), GAUGES)
+        self.gauge_twist_fits = {name: [float(v) for v in np.ravel(T)]
+                                 for name, T in (gauge_twist_fits or {}).items()}
+        self.gauge_families = {name: tuple(bool(f) for f in flags)
+                               for name, flags in (gauge_families or {}).items()}
         nt = len(self.task_rows)
         d = defaults or {"Kp": np.zeros(nt * nt), "Kd": np.zeros(nt * nt), "Lambda": np.zeros(nt * nt),
                          "Kn": np.zeros(model.NJ), "mu": 0.0, "dt": 0.005}
         self.defaults = {k: (np.array(d[k], dtype=float).reshape(nt, nt) if k in ("Kp", "Kd", "Lambda")
                              else np.array(d[k], dtype=float) if k == "Kn" else float(d[k]))
                          for k in ("Kp", "Kd", "Lambda", "Kn", "mu", "dt")}
-        if not self.task_rows or any(r not in (0, 1, 2) for r in self.task_rows) \
+        coordinates = "(x, y, z, rx, ry, rz)" if self.spatial else "(x, y, phi)"
+        if not self.task_rows or any(r not in range(6 if self.spatial else 3) for r in self.task_rows) \
                 or len(set(self.task_rows)) != len(self.task_rows) or len(self.task_rows) > model.NJ:
-            raise ValueError(f"task_rows {self.task_rows}: distinct rows of (x, y, phi), at most NJ")
+            raise ValueError(f"task_rows {self.task_rows}: distinct rows of {coordinates}, at most NJ")
+        if self.spatial and ik_kind != "newton":
+            raise ValueError(f"ik_kind {ik_kind!r}: a spatial arm's inverse kinematics is 'newton'")
         if ik_kind not in IK_KINDS:
             raise ValueError(f"ik_kind {ik_kind!r}: one of {', '.join(IK_KINDS)}")
         needs = {"angle": 1, "planar2": 2, "planar3": 3}.get(ik_kind)
@@ -84,6 +104,8 @@ class Arm:
             raise ValueError(f"ik_geometry of {ik_kind!r}: missing {', '.join(missing)}")
         if len(self.gauge_fits) != model.NB:
             raise ValueError(f"gauge_fits: {len(self.gauge_fits)} beams, the model has {model.NB}")
+        if self.spatial and not (set(self.gauge_twist_fits) == set(self.gauge_families) == set(self.gauge_fits)):
+            raise ValueError("gauge_twist_fits and gauge_families: one entry per beam of gauge_fits")
 
 
 class ControlParams:
@@ -126,29 +148,38 @@ class ControlState:
         self.steps = 0
 
 
-class Measurement:
-    """What the controller measures; q_e and q_edot (NE1 long) are read only in MODE_FIXED_FULL."""
+def _vector(x, size):
+    return np.zeros(size) if x is None else np.asarray(x, dtype=float).ravel()
 
-    def __init__(self, nj, ne1, theta=None, thetadot=None, rho=None, rhodot=None, q_e=None, q_edot=None):
+
+class Measurement:
+    """What the controller measures; q_e and q_edot (NE1 long) are read only in MODE_FIXED_FULL.
+    rho: the pose, NPOSE values ((x, y, phi), or a spatial arm's 4 x 4 transform, row-major);
+    rhodot: its rate, NV values ((xdot, ydot, phidot), or the twist (v; omega))."""
+
+    def __init__(self, nj, ne1, theta=None, thetadot=None, rho=None, rhodot=None, q_e=None, q_edot=None,
+                 npose=3, nv=3):
         self.theta = np.zeros(nj) if theta is None else np.asarray(theta, dtype=float)
         self.thetadot = np.zeros(nj) if thetadot is None else np.asarray(thetadot, dtype=float)
-        self.rho = np.zeros(3) if rho is None else np.asarray(rho, dtype=float)
-        self.rhodot = np.zeros(3) if rhodot is None else np.asarray(rhodot, dtype=float)
+        self.rho = _vector(rho, npose)
+        self.rhodot = _vector(rhodot, nv)
         self.q_e = np.zeros(ne1) if q_e is None else np.asarray(q_e, dtype=float)
         self.q_edot = np.zeros(ne1) if q_edot is None else np.asarray(q_edot, dtype=float)
 
 
 class Desired:
-    """A desired task-space point (all three components; the controller uses its task rows)."""
+    """A desired task-space point (every component; the controller uses its task rows), sized as
+    Measurement's rho and rhodot."""
 
-    def __init__(self, rho=None, rhodot=None, rhoddot=None):
-        self.rho = np.zeros(3) if rho is None else np.asarray(rho, dtype=float)
-        self.rhodot = np.zeros(3) if rhodot is None else np.asarray(rhodot, dtype=float)
-        self.rhoddot = np.zeros(3) if rhoddot is None else np.asarray(rhoddot, dtype=float)
+    def __init__(self, rho=None, rhodot=None, rhoddot=None, npose=3, nv=3):
+        self.rho = _vector(rho, npose)
+        self.rhodot = _vector(rhodot, nv)
+        self.rhoddot = _vector(rhoddot, nv)
 
 
 class Trajectory:
-    """start and end: rho (3) or theta (NJ), zero-padded to NJ3; moves > 1 goes back and forth
+    """start and end: the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (r the rotation
+    vector of the orientation), or theta (NJ), zero-padded to NJ3; moves > 1 goes back and forth
     with rest_time between the moves."""
 
     def __init__(self, nj3, kind, start, end, move_time, rest_time=0.0, moves=1):
@@ -258,8 +289,8 @@ def _task_vector(full, task_rows):
     return [float(full[r]) for r in task_rows]
 
 
-def _task_matrix(full, task_rows):
-    full = np.asarray(full, dtype=float).reshape(3, -1)
+def _task_matrix(full, task_rows, nv):
+    full = np.asarray(full, dtype=float).reshape(nv, -1)
     return [list(map(float, full[r])) for r in task_rows]
 
 
@@ -297,6 +328,103 @@ class _JFactor:
         if self.redundant:
             return _lu_solve(self.LU, self.perm, _matvec(self.J, y))
         return _lu_solve_transposed(self.LU, self.perm, y)
+
+
+SO3_SMALL = 1e-4   # below this angle (rad) sin(t)/t and (1 - cos t)/t^2 come from their series
+
+
+def _so3_exp(w):
+    """exp([w]x) by Rodrigues' formula (flexarm_so3_exp), as a 3 x 3 list of rows."""
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    t = math.sqrt(t2)
+    if t < SO3_SMALL:
+        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+    return [[1.0 - b * (w[1] * w[1] + w[2] * w[2]), b * w[0] * w[1] - a * w[2], b * w[0] * w[2] + a * w[1]],
+            [b * w[0] * w[1] + a * w[2], 1.0 - b * (w[0] * w[0] + w[2] * w[2]), b * w[1] * w[2] - a * w[0]],
+            [b * w[0] * w[2] - a * w[1], b * w[1] * w[2] + a * w[0], 1.0 - b * (w[0] * w[0] + w[1] * w[1])]]
+
+
+def _so3_log(R):
+    """log(R) as a rotation vector, |w| in [0, pi] (flexarm_so3_log): the angle by atan2 of the
+    antisymmetric and symmetric parts; near pi the axis from the symmetric part."""
+    v = [(R[2][1] - R[1][2]) / 2.0, (R[0][2] - R[2][0]) / 2.0, (R[1][0] - R[0][1]) / 2.0]
+    s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    c = (R[0][0] + R[1][1] + R[2][2] - 1.0) / 2.0
+    t = math.atan2(s, c)
+    if c > -0.5:
+        scale = 1.0 + s * s / 6.0 if s < SO3_SMALL else t / s
+        return [scale * v[0], scale * v[1], scale * v[2]]
+    one_c = 1.0 - c
+    d = [R[i][i] - c for i in range(3)]
+    k = 0
+    for i in range(3):
+        if d[i] > d[k]:
+            k = i
+    n = [0.0, 0.0, 0.0]
+    n[k] = math.sqrt(d[k] / one_c)
+    for i in range(3):
+        if i != k:
+            n[i] = (R[i][k] + R[k][i]) / (2.0 * one_c * n[k])
+    dot = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
+    scale = -t if dot < 0.0 else t
+    return [scale * n[0], scale * n[1], scale * n[2]]
+
+
+def _mul(A, B):
+    return [[A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)] for i in range(3)]
+
+
+def _mul_t(A, B):
+    """A B^T"""
+    return [[A[i][0] * B[j][0] + A[i][1] * B[j][1] + A[i][2] * B[j][2] for j in range(3)] for i in range(3)]
+
+
+def _t_mul(A, B):
+    """A^T B"""
+    return [[A[0][i] * B[0][j] + A[1][i] * B[1][j] + A[2][i] * B[2][j] for j in range(3)] for i in range(3)]
+
+
+def _split(T):
+    """(R, p) of a 4 x 4 transform given as 16 values, row-major."""
+    T = [float(x) for x in np.asarray(T, dtype=float).ravel()]
+    return [T[4 * i:4 * i + 3] for i in range(3)], [T[3], T[7], T[11]]
+
+
+def _join(R, p):
+    return np.array([R[0][0], R[0][1], R[0][2], p[0], R[1][0], R[1][1], R[1][2], p[1],
+                     R[2][0], R[2][1], R[2][2], p[2], 0.0, 0.0, 0.0, 1.0])
+
+
+def transform_error(a, b):
+    """(p_a - p_b, log(R_a R_b^T)) of two 4 x 4 transforms (flexarm_transform_error)."""
+    Ra, pa = _split(a)
+    Rb, pb = _split(b)
+    return [pa[i] - pb[i] for i in range(3)] + _so3_log(_mul_t(Ra, Rb))
+
+
+def transform_coordinates(T):
+    """A pose's six task coordinates (p, log R) (flexarm_transform_coordinates)."""
+    R, p = _split(T)
+    return np.array(p + _so3_log(R))
+
+
+def coordinates_transform(c):
+    """The 4 x 4 transform (16 values, row-major) of six task coordinates (p, rotation vector)."""
+    c = [float(v) for v in c]
+    return _join(_so3_exp(c[3:6]), c[:3])
+
+
+def _blended_error(mu, measured, rigid, desired):
+    """The eq. 50 error of a spatial arm: position mu p + (1 - mu) p_r, orientation
+    exp(mu log(R R_r^T)) R_r, against the desired pose (FX(blended_error))."""
+    Rm, pm = _split(measured)
+    Rr, pr = _split(rigid)
+    w = _so3_log(_mul_t(Rm, Rr))
+    w = [w[i] * mu for i in range(3)]
+    p = [mu * pm[i] + (1.0 - mu) * pr[i] for i in range(3)]
+    return transform_error(_join(_mul(_so3_exp(w), Rr), p), desired)
 
 
 def _quintic(t, T):
@@ -341,14 +469,15 @@ def _checked(d):
     """(OK, d) if the desired point is finite, else the C's (ERR_NONFINITE_RESULT, zeros)."""
     if _finite(d.rho) and _finite(d.rhodot) and _finite(d.rhoddot):
         return OK, d
-    return ERR_NONFINITE_RESULT, Desired()
+    return ERR_NONFINITE_RESULT, Desired(npose=len(d.rho), nv=len(d.rhodot))
 
 
 class Controller:
     """The controllers of one Arm, with the functions and structures of NAME_control.h.
 
-    Sizes: NQ = NJ + NE coordinates, NT task rows, NE1 = max(NE, 1) and NJ3 = max(NJ, 3) for the
-    arrays that would otherwise be empty or too short. The structures come from the factories
+    Sizes: NQ = NJ + NE coordinates, NT task rows of NV task coordinates (3 planar, 6 spatial), a
+    pose's NPOSE values (3, or 16: the 4 x 4 transform), NE1 = max(NE, 1) and NJ3 = max(NJ, NV)
+    for the arrays that would otherwise be empty or too short. The structures come from the factories
     ControlParams(), ControlState(), Measurement(...), Desired(...) and Trajectory(...), sized for
     the arm. control_init, inverse_kinematics, control_step and trajectory_point return a status
     (OK or one of the ERR_ codes) as the C does; on an error tau is zero and the state is left as
@@ -362,14 +491,20 @@ class Controller:
     MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE
     TRAJ_TASK_QUINTIC, TRAJ_JOINT_QUINTIC = TRAJ_TASK_QUINTIC, TRAJ_JOINT_QUINTIC
     GAUGES = GAUGES
-    Desired = Desired
 
     def __init__(self, arm):
         self.arm = arm
         self.model = model = arm.model
         self.NQ, self.NJ, self.NE, self.NP, self.NB = model.NQ, model.NJ, model.NE, model.NP, model.NB
         self.NT = len(arm.task_rows)
-        self.NE1, self.NJ3 = max(self.NE, 1), max(self.NJ, 3)
+        self.SPATIAL = arm.spatial
+        self.NV, self.NPOSE = (6, 16) if arm.spatial else (3, 3)
+        self.NE1, self.NJ3 = max(self.NE, 1), max(self.NJ, self.NV)
+        if arm.spatial:    # poses as flat 16-value transforms
+            self._tip_pose = lambda p, q: np.asarray(model.tip_transform(p, q), dtype=float).ravel()
+            self._rigid_tip_pose = lambda p, th: np.asarray(model.rigid_tip_transform(p, th), dtype=float).ravel()
+        else:
+            self._tip_pose, self._rigid_tip_pose = model.tip_pose, model.rigid_tip_pose
         self.TASK_ROWS = arm.task_rows
         self.K_EE, self.D_EE = arm.K_ee, arm.D_ee
         self.GAUGE_POSITIONS = arm.gauge_positions
@@ -383,7 +518,17 @@ class Controller:
         return ControlState(self.NJ, self.NT, self.NE1, self.NP)
 
     def Measurement(self, theta=None, thetadot=None, rho=None, rhodot=None, q_e=None, q_edot=None):
-        return Measurement(self.NJ, self.NE1, theta, thetadot, rho, rhodot, q_e, q_edot)
+        return Measurement(self.NJ, self.NE1, theta, thetadot, rho, rhodot, q_e, q_edot, self.NPOSE, self.NV)
+
+    def Desired(self, rho=None, rhodot=None, rhoddot=None):
+        return Desired(rho, rhodot, rhoddot, self.NPOSE, self.NV)
+
+    def pose_error(self, a, b):
+        """The error of pose a against pose b in the NV task coordinates: a - b, or a spatial
+        arm's (p_a - p_b, log(R_a R_b^T))."""
+        if self.SPATIAL:
+            return transform_error(a, b)
+        return [float(a[i]) - float(b[i]) for i in range(3)]
 
     def Trajectory(self, kind, start, end, move_time, rest_time=0.0, moves=1):
         return Trajectory(self.NJ3, kind, start, end, move_time, rest_time, moves)
@@ -429,8 +574,8 @@ class Controller:
         if kind == "newton":
             theta = list(warm)
             for it in range(p.ik_max_iterations + 1):
-                full = self.model.rigid_tip_pose(p.model, theta)
-                r = [float(full[rows[i]]) - rho[rows[i]] for i in range(self.NT)]
+                err = self.pose_error(self._rigid_tip_pose(p.model, theta), rho)
+                r = [err[rows[i]] for i in range(self.NT)]
                 residual = 0.0
                 for v in r:
                     if abs(v) > residual:
@@ -442,7 +587,7 @@ class Controller:
                 if it == p.ik_max_iterations:
                     break
                 # theta -= J^T (J J^T + damping^2 I)^-1 r
-                J = _task_matrix(self.model.rigid_jacobian(p.model, theta), rows)
+                J = _task_matrix(self.model.rigid_jacobian(p.model, theta), rows, self.NV)
                 A = []
                 for i in range(self.NT):
                     row = []
@@ -453,8 +598,8 @@ class Controller:
                         row.append(s)
                     A.append(row)
                 status, LU, perm = _lu(A, 0.0)
-                if status:
-                    return ERR_IK_NOT_CONVERGED, np.array(theta)
+                if status:   # undamped, at a singular pose
+                    return ERR_SINGULAR_JACOBIAN, np.array(theta)
                 step = _matvec_t(J, _lu_solve(LU, perm, r))
                 theta = [theta[i] - step[i] for i in range(nj)]
             return ERR_IK_NOT_CONVERGED, np.array(theta)
@@ -486,6 +631,35 @@ class Controller:
             if cand is None or dist < best:
                 best, cand = dist, sol
         return OK, np.array(cand)
+
+    def _static_deflection(self, p, theta):
+        """(status, q): the arm at theta deflected by its own weight, q = (theta, q_es) with
+        K_ee q_es = -g_e(theta, 0); its tip is the eq. 50 blend's rigid end, so that a
+        gravity-loaded arm at rest has its mu-tip output at its real tip for every mu."""
+        NJ = self.NJ
+        q = np.concatenate([np.asarray(theta, dtype=float), np.zeros(self.NE)])
+        g = self.model.gravity(p.model, q)
+        K_ee = self.model.stiffness(p.model)[NJ:, NJ:]
+        status, LU, perm = _lu([list(map(float, row)) for row in K_ee], 0.0)
+        if status:
+            return ERR_NONFINITE_RESULT, None
+        q[NJ:] = _lu_solve(LU, perm, [-float(v) for v in g[NJ:]])
+        return OK, q
+
+    def _rest_gravity(self, p, q_static, theta_t, ft, J, alpha):
+        """The fixed modes' correction making the feedforward's gravity at rest the arm's own:
+        g_theta(q_static) - (J^T J_t^+T g_r(theta_t) + a redundant arm's null-space part), the
+        rigid robot's links being straight where the real ones sag (FX(rest_gravity))."""
+        NJ = self.NJ
+        g = self.model.gravity(p.model, q_static)
+        zero = [0.0] * NJ
+        g_r = [float(v) for v in self.model.rigid_regressor_product(p.model, theta_t, zero, zero, zero, alpha)]
+        z = ft.solve_transposed(g_r)
+        mapped = _matvec_t(J, z)
+        if ft.redundant:
+            task_part = _matvec_t(ft.J, z)
+            mapped = [mapped[i] + (g_r[i] - task_part[i]) for i in range(NJ)]
+        return [float(g[i]) - mapped[i] for i in range(NJ)]
 
     def _estimator_step(self, p, s, m, fj, Je, tau_d):
         """Eq. 12 without C_e, Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^+T tau_d, by one
@@ -567,37 +741,47 @@ class Controller:
           eq. 50 simplifications).
         """
         NJ, NE, NP, NT, rows, model = self.NJ, self.NE, self.NP, self.NT, self.TASK_ROWS, self.model
+        NV = self.NV
         zero = np.zeros(NJ)
         full = p.mode == MODE_FIXED_FULL
         adaptive = p.mode == MODE_ADAPTIVE
         if not all(_finite(x) for x in (m.theta, m.thetadot, m.rho, m.rhodot, d.rho, d.rhodot, d.rhoddot)) \
                 or (full and not (_finite(m.q_e) and _finite(m.q_edot))):
             return ERR_NONFINITE_INPUT, zero
+        sags = self.arm.gravity and NE > 0
+        if sags:
+            status, q_static = self._static_deflection(p, m.theta)
+            if status:
+                return status, zero
         status, theta_t = self.inverse_kinematics(p, m.rho, s.theta_warm)
         if status:
             return status, zero
         theta_t = [float(x) for x in theta_t]
-        Jt = _task_matrix(model.rigid_jacobian(p.model, theta_t), rows)
+        Jt = _task_matrix(model.rigid_jacobian(p.model, theta_t), rows, NV)
         ft = _JFactor(Jt, p.rcond_min)
         if ft.status:
             return ERR_SINGULAR_JACOBIAN, zero
         thetadot_t = ft.solve(_task_vector(m.rhodot, rows))
-        Jdot_t = _task_matrix(model.rigid_jacobian_dot(p.model, theta_t, thetadot_t), rows)
+        Jdot_t = _task_matrix(model.rigid_jacobian_dot(p.model, theta_t, thetadot_t), rows, NV)
         mu = float(p.mu)
         if full:
             if not NE:
                 return ERR_BAD_PARAMETERS, zero   # a rigid arm has no elastic estimator
             q = np.concatenate([m.theta, mu * m.q_e[:NE]])
-            rho_mu = model.tip_pose(p.model, q)   # the mu-scaled deflection's tip
+            rho_mu = self._tip_pose(p.model, q)   # the mu-scaled deflection's tip
             q = np.concatenate([m.theta, m.q_e[:NE]])
             Jth3, Je_full = model.jacobians(p.model, q)
-            Jth3, Je_full = _rows(Jth3, 3, NJ), _rows(Je_full, 3, NE)
+            Jth3, Je_full = _rows(Jth3, NV, NJ), _rows(Je_full, NV, NE)
             rhodot_mu = _matvec(Jth3, [float(x) for x in m.thetadot])
             shift_dot = _matvec(Je_full, [float(x) for x in m.q_edot[:NE]])
-            rhodot_mu = [rhodot_mu[i] + mu * shift_dot[i] for i in range(3)]   # eq. 5
+            rhodot_mu = [rhodot_mu[i] + mu * shift_dot[i] for i in range(NV)]   # eq. 5
             shift = _matvec(Je_full, [float(x) for x in s.q_ed[:NE]])
             shift_dot = _matvec(Je_full, [float(x) for x in s.q_ed_dot[:NE]])
-            e = [float(rho_mu[r]) - (float(d.rho[r]) - (1.0 - mu) * shift[r]) for r in rows]
+            if self.SPATIAL:   # the desired pose shifted by the estimate
+                err = transform_error(rho_mu, d.rho)
+                e = [err[r] + (1.0 - mu) * shift[r] for r in rows]
+            else:
+                e = [float(rho_mu[r]) - (float(d.rho[r]) - (1.0 - mu) * shift[r]) for r in rows]
             edot = [rhodot_mu[r] - (float(d.rhodot[r]) - (1.0 - mu) * shift_dot[r]) for r in rows]
             J = [Jth3[r] for r in rows]
             Je = [Je_full[r] for r in rows]
@@ -605,10 +789,17 @@ class Controller:
             if fj.status:
                 return ERR_SINGULAR_JACOBIAN, zero
         else:
-            rho_r = model.rigid_tip_pose(p.model, m.theta)
-            J3 = _rows(model.rigid_jacobian(p.model, m.theta), 3, NJ)
+            if sags:
+                rho_r = self._tip_pose(p.model, q_static)
+            else:
+                rho_r = self._rigid_tip_pose(p.model, m.theta)
+            J3 = _rows(model.rigid_jacobian(p.model, m.theta), NV, NJ)
             rhodot_r = _matvec(J3, [float(x) for x in m.thetadot])
-            e = [mu * float(m.rho[r]) + (1.0 - mu) * float(rho_r[r]) - float(d.rho[r]) for r in rows]
+            if self.SPATIAL:
+                err = _blended_error(mu, m.rho, rho_r, d.rho)
+                e = [err[r] for r in rows]
+            else:
+                e = [mu * float(m.rho[r]) + (1.0 - mu) * float(rho_r[r]) - float(d.rho[r]) for r in rows]
             edot = [mu * float(m.rhodot[r]) + (1.0 - mu) * rhodot_r[r] - float(d.rhodot[r]) for r in rows]
             J = [J3[r] for r in rows]
         rd_task = _task_vector(d.rhodot, rows)
@@ -666,6 +857,9 @@ class Controller:
                 if status:
                     return status, zero
                 tau_fb = [tau_fb[i] + tau_n[i] for i in range(NJ)]
+        if sags and not adaptive:
+            correction = self._rest_gravity(p, q_static, theta_t, ft, J, alpha_hat)
+            tau_ff = [tau_ff[i] + correction[i] for i in range(NJ)]
         if not (_finite(tau_ff) and _finite(tau_fb) and _finite(alpha_next)):
             return ERR_NONFINITE_RESULT, zero
         if full:
@@ -681,15 +875,27 @@ class Controller:
         s.steps += 1
         return OK, tau
 
-    @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: Desired())
+    @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: self.Desired())
     def trajectory_point(self, tr, t):
         """(status, Desired) of a trajectory at time t: TRAJ_TASK_QUINTIC rho_d between two poses
         (eq. 52), TRAJ_JOINT_QUINTIC rho_d = F_r(theta_bar) with its rates J theta_bar' and
         J theta_bar'' + Jdot theta_bar' (eqs. 53-54), theta_bar a joint quintic."""
         if not (tr.move_time > 0.0) or not (tr.rest_time >= 0.0) or tr.moves < 1 or not math.isfinite(t) \
                 or not (_finite(tr.start) and _finite(tr.end)):
-            return ERR_BAD_PARAMETERS, Desired()
+            return ERR_BAD_PARAMETERS, self.Desired()
         lam, lamd, lamdd = _back_and_forth(t, tr.move_time, tr.rest_time, tr.moves)
+        if tr.kind == TRAJ_TASK_QUINTIC and self.SPATIAL:
+            # the position a quintic line, the orientation R_0 exp(lam w), w = log(R_0^T R_1),
+            # whose angular rate is lam' R_0 w
+            start, end = [float(x) for x in tr.start[:6]], [float(x) for x in tr.end[:6]]
+            R0 = _so3_exp(start[3:])
+            w = _so3_log(_t_mul(R0, _so3_exp(end[3:])))
+            axis = _matvec(R0, w)
+            delta = [end[i] - start[i] for i in range(3)]
+            p_ = [start[i] + lam * delta[i] for i in range(3)]
+            R = _mul(R0, _so3_exp([lam * w[i] for i in range(3)]))
+            return _checked(self.Desired(_join(R, p_), [lamd * v for v in delta] + [lamd * v for v in axis],
+                                         [lamdd * v for v in delta] + [lamdd * v for v in axis]))
         if tr.kind == TRAJ_TASK_QUINTIC:
             delta = tr.end[:3] - tr.start[:3]
             return _checked(Desired(tr.start[:3] + lam * delta, lamd * delta, lamdd * delta))
@@ -701,8 +907,8 @@ class Controller:
             spec = self.DEFAULT_MODEL
             J = model.rigid_jacobian(spec, th)
             Jd = model.rigid_jacobian_dot(spec, th, thd)
-            return _checked(Desired(model.rigid_tip_pose(spec, th), J @ thd, J @ thdd + Jd @ thd))
-        return ERR_BAD_PARAMETERS, Desired()
+            return _checked(self.Desired(self._rigid_tip_pose(spec, th), J @ thd, J @ thdd + Jd @ thd))
+        return ERR_BAD_PARAMETERS, self.Desired()
 
     def plant_dynamics(self, t, x, u, plant=None):
         """xdot = (qd, qdd) of the plant, x = (q, qd), u = tau, with the runtime parameters
@@ -722,12 +928,16 @@ class Controller:
         Jt, Je = self.model.jacobians(self.DEFAULT_MODEL, q)   # kinematics: no runtime parameter
         rhodot = Jt @ qd[:NJ] + (Je @ qd[NJ:] if NE else 0.0)
         pad = np.zeros(self.NE1 - NE)
-        return self.Measurement(q[:NJ], qd[:NJ], self.model.tip_pose(self.DEFAULT_MODEL, q), rhodot,
+        return self.Measurement(q[:NJ], qd[:NJ], self._tip_pose(self.DEFAULT_MODEL, q), rhodot,
                                 np.concatenate([q[NJ:], pad]), np.concatenate([qd[NJ:], pad]))
 
     def gauges(self, beam_name, curvature):
         """np.array([u(L), u'(L)]) of a beam's tip from the curvatures u''(x_i) at its GAUGES gauges
-        (strain = -(thickness / 2) u''), by the least-squares cubic of section 7.1 (eq. 51)."""
+        (strain = -(thickness / 2) u''), by the least-squares cubic of section 7.1 (eq. 51).
+        A spatial arm's: np.array([v(L), v'(L), w(L), w'(L), phi(L)]) from GAUGES readings per
+        family the beam has (v'', w'', phi'), each plane by eq. 51, the twist by b1 x + b2 x^2."""
+        if self.SPATIAL:
+            return self._gauges_spatial(beam_name, curvature)
         G = self.arm.gauge_fits[beam_name]
         c = [float(x) for x in curvature]
         tip = []
@@ -736,4 +946,21 @@ class Controller:
             for i in range(1, len(row)):
                 s += row[i] * c[i]
             tip.append(s)
+        return np.array(tip)
+
+    def _gauges_spatial(self, beam_name, readings):
+        """flexarm_control.c's gauge_tip_spatial: a family the beam lacks reads nothing, tip zero."""
+        G, T = self.arm.gauge_fits[beam_name], self.arm.gauge_twist_fits[beam_name]
+        r = [float(x) for x in readings]
+        tip = [0.0] * 5
+        k = 0
+        for f, present in enumerate(self.arm.gauge_families[beam_name]):
+            if not present:
+                continue
+            for row, at in ((G[0], 2 * f), (G[1], 2 * f + 1)) if f < 2 else ((T, 4),):
+                s = row[0] * r[k]
+                for i in range(1, GAUGES):
+                    s += row[i] * r[k + i]
+                tip[at] = s
+            k += GAUGES
         return np.array(tip)

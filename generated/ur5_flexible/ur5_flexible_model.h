@@ -221,6 +221,12 @@ void ur5_flexible_rigid_jacobian_dot(const ur5_flexible_params *p,
                                      const double thetadot[UR5_FLEXIBLE_NJ],
                                      double Jdot[6 * UR5_FLEXIBLE_NJ]);
 
+/* the end-effector transform T = [R p; 0 0 0 1], row-major, from the joint angles and each beam's tip values (v_L, v'_L, w_L, w'_L, phi_L), zero for a family it lacks (its foreshortening that of eq. 51's cubic through them). In: p (the runtime parameters), theta[6], tips[10]. Out: T[4x4 row-major]. 356 arithmetic operations. */
+void ur5_flexible_tip_transform_from_beam_tips(const ur5_flexible_params *p,
+                                               const double theta[UR5_FLEXIBLE_NJ],
+                                               const double tips[5 * UR5_FLEXIBLE_NB],
+                                               double T[4 * 4]);
+
 /* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by an unrolled LDL^T.
    In: p, q[16], qd[16], tau[6]. Out: qdd[16] (zero on failure). Returns UR5_FLEXIBLE_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass

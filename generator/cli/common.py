@@ -130,12 +130,3 @@ def check_output_folder(path, flag: str):
     if path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
         raise OutputPathError(f"{flag} {path}: is not writable")
     _writable_parent(path, flag)
-
-
-def refuse_spatial(spec, command: str):
-    """The closed-loop commands need the controllers, emitted for planar arms only so far."""
-    from ..errors import FlexarmError
-    if not spec.is_planar:
-        raise FlexarmError(f"{spec.source}: '{spec.name}' is a spatial arm, and `flexarm {command}` "
-                           "runs its controllers, which flexarm emits for planar arms only so far; "
-                           "`flexarm check` and `flexarm generate` model spatial arms (the plant)")

@@ -1,7 +1,6 @@
 """`flexarm generate`: emit C99, C++ and Python for an arm, through the one pipeline."""
 from __future__ import annotations
 
-import sys
 
 from . import EXIT_OK
 from .common import add_verbose, progress, spec_warnings
@@ -30,7 +29,4 @@ def run(args) -> int:
     stages = progress(args)
     stages.stage(f"loaded {args.spec}")
     generate(spec, args.output, real=args.real, progress=stages)
-    if not spec.is_planar and not args.quiet:
-        print(f"{args.output}: the plant of the spatial arm '{spec.name}' (its controllers are "
-              "emitted for planar arms only so far)", file=sys.stderr)
     return EXIT_OK

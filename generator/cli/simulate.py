@@ -7,7 +7,7 @@ import sys
 
 from ..errors import FlexarmError
 from . import EXIT_OK
-from .common import (UsageError, add_verbose, check_output_file, check_output_folder, refuse_spatial,
+from .common import (UsageError, add_verbose, check_output_file, check_output_folder,
                      spec_warnings)
 
 EXIT_INTERRUPTED = 130      # 128 + SIGINT, as a shell reports a command stopped by Ctrl-C
@@ -57,7 +57,6 @@ def _run(args) -> int:
     # simulate always shows its derived/simulated/wrote stage lines; -v adds the loading stages
     progress = Progress(True)
     spec = load_spec(args.spec)
-    refuse_spatial(spec, "simulate")
     if args.verbose:
         progress.stage(f"loaded {args.spec}")
     spec_warnings(args, spec)
@@ -142,13 +141,17 @@ def _speed(factor) -> str:
 
 
 def format_summary(r) -> str:
+    from ..sim.verdict import task_units
     rows = r.get("task_rows", [0, 1, 2])      # only the task coordinates the arm controls
+    units = task_units(len(r.get("max_tracking_error") or ()) != 6)
+    heads = [f"{units[i][0]} ({units[i][1]})" for i in rows]
+    widths = [max(8, len(h)) for h in heads]
 
     def mm(v):
         if v is None:
             return "n/a"
-        return " ".join(f"{'n/a':>{w}s}" if v[i] is None else f"{1e3 * v[i]:{w}.3f}"
-                        for i, w in ((i, 8 if i < 2 else 10) for i in rows))
+        return " ".join(f"{'n/a':>{w}s}" if v[i] is None else f"{units[i][2] * v[i]:{w}.3f}"
+                        for i, w in zip(rows, widths))
 
     def number(v, form):
         return "n/a" if v is None else format(v, form)
@@ -158,8 +161,7 @@ def format_summary(r) -> str:
     lines = [f"{r['scenario']} ({r['backend']}, mu = {mu}): {r['steps']} samples, "
              f"{r['wall_time_s']:.3f} s wall"
              + (f", {_speed(speed)}x real time" if speed is not None else ""),
-             f"  {'':34s} " + " ".join(("{:>8s}", "{:>8s}", "{:>10s}")[i].format(
-                 ("x (mm)", "y (mm)", "phi (mrad)")[i]) for i in rows),
+             f"  {'':34s} " + " ".join(f"{h:>{w}s}" for h, w in zip(heads, widths)),
              f"  {'max tracking error':34s} {mm(r['max_tracking_error'])}",
              f"  {'final tracking error':34s} {mm(r['final_tracking_error'])}",
              f"  {'residual error 1 s after motion':34s} {mm(r['residual_error_after_motion'])}"]

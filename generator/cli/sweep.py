@@ -14,7 +14,7 @@ import sys
 import threading
 
 from . import EXIT_OK
-from .common import UsageError, add_verbose, progress, spec_warnings, refuse_spatial
+from .common import UsageError, add_verbose, progress, spec_warnings
 
 MAX_SAMPLES = 100_000   # Monte Carlo points: days of runs on a cluster; more is a typo
 
@@ -107,7 +107,6 @@ def _run(args, points, client) -> int:
     stages = progress(args)    # the loading stages, shown with -v
     spec = load_spec(args.spec)
     sw.check_runtime(points, spec, "grid" if args.grid else "ranges")
-    refuse_spatial(spec, "sweep")
     spec_warnings(args, spec)
     stages.stage(f"loaded {args.spec}")
     scenario = load_scenario(args.scenario)

@@ -7,7 +7,7 @@ import math
 import sys
 
 from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_file, progress, spec_warnings, refuse_spatial
+from .common import UsageError, add_verbose, check_output_file, progress, spec_warnings
 
 
 def register(subparsers):
@@ -56,7 +56,6 @@ def run(args) -> int:
     check_output_file(args.json, "--json")
     stages = progress(args)
     spec = load_spec(args.spec)
-    refuse_spatial(spec, "tune")
     stages.stage(f"loaded {args.spec}")
     spec_warnings(args, spec)
     base = load_scenario(args.scenario) if args.scenario else None

@@ -4,14 +4,15 @@ from __future__ import annotations
 import json
 
 from . import EXIT_FAILURE, EXIT_OK
-from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings, refuse_spatial
+from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings
 
 
 def register(subparsers):
     verify = subparsers.add_parser("verify", help="emit, compile and check one arm end to end")
     verify.add_argument("spec", help="the arm's YAML spec")
-    verify.add_argument("--pose", required=True, help="joint angles t1,t2,... (rad) of the "
-                        "passivity analysis; write --pose=-pi/8,... for a leading minus")
+    verify.add_argument("--pose", required=True, help="joint angles t1,t2,... (rad, one per joint, "
+                        "planar or spatial) of the passivity analysis; write --pose=-pi/8,... for "
+                        "a leading minus")
     verify.add_argument("--scenario", metavar="S.yaml", help="certify this scenario's controller "
                         "(default: the emitted defaults on the default motion)")
     verify.add_argument("--json", action="store_true", help="print the report as one JSON object")
@@ -27,7 +28,6 @@ def run(args) -> int:
 
     stages = progress(args)
     spec = load_spec(args.spec)
-    refuse_spatial(spec, "verify")
     stages.stage(f"loaded {args.spec}")
     spec_warnings(args, spec)
     theta = parse_pose(args.pose, len(spec.joints), [j.name for j in spec.joints])
@@ -59,7 +59,12 @@ def format_verify(r) -> str:
              f"({e['runs']} random input runs)"]
     if s.get("available"):
         lines.append(f"  [{mark(s['passed'])}] Theorem 1 storage identity (eqs. 17-19) on the "
-                     f"payload-dominated model: {s['worst_relative_error']:.1e}")
+                     f"payload-dominated model: {s['worst_relative_error']:.1e}"
+                     + (f" (gravity {s['gravity']})" if s.get("gravity") else ""))
+        cut = [t for t in s.get("durations", []) if t < s["duration"]]
+        if cut:
+            lines.append(f"    {len(cut)} run(s) ended early (at t = {min(cut):.3g} s of {s['duration']:g} s) "
+                         "near a singular pose, where J_theta^-T tau blows up")
     else:
         lines.append(f"  [n/a ] Theorem 1 storage identity: {s['reason']}")
     p = r["passivity_deficit"]
@@ -67,6 +72,8 @@ def format_verify(r) -> str:
     lines.append("    payload x " + "".join(f"{'mu = ' + format(mu, 'g'):>13s}" for mu in p["mu"]))
     for scale, row in zip(p["payload_scale"], p["deficit"]):
         lines.append(f"    {scale:9g} " + "".join(f"{v:13.3e}" for v in row))
+    if p.get("note"):
+        lines.append(f"    {p['note']}")
     lines += _controller_lines(r["controller"]) + _convergence_lines(r["mode_convergence"])
     lines.append("verified" if r["passed"] else "VERIFICATION FAILED")
     return "\n".join(lines)

@@ -99,20 +99,23 @@ STRUCTS = (
     Struct("measurement", "What the controller measures; q_e and q_edot are read only in MODE_FIXED_FULL.", (
         Field("real", "theta", "NJ", "joint angles (rad)"),
         Field("real", "thetadot", "NJ", "joint rates (rad/s)"),
-        Field("real", "rho", "3", "end-effector pose (x, y, phi) (m, m, rad)"),
-        Field("real", "rhodot", "3", "its rate"),
+        Field("real", "rho", "NPOSE", "end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 "
+              "transform [R p; 0 0 0 1] (row-major, m) on a spatial one"),
+        Field("real", "rhodot", "NV", "its rate: (xdot, ydot, phidot), or the twist (v; omega) in the base "
+              "frame (m/s, rad/s)"),
         Field("real", "q_e", "NE1", "elastic coordinates"),
         Field("real", "q_edot", "NE1", "their rates"),
     )),
-    Struct("desired", "A desired task-space point (all three components; the controller uses its task rows).", (
-        Field("real", "rho", "3", "pose (x, y, phi)"),
-        Field("real", "rhodot", "3", "rate"),
-        Field("real", "rhoddot", "3", "acceleration"),
+    Struct("desired", "A desired task-space point (every component; the controller uses its task rows).", (
+        Field("real", "rho", "NPOSE", "pose, as measurement.rho"),
+        Field("real", "rhodot", "NV", "rate, as measurement.rhodot"),
+        Field("real", "rhoddot", "NV", "acceleration (m/s^2, rad/s^2)"),
     )),
     Struct("trajectory", "A rest-to-rest quintic, once or back and forth.", (
         Field("int", "kind", "", "TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC"),
-        Field("real", "start", "NJ3", "rho (3) or theta (NJ)"),
-        Field("real", "end", "NJ3", "rho (3) or theta (NJ)"),
+        Field("real", "start", "NJ3", "the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; "
+              "r the rotation vector of the orientation), or theta (NJ)"),
+        Field("real", "end", "NJ3", "as start"),
         Field("real", "move_time", "", "duration of one move (s)"),
         Field("real", "rest_time", "", "rest between reversals (s)"),
         Field("int", "moves", "", "1: one move; more: back and forth with rests"),

@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import textwrap
 
-from ..model.arm_data import GAUGE_POLYNOMIAL_POWERS, GAUGES_PER_BEAM
+from ..model.arm_data import (GAUGE_POLYNOMIAL_POWERS, GAUGES_PER_BEAM, SPATIAL_FAMILIES,
+                              TWIST_POLYNOMIAL_POWERS)
 from .printer import RealType
+
+# what a spatial beam's gauges of each family read, in the emitted comments
+FAMILY_READINGS = {"y": "v''", "z": "w''", "t": "phi'"}
 
 IK_MACROS = {"angle": "FLEXARM_IK_ANGLE", "planar2": "FLEXARM_IK_PLANAR2",
              "planar3": "FLEXARM_IK_PLANAR3", "newton": "FLEXARM_IK_NEWTON"}
@@ -32,19 +36,31 @@ def control_context(arm, real: RealType, defaults=None) -> dict:
                       "fit": [_c_list(row, real) for row in b.fit],
                       "py_fit": [_py_list(row) for row in b.fit],
                       "positions": _c_list(b.positions, real), "py_positions": _py_list(b.positions)})
+        if not arm.planar:
+            present = [f in b.families for f in SPATIAL_FAMILIES]
+            beams[-1].update({
+                "readings": len(b.families), "twist_fit": _c_list(b.twist_fit, real),
+                "py_twist_fit": _py_list(b.twist_fit),
+                "families": ", ".join(str(int(x)) for x in present),
+                "py_families": ", ".join(str(bool(x)) for x in present),
+                "readings_text": ", ".join(FAMILY_READINGS[f] for f in b.families)})
     zero_row = ", ".join([real.literal(0.0)] * GAUGES_PER_BEAM)
     context = {
         "nt": len(task.rows), "task_rows": ", ".join(map(str, task.rows)),
         "task_text": ", ".join(task.names),
-        "ne1": max(arm.ne, 1), "nj3": max(arm.nj, 3), "gauges": GAUGES_PER_BEAM,
+        "ne1": max(arm.ne, 1), "nj3": arm.trajectory_size, "gauges": GAUGES_PER_BEAM,
+        "nv": arm.task_dimension, "npose": arm.pose_size, "spatial": not arm.planar,
+        "task_coordinates": "(x, y, phi)" if arm.planar else "(x, y, z, rx, ry, rz)",
         "gauge_polynomial": " + ".join(f"c{p} x^{p}" for p in GAUGE_POLYNOMIAL_POWERS),
+        "twist_polynomial": " + ".join(f"b{p} x{'^' + str(p) if p > 1 else ''}"
+                                       for p in TWIST_POLYNOMIAL_POWERS),
         "ik_macro": IK_MACROS[ik.kind], "ik_kind": ik.kind, "ik_text": ik.description,
         "ik_planar": [(name, real.literal(v)) for name, v in ik.planar_values().items()],
         "py_ik_planar": [(name, repr(float(v))) for name, v in ik.planar_values().items()],
         "K_ee": _c_list(K_ee, real), "D_ee": _c_list(D_ee, real),
         "py_K_ee": _py_list(K_ee), "py_D_ee": _py_list(D_ee),
         "beams": beams, "gauge_zero_row": zero_row, "single": real.name == "float",
-        "runtime_elastic": arm.runtime_elastic,
+        "runtime_elastic": arm.runtime_elastic, "gravity": arm.gravity,
     }
     if defaults is not None:
         d = defaults

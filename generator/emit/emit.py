@@ -56,7 +56,7 @@ TEMPLATES = {
 MODEL_TEMPLATES = ("model.h.jinja", "model.c.jinja", "model.py.jinja", "model.hpp.jinja")
 # runtime_c/ files the emitted code needs, copied verbatim
 RUNTIME_FILES = ("flexarm_real.h", "flexarm_linalg.h", "flexarm_rk4.h", "flexarm_filter.h",
-                 "flexarm_trajectory.h", "flexarm_control.h", "flexarm_control.c")
+                 "flexarm_trajectory.h", "flexarm_so3.h", "flexarm_control.h", "flexarm_control.c")
 # the package's Python controller library, copied verbatim beside NAME_control.py
 PYTHON_CONTROLLER = ("controller.py", "flexarm_controller.py")
 C_SUFFIXES = (".c", ".h", ".hpp")
@@ -118,7 +118,7 @@ def environment() -> jinja2.Environment:
 def _eigen_name(arg) -> str:
     names = {("NQ",): "VectorQ", ("NQ", "NQ"): "MatrixQ", ("3",): "Vector3", ("3", "NJ"): "Matrix3J",
              ("3", "NE"): "Matrix3E", ("NJ",): "VectorJ", ("NJ", "NP"): "MatrixJP",
-             ("2*NB",): "VectorTips", ("2*NQ",): "VectorX", ("1",): "Vector1",
+             ("2*NB",): "VectorTips", ("5*NB",): "VectorTips", ("2*NQ",): "VectorX", ("1",): "Vector1",
              ("NP",): "VectorP", ("4", "4"): "Matrix4", ("6", "NJ"): "Matrix6J",
              ("6", "NE"): "Matrix6E"}
     return names[tuple(arg.dims)]
@@ -248,6 +248,7 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS, d
         "redundant": arm.task.redundant,
         "task_names": list(arm.task.names), "task_rows_list": list(arm.task.rows),
         "planar": arm.planar,
+        "rigid_pose_function": "rigid_tip_pose" if arm.planar else "rigid_tip_transform",
         "twist_rows": [(name.upper(), k) for k, name in enumerate(SPATIAL_TASK_NAMES)],
     })
     if arm.example is not None:      # example_main.c: its move and gains (ArmData.example)
@@ -256,6 +257,7 @@ def build_context(ks, real: RealType, section_operations=C_SECTION_OPERATIONS, d
             "example_start": ", ".join(real.literal(v) for v in ex.start),
             "example_end": ", ".join(real.literal(v) for v in ex.end),
             "example_move": real.literal(ex.move_time),
+            "example_substeps": ex.substeps,
             "example_duration": real.literal(ex.move_time + 1.0),
             "example_Kp": ", ".join(real.literal(v) for row in ex.Kp for v in row),
             "example_Kd": ", ".join(real.literal(v) for row in ex.Kd for v in row),

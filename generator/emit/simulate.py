@@ -10,10 +10,12 @@ from .printer import RealType
 SIMULATOR_RUNTIME = "flexarm_simulate.c"
 
 
-def log_columns(nq: int, nj: int, np_: int) -> dict:
-    """name -> (first column, width) of one simulation log row."""
-    layout = [("t", 1), ("x", 2 * nq), ("rho", 3), ("rhodot", 3), ("rho_measured", 3),
-              ("rho_d", 3), ("rhodot_d", 3), ("tau", nj), ("tau_ff", nj), ("tau_fb", nj),
+def log_columns(nq: int, nj: int, np_: int, nv: int = 3) -> dict:
+    """name -> (first column, width) of one simulation log row. The poses are logged as their nv
+    task coordinates: (x, y, phi), or a spatial arm's (x, y, z, rx, ry, rz), r the rotation
+    vector; their rates as (xdot, ydot, phidot) or the twist (v; omega)."""
+    layout = [("t", 1), ("x", 2 * nq), ("rho", nv), ("rhodot", nv), ("rho_measured", nv),
+              ("rho_d", nv), ("rhodot_d", nv), ("tau", nj), ("tau_ff", nj), ("tau_fb", nj),
               ("alpha_hat", np_)]
     out, start = {}, 0
     for name, width in layout:
@@ -22,15 +24,15 @@ def log_columns(nq: int, nj: int, np_: int) -> dict:
     return out
 
 
-def log_width(nq, nj, np_) -> int:
-    return sum(w for _, w in log_columns(nq, nj, np_).values())
+def log_width(nq, nj, np_, nv=3) -> int:
+    return sum(w for _, w in log_columns(nq, nj, np_, nv).values())
 
 
 def simulator_sources(controller_ks, plant_ks, real: str = "double") -> dict:
     """{file name: bytes}: the driver's binding simulate.c and the runtime driver it includes."""
     r = RealType(real)
     arm = controller_ks.arm
-    cols = log_columns(arm.nq, arm.nj, arm.np)
+    cols = log_columns(arm.nq, arm.nj, arm.np, arm.task_dimension)
     psi2 = [v for b in arm.gauges for row in b.curvature_from_modes for v in row]
     inverse = [v for b in arm.gauges for row in b.modes_from_curvature for v in row]
     context = {
@@ -38,12 +40,15 @@ def simulator_sources(controller_ks, plant_ks, real: str = "double") -> dict:
         "ctrl": arm.name, "plant": plant_ks.name, "P": arm.name.upper(), "real": r.name,
         "columns": [(name.upper(), start) for name, (start, _) in cols.items()
                     if name not in ("t", "x")],
-        "log_width": log_width(arm.nq, arm.nj, arm.np), "beams": bool(arm.gauges),
+        "log_width": log_width(arm.nq, arm.nj, arm.np, arm.task_dimension), "beams": bool(arm.gauges),
         "beam_offsets": ", ".join(str(b.coords[0]) for b in arm.gauges),
         "beam_modes": ", ".join(str(len(b.coords)) for b in arm.gauges),
         "psi2": ", ".join(r.literal(v) for v in psi2),
         "modes_from_curvature": ", ".join(r.literal(v) for v in inverse),
         "gauge_functions": ", ".join(f"{arm.name}_gauges_{b.name}" for b in arm.gauges),
+        "spatial": not arm.planar,
+        "beam_readings": ", ".join(str(b.readings) for b in arm.gauges),
+        "readings": sum(b.readings for b in arm.gauges),
     }
     return {"simulate.c": environment().get_template("simulate.c.jinja").render(context).encode(),
             SIMULATOR_RUNTIME: (resource_dir("runtime_c") / SIMULATOR_RUNTIME).read_bytes()}

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from ..model.arm_data import SPATIAL_TIPS
 from ..model.payload_dominated import payload_dominated
 from .affine import fold_affine
 from .kernels import Arg, Kernel, KernelSet, count_arithmetic
@@ -121,9 +122,10 @@ SPATIAL_TWIST = "linear then angular velocity of the end effector in the base fr
 
 def _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne):
     """A spatial arm's kernels: the planar list with the pose kernels as 4 x 4 transforms, the
-    Jacobians with six rows (SPATIAL_TWIST), and no gauge reconstruction (its gauges come with its
-    controllers)."""
+    Jacobians with six rows (SPATIAL_TWIST), and the gauges' kinematics from five tip values per
+    beam."""
     T = Arg("T", 4, 4, dims=("4", "4"))
+    nb = sx.tips.numel() // SPATIAL_TIPS
     replaced = {
         "tip_pose": ("tip_transform", SPATIAL_POSE, [(Q, sx.q)], [(T, sx.tip_transform)]),
         "jacobians": ("jacobians", f"rigid and elastic Jacobians: the {SPATIAL_TWIST} is "
@@ -140,8 +142,14 @@ def _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne):
         "rigid_jacobian_dot": ("rigid_jacobian_dot", "d/dt J_theta(theta, 0) along thetadot",
                                [(TH, sx.theta), (THD, sx.thetadot)],
                                [(Arg("Jdot", 6, nj, dims=("6", "NJ")), sx.Jdot_r)]),
+        "tip_pose_from_beam_tips": (
+            "tip_transform_from_beam_tips", f"the {SPATIAL_POSE}, from the joint angles and each "
+            "beam's tip values (v_L, v'_L, w_L, w'_L, phi_L), zero for a family it lacks (its "
+            "foreshortening that of eq. 51's cubic through them)",
+            [(TH, sx.theta), (Arg("tips", SPATIAL_TIPS * nb, dims=("5*NB",)), sx.tips)],
+            [(T, sx.rho_from_tips)]),
     }
-    return [replaced.get(spec[0], spec) for spec in specs if spec[0] != "tip_pose_from_beam_tips"]
+    return [replaced.get(spec[0], spec) for spec in specs]
 
 
 def lower(model, progress=None, fold=True) -> KernelSet:
@@ -206,7 +214,7 @@ def lower(model, progress=None, fold=True) -> KernelSet:
     ]
     if not arm.planar:
         specs = _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne)
-    pd = payload_dominated(model, sx) if model.planar else None
+    pd = payload_dominated(model, sx)   # None without flexible links or a square task Jacobian
     if pd is not None:
         X = Arg("x", 2 * n, dims=("2*NQ",), doc="(theta, q_e, thetadot, q_edot)")
         MU = Arg("mu", 1, dims=("1",), doc="mu of the mu-tip output")

@@ -115,17 +115,48 @@ def _wrap(angle):
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+def pose_residual(target, pose) -> np.ndarray:
+    """target - pose in task coordinates: (x, y, phi) with the angle modulo 2 pi, or a spatial
+    arm's (x, y, z, rotation vector) with the orientation's part log(R_target R^T), the rotation
+    whose rate is the Jacobian's omega."""
+    target, pose = np.asarray(target, dtype=float), np.asarray(pose, dtype=float)
+    residual = target - pose
+    if len(target) == 3:
+        residual[2] = _wrap(residual[2])
+    else:
+        from scipy.spatial.transform import Rotation
+        R = Rotation.from_rotvec(target[3:]) * Rotation.from_rotvec(pose[3:]).inv()
+        residual[3:] = R.as_rotvec()
+    return residual
+
+
+def beam_tips(model, x) -> dict:
+    """Per beam, over the states x (rows (q, qd)): (its tip deflection in m: |v(L)| planar,
+    sqrt(v(L)^2 + w(L)^2) spatial; its tip twist phi(L) in rad, or None where it does not twist)."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    out = {}
+    for beam in model.spec.beams:
+        q = x[:, list(model.beam_coords[beam.name])]
+        integrals = model.integrals[beam.name]
+        if model.planar:
+            out[beam.name] = (np.abs(q @ integrals.psi_tip), None)
+            continue
+        ny, nz, nt = integrals.ny, integrals.nz, integrals.nt
+        v = q[:, :ny] @ integrals.psi_y_tip
+        w = q[:, ny:ny + nz] @ integrals.psi_z_tip if nz else 0.0
+        out[beam.name] = (np.sqrt(v ** 2 + w ** 2), q[:, ny + nz:] @ integrals.chi_tip if nt else None)
+    return out
+
+
 def rigid_pose(num, target, theta, rows, tolerance=1e-12, iterations=30):
-    """F_r^-1(target) on the controlled rows (target a full (x, y, phi), its angle compared modulo
-    2 pi) by Newton's least-squares steps from theta, the solution nearest it; None when the
-    residual does not fall below 1e-6. tolerance 0 takes every iteration (to rounding)."""
+    """F_r^-1(target) on the controlled rows (target the full task coordinates, pose_residual) by
+    Newton's least-squares steps from theta, the solution nearest it; None when the residual does
+    not fall below 1e-6. tolerance 0 takes every iteration (to rounding)."""
     theta = np.asarray(theta, dtype=float)
     zeros = np.zeros(num.ne)
     for _ in range(iterations):
         q = np.concatenate([theta, zeros])
-        residual = np.asarray(target, dtype=float) - num.tip_pose(q)
-        residual[2] = _wrap(residual[2])
-        residual = residual[rows]
+        residual = pose_residual(target, num.tip_pose(q))[rows]
         if not np.all(np.isfinite(residual)):
             return None
         if np.abs(residual).max() < tolerance:

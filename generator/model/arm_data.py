@@ -10,15 +10,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.linalg import block_diag
 
-from ..spec.structure import task_rows
-
-TASK_NAMES = ("x", "y", "phi")
-# a spatial arm's end-effector twist: linear velocity, then angular (docs/physics.md)
-SPATIAL_TASK_NAMES = ("x", "y", "z", "rx", "ry", "rz")
-FULL_POSE_JOINTS = 6     # a spatial arm with this many joints or more controls the full pose
+from ..spec.structure import PLANAR_TASK as TASK_NAMES
+from ..spec.structure import SPATIAL_TASK as SPATIAL_TASK_NAMES   # a spatial twist: v, then omega
+from ..spec.structure import chosen_task_rows
 GAUGES_PER_BEAM = 3
 GAUGE_POLYNOMIAL_POWERS = (2, 3)   # the cubic u = c2 x^2 + c3 x^3 of eq. 51
+# a spatial beam's twist phi = b1 x + b2 x^2 (phi(0) = 0 at the clamp), fitted to phi'(x_i)
+TWIST_POLYNOMIAL_POWERS = (1, 2)
+SPATIAL_FAMILIES = ("y", "z", "t")  # bending along y, along z, torsion: a beam's q order
+SPATIAL_TIPS = 5                    # per beam (v(L), v'(L), w(L), w'(L), phi(L))
 REACH_SLACK = 1e-9                 # |cos| of the 2R triangle allowed above 1 by rounding
 
 
@@ -31,13 +33,11 @@ class TaskSpace:
     redundant: bool
 
 
-def task_space(nj: int, planar: bool = True) -> TaskSpace:
-    """Planar: task_rows. Spatial: the full pose from six joints on, else the position."""
-    if planar:
-        rows = task_rows(nj)
-        return TaskSpace(rows, tuple(TASK_NAMES[r] for r in rows), nj > len(rows))
-    rows = tuple(range(6)) if nj >= FULL_POSE_JOINTS else (0, 1, 2)
-    return TaskSpace(rows, tuple(SPATIAL_TASK_NAMES[r] for r in rows), nj > len(rows))
+def task_space(nj: int, planar: bool = True, task=None) -> TaskSpace:
+    """The spec's `task` (names), else the default (structure.chosen_task_rows)."""
+    rows = chosen_task_rows(nj, planar, task)
+    names = TASK_NAMES if planar else SPATIAL_TASK_NAMES
+    return TaskSpace(rows, tuple(names[r] for r in rows), nj > len(rows))
 
 
 # the fields of the C runtime's flexarm_ik_planar, in its order
@@ -98,6 +98,24 @@ def tip_from_curvature(length: float) -> np.ndarray:
     return tip @ np.linalg.pinv(A)
 
 
+def twist_from_rate(length: float) -> np.ndarray:
+    """The 1 x k row T with phi(L) = T phi', phi'_i = phi'(x_i) the shear gauges' twist rates, of
+    the least-squares fit of phi = b1 x + b2 x^2 (TWIST_POLYNOMIAL_POWERS) to them."""
+    x = gauge_positions(length)
+    A = np.column_stack([p * x ** (p - 1) for p in TWIST_POLYNOMIAL_POWERS])
+    return np.array([[length ** p for p in TWIST_POLYNOMIAL_POWERS]]) @ np.linalg.pinv(A)
+
+
+def cubic_foreshortening(length: float) -> np.ndarray:
+    """The 2 x 2 Q with int_0^L u'^2 dx = t^T Q t for the cubic of eq. 51 through the tip values
+    t = (u(L), u'(L)): how the tip kernel foreshortens a beam from its tips alone."""
+    powers = GAUGE_POLYNOMIAL_POWERS
+    A = np.array([[length ** p for p in powers], [p * length ** (p - 1) for p in powers]])
+    H = np.array([[p * r * length ** (p + r - 1) / (p + r - 1) for r in powers] for p in powers])
+    Ainv = np.linalg.inv(A)
+    return Ainv.T @ H @ Ainv
+
+
 def _rows(a) -> tuple:
     return tuple(tuple(float(v) for v in row) for row in np.atleast_2d(a))
 
@@ -114,12 +132,63 @@ class GaugeBeam:
     curvature_from_modes: tuple     # k x modes
     modes_from_curvature: tuple     # modes x k
 
+    @property
+    def readings(self) -> int:
+        """Gauge readings of the beam per sample."""
+        return len(self.positions)
+
+    def tips_from_readings(self) -> np.ndarray:
+        """The linear map of the beam's readings to its tip values: the fit G (2 x k)."""
+        return np.array(self.fit)
+
+
+@dataclass(frozen=True)
+class SpatialGaugeBeam(GaugeBeam):
+    """A spatial beam's gauges: at each station a bending gauge per bending plane it has (the
+    curvature v'' or w'') and, if it twists, a shear gauge (the twist rate phi'). Its readings
+    are k per family, in `families` order (SPATIAL_FAMILIES, q's). `fit` is eq. 51's for both
+    planes (it depends on L alone), `twist_fit` the 1 x k T of phi(L) = T phi';
+    curvature_from_modes maps the beam's modes to all its readings (block diagonal over the
+    families) and modes_from_curvature is its pseudo-inverse, family by family."""
+    families: tuple = ("y",)
+    twist_fit: tuple = ()
+
+    @property
+    def readings(self) -> int:
+        return len(self.families) * len(self.positions)
+
+    def tips_from_readings(self) -> np.ndarray:
+        """SPATIAL_TIPS x readings: (v, v', w, w', phi)(L), zero rows for a family it lacks."""
+        k = len(self.positions)
+        out = np.zeros((SPATIAL_TIPS, self.readings))
+        for n, family in enumerate(self.families):
+            cols = slice(n * k, (n + 1) * k)
+            if family == "t":
+                out[4, cols] = self.twist_fit
+            else:
+                at = 2 * SPATIAL_FAMILIES.index(family)
+                out[at:at + 2, cols] = self.fit
+        return out
+
 
 def gauge_beam(name, length, coords, shapes) -> GaugeBeam:
     x = gauge_positions(length)
     psi2 = shapes.evaluate(x, 2).T            # gauges x modes
     return GaugeBeam(name, float(length), tuple(coords), tuple(float(v) for v in x),
                      _rows(tip_from_curvature(length)), _rows(psi2), _rows(np.linalg.pinv(psi2)))
+
+
+def spatial_gauge_beam(name, length, coords, shapes: dict) -> SpatialGaugeBeam:
+    """shapes: family -> its shapes (psi_y, psi_z: bending, read as curvatures; chi: torsion,
+    read as the twist rate), those of the families the beam has."""
+    x = gauge_positions(length)
+    families = tuple(f for f in SPATIAL_FAMILIES if f in shapes)
+    blocks = [shapes[f].evaluate(x, 1 if f == "t" else 2).T for f in families]   # gauges x modes
+    return SpatialGaugeBeam(
+        name, float(length), tuple(coords), tuple(float(v) for v in x),
+        _rows(tip_from_curvature(length)), _rows(block_diag(*blocks)),
+        _rows(block_diag(*(np.linalg.pinv(b) for b in blocks))), families,
+        tuple(float(v) for v in twist_from_rate(length)[0]))
 
 
 @dataclass(frozen=True)
@@ -143,10 +212,11 @@ class ArmData:
     D: tuple
     task: TaskSpace
     ik: InverseKinematics
-    gauges: tuple                   # GaugeBeam per flexible link, from the base
+    gauges: tuple                   # GaugeBeam (SpatialGaugeBeam) per flexible link, from the base
     example: "ExampleLoop" = None   # the emitted example_main.c's move and gains
     planar: bool = True             # False: a spatial arm (6-row Jacobians, tip transform)
     runtime: tuple = ()             # spec.runtime.RuntimeValue per runtime parameter
+    gravity: bool = False           # the spec has gravity (the controllers' static sag)
 
     @property
     def runtime_elastic(self) -> bool:
@@ -169,6 +239,16 @@ class ArmData:
     def task_dimension(self) -> int:
         """Rows of the Jacobians: (x, y, phi), or a spatial arm's (v; omega)."""
         return 3 if self.planar else 6
+
+    @property
+    def pose_size(self) -> int:
+        """Values of a pose: (x, y, phi), or a spatial arm's 4 x 4 transform, row-major."""
+        return 3 if self.planar else 16
+
+    @property
+    def trajectory_size(self) -> int:
+        """Values of a trajectory's end point: its task coordinates or its joint angles."""
+        return max(self.nj, self.task_dimension)
 
     @property
     def coordinate_macros(self) -> tuple:
@@ -195,17 +275,37 @@ class ExampleLoop:
     move_time: float                # s
     Kp: tuple                       # NT x NT
     Kd: tuple
+    substeps: int = 5               # RK4 steps of the plant per 200 Hz period
 
 
-def example_loop(num, nj, ne, rows) -> ExampleLoop:
-    """The example loop of EXAMPLE_* above, from the model's numeric evaluators."""
-    start = np.array([0.0] + [math.pi / 4] * (nj - 1))
+EXAMPLE_SAMPLE_HZ = 200.0
+EXAMPLE_STEPS_PER_PERIOD = 10       # RK4 steps per period of the fastest mode (the project's rule)
+
+
+def spatial_start(nj: int) -> np.ndarray:
+    """A spatial arm's start: -pi/8 at the base, -pi/4 at the shoulder (raised, for a pitching
+    shoulder), pi/2 at every joint beyond, so that no elbow or wrist is near straight, nor the tip
+    over the base's axis: where a task Jacobian is singular and a gravity-loaded arm cannot be
+    held by task-space gains."""
+    return np.array(([-math.pi / 8, -math.pi / 4] + [math.pi / 2] * (nj - 2))[:nj])
+
+
+def example_start(nj: int, planar: bool = True) -> np.ndarray:
+    """The example loop's start: (0, pi/4, ...) on a planar arm, spatial_start on a spatial one."""
+    return np.array([0.0] + [math.pi / 4] * (nj - 1)) if planar else spatial_start(nj)
+
+
+def example_loop(num, nj, ne, rows, fastest_hz=0.0, planar=True) -> ExampleLoop:
+    """The example loop of EXAMPLE_* above, from the model's numeric evaluators; fastest_hz: the
+    arm's fastest mode at the start pose, which sets the plant's substeps."""
+    start = example_start(nj, planar)
     J = num.jacobians(np.concatenate([start, np.zeros(ne)]))[0][list(rows)]
     J_plus = np.linalg.pinv(J)          # the start pose may be singular for an odd arm
     L = J_plus.T @ num.rigid_mass_matrix(start) @ J_plus    # the task-space inertia
     w = 2 * math.pi * EXAMPLE_HZ
+    substeps = max(5, math.ceil(EXAMPLE_STEPS_PER_PERIOD * fastest_hz / EXAMPLE_SAMPLE_HZ))
     return ExampleLoop(tuple(start), tuple(start + EXAMPLE_MOVE_RAD), EXAMPLE_MOVE_S,
-                       _rows(w * w * L), _rows(2 * EXAMPLE_ZETA * w * L))
+                       _rows(w * w * L), _rows(2 * EXAMPLE_ZETA * w * L), substeps)
 
 
 def source_name(source: str) -> str:

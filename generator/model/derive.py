@@ -31,8 +31,10 @@ from ..spec.geometry import rpy_matrix
 from ..spec.runtime import runtime_slices, runtime_values, with_values
 from . import formulation as fm
 from . import spatial as sp_fm
-from .arm_data import (ArmData, InverseKinematics, example_loop, gauge_beam, inverse_kinematics,
-                       source_name, task_space)
+from ..spec.structure import task_rows
+from .analysis import arm_frequencies
+from .arm_data import (ArmData, InverseKinematics, example_loop, example_start, gauge_beam,
+                       inverse_kinematics, source_name, spatial_gauge_beam, task_space)
 from .lumping import beam_tip_load, beam_tip_load3, rigid_links, rigid_links3
 from .payload_dominated import payload_dominated
 from .parameters import base_parameters, link_values, parameter_names, parameter_values
@@ -108,7 +110,7 @@ class Model:
 
         self.parameter_names = parameter_names(self.nj, self.planar)
         self.parameter_values = parameter_values(spec)
-        self.task = task_space(self.nj, self.planar)
+        self.task = task_space(self.nj, self.planar, spec.task)
         self.timings = {"beams": time.perf_counter() - t0}
 
         t1 = time.perf_counter()
@@ -267,10 +269,16 @@ class Model:
                                       self.shapes[b.name]) for b in self.spec.beams)
             ik = inverse_kinematics(self.nj, base_reach, [link.reach for link in links],
                                     self.ee_offset)
-            example = example_loop(self.numeric(), self.nj, self.ne, self.task.rows)
-        else:    # a spatial arm's controllers (gauges, inverse kinematics) are not emitted yet
-            gauges, example = (), None
+            if self.task.rows != task_rows(self.nj):     # the closed forms solve the default task
+                ik = InverseKinematics("newton", "damped least squares from the warm start "
+                                       "(the spec's own task)")
+        else:
+            gauges = tuple(spatial_gauge_beam(b.name, b.length, self.beam_coords[b.name],
+                                              self.shapes[b.name]) for b in self.spec.beams)
             ik = InverseKinematics("newton", "damped least squares from the warm start")
+        start = example_start(self.nj, self.planar)
+        fastest = max(arm_frequencies(self, start)["joints_free"], default=0.0)
+        example = example_loop(self.numeric(), self.nj, self.ne, self.task.rows, fastest, self.planar)
         return ArmData(
             planar=self.planar,
             name=self.name, source=source_name(self.spec.source), spec_sha256=self.spec.sha256,
@@ -282,7 +290,8 @@ class Model:
             parameter_values=tuple(float(v) for v in self.parameter_values),
             K=tuple(tuple(float(v) for v in row) for row in self.K),
             D=tuple(tuple(float(v) for v in row) for row in self.D),
-            task=self.task, ik=ik, gauges=gauges, example=example, runtime=self.runtime)
+            task=self.task, ik=ik, gauges=gauges, example=example, runtime=self.runtime,
+            gravity=self.spec.has_gravity)
 
     @cached_property
     def controller_defaults(self):
@@ -294,8 +303,8 @@ class Model:
     @cached_property
     def payload_dominated(self):
         """The payload-dominated model and Theorem 1's storage (payload_dominated.py), or None
-        (a rigid arm; a spatial arm's comes with its controllers)."""
-        return payload_dominated(self) if self.planar else None
+        (a rigid arm, or a task Jacobian that is not square), planar or spatial."""
+        return payload_dominated(self)
 
     # -- base parameters ------------------------------------------------------------------
     @property

@@ -8,6 +8,8 @@ With J = J_t(theta, 0) (task rows, square) and tauhat = J^-T tau:
 storage S_mu = 1/2 thd^T M_tt thd + 1/2 (1 - mu) [q_ed^T Mhat_ee q_ed + q_e^T K_ee q_e] (eq. 17)
 and supply rhodot_mu^T tauhat with rhodot_mu = J thd - (1 - mu) J_e q_ed (eq. 14), so that
 dS/dt = rhodot_mu^T tauhat - (1 - mu) q_ed^T D_ee q_ed (eq. 18).
+Planar or spatial alike: a spatial arm's J are the task rows of its six (v; omega). No gravity,
+as in the paper's eqs. 6-8 (flexarm verify balances gravity's energy on the full model).
 """
 from __future__ import annotations
 

@@ -10,9 +10,12 @@ from __future__ import annotations
 import dataclasses
 
 import casadi as ca
+import numpy as np
 
 from . import formulation as fm
 from . import spatial as sp_fm
+from .arm_data import SPATIAL_TIPS, cubic_foreshortening
+from .spatial_beam import bending_pairs
 
 
 class SXModel:
@@ -55,6 +58,44 @@ def _tip_from_beam_tips(model, theta):
     kin = fm.chain_kinematics(fm.CasadiOps, elements, ca.vertcat(theta, tips), nj + 2 * nb,
                               model.ee_offset)
     return tips, fm.rigid_forward_kinematics(fm.CasadiOps, kin)
+
+
+def _tip_integrals(bi):
+    """A spatial beam as a five-coordinate element whose tip values are its coordinates (v_L,
+    v'_L, w_L, w'_L, phi_L), zero coefficients for a family it lacks. Its foreshortening, which
+    the tips alone do not fix, is that of eq. 51's cubic through them (cubic_foreshortening):
+    exact for a cubic deflection."""
+    y, z, t = bi.ny > 0, bi.nz > 0, bi.nt > 0
+    out = dict(ny=2, nz=2, nt=1, psi_y_tip=[float(y), 0.0], slope_y_tip=[0.0, float(y)],
+               psi_z_tip=[float(z), 0.0], slope_z_tip=[0.0, float(z)], chi_tip=[float(t)])
+    if bi.foreshortening:
+        Q = cubic_foreshortening(bi.length)
+        G = np.zeros((4, 4))
+        G[:2, :2] = Q if y else 0.0
+        G[2:, 2:] = Q if z else 0.0
+        pairs = bending_pairs(2, 2)
+        out.update(pairs=pairs, G_tip_matrix=G,
+                   G_tip=np.array([G[i, j] * (1.0 if i == j else 2.0) for i, j in pairs]))
+    return dataclasses.replace(bi, **out)
+
+
+def _transform_from_beam_tips(model, theta):
+    """(tips, T): the end effector's 4 x 4 transform from the joint angles and each beam's tip
+    values tips = (v_L, v'_L, w_L, w'_L, phi_L) per beam, as the gauges give them."""
+    nj, nb = model.nj, len(model.beam_names)
+    tips = ca.SX.sym("tips", SPATIAL_TIPS * nb)
+    elements, k = [], 0
+    for el in model.elements():
+        if isinstance(el, sp_fm.SpatialBeam):
+            first = nj + SPATIAL_TIPS * k
+            el = sp_fm.SpatialBeam(_tip_integrals(el.integrals),
+                                   tuple(range(first, first + SPATIAL_TIPS)))
+            k += 1
+        elements.append(el)
+    kin = sp_fm.chain_kinematics(fm.CasadiOps, elements, ca.vertcat(theta, tips),
+                                 nj + SPATIAL_TIPS * nb, model.ee_offset)
+    p, R = sp_fm.forward_kinematics(fm.CasadiOps, kin)
+    return tips, ca.vertcat(ca.horzcat(R, p), ca.horzcat(0, 0, 0, 1))
 
 
 def _rigid_gravity(model, kin, theta):
@@ -121,7 +162,8 @@ def build_sx(model, P=None) -> SXModel:
     sx.F_r, sx.rigid_tip_transform = _pose(model, rigid)
     sx.J_r, sx.Jdot_r = J_r, ca.jtimes(J_r, theta, thetadot)
     sx.tau_rigid = tau_rigid
-    sx.tips, sx.rho_from_tips = _tip_from_beam_tips(model, theta) if model.planar else (None, None)
+    sx.tips, sx.rho_from_tips = _tip_from_beam_tips(model, theta) if model.planar else \
+        _transform_from_beam_tips(model, theta)     # spatial: the 4 x 4 transform
 
     sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.alpha = q, qd, theta, thetadot, v, a, alpha
     sx.P = ca.SX.sym("p", 0) if P is None else P

@@ -30,7 +30,7 @@ from .. import controller as flexarm_controller
 from ..cache import cache_root, file_sha256, in_fallback, use_fallback, write_file_atomically
 from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator_sources
 from ..errors import FlexarmError
-from ..model.arm_data import GAUGES_PER_BEAM
+from ..model.arm_data import GAUGES_PER_BEAM, SPATIAL_FAMILIES
 from .cstructs import control_structs, fill, model_params_struct, set_model_params
 
 CC = os.environ.get("CC", "cc")
@@ -244,7 +244,7 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
               moves=setup.moves)
     sensing = fill(Sensing(), realistic=int(setup.realistic), encoder_step=setup.encoder_step,
                    cutoff_hz=setup.cutoff_hz)
-    width = log_width(controller_ks.nq, controller_ks.nj, controller_ks.np)
+    width = log_width(controller_ks.nq, controller_ks.nj, controller_ks.np, controller_ks.arm.task_dimension)
     n = setup.n_steps
     log = np.zeros((n, width))
     x = np.ascontiguousarray(x0, dtype=float).copy()
@@ -348,7 +348,11 @@ def controller_for(model_module, arm):
     data = flexarm_controller.Arm(
         model_module, task_rows=arm.task.rows, K_ee=arm.K_ee, D_ee=arm.D_ee, ik_kind=arm.ik.kind,
         ik_geometry=arm.ik.planar_values(), gauge_fits={b.name: b.fit for b in arm.gauges},
-        gauge_positions=[b.positions for b in arm.gauges] or [[0.0] * GAUGES_PER_BEAM])
+        gauge_positions=[b.positions for b in arm.gauges] or [[0.0] * GAUGES_PER_BEAM],
+        spatial=not arm.planar, gravity=arm.gravity,
+        gauge_twist_fits=None if arm.planar else {b.name: b.twist_fit for b in arm.gauges},
+        gauge_families=None if arm.planar else {
+            b.name: tuple(f in b.families for f in SPATIAL_FAMILIES) for b in arm.gauges})
     return flexarm_controller.Controller(data)
 
 
@@ -383,6 +387,10 @@ class _RateFilter:
     def rate(self, s, x, dt):
         raw = (x - s[2]) / dt if s[3] else 0.0
         s[2], s[3] = x, True
+        return self.filter(s, raw)
+
+    def filter(self, s, raw):
+        """flexarm_butter2_step"""
         y = self.b0 * raw + s[0]
         s[0] = self.b1 * raw - self.a1 * y + s[1]
         s[1] = self.b2 * raw - self.a2 * y
@@ -425,22 +433,42 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
                         setup.move_time, setup.rest_time, setup.moves)
     s = ctl.ControlState()
     status = ctl.control_init(p, s, x0[:nj])
-    cols = log_columns(nq, nj, np_)
-    log = np.zeros((setup.n_steps, log_width(nq, nj, np_)))
+    nv = ks.arm.task_dimension
+    cols = log_columns(nq, nj, np_, nv)
+    log = np.zeros((setup.n_steps, log_width(nq, nj, np_, nv)))
     if status:
         return status, 0, log[:0]
     x = np.array(x0, dtype=float)
     filt = _RateFilter(setup.cutoff_hz, 1 / setup.dt)
-    channels = {"joints": [filt.channel() for _ in range(nj)], "tip": [filt.channel() for _ in range(3)],
+    spatial = not ks.arm.planar
+    channels = {"joints": [filt.channel() for _ in range(nj)],
+                "tip": [filt.channel() for _ in range(6 if spatial else 3)],
                 "modes": [filt.channel() for _ in range(max(ne, 1))]}
     beams = [(b.name, np.array(b.curvature_from_modes), np.array(b.modes_from_curvature), b.coords)
              for b in ks.arm.gauges]
+    previous_rotation = []      # the measured tip's last rotation (spatial), none yet
 
     def true_tip(x):
+        """The plant's tip pose (a spatial arm's as its 16-value transform) and its rate."""
         q, qd = x[:nq], x[nq:]
         Jt, Je = plant.jacobians(plant_params, q)
         rhodot = Jt @ qd[:nj] + (Je @ qd[nj:] if ne else 0.0)
-        return plant.tip_pose(plant_params, q), rhodot
+        pose = np.ravel(plant.tip_transform(plant_params, q)) if spatial else plant.tip_pose(plant_params, q)
+        return pose, rhodot
+
+    def coordinates(pose):
+        """A pose as the log's task coordinates."""
+        return flexarm_controller.transform_coordinates(pose) if spatial else pose
+
+    def twist_step(T):
+        """flexarm_simulate.c's sim_twist_step: the position differenced, the angular velocity
+        log(R_k R_{k-1}^T) / dt, each through the rate filter."""
+        R, pos = flexarm_controller._split(T)
+        w = flexarm_controller._so3_log(flexarm_controller._mul_t(R, previous_rotation[0])) \
+            if previous_rotation else [0.0, 0.0, 0.0]
+        previous_rotation[:] = [R]
+        out = [filt.rate(channels["tip"][i], pos[i], setup.dt) for i in range(3)]
+        return np.array(out + [filt.filter(channels["tip"][3 + i], w[i] / setup.dt) for i in range(3)])
 
     def sense(x, noise):
         rho, rhodot = true_tip(x)
@@ -451,13 +479,19 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
         step = setup.encoder_step
         theta = np.array([step * np.floor(v / step + 0.5) for v in x[:nj]])
         thetadot = np.array([filt.rate(channels["joints"][i], theta[i], setup.dt) for i in range(nj)])
-        tips, qe = [], np.zeros(max(ne, 1))
-        for b, (name, psi2, from_curvature, coords) in enumerate(beams):
-            kappa = psi2 @ x[coords[0]:coords[-1] + 1] + noise[b * GAUGES_PER_BEAM:(b + 1) * GAUGES_PER_BEAM]
+        tips, qe, at = [], np.zeros(max(ne, 1)), 0
+        for name, psi2, from_curvature, coords in beams:
+            readings = psi2.shape[0]   # a spatial beam's: GAUGES per family it has
+            kappa = psi2 @ x[coords[0]:coords[-1] + 1] + noise[at:at + readings]
+            at += readings
             tips += list(ctl.gauges(name, kappa))
             qe[coords[0] - nj:coords[-1] + 1 - nj] = from_curvature @ kappa
-        rho_m = ctl.model.tip_pose_from_beam_tips(p.model, theta, np.array(tips))
-        rhodot_m = np.array([filt.rate(channels["tip"][i], rho_m[i], setup.dt) for i in range(3)])
+        if spatial:
+            rho_m = np.ravel(ctl.model.tip_transform_from_beam_tips(p.model, theta, np.array(tips)))
+            rhodot_m = twist_step(rho_m)
+        else:
+            rho_m = ctl.model.tip_pose_from_beam_tips(p.model, theta, np.array(tips))
+            rhodot_m = np.array([filt.rate(channels["tip"][i], rho_m[i], setup.dt) for i in range(3)])
         qedot = np.array([filt.rate(channels["modes"][i], qe[i], setup.dt) for i in range(len(qe))])
         return ctl.Measurement(theta, thetadot, rho_m, rhodot_m, qe, qedot)
 
@@ -465,7 +499,7 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
         return np.concatenate([x[nq:], plant.forward_dynamics(plant_params, x[:nq], x[nq:], u)])
 
     h = setup.dt / setup.substeps
-    no_noise = np.zeros(len(beams) * GAUGES_PER_BEAM)
+    no_noise = np.zeros(sum(b.readings for b in ks.arm.gauges))
     k = 0
     try:
         for k in range(setup.n_steps):
@@ -481,8 +515,9 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
             rho, rhodot = true_tip(x)
             row = log[k]
             row[0] = t
-            for name, value in (("x", x), ("rho", rho), ("rhodot", rhodot), ("rho_measured", m.rho),
-                                ("rho_d", d.rho), ("rhodot_d", d.rhodot), ("tau", tau),
+            for name, value in (("x", x), ("rho", coordinates(rho)), ("rhodot", rhodot),
+                                ("rho_measured", coordinates(m.rho)), ("rho_d", coordinates(d.rho)),
+                                ("rhodot_d", d.rhodot), ("tau", tau),
                                 ("tau_ff", s.tau_ff), ("tau_fb", s.tau_fb),
                                 ("alpha_hat", s.alpha_hat)):
                 start, width = cols[name]

@@ -29,9 +29,10 @@ def set_model_params(struct, runtime, values):
 def control_structs(ks, real="double"):
     """(Params, State, Measurement, Desired, Trajectory) ctypes Structure classes for `ks`."""
     R = ctypes.c_double if real == "double" else ctypes.c_float
-    nt, nj, ne1, np_, nj3 = len(ks.arm.task.rows), ks.nj, max(ks.ne, 1), ks.np, max(ks.nj, 3)
+    nt, nj, ne1, np_, nj3 = len(ks.arm.task.rows), ks.nj, max(ks.ne, 1), ks.np, ks.arm.trajectory_size
 
-    sizes = {"NT": nt, "NJ": nj, "NE1": ne1, "NP": np_, "NJ3": nj3}
+    sizes = {"NT": nt, "NJ": nj, "NE1": ne1, "NP": np_, "NJ3": nj3, "NV": ks.arm.task_dimension,
+             "NPOSE": ks.arm.pose_size}
     types = {"real": R, "int": ctypes.c_int, "long": ctypes.c_long,
              "params": model_params_struct(ks.arm, real)}
 

@@ -5,10 +5,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .run import Run, phases
+from .run import Run, phases, pose_errors
 from .setup import last_move_end
 
 TASK = [("x", "m"), ("y", "m"), ("phi", "rad")]
+SPATIAL_TASK = [("x", "m"), ("y", "m"), ("z", "m"), ("rx", "rad"), ("ry", "rad"), ("rz", "rad")]
+PARAMETER_UNITS = {"m": "kg", "mx": "kg m", "my": "kg m", "mz": "kg m"}   # the rest are inertias
+
+
+def _parameter_unit(name) -> str:
+    return PARAMETER_UNITS.get(name.split(".")[1], "kg m^2")
 
 
 def _pyplot():
@@ -62,6 +68,7 @@ def rigid_joint_motion(run: Run):
     """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
     path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
     from .. import pipeline
+    from ..controller import coordinates_transform
     from .backends import python_modules
     made = pipeline.render(run.model)
     ctl, _ = python_modules(made, made)
@@ -71,7 +78,8 @@ def rigid_joint_motion(run: Run):
     angles, rates = [], []
     rows = list(ctl.TASK_ROWS)
     for rho_d, rhodot_d in zip(run["rho_d"], run["rhodot_d"]):
-        status, sol = ctl.inverse_kinematics(p, rho_d, theta)
+        pose = rho_d if run.model.planar else coordinates_transform(rho_d)
+        status, sol = ctl.inverse_kinematics(p, pose, theta)
         theta = sol if status == 0 else theta
         J = num.jacobians(np.concatenate([theta, np.zeros(run.model.ne)]))[0][rows]
         angles.append(theta)
@@ -103,6 +111,7 @@ def write_plots(run: Run, directory) -> list:
         paths.append(path)
 
     rows = list(m.task.rows)                 # only the task coordinates the arm controls
+    task = TASK if m.planar else SPATIAL_TASK
     realistic = run.setup.realistic
     t_end = last_move_end(run.setup)
     verdict = run.verdict
@@ -111,7 +120,7 @@ def write_plots(run: Run, directory) -> list:
     # Fig. 2: task-space tracking (top) and joint motion against the rigid joint motion (bottom)
     fig, axes = _task_and_joint_grid(plt, len(rows), nj)
     for k, i in enumerate(rows):
-        name, unit = TASK[i]
+        name, unit = task[i]
         ax = axes[0, k]
         ax.plot(t, run["rho"][:, i], "-", label="actual")
         if realistic:        # what the controller saw: the strain-gauge reconstruction
@@ -134,15 +143,15 @@ def write_plots(run: Run, directory) -> list:
     # Fig. 3 / 7: tracking errors
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows) + 0.5), sharex=True,
                              squeeze=False)
-    error = run["rho"] - run["rho_d"]
+    error = pose_errors(m, run["rho"], run["rho_d"])
+    measured_error = pose_errors(m, run["rho_measured"], run["rho_d"]) if realistic else None
     for k, i in enumerate(rows):
-        name, unit = TASK[i]
+        name, unit = task[i]
         ax = axes[k, 0]
         shown = "mm" if unit == "m" else "mrad"
         ax.plot(t, 1e3 * error[:, i], label="actual")
         if realistic:
-            ax.plot(t, 1e3 * (run["rho_measured"][:, i] - run["rho_d"][:, i]), lw=0.8, alpha=0.8,
-                    label="measured")
+            ax.plot(t, 1e3 * measured_error[:, i], lw=0.8, alpha=0.8, label="measured")
         ax.axhline(0.0, color="0.6", lw=0.8)
         _mark_motion_end(ax, t_end)
         _mark_events(ax, run.setup)
@@ -155,7 +164,7 @@ def write_plots(run: Run, directory) -> list:
     # Fig. 4: rates, task and joint
     fig, axes = _task_and_joint_grid(plt, len(rows), nj)
     for k, i in enumerate(rows):
-        name, unit = TASK[i]
+        name, unit = task[i]
         ax = axes[0, k]
         ax.plot(t, run["rhodot"][:, i], "-", label="actual")
         ax.plot(t, run["rhodot_d"][:, i], "--", label="desired")
@@ -169,21 +178,34 @@ def write_plots(run: Run, directory) -> list:
         ax.legend(fontsize=8)
     save(fig, "rates.png")
 
-    # Fig. 5: deflection at the outboard end of each flexible link
+    # Fig. 5: deflection at the outboard end of each flexible link, every family it has
     if m.spec.beams:
         fig, axes = plt.subplots(len(m.spec.beams), 1, figsize=(8, 2.6 * len(m.spec.beams)),
                                  sharex=True, squeeze=False)
         for b, beam in enumerate(m.spec.beams):
-            coords = list(m.beam_coords[beam.name])
-            u = x[:, coords] @ m.integrals[beam.name].psi_tip
-            axes[b, 0].plot(t, 1e3 * u, label="tip deflection")
-            _mark_motion_end(axes[b, 0], t_end)
-            _mark_events(axes[b, 0], run.setup)
-            _mark_verdict(axes[b, 0], verdict, run.setup.dt)
-            axes[b, 0].set(ylabel=f"{beam.name} tip deflection (mm)")
-            axes[b, 0].legend(fontsize=8, loc="upper right")
+            ax = axes[b, 0]
+            families = _tip_families(m, beam, x)
+            for label, values, _ in families:
+                ax.plot(t, 1e3 * values, label=label)
+            _mark_motion_end(ax, t_end)
+            _mark_events(ax, run.setup)
+            _mark_verdict(ax, verdict, run.setup.dt)
+            units = sorted({unit for _, _, unit in families})
+            ax.set(ylabel=f"{beam.name} tip ({', '.join(units)})")
+            ax.legend(fontsize=8, loc="upper right")
         axes[-1, 0].set(xlabel="time (s)")
         save(fig, "deflections.png")
+
+    if not m.planar:        # the tip's path in space, actual against desired
+        fig = plt.figure(figsize=(7, 6))
+        ax = fig.add_subplot(projection="3d")
+        ax.plot(*run["rho_d"][:, :3].T, "--", label="desired")
+        ax.plot(*run["rho"][:, :3].T, "-", lw=1.0, label="actual")
+        ax.scatter(*run["rho"][0, :3], color="tab:green", label="start")
+        ax.scatter(*run["rho"][-1, :3], color="tab:red", label="end")
+        ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title="tip path")
+        ax.legend(fontsize=8)
+        save(fig, "tip_path.png")
 
     # Fig. 9: feedforward against feedback torque
     fig, axes = plt.subplots(nj, 1, figsize=(8, 2.4 * nj), sharex=True, squeeze=False)
@@ -212,9 +234,7 @@ def write_plots(run: Run, directory) -> list:
             ax.plot(t, true[:, i], ls="--", color="0.5", label="the plant's")
             if k == 0:
                 ax.legend(fontsize=8)
-            unit = {"m": "kg", "mx": "kg m", "my": "kg m", "Izz": "kg m^2", "I": "kg m^2"}[
-                m.parameter_names[i].split(".")[1]]
-            ax.set(ylabel=f"{m.parameter_names[i]} ({unit})")
+            ax.set(ylabel=f"{m.parameter_names[i]} ({_parameter_unit(m.parameter_names[i])})")
         for k in range(len(adapted), rows * cols):
             axes[k // cols, k % cols].axis("off")
         for ax in axes[-1]:
@@ -229,6 +249,23 @@ def write_plots(run: Run, directory) -> list:
     if run.setup.events:
         save(_phase_figure(plt, run), "phases.png")
     return paths
+
+
+def _tip_families(model, beam, x) -> list:
+    """(label, values, unit) of a beam's tip motion per deformation family: a planar beam's
+    deflection v(L); a spatial one's v(L) (along y), w(L) (along z) and twist phi(L), each it has.
+    Deflections in mm, the twist in mrad (values x 1e3)."""
+    q = x[:, list(model.beam_coords[beam.name])]
+    integrals = model.integrals[beam.name]
+    if model.planar:
+        return [("tip deflection v(L)", q @ integrals.psi_tip, "mm")]
+    ny, nz, nt = integrals.ny, integrals.nz, integrals.nt
+    out = [("v(L), along y", q[:, :ny] @ integrals.psi_y_tip, "mm")]
+    if nz:
+        out.append(("w(L), along z", q[:, ny:ny + nz] @ integrals.psi_z_tip, "mm"))
+    if nt:
+        out.append(("twist phi(L)", q[:, ny + nz:] @ integrals.chi_tip, "mrad"))
+    return out
 
 
 def _phase_figure(plt, run):

@@ -16,6 +16,7 @@ from .. import pipeline
 from ..spec.scenario import check_against_model
 from .backends import Interrupted, run_c, run_python
 from .setup import RunRefused, Setup, last_move_end, make_setup  # noqa: F401 (RunRefused)
+from .verdict import angle_rows, pose_errors, position_rows
 
 SETTLE_AFTER_MOTION = 1.0   # s: residual error is measured from this long after the last move
 
@@ -89,12 +90,8 @@ class Run:
 def plant_variant(spec, payload_scale=1.0, name=None):
     """The same arm with its payload scaled, by default under its own name (NAME_plant) so that
     its emitted model links beside the controller's."""
-    p = spec.payload
-    payload = dataclasses.replace(p, mass=p.mass * payload_scale,
-                                  first_moment=p.first_moment * payload_scale,
-                                  first_moment_y=p.first_moment_y * payload_scale,
-                                  inertia=p.inertia * payload_scale)
-    return dataclasses.replace(spec, name=name or f"{spec.name}_plant", payload=payload)
+    return dataclasses.replace(spec, name=name or f"{spec.name}_plant",
+                               payload=spec.payload.scaled(payload_scale))
 
 
 _RENDERED = weakref.WeakKeyDictionary()
@@ -109,6 +106,20 @@ def rendered(model, model_only=False):
     return made[model_only]
 
 
+def static_deflection(plant, setup) -> np.ndarray:
+    """The plant's elastic coordinates at rest at the start pose: q_e = -K_ee^-1 g_e(theta0, 0),
+    its links sagging under their weight (zero without gravity), from its emitted model with the
+    run's runtime values; so that a run starts at rest where a real arm would be."""
+    arm = plant.kernels.arm
+    if not arm.gravity or not arm.ne:
+        return np.zeros(arm.ne)
+    from .backends import model_module, params_of
+    module = model_module(plant)
+    p = params_of(module, setup.plant_params)
+    g = module.gravity(p, np.concatenate([setup.theta0, np.zeros(arm.ne)]))
+    return -np.linalg.solve(module.stiffness(p)[arm.nj:, arm.nj:], g[arm.nj:])
+
+
 def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None,
              plant_params=None, model_params=None) -> Run:
     """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's),
@@ -121,17 +132,21 @@ def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=N
     check_against_model(scenario, model, len(model.task.rows))
     if backend not in ("c", "python"):
         raise FlexarmError(f"unknown backend {backend!r}: pick one of c, python")
+    if plant_model is not None and plant_model is not model and plant_model.name == model.name:
+        # the two emitted models would share their C and Python names: one would stand for both
+        raise FlexarmError(f"the plant and the controller's arm are both named {model.name!r}: "
+                           "name the plant's spec otherwise (sim.run.plant_variant does)")
     setup = make_setup(scenario, model, mu=mu, duration=duration, backend=backend,
                        plant_params=plant_params, model_params=model_params)
     controller = rendered(model)
     plant = controller if plant_model is None or plant_model is model \
         else rendered(plant_model, model_only=True)
     ks = controller.kernels
-    x0 = np.concatenate([setup.theta0, np.zeros(model.ne), np.zeros(model.n)])
+    x0 = np.concatenate([setup.theta0, static_deflection(plant, setup), np.zeros(model.n)])
     timer = []
 
     def make_run(status, log, interrupted=False):
-        cols = {name: log[:, s:s + w] for name, (s, w) in log_columns(ks.nq, ks.nj, ks.np).items()}
+        cols = {name: log[:, s:s + w] for name, (s, w) in log_columns(ks.nq, ks.nj, ks.np, ks.arm.task_dimension).items()}
         return Run(model, scenario, setup, backend, status, cols, timer[0] if timer else 0.0,
                    interrupted, None if plant_model is model else plant_model)
 
@@ -156,17 +171,32 @@ def _abs_max(values):
     return _finite_or_none(np.abs(values).max(axis=0))
 
 
+def tip_deflections(model, x) -> tuple:
+    """({beam: largest tip deflection (m)}, {beam: largest tip twist (rad)}, the latter only for
+    beams that twist; analysis.beam_tips)."""
+    from ..model.analysis import beam_tips
+    bending, twist = {}, {}
+    for name, (tip, phi) in beam_tips(model, x).items():
+        value = _abs_max(tip[:, None])
+        bending[name] = None if value is None else value[0]
+        if phi is not None:
+            value = _abs_max(phi[:, None])
+            twist[name] = None if value is None else value[0]
+    return bending, twist
+
+
 def metrics(run: Run) -> dict:
     """The `--json` metrics of issue 4 (SI units; arrays in task or joint order). Values a run
     too short (or stopped too early) to have are None, as are NaN and infinite ones."""
     m, setup = run.model, run.setup
     t = run.t
     n = len(t)
-    error = run["rho"] - run["rho_d"]
+    error = pose_errors(m, run["rho"], run["rho_d"])
     x = run["x"]
     out = {
         "scenario": run.scenario.name, "backend": run.backend,
-        # the rows of rho = (x, y, phi) the arm controls; the error arrays keep all three
+        # the rows of the task coordinates ((x, y, phi), or (x, y, z, rx, ry, rz) on a spatial
+        # arm) the arm controls; the error arrays keep them all
         "task_rows": list(m.task.rows), "task": list(m.task.names),
         "mu": setup.mu if math.isfinite(setup.mu) else None,
         "status": run.status, "status_text": status_text(run.status),
@@ -178,12 +208,9 @@ def metrics(run: Run) -> dict:
     settle = last_move_end(setup) + SETTLE_AFTER_MOTION
     after = t >= settle
     out["residual_error_after_motion"] = _abs_max(error[after]) if after.any() else None
-    deflections = {}
-    for beam in m.spec.beams:
-        coords = list(m.beam_coords[beam.name])
-        deflection = _abs_max((x[:, coords] @ m.integrals[beam.name].psi_tip)[:, None])
-        deflections[beam.name] = None if deflection is None else deflection[0]
-    out["max_tip_deflection"] = deflections
+    out["max_tip_deflection"], twist = tip_deflections(m, x)
+    if twist:
+        out["max_tip_twist"] = twist
     out["max_torque"] = _abs_max(run["tau"])
     if setup.events:
         out["phases"] = phase_metrics(run)
@@ -222,24 +249,26 @@ def phases(setup) -> list:
 def phase_metrics(run: Run) -> list:
     """Per phase of a run with payload events (phases): its span, the payload mass the plant
     carries (kg), whether the controller knew it and its mu, the RMS and largest tip position
-    tracking error sqrt(e_x^2 + e_y^2) (m; the angle's largest |e_phi| in rad) and the largest
-    torque per joint (N m)."""
+    tracking error |e_position| (m; the angle's largest |e_phi|, or a spatial arm's largest
+    rotation error |log(R R_d^T)|, in rad) and the largest torque per joint (N m)."""
     setup, m = run.setup, run.model
-    t, e = run.t, run["rho"] - run["rho_d"]
+    t, e = run.t, pose_errors(m, run["rho"], run["rho_d"])
+    positions, angles = position_rows(m), angle_rows(m)
     mass_index = _payload_mass_index(m)
     spans = phases(setup)
     out = []
     for k, (start, plant, told, mu) in enumerate(spans):
         stop = spans[k + 1][0] if k + 1 < len(spans) else setup.n_steps
         inside = (t >= start * setup.dt - 1e-12) & (t < stop * setup.dt - 1e-12)
-        position = np.hypot(e[inside, 0], e[inside, 1]) if inside.any() else np.zeros(0)
+        position = np.linalg.norm(e[inside][:, positions], axis=1) if inside.any() else np.zeros(0)
         out.append({
             "start_s": start * setup.dt, "end_s": stop * setup.dt,
             "payload_mass_kg": None if mass_index is None else float(plant[mass_index]),
             "controller_told": told, "mu": mu,
             "rms_position_error_m": float(np.sqrt(np.mean(position ** 2))) if position.size else None,
             "max_position_error_m": float(position.max()) if position.size else None,
-            "max_angle_error_rad": float(np.abs(e[inside, 2]).max()) if position.size else None,
+            "max_angle_error_rad": float(np.linalg.norm(e[inside][:, angles], axis=1).max())
+            if position.size else None,
             "max_torque_Nm": _abs_max(run["tau"][inside]),
         })
     return out
@@ -252,10 +281,11 @@ def _payload_mass_index(model):
 
 
 def cycle_rms_position_error(run: Run) -> list:
-    """Per period of a move and the rest after it: the RMS of sqrt(e_x^2 + e_y^2)."""
+    """Per period of a move and the rest after it: the RMS of the position error's norm (m)."""
     setup = run.setup
     period = setup.move_time + setup.rest_time
-    e = run["rho"][:, :2] - run["rho_d"][:, :2]
+    rows = position_rows(run.model)
+    e = run["rho"][:, rows] - run["rho_d"][:, rows]
     norm2 = (e ** 2).sum(axis=1)
     out = []
     for k in range(setup.moves):

@@ -57,7 +57,7 @@ class Setup:
     realistic: bool
     encoder_step: float
     cutoff_hz: float
-    noise: np.ndarray | None       # n_steps x (NB * gauges) curvature noise, None when none
+    noise: np.ndarray | None       # n_steps x gauge_readings noise, None when none
     plant_params: np.ndarray = None   # the plant's runtime values at the start (Model.runtime)
     model_params: np.ndarray = None   # those the controller knows at the start
     events: tuple = ()                # ParameterEvent per payload event, in time order
@@ -100,6 +100,12 @@ def _count(n) -> str:
     return f"{n:.3g}".replace("e+0", "e").replace("e+", "e")
 
 
+def gauge_readings(model) -> int:
+    """Gauge readings per sample: GAUGES per beam and deformation family (a planar beam's
+    curvatures; a spatial beam's bending along y and z and twist rates, those it has)."""
+    return sum(len(b.families) for b in model.spec.beams) * GAUGES_PER_BEAM
+
+
 def run_size(scenario, model, duration=None) -> tuple:
     """(control samples, log width, gauge noise width) of a run, by arithmetic alone."""
     seconds = scenario.duration if duration is None else duration
@@ -116,8 +122,8 @@ def run_size(scenario, model, duration=None) -> tuple:
                          "lower sample_rate")
     samples = round(ratio)            # a Python int, however large
     realistic = scenario.sensing.model == "realistic" and scenario.sensing.curvature_noise > 0
-    noise = len(model.beam_names) * GAUGES_PER_BEAM if realistic else 0
-    return samples, log_width(model.n, model.nj, len(model.parameter_names)), noise
+    noise = gauge_readings(model) if realistic else 0
+    return samples, log_width(model.n, model.nj, len(model.parameter_names), 3 if model.planar else 6), noise
 
 
 def too_large(scenario, model, duration=None, backend="c"):
@@ -160,6 +166,16 @@ def parameter_events(scenario, model, dt, plant_params, zeroed) -> tuple:
     return tuple(out)
 
 
+def resting_deflection(model, theta) -> np.ndarray:
+    """The elastic coordinates of the arm at rest at joint angles theta: q_e = -K_ee^-1
+    g_e(theta, 0), its links sagging under their weight (zero without gravity)."""
+    nj = model.nj
+    if not model.spec.has_gravity or not model.ne:
+        return np.zeros(model.ne)
+    g = model.numeric().gravity(np.concatenate([theta, np.zeros(model.ne)]))
+    return -np.linalg.solve(model.K[nj:, nj:], g[nj:])
+
+
 def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_params=None,
                model_params=None) -> Setup:
     """The run's numbers; refuses (RunRefused) a run beyond the limits before allocating it.
@@ -178,18 +194,18 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         np.zeros(adapt.size, dtype=bool)
     alpha0 = known_parameters(model, model_params, zeroed)
     start, end = np.array(tr.start), np.array(tr.end)
-    nj3 = max(model.nj, 3)
-    if tr.kind == "task_quintic":
+    nj3 = max(model.nj, 3 if model.planar else 6)    # the task coordinates or the joint angles
+    if tr.kind == "task_quintic":     # the tip of the arm at rest at those joint angles
         num = model.numeric()
-        start = num.tip_pose(np.concatenate([start, np.zeros(model.ne)]))
-        end = num.tip_pose(np.concatenate([end, np.zeros(model.ne)]))
+        start = num.tip_pose(np.concatenate([start, resting_deflection(model, start)]))
+        end = num.tip_pose(np.concatenate([end, resting_deflection(model, end)]))
     dt = 1.0 / scenario.sample_rate
     n_steps = int(round((scenario.duration if duration is None else duration) / dt))
-    nb = len(model.beam_names)
+    readings = gauge_readings(model)
     rng = np.random.default_rng(sensing.seed)
     realistic = sensing.model == "realistic"
-    noise = (rng.normal(0.0, sensing.curvature_noise, (n_steps, nb * GAUGES_PER_BEAM))
-             if realistic and sensing.curvature_noise > 0 and nb else None)
+    noise = (rng.normal(0.0, sensing.curvature_noise, (n_steps, readings))
+             if realistic and sensing.curvature_noise > 0 and readings else None)
     return Setup(
         mode=MODES[ctl.mode], Kp=gain_matrix(ctl.Kp, nt, False), Kd=gain_matrix(ctl.Kd, nt, False),
         Lambda=gain_matrix(ctl.Lambda, nt, True),

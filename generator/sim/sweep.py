@@ -225,15 +225,11 @@ def perturbed_controller_spec(spec, error: float):
     for e in spec.chain:
         if isinstance(e, Joint):
             chain.append(dataclasses.replace(e, rotor_inertia=e.rotor_inertia * k))
-        elif isinstance(e, RigidBody):
-            chain.append(dataclasses.replace(e, mass=e.mass * k, first_moment=e.first_moment * k,
-                                             first_moment_y=e.first_moment_y * k, inertia=e.inertia * k))
+        elif isinstance(e, RigidBody):     # a spatial body's whole tensor and moment too
+            chain.append(e.scaled(k))
         elif isinstance(e, FlexibleBody):
             chain.append(dataclasses.replace(e, mass=e.mass * k))
-    p = spec.payload
-    payload = dataclasses.replace(p, mass=p.mass * k, first_moment=p.first_moment * k,
-                                  first_moment_y=p.first_moment_y * k, inertia=p.inertia * k)
-    return dataclasses.replace(spec, chain=tuple(chain), payload=payload)
+    return dataclasses.replace(spec, chain=tuple(chain), payload=spec.payload.scaled(k))
 
 
 def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
@@ -296,13 +292,15 @@ def _derived(spec):
 
 
 def _position(error, rows):
-    """The size of a task-space error [e_x, e_y, e_phi] in the rows the arm controls: the
-    position sqrt(e_x^2 + e_y^2) where it controls x and y, else |e_phi| (rad; a one-joint arm);
-    None without one (a run too short, or a value that was not finite)."""
-    used = [i for i in rows if i < 2] or list(rows)
+    """The size of a task-space error [e_x, e_y, e_phi] (a spatial arm's [e_x, e_y, e_z, e_r...])
+    in the rows the arm controls: the norm of its controlled position rows (m), else of its angle
+    rows (rad; a one-joint arm, or a task of orientations alone); None without one (a run too
+    short, or a value that was not finite)."""
+    positions = 3 if error is not None and len(error) == 6 else 2
+    used = [i for i in rows if i < positions] or list(rows)
     if not error or any(error[i] is None for i in used):
         return None
-    return float(np.hypot(*[error[i] for i in used])) if len(used) > 1 else float(abs(error[used[0]]))
+    return float(math.hypot(*[error[i] for i in used]))
 
 
 def _largest(values):

@@ -41,8 +41,10 @@ EXIT_CODES = {SETTLED: 0, TOO_SHORT: 0, NOT_SETTLED: 1, DIVERGED: 1, OUTSIDE: 1,
               INTERRUPTED: 130}
 
 # settle_tolerance when the scenario gives none, per task row (x, y, phi): 1 mm in position, and
-# in angle the 5 mrad that move a point 0.2 m from the end effector (a payload's size) by 1 mm
+# in angle the 5 mrad that move a point 0.2 m from the end effector (a payload's size) by 1 mm;
+# a spatial arm's (x, y, z, rx, ry, rz): 1 mm, and 2 mrad of orientation error |log(R R_d^T)|
 DEFAULT_SETTLE_TOLERANCE = (0.001, 0.001, 0.005)
+DEFAULT_SPATIAL_SETTLE_TOLERANCE = (0.001, 0.001, 0.001, 0.002, 0.002, 0.002)
 TIP_DEFLECTION_LIMIT = 0.10         # of the beam's length: the assumed-mode model is linear in u
 # omega h of RK4 on an undamped mode: |R(i omega h)| <= 1 up to omega h = 2 sqrt(2) = 2.83; past
 # 2.8 the integrated mode grows by the step alone, whatever the arm does
@@ -80,12 +82,43 @@ def settle_tolerance(scenario, model) -> np.ndarray:
     given = getattr(scenario, "settle_tolerance", ())
     if given:
         return np.array(given, dtype=float)
-    return np.array([DEFAULT_SETTLE_TOLERANCE[i] for i in model.task.rows])
+    default = DEFAULT_SETTLE_TOLERANCE if model.planar else DEFAULT_SPATIAL_SETTLE_TOLERANCE
+    return np.array([default[i] for i in model.task.rows])
 
 
-def _row_units(row):
-    """(name, unit shown, factor from SI) of a task row."""
-    return (("x", "mm", 1e3), ("y", "mm", 1e3), ("phi", "mrad", 1e3))[row]
+PLANAR_ROWS = (("x", "mm", 1e3), ("y", "mm", 1e3), ("phi", "mrad", 1e3))
+SPATIAL_ROWS = (("x", "mm", 1e3), ("y", "mm", 1e3), ("z", "mm", 1e3), ("rx", "mrad", 1e3),
+                ("ry", "mrad", 1e3), ("rz", "mrad", 1e3))
+
+
+def task_units(planar: bool) -> tuple:
+    """(name, unit shown, factor from SI) of every task coordinate."""
+    return PLANAR_ROWS if planar else SPATIAL_ROWS
+
+
+def position_rows(model) -> list:
+    """The columns of a logged pose that are positions (m): (x, y), or a spatial arm's (x, y, z)."""
+    return [0, 1] if model.planar else [0, 1, 2]
+
+
+def angle_rows(model) -> list:
+    """The columns of a logged pose that are angles (rad): phi, or the rotation vector's three."""
+    return [2] if model.planar else [3, 4, 5]
+
+
+def pose_errors(model, rho, rho_d) -> np.ndarray:
+    """Per logged sample, the tracking error in the task coordinates: rho - rho_d, or a spatial
+    arm's (p - p_d, log(R R_d^T)) (the orientation's error as a rotation vector, not the
+    difference of two rotation vectors)."""
+    if model.planar:
+        return rho - rho_d
+    from ..controller import _so3_exp, _so3_log, _mul_t
+    out = np.array(rho - rho_d, dtype=float)
+    for k in range(len(rho)):
+        out[k, 3:] = _so3_log(_mul_t(_so3_exp(rho[k, 3:]), _so3_exp(rho_d[k, 3:])))
+    return out
+
+
 
 
 # -- the plant step against the arm's modes --------------------------------------------------
@@ -211,8 +244,9 @@ def energy_scale(model, setup) -> tuple:
             thetadot = ld * delta
             peak = max(peak, float(0.5 * thetadot @ num.mass_matrix(q)[:nj, :nj] @ thetadot))
     else:                                                    # task quintic: rho_d on a line
-        start = setup.trajectory_start[:3]
-        delta = (setup.trajectory_end[:3] - start)
+        nv = 3 if model.planar else 6         # the task coordinates
+        start = setup.trajectory_start[:nv]
+        delta = (setup.trajectory_end[:nv] - start)
         theta = theta0.copy()
         for l, ld in zip(lam, lamd):
             theta = rigid_pose(num, start + l * delta, theta, rows)
@@ -276,10 +310,12 @@ def divergence(model, setup, x, status) -> dict | None:
 def deflection_excess(model, x) -> dict | None:
     """The first sample at which a beam's tip deflection exceeds TIP_DEFLECTION_LIMIT of its
     length (the first beam to do so; its largest deflection over the run and where), or None."""
+    from ..model.analysis import beam_tips
     x = np.asarray(x, dtype=float)
     first = None
+    tips = beam_tips(model, x)
     for beam in model.spec.beams:
-        u = np.abs(x[:, list(model.beam_coords[beam.name])] @ model.integrals[beam.name].psi_tip)
+        u = tips[beam.name][0]
         over = ~(u <= TIP_DEFLECTION_LIMIT * beam.length)       # a NaN is over too
         if over.any():
             k = int(np.argmax(over))
@@ -378,7 +414,11 @@ def _judge(run) -> Verdict:
                   f"run it longer than {settle:g} s to judge whether it settles")
     rows = list(model.task.rows)
     tolerance = settle_tolerance(run.scenario, model)
-    error = np.abs(run["rho"] - run["rho_d"])[:, rows]
+    error = np.abs(pose_errors(model, run["rho"], run["rho_d"]))[:, rows]
+    units = task_units(model.planar)
+
+    def _row_units(row):
+        return units[row]
     first = int(np.argmax(window))
     excess = np.nan_to_num(error[window] / tolerance, nan=np.inf)
     worst_k, worst_row = np.unravel_index(np.argmax(excess), excess.shape)

@@ -20,7 +20,7 @@ import yaml
 from ..errors import SpecError
 from .expressions import number_expression
 from .plausibility import spec_warnings
-from .structure import structural_problems
+from .structure import structural_problems, task_problems
 from .runtime import runtime_problems
 from .types import (MAX_POLYNOMIAL_MODES, FlexibleBody, Inertia, Joint, Payload, RigidBody,
                     Spec)
@@ -263,9 +263,13 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
         for index, message in runtime_problems(spec):
             path = "runtime" if index is None else f"runtime[{index}]"
             problems.add_at(reader.lines.get(path, reader.lines.get("runtime", 1)), path, message)
+        for index, message in task_problems(spec.task, len(spec.joints), spec.is_planar):
+            path = "task" if index is None else f"task[{index}]"
+            problems.add_at(reader.lines.get(path, reader.lines.get("task", 1)), path, message)
     problems.raise_if_any()
     for index, message in structural_problems(list(spec.chain), spec.payload,
-                                              spec.end_effector.offset[:2], spec.is_planar):
+                                              spec.end_effector.offset[:2], spec.is_planar,
+                                              spec.task):
         _, node, path = reader.chain_nodes[index]      # every entry parsed: one node per entry
         problems.add(node, path, message)
     problems.raise_if_any()

@@ -57,7 +57,9 @@ class ControllerSpec:
 class SensingSpec:
     """ideal: the plant's theta, thetadot, rho, rhodot at the sample instants. realistic: what the
     paper's rig measured: quantised encoders, rates by differencing through the second-order
-    Butterworth filter, the tip from 3 strain gauges per beam (cubic fit) and forward kinematics."""
+    Butterworth filter, the tip from 3 strain gauges per beam (cubic fit) and forward kinematics;
+    on a spatial beam 3 gauges per deformation family (the curvature of each bending plane, the
+    twist rate of torsion from shear gauges), the angular rate from differenced rotations."""
     model: str = spec_field("string", "Sensing model.", "ideal", choices=SENSING)
     encoder_counts: int = spec_field("integer", "Encoder counts per output revolution.", 65536,
                                      minimum=16)
@@ -113,7 +115,8 @@ class Scenario:
         "vector", "Largest tracking error of a settled run, per controlled task row like the "
         "gains (m, m, rad): the verdict is settled when the tip's error stays within it from "
         "settle_time after the last move to the end; each > 0. Default: 1 mm in position and 5 mrad in angle, "
-        "[0.001, 0.001, 0.005] for three rows, [0.001, 0.001] for two, [0.005] for one.", ())
+        "[0.001, 0.001, 0.005] for three rows, [0.001, 0.001] for two, [0.005] for one; on a "
+        "spatial arm 1 mm in position and 2 mrad in orientation (rx, ry, rz).", ())
     events: tuple = spec_field(
         "entities", "Payload changes during the run (grasp, release), in time order.", (),
         entity=PayloadEvent)

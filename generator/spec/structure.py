@@ -10,6 +10,7 @@ The geometry is the rigid chain's (every beam straight) at a few generic joint a
 """
 from __future__ import annotations
 
+import difflib
 import math
 
 import numpy as np
@@ -22,10 +23,52 @@ RANK_TOLERANCE = 1e-9  # singular value / chain length below which the task Jaco
 SINGULAR_INERTIA = 1e-12  # least / largest eigenvalue of M below which M is singular
 
 
+PLANAR_TASK = ("x", "y", "phi")
+SPATIAL_TASK = ("x", "y", "z", "rx", "ry", "rz")
+FULL_POSE_JOINTS = 6     # a spatial arm with this many joints or more controls the full pose
+
+
 def task_rows(nj: int) -> tuple:
-    """The controlled rows of rho = (x, y, phi): all three from three joints on, the position for
-    two joints, the angle for one (the model's TaskSpace takes them from here)."""
+    """The default controlled rows of rho = (x, y, phi): all three from three joints on, the
+    position for two joints, the angle for one."""
     return (0, 1, 2) if nj >= 3 else (0, 1) if nj == 2 else (2,)
+
+
+def chosen_task_rows(nj: int, planar: bool, task=None) -> tuple:
+    """The controlled rows of the task coordinates (PLANAR_TASK or SPATIAL_TASK): the spec's
+    `task` (checked by task_problems), else the default: task_rows for a planar arm, a spatial
+    one's full pose from FULL_POSE_JOINTS joints on and its position below."""
+    names = PLANAR_TASK if planar else SPATIAL_TASK
+    if task:
+        return tuple(sorted(names.index(n) for n in task))
+    if planar:
+        return task_rows(nj)
+    return tuple(range(6)) if nj >= FULL_POSE_JOINTS else (0, 1, 2)
+
+
+def task_problems(task, nj: int, planar: bool) -> list:
+    """[(index into task or None, message)] of a spec's `task`: names of its arm's coordinates,
+    none twice, at least one and at most one per joint."""
+    if task is None:
+        return []
+    names = PLANAR_TASK if planar else SPATIAL_TASK
+    kind = "a planar" if planar else "a spatial"
+    out, seen = [], set()
+    for i, name in enumerate(task):
+        if name not in names:
+            hint = difflib.get_close_matches(str(name), names, n=1, cutoff=0.5)
+            extra = f"did you mean '{hint[0]}'? " if hint else ""
+            out.append((i, f"unknown task coordinate {name!r} of {kind} arm: {extra}valid: "
+                        f"{', '.join(names)}"))
+        elif name in seen:
+            out.append((i, f"{name!r} is listed twice"))
+        seen.add(name)
+    if not task:
+        out.append((None, "the task is empty: name at least one coordinate"))
+    elif len(task) > nj:
+        out.append((None, f"{len(task)} task coordinates for {nj} joint{'s' * (nj != 1)}: "
+                    "at most one per joint"))
+    return out
 
 
 def _attachment(body):
@@ -110,9 +153,10 @@ def _spatial_rigid_mass_matrix(entries, payload, angles) -> np.ndarray:
     return M
 
 
-def structural_problems(entries, payload, ee_offset, planar=True) -> list:
+def structural_problems(entries, payload, ee_offset, planar=True, task=None) -> list:
     """[(chain index, message)] for the chain `entries` (Joint and body dataclasses in order).
-    A spatial chain is checked for a singular mass matrix; its task is chosen later."""
+    A spatial chain is checked for a singular mass matrix; a planar one also for a task
+    Jacobian (of the spec's `task`, or the default rows) singular at every pose."""
     joint_index = [i for i, e in enumerate(entries) if isinstance(e, Joint)]
     nj = len(joint_index)
     if nj == 0:
@@ -138,7 +182,7 @@ def structural_problems(entries, payload, ee_offset, planar=True) -> list:
                          "between them); give a rotor_inertia, or the bodies a length or a mass"))
     if not planar:
         return problems
-    rows = list(task_rows(nj))
+    rows = list(chosen_task_rows(nj, True, task))
     scale = max([math.hypot(*_attachment(e)) for e in entries if not isinstance(e, Joint)]
                 + [math.hypot(*ee_offset), 1e-12])
     rng = np.random.default_rng(1)

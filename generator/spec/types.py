@@ -276,6 +276,11 @@ class Spec:
         "NAME.mass, NAME.first_moment, NAME.inertia, a beam's NAME.mass, NAME.EI, "
         "NAME.bending_z.EI, NAME.GJ, NAME.damping_ratio; [] folds every value. Default: the "
         "payload's values.", None)
+    task: Optional[tuple] = spec_field(
+        "names", "The controlled task coordinates, at most one per joint: a subset of [x, y, phi] "
+        "on a planar arm, of [x, y, z, rx, ry, rz] on a spatial one (r: the rotation vector of the "
+        "orientation). Default: (x, y, phi) from three joints on (the position for two, phi for "
+        "one); a spatial arm's full pose from six joints on, else its position.", None)
     source: str = field(default="<string>", metadata=dict(kind="internal"))
     sha256: str = field(default="", metadata=dict(kind="internal"))
     # plausibility warnings (plausibility.py), each "file:line: warning: key: message"

@@ -10,7 +10,10 @@ a redundant arm's self-motion damping -(I - J^T Jbar^T) Kn thetadot included:
   -J^T (K_p e + K_d edot) with e = C_mu dq, edot = C_mu dqd, C_mu = [J_t, mu J_e] (the task rows,
   J_t = J_theta(theta0, 0), J_e = J_e(theta0, 0)), and the feedforward's gravity term
   J_theta^T J_theta(theta_t, 0)^-T g_r(theta_t) at theta_t = F_r^-1(rho(q)), which moves with the
-  measured tip (its derivative G_ff, by central differences; zero without gravity);
+  measured tip (its derivative G_ff, by central differences; zero without gravity); with gravity
+  and elastic coordinates the fixed modes' feedforward gravity at rest is the controller's
+  g_theta(theta, q_es(theta)) of the measured joints instead, and eq. 50's rigid end is the tip
+  statically deflected, so that e = [J_t + (1 - mu) J_e dq_es/dtheta, mu J_e] dq (_error_map);
 * adaptive (eqs. 44-48): v = -J^+ Lambda e and a = -J^+ Lambda edot (second-order terms dropped),
   so dtau = -J^T [Lambda_t Lambda edot + K_d (edot + Lambda e)] + G_ff dq with
   Lambda_t = J^+T M_tt(alpha) J^+ at the estimates alpha: certified both at alpha = 0 (the paper's
@@ -145,20 +148,41 @@ def rate_filter_of(sensing, sample_rate):
 
 
 def gauge_jacobian(model, theta) -> np.ndarray:
-    """d rho_m / d q_e at (theta, 0) of the realistic sensing's tip (all 3 rows): each beam's
-    tip (u_L, u'_L) fitted to the gauges' curvatures (eq. 51), then the forward kinematics from
-    the beam tips; it differs from J_e where the cubic fit misses a mode's shape."""
+    """d rho_m / d q_e at (theta, 0) of the realistic sensing's tip (all 3 rows, or a spatial
+    arm's 6 of its twist): each beam's tip values fitted to its gauges' readings (eq. 51 per
+    bending plane, the twist's quadratic), then the forward kinematics from the beam tips; it
+    differs from J_e where a fit misses a mode's shape."""
     import casadi as ca
     nj, ne = model.nj, model.ne
     sx = model.sx
-    D = ca.Function("d", [sx.theta, sx.tips], [ca.jacobian(sx.rho_from_tips, sx.tips)])(
+    D = _tips_jacobian(model, theta) if not model.planar else ca.Function(
+        "d", [sx.theta, sx.tips], [ca.jacobian(sx.rho_from_tips, sx.tips)])(
         theta, np.zeros(sx.tips.numel())).full()
-    Jg = np.zeros((3, ne))
+    Jg = np.zeros((D.shape[0], ne))
     for b, gauge in enumerate(model.arm_data.gauges):
-        tips_of_modes = np.array(gauge.fit) @ np.array(gauge.curvature_from_modes)   # 2 x modes
+        tips_of_modes = gauge.tips_from_readings() @ np.array(gauge.curvature_from_modes)
         cols = [c - nj for c in gauge.coords]
-        Jg[:, cols] += D[:, 2 * b:2 * b + 2] @ tips_of_modes
+        width = tips_of_modes.shape[0]        # 2 tip values per beam, a spatial one's 5
+        Jg[:, cols] += D[:, width * b:width * (b + 1)] @ tips_of_modes
     return Jg
+
+
+def _tips_jacobian(model, theta) -> np.ndarray:
+    """6 x 5 NB: the twist of a spatial arm's tip transform per unit rate of each tip value at
+    tips = 0, the position's rows dp/dtips and the angular ones vee(dR/dtips_j R^T)."""
+    import casadi as ca
+    sx = model.sx
+    T = sx.rho_from_tips
+    f = ca.Function("d", [sx.theta, sx.tips],
+                    [T, ca.jacobian(T[:3, 3], sx.tips), ca.jacobian(ca.vec(T[:3, :3]), sx.tips)])
+    T0, Dp, DR = (x.full() for x in f(theta, np.zeros(sx.tips.numel())))
+    R = T0[:3, :3]
+    out = np.zeros((6, Dp.shape[1]))
+    out[:3] = Dp
+    for j in range(Dp.shape[1]):
+        W = DR[:, j].reshape(3, 3, order="F") @ R.T       # ca.vec is column-major
+        out[3:, j] = (W[2, 1], W[0, 2], W[1, 0])
+    return out
 
 
 @dataclass
@@ -178,6 +202,8 @@ class GridPoint:
     gravity_regressor: np.ndarray = None  # Y(theta0, 0, 0, 0) = Y_g, nj x np, with gravity
     rate_filter: RateFilter = None      # realistic sensing, None for ideal
     Jg: np.ndarray = None               # task rows of the gauge tip's d rho_m / d q_e (realistic)
+    sag: np.ndarray = None              # task rows of J_e dq_es/dtheta: how the static tip of
+    #                                     eq. 50 (gravity) moves beyond the rigid one, nt x nj
 
 
 def _central_difference(f, x0, step=DIFFERENCE_STEP):
@@ -223,6 +249,35 @@ def _feedforward_gravity_stiffness(controller_num, plant_num, theta0, rows, alph
     return _central_difference(tau_ff, np.concatenate([theta0, np.zeros(ne)]))
 
 
+def _static_sag(controller_model, theta):
+    """dq_es/dtheta at theta, q_es = -K_ee^-1 g_e(theta, 0) the controller's static deflection
+    (ne x nj), by central differences."""
+    num, nj = controller_model.numeric(), controller_model.nj
+    K_ee = controller_model.K[nj:, nj:]
+
+    def q_es(th):
+        return -np.linalg.solve(K_ee, num.gravity(np.concatenate([th, np.zeros(controller_model.ne)]))[nj:])
+
+    return _central_difference(q_es, np.asarray(theta, dtype=float))
+
+
+def _rest_gravity_stiffness(controller_model, theta0, n):
+    """G_ff of the fixed modes with gravity and elastic coordinates: their feedforward's gravity at
+    rest is the controller's g_theta(theta, q_es(theta)) of the measured joints (FX(rest_gravity)
+    of the controller library), so G_ff = its derivative in theta, zero in q_e."""
+    num, nj = controller_model.numeric(), controller_model.nj
+    K_ee = controller_model.K[nj:, nj:]
+
+    def g_rest(th):
+        q = np.concatenate([th, np.zeros(controller_model.ne)])
+        q[nj:] = -np.linalg.solve(K_ee, num.gravity(q)[nj:])
+        return num.gravity(q)[:nj]
+
+    G = np.zeros((nj, n))
+    G[:, :nj] = _central_difference(g_rest, np.asarray(theta0, dtype=float))
+    return G
+
+
 def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, rate_filter=None) -> GridPoint:
     """The sampled plant_model at rest at theta, for a controller of controller_model in `mode`
     that measures as `rate_filter` says (None: ideal sensing)."""
@@ -245,9 +300,14 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
     if mode == "adaptive":   # the paper's start (no estimate) and converged on this plant's values
         estimates = [np.zeros(len(plant_model.parameter_names)), plant_model.parameter_values]
     feedforwards = []
+    sags = controller_model.spec.has_gravity and controller_model.ne > 0
     for alpha in estimates:
-        G = (_feedforward_gravity_stiffness(cnum, num, theta, rows, alpha) if gravity and np.any(alpha)
-             else np.zeros((nj, n)))
+        if sags and mode != "adaptive":
+            G = _rest_gravity_stiffness(controller_model, theta, n)
+        elif gravity and np.any(alpha):
+            G = _feedforward_gravity_stiffness(cnum, num, theta, rows, alpha)
+        else:
+            G = np.zeros((nj, n))
         Lt = null_inertia = None
         if mode == "adaptive":
             Lt = task_inertia(cnum, theta, rows, alpha)
@@ -265,21 +325,32 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
     Jg = gauge_jacobian(controller_model, theta)[rows] if rate_filter is not None and ne else None
     zeros = np.zeros(nj)
     Yg = cnum.rigid_regressor(theta, zeros, zeros, zeros) if gravity and mode == "adaptive" else None
+    sag = Je_full[rows] @ _static_sag(controller_model, theta) if sags and mode != "fixed_full" \
+        else None
     return GridPoint(theta, float(payload_scale), augmented[:2 * n, :2 * n], augmented[:2 * n, 2 * n:],
                      Jt_full[rows], Je_full[rows], feedforwards, nj - len(rows), dt, null_projector,
-                     Yg, rate_filter, Jg)
+                     Yg, rate_filter, Jg, sag)
+
+
+def _error_map(point: GridPoint, mu) -> np.ndarray:
+    """C_e with e = C_e dq: [J_t, mu J_e], the rigid end of eq. 50's blend moving with the static
+    sag where gravity gives one ([J_t + (1 - mu) sag, mu J_e]); the rate error keeps [J_t, mu J_e]
+    (the controller's rigid rate is J_theta(theta, 0) thetadot)."""
+    Jt = point.Jt if point.sag is None else point.Jt + (1 - mu) * point.sag
+    return np.hstack([Jt, mu * point.Je])
 
 
 def feedback_matrix(point: GridPoint, gains: Gains, feedforward) -> np.ndarray:
     """F with dtau = -F (dq, dqd) at rest (module docstring), nj x 2n."""
     Lt, G, null_inertia = feedforward
     C_mu = np.hstack([point.Jt, gains.mu * point.Je])
+    C_e = _error_map(point, gains.mu)
     if gains.mode == "adaptive":
         Kp_eff = gains.Kd @ gains.Lambda
         Kd_eff = Lt @ gains.Lambda + gains.Kd
     else:
         Kp_eff, Kd_eff = gains.Kp, gains.Kd
-    F = point.Jt.T @ np.hstack([Kp_eff @ C_mu, Kd_eff @ C_mu])
+    F = point.Jt.T @ np.hstack([Kp_eff @ C_e, Kd_eff @ C_mu])
     if null_inertia is not None:
         F[:, G.shape[1]:] += null_inertia @ gains.Lambda @ C_mu
     F[:, :G.shape[1]] -= G
@@ -305,7 +376,7 @@ def closed_loop(point: GridPoint, gains: Gains, feedforward_index=-1) -> np.ndar
     J = point.Jt
     J_plus = J.T @ np.linalg.inv(J @ J.T)
     C_mu = np.hstack([J, gains.mu * point.Je])
-    S = np.hstack([gains.Lambda @ C_mu, C_mu])
+    S = np.hstack([gains.Lambda @ _error_map(point, gains.mu), C_mu])
     Yg = point.gravity_regressor[:, adapted]
     rate = point.dt * gains.Gamma[adapted][:, None] * (Yg.T @ J_plus @ S)
     return np.block([[A, point.Gamma @ Yg], [-rate, np.eye(len(adapted))]])
@@ -341,7 +412,7 @@ def filtered_loop(point: GridPoint, gains: Gains, feedforward) -> np.ndarray:
     Cy[nj:, :nj] = point.Jt
     Cy[nj:, nj:n] = Jg
     E = np.zeros((nt, n2))
-    E[:, :nj] = point.Jt
+    E[:, :nj] = point.Jt if point.sag is None else point.Jt + (1 - mu) * point.sag
     E[:, nj:n] = mu * Jg
     rate_of = np.hstack([(1 - mu) * point.Jt, mu * np.eye(nt)])     # edot = rate_of @ out
     if gains.mode == "adaptive":
@@ -451,7 +522,8 @@ def limits(model, mode, sensing=None) -> list:
     realistic = sensing is not None and sensing.model == "realistic"
     if model.spec.has_gravity and model.ne:
         out.append("it linearises about the undeflected rest: under gravity the beams' static sag "
-                   "(and the (1 - mu) of it the mu-tip laws leave at the tip) is not in it")
+                   "is the rest of the plant, not its linearisation point (the controllers' "
+                   "static tip and rest gravity are in it, to first order)")
     if realistic:
         out.append("the encoders' quantisation and the gauges' noise are not linear and not in it")
         if mode == "adaptive" and model.spec.has_gravity:

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..model.analysis import rigid_pose
+from ..model.arm_data import spatial_start
 from ..spec.scenario import TrajectorySpec
 
 MOVE_TIME = 3.0            # s, the paper's
@@ -37,12 +38,24 @@ def default_move(nj: int) -> np.ndarray:
     return np.array([math.pi / 4] + [3 * math.pi / 16] * (nj - 2) + [math.pi / 3])
 
 
+def spatial_move(nj: int) -> np.ndarray:
+    """pi/4 at the base, -pi/8 at every other joint: the base turns, the shoulder lifts and the
+    joints beyond open a little."""
+    return np.array([math.pi / 4] + [-math.pi / 8] * (nj - 1))
+
+
 def default_trajectory(model) -> TrajectorySpec:
     """The paper's fixed-gain motion (a task quintic from F_r(-pi/8, pi/4, 0) to
     F_r(pi/8, 7 pi/16, pi/3) in 3 s) on three joints; on other arms the same displacement pattern,
-    a task quintic where the task is square and a joint quintic where the arm is redundant."""
-    start = default_start(model.nj)
-    end = start + default_move(model.nj)
+    a task quintic where the task is square and a joint quintic where the arm is redundant. A
+    spatial arm moves from spatial_start by spatial_move, away from its straight-elbow
+    singularities."""
+    if model.planar:
+        start = default_start(model.nj)
+        end = start + default_move(model.nj)
+    else:
+        start = spatial_start(model.nj)
+        end = start + spatial_move(model.nj)
     kind = "task_quintic" if len(model.task.rows) == model.nj else "joint_quintic"
     return TrajectorySpec(kind=kind, start=tuple(float(v) for v in start),
                           end=tuple(float(v) for v in end), move_time=MOVE_TIME)

@@ -78,7 +78,7 @@ def _matrix(m) -> str:
 
 def gain_units(model) -> str:
     """The units of the gains' task rows, in words."""
-    return ", ".join(f"{n}: Kp N/m, Kd N s/m" if n in ("x", "y") else f"{n}: Kp N m/rad, Kd N m s/rad"
+    return ", ".join(f"{n}: Kp N/m, Kd N s/m" if n in ("x", "y", "z") else f"{n}: Kp N m/rad, Kd N m s/rad"
                      for n in model.task.names)
 
 

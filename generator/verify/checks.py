@@ -26,9 +26,11 @@ from ..model.analysis import SINGULAR_CONDITION
 from ..sim.run import plant_variant
 from .clib import CModel, compile_shared
 from .reference import ReferenceModel
+from .reference_spatial import SpatialReferenceModel
 
 AGREEMENT = {"c_vs_python": 1e-12, "c_vs_reference": 1e-10}
 ENERGY_TOLERANCE = 1e-8        # relative, at DOP853 rtol = atol = 1e-11
+RUN_CONDITION = 1e3            # cond(J_theta) at which a storage-identity run ends (near-singular)
 PASSIVE_ZERO = 1e-9            # |deficit| below this (relative to the peak gain) counts as 0
 MUS = (0.0, 0.5, 0.92, 1.0, 1.2)
 PAYLOAD_SCALES = (1.0, 10.0, 100.0)
@@ -67,16 +69,35 @@ def _states(model, count, seed):
                rng.standard_normal(model.n))
 
 
-def codegen_agreement(b: Built, ref: ReferenceModel, count=20) -> dict:
+def reference_model(spec):
+    """The independent reference of a spec: the planar one, or the spatial one (CONVENTIONS 7)."""
+    return ReferenceModel(spec) if spec.is_planar else SpatialReferenceModel(spec)
+
+
+def reference_values(ref, q, qd) -> dict:
+    """M, pose (rho planar, the 4 x 4 transform spatial), J_theta, J_e, g, h, h_scale and the
+    gravity potential Vg of either reference at (q, qd)."""
+    if isinstance(ref, ReferenceModel):
+        return ref.evaluate(q, qd)
+    M = ref.mass_matrix(q)
+    Jt, Je = ref.jacobians(q)
+    # h is quadratic in the rates and may cancel at a state: measured against ||M|| |qd|^2
+    return {"M": M, "rho": ref.tip_transform(q), "J_theta": Jt, "J_e": Je, "g": ref.gravity(q),
+            "h": ref.bias(q, qd), "h_scale": float(np.linalg.norm(M) * (qd @ qd)),
+            "Vg": ref.energies(q, qd)[2]}
+
+
+def codegen_agreement(b: Built, ref, count=20) -> dict:
     """Worst relative differences over `count` random states."""
     worst = {"c_vs_python": 0.0, "c_vs_reference": 0.0}
     rng = np.random.default_rng(7)
     p = b.py.Params()      # the spec's runtime values, as the reference has them
+    pose = "tip_pose" if b.model.planar else "tip_transform"
     for q, qd in _states(b.model, count, 8):
-        want = ref.evaluate(q, qd)
+        want = reference_values(ref, q, qd)
         Jt, Je = b.c("jacobians", q)
         pairs = [(b.c("mass_matrix", q), b.py.mass_matrix(p, q), want["M"]),
-                 (b.c("tip_pose", q), b.py.tip_pose(p, q), want["rho"]),
+                 (b.c(pose, q), getattr(b.py, pose)(p, q), want["rho"]),
                  (Jt, b.py.jacobians(p, q)[0], want["J_theta"]),
                  (Je, b.py.jacobians(p, q)[1], want["J_e"]),
                  (b.c("gravity", q), b.py.gravity(p, q), want["g"])]
@@ -120,8 +141,10 @@ def _random_torque(rng, nj):
     return lambda t: (amp * np.sin(freq * 2 * np.pi * t + phase)).sum(axis=0)
 
 
-def energy_balance(b: Built, ref: ReferenceModel, runs=3, duration=1.0) -> dict:
-    """Integral of tau^T thetadot = change of T + V + integral of qd^T D qd, on the emitted C."""
+def energy_balance(b: Built, ref, runs=3, duration=1.0) -> dict:
+    """Integral of tau^T thetadot = change of T + V + integral of qd^T D qd, on the emitted C;
+    V = 1/2 q^T K q + V_g, gravity's potential from the independent reference (the emitted g is
+    its gradient, so a wrong g shows here as a residual)."""
     m, c = b.model, b.c
     n, nj = m.n, m.nj
     K, D = c("stiffness"), c("damping")
@@ -144,7 +167,7 @@ def energy_balance(b: Built, ref: ReferenceModel, runs=3, duration=1.0) -> dict:
 
         def energy(x):
             q, qd = x[:n], x[n:2 * n]
-            return 0.5 * qd @ c("mass_matrix", q) @ qd + 0.5 * q @ K @ q + ref.evaluate(q, qd)["Vg"]
+            return 0.5 * qd @ c("mass_matrix", q) @ qd + 0.5 * q @ K @ q + reference_values(ref, q, qd)["Vg"]
         E0, E1 = energy(sol.y[:, 0]), energy(sol.y[:, -1])
         work, dissipated = sol.y[2 * n, -1], sol.y[2 * n + 1, -1]
         scale = max(abs(E0), abs(E1), abs(work), abs(dissipated), 1e-12)
@@ -153,16 +176,18 @@ def energy_balance(b: Built, ref: ReferenceModel, runs=3, duration=1.0) -> dict:
             "passed": bool(worst < ENERGY_TOLERANCE)}
 
 
-def storage_identity(b: Built, mu_values=MUS, duration=1.0) -> dict:
+def storage_identity(b: Built, mu_values=MUS, duration=1.0, theta=None) -> dict:
     """S_mu(T) - S_mu(0) = integral of rhodot_mu^T tauhat - (1 - mu) qd^T D qd (eqs. 17-19) along
-    the emitted payload-dominated model, for random inputs."""
+    the emitted payload-dominated model, for random inputs, each run from the joint angles theta
+    (default a fixed pose of up to three joints, random beyond)."""
     names = {k.name for k in b.kernels.kernels}
     if "payload_dominated_storage" not in names:
         return {"available": False, "reason": "needs flexible links and a square task Jacobian"}
     m, c = b.model, b.c
     n, nj = m.n, m.nj
+    rows, straight = list(m.task.rows), np.zeros(m.ne)
     rng = np.random.default_rng(11)
-    worst = 0.0
+    worst, reached = 0.0, []
     for mu in mu_values:
         torque = _random_torque(rng, nj)
 
@@ -172,18 +197,37 @@ def storage_identity(b: Built, mu_values=MUS, duration=1.0) -> dict:
             terms = c("payload_dominated_storage", x, tau, [mu])
             return np.concatenate([c("payload_dominated_dynamics", x, tau), [terms[1], terms[2]]])
 
-        theta0 = np.array([0.1, 0.9, 0.3][:nj] if nj <= 3 else rng.uniform(-1, 1, nj))
+        def singular_values(th):
+            return np.linalg.svd(c("jacobians", np.concatenate([th, straight]))[0][rows], compute_uv=False)
+
+        theta0 = np.asarray(theta, float) if theta is not None else \
+            np.array([0.1, 0.9, 0.3][:nj] if nj <= 3 else rng.uniform(-1, 1, nj))
+        s0 = singular_values(theta0)
+        limit = max(RUN_CONDITION, 10 * s0[0] / s0[-1])
+
+        def regular(t, z):
+            # random torques can drive a light wrist into a singular pose, where tauhat = J^-T tau
+            # and the integration error blow up: the run ends where cond(J) reaches the limit
+            s = singular_values(z[:nj])
+            return s[-1] * limit - s[0]
+        regular.terminal = True
+
         x0 = np.concatenate([theta0, 0.005 * rng.standard_normal(m.ne), 0.2 * rng.standard_normal(n)])
         sol = solve_ivp(rhs, (0, duration), np.concatenate([x0, [0.0, 0.0]]), method="DOP853",
-                        rtol=1e-11, atol=1e-11)
+                        rtol=1e-11, atol=1e-11, events=regular)
+        reached.append(float(sol.t[-1]))
         zero_tau = np.zeros(nj)
         S0 = c("payload_dominated_storage", sol.y[:2 * n, 0], zero_tau, [mu])[0]
         S1 = c("payload_dominated_storage", sol.y[:2 * n, -1], zero_tau, [mu])[0]
         supply, dissipated = sol.y[2 * n, -1], sol.y[2 * n + 1, -1]
         scale = max(abs(S0), abs(S1), abs(supply), abs(dissipated), 1e-12)
         worst = max(worst, abs((S1 - S0) - (supply - dissipated)) / scale)
+    # the paper's eqs. 6-8 have no gravity: the identity is checked on the model as written,
+    # gravity's potential is in the energy balance of the full model instead
     return {"available": True, "worst_relative_error": worst, "tolerance": ENERGY_TOLERANCE,
-            "mu": list(mu_values), "passed": bool(worst < ENERGY_TOLERANCE)}
+            "mu": list(mu_values), "passed": bool(worst < ENERGY_TOLERANCE),
+            "duration": duration, "durations": reached,   # shorter where a run neared a singular pose
+            "gravity": "left out, as in the paper's model" if m.spec.has_gravity else None}
 
 
 def frequency_grid(M, K, D, nj, points=400, per_peak=201):
@@ -230,7 +274,11 @@ def passivity_table(spec, theta, mus=MUS, scales=PAYLOAD_SCALES) -> dict:
     for scale in scales:
         model = derive(plant_variant(spec, scale, name=spec.name))
         deficits.append([passivity_deficit_at(model, theta, mu) for mu in mus])
-    return {"mu": list(mus), "payload_scale": list(scales), "deficit": deficits}
+    p = spec.payload
+    empty = p.scaled(2.0) == p     # no mass, moment or inertia: scaling leaves the arm as it is
+    return {"mu": list(mus), "payload_scale": list(scales), "deficit": deficits,
+            "note": "the spec has no payload: scaling it changes nothing, so the rows are equal "
+                    "(the theory's payload dominance needs a payload)" if empty else None}
 
 
 def check_pose(model, theta):
@@ -241,7 +289,12 @@ def check_pose(model, theta):
                            "about elastic modes")
     rows = list(model.task.rows)
     if len(rows) != model.nj:
-        raise FlexarmError("the passivity analysis needs a square task Jacobian (1 to 3 joints)")
+        # tauhat = J^-T tau (eq. 7) and Theorem 1 need J square: a redundant arm's tau has a
+        # null-space part no task force accounts for
+        raise FlexarmError(f"the passivity analysis needs a square task Jacobian: {model.nj} joints "
+                           f"but {len(rows)} task rows ({', '.join(model.task.names)}): give the "
+                           "arm as many task coordinates as joints (by default a planar arm of 1 to "
+                           "3 joints, a spatial one of 3 (position) or 6 (full pose))")
     J = model.numeric().jacobians(np.concatenate([theta, np.zeros(model.ne)]))[0][rows]
     if np.linalg.cond(J) > SINGULAR_CONDITION:
         pose = ", ".join(f"{float(t):.4g}" for t in theta)
@@ -257,13 +310,14 @@ def verify(spec, theta, directory=None, scenario=None) -> dict:
     check_pose(model, np.asarray(theta, float))
     with tempfile.TemporaryDirectory() as tmp:
         b = build(model, directory or tmp)
-        ref = ReferenceModel(spec)
+        ref = reference_model(spec)
         report = {
             "name": model.name, "pose": list(map(float, theta)),
             "codegen": codegen_agreement(b, ref),
             "mass_matrix": mass_matrix_properties(b),
             "energy_balance": energy_balance(b, ref),
-            "storage_identity": storage_identity(b),
+            # from the pose check_pose found regular
+            "storage_identity": storage_identity(b, theta=np.asarray(theta, float)),
         }
     report["passivity_deficit"] = passivity_table(spec, np.asarray(theta, float))
     report["controller"] = controller_certificate(spec, model, scenario)

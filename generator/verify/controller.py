@@ -65,14 +65,25 @@ def controller_certificate(spec, model, scenario=None, payload_range=None) -> di
     return out
 
 
+_FAMILIES = ("flexible", "bending_z", "torsion")    # a spatial beam's families, each refined
+
+
 def _one_more_mode(spec):
-    chain = tuple(dataclasses.replace(e, flexible=dataclasses.replace(e.flexible, modes=e.flexible.modes + 1))
-                  if isinstance(e, FlexibleBody) else e for e in spec.chain)
+    """One more mode in every family of every beam (a spatial beam's z-bending and twist too)."""
+    def refined(e):
+        return dataclasses.replace(e, **{key: dataclasses.replace(f, modes=f.modes + 1)
+                                         for key in _FAMILIES if (f := getattr(e, key)) is not None})
+    chain = tuple(refined(e) if isinstance(e, FlexibleBody) else e for e in spec.chain)
     return dataclasses.replace(spec, chain=chain)
 
 
-def _at_most(body) -> int:
-    return MAX_POLYNOMIAL_MODES if body.flexible.shape == "polynomial" else MAX_MODES
+def _at_most(family) -> int:
+    return MAX_POLYNOMIAL_MODES if family.shape == "polynomial" else MAX_MODES
+
+
+def _full(body) -> bool:
+    """A family of the beam already has its shape family's most modes."""
+    return any((f := getattr(body, key)) is not None and f.modes >= _at_most(f) for key in _FAMILIES)
 
 
 def mode_convergence(spec, model, theta) -> dict:
@@ -81,7 +92,7 @@ def mode_convergence(spec, model, theta) -> dict:
     RESOLVED or more."""
     if model.ne == 0:
         return {"available": False, "reason": "a rigid arm has no elastic modes"}
-    if any(b.modes >= _at_most(b) for b in spec.beams):
+    if any(_full(b) for b in spec.beams):
         return {"available": False, "reason": "a beam already has its shape family's most modes"}
     theta = np.asarray(theta, dtype=float)
     now = arm_frequencies(model, theta)["joints_free"]

@@ -23,6 +23,10 @@
 #define MOCK2R_L1 0.5
 #define MOCK2R_L2 0.4
 #define MOCK2R_RUNTIME_ELASTIC 0
+#define MOCK2R_GRAVITY 0
+#define MOCK2R_SPATIAL 0
+#define MOCK2R_NPOSE 3
+#define MOCK2R_NV 3
 
 /* no runtime parameters: every value is a constant of the hand-written code */
 typedef struct {
@@ -114,6 +118,7 @@ int mock2r_control_step(const mock2r_control_params *p, mock2r_control_state *s,
 int mock2r_inverse_kinematics(const mock2r_control_params *p, const double rho[3],
                               const double theta_warm[2], double theta[2]);
 int mock2r_trajectory_point(const mock2r_trajectory *tr, double t, mock2r_desired *d);
+void mock2r_pose_error(const double a[3], const double b[3], double e[3]);
 void mock2r_measure_ideal(const double x[4], mock2r_measurement *m);
 int mock2r_plant_dynamics(void *context, double t, const double *x, const double *u, double *xdot);
 int mock2r_loop_controller(void *context, double t, const double *x, double *u);
