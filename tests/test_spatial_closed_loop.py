@@ -243,3 +243,63 @@ def test_a_bad_task_names_the_file_line_and_key(task, words):
         _with_task("spatial_3dof", task)
     line = len((ROOT / "robot_specs" / "spatial_3dof.yaml").read_text().splitlines()) + 1
     assert f"spatial_3dof.yaml:{line}: {words}" in str(caught.value)
+
+
+@lru_cache(maxsize=None)
+def _built(name, root):
+    from helpers import CControl, compile_shared, generate, import_module
+    made = generate(model_of(name), f"{root}/{name}")
+    lib = compile_shared(made.outdir, [f"{name}_model.c", f"{name}_control.c"], f"{name}_all")
+    py = import_module(made.outdir / f"{name}_control.py", f"{name}_control_steps")
+    return CControl(lib, made.kernels), py
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("spatial_steps"))
+
+
+@pytest.mark.parametrize("name", ["spatial_3dof", "ur5_flexible"])
+@pytest.mark.parametrize("mode", [0, 1, 2], ids=["fixed", "fixed_full", "adaptive"])
+def test_one_control_step_is_the_same_in_c_and_python_at_random_states(name, mode, root):
+    """Single steps from random deflected states and desired poses far from the measured one
+    (orientation errors up to 0.5 rad, deflections, rates), every mode: the C torques, the logged
+    errors, the estimator and the estimates equal Python's to 1e-12 relative per quantity."""
+    from helpers import get, set_fields
+    c, py = _built(name, root)
+    m = model_of(name)
+    rng = np.random.default_rng(11 + mode)
+    start = np.array(load_scenario(UR5_POSE if name == "ur5_flexible" else SPATIAL_FIXED).trajectory.start)
+    for trial in range(4):
+        q = np.concatenate([start + rng.uniform(-0.2, 0.2, m.nj), rng.uniform(-0.02, 0.02, m.ne)])
+        qd = rng.uniform(-0.3, 0.3, m.n)
+        meas = py.measure_ideal(np.concatenate([q, qd]))
+        w = rng.standard_normal(3)
+        desired_pose = library.coordinates_transform(np.concatenate(
+            [library.transform_coordinates(meas.rho)[:3] + rng.uniform(-0.02, 0.02, 3),
+             (Rotation.from_rotvec(0.5 * w / np.linalg.norm(w))
+              * Rotation.from_matrix(np.reshape(meas.rho, (4, 4))[:3, :3])).as_rotvec()]))
+        des = py.Desired(desired_pose, rng.uniform(-0.1, 0.1, 6), rng.uniform(-0.5, 0.5, 6))
+        p_py = py.ControlParams()
+        p_py.mode, p_py.mu = mode, 0.7
+        if mode == 2:
+            p_py.adapt = np.ones(m.arm_data.np, dtype=int)
+            p_py.Gamma = np.full(m.arm_data.np, 0.1)
+        p_c = c.default_params()
+        set_fields(p_c, mode=mode, mu=0.7, adapt=p_py.adapt, Gamma=p_py.Gamma)
+        s_py = py.ControlState()
+        assert py.control_init(p_py, s_py, q[:m.nj]) == 0
+        status_c, s_c = c.init(p_c, q[:m.nj])
+        assert status_c == 0
+        meas_c = set_fields(c.Measurement(), theta=meas.theta, thetadot=meas.thetadot, rho=meas.rho,
+                            rhodot=meas.rhodot, q_e=meas.q_e, q_edot=meas.q_edot)
+        des_c = set_fields(c.Desired(), rho=des.rho, rhodot=des.rhodot, rhoddot=des.rhoddot)
+        for k in range(3):      # a few steps: the estimator and the estimates move
+            status_py, tau_py = py.control_step(p_py, s_py, 0.005 * k, meas, des)
+            status_c, tau_c = c.step(p_c, s_c, 0.005 * k, meas_c, des_c)
+            assert status_py == status_c == 0, (trial, k, status_py, status_c)
+            assert relative_error(tau_c, tau_py) < 1e-12
+            for field in ("error_mu", "s_mu", "q_ed", "q_ed_dot", "alpha_hat", "tau_ff"):
+                got, want = get(getattr(s_c, field)), np.asarray(getattr(s_py, field), dtype=float)
+                assert np.allclose(got, want, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(want).max())), field
+        assert np.linalg.norm(s_py.error_mu) > 1e-3      # far from the desired pose: a real error

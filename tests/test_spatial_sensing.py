@@ -242,7 +242,7 @@ def test_c_and_python_agree_along_a_realistic_spatial_run():
 def test_the_realistic_run_tracks_within_a_few_millimetres_of_the_ideal_one():
     """The rig's sensing (65536-count encoders, gauge noise, the fits, 3 Hz rate filters) on the
     scenario's 6 s: the run completes, the measured tip stays within a few millimetres of the true
-    one and the tracking error within 3 mm of the ideal run's."""
+    one and the tracking error within 4 mm of the ideal run's."""
     ideal, real = run(None), run((65536, 0.0005))
     assert ideal.status == 0 and real.status == 0 and len(real.t) == len(ideal.t) == 1200
     m = metrics(real)

@@ -12,6 +12,9 @@ same order.
 * MODE_ADAPTIVE: eqs. 44-49 with the simplifications of eq. 50, any subset of parameters adapted.
 In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha with the rigid regressor
 (eq. 47), so the parameters the fixed modes use are the run-time alpha0, never those of generation.
+Under gravity on a flexible arm, eq. 50's rigid end is the tip statically deflected at the
+measured joints, and the fixed modes add the static correction g_theta(theta, q_es) - J^T J_t^+T
+g_r(theta_t), so that at rest the gravity the feedforward applies is the arm's own.
 
 A spatial arm's poses are 4 x 4 end-effector transforms and its task coordinates (x, y, z, rx,
 ry, rz) the position and the rotation vector: a pose error is (p - p_d, log(R R_d^T)), and every

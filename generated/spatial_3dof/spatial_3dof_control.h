@@ -23,7 +23,7 @@ extern "C" {
 #define SPATIAL_3DOF_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
-/* feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 */
+/* feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 (under gravity on a flexible arm: the statically deflected tip and the arm's own gravity at rest) */
 #define SPATIAL_3DOF_MODE_FIXED FLEXARM_MODE_FIXED
 /* eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14) */
 #define SPATIAL_3DOF_MODE_FIXED_FULL FLEXARM_MODE_FIXED_FULL

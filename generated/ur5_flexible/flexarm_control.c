@@ -34,12 +34,13 @@
    so every array is fixed-size on the stack (no allocation, no variable-length arrays, no work
    arguments), every kernel call is direct (the call graph that -fstack-usage sums and static
    analysers follow is known), and the loops over the task's rows compile as they did when this
-   code was written out per arm.
+   code was written out per arm. CasADi's generated code names its runtime the same way.
 
    A spatial arm's task coordinates are the position and the rotation vector: a pose error is
-   (p - p_d, log(R R_d^T)) (flexarm_so3.h), its rate the twist's difference, and every formula of
-   the planar rows holds row for row. CasADi's generated code names its runtime the same way.
-   Compiled on its own, without a binding, this file is empty. */
+   (p - p_d, log(R R_d^T)) (flexarm_so3.h), its rate error the twists' difference (the first-order
+   form of the rotation error's rate), and the planar rows' formulas hold row for row, eq. 50's
+   blend taken along the geodesic for the orientation. Compiled on its own, without a binding,
+   this file is empty. */
 #include "flexarm_control.h"
 
 #ifdef FLEXARM_ARM

@@ -23,7 +23,7 @@ extern "C" {
 #define UR5_FLEXIBLE_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
-/* feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 */
+/* feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 (under gravity on a flexible arm: the statically deflected tip and the arm's own gravity at rest) */
 #define UR5_FLEXIBLE_MODE_FIXED FLEXARM_MODE_FIXED
 /* eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14) */
 #define UR5_FLEXIBLE_MODE_FIXED_FULL FLEXARM_MODE_FIXED_FULL
@@ -160,13 +160,13 @@ const char *ur5_flexible_status_string(int status);
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
    theta = (-0.3927, -0.7854, 1.571, 1.571, 1.571, 1.571) to (0.3927, -1.178, 1.178, 1.178,
-   1.178, 1.178) rad: task bandwidth 20 rad/s (w dt <= 0.1 at 200 Hz bounds it at 20), damping
-   ratio 0.3, mu = 0.92; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid
+   1.178, 1.178) rad: task bandwidth 8 rad/s (w dt <= 0.1 at 200 Hz bounds it at 20), damping
+   ratio 0.7, mu = 0.92; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid
    robot's task-space inertia at the start.
    Certified: the sampled closed loop linearised at rest at 25 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.998464 (slowest decay 0.308 1/s, at theta
-   = (0.162, -1.17, 1.01, 0.991, 1.6, 1.7) rad, payload x0.5).
-   Lambda = Kd^-1 Kp = 33.33 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
+   x payloads x0.5 to x2 has spectral radius at most 0.998475 (slowest decay 0.305 1/s, at theta
+   = (0.162, -1.17, 1.01, 0.991, 1.62, 1.7) rad, payload x0.5).
+   Lambda = Kd^-1 Kp = 5.714 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */
 void ur5_flexible_control_default_params(ur5_flexible_control_params *p);

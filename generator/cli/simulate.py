@@ -143,7 +143,7 @@ def _speed(factor) -> str:
 def format_summary(r) -> str:
     from ..sim.verdict import task_units
     rows = r.get("task_rows", [0, 1, 2])      # only the task coordinates the arm controls
-    units = task_units(len(r.get("max_tracking_error") or ()) != 6)
+    units = task_units(r.get("planar", True))
     heads = [f"{units[i][0]} ({units[i][1]})" for i in rows]
     widths = [max(8, len(h)) for h in heads]
 

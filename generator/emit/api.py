@@ -40,7 +40,8 @@ RUNTIME_STATUS = (   # runtime_c/flexarm_real.h, returned by the runtime's funct
     Code("ERR_BAD_ARGUMENT", 10, "a runtime argument is out of range (a filter cutoff, a step count)"),
 )
 MODES = (
-    Code("MODE_FIXED", 0, "feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50"),
+    Code("MODE_FIXED", 0, "feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 "
+         "(under gravity on a flexible arm: the statically deflected tip and the arm's own gravity at rest)"),
     Code("MODE_FIXED_FULL", 1, "eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14)"),
     Code("MODE_ADAPTIVE", 2, "the adaptive law (eqs. 44-49), eq. 50 simplifications"),
 )

@@ -130,6 +130,27 @@ def pose_residual(target, pose) -> np.ndarray:
     return residual
 
 
+def task_segment(start, end):
+    """The task quintic's path between two points of task coordinates, as the controllers move
+    along it: (point(s) for s in [0, 1], the rate d point / ds). A planar segment is a line; a
+    spatial one moves the position on a line and the orientation as R_0 exp(s w), w =
+    log(R_0^T R_1), whose angular rate per unit s is R_0 w (not the line between the two rotation
+    vectors, which near pi goes another way)."""
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    if len(start) == 3:
+        return (lambda s: start + s * (end - start)), end - start
+    from scipy.spatial.transform import Rotation
+    R0 = Rotation.from_rotvec(start[3:])
+    w = (R0.inv() * Rotation.from_rotvec(end[3:])).as_rotvec()
+    rate = np.concatenate([end[:3] - start[:3], R0.apply(w)])
+
+    def point(s):
+        return np.concatenate([start[:3] + s * (end[:3] - start[:3]),
+                               (R0 * Rotation.from_rotvec(s * w)).as_rotvec()])
+
+    return point, rate
+
+
 def beam_tips(model, x) -> dict:
     """Per beam, over the states x (rows (q, qd)): (its tip deflection in m: |v(L)| planar,
     sqrt(v(L)^2 + w(L)^2) spatial; its tip twist phi(L) in rad, or None where it does not twist)."""

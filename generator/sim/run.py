@@ -197,7 +197,7 @@ def metrics(run: Run) -> dict:
         "scenario": run.scenario.name, "backend": run.backend,
         # the rows of the task coordinates ((x, y, phi), or (x, y, z, rx, ry, rz) on a spatial
         # arm) the arm controls; the error arrays keep them all
-        "task_rows": list(m.task.rows), "task": list(m.task.names),
+        "task_rows": list(m.task.rows), "task": list(m.task.names), "planar": m.planar,
         "mu": setup.mu if math.isfinite(setup.mu) else None,
         "status": run.status, "status_text": status_text(run.status),
         "interrupted": run.interrupted, "steps": int(n), "steps_planned": int(setup.n_steps),

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.analysis import rigid_pose
+from ..model.analysis import rigid_pose, task_segment
 
 SETTLED, NOT_SETTLED, DIVERGED, OUTSIDE = "settled", "not settled", "diverged", "outside the model"
 TOO_SHORT, STOPPED, INTERRUPTED = "too short to judge", "stopped", "interrupted"
@@ -42,7 +42,8 @@ EXIT_CODES = {SETTLED: 0, TOO_SHORT: 0, NOT_SETTLED: 1, DIVERGED: 1, OUTSIDE: 1,
 
 # settle_tolerance when the scenario gives none, per task row (x, y, phi): 1 mm in position, and
 # in angle the 5 mrad that move a point 0.2 m from the end effector (a payload's size) by 1 mm;
-# a spatial arm's (x, y, z, rx, ry, rz): 1 mm, and 2 mrad of orientation error |log(R R_d^T)|
+# a spatial arm's (x, y, z, rx, ry, rz): 1 mm, and 2 mrad per component of the orientation error
+# log(R R_d^T) (as the rows are checked: its norm may reach sqrt(3) x 2 mrad)
 DEFAULT_SETTLE_TOLERANCE = (0.001, 0.001, 0.005)
 DEFAULT_SPATIAL_SETTLE_TOLERANCE = (0.001, 0.001, 0.001, 0.002, 0.002, 0.002)
 TIP_DEFLECTION_LIMIT = 0.10         # of the beam's length: the assumed-mode model is linear in u
@@ -243,13 +244,12 @@ def energy_scale(model, setup) -> tuple:
             q = np.concatenate([start + l * delta, np.zeros(model.ne)])
             thetadot = ld * delta
             peak = max(peak, float(0.5 * thetadot @ num.mass_matrix(q)[:nj, :nj] @ thetadot))
-    else:                                                    # task quintic: rho_d on a line
+    else:                            # task quintic: rho_d along its segment (analysis.task_segment)
         nv = 3 if model.planar else 6         # the task coordinates
-        start = setup.trajectory_start[:nv]
-        delta = (setup.trajectory_end[:nv] - start)
+        point, delta = task_segment(setup.trajectory_start[:nv], setup.trajectory_end[:nv])
         theta = theta0.copy()
         for l, ld in zip(lam, lamd):
-            theta = rigid_pose(num, start + l * delta, theta, rows)
+            theta = rigid_pose(num, point(l), theta, rows)
             if theta is None:          # a pose out of reach (the run stops there): go on from the
                 theta = theta0.copy()  # start pose, the scale is an estimate
                 continue

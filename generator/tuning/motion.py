@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..model.analysis import rigid_pose
+from ..model.analysis import rigid_pose, task_segment
 from ..model.arm_data import spatial_start
 from ..spec.scenario import TrajectorySpec
 
@@ -72,11 +72,11 @@ def joint_path(model, trajectory: TrajectorySpec, samples=PATH_SAMPLES) -> list:
     num = model.numeric()
     rows = list(model.task.rows)
     zeros = np.zeros(model.ne)
-    rho0 = num.tip_pose(np.concatenate([start, zeros]))
-    rho1 = num.tip_pose(np.concatenate([end, zeros]))
+    point, _ = task_segment(num.tip_pose(np.concatenate([start, zeros])),
+                            num.tip_pose(np.concatenate([end, zeros])))
     path, theta = [], start.copy()
     for s in s_values:
-        solved = rigid_pose(num, rho0 + s * (rho1 - rho0), theta, rows)
+        solved = rigid_pose(num, point(s), theta, rows)
         theta = solved if solved is not None else theta   # out of reach: the last pose that was not
         path.append(theta.copy())
     path[-1] = end
