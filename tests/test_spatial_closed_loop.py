@@ -55,7 +55,7 @@ def test_rotation_log_and_exp_agree_with_scipy_at_every_angle():
             assert np.allclose(R, Rotation.from_rotvec(w).as_matrix(), atol=1e-14)
             back = np.array(library._so3_log(R.tolist()))
             if angle < np.pi - 1e-6:
-                assert np.allclose(back, w, atol=1e-12 * max(1.0, 1 / max(np.pi - angle, 1e-9)))
+                assert np.allclose(back, w, rtol=0, atol=1e-14)
             else:   # at pi, w and -w are the same rotation
                 assert np.allclose(Rotation.from_rotvec(back).as_matrix(), R, atol=1e-12)
 
@@ -164,15 +164,15 @@ def test_the_task_quintic_interpolates_the_orientation_on_so3():
         status, d = ctl.trajectory_point(tr, t)
         assert status == 0
         assert np.allclose(d.rho, library.coordinates_transform(pose), atol=1e-14)
-    h = 1e-6
+    h = 1e-6    # central differences: truncation ~h^2 = 1e-12, rounding ~eps / h = 2e-10
     for t in (0.4, 1.0, 1.7):
         _, d = ctl.trajectory_point(tr, t)
         _, a = ctl.trajectory_point(tr, t + h)
         _, b = ctl.trajectory_point(tr, t - h)
         rate = np.array(library.transform_error(a.rho, b.rho)) / (2 * h)
-        assert np.allclose(rate, d.rhodot, atol=1e-7)
+        assert np.allclose(rate, d.rhodot, rtol=0, atol=1e-9)
         accel = (np.array(a.rhodot) - np.array(b.rhodot)) / (2 * h)
-        assert np.allclose(accel, d.rhoddot, atol=1e-6)
+        assert np.allclose(accel, d.rhoddot, rtol=0, atol=1e-9)
 
 
 def test_inverse_kinematics_converges_from_warm_starts_along_the_move():

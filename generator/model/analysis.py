@@ -124,10 +124,38 @@ def pose_residual(target, pose) -> np.ndarray:
     if len(target) == 3:
         residual[2] = _wrap(residual[2])
     else:
-        from scipy.spatial.transform import Rotation
-        R = Rotation.from_rotvec(target[3:]) * Rotation.from_rotvec(pose[3:]).inv()
-        residual[3:] = R.as_rotvec()
+        residual[3:] = rotation_errors(target[3:], pose[3:])
     return residual
+
+
+MAX_ROTATION = 1e6    # rad: a rotation vector beyond is none a log gives (a NaN fails it too)
+
+
+def rotation_errors(a, b) -> np.ndarray:
+    """log(R_a R_b^T) of rotation vectors a and b (one, or rows of them): the rotation that takes
+    b's orientation to a's, in the base frame; NaN where either is not finite or beyond any
+    angle a log gives (a diverged run's log)."""
+    from scipy.spatial.transform import Rotation
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    rows_a, rows_b = np.atleast_2d(a), np.atleast_2d(b)
+    with np.errstate(all="ignore"):
+        finite = (np.linalg.norm(rows_a, axis=1) <= MAX_ROTATION) & \
+            (np.linalg.norm(rows_b, axis=1) <= MAX_ROTATION)
+    out = np.full(rows_a.shape, np.nan)
+    if finite.any():
+        out[finite] = (Rotation.from_rotvec(rows_a[finite])
+                       * Rotation.from_rotvec(rows_b[finite]).inv()).as_rotvec()
+    return out if a.ndim == 2 else out[0]
+
+
+def resting_deflection(model, theta) -> np.ndarray:
+    """The elastic coordinates of the arm at rest at joint angles theta, with the spec's values:
+    q_e = -K_ee^-1 g_e(theta, 0), its links sagging under their weight (zero without gravity)."""
+    nj = model.nj
+    if not model.spec.has_gravity or not model.ne:
+        return np.zeros(model.ne)
+    g = model.numeric().gravity(np.concatenate([theta, np.zeros(model.ne)]))
+    return -np.linalg.solve(model.K[nj:, nj:], g[nj:])
 
 
 def task_segment(start, end):

@@ -67,10 +67,10 @@ def _mark_verdict(ax, verdict, dt):
 def rigid_joint_motion(run: Run):
     """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
     path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
-    from .. import pipeline
     from ..controller import coordinates_transform
     from .backends import python_modules
-    made = pipeline.render(run.model)
+    from .run import rendered
+    made = rendered(run.model)            # the code the run itself used (rendered once per model)
     ctl, _ = python_modules(made, made)
     p = ctl.ControlParams()
     num = run.model.numeric()

@@ -10,6 +10,7 @@ import numpy as np
 from ..emit.simulate import log_width
 from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
+from ..model.analysis import resting_deflection
 from ..spec.runtime import with_payload
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
@@ -164,16 +165,6 @@ def parameter_events(scenario, model, dt, plant_params, zeroed) -> tuple:
         alpha0 = known_parameters(model, told, zeroed) if event.told else None
         out.append(ParameterEvent(int(round(event.time / dt)), current, told, alpha0, event.mu))
     return tuple(out)
-
-
-def resting_deflection(model, theta) -> np.ndarray:
-    """The elastic coordinates of the arm at rest at joint angles theta: q_e = -K_ee^-1
-    g_e(theta, 0), its links sagging under their weight (zero without gravity)."""
-    nj = model.nj
-    if not model.spec.has_gravity or not model.ne:
-        return np.zeros(model.ne)
-    g = model.numeric().gravity(np.concatenate([theta, np.zeros(model.ne)]))
-    return -np.linalg.solve(model.K[nj:, nj:], g[nj:])
 
 
 def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_params=None,

@@ -253,8 +253,8 @@ def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
     row.update({
         "completed": r["completed"], "status": r["status"],
         "verdict": r["verdict"],        # flexarm.sim.verdict's kind (a failed_row has None)
-        "residual_position_error": _position(r["residual_error_after_motion"], r["task_rows"]),
-        "max_tracking_position_error": _position(r["max_tracking_error"], r["task_rows"]),
+        "residual_position_error": _position(r["residual_error_after_motion"], r["task_rows"], r["planar"]),
+        "max_tracking_position_error": _position(r["max_tracking_error"], r["task_rows"], r["planar"]),
         "max_tip_deflection": _largest(list(r["max_tip_deflection"].values())),
         "max_torque": _largest(r["max_torque"]),
         "realtime_factor": r["realtime_factor"],
@@ -291,12 +291,12 @@ def _derived(spec):
     return derive(spec)
 
 
-def _position(error, rows):
+def _position(error, rows, planar):
     """The size of a task-space error [e_x, e_y, e_phi] (a spatial arm's [e_x, e_y, e_z, e_r...])
     in the rows the arm controls: the norm of its controlled position rows (m), else of its angle
     rows (rad; a one-joint arm, or a task of orientations alone); None without one (a run too
     short, or a value that was not finite)."""
-    positions = 3 if error is not None and len(error) == 6 else 2
+    positions = 2 if planar else 3
     used = [i for i in rows if i < positions] or list(rows)
     if not error or any(error[i] is None for i in used):
         return None

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.analysis import rigid_pose, task_segment
+from ..model.analysis import rigid_pose, rotation_errors, task_segment
 
 SETTLED, NOT_SETTLED, DIVERGED, OUTSIDE = "settled", "not settled", "diverged", "outside the model"
 TOO_SHORT, STOPPED, INTERRUPTED = "too short to judge", "stopped", "interrupted"
@@ -113,10 +113,9 @@ def pose_errors(model, rho, rho_d) -> np.ndarray:
     difference of two rotation vectors)."""
     if model.planar:
         return rho - rho_d
-    from ..controller import _so3_exp, _so3_log, _mul_t
     out = np.array(rho - rho_d, dtype=float)
-    for k in range(len(rho)):
-        out[k, 3:] = _so3_log(_mul_t(_so3_exp(rho[k, 3:]), _so3_exp(rho_d[k, 3:])))
+    if len(out):
+        out[:, 3:] = rotation_errors(rho[:, 3:], rho_d[:, 3:])
     return out
 
 

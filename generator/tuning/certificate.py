@@ -41,7 +41,7 @@ from scipy.linalg import expm
 
 from ..errors import FlexarmError
 from ..model import derive
-from ..model.analysis import rigid_pose
+from ..model.analysis import resting_deflection, rigid_pose
 
 MARGINAL = 1e-7       # |lambda - 1| below which an eigenvalue is a redundant arm's self-motion
 DIFFERENCE_STEP = 1e-6  # rad (or modal coordinate) of the central differences of g and tau_ff
@@ -250,15 +250,10 @@ def _feedforward_gravity_stiffness(controller_num, plant_num, theta0, rows, alph
 
 
 def _static_sag(controller_model, theta):
-    """dq_es/dtheta at theta, q_es = -K_ee^-1 g_e(theta, 0) the controller's static deflection
-    (ne x nj), by central differences."""
-    num, nj = controller_model.numeric(), controller_model.nj
-    K_ee = controller_model.K[nj:, nj:]
-
-    def q_es(th):
-        return -np.linalg.solve(K_ee, num.gravity(np.concatenate([th, np.zeros(controller_model.ne)]))[nj:])
-
-    return _central_difference(q_es, np.asarray(theta, dtype=float))
+    """dq_es/dtheta at theta, q_es the controller's static deflection (analysis.
+    resting_deflection), ne x nj, by central differences."""
+    return _central_difference(lambda th: resting_deflection(controller_model, th),
+                               np.asarray(theta, dtype=float))
 
 
 def _rest_gravity_stiffness(controller_model, theta0, n):
@@ -266,12 +261,9 @@ def _rest_gravity_stiffness(controller_model, theta0, n):
     rest is the controller's g_theta(theta, q_es(theta)) of the measured joints (FX(rest_gravity)
     of the controller library), so G_ff = its derivative in theta, zero in q_e."""
     num, nj = controller_model.numeric(), controller_model.nj
-    K_ee = controller_model.K[nj:, nj:]
 
     def g_rest(th):
-        q = np.concatenate([th, np.zeros(controller_model.ne)])
-        q[nj:] = -np.linalg.solve(K_ee, num.gravity(q)[nj:])
-        return num.gravity(q)[:nj]
+        return num.gravity(np.concatenate([th, resting_deflection(controller_model, th)]))[:nj]
 
     G = np.zeros((nj, n))
     G[:, :nj] = _central_difference(g_rest, np.asarray(theta0, dtype=float))
