@@ -43,6 +43,7 @@ nav:
       - simulate: commands/simulate.md
       - sweep: commands/sweep.md
       - verify: commands/verify.md
+      - fmu: commands/fmu.md
       - schema: commands/schema.md
       - import-urdf: commands/import-urdf.md
       - identify: commands/identify.md

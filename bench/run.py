@@ -452,6 +452,73 @@ def bench_closed_loop(quick):
     return results, sweep
 
 
+# -- FMUs -------------------------------------------------------------------------------------
+
+FMU_SCENARIOS = {"paper_fixed": "canterbury_arm", "paper_adaptive": "canterbury_arm",
+                 "paper_pickup": "canterbury_arm", "spatial_fixed": "spatial_3dof",
+                 "spatial_adaptive": "spatial_3dof", "ur5_pose": "ur5_flexible"}
+
+
+def _median_wall(run, repeats):
+    walls = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        walls.append(time.perf_counter() - start)
+    return statistics.median(walls)
+
+
+def bench_fmu(quick):
+    """Each FMU's size and FMPy's run time: the Co-Simulation FMU of every bundled scenario
+    against `flexarm simulate` of the same scenario (C backend), and the Model Exchange FMU of
+    every bundled arm under FMPy's CVode (1 s from the arm's start at rest, no torque)."""
+    import fmpy
+    import flexarm
+    from flexarm.fmu import build_fmu, write_fmu
+    from flexarm.sim.run import simulate
+    from flexarm.spec.scenario import load_scenario
+
+    work = Path(tempfile.mkdtemp(prefix="flexarm-bench-fmu-"))
+    repeats = 1 if quick else 3
+    scenarios = {"paper_fixed": "canterbury_arm"} if quick else FMU_SCENARIOS
+    models, rows, results = {}, [], {"co_simulation": {}, "model_exchange": {}}
+    for name, arm in scenarios.items():
+        model = models.setdefault(arm, flexarm.derive(flexarm.load_spec(ROOT / "robot_specs" / f"{arm}.yaml")))
+        scenario = load_scenario(ROOT / "robot_specs" / "scenarios" / f"{name}.yaml")
+        simulate(model, scenario, duration=1.0)                  # build and warm up
+        ours = statistics.median(simulate(model, scenario).wall_time_s for _ in range(repeats))
+        for version in ("2", "3"):
+            path = write_fmu(build_fmu(model, "cs", version, scenario), work / f"{name}_{version}.fmu")
+            dt = 1 / scenario.sample_rate
+            wall = _median_wall(lambda: fmpy.simulate_fmu(str(path), stop_time=scenario.duration,
+                                                          output_interval=dt, output=["tip.x"]),
+                                repeats)
+            size = path.stat().st_size
+            results["co_simulation"][f"{name} fmi{version}"] = {
+                "arm": arm, "bytes": size, "simulated_s": scenario.duration, "fmpy_wall_s": wall,
+                "flexarm_simulate_run_wall_s": ours}
+            rows.append([name, f"FMI {version}.0", f"{size / 1024:.0f} KiB", f"{scenario.duration:g} s",
+                         f"{wall:.3f} s", f"{ours:.3f} s", f"{wall / ours:.2f}"])
+    table(f"Co-Simulation FMUs (the closed loop of each scenario) stepped by FMPy {fmpy.__version__} "
+          "at the control rate (the whole simulate_fmu: unpack, load, step, record one output), "
+          f"against flexarm simulate's C run of the same scenario, median of {repeats}",
+          ["scenario", "FMI", "size", "simulated", "FMPy wall", "simulate's run", "ratio"], rows)
+    rows = []
+    arms = ["canterbury_arm"] if quick else sorted(p.stem for p in (ROOT / "robot_specs").glob("*.yaml"))
+    for arm in arms:
+        model = models.setdefault(arm, flexarm.derive(flexarm.load_spec(ROOT / "robot_specs" / f"{arm}.yaml")))
+        path = write_fmu(build_fmu(model, "me", "2"), work / f"{arm}_me.fmu")
+        wall = _median_wall(lambda: fmpy.simulate_fmu(str(path), stop_time=1.0, output_interval=1e-3,
+                                                      output=["tip.x"]), repeats)
+        results["model_exchange"][arm] = {"bytes": path.stat().st_size, "states": 2 * model.n,
+                                          "fmpy_cvode_wall_s_per_simulated_s": wall}
+        rows.append([arm, 2 * model.n, f"{path.stat().st_size / 1024:.0f} KiB", f"{wall:.3f} s"])
+    table("Model Exchange FMUs (the plant, FMI 2.0) under FMPy's CVode (rtol 1e-6, 1 ms output "
+          f"interval), 1 s from rest without torque, median of {repeats}",
+          ["arm", "states", "size", "FMPy wall"], rows)
+    return results
+
+
 # -- goals ------------------------------------------------------------------------------------
 
 def goals(r):
@@ -558,6 +625,7 @@ def main(argv=None):
         print("\n(quick: the Pinocchio C++ harness (a 50 s build) and the large arms' C timings are "
               "left out)")
     results["closed_loop"], results["plant_step_paper_fixed_c"] = bench_closed_loop(args.quick)
+    results["fmu"] = bench_fmu(args.quick)
     if not args.quick:
         results["goals"] = goals(results)
     results["bench_seconds"] = time.perf_counter() - start

@@ -44,12 +44,14 @@ def model_of(spec, progress=None) -> Model:
 
 
 def render(spec, real: str = "double", progress=None,
-           section_operations: int = C_SECTION_OPERATIONS, model_only: bool = False) -> Generated:
+           section_operations: int = C_SECTION_OPERATIONS, model_only: bool = False,
+           kernels: Optional[KernelSet] = None) -> Generated:
     """Every output file of `spec` (path, Spec or Model), in memory; model_only: the model's
-    files alone (a simulated plant: no controller, so no gain tuning)."""
+    files alone (a simulated plant: no controller, so no gain tuning). kernels: the model's,
+    when they were lowered already."""
     model = model_of(spec, progress)
     step = (lambda i, n, what: progress.step(i, n, f"lowering {what}")) if progress else None
-    kernels = lower(model, progress=step)
+    kernels = kernels or lower(model, progress=step)
     if progress:
         progress.stage(f"lowered {len(kernels.kernels)} kernels, "
                        f"{sum(k.n_operations for k in kernels.kernels)} operations")

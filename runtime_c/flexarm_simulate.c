@@ -268,6 +268,58 @@ int FX(simulate_init)(const FX(control_params) *p, const FX(sim_sensing) *cfg,
     return FX(control_init)(p, &st->control, x);
 }
 
+/* The first half of control period k of a run (st from NAME_simulate_init): the plant state x
+   sensed (noise: this sample's SIM_READINGS gauge reading noise values, or NULL), the desired
+   point, the controller's torque tau[NJ] and the period's log row (SIM_LOG_WIDTH). Returns 0 or
+   the first error's status. */
+static int sim_sample(const FX(control_params) *p, const FX(trajectory) *tr,
+                      const FX(sim_sensing) *cfg, FX(sim_state) *st, long k, const flexarm_real *x,
+                      const flexarm_real *noise, flexarm_real *row, flexarm_real tau[SIM_NJ])
+{
+    FX(measurement) m;
+    FX(desired) d;
+    flexarm_real rho[SIM_NPOSE], rhodot[SIM_NV], t = (flexarm_real)k * p->dt;
+    int i, status;
+    sense(cfg, &st->sensors, x, noise, p->dt, &m);
+    if ((status = FX(trajectory_point)(tr, t, &d)) != 0) {
+        return status;
+    }
+    if ((status = FX(control_step)(p, &st->control, t, &m, &d, tau)) != 0) {
+        return status;
+    }
+    true_tip(x, rho, rhodot);
+    row[0] = t;
+    for (i = 0; i < 2 * SIM_NQ; ++i) {
+        row[1 + i] = x[i];
+    }
+    log_pose(rho, row + SIM_COL_RHO);
+    log_pose(m.rho, row + SIM_COL_RHO_MEASURED);
+    log_pose(d.rho, row + SIM_COL_RHO_D);
+    for (i = 0; i < SIM_NV; ++i) {
+        row[SIM_COL_RHODOT + i] = rhodot[i];
+        row[SIM_COL_RHODOT_D + i] = d.rhodot[i];
+    }
+    for (i = 0; i < SIM_NJ; ++i) {
+        row[SIM_COL_TAU + i] = tau[i];
+        row[SIM_COL_TAU_FF + i] = st->control.tau_ff[i];
+        row[SIM_COL_TAU_FB + i] = st->control.tau_fb[i];
+    }
+    for (i = 0; i < SIM_NP; ++i) {
+        row[SIM_COL_ALPHA_HAT + i] = st->control.alpha_hat[i];
+    }
+    return 0;
+}
+
+/* The second half of control period k: the plant (runtime parameters `plant`) from x over the
+   period in `substeps` RK4 steps with tau held. */
+static int sim_advance(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant, long k,
+                       int substeps, flexarm_real *x, const flexarm_real tau[SIM_NJ])
+{
+    flexarm_real work[10 * SIM_NQ];
+    return flexarm_zoh_advance(plant_dynamics, (void *)plant, (flexarm_real)k * p->dt, p->dt,
+                               substeps, 2 * SIM_NQ, x, tau, work);
+}
+
 /* Continue a run (st from NAME_simulate_init, x updated in place) up to control period `until`
    (absolute, from the run's start), the plant with the runtime parameters `plant` (which may
    change between chunks: a payload grasped or released). noise: SIM_READINGS gauge reading
@@ -280,43 +332,16 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) 
                        long until, int substeps, flexarm_real *x, const flexarm_real *noise,
                        flexarm_real *log, long *done)
 {
-    FX(measurement) m;
-    FX(desired) d;
-    flexarm_real tau[SIM_NJ], work[10 * SIM_NQ], rho[SIM_NPOSE], rhodot[SIM_NV];
+    flexarm_real tau[SIM_NJ];
     long k;
-    int i, status = 0;
+    int status = 0;
     for (k = st->done; k < until; ++k) {
-        flexarm_real t = (flexarm_real)k * p->dt, *row = log + k * SIM_LOG_WIDTH;
-        sense(cfg, &st->sensors, x, noise ? noise + k * SIM_READINGS : 0, p->dt, &m);
-        if ((status = FX(trajectory_point)(tr, t, &d)) != 0) {
-            break;
-        }
-        if ((status = FX(control_step)(p, &st->control, t, &m, &d, tau)) != 0) {
-            break;
-        }
-        true_tip(x, rho, rhodot);
-        row[0] = t;
-        for (i = 0; i < 2 * SIM_NQ; ++i) {
-            row[1 + i] = x[i];
-        }
-        log_pose(rho, row + SIM_COL_RHO);
-        log_pose(m.rho, row + SIM_COL_RHO_MEASURED);
-        log_pose(d.rho, row + SIM_COL_RHO_D);
-        for (i = 0; i < SIM_NV; ++i) {
-            row[SIM_COL_RHODOT + i] = rhodot[i];
-            row[SIM_COL_RHODOT_D + i] = d.rhodot[i];
-        }
-        for (i = 0; i < SIM_NJ; ++i) {
-            row[SIM_COL_TAU + i] = tau[i];
-            row[SIM_COL_TAU_FF + i] = st->control.tau_ff[i];
-            row[SIM_COL_TAU_FB + i] = st->control.tau_fb[i];
-        }
-        for (i = 0; i < SIM_NP; ++i) {
-            row[SIM_COL_ALPHA_HAT + i] = st->control.alpha_hat[i];
-        }
-        if ((status = flexarm_zoh_advance(plant_dynamics, (void *)plant, t, p->dt, substeps,
-                                          2 * SIM_NQ, x, tau, work))
+        if ((status = sim_sample(p, tr, cfg, st, k, x, noise ? noise + k * SIM_READINGS : 0,
+                                 log + k * SIM_LOG_WIDTH, tau))
             != 0) {
+            break;
+        }
+        if ((status = sim_advance(p, plant, k, substeps, x, tau)) != 0) {
             break;
         }
         st->done = k + 1;

@@ -23,6 +23,7 @@ cc -std=c99 -Wall -Wextra -Werror -pedantic -c -I out out/*.c
 "$FLEXARM" verify two_link_flexible.yaml --pose 0.3,0.8
 "$FLEXARM" tune canterbury_arm.yaml --scenario paper_fixed.yaml -o tuned.yaml --json tuned.json
 "$FLEXARM" simulate canterbury_arm.yaml --scenario tuned.yaml --duration 1 --json tuned_run.json
+"$FLEXARM" fmu canterbury_arm.yaml --kind cs --scenario paper_fixed.yaml --fmi 3 -o arm.fmu
 URDF="$(python3 -c "import importlib.metadata as m; print(m.distribution('example-robot-data').locate_file('cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf'))")"
 "$FLEXARM" import-urdf "$URDF" --tip tool0 --flexible forearm_link:EI=1.53e4,EIz=1.53e4 -o ur5.yaml
 "$FLEXARM" check ur5.yaml > ur5_check.txt

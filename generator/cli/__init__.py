@@ -14,13 +14,13 @@ from ..errors import FlexarmError, OutputPathError, SpecError
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
 
 from .common import UsageError, _Parser, add_verbose, parse_angle, parse_pose, progress  # noqa: E402
-from . import check, generate, identify, import_urdf, schema, simulate, sweep, tune, verify  # noqa: E402
+from . import check, fmu, generate, identify, import_urdf, schema, simulate, sweep, tune, verify  # noqa: E402
 from .check import check_summary, format_check  # noqa: E402
 from .simulate import format_summary  # noqa: E402
 from .sweep import format_sweep  # noqa: E402
 from .verify import format_verify  # noqa: E402
 
-COMMANDS = (check, generate, tune, simulate, sweep, verify, schema, import_urdf, identify)
+COMMANDS = (check, generate, tune, simulate, sweep, verify, fmu, schema, import_urdf, identify)
 
 __all__ = ["main", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError", "add_verbose",
            "progress", "parse_angle", "parse_pose", "check_summary", "format_check",

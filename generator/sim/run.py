@@ -99,10 +99,12 @@ _RENDERED = weakref.WeakKeyDictionary()
 
 def rendered(model, model_only=False):
     """pipeline.render(model), once per model (runs of one arm with other gains or runtime
-    values reuse its code, and so its compiled library)."""
+    values reuse its code, and so its compiled library), lowered once for both variants."""
     made = _RENDERED.setdefault(model, {})
     if model_only not in made:
-        made[model_only] = pipeline.render(model, model_only=model_only)
+        other = made.get(not model_only)     # the same kernels: lowered once
+        made[model_only] = pipeline.render(model, model_only=model_only,
+                                           kernels=other.kernels if other else None)
     return made[model_only]
 
 

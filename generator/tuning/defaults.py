@@ -70,3 +70,41 @@ def controller_defaults(spec, model) -> ControllerDefaults:
     return ControllerDefaults(True, float(g.mu), tuple(float(v) for v in g.Kp.ravel()),
                               tuple(float(v) for v in g.Kd.ravel()), tuple(float(v) for v in Lambda.ravel()),
                               Kn, 1.0 / rate, lines)
+
+
+DEFAULT_SCENARIO_REST = 2.0     # s after the default move: the default closed loop's settling
+
+
+def default_scenario_text(model) -> str:
+    """The YAML of the arm's default closed loop: its default motion (motion.default_trajectory)
+    under the gains its emitted code defaults to (controller_defaults), at DEFAULT_SAMPLE_RATE,
+    with as many plant steps per period as its fastest mode needs and DEFAULT_SCENARIO_REST s
+    of rest; what `flexarm fmu --kind cs` exports without a scenario."""
+    from .motion import default_trajectory
+    from .report import substeps_for
+
+    defaults, trajectory = model.controller_defaults, default_trajectory(model)
+    nt = len(model.task.rows)
+
+    def matrix(values):
+        rows = np.reshape(np.asarray(values, float), (nt, nt))
+        return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in rows) + "]"
+
+    substeps = substeps_for(model, np.array(trajectory.start), DEFAULT_SAMPLE_RATE)
+    lines = [f"name: {model.name}_default",
+             f"duration: {trajectory.move_time + DEFAULT_SCENARIO_REST:g}",
+             f"sample_rate: {DEFAULT_SAMPLE_RATE:g}", f"substeps: {substeps}", "trajectory:",
+             f"  kind: {trajectory.kind}",
+             f"  start: [{', '.join(repr(v) for v in trajectory.start)}]",
+             f"  end: [{', '.join(repr(v) for v in trajectory.end)}]",
+             f"  move_time: {trajectory.move_time!r}", "controller:", "  mode: fixed",
+             f"  mu: {defaults.mu!r}", f"  Kp: {matrix(defaults.Kp)}", f"  Kd: {matrix(defaults.Kd)}"]
+    if any(defaults.Kn):
+        lines.append(f"  null_damping: [{', '.join(repr(v) for v in defaults.Kn)}]")
+    return "\n".join(lines) + "\n"
+
+
+def default_scenario(model):
+    """default_scenario_text, loaded (and so checked) as any scenario is."""
+    from ..spec.scenario import load_scenario_text
+    return load_scenario_text(default_scenario_text(model), f"{model.name}'s default closed loop")
