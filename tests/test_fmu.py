@@ -81,8 +81,10 @@ def test_fmpy_validation_finds_no_problem(fmu_dir, spec, kind, version):
     assert md.fmiVersion == f"{version}.0"
     model = model_of(spec)
     by_name = {v.name: v for v in md.modelVariables}
-    # every real variable but time carries a unit unless it is a pure number (mu, a modal amplitude)
-    assert by_name["tip.x"].unit == "m"
+    # every variable carries its unit but the pure numbers: mu and the modal amplitudes
+    modal = set(model.coordinate_names[model.nj:])
+    assert {v.name for v in md.modelVariables if not v.unit} <= {"mu"} | modal
+    assert by_name["tip.x"].unit == "m" and by_name["time"].unit == "s"
     assert by_name[f"{model.joint_names[0]}.angle"].unit == "rad"
     assert by_name[f"tau.{model.joint_names[0]}"].unit == "N.m"
     if kind == "me":
@@ -90,6 +92,18 @@ def test_fmpy_validation_finds_no_problem(fmu_dir, spec, kind, version):
     for r in model.runtime:
         for name in r.names:
             assert (name if kind == "me" else f"plant.{name}") in by_name
+    # and FMPy runs it: a few control periods of the closed loop, 10 ms of the plant
+    step = float(md.defaultExperiment.stepSize) if kind == "cs" else 1e-3
+    run = lambda: fmpy.simulate_fmu(str(path), stop_time=3 * step if kind == "cs" else 0.01,  # noqa: E731
+                                    output_interval=step, output=["tip.x"])
+    if kind == "cs" and not simulate(model, default_scenario(model), duration=3 * step).completed:
+        # spinning_beam: one joint cannot move the three rows of its default task (the position),
+        # and flexarm simulate stops at the first sample; the FMU stops there too, with an error
+        with pytest.raises(fmpy.fmi1.FMICallException):
+            run()
+        return
+    result = run()
+    assert len(result) >= 4 and np.all(np.isfinite(result["tip.x"]))
 
 
 def test_every_unit_is_defined_in_si_base_units(fmu_dir):
