@@ -230,7 +230,8 @@ def model_exchange(model, arm, start_q=None) -> Layout:
 def _coordinate_words(model, i) -> str:
     if i < model.nj:
         return f"joint {model.joint_names[i]}'s angle"
-    return "an elastic coordinate: the amplitude of a mode shape (unit mode shapes: the deflection's m per unit amplitude)"
+    beam = next(b for b, coords in model.beam_coords.items() if i in coords)
+    return f"a modal amplitude of beam {beam} (its deflection is the mode shape times it)"
 
 
 def _plant_outputs(layout, model, arm):
