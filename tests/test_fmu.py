@@ -21,6 +21,7 @@ from scipy.integrate import solve_ivp
 import flexarm
 from flexarm.cli import main
 from flexarm.fmu import build_fmu, write_fmu
+from flexarm.fmu.variables import task_names
 from flexarm.sim.run import plant_variant, simulate
 from flexarm.spec.scenario import load_scenario
 from flexarm.tuning.defaults import default_scenario
@@ -54,10 +55,6 @@ def fmu_file(directory, spec, kind, version, scenario=None, optimization="-O2"):
 def outputs(path):
     return [v.name for v in fmpy.read_model_description(str(path)).modelVariables
             if v.causality == "output"]
-
-
-def task_names(model):
-    return ["x", "y", "phi"] if model.planar else ["x", "y", "z", "rx", "ry", "rz"]
 
 
 # ---- what an importer checks ----

@@ -5,6 +5,7 @@ binaries/<platform>/NAME.so, sources/ with everything that rebuilds it), written
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import platform
 import subprocess
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..cache import write_file_atomically
 from ..emit.emit import environment, resource_dir
 from ..emit.printer import RealType
 from ..emit.simulate import simulator_sources
@@ -52,10 +54,8 @@ def platform_folder(version: str) -> tuple:
         raise FlexarmError(f"flexarm fmu builds binaries for Linux and macOS on x86_64 or aarch64, "
                            f"not {system} {machine}: build sources/ with the platform's compiler")
     suffix = ".so" if system == "Linux" else ".dylib"
-    if version == "2":
-        names = {("Linux", "x86_64"): "linux64", ("Darwin", "x86_64"): "darwin64",
-                 ("Linux", "aarch64"): "linux64", ("Darwin", "aarch64"): "darwin64"}
-        return names[(system, arch)], suffix
+    if version == "2":     # FMI 2.0 names no architecture: its 64-bit folders, as FMPy reads them
+        return {"Linux": "linux64", "Darwin": "darwin64"}[system], suffix
     return f"{arch}-{'linux' if system == 'Linux' else 'darwin'}", suffix
 
 
@@ -282,19 +282,16 @@ def build_fmu(model, kind="me", version="2", scenario=None, optimization="-O2") 
 
 
 def write_fmu(fmu: Fmu, path) -> Path:
-    """The archive at `path`, written beside it and renamed into place once complete."""
+    """The archive at `path`, written whole (cache.write_file_atomically): the old file or the
+    new one, never a part."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as raw, zipfile.ZipFile(raw, "w", zipfile.ZIP_DEFLATED) as z:
-            for n, data in fmu.files.items():
-                info = zipfile.ZipInfo(n, FMU_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = (0o755 if n.startswith("binaries/") else 0o644) << 16
-                z.writestr(info, data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    archive = io.BytesIO()
+    with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in fmu.files.items():
+            info = zipfile.ZipInfo(n, FMU_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if n.startswith("binaries/") else 0o644) << 16
+            z.writestr(info, data)
+    write_file_atomically(path, archive.getvalue())
     return path

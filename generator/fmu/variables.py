@@ -18,13 +18,13 @@ import numpy as np
 
 from ..model.arm_data import SPATIAL_FAMILIES
 from ..sim.setup import MODES
+from ..spec.runtime import runtime_slices
+from ..spec.structure import PLANAR_TASK, SPATIAL_TASK
 from .units import KG, M, N, ONE, RAD, S, Unit
 
 # the C core's FMU_KIND_* of each kind of variable
 C_KIND = {"fixed": 0, "tunable": 1, "state": 2, "input": 3, "independent": 4, "output": 4,
           "derivative": 4}
-PLANAR_TASK = ("x", "y", "phi")
-SPATIAL_TASK = ("x", "y", "z", "rx", "ry", "rz")
 FAMILY_WORDS = {"y": ("v", "deflection along the beam's y axis", "curvature_y", "v''"),
                 "z": ("w", "deflection along the beam's z axis", "curvature_z", "w''")}
 
@@ -101,29 +101,15 @@ def _pose_variables(model, prefix, kind, what) -> list:
 
 
 def runtime_variables(model, prefix, kind, values, who) -> list:
-    out = []
-    for r, start in zip(model.runtime, _runtime_starts(model, values)):
-        for name, value in zip(r.names, start):
-            out.append(Variable(prefix + name, kind, Unit.parse(r.unit),
-                                f"{who} {r.doc}", float(value)))
-    return out
-
-
-def _runtime_starts(model, values):
-    values, at = list(values), 0
-    for r in model.runtime:
-        yield values[at:at + r.size]
-        at += r.size
+    values = np.asarray(values, float)
+    return [Variable(prefix + name, kind, Unit.parse(r.unit), f"{who} {r.doc}", float(value))
+            for r, at in runtime_slices(model.runtime) for name, value in zip(r.names, values[at])]
 
 
 def runtime_fields(model) -> tuple:
     """(C lvalue in NAME_params, offset in a runtime block) of every runtime component."""
-    out, at = [], 0
-    for r in model.runtime:
-        for i in range(r.size):
-            out.append((f"{r.field}[{i}]" if r.components else r.field, at))
-            at += 1
-    return tuple(out)
+    return tuple((f"{r.field}[{i}]" if r.components else r.field, at.start + i)
+                 for r, at in runtime_slices(model.runtime) for i in range(r.size))
 
 
 def beam_outputs(model, arm) -> tuple:
@@ -181,10 +167,6 @@ def beam_outputs(model, arm) -> tuple:
     return variables, np.array(rows).reshape(len(rows), ne1)
 
 
-def _state_names(model) -> list:
-    return list(model.coordinate_names)
-
-
 NOMINAL_TIP_DEFLECTION = 1e-3   # m (or rad of twist): a mode's nominal moves its tip this far
 
 
@@ -204,7 +186,7 @@ def nominals(model) -> np.ndarray:
 def model_exchange(model, arm, start_q=None) -> Layout:
     """The plant's variables. start_q: the coordinates' start values (default zero)."""
     layout = Layout("me")
-    names = _state_names(model)
+    names = list(model.coordinate_names)
     q0 = np.zeros(model.n) if start_q is None else np.asarray(start_q, float)
     units = [RAD] * model.nj + [ONE] * model.ne
     nominal = nominals(model)
