@@ -24,6 +24,13 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+from common import (CC, HARNESS_DIR, SETS, compile_model, run_round_robin, spread,  # noqa: E402
+                    table, write_bench_config)
+import casadi_peer          # noqa: E402  (the bench's sections in their own files)
+import crossover            # noqa: E402
+import embedded             # noqa: E402
+import pinocchio_spatial    # noqa: E402
 ARMS = {
     "paper (7)": ROOT / "robot_specs" / "canterbury_arm.yaml",
     "five_joint (14)": ROOT / "robot_specs" / "five_joint_arm.yaml",
@@ -32,19 +39,6 @@ ARMS = {
     "planar_4r (4)": ROOT / "bench" / "specs" / "planar_4r.yaml",
     "paper rigid 3R (3)": ROOT / "bench" / "specs" / "canterbury_rigid.yaml",
 }
-CC = os.environ.get("CC", "cc")
-
-
-def spread(values):
-    return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values)}
-
-
-def table(title, header, rows):
-    print(f"\n{title}")
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
-    print("  " + "  ".join(str(h).ljust(w) for h, w in zip(header, widths)))
-    for r in rows:
-        print("  " + "  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 # -- generation ---------------------------------------------------------------------------------
@@ -131,72 +125,12 @@ def bench_generation(repeats):
 
 # -- emitted C: compile, call times ----------------------------------------------------------
 
-HARNESS_DIR = ROOT / "bench" / "harness"   # the C and C++ timing harnesses, read by the compiler
-SETS = 64   # sample states per harness (a power of two: the harnesses index them by a mask)
-
-
-def c_initialiser(value) -> str:
-    """A C initialiser of `value`: a number, a string, or nested sequences of them (one row a
-    line at the outer level). Floats print by repr, which reads back as the same double."""
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-        return str(int(value))
-    if isinstance(value, (float, np.floating)):
-        return repr(float(value))   # numpy 2 would print np.float64(...)
-    rows = [c_initialiser(v) for v in value]
-    if any(isinstance(v, (list, tuple, np.ndarray)) for v in value):
-        return "{\n    " + ",\n    ".join(rows) + "}"
-    return "{" + ", ".join(rows) + "}"
-
-
-def write_bench_config(out, name, header, defines, arrays):
-    """out/bench_config.h, the per-arm values of a harness in bench/harness/: the arm's prefixes
-    (BENCH_ARM, BENCH_ARM_UPPER, for its token-pasting ARM(name) and ARM_MACRO(name)), the
-    header to include (BENCH_HEADER), `defines` {macro: value} and `arrays`
-    [(declaration, value)] as static const initialisers."""
-    lines = [f"/* bench_config.h: written by bench/run.py for the arm {name}; read by the harness",
-             "   in bench/harness/ compiled with -I this folder. */",
-             "#ifndef BENCH_CONFIG_H", "#define BENCH_CONFIG_H", "",
-             f"#define BENCH_ARM {name}", f"#define BENCH_ARM_UPPER {name.upper()}",
-             f"#define BENCH_HEADER {json.dumps(header)}"]
-    lines += [f"#define {macro} {value}" for macro, value in defines.items()]
-    for declaration, value in arrays:
-        lines += ["", f"static const {declaration} = {c_initialiser(value)};"]
-    lines += ["", "#endif", ""]
-    (Path(out) / "bench_config.h").write_text("\n".join(lines))
-
-
 QUICK_ARMS = ("paper (7)", "planar_4r (4)", "paper rigid 3R (3)")
 # the arms timed a second time with every value folded (`runtime: []`): the cost of the payload
 # as runtime parameters (the default) against code with it written in
 FOLDED = " folded"
 OVERHEAD_ARMS = ("paper (7)", "five_joint (14)", "six_joint (24)")
 OVERHEAD_KERNELS = ("mass_matrix", "bias", "forward_dynamics")
-
-
-def run_round_robin(binaries, repeats):
-    """{name: {timing: [ns per repeat]}} of C/C++ timing harnesses (each prints `name ns` lines
-    for one repeat), run in turn `repeats` times: on a shared machine the load drifts by tens of
-    percent over a minute, and interleaving spreads that drift over every arm and peer alike."""
-    timings = {name: {} for name in binaries}
-    for _ in range(repeats):
-        for name, binary in binaries.items():
-            lines = subprocess.run([str(binary)], check=True, capture_output=True, text=True).stdout
-            for line in lines.splitlines():
-                key, ns = line.split()
-                timings[name].setdefault(key, []).append(float(ns))
-    return timings
-
-
-def compile_model(out, name) -> float:
-    """cc -O2 of the emitted NAME_model.c in `out` into out/model.o; returns the seconds taken."""
-    t0 = time.perf_counter()
-    subprocess.run([CC, "-std=c99", "-O2", "-c", str(out / f"{name}_model.c"), "-o",
-                    str(out / "model.o")], check=True)
-    return time.perf_counter() - t0
 
 
 def build_emitted_c(calls, arms=tuple(ARMS), folded=()):
@@ -396,60 +330,120 @@ def bench_pinocchio(calls, repeats, work):
 
 # -- closed loop ------------------------------------------------------------------------------
 
-def median_run(model, scenario, backend, duration, repeats):
+def median_run(model, scenario, backend, duration, repeats, forward_dynamics="auto"):
     """The run of median wall time among `repeats` identical runs."""
     from flexarm.sim.run import simulate
-    runs = sorted((simulate(model, scenario, backend, duration=duration) for _ in range(repeats)),
+    runs = sorted((simulate(model, scenario, backend, duration=duration,
+                            forward_dynamics=forward_dynamics) for _ in range(repeats)),
                   key=lambda r: r.wall_time_s)
     return runs[len(runs) // 2]
 
 
+# the closed loop's configurations, (label, forward dynamics route, integrator, substeps): the
+# previous release's (the mass matrix, RK4 at 1 kHz), each change alone, and both (the default)
+CLOSED_LOOP_CONFIGURATIONS = (
+    ("mass matrix, RK4 x 5 (the previous release)", "mass_matrix", "rk4", 5),
+    ("articulated, RK4 x 5", "articulated", "rk4", 5),
+    ("mass matrix, DOP853 x 1", "mass_matrix", "dop853", 1),
+    ("articulated, DOP853 x 1 (the scenarios' default)", "auto", "dop853", 1),
+)
+
+
 def bench_closed_loop(quick):
+    """The paper's experiments in closed loop: each configuration of CLOSED_LOOP_CONFIGURATIONS,
+    its real-time factor (median of 5 runs, C backend) and its tip path against the same run with
+    a 4x finer plant step (the accuracy goal: within 1e-9 m, as RK4's 1 kHz step); the Python
+    backend of the default once."""
     import dataclasses
     import flexarm
     from flexarm.sim.run import simulate
     from flexarm.spec.scenario import load_scenario
     model = flexarm.derive(flexarm.load_spec(ARMS["paper (7)"]))
     rows, results = [], {}
-    for name in ("paper_fixed", "paper_adaptive"):
+    for name in ("paper_fixed",) if quick else ("paper_fixed", "paper_adaptive"):
         scenario = load_scenario(ROOT / "robot_specs" / "scenarios" / f"{name}.yaml")
-        for backend in ("c", "python"):
-            duration = None if backend == "c" else (1.0 if quick else 6.0)
-            simulate(model, scenario, backend, duration=min(duration or 1.0, 1.0))   # build/warm up
-            repeats = 1 if quick or backend == "python" else 5
-            run = median_run(model, scenario, backend, duration, repeats)
+        for label, route, integrator, substeps in CLOSED_LOOP_CONFIGURATIONS:
+            variant = dataclasses.replace(scenario, integrator=integrator, substeps=substeps)
+            finer = dataclasses.replace(variant, substeps=4 * substeps)
+            simulate(model, variant, "c", duration=1.0, forward_dynamics=route)   # build, warm up
+            run = median_run(model, variant, "c", None, 1 if quick else 5, route)
+            fine = simulate(model, finer, "c", forward_dynamics=route)
             simulated = len(run.t) * run.setup.dt
             factor = simulated / run.wall_time_s
-            results[f"{name} {backend}"] = {"simulated_s": simulated, "wall_s": run.wall_time_s,
-                                            "realtime_factor": factor, "substeps": scenario.substeps}
-            rows.append([name, backend, f"{simulated:.0f} s", f"{run.wall_time_s:.3f} s", f"{factor:.0f}x"])
-    rate = scenario.sample_rate
-    table(f"Closed loop: the paper's experiments ({rate:.0f} Hz control, "
-          f"{rate * scenario.substeps / 1000:g} kHz RK4 plant)",
-          ["scenario", "backend", "simulated", "wall", "real-time factor"], rows)
+            tip = float(np.max(np.abs(run["rho"][:, :2] - fine["rho"][:, :2])))
+            calls = substeps * {"rk4": 4, "dop853": 12}[integrator]
+            results[f"{name}: {label}"] = {
+                "scenario": name, "forward_dynamics": route, "integrator": integrator,
+                "substeps": substeps, "dynamics_calls_per_sample": calls, "simulated_s": simulated,
+                "wall_s": run.wall_time_s, "realtime_factor": factor,
+                "ns_per_sample": run.wall_time_s / len(run.t) * 1e9,
+                "max_tip_deviation_from_4x_finer_m": tip, "default": route == "auto"}
+            rows.append([name, label, calls, f"{run.wall_time_s / len(run.t) * 1e6:.2f} us",
+                         f"{factor:.0f}x", f"{tip:.1e}"])
+        if not quick:
+            simulate(model, scenario, "python", duration=0.5)
+            run = median_run(model, scenario, "python", 2.0, 1)
+            factor = len(run.t) * run.setup.dt / run.wall_time_s
+            results[f"{name}: python backend"] = {"realtime_factor": factor, "simulated_s": 2.0}
+            rows.append([name, "the default, Python backend", "", "", f"{factor:.1f}x", ""])
+    table(f"Closed loop: the paper's experiments (200 Hz control, C backend, median of "
+          f"{1 if quick else 5} runs): each change alone and both",
+          ["scenario", "forward dynamics, plant integrator x steps a period", "dynamics calls a sample",
+           "per sample", "real-time factor", "tip vs a 4x finer step (m)"], rows)
+    return results
 
-    # the plant step against its accuracy: each run against one with a 40-substep (8 kHz) RK4
-    scenario = load_scenario(ROOT / "robot_specs" / "scenarios" / "paper_fixed.yaml")
-    runs = {}
-    for substeps in (40, 10, 5, 2):
-        variant = dataclasses.replace(scenario, substeps=substeps)
-        simulate(model, variant, "c", duration=1.0)
-        runs[substeps] = median_run(model, variant, "c", None, 1 if quick else 5)
-    rows, sweep = [], {}
-    for substeps, run in runs.items():
-        tip = float(np.max(np.abs(run["rho"][:, :2] - runs[40]["rho"][:, :2])))
-        tau = float(np.max(np.abs(run["tau"] - runs[40]["tau"])))
-        factor = len(run.t) * run.setup.dt / run.wall_time_s
-        per_sample = run.wall_time_s / len(run.t) * 1e9
-        sweep[substeps] = {
-            "realtime_factor": factor, "ns_per_sample": per_sample, "forward_dynamics_calls": 4 * substeps,
-            "max_tip_deviation_m": tip, "max_torque_deviation_Nm": tau}
-        rows.append([substeps, f"{rate * substeps / 1000:g} kHz", 4 * substeps, f"{per_sample / 1000:.1f} us",
-                     f"{factor:.0f}x", f"{tip:.1e}", f"{tau:.1e}"])
-    table("Plant step (paper_fixed, C, median of 5 runs): cost and deviation from a 40-substep run",
-          ["substeps", "RK4 rate", "dynamics calls per sample", "per sample", "real-time factor",
-           "tip deviation (m)", "torque deviation (N m)"], rows)
-    return results, sweep
+
+def bench_forward_dynamics(quick):
+    """Per bundled arm: the route `flexarm generate` picks and both routes' operations, and how
+    closely they agree: their emitted kernels run in 34-digit arithmetic at random states (the
+    algebra, apart from M's conditioning) and, in double, the recursion's residual
+    |M qdd - f| / (|M| |qdd| + |f|)."""
+    import casadi as ca
+    import mpmath
+    import flexarm
+    from flexarm.lower.kernels import Arg, evaluate
+    from flexarm.lower.lower import choose_forward_dynamics, forward_dynamics_expression
+    from flexarm.model.forward_dynamics import ROUTES, generalized_forces
+    functions = {k: getattr(mpmath, k) for k in ("sqrt", "sin", "cos", "tan", "exp", "log",
+                                                 "atan", "asin", "acos", "atan2")}
+    specs = sorted((ROOT / "robot_specs").glob("*.yaml"))
+    if quick:
+        specs = [p for p in specs if p.stem in ("canterbury_arm", "planar_2r", "two_link_flexible")]
+    rows, results = [], {}
+    for path in specs:
+        model = flexarm.derive(flexarm.load_spec(path))
+        sx = model.sx_runtime
+        inputs = [(Arg("p", sx.P.numel()), sx.P), (Arg("q", model.n), sx.q),
+                  (Arg("qd", model.n), sx.qd), (Arg("tau", model.nj), sx.tau)]
+        lowered = {r: choose_forward_dynamics(model, inputs, r)[0] for r in ROUTES}
+        ops = {r: k.n_operations for r, k in lowered.items()}
+        qdd, _ = forward_dynamics_expression(model, "articulated")
+        f = ca.Function("f", [sx.P, sx.q, sx.qd, sx.tau], [qdd, sx.M, generalized_forces(sx, model.nj, model.ne)])
+        rng = np.random.default_rng(0)
+        exact, residual, cond = 0.0, 0.0, 0.0
+        for _ in range(2):
+            args = [np.asarray(model.runtime_defaults, float),
+                    np.r_[rng.uniform(-np.pi, np.pi, model.nj), 0.02 * rng.standard_normal(model.ne)],
+                    rng.standard_normal(model.n), 3 * rng.standard_normal(model.nj)]
+            with mpmath.workdps(34):
+                a, m = (evaluate(lowered[r], args, mpmath.mpf, functions)[0] for r in ROUTES)
+                exact = max(exact, float(max(abs(x - y) for x, y in zip(a, m)) / max(abs(y) for y in m)))
+            x, M, rhs = (np.array(v, float) for v in f(*args))
+            x, rhs = x.ravel(), rhs.ravel()
+            residual = max(residual, np.linalg.norm(M @ x - rhs, np.inf) / (
+                np.linalg.norm(M, np.inf) * np.linalg.norm(x, np.inf) + np.linalg.norm(rhs, np.inf)))
+            cond = max(cond, np.linalg.cond(M))
+        chosen = min(ops, key=lambda r: (ops[r], ROUTES.index(r)))
+        results[path.stem] = {"n": model.n, "operations": ops, "route": chosen,
+                              "max_relative_difference_34_digits": exact,
+                              "max_residual_double": float(residual), "max_cond_M": float(cond)}
+        rows.append([f"{path.stem} ({model.n})", chosen, f"{ops['articulated']} / {ops['mass_matrix']}",
+                     f"{exact:.1e}", f"{residual:.1e}", f"{cond:.0e}"])
+    table("Forward dynamics routes of every bundled arm: the route flexarm generate picks, the "
+          "operations of each, their agreement in 34-digit arithmetic and the recursion's "
+          "residual in double", ["arm (coordinates)", "picked", "operations articulated / mass matrix",
+                                "difference (34 digits)", "residual (double)", "cond(M)"], rows)
+    return results
 
 
 # -- FMUs -------------------------------------------------------------------------------------
@@ -561,12 +555,72 @@ def goals(r):
         ratio = kernels[worst]["ratio"]
         goal(f"{arm}: runtime payload vs folded, worst of M, h, forward dynamics",
              f"{100 * (ratio - 1):+.1f} % ({worst})", "<= +10 %", ratio <= 1.10)
-    rtf = min(v["realtime_factor"] for k, v in r["closed_loop"].items() if k.endswith(" c"))
-    goal("closed loop in C", f"{rtf:.0f}x real time", ">= 1000x", rtf >= 1000)
+    default = {k: v for k, v in r["closed_loop"].items() if v.get("default")}
+    rtf = min(v["realtime_factor"] for v in default.values())
+    tip = max(v["max_tip_deviation_from_4x_finer_m"] for v in default.values())
+    goal("closed loop in C, the paper's experiments", f"{rtf:.0f}x real time, tip within "
+         f"{tip:.1e} m of a 4x finer step", ">= 1000x, within 1e-9 m", rtf >= 1000 and tip <= 1e-9)
     slowest = max(c[a]["compile_seconds"] for a in c)
     goal("compile time of the largest model", f"{slowest:.1f} s", "<= 30 s", slowest <= 30)
+    out.extend(forward_dynamics_goals(r))
     table("Goals", ["goal", "measured", "target", "met"],
           [[g["goal"], g["measured"], g["target"], "yes" if g["met"] else "NO"] for g in out])
+    return out
+
+
+def forward_dynamics_goals(r):
+    """The goals of the second performance round (the recursion, its crossover, the peers, the
+    embedded budget), each {goal, measured, target, met}."""
+    out = []
+
+    def goal(text, value, target, ok):
+        out.append({"goal": text, "measured": value, "target": target, "met": bool(ok)})
+
+    fd = r["forward_dynamics"]
+    worst = max(v["max_relative_difference_34_digits"] for v in fd.values())
+    goal("recursive forward dynamics = the mass-matrix route, every bundled arm",
+         f"{worst:.1e} relative (34-digit arithmetic), residual in double "
+         f"{max(v['max_residual_double'] for v in fd.values()):.0e}", "<= 1e-10", worst <= 1e-10)
+    cross = r.get("crossover")
+    if cross:
+        rows = cross["rows"]
+        ns = [row["n"] for row in rows]
+        agree = sum((min(row["operations"], key=row["operations"].get)
+                     == min(row["ns"], key=row["ns"].get)) for row in rows)
+        close = all(max(row["ns"].values()) / min(row["ns"].values()) < 1.15 for row in rows
+                    if min(row["operations"], key=row["operations"].get) != min(row["ns"], key=row["ns"].get))
+        kinds = sorted({row["kind"] for row in rows})
+        modes = sorted({row["modes"] for row in rows})
+        goal("crossover published (bench/crossover.json, the README's table and figure)",
+             f"{len(rows)} chains, n = {min(ns)}-{max(ns)}, {' and '.join(kinds)}, modes "
+             f"{modes[0]}-{modes[-1]}", "n from 4 to >= 60, planar and spatial, 1-4 modes",
+             min(ns) <= 4 and max(ns) >= 60 and kinds == ["planar", "spatial"] and modes == [1, 2, 3, 4])
+        goal("the emitter's pick (fewer operations) is the faster route", f"{agree} of {len(rows)} "
+             "crossover chains" + ("; the others within 15 % in time" if close else ""),
+             "the faster route, or one within 15 %", close)
+    casadi = r.get("casadi")
+    if casadi:
+        ratios = [(v[k]["ratio"], f"{arm} {k}") for arm, v in casadi["arms"].items()
+                  for k in ("mass_matrix", "bias", "forward_dynamics") if k in v]
+        low = min(ratios)
+        goal("M, h, forward dynamics vs CasADi's C code of the same SX, every bundled arm",
+             f"{low[0]:.2f}x at worst ({low[1]})", ">= 1.5x faster", low[0] >= 1.5)
+    spatial = r.get("pinocchio_spatial")
+    if spatial:
+        for text, value, target, ok in spatial["goals"]:
+            goal(text, value, target, ok)
+    emb = r.get("embedded")
+    if emb:
+        text = emb.get("text_bytes_linked") or emb["text_bytes_objects"]
+        goal("Cortex-M4F float build of the paper's arm: text", f"{text / 1024:.1f} KiB "
+             "(control_step and what it reaches, linked)", "<= 48 KB", text <= 48 * 1024)
+        goal("Cortex-M4F: stack of control_step's deepest call chain",
+             f"{emb['stack_bytes']} B ({emb['stack_bytes_without_libraries']} B without libm)",
+             "<= 1 KB", emb["stack_bytes"] <= 1024)
+        count = emb.get("instructions_per_control_step")
+        goal("Cortex-M4F: cost of control_step", f"{count} instructions (qemu)" if count else
+             f"{emb['operations']} operations (no simulator)", "an instruction-set simulator's "
+             "count, else the operation count", True)
     return out
 
 
@@ -624,8 +678,20 @@ def main(argv=None):
     else:
         print("\n(quick: the Pinocchio C++ harness (a 50 s build) and the large arms' C timings are "
               "left out)")
-    results["closed_loop"], results["plant_step_paper_fixed_c"] = bench_closed_loop(args.quick)
+    results["forward_dynamics"] = bench_forward_dynamics(args.quick)
+    results["casadi"] = casadi_peer.bench_casadi_codegen(
+        calls, 3 * repeats, casadi_peer.QUICK_ARMS if args.quick else None)
+    if not args.quick:
+        results["pinocchio_spatial"] = pinocchio_spatial.bench_pinocchio_spatial(calls, 3 * repeats, work)
+    results["closed_loop"] = bench_closed_loop(args.quick)
     results["fmu"] = bench_fmu(args.quick)
+    results["embedded"] = embedded.bench_embedded(args.quick)
+    if args.quick:   # a few small chains, to show the script runs; the full sweep is its own run
+        results["crossover"] = crossover.run(quick=True)
+    elif crossover.RESULTS.exists():
+        results["crossover"] = json.loads(crossover.RESULTS.read_text())
+        print(f"\n(the crossover: {crossover.RESULTS.relative_to(ROOT)}, written by "
+              "python bench/crossover.py)")
     if not args.quick:
         results["goals"] = goals(results)
     results["bench_seconds"] = time.perf_counter() - start

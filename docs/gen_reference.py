@@ -380,9 +380,15 @@ def scenario_page() -> str:
                "spec's runtime parameters)."),
     ]
     notes = {
-        ("Scenario", "substeps"): "The plant is integrated by RK4 at sample_rate x substeps; "
-                                  "keep about 10 steps per period of the arm's fastest mode "
-                                  "(`flexarm check` prints the frequencies with the joints free).",
+        ("Scenario", "substeps"): "The plant is integrated by `integrator` at sample_rate x "
+                                  "substeps; keep about 10 RK4 steps (2 DOP853 steps) per period "
+                                  "of the arm's fastest mode (`flexarm check` prints the "
+                                  "frequencies with the joints free; `flexarm simulate` warns "
+                                  "below it).",
+        ("Scenario", "integrator"): "Per period of an undamped mode, RK4 at 10 steps loses 0.41 % "
+                                    "of its amplitude and 0.70 % of its phase, DOP853 at 2 steps "
+                                    "0.48 % and 0.12 %, for 24 evaluations of the dynamics "
+                                    "instead of 40. Both backends and the FMU step alike.",
         ("TrajectorySpec", "start"): "The arm starts at rest at these angles, its beams "
                                      "undeflected, or under gravity sagging as they would at rest "
                                      "(q_e = -K_ee^-1 g_e(theta, 0)); a task quintic's end points are "
@@ -589,6 +595,19 @@ RUNTIME_FUNCTIONS = (
      "The plant over one control period with the input held (zero-order hold): substeps RK4 "
      "steps of period / substeps; work[5 n]. Returns FLEXARM_OK, f's first error, or "
      "FLEXARM_ERR_BAD_ARGUMENT for substeps < 1."),
+    ("flexarm_rk4.h", "flexarm_dop853_step",
+     "int flexarm_dop853_step(flexarm_dynamics f, void *context, flexarm_real t, flexarm_real h, "
+     "int n, flexarm_real *x, const flexarm_real *u, flexarm_real *work)",
+     "One step of Dormand and Prince's 8th-order method (DOP853's 12 stages as a fixed step) "
+     "of size h on x[n] in place, u held; work[13 n]. On error x is unchanged and f's status is "
+     "returned."),
+    ("flexarm_rk4.h", "flexarm_zoh_advance_by",
+     "int flexarm_zoh_advance_by(int method, flexarm_dynamics f, void *context, flexarm_real t, "
+     "flexarm_real period, int substeps, int n, flexarm_real *x, const flexarm_real *u, "
+     "flexarm_real *work)",
+     "flexarm_zoh_advance with the integrator `method`, FLEXARM_RK4 or FLEXARM_DOP853; "
+     "work[FLEXARM_INTEGRATOR_WORK(n)] = 13 n. Returns FLEXARM_OK, f's first error, or "
+     "FLEXARM_ERR_BAD_ARGUMENT for substeps < 1 or an unknown method."),
     ("flexarm_rk4.h", "flexarm_closed_loop",
      "int flexarm_closed_loop(flexarm_dynamics plant, void *plant_context, "
      "flexarm_controller controller, void *controller_context, int nx, flexarm_real t0, "
@@ -649,7 +668,7 @@ EMITTED_FILES = {
     "flexarm_controller.py": "the Python controller library",
     "flexarm_real.h": "runtime: the real type, math functions, status codes",
     "flexarm_linalg.h": "runtime: small dense LU solves and products",
-    "flexarm_rk4.h": "runtime: RK4, the zero-order hold, the sampled-data closed loop",
+    "flexarm_rk4.h": "runtime: RK4 and DOP853, the zero-order hold, the sampled-data closed loop",
     "flexarm_filter.h": "runtime: the Butterworth filter and filtered differencing",
     "flexarm_trajectory.h": "runtime: the quintic profile and its back-and-forth schedule",
     "flexarm_so3.h": "runtime: rotations of a spatial task (exp, log, transforms, pose errors)",

@@ -45,16 +45,17 @@ def model_of(spec, progress=None) -> Model:
 
 def render(spec, real: str = "double", progress=None,
            section_operations: int = C_SECTION_OPERATIONS, model_only: bool = False,
-           kernels: Optional[KernelSet] = None) -> Generated:
+           kernels: Optional[KernelSet] = None, forward_dynamics: str = "auto") -> Generated:
     """Every output file of `spec` (path, Spec or Model), in memory; model_only: the model's
     files alone (a simulated plant: no controller, so no gain tuning). kernels: the model's,
-    when they were lowered already."""
+    when they were lowered already; forward_dynamics: the route of its kernel (lower)."""
     model = model_of(spec, progress)
     step = (lambda i, n, what: progress.step(i, n, f"lowering {what}")) if progress else None
-    kernels = kernels or lower(model, progress=step)
+    kernels = kernels or lower(model, progress=step, forward_dynamics=forward_dynamics)
     if progress:
         progress.stage(f"lowered {len(kernels.kernels)} kernels, "
                        f"{sum(k.n_operations for k in kernels.kernels)} operations")
+        progress.stage(f"forward dynamics: {kernels.forward_dynamics.description}")
     defaults = None if model_only else model.controller_defaults
     if progress and defaults is not None:
         progress.stage("tuned the controller's default gains")
@@ -63,11 +64,13 @@ def render(spec, real: str = "double", progress=None,
 
 
 def generate(spec, outdir, real: str = "double", progress=None,
-             section_operations: int = C_SECTION_OPERATIONS) -> Generated:
+             section_operations: int = C_SECTION_OPERATIONS,
+             forward_dynamics: str = "auto") -> Generated:
     """Emit the code of `spec` (path, Spec or Model) into `outdir`, replaced atomically and only
-    once complete; returns what was written. `real` is "double" or "float"."""
+    once complete; returns what was written. `real` is "double" or "float"; forward_dynamics
+    "auto" (the route of fewer operations), "articulated" or "mass_matrix"."""
     check_output(outdir)          # a path that cannot be written is refused before any work
-    made = render(spec, real, progress, section_operations)
+    made = render(spec, real, progress, section_operations, forward_dynamics=forward_dynamics)
     write_atomically(outdir, made.files)
     if progress:
         progress.stage(f"wrote {len(made.files)} files to {outdir}")

@@ -23,7 +23,7 @@
      static void fmu_runtime(const double *v, NAME_params *p)   NR runtime values -> the struct
    and for Co-Simulation the scenario's numbers: FMU_MODE, FMU_ADAPTIVE (Lambda and Gamma are
    parameters), FMU_NALPHA, FMU_NT, FMU_MOVES, FMU_TRAJECTORY_KIND, FMU_DT, FMU_SUBSTEPS,
-   FMU_REALISTIC, FMU_ENCODER_STEP, FMU_CUTOFF_HZ, fmu_adapt[NP], fmu_from_zero[NP],
+   FMU_INTEGRATOR, FMU_REALISTIC, FMU_ENCODER_STEP, FMU_CUTOFF_HZ, fmu_adapt[NP], fmu_from_zero[NP],
    fmu_null_damping[NJ]; what its start values give, as `flexarm simulate` computes them:
    fmu_alpha0[NP] (the known rigid parameters), fmu_trajectory_start[NJ3], fmu_trajectory_end[NJ3]
    and the start state fmu_x0[2 NQ]; its payload events fmu_events[FMU_NEVENTS] (FMU_NR runtime
@@ -584,7 +584,8 @@ static int fmu_do_step(fmu_instance *c, const char *function, double t, double h
     fmu_runtime(c->v + FMU_VR_PLANT, &c->plant);
     fmu_gains(c);
     for (k = 0; k < n; ++k) {
-        if ((status = sim_advance(&c->control, &c->plant, c->period, FMU_SUBSTEPS, c->x, c->tau))
+        if ((status = sim_advance(&c->control, &c->plant, c->period, FMU_SUBSTEPS, FMU_INTEGRATOR,
+                                  c->x, c->tau))
             != 0) {
             snprintf(message, sizeof message, "%s: the plant failed at t = %.17g s: %s", function,
                      (double)c->period * FMU_DT, FMU_ARM(status_string)(status));

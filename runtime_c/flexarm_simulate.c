@@ -311,13 +311,15 @@ static int sim_sample(const FX(control_params) *p, const FX(trajectory) *tr,
 }
 
 /* The second half of control period k: the plant (runtime parameters `plant`) from x over the
-   period in `substeps` RK4 steps with tau held. */
+   period in `substeps` steps of `integrator` (FLEXARM_RK4 or FLEXARM_DOP853) with tau held. */
 static int sim_advance(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant, long k,
-                       int substeps, flexarm_real *x, const flexarm_real tau[SIM_NJ])
+                       int substeps, int integrator, flexarm_real *x,
+                       const flexarm_real tau[SIM_NJ])
 {
-    flexarm_real work[10 * SIM_NQ];
-    return flexarm_zoh_advance(plant_dynamics, (void *)plant, (flexarm_real)k * p->dt, p->dt,
-                               substeps, 2 * SIM_NQ, x, tau, work);
+    flexarm_real work[FLEXARM_INTEGRATOR_WORK(2 * SIM_NQ)];
+    return flexarm_zoh_advance_by(integrator, plant_dynamics, (void *)plant,
+                                  (flexarm_real)k * p->dt, p->dt, substeps, 2 * SIM_NQ, x, tau,
+                                  work);
 }
 
 /* Continue a run (st from NAME_simulate_init, x updated in place) up to control period `until`
@@ -329,8 +331,8 @@ static int sim_advance(const FX(control_params) *p, const FLEXARM_PLANT(params) 
    periods of the run. */
 int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant,
                        const FX(trajectory) *tr, const FX(sim_sensing) *cfg, FX(sim_state) *st,
-                       long until, int substeps, flexarm_real *x, const flexarm_real *noise,
-                       flexarm_real *log, long *done)
+                       long until, int substeps, int integrator, flexarm_real *x,
+                       const flexarm_real *noise, flexarm_real *log, long *done)
 {
     flexarm_real tau[SIM_NJ];
     long k;
@@ -341,7 +343,7 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) 
             != 0) {
             break;
         }
-        if ((status = sim_advance(p, plant, k, substeps, x, tau)) != 0) {
+        if ((status = sim_advance(p, plant, k, substeps, integrator, x, tau)) != 0) {
             break;
         }
         st->done = k + 1;
@@ -356,7 +358,8 @@ int FX(simulate_chunk)(const FX(control_params) *p, const FLEXARM_PLANT(params) 
    of completed periods. */
 int FX(simulate)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plant,
                  const FX(trajectory) *tr, const FX(sim_sensing) *cfg, int n_steps, int substeps,
-                 flexarm_real *x, const flexarm_real *noise, flexarm_real *log, int *done)
+                 int integrator, flexarm_real *x, const flexarm_real *noise, flexarm_real *log,
+                 int *done)
 {
     FX(sim_state) st;
     long completed = 0;
@@ -365,8 +368,8 @@ int FX(simulate)(const FX(control_params) *p, const FLEXARM_PLANT(params) * plan
     if ((status = FX(simulate_init)(p, cfg, x, &st)) != 0) {
         return status;
     }
-    status =
-        FX(simulate_chunk)(p, plant, tr, cfg, &st, n_steps, substeps, x, noise, log, &completed);
+    status = FX(simulate_chunk)(p, plant, tr, cfg, &st, n_steps, substeps, integrator, x, noise,
+                                log, &completed);
     *done = (int)completed;
     return status;
 }

@@ -67,6 +67,11 @@ payload: {mass: 0.1}
 """
 
 
+# the paper's scenarios as they were before they took DOP853: RK4 at 1 kHz (5 substeps), for the
+# tests of RK4's own behaviour (its stability bound, the rule of 10 steps a period)
+PAPER_RK4 = (("integrator: dop853", "integrator: rk4"), ("substeps: 1 ", "substeps: 5 "))
+
+
 @lru_cache(maxsize=None)
 def model_of(name: str):
     return flexarm.derive(flexarm.load_spec(SPEC_DIR / f"{name}.yaml"))

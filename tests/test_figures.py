@@ -112,3 +112,33 @@ def test_realistic_sensing_shows_the_measured_tip_beside_the_true_one(tmp_path, 
     for name in ("tracking.png", "errors.png"):
         labels = {line.get_label() for ax in figures[name].axes for line in ax.get_lines()}
         assert {"actual", "measured"} <= labels, name
+
+
+def test_the_crossover_figure_and_table_are_the_measurements(tmp_path, figures):
+    """The README's crossover (docs/figures/crossover.png and its table) is drawn from
+    bench/crossover.json, as bench/crossover.py wrote them: two log-log panels (planar, spatial),
+    per modes-per-family one solid line (the recursion) and one dashed (the mass matrix) through
+    the measured times; the README's table is readme_table() of the same file."""
+    import json
+    import sys
+    sys.path.insert(0, str(ROOT / "bench"))
+    import crossover
+
+    results = json.loads(crossover.RESULTS.read_text())
+    assert crossover.FIGURE.exists()
+    crossover.plot_crossover(results, tmp_path / "crossover.png")
+    axes = _data_axes(figures["crossover.png"])
+    assert [ax.get_title().split()[0] for ax in axes] == ["planar", "spatial"]
+    assert all(ax.get_xscale() == ax.get_yscale() == "log" for ax in axes)
+    for ax, kind in zip(axes, ("planar", "spatial")):
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        for modes in sorted({r["modes"] for r in results["rows"] if r["kind"] == kind}):
+            rows = sorted((r for r in results["rows"] if r["kind"] == kind and r["modes"] == modes),
+                          key=lambda r: r["n"])
+            word = "modes" if modes > 1 else "mode"
+            for route, style in (("articulated", "-"), ("mass_matrix", "--")):
+                line = lines[f"{modes} {word}: {route.replace('_', ' ')}"]
+                assert line.get_linestyle() == style
+                assert list(line.get_xdata()) == [r["n"] for r in rows]
+                assert list(line.get_ydata()) == [r["ns"][route] / 1000 for r in rows]
+    assert crossover.readme_table(results) in (ROOT / "README.md").read_text()

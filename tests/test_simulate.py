@@ -14,6 +14,7 @@ from helpers import ROOT, model_of, relative_error
 from flexarm import SpecError
 from flexarm.cli import main
 from flexarm.model.analysis import arm_frequencies
+from flexarm.sim.integrators import STEPS_PER_PERIOD
 from flexarm.sim.run import metrics, simulate
 from flexarm.spec.scenario import load_scenario, load_scenario_text
 
@@ -69,16 +70,22 @@ def test_realistic_sensing_still_settles_below_a_millimetre():
 
 @pytest.mark.parametrize("scenario", [FIXED, ADAPTIVE], ids=["fixed", "adaptive"])
 def test_the_scenarios_plant_step_is_converged(scenario):
-    """The bundled scenarios step the plant by RK4 at 1 kHz, 10 steps per period of the arm's
-    fastest mode (joints free, at the start pose). The reference is the same run with a 4x
-    finer step: the tip path and the torques agree far below what the controller can see."""
+    """The bundled scenarios step the plant by DOP853 once a 5 ms period: the project's rule for
+    it, 2 steps per period of the arm's fastest mode (joints free, at the start pose; RK4's is
+    10). The reference is the same run with a 4x finer step: the tip path agrees within 1e-9 m
+    over the whole run, closer than RK4's 1 kHz step (5 substeps, 4 times the evaluations) does."""
     model, sc = model_of("canterbury_arm"), load_scenario(scenario)
+    assert sc.integrator == "dop853"
     fastest_hz = max(arm_frequencies(model, np.array(sc.trajectory.start))["joints_free"])
-    assert sc.sample_rate * sc.substeps >= 10 * fastest_hz
-    coarse = simulate(model, sc, "c", duration=3.0)
-    fine = simulate(model, dataclasses.replace(sc, substeps=4 * sc.substeps), "c", duration=3.0)
-    assert np.max(np.abs(coarse["rho"] - fine["rho"])) < 1e-8            # m
-    assert np.max(np.abs(coarse["tau"] - fine["tau"])) < 1e-5            # N m, of up to 7.7
+    assert sc.sample_rate * sc.substeps >= STEPS_PER_PERIOD[sc.integrator] * fastest_hz
+    coarse = simulate(model, sc, "c")
+    fine = simulate(model, dataclasses.replace(sc, substeps=4 * sc.substeps), "c")
+    assert coarse.status == fine.status == 0
+    tip_deviation = np.max(np.abs(coarse["rho"][:, :2] - fine["rho"][:, :2]))
+    assert tip_deviation < 1e-9                                                  # m
+    assert np.max(np.abs(coarse["tau"] - fine["tau"])) < 1e-5                    # N m, of up to 7.7
+    rk4 = simulate(model, dataclasses.replace(sc, integrator="rk4", substeps=5), "c")
+    assert tip_deviation < np.max(np.abs(rk4["rho"][:, :2] - fine["rho"][:, :2]))
 
 
 def test_fixed_gain_run_settles_below_a_millimetre():
@@ -152,7 +159,8 @@ def test_bad_scenarios_are_spec_errors(tmp_path, capsys):
     assert "Kdd" in err and "did you mean 'Kd'?" in err
     bad.write_text(FIXED.read_text().replace("start: [-pi/8, pi/4, 0]", "start: [-pi/8, pi/4]"))
     assert main(["simulate", PAPER, "--scenario", str(bad)]) == 2
-    assert f"{bad}:10: trajectory.start: expected 3 joint angles" in capsys.readouterr().err
+    line = 1 + next(i for i, text in enumerate(FIXED.read_text().splitlines()) if "start:" in text)
+    assert f"{bad}:{line}: trajectory.start: expected 3 joint angles" in capsys.readouterr().err
     text = ADAPTIVE.read_text().replace("link3.mx, rotor1.I", "link3.mxx, rotor1.I")
     with pytest.raises(SpecError, match="unknown parameter 'link3.mxx'"):
         simulate(model_of("canterbury_arm"), load_scenario_text(text, "a.yaml"), "c")

@@ -13,11 +13,12 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from helpers import ROOT, model_of
+from helpers import PAPER_RK4, ROOT, model_of
 from flexarm import pipeline
 from flexarm.cli import main
 from flexarm.sim import backends
@@ -31,7 +32,12 @@ ADAPTIVE = ROOT / "robot_specs" / "scenarios" / "paper_adaptive.yaml"
 
 
 def _variant(tmp_path, old, new, name="variant.yaml", source=FIXED):
+    """`source` with `old` replaced by `new`; the paper's fixed scenario at RK4's 1 kHz (the step
+    these limits were written for, helpers.PAPER_RK4)."""
     text = source.read_text()
+    if source == FIXED:
+        for a, b in PAPER_RK4:
+            text = text.replace(a, b)
     assert old in text
     path = tmp_path / name
     path.write_text(text.replace(old, new))
@@ -132,7 +138,13 @@ def test_b_the_plant_step_count_is_bounded(tmp_path, capsys):
     code, _, err = _cli(capsys, "--scenario", scenario, "--duration", "20000")
     assert code == 2
     assert "the run would take 4e9 plant RK4 steps (4000000 samples x 1000 substeps)" in err
-    assert "the limit is 2e9" in err
+    assert "the limit is 2e9 RK4 steps" in err
+    # a DOP853 step costs three RK4 steps' time
+    dop853 = _variant(tmp_path, "substeps: 5 ", "substeps: 400 ", name="dop853.yaml")
+    Path(dop853).write_text(Path(dop853).read_text().replace("integrator: rk4", "integrator: dop853"))
+    code, _, err = _cli(capsys, "--scenario", dop853, "--duration", "20000")
+    assert code == 2
+    assert "1.6e9 plant DOP853 steps (4000000 samples x 400 substeps, the time of 4.8e9 RK4 steps)" in err
     # the Python backend is bounded by its own (slower) step
     code, _, err = _cli(capsys, "--scenario", FIXED, "--duration", "21000", "--backend", "python")
     assert code == 2 and "python backend; the limit is 2e7" in err

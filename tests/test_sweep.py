@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from helpers import ROOT
+from helpers import PAPER_RK4, ROOT
 from flexarm import load_spec
 from flexarm.cli import main
 from flexarm.errors import FlexarmError
@@ -97,10 +97,13 @@ KILL_GRID = "mu=0.5,0.7,0.9,1"       # 4 points of the short scenario
 
 @pytest.fixture(scope="module")
 def short(tmp_path_factory):
-    """The paper's fixed scenario cut to 0.2 s (40 samples): a point runs in about a second."""
+    """The paper's fixed scenario cut to 0.2 s (40 samples), at RK4's 1 kHz (helpers.PAPER_RK4,
+    the step its failing point's sample was found with): a point runs in about a second."""
     path = tmp_path_factory.mktemp("scenario") / "short.yaml"
     text = Path(FIXED).read_text()
     assert "duration: 6.0" in text
+    for old, new in PAPER_RK4:
+        text = text.replace(old, new)
     path.write_text(text.replace("duration: 6.0", "duration: 0.2"))
     return str(path)
 

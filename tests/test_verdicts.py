@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from helpers import NEW_USER_ARM, ROOT, model_of
+from helpers import NEW_USER_ARM, PAPER_RK4, ROOT, model_of
 from flexarm import derive, load_spec
 from flexarm.cli import main
 from flexarm.sim import verdict as V
@@ -44,8 +44,10 @@ controller:
 
 
 def _fixed(*replacements):
+    """The paper's fixed-gain scenario with RK4 at 1 kHz (helpers.PAPER_RK4, as these cases were
+    found) and `replacements`."""
     text = FIXED.read_text()
-    for old, new in replacements:
+    for old, new in PAPER_RK4 + replacements:
         assert old in text, old
         text = text.replace(old, new)
     return text

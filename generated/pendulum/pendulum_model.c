@@ -378,7 +378,7 @@ void pendulum_tip_pose_from_beam_tips(const pendulum_params *p, const double the
     rho[2] = w1;
 }
 
-/* qdd and the LDL^T pivots of M. In: p (the runtime parameters), q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]. 16 arithmetic operations. */
+/* qdd and the pivots of the articulated-body recursion's joint-space inertias. In: p (the runtime parameters), q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]. 16 arithmetic operations. */
 static void pendulum_forward_dynamics_kernel(const pendulum_params *p, const double q[PENDULUM_NQ],
                                              const double qd[PENDULUM_NQ],
                                              const double tau[PENDULUM_NJ], double qdd[PENDULUM_NQ],

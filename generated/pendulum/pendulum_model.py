@@ -465,7 +465,7 @@ def tip_pose_from_beam_tips(p, theta, tips):
     return np.array(rho)
 
 def _forward_dynamics_kernel(p, q, qd, tau):
-    """qdd and the LDL^T pivots of M. In: p (the runtime parameters), q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]."""
+    """qdd and the pivots of the articulated-body recursion's joint-space inertias. In: p (the runtime parameters), q[1], qd[1], tau[1]. Out: qdd[1], pivots[1]."""
     p = _params_vector(p)
     q = _vector(q, 1, "q")
     qd = _vector(qd, 1, "qd")

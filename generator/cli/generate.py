@@ -13,6 +13,11 @@ def register(subparsers):
                           help="output directory (replaced atomically, only once complete)")
     generate.add_argument("--real", choices=("double", "float"), default="double",
                           help="floating type of the emitted C (float for single-precision FPUs)")
+    generate.add_argument("--forward-dynamics", choices=("auto", "articulated", "mass-matrix"),
+                          default="auto",
+                          help="route of the emitted forward dynamics: the articulated-body "
+                               "recursion, the mass matrix's LDL^T, or (auto) whichever takes "
+                               "fewer operations for this arm")
     add_verbose(generate)
     generate.set_defaults(run=run)
     return generate
@@ -28,5 +33,8 @@ def run(args) -> int:
     # derives, lowers, renders and writes, reporting "derived/lowered/wrote"
     stages = progress(args)
     stages.stage(f"loaded {args.spec}")
-    generate(spec, args.output, real=args.real, progress=stages)
+    made = generate(spec, args.output, real=args.real, progress=stages,
+                    forward_dynamics=args.forward_dynamics.replace("-", "_"))
+    if not (args.verbose or args.quiet):   # the verbose progress has said it already
+        print(f"forward dynamics: {made.kernels.forward_dynamics.description}")
     return EXIT_OK

@@ -22,6 +22,8 @@ from ..emit.emit import environment, resource_dir
 from ..emit.printer import RealType
 from ..emit.simulate import simulator_sources
 from ..errors import FlexarmError
+from ..sim.integrators import MACROS as INTEGRATOR_MACROS
+from ..sim.integrators import NAMES as INTEGRATOR_NAMES
 from . import description as md
 from .variables import C_KIND, co_simulation, model_exchange
 
@@ -103,6 +105,7 @@ def _binding(made, layout, version, token, setup=None, scenario=None) -> bytes:
             "nalpha": len(layout.block("ALPHA")) if "ALPHA" in layout.blocks else 0,
             "moves": setup.moves, "trajectory_kind": setup.trajectory_kind,
             "dt": r.literal(setup.dt), "substeps": setup.substeps,
+            "integrator": INTEGRATOR_MACROS[setup.integrator],
             "realistic": int(setup.realistic), "encoder_step": r.literal(setup.encoder_step),
             "cutoff_hz": r.literal(setup.cutoff_hz),
             "adapt": _c_list(setup.adapt, str),
@@ -258,8 +261,9 @@ def build_fmu(model, kind="me", version="2", scenario=None, optimization="-O2") 
     else:
         layout = co_simulation(model, arm, setup, scenario)
         experiment = {"startTime": 0.0, "stopTime": scenario.duration, "stepSize": setup.dt}
-        what = f"the closed loop of scenario {scenario.name}: the {scenario.controller.mode} " \
-               f"controller at {1 / setup.dt:g} Hz on the plant ({setup.substeps} RK4 steps a period)"
+        what = (f"the closed loop of scenario {scenario.name}: the {scenario.controller.mode} "
+                f"controller at {1 / setup.dt:g} Hz on the plant ({setup.substeps} "
+                f"{INTEGRATOR_NAMES[setup.integrator]} steps a period)")
     name = model.name
     description = f"flexarm {__version__}: {name}, {what}"
     compiled = compiled_sources(name, kind == "cs")

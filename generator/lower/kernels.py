@@ -78,12 +78,35 @@ class Kernel:
         return count_arithmetic(self.ops)
 
 
+ROUTE_NAMES = {"articulated": "the articulated-body recursion (O(n))",
+               "mass_matrix": "the mass matrix's LDL^T factorisation (O(n^3))"}
+
+
+@dataclass(frozen=True)
+class ForwardDynamicsRoute:
+    """Which route computes the forward dynamics kernel, and why: `operations` has the count of
+    each route lowered (both when the choice was automatic)."""
+    route: str                # "articulated" or "mass_matrix" (model.forward_dynamics.ROUTES)
+    operations: dict          # route -> arithmetic operations of its lowered kernel
+    reason: str               # "chosen for fewer operations" or "asked for"
+
+    @property
+    def description(self) -> str:
+        """One sentence: the route, its operation count and why; the other's count if lowered."""
+        text = f"{ROUTE_NAMES[self.route]}, {self.operations[self.route]} operations"
+        others = [f"{c} for {ROUTE_NAMES[r]}" for r, c in self.operations.items() if r != self.route]
+        if others:
+            text += f" against {others[0]}"
+        return f"{text}: {self.reason}"
+
+
 @dataclass(frozen=True)
 class KernelSet:
     """Everything the emitter needs of one arm, as plain data: the model's ArmData (names, sizes,
     tables) and the kernels."""
     arm: object                     # flexarm.model.arm_data.ArmData
     kernels: tuple
+    forward_dynamics: ForwardDynamicsRoute = None   # the route of forward_dynamics_kernel
 
     # the sizes and names the emitter and the simulation read most
     name = property(lambda self: self.arm.name)
@@ -102,3 +125,40 @@ class KernelSet:
         """The kernels of one emitted file: "model" (the plant and the controllers' kernels) or
         "verify" (verification only)."""
         return tuple(k for k in self.kernels if k.group == group)
+
+
+def evaluate(kernel, args, number=float, functions=None) -> list:
+    """Run `kernel`'s straight-line program on `args` (one sequence per input) in the arithmetic
+    of `number` (float, or e.g. mpmath.mpf for more digits, with `functions` its math functions
+    by unary/binary name): each output as a flat list. For checking two kernels' algebra apart
+    from rounding (tests/test_forward_dynamics.py, the benchmarks)."""
+    import math
+    fns = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan, "exp": math.exp,
+           "log": math.log, "fabs": abs, "atan": math.atan, "asin": math.asin, "acos": math.acos,
+           "atan2": math.atan2, "pow": pow, **(functions or {})}
+    unary = {"neg": lambda a: -a, "sq": lambda a: a * a, "twice": lambda a: 2 * a,
+             "inv": lambda a: 1 / a, "assign": lambda a: a}
+    binary = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b,
+              "div": lambda a, b: a / b}
+    flat = [[number(float(v)) for v in _flat(a)] for a in args]
+    slots, outputs = {}, [[number(0.0)] * a.size for a in kernel.outputs]
+    for op in kernel.ops:
+        kind = op[0]
+        if kind == "input":
+            slots[op[1]] = flat[op[2]][op[3]]
+        elif kind == "const":
+            slots[op[1]] = number(op[2])
+        elif kind == "unary":
+            slots[op[1]] = (unary.get(op[2]) or fns[op[2]])(slots[op[3]])
+        elif kind == "binary":
+            slots[op[1]] = (binary.get(op[2]) or fns[op[2]])(slots[op[3]], slots[op[4]])
+        else:
+            outputs[op[1]][op[2]] = slots[op[3]]
+    return outputs
+
+
+def _flat(values):
+    try:
+        return [v for row in values for v in (row if hasattr(row, "__len__") else [row])]
+    except TypeError:
+        return [values]

@@ -5,8 +5,9 @@ sums (affine.py) where that saves operations.
 
 Speed choices (issue: fastest emitted code): the bias h and C_theta(theta, thetadot) v are formed
 by automatic differentiation of M v products, never from Christoffel symbols; M is computed on its
-upper triangle and mirrored; forward dynamics solves with an unrolled, square-root-free LDL^T of
-the known size; structural zeros (the zero blocks of K, D, J_e ...) cost nothing.
+upper triangle and mirrored; forward dynamics takes the route of fewer operations of
+model.forward_dynamics (the articulated-body recursion, O(n), or an unrolled, square-root-free
+LDL^T of M, O(n^3)); structural zeros (the zero blocks of K, D, J_e ...) cost nothing.
 
 Every kernel takes the runtime parameters p (Model.runtime: the payload's values by default)
 first, lowered from the model's expressions in them (Model.sx_runtime); whatever depends on no
@@ -17,9 +18,10 @@ from __future__ import annotations
 import casadi as ca
 
 from ..model.arm_data import SPATIAL_TIPS
+from ..model.forward_dynamics import ROUTES, articulated_route, mass_matrix_route
 from ..model.payload_dominated import payload_dominated
 from .affine import fold_affine
-from .kernels import Arg, Kernel, KernelSet, count_arithmetic
+from .kernels import Arg, ForwardDynamicsRoute, Kernel, KernelSet, count_arithmetic
 
 _UNARY = {ca.OP_NEG: "neg", ca.OP_SQ: "sq", ca.OP_TWICE: "twice", ca.OP_SQRT: "sqrt",
           ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan", ca.OP_EXP: "exp",
@@ -87,35 +89,6 @@ def runtime_members(runtime) -> tuple:
                  for r in runtime for i in range(r.size))
 
 
-def ldl_solve(M, b):
-    """x = M^-1 b by an unrolled root-free Cholesky M = L D L^T of the upper triangle of M.
-    Returns (x, pivots D): M is positive definite iff every pivot is > 0."""
-    n = M.shape[0]
-    L = [[None] * n for _ in range(n)]
-    D, Dinv = [None] * n, [None] * n
-    for j in range(n):
-        d = M[j, j]
-        for k in range(j):
-            d = d - L[j][k] * L[j][k] * D[k]
-        D[j], Dinv[j] = d, 1.0 / d
-        for i in range(j + 1, n):
-            s = M[j, i]   # upper triangle: M[j, i] = M[i, j]
-            for k in range(j):
-                s = s - L[i][k] * L[j][k] * D[k]
-            L[i][j] = s * Dinv[j]
-    z = [None] * n
-    for i in range(n):
-        z[i] = b[i]
-        for k in range(i):
-            z[i] = z[i] - L[i][k] * z[k]
-    x = [None] * n
-    for i in reversed(range(n)):
-        x[i] = z[i] * Dinv[i]
-        for k in range(i + 1, n):
-            x[i] = x[i] - L[k][i] * x[k]
-    return ca.vertcat(*x), ca.vertcat(*D)
-
-
 SPATIAL_POSE = "end-effector transform T = [R p; 0 0 0 1], row-major"
 SPATIAL_TWIST = "linear then angular velocity of the end effector in the base frame"
 
@@ -152,10 +125,14 @@ def _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne):
     return [replaced.get(spec[0], spec) for spec in specs]
 
 
-def lower(model, progress=None, fold=True) -> KernelSet:
+def lower(model, progress=None, fold=True, forward_dynamics="auto") -> KernelSet:
     """Every emitted function of `model` as a kernel. progress(done, total, name), if given, is
     called as each kernel is lowered; `fold=False` keeps CasADi's operations as they are (for
-    comparison). Reads only the model's expressions and its ArmData, never the spec."""
+    comparison); `forward_dynamics` is a route of model.forward_dynamics.ROUTES or "auto", the
+    one of fewer operations (choose_forward_dynamics). Reads only the model's expressions and its
+    ArmData, never the spec."""
+    if forward_dynamics not in ROUTES + ("auto",):
+        raise ValueError(f"forward_dynamics: {forward_dynamics!r} is none of auto, {', '.join(ROUTES)}")
     sx, arm = model.sx_runtime, model.arm_data
     n, nj, ne, npar, nb = arm.nq, arm.nj, arm.ne, arm.np, arm.nb
     q, qd, theta, thetadot, v, a, tau = sx.q, sx.qd, sx.theta, sx.thetadot, sx.v, sx.a, sx.tau
@@ -171,10 +148,6 @@ def lower(model, progress=None, fold=True) -> KernelSet:
     PARAMS = Arg("p", len(model.runtime_defaults), dims=("NR",), params=True,
                  members=runtime_members(model.runtime),
                  doc="runtime parameters (NAME_params: the payload's values, ...)")
-
-    rhs = -sx.h - D @ qd - K @ q - sx.g
-    rhs = rhs + ca.vertcat(tau, ca.SX(ne, 1))
-    qdd, pivots = ldl_solve(sx.M, rhs)
 
     specs = [
         ("mass_matrix", "mass matrix M(q)", [(Q, q)], [(Arg("M", n, n, symmetric=True, dims=("NQ", "NQ")), sx.M)]),
@@ -209,8 +182,6 @@ def lower(model, progress=None, fold=True) -> KernelSet:
         ("tip_pose_from_beam_tips", "end-effector pose from the joint angles and each beam's tip "
           "deflection and slope (u_L, u'_L)", [(TH, theta), (Arg("tips", 2 * nb, dims=("2*NB",)), sx.tips)],
           [(Arg("rho", 3, dims=("3",)), sx.rho_from_tips)]),
-        ("forward_dynamics_kernel", "qdd and the LDL^T pivots of M", [(Q, q), (QD, qd), (TAU, tau)],
-          [(Arg("qdd", n, dims=("NQ",)), qdd), (Arg("pivots", n, dims=("NQ",)), pivots)], False),
     ]
     if not arm.planar:
         specs = _spatial_kernels(specs, sx, Q, QD, TH, THD, nj, ne)
@@ -231,5 +202,41 @@ def lower(model, progress=None, fold=True) -> KernelSet:
             progress(i, len(specs), name)
         kernels.append(kernel_from_sx(name, doc, [(PARAMS, sx.P)] + list(inputs), *rest, fold=fold))
     if progress:
-        progress(len(specs), len(specs), "")
-    return KernelSet(arm=arm, kernels=tuple(kernels))
+        progress(len(specs), len(specs), "forward dynamics")
+    fd_kernel, route = choose_forward_dynamics(model, [(PARAMS, sx.P), (Q, q), (QD, qd), (TAU, tau)],
+                                               forward_dynamics, fold)
+    kernels.append(fd_kernel)
+    return KernelSet(arm=arm, kernels=tuple(kernels), forward_dynamics=route)
+
+
+FORWARD_DYNAMICS_DOCS = {
+    "articulated": "qdd and the pivots of the articulated-body recursion's joint-space inertias",
+    "mass_matrix": "qdd and the LDL^T pivots of M",
+}
+
+
+def forward_dynamics_expression(model, route):
+    """(qdd, pivots) of `route` as SX of model.sx_runtime's P, q, qd and tau."""
+    sx, arm = model.sx_runtime, model.arm_data
+    if route == "articulated":
+        return articulated_route(sx, arm.nj, arm.ne, arm.planar)
+    return mass_matrix_route(sx, arm.nj, arm.ne)
+
+
+def choose_forward_dynamics(model, inputs, forward_dynamics="auto", fold=True):
+    """(kernel, ForwardDynamicsRoute): the forward dynamics kernel of the route asked for, or with
+    "auto" of whichever route lowers to fewer operations (both are lowered and counted: the
+    crossover depends on the chain's shape, not only on its size)."""
+    n = model.arm_data.nq
+    routes = ROUTES if forward_dynamics == "auto" else (forward_dynamics,)
+    lowered = {}
+    for route in routes:
+        qdd, pivots = forward_dynamics_expression(model, route)
+        lowered[route] = kernel_from_sx(
+            "forward_dynamics_kernel", FORWARD_DYNAMICS_DOCS[route], inputs,
+            [(Arg("qdd", n, dims=("NQ",)), qdd), (Arg("pivots", n, dims=("NQ",)), pivots)],
+            False, fold=fold)
+    chosen = min(lowered, key=lambda r: (lowered[r].n_operations, ROUTES.index(r)))
+    return lowered[chosen], ForwardDynamicsRoute(
+        chosen, {r: k.n_operations for r, k in lowered.items()},
+        "chosen for fewer operations" if forward_dynamics == "auto" else "asked for")

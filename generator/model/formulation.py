@@ -253,36 +253,44 @@ def kinetic_energy(ops, elements, q, qd):
     """T(q, qd) by propagating each frame's velocity (v, omega) outwards, the recursion of the
     module docstring applied to vectors instead of Jacobian matrices: O(bodies) operations, so
     AD of T gives M, h and C at a fraction of the cost of differentiating an assembled M."""
-    vx, vy, w = 0, 0, 0
+    velocity = (0, 0, 0)
     T = 0
     for el in elements:
-        if isinstance(el, JointElement):
-            c, s = ops.cos(q[el.index]), ops.sin(q[el.index])
-            vx, vy = c * vx + s * vy, -s * vx + c * vy
-            w = w + qd[el.index]
-            T = T + el.rotor_inertia * qd[el.index] * qd[el.index] / 2
-        elif isinstance(el, RigidElement):
-            T = T + (el.m * (vx * vx + vy * vy) + el.inertia * w * w) / 2 \
-                + w * (vy * el.cx - vx * el.cy)
-            ox, oy = el.attach
-            vx, vy = vx - w * oy, vy + w * ox
-        else:
-            bi = el.integrals
-            qb = [q[c] for c in el.coords]
-            qdb = [qd[c] for c in el.coords]
-            nb = len(qb)
-            dot = lambda a, b: sum(float(x) * y for x, y in zip(a, b))  # noqa: E731
-            quad = lambda x: sum(float(bi.Mpp[i, j]) * x[i] * x[j]       # noqa: E731
-                                 for i in range(nb) for j in range(nb))
-            T_beam = (bi.mass * (vx * vx + vy * vy) + w * w * (bi.J0 + quad(qb)) + quad(qdb)) / 2 \
-                + w * (vy * bi.S1 - vx * dot(bi.s, qb)) + vy * dot(bi.s, qdb) + w * dot(bi.sx, qdb)
-            T = T + scaled(el.mass_scale, T_beam)
-            u_tip, slope = dot(bi.psi_tip, qb), dot(bi.slope_tip, qb)
-            tx, ty = vx - w * u_tip, vy + w * bi.length + dot(bi.psi_tip, qdb)
-            c, s = ops.cos(slope), ops.sin(slope)
-            vx, vy = c * tx + s * ty, -s * tx + c * ty
-            w = w + dot(bi.slope_tip, qdb)
+        terms, velocity = element_step(ops, el, q, qd, velocity)
+        for term in terms:   # added one by one: the graph (and the emitted code) of before
+            T = T + term
     return T
+
+
+def element_step(ops, el, q, qd, velocity):
+    """(terms, velocity out): one element's kinetic energy as a sum of terms, and the velocity
+    (v_x, v_y, omega) of the next frame in its own axes, from the velocity of the element's frame.
+    Reads only the element's own coordinates of q and qd (the articulated-body recursion relies
+    on it)."""
+    vx, vy, w = velocity
+    if isinstance(el, JointElement):
+        c, s = ops.cos(q[el.index]), ops.sin(q[el.index])
+        vx, vy = c * vx + s * vy, -s * vx + c * vy
+        w = w + qd[el.index]
+        return (el.rotor_inertia * qd[el.index] * qd[el.index] / 2,), (vx, vy, w)
+    if isinstance(el, RigidElement):
+        ox, oy = el.attach
+        return ((el.m * (vx * vx + vy * vy) + el.inertia * w * w) / 2,
+                w * (vy * el.cx - vx * el.cy)), (vx - w * oy, vy + w * ox, w)
+    bi = el.integrals
+    qb = [q[c] for c in el.coords]
+    qdb = [qd[c] for c in el.coords]
+    nb = len(qb)
+    dot = lambda a, b: sum(float(x) * y for x, y in zip(a, b))  # noqa: E731
+    quad = lambda x: sum(float(bi.Mpp[i, j]) * x[i] * x[j]       # noqa: E731
+                         for i in range(nb) for j in range(nb))
+    T_beam = (bi.mass * (vx * vx + vy * vy) + w * w * (bi.J0 + quad(qb)) + quad(qdb)) / 2 \
+        + w * (vy * bi.S1 - vx * dot(bi.s, qb)) + vy * dot(bi.s, qdb) + w * dot(bi.sx, qdb)
+    u_tip, slope = dot(bi.psi_tip, qb), dot(bi.slope_tip, qb)
+    tx, ty = vx - w * u_tip, vy + w * bi.length + dot(bi.psi_tip, qdb)
+    c, s = ops.cos(slope), ops.sin(slope)
+    return (scaled(el.mass_scale, T_beam),), (c * tx + s * ty, -s * tx + c * ty,
+                                           w + dot(bi.slope_tip, qdb))
 
 
 def gravity_potential(ops, kin: ChainKinematics, q, gravity):

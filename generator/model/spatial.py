@@ -272,28 +272,38 @@ def rigid_kinetic_energy(el: SpatialRigid, v, w):
 
 def kinetic_energy(ops, elements, q, qd):
     """T(q, qd) by propagating each frame's (v, w) outwards in its own axes (module docstring)."""
-    v, w = [0, 0, 0], [0, 0, 0]
+    velocity = ([0, 0, 0], [0, 0, 0])
     T = 0
     for el in elements:
-        if isinstance(el, SpatialJoint):
-            Rot = axis_rotation(ops, el.axis, q[el.index])
-            v, w = _matTvec(Rot, v), _add(_matTvec(Rot, w), _scale(qd[el.index], list(el.axis)))
-            T = T + el.rotor_inertia * qd[el.index] * qd[el.index] / 2
-        elif isinstance(el, SpatialRigid):
-            T = T + rigid_kinetic_energy(el, v, w)
-            v = _matTvec(el.rotation, _add(v, _cross(w, list(el.offset))))
-            w = _matTvec(el.rotation, w)
-        else:
-            bi = el.integrals
-            st = _BeamState(bi, [q[c] for c in el.coords], [qd[c] for c in el.coords])
-            T = T + beam_kinetic_energy(bi, st, v, w, el.mass_scale)
-            r, E, angles = st.tip(ops)
-            rdot = [-_lin(bi.G_tip, st.zd) / 2 if bi.foreshortening else 0,
-                    _lin(bi.psi_y_tip, st.qdy), _lin(bi.psi_z_tip, st.qdz)]
-            v = _matTvec(E, _add(v, _cross(w, r), rdot))
-            w = _add(_matTvec(E, w),
-                     _relative_rate(ops, angles, _tip_angle_rates(bi, st.qdy, st.qdz, st.qdt)))
+        terms, velocity = element_step(ops, el, q, qd, velocity)
+        for term in terms:
+            T = T + term
     return T
+
+
+def element_step(ops, el, q, qd, velocity):
+    """(terms, (v, w) out): one element's kinetic energy as a sum of terms (as
+    formulation.element_step's) and the velocity of the next frame in its own axes, from the
+    velocity (v, w) of the element's frame. Reads only the element's own coordinates of q and qd
+    (the articulated-body recursion relies on it)."""
+    v, w = velocity
+    if isinstance(el, SpatialJoint):
+        Rot = axis_rotation(ops, el.axis, q[el.index])
+        v, w = _matTvec(Rot, v), _add(_matTvec(Rot, w), _scale(qd[el.index], list(el.axis)))
+        return (el.rotor_inertia * qd[el.index] * qd[el.index] / 2,), (v, w)
+    if isinstance(el, SpatialRigid):
+        T = rigid_kinetic_energy(el, v, w)
+        return (T,), (_matTvec(el.rotation, _add(v, _cross(w, list(el.offset)))),
+                   _matTvec(el.rotation, w))
+    bi = el.integrals
+    st = _BeamState(bi, [q[c] for c in el.coords], [qd[c] for c in el.coords])
+    T = beam_kinetic_energy(bi, st, v, w, el.mass_scale)
+    r, E, angles = st.tip(ops)
+    rdot = [-_lin(bi.G_tip, st.zd) / 2 if bi.foreshortening else 0,
+            _lin(bi.psi_y_tip, st.qdy), _lin(bi.psi_z_tip, st.qdz)]
+    return (T,), (_matTvec(E, _add(v, _cross(w, r), rdot)),
+               _add(_matTvec(E, w),
+                    _relative_rate(ops, angles, _tip_angle_rates(bi, st.qdy, st.qdz, st.qdt))))
 
 
 @dataclass

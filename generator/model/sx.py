@@ -171,6 +171,7 @@ def build_sx(model, P=None) -> SXModel:
         else model.stiffness_damping(P)
     sx.alpha_known = ca.DM(alpha_known) if P is None else alpha_known
     sx.tau = ca.SX.sym("tau", nj)
+    sx.elements = elements   # the chain T was built from (forward_dynamics.articulated_route)
     sx.T, sx.M, sx.h, sx.C, sx.g, sx.rho = T, M, h, C, g, rho
     sx.tip_transform, sx.Vg = tip_transform, Vg
     sx.J_theta, sx.J_e, sx.Jdot_theta = J_theta, J_e, Jdot_theta

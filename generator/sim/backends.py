@@ -32,6 +32,8 @@ from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator
 from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM, SPATIAL_FAMILIES
 from .cstructs import control_structs, fill, model_params_struct, set_model_params
+from .integrators import CODES as INTEGRATOR_CODES
+from .integrators import STEPS
 
 CC = os.environ.get("CC", "cc")
 C_FLAGS = ["-std=c99", "-O2", "-shared", "-fPIC"]
@@ -258,7 +260,8 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
         fn = getattr(lib, f"{name}_simulate")
         fn.restype = ctypes.c_int
         status = fn(ctypes.byref(p), ctypes.byref(plant_params), ctypes.byref(tr),
-                    ctypes.byref(sensing), n, setup.substeps, x_p, noise_p, log_p,
+                    ctypes.byref(sensing), n, setup.substeps, INTEGRATOR_CODES[setup.integrator], x_p,
+                    noise_p, log_p,
                     ctypes.byref(done))
         if timer is not None:
             timer.append(time.perf_counter() - start)
@@ -271,7 +274,7 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
     step = getattr(lib, f"{name}_simulate_chunk")
     step.restype = ctypes.c_int
     step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                     ctypes.c_void_p, ctypes.c_long, ctypes.c_int, D, D, D,
+                     ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_int, D, D, D,
                      ctypes.POINTER(ctypes.c_long)]
     done = ctypes.c_long(0)
     periods = chunk or max(1, FIRST_CHUNK_PLANT_STEPS // setup.substeps)
@@ -285,7 +288,7 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
                 until = min(n, done.value + periods, events[0].step if events else n)
                 status = step(ctypes.byref(p), ctypes.byref(plant_params), ctypes.byref(tr),
                               ctypes.byref(sensing), ctypes.byref(state), until, setup.substeps,
-                              x_p, noise_p, log_p, ctypes.byref(done))
+                              INTEGRATOR_CODES[setup.integrator], x_p, noise_p, log_p, ctypes.byref(done))
                 if not chunk:
                     periods = _next_chunk(periods, time.perf_counter() - began)
         except KeyboardInterrupt:       # no flag (not the main thread, a custom handler)
@@ -499,6 +502,7 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
         return np.concatenate([x[nq:], plant.forward_dynamics(plant_params, x[:nq], x[nq:], u)])
 
     h = setup.dt / setup.substeps
+    advance = STEPS[setup.integrator]
     no_noise = np.zeros(sum(b.readings for b in ks.arm.gauges))
     k = 0
     try:
@@ -523,12 +527,8 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
                 start, width = cols[name]
                 row[start:start + width] = value
             try:
-                for _ in range(setup.substeps):     # flexarm_rk4_step, same operation order
-                    k1 = f(x, tau)
-                    k2 = f(x + h / 2 * k1, tau)
-                    k3 = f(x + h / 2 * k2, tau)
-                    k4 = f(x + h * k3, tau)
-                    x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                for _ in range(setup.substeps):     # the C runtime's step, same operation order
+                    x = advance(lambda y: f(y, tau), x, h)
             except plant.ModelError:
                 return ctl.ERR_PLANT, k, log[:k]
     except KeyboardInterrupt:       # periods 0 .. k-1 completed

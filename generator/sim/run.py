@@ -97,14 +97,16 @@ def plant_variant(spec, payload_scale=1.0, name=None):
 _RENDERED = weakref.WeakKeyDictionary()
 
 
-def rendered(model, model_only=False):
-    """pipeline.render(model), once per model (runs of one arm with other gains or runtime
-    values reuse its code, and so its compiled library), lowered once for both variants."""
-    made = _RENDERED.setdefault(model, {})
+def rendered(model, model_only=False, forward_dynamics="auto"):
+    """pipeline.render(model), once per model and forward dynamics route (runs of one arm with
+    other gains or runtime values reuse its code, and so its compiled library), lowered once for
+    both variants."""
+    made = _RENDERED.setdefault(model, {}).setdefault(forward_dynamics, {})
     if model_only not in made:
         other = made.get(not model_only)     # the same kernels: lowered once
         made[model_only] = pipeline.render(model, model_only=model_only,
-                                           kernels=other.kernels if other else None)
+                                           kernels=other.kernels if other else None,
+                                           forward_dynamics=forward_dynamics)
     return made[model_only]
 
 
@@ -123,14 +125,15 @@ def static_deflection(plant, setup) -> np.ndarray:
 
 
 def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=None,
-             plant_params=None, model_params=None) -> Run:
+             plant_params=None, model_params=None, forward_dynamics="auto") -> Run:
     """Run `scenario` on `model` (the controller's and, unless plant_model is given, the plant's),
     over the code the pipeline emits for each. plant_params and model_params: the runtime values
     (flat, Model.runtime order) of the plant and of what the controller knows, default the
     spec's: another payload without another build. A run the controller or the plant stops early is
     returned with its status and the samples before the stop; one beyond the limits of
     flexarm.sim.setup is refused (RunRefused) before anything is allocated. Ctrl-C during the run
-    raises Interrupted (a KeyboardInterrupt) whose .run is the partial Run."""
+    raises Interrupted (a KeyboardInterrupt) whose .run is the partial Run. forward_dynamics: the
+    route of the emitted forward dynamics (lower.lower), the benchmarks compare them."""
     check_against_model(scenario, model, len(model.task.rows))
     if backend not in ("c", "python"):
         raise FlexarmError(f"unknown backend {backend!r}: pick one of c, python")
@@ -140,9 +143,9 @@ def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=N
                            "name the plant's spec otherwise (sim.run.plant_variant does)")
     setup = make_setup(scenario, model, mu=mu, duration=duration, backend=backend,
                        plant_params=plant_params, model_params=model_params)
-    controller = rendered(model)
+    controller = rendered(model, forward_dynamics=forward_dynamics)
     plant = controller if plant_model is None or plant_model is model \
-        else rendered(plant_model, model_only=True)
+        else rendered(plant_model, model_only=True, forward_dynamics=forward_dynamics)
     ks = controller.kernels
     x0 = np.concatenate([setup.theta0, static_deflection(plant, setup), np.zeros(model.n)])
     timer = []

@@ -12,6 +12,7 @@ from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
 from ..model.analysis import resting_deflection
 from ..spec.runtime import with_payload
+from .integrators import EVALUATIONS, NAMES
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
 TRAJECTORIES = {"task_quintic": 0, "joint_quintic": 1}
@@ -22,7 +23,7 @@ TRAJECTORIES = {"task_quintic": 0, "joint_quintic": 1}
 # The log (and the gauge noise drawn for it) in memory: 2 GB is 4.6 million samples of the 3R
 # flexible arm, 6 hours at 200 Hz, yet fits the memory of any machine that runs flexarm.
 MAX_LOG_BYTES = 2e9
-# RK4 steps of the plant (samples x substeps), the time a run takes: 2e9 steps of the 3R flexible
+# RK4 steps of the plant (samples x substeps; a DOP853 step counts as 3), the time a run takes: 2e9 steps of the 3R flexible
 # arm are about an hour in C (~1.7 us a step, control included), 2e7 under two hours in Python
 # (~0.3 ms a step). Ctrl-C stops a run at once, so these only refuse what could never finish.
 MAX_PLANT_STEPS = {"c": 2e9, "python": 2e7}
@@ -48,6 +49,7 @@ class Setup:
     dt: float
     n_steps: int
     substeps: int
+    integrator: str                # "rk4" or "dop853" (scenario.INTEGRATORS)
     trajectory_kind: int
     trajectory_start: np.ndarray   # NJ3 values (rho for a task quintic, theta for a joint one)
     trajectory_end: np.ndarray
@@ -139,12 +141,16 @@ def too_large(scenario, model, duration=None, backend="c"):
         raise RunRefused(f"the log would take {_bytes(size)} ({shape}); the limit is "
                          f"{_bytes(MAX_LOG_BYTES)}: shorten {what} or lower sample_rate")
     steps = samples * scenario.substeps
-    if steps > MAX_PLANT_STEPS[backend]:
-        estimate = _duration(steps * SECONDS_PER_PLANT_STEP[backend])
-        raise RunRefused(f"the run would take {_count(steps)} plant RK4 steps ({samples} samples "
-                         f"x {scenario.substeps} substeps), about {estimate} with the {backend} "
-                         f"backend; the limit is {_count(MAX_PLANT_STEPS[backend])}: shorten "
-                         f"{what}, or lower sample_rate or substeps")
+    # in RK4 steps' worth of dynamics evaluations: a DOP853 step costs three RK4 steps
+    rk4_steps = steps * EVALUATIONS[scenario.integrator] / EVALUATIONS["rk4"]
+    if rk4_steps > MAX_PLANT_STEPS[backend]:
+        estimate = _duration(rk4_steps * SECONDS_PER_PLANT_STEP[backend])
+        name = NAMES[scenario.integrator]
+        worth = "" if scenario.integrator == "rk4" else f", the time of {_count(rk4_steps)} RK4 steps"
+        raise RunRefused(f"the run would take {_count(steps)} plant {name} steps ({samples} samples "
+                         f"x {scenario.substeps} substeps{worth}), about {estimate} with the "
+                         f"{backend} backend; the limit is {_count(MAX_PLANT_STEPS[backend])} RK4 "
+                         f"steps: shorten {what}, or lower sample_rate or substeps")
 
 
 def known_parameters(model, model_params, zeroed):
@@ -203,6 +209,7 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         Kn=np.array(ctl.null_damping, dtype=float) if ctl.null_damping else np.zeros(model.nj),
         mu=ctl.mu if mu is None else mu, Gamma=gamma,
         adapt=adapt, alpha0=alpha0, dt=dt, n_steps=n_steps, substeps=scenario.substeps,
+        integrator=scenario.integrator,
         trajectory_kind=TRAJECTORIES[tr.kind], trajectory_start=np.pad(start, (0, nj3 - len(start))),
         trajectory_end=np.pad(end, (0, nj3 - len(end))),
         move_time=tr.move_time, rest_time=tr.rest_time, moves=tr.moves,

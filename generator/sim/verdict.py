@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.analysis import rigid_pose, rotation_errors, task_segment
+from .integrators import NAMES, STABILITY, STEPS_PER_PERIOD
 
 SETTLED, NOT_SETTLED, DIVERGED, OUTSIDE = "settled", "not settled", "diverged", "outside the model"
 TOO_SHORT, STOPPED, INTERRUPTED = "too short to judge", "stopped", "interrupted"
@@ -47,10 +48,10 @@ EXIT_CODES = {SETTLED: 0, TOO_SHORT: 0, NOT_SETTLED: 1, DIVERGED: 1, OUTSIDE: 1,
 DEFAULT_SETTLE_TOLERANCE = (0.001, 0.001, 0.005)
 DEFAULT_SPATIAL_SETTLE_TOLERANCE = (0.001, 0.001, 0.001, 0.002, 0.002, 0.002)
 TIP_DEFLECTION_LIMIT = 0.10         # of the beam's length: the assumed-mode model is linear in u
-# omega h of RK4 on an undamped mode: |R(i omega h)| <= 1 up to omega h = 2 sqrt(2) = 2.83; past
-# 2.8 the integrated mode grows by the step alone, whatever the arm does
-RK4_STABILITY = 2.8
-STEPS_PER_PERIOD = 10               # the project's rule: omega h <= 2 pi / 10
+# omega h of each integrator on an undamped mode (integrators.STABILITY): past its bound the
+# integrated mode grows by the step alone, whatever the arm does (RK4: |R(i omega h)| <= 1 up to
+# 2 sqrt(2) = 2.83); and the project's rule, integrators.STEPS_PER_PERIOD steps per period of
+# the fastest mode (RK4 10: omega h <= 2 pi / 10; DOP853 2)
 # the energy test (energy_scale): diverged past DIVERGED_RATIO x the run's scale; the growth
 # starts at the last sample before that with the energy within GROWTH_RATIO x the scale
 DIVERGED_RATIO, GROWTH_RATIO = 1000.0, 10.0
@@ -125,7 +126,7 @@ def pose_errors(model, rho, rho_d) -> np.ndarray:
 
 def step_resolution(model, theta, sample_rate, substeps) -> dict | None:
     """The arm's fastest natural frequency at joint angles theta (joints free and locked, the
-    larger), against the plant's RK4 step h = 1 / (sample_rate substeps): its omega h and steps
+    larger), against the plant's step h = 1 / (sample_rate substeps): its omega h and steps
     per period. None for a rigid arm, or where the frequencies do not exist (a mass matrix that is
     not positive definite: the run stops on it with its status)."""
     from ..model.analysis import arm_frequencies
@@ -149,15 +150,18 @@ def resolution_warning(model, scenario) -> str | None:
     """One line when the plant step resolves the fastest mode at the start pose with fewer than
     STEPS_PER_PERIOD steps a period; None when it does."""
     r = step_resolution(model, scenario.trajectory.start, scenario.sample_rate, scenario.substeps)
-    if r is None or r["omega_h"] <= 2 * math.pi / STEPS_PER_PERIOD:
+    method = scenario.integrator
+    rule, bound, name = STEPS_PER_PERIOD[method], STABILITY[method], NAMES[method]
+    if r is None or r["omega_h"] <= 2 * math.pi / rule:
         return None
-    needed = math.ceil(STEPS_PER_PERIOD * r["hz"] / scenario.sample_rate)
-    beyond = (f"; past RK4's stability bound (omega h = {r['omega_h']:.2f} > {RK4_STABILITY:g}) "
-              "the run's numbers are not the model's" if r["omega_h"] > RK4_STABILITY else "")
+    needed = math.ceil(rule * r["hz"] / scenario.sample_rate)
+    beyond = (f"; past {name}'s stability bound (omega h = {r['omega_h']:.2f} > {bound:g}) "
+              "the run's numbers are not the model's" if r["omega_h"] > bound else "")
     return (f"warning: the plant step ({_ms(r['h'])}, {scenario.sample_rate:g} Hz x "
-            f"{scenario.substeps} substeps) takes {r['steps_per_period']:.3g} steps per period of "
-            f"the arm's fastest mode ({r['hz']:.4g} Hz, {r['which']}, at the start pose), under "
-            f"the project's rule of {STEPS_PER_PERIOD}: set substeps to {needed} or more{beyond}")
+            f"{scenario.substeps} {name} substeps) takes {r['steps_per_period']:.3g} steps per "
+            f"period of the arm's fastest mode ({r['hz']:.4g} Hz, {r['which']}, at the start "
+            f"pose), under the project's rule of {rule} for {name}: set substeps to {needed} or "
+            f"more{beyond}")
 
 
 def _ms(h):
@@ -354,10 +358,11 @@ def _judge(run) -> Verdict:
         return at(INTERRUPTED, n, f"Ctrl-C stopped the run at sample {n} of {setup.n_steps}; "
                   "the figures cover the samples before it")
     steps = step_resolution(plant, setup.theta0, 1.0 / dt, setup.substeps)
-    if steps is not None and steps["omega_h"] > RK4_STABILITY:
+    bound, name = STABILITY[setup.integrator], NAMES[setup.integrator]
+    if steps is not None and steps["omega_h"] > bound:
         return at(OUTSIDE, 0, f"the arm's fastest mode ({steps['hz']:.4g} Hz, {steps['which']}, "
                   f"at the start pose) has omega h = {steps['omega_h']:.2f} with the plant step "
-                  f"h = {_ms(steps['h'])}, beyond RK4's stability bound ({RK4_STABILITY:g}): the "
+                  f"h = {_ms(steps['h'])}, beyond {name}'s stability bound ({bound:g}): the "
                   "numbers are the integrator's, not the model's; raise substeps"
                   + (f"; then {stop_words()}" if run.status != 0 else ""))
     grown = divergence(plant, setup, x, run.status)

@@ -19,6 +19,7 @@ TRAJECTORIES = ("task_quintic", "joint_quintic")
 MODES = ("fixed", "fixed_full", "adaptive")
 SENSING = ("ideal", "realistic")
 INITIAL = ("zero", "true")
+INTEGRATORS = ("rk4", "dop853")     # sim.integrators
 ACTIONS = ("grasp", "release")
 
 
@@ -103,8 +104,12 @@ class Scenario:
     # flexible arms; 1000 RK4 steps per period resolve modes 100 times faster than the sample rate
     sample_rate: float = spec_field("number", "Controller rate (Hz).", 200.0, minimum=0.1,
                                     maximum=100000.0)
-    substeps: int = spec_field("integer", "Plant RK4 steps per control period.", 10, minimum=1,
-                               maximum=1000)
+    substeps: int = spec_field("integer", "Plant integrator steps per control period.", 10,
+                               minimum=1, maximum=1000)
+    integrator: str = spec_field(
+        "string", "The plant's fixed-step integrator: rk4 (classical Runge-Kutta, 4 evaluations a "
+        "step) or dop853 (Dormand and Prince's 8th-order method, 12 a step: as accurate on the "
+        "fastest mode at 2 steps a period as rk4 at 10).", "rk4", choices=INTEGRATORS)
     sensing: SensingSpec = spec_field("entity", "The sensing model.", SensingSpec(), entity=SensingSpec)
     settle_time: float = spec_field(
         "number", "Time after the last move (s) from which the verdict requires the tracking error "

@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 
+from ..sim.integrators import STEPS_PER_PERIOD as RULES
 from ..verify.checks import passivity_deficit_at
 from .certificate import Gains
 from .motion import SETTLE_TIME
 from .synthesis import Tuned, payload_scales
 
-STEPS_PER_PERIOD = 10     # RK4 steps per period of the fastest mode (simulate's own check)
+STEPS_PER_PERIOD = RULES["rk4"]    # RK4 steps per period of the fastest mode (simulate's own check)
 SETTLE_DECAYS = 7.0       # ln(1000): the rest lets the slowest certified mode shrink 1000-fold
 PASSIVE_WORDS = "passive"
 
@@ -44,7 +45,7 @@ def passivity_report(spec, model, theta, mu, payload_range) -> dict:
 
 def substeps_for(model, theta, sample_rate) -> int:
     """The fewest plant RK4 steps per control period that give the arm's fastest mode
-    STEPS_PER_PERIOD steps per period."""
+    STEPS_PER_PERIOD (RK4's rule) steps per period."""
     from ..sim.verdict import step_resolution
     r = step_resolution(model, theta, sample_rate, 1)
     if r is None:
@@ -88,8 +89,10 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
     enough for the slowest certified mode to decay SETTLE_DECAYS e-folds (the settle time), and one
     second more to judge it."""
     g, tr, cert = tuned.gains, tuned.trajectory, tuned.certificate
+    integrator = "rk4"     # substeps_for's rule
     if base is not None:
         duration, substeps, settle_time = base.duration, base.substeps, base.settle_time
+        integrator = base.integrator
     else:
         # the slowest certified mode shrinks 1000-fold by the settle time; one more second to judge
         settle_time = max(1.0, round(SETTLE_DECAYS / cert.decay_rate, 1))
@@ -112,6 +115,7 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
         f"settle_time: {settle_time:g}   # s after the move: ln(1000) / the slowest certified decay"
         if base is None else f"settle_time: {settle_time:g}",
         f"sample_rate: {tuned.sample_rate:g}",
+        f"integrator: {integrator}",
         f"substeps: {substeps}",
         "trajectory:",
         f"  kind: {tr.kind}",

@@ -4,7 +4,8 @@
 name: paper_fixed
 duration: 6.0
 sample_rate: 200.0
-substeps: 5     # 1 kHz RK4: 10 steps per period of the fastest mode (95 Hz, joints free)
+integrator: dop853  # one 8th-order step a 5 ms period: 2.1 steps per period of the
+substeps: 1         # fastest mode (95 Hz, joints free); DOP853's rule is 2, RK4's 10 (5 substeps)
 trajectory:
   kind: task_quintic
   start: [-pi/8, pi/4, 0]

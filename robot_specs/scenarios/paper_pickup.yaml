@@ -7,7 +7,8 @@
 name: paper_pickup
 duration: 14.0
 sample_rate: 200.0
-substeps: 5     # 1 kHz RK4, as the paper's experiments
+integrator: dop853  # one 8th-order step a period, as the paper's experiments
+substeps: 1
 trajectory:
   kind: task_quintic
   start: [-pi/8, pi/4, 0]
