@@ -41,7 +41,9 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import ROOT, table  # noqa: E402  (bench/common.py)
+
 SPEC = ROOT / "robot_specs" / "canterbury_arm.yaml"
 CPU = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
 CFLAGS = [*CPU, "-std=c99", "-O2", "-ffunction-sections", "-fdata-sections", "-fstack-usage",
@@ -58,14 +60,6 @@ CROSS_INSTALL = "apt-get install -y gcc-arm-none-eabi   (its recommended libnewl
 PAPER_ALPHA = ["link2.m", "link3.m", "link1.Izz", "link2.Izz", "link3.Izz", "link2.mx", "link3.mx",
                "rotor1.I", "rotor2.I", "rotor3.I"]
 PAPER_GAMMA = [14, 10, 8, 0.7, 0.05, 15, 1, 8, 7, 2]
-
-
-def table(title, header, rows):
-    print(f"\n{title}")
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
-    print("  " + "  ".join(str(h).ljust(w) for h, w in zip(header, widths)))
-    for r in rows:
-        print("  " + "  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 def tool(name):
