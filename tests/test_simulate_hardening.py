@@ -145,8 +145,9 @@ def test_b_the_plant_step_count_is_bounded(tmp_path, capsys):
     code, _, err = _cli(capsys, "--scenario", dop853, "--duration", "20000")
     assert code == 2
     assert "1.6e9 plant DOP853 steps (4000000 samples x 400 substeps, the time of 4.8e9 RK4 steps)" in err
-    # the Python backend is bounded by its own (slower) step
-    code, _, err = _cli(capsys, "--scenario", FIXED, "--duration", "21000", "--backend", "python")
+    # the Python backend is bounded by its own (slower) step: 21000 s at 1 kHz RK4, 2.1e7 steps
+    rk4 = _variant(tmp_path, "integrator: rk4", "integrator: rk4", name="rk4.yaml")
+    code, _, err = _cli(capsys, "--scenario", rk4, "--duration", "21000", "--backend", "python")
     assert code == 2 and "python backend; the limit is 2e7" in err
     # a short run at 1000 substeps is fine
     code, out, _ = _cli(capsys, "--scenario", scenario, "--duration", "0.02")
