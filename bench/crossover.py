@@ -73,18 +73,6 @@ def chain_spec(kind, joints, modes) -> str:
     return "\n".join(lines) + "\n"
 
 
-def both_routes(model):
-    """{route: forward dynamics kernel}, lowered as the emitter lowers them."""
-    from flexarm.lower.kernels import Arg
-    from flexarm.lower.lower import choose_forward_dynamics
-    from flexarm.model.forward_dynamics import ROUTES
-    sx = model.sx_runtime
-    P = Arg("p", len(model.runtime_defaults), dims=("NR",), params=False)
-    inputs = [(P, sx.P), (Arg("q", model.n, dims=("NQ",)), sx.q),
-              (Arg("qd", model.n, dims=("NQ",)), sx.qd), (Arg("tau", model.nj, dims=("NJ",)), sx.tau)]
-    return {route: choose_forward_dynamics(model, inputs, route)[0] for route in ROUTES}
-
-
 def c_source(model, kernels, calls, rounds) -> str:
     """Both kernels as C functions (the emitter's printer) and a main timing them in turn."""
     from flexarm.emit.printer import RealType, c_arguments, c_sections, c_statements
@@ -135,9 +123,10 @@ def _renamed(kernel, name):
 
 def measure(kind, joints, modes, work, calls, rounds) -> dict:
     import flexarm
+    from flexarm.lower.lower import forward_dynamics_kernels
     t0 = time.perf_counter()
     model = flexarm.derive(flexarm.load_spec_text(chain_spec(kind, joints, modes), f"{kind}.yaml"))
-    kernels = both_routes(model)
+    kernels = forward_dynamics_kernels(model)
     lowered = time.perf_counter() - t0
     source = work / f"{kind}_{joints}x{modes}.c"
     source.write_text(c_source(model, kernels, calls, rounds))

@@ -401,8 +401,8 @@ def bench_forward_dynamics(quick):
     import casadi as ca
     import mpmath
     import flexarm
-    from flexarm.lower.kernels import Arg, evaluate
-    from flexarm.lower.lower import choose_forward_dynamics, forward_dynamics_expression
+    from flexarm.lower.kernels import evaluate
+    from flexarm.lower.lower import forward_dynamics_expression, forward_dynamics_kernels
     from flexarm.model.forward_dynamics import ROUTES, generalized_forces
     functions = {k: getattr(mpmath, k) for k in ("sqrt", "sin", "cos", "tan", "exp", "log",
                                                  "atan", "asin", "acos", "atan2")}
@@ -413,9 +413,7 @@ def bench_forward_dynamics(quick):
     for path in specs:
         model = flexarm.derive(flexarm.load_spec(path))
         sx = model.sx_runtime
-        inputs = [(Arg("p", sx.P.numel()), sx.P), (Arg("q", model.n), sx.q),
-                  (Arg("qd", model.n), sx.qd), (Arg("tau", model.nj), sx.tau)]
-        lowered = {r: choose_forward_dynamics(model, inputs, r)[0] for r in ROUTES}
+        lowered = forward_dynamics_kernels(model)
         ops = {r: k.n_operations for r, k in lowered.items()}
         qdd, _ = forward_dynamics_expression(model, "articulated")
         f = ca.Function("f", [sx.P, sx.q, sx.qd, sx.tau], [qdd, sx.M, generalized_forces(sx, model.nj, model.ne)])

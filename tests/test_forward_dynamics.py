@@ -23,8 +23,8 @@ import flexarm
 from helpers import ALL_SPEC_IDS, ROOT, model_of
 from spatial_chains import random_chain
 from test_random_arms import random_spec
-from flexarm.lower.kernels import Arg, evaluate
-from flexarm.lower.lower import choose_forward_dynamics, forward_dynamics_expression
+from flexarm.lower.kernels import evaluate
+from flexarm.lower.lower import forward_dynamics_expression, forward_dynamics_kernels
 from flexarm.model.forward_dynamics import ROUTES, generalized_forces
 
 BENCH_SPECS = sorted((ROOT / "bench" / "specs").glob("*.yaml"))
@@ -41,14 +41,6 @@ def run_in_34_digits(kernel, args):
     are the kernel's own doubles): each output as a list of mpf."""
     with mpmath.workdps(34):
         return evaluate(kernel, args, mpmath.mpf, MP_FUNCTIONS)
-
-
-def both_kernels(model):
-    """{route: forward dynamics kernel} as the emitter lowers each (constants folded)."""
-    sx = model.sx_runtime
-    inputs = [(Arg("p", sx.P.numel()), sx.P), (Arg("q", model.n), sx.q),
-              (Arg("qd", model.n), sx.qd), (Arg("tau", model.nj), sx.tau)]
-    return {route: choose_forward_dynamics(model, inputs, route)[0] for route in ROUTES}
 
 
 def states(model, count, seed=0):
@@ -82,7 +74,7 @@ def test_the_random_spatial_chains_have_foreshortening():
 @pytest.mark.parametrize("make", MODELS)
 def test_the_recursion_equals_the_mass_matrix_route(make):
     model = make()
-    kernels = both_kernels(model)
+    kernels = forward_dynamics_kernels(model)
     worst = 0.0
     for args in states(model, 4):
         qdd = {r: run_in_34_digits(k, args)[0] for r, k in kernels.items()}

@@ -223,6 +223,15 @@ def forward_dynamics_expression(model, route):
     return mass_matrix_route(sx, arm.nj, arm.ne)
 
 
+def forward_dynamics_kernels(model, fold=True) -> dict:
+    """{route: forward dynamics kernel} of every route, each lowered as the emitter lowers it
+    (the tests and the benchmarks compare them); p a plain array of the runtime values."""
+    sx, n, nj = model.sx_runtime, model.arm_data.nq, model.arm_data.nj
+    inputs = [(Arg("p", sx.P.numel(), dims=("NR",)), sx.P), (Arg("q", n, dims=("NQ",)), sx.q),
+              (Arg("qd", n, dims=("NQ",)), sx.qd), (Arg("tau", nj, dims=("NJ",)), sx.tau)]
+    return {route: choose_forward_dynamics(model, inputs, route, fold)[0] for route in ROUTES}
+
+
 def choose_forward_dynamics(model, inputs, forward_dynamics="auto", fold=True):
     """(kernel, ForwardDynamicsRoute): the forward dynamics kernel of the route asked for, or with
     "auto" of whichever route lowers to fewer operations (both are lowered and counted: the
