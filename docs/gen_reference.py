@@ -300,7 +300,8 @@ def spec_page() -> str:
              "",
              "Beyond each key's own type and bounds, a spec must satisfy:",
              "",
-             "- the chain holds at least one joint;",
+             f"- the chain holds at least one joint, at most {t.MAX_JOINTS} joints and at most "
+             f"{t.MAX_CHAIN_ENTRIES} entries;",
              "- joint and body names are unique, compared without regard to case (they become "
              "upper-case macros);",
              "- every rigid body and the payload is physical: a first moment needs a mass, and "

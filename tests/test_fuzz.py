@@ -18,13 +18,11 @@ say what it did), and all of them are fixed.
 from __future__ import annotations
 
 import collections
-import contextlib
 import os
 import random
 import re
 import shlex
 import shutil
-import signal
 import sys
 import tempfile
 import time
@@ -33,6 +31,7 @@ from pathlib import Path
 
 import pytest
 
+from deadline import NoAnswer, deadline
 from flexarm.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,26 +75,6 @@ def in_words(err):
 
 # --- running one try ---------------------------------------------------------------------------
 
-class _NoAnswer(BaseException):
-    """Raised by the interval timer in a try that ran past its budget (a BaseException, so that
-    no `except Exception` in flexarm can swallow it)."""
-
-
-def _on_alarm(signum, frame):
-    raise _NoAnswer()
-
-
-@contextlib.contextmanager
-def _deadline(seconds):
-    previous = signal.signal(signal.SIGALRM, _on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 def _snapshot(path):
     """What a failed try must not change at `path`: the names beside it (a temporary sibling left
     behind) and, when it exists, every file under it, byte for byte."""
@@ -136,9 +115,9 @@ def run_try(klass, capfd, argv, *, failure_allowed=False, guarded=(), source=Non
     code, escaped = None, None
     started = time.monotonic()
     try:
-        with _deadline(TRY_BUDGET_S):
+        with deadline(TRY_BUDGET_S):
             code = main([str(a) for a in argv])
-    except _NoAnswer:
+    except NoAnswer:
         escaped = f"no answer within {TRY_BUDGET_S:g} s"
     except KeyboardInterrupt:    # the person running the tests
         raise

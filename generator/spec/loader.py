@@ -22,7 +22,8 @@ from .expressions import number_expression
 from .plausibility import spec_warnings
 from .structure import structural_problems, task_problems
 from .runtime import runtime_problems
-from .types import (MAX_POLYNOMIAL_MODES, FlexibleBody, Inertia, Joint, Payload, RigidBody,
+from .types import (MAX_CHAIN_ENTRIES, MAX_JOINTS, MAX_POLYNOMIAL_MODES, FlexibleBody, Inertia, Joint,
+                    Payload, RigidBody,
                     Spec)
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -514,6 +515,11 @@ class _Reader:
         if not isinstance(node, yaml.SequenceNode):
             self.problems.add(node, path, f"expected a list of joint/body entries, got {_describe(node)}")
             return _BAD
+        line = self.lines.get(path, node.start_mark.line + 1)      # the key's line
+        if len(node.value) > MAX_CHAIN_ENTRIES:
+            self.problems.add_at(line, path, f"{len(node.value)} entries: a chain has at most "
+                                 f"{MAX_CHAIN_ENTRIES}")
+            return _BAD
         entries, ok = [], True
         self.chain_keys = []
         for i, item in enumerate(node.value):
@@ -549,6 +555,10 @@ class _Reader:
             else:
                 entries.append(entry)
                 self.chain_nodes.append((entry, value_node, f"{item_path}.{key}"))
+        joints = self.chain_keys.count("joint")
+        if joints > MAX_JOINTS:
+            self.problems.add_at(line, path, f"{joints} joints: a chain has at most {MAX_JOINTS}")
+            ok = False
         return tuple(entries) if ok else _BAD
 
 

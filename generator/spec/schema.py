@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from .types import FlexibleBody, Inertia, Joint, RigidBody, Spec
+from .types import MAX_CHAIN_ENTRIES, FlexibleBody, Inertia, Joint, RigidBody, Spec
 
 _IDENT = {"type": "string", "pattern": "^[A-Za-z_][A-Za-z0-9_]*$"}
 
@@ -23,7 +23,7 @@ def _field_schema(f):
     if kind == "entity":
         out = _entity_schema(meta["entity"])
     elif kind == "chain":
-        out = {"type": "array", "minItems": 1, "items": {"oneOf": [
+        out = {"type": "array", "minItems": 1, "maxItems": MAX_CHAIN_ENTRIES, "items": {"oneOf": [
             {"type": "object", "properties": {"joint": _entity_schema(Joint)},
              "required": ["joint"], "additionalProperties": False},
             {"type": "object", "properties": {"body": {"oneOf": [

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .geometry import axis_rotation, rigid_view, spatial_inertia
+from .geometry import axis_rotation, rigid_view, skew, spatial_inertia
 from .types import FlexibleBody, Joint
 
 POSES = 3            # generic joint angles tried: a structural singularity is singular at all
@@ -153,6 +153,57 @@ def _spatial_rigid_mass_matrix(entries, payload, angles) -> np.ndarray:
     return M
 
 
+def rigid_pivots(entries, payload, angles):
+    """(pivots, diagonal) of M_thetatheta of the chain held rigid at the joint angles, in O(n),
+    both from the last joint to the first; the pivots stop at the first that is not positive.
+    The pivots D_i of its factorisation by the articulated-body recursion (tip to base: D_i =
+    S_i^T I^A_i S_i + I_r,i, I^A_{i-1} = I^A_i - U U^T / D_i + the bodies between, U = I^A_i S_i)
+    are all positive exactly when M is positive definite, and the smallest is M's nearest
+    approach to singular: a joint (or joints on one axis) moving no inertia makes one zero. They
+    are those of M's LDL^T with the last joint first (its Cholesky factor's squared diagonal, of
+    M with rows and columns reversed), and the diagonal is M's. Planar chains are the spatial case with every axis z. Everything is in the base frame, inertias
+    about its origin (twists S_i = (p_i x a_i; a_i))."""
+    segments, joints = [[]], []        # the bodies' 6 x 6 inertias after each joint; (S, rotor)
+    R, p, k = np.eye(3), np.zeros(3), 0
+    for entry in list(entries) + [payload]:
+        if isinstance(entry, Joint):
+            R = R @ axis_rotation(entry.unit_axis, angles[k])
+            a = R @ np.array(entry.unit_axis, dtype=float)
+            joints.append((np.concatenate([np.cross(p, a), a]), entry.rotor_inertia))
+            segments.append([])
+            k += 1
+            continue
+        if entry is payload:
+            m, s, I_o = entry.mass, np.array(entry.moment3, dtype=float), np.array(entry.tensor)
+            offset, R_offset = np.zeros(3), np.eye(3)
+        else:
+            m, s, I_o, offset, R_offset = rigid_view(entry)
+        X = np.block([[np.eye(3), -skew(p)], [np.zeros((3, 3)), np.eye(3)]])  # base twist -> at p
+        segments[-1].append(X.T @ spatial_inertia(m, R @ s, R @ I_o @ R.T) @ X)
+        p, R = p + R @ offset, R @ R_offset
+    articulated, composite = np.zeros((6, 6)), np.zeros((6, 6))
+    pivots, diagonal = [], []
+    for (S, rotor), bodies in zip(reversed(joints), reversed(segments[1:])):
+        outboard = sum(bodies, np.zeros((6, 6)))
+        articulated, composite = articulated + outboard, composite + outboard
+        U = articulated @ S
+        D = float(S @ U) + rotor
+        pivots.append(D)
+        diagonal.append(float(S @ composite @ S) + rotor)
+        if not D > 0.0:
+            break                  # not positive definite: the remaining pivots mean nothing
+        articulated = articulated - np.outer(U, U) / D
+    return pivots, diagonal
+
+
+def _mass_matrix_singular(entries, payload, angles) -> bool:
+    """Whether the smallest of rigid_pivots is below SINGULAR_INERTIA times the largest diagonal
+    entry of M (or not positive)."""
+    pivots, diagonal = rigid_pivots(entries, payload, angles)
+    scale = max(diagonal)
+    return not (scale > 0.0 and min(pivots) > SINGULAR_INERTIA * scale)
+
+
 def structural_problems(entries, payload, ee_offset, planar=True, task=None) -> list:
     """[(chain index, message)] for the chain `entries` (Joint and body dataclasses in order).
     A spatial chain is checked for a singular mass matrix; a planar one also for a task
@@ -164,14 +215,13 @@ def structural_problems(entries, payload, ee_offset, planar=True, task=None) -> 
     problems = []
     rng = np.random.default_rng(1)
     null = None
-    mass_matrix = _rigid_mass_matrix if planar else _spatial_rigid_mass_matrix
     for _ in range(POSES):
-        M = mass_matrix(entries, payload, rng.uniform(-math.pi, math.pi, nj))
-        w, V = np.linalg.eigh(M)
-        if w[0] > SINGULAR_INERTIA * max(w[-1], 1e-300):
-            null = None
+        angles = rng.uniform(-math.pi, math.pi, nj)
+        if not _mass_matrix_singular(entries, payload, angles):
             break
-        null = V[:, 0]
+        # singular (rare, and a chain of at most MAX_JOINTS): the dense M names the joints
+        mass_matrix = _rigid_mass_matrix if planar else _spatial_rigid_mass_matrix
+        null = np.linalg.eigh(mass_matrix(entries, payload, angles))[1][:, 0]
     if null is not None:
         moved = [entries[joint_index[k]].name for k in range(nj) if abs(null[k]) > 1e-6]
         names = ", ".join(f"'{n}'" for n in moved)

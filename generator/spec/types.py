@@ -23,6 +23,10 @@ MAX_FIRST_MOMENT = 1e9                          # kg m
 MAX_INERTIA = 1e9                               # kg m^2
 MIN_EI, MAX_EI = 1e-6, 1e12                     # N m^2
 MAX_TORQUE = 1e9                                # N m
+# The longest chain: 100 joints is more than any hyper-redundant arm flexarm's users build; the
+# bound keeps a hostile or runaway spec (a 10,000-link URDF) a clear error, not an hour's work.
+MAX_JOINTS = 100
+MAX_CHAIN_ENTRIES = 1000
 
 
 def spec_field(kind, doc, default=MISSING, *, minimum=None, exclusive_minimum=None,

@@ -26,18 +26,20 @@ from __future__ import annotations
 import difflib
 import math
 import re
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 
-from ..errors import SpecError
+from ..errors import FlexarmError, SpecError
 from .loader import identifier_problem
-from .types import MIN_BEAM_LENGTH, SHAPES
+from .types import MAX_JOINTS, MIN_BEAM_LENGTH, SHAPES
+from .urdf_xml import UrdfFileError, read_urdf, shown
 
 MOVABLE = ("revolute", "continuous")
 REFUSED = ("prismatic", "floating", "planar")
-JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 
 # --flexible keys: key -> (kind, meaning) (docs/commands/import-urdf.md lists them)
@@ -56,10 +58,12 @@ FLEXIBLE_KEYS = {
 
 
 class UrdfImportError(SpecError):
-    """A URDF the importer cannot take, or an import option that does not fit it (exit 2)."""
+    """A URDF the importer cannot take, or an import option that does not fit it (exit 2): one
+    message, or the list of every problem of the file."""
 
     def __init__(self, message):
-        super().__init__([message])
+        # URDF names go into these messages: shown() keeps their line breaks and escapes inert
+        super().__init__([shown(m) for m in ([message] if isinstance(message, str) else message)])
 
 
 # -- a small model of the parsed URDF ----------------------------------------------------------
@@ -132,43 +136,33 @@ def robot_from_yourdfpy(urdf, source: str) -> UrdfRobot:
 
 
 def load_urdf(path) -> UrdfRobot:
-    """Parse a URDF file (yourdfpy, no meshes); UrdfImportError if it is missing or not URDF."""
+    """Parse a URDF file: read safely and checked as a robot tree (flexarm.spec.urdf_xml), then
+    its values through yourdfpy (no meshes); UrdfImportError with every problem otherwise."""
+    import io
+    import logging
+
+    import yourdfpy
+
     path = Path(path)
     if not path.is_file():
         raise UrdfImportError(f"{path}: no such file" if not path.exists()
                               else f"{path}: not a file")
     try:
-        head = path.read_bytes()[:4096].decode("utf-8", errors="replace")
+        data, _ = read_urdf(path, shown(path.name))
+    except UrdfFileError as exc:
+        raise UrdfImportError(exc.problems) from None
     except OSError as exc:
         raise UrdfImportError(f"{path}: cannot read it ({exc.strerror or exc})") from None
-    if "<robot" not in head and "<robot" not in path.read_text(encoding="utf-8", errors="replace"):
-        raise UrdfImportError(f"{path}: not a URDF file (no <robot> element)")
-    import logging
-
-    import yourdfpy
     logger = logging.getLogger("yourdfpy.urdf")
     saved, logger.disabled = logger.disabled, True    # it logs parse errors before recovering
     try:
-        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
+        urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False, load_meshes=False,
                                   build_collision_scene_graph=False, load_collision_meshes=False)
-    except Exception as exc:          # lxml, a missing attribute, a malformed number, ...
+    except Exception as exc:          # a shape of element the tree check does not look at
         raise UrdfImportError(f"{path}: not a URDF file yourdfpy can read "
-                              f"({type(exc).__name__}: {exc})") from None
+                              f"({type(exc).__name__}: {shown(exc)})") from None
     finally:
         logger.disabled = saved
-    robot = urdf.robot
-    if robot is None or not robot.links:
-        raise UrdfImportError(f"{path}: not a URDF file (no <link> in a <robot>)")
-    for j in robot.joints:
-        if j.type not in JOINT_TYPES:
-            raise UrdfImportError(f"{path}: joint '{j.name}' has type {j.type!r}: URDF knows "
-                                  + ", ".join(JOINT_TYPES))
-    names = [link.name for link in robot.links]
-    for j in robot.joints:
-        for role, link in (("parent", j.parent), ("child", j.child)):
-            if link not in names:
-                raise UrdfImportError(f"{path}: joint '{j.name}': its {role} link '{link}' is not "
-                                      "a <link> of the robot")
     return robot_from_yourdfpy(urdf, path.name)
 
 
@@ -311,12 +305,14 @@ class _Mass:
 
 
 class _Names:
-    """Safe, unique (case-insensitively, as the loader compares them) C identifiers."""
+    """Safe, unique (case-insensitively, as the loader compares them) C identifiers; every URDF
+    name written otherwise is kept in `renamed` (kind, URDF name, spec name) to be said."""
 
     def __init__(self):
         self.seen = set()
+        self.renamed = []
 
-    def __call__(self, text: str) -> str:
+    def __call__(self, text: str, kind: str = "link") -> str:
         name = re.sub(r"[^A-Za-z0-9_]", "_", text) or "x"
         if name[0].isdigit():
             name = "n" + name
@@ -328,6 +324,8 @@ class _Names:
         while name.upper() in self.seen:
             name, k = f"{base}_{k}", k + 1
         self.seen.add(name.upper())
+        if name != text:
+            self.renamed.append((kind, text, name))
         return name
 
 
@@ -344,9 +342,10 @@ class ImportResult:
 
 def _did_you_mean(kind, name, choices, source):
     hint = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.5)
-    extra = f"did you mean '{hint[0]}'? " if hint else ""
-    return UrdfImportError(f"{kind}: no link '{name}' in {source}: {extra}links: "
-                           + ", ".join(choices))
+    extra = f"did you mean '{shown(hint[0])}'? " if hint else ""
+    listed = ", ".join(shown(c) for c in choices[:20]) + (f", ... ({len(choices)} links)"
+                                                          if len(choices) > 20 else "")
+    return UrdfImportError(f"{kind}: no link '{shown(name)}' in {source}: {extra}links: {listed}")
 
 
 def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=(),
@@ -363,9 +362,7 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
     while link != base and link in robot.parent_joint:
         j = robot.parent_joint[link]
         path.append(j)
-        link = j.parent
-        if len(path) > len(robot.joints):
-            raise UrdfImportError(f"{robot.source}: the joints form a loop through '{link}'")
+        link = j.parent         # load_urdf checked the tree: no cycle
     if base is None:
         base = link
     elif link != base:
@@ -385,6 +382,10 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
     if not moving:
         raise UrdfImportError(f"{robot.source}: no revolute or continuous joint between {base} "
                               f"and {tip}: the path has only fixed joints")
+    if len(moving) > MAX_JOINTS:
+        raise UrdfImportError(f"{robot.source}: the chain from {base} to {tip} has {len(moving)} "
+                              f"revolute or continuous joints; a spec has at most {MAX_JOINTS}: "
+                              "pick a --base or --tip closer together")
     path_links = [path[k].child for k in moving]
     options = {}
     for option in flexible:
@@ -405,7 +406,7 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
             warnings.append(f"{robot.source}: warning: joint '{j.name}' mimics '{j.mimic}' in the "
                             "URDF: imported as an independent joint (a spec has no coupled joints)")
     names = _Names()
-    spec_name = names(name if name is not None else robot.name)
+    spec_name = names(name if name is not None else robot.name, "robot")
     entries = []        # (kind, dict, comment)
 
     # the fixed base: base -> the first joint's frame
@@ -416,7 +417,7 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
                                                      if moving[0] else "") + " (massless: it does not move)"))
     for n, k in enumerate(moving):
         j = path[k]
-        entries.append(("joint", _joint(names(j.name), j), None))
+        entries.append(("joint", _joint(names(j.name, "joint"), j), None))
         stop = moving[n + 1] if n + 1 < len(moving) else len(path)
         segment = path[k + 1:stop]             # the fixed joints to the next moving one (or the tip)
         T_next = _chain_transform(segment)
@@ -432,10 +433,17 @@ def import_urdf(robot: UrdfRobot, tip: str, base: str | None = None, flexible=()
             entries.append(("body", _rigid(names(j.child), mass, T_next), _merged_note(j.child, cluster)))
         else:
             entries += _beam(robot, names, j.child, cluster, T_next, option)
+    warnings += [f"{robot.source}: {kind} '{urdf}' is named {spec} in the spec (spec names are C "
+                 "identifiers, unique without regard to case)" for kind, urdf, spec in names.renamed
+                 if not (kind == "robot" and name is not None)]
+    warnings = [shown(w) for w in warnings]      # URDF names in them: printed and in comments
     if command is None:
         command = f"flexarm import-urdf {robot.source} --tip {tip}"
-    text = _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnings,
-                 set(options))
+    data = {"name": spec_name, "chain": [{kind: body} for kind, body, _ in entries],
+            "payload": {"mass": 0.0}, "end_effector": {"offset": [0.0, 0.0, 0.0]},
+            "gravity": [float(g) for g in gravity]}
+    header = _header(robot, base, tip, command, merged, warnings, set(options))
+    text = spec_text(data, header, [comment for _, _, comment in entries])
     return ImportResult(text, warnings, merged, [path[k].name for k in moving])
 
 
@@ -451,9 +459,9 @@ def _cluster(robot, anchor, on_path, warnings):
     joints as they are, movable ones at 0 (warned). Below the tip (the last segment) every joint
     is off the path."""
     out = [(anchor, np.eye(4))]
-    stack = [(anchor, np.eye(4), None)]
+    stack = deque([(anchor, np.eye(4), None)])
     while stack:
-        link, T, locked = stack.pop(0)
+        link, T, locked = stack.popleft()
         for j in robot.child_joints.get(link, []):
             if j.name in on_path and j.type in MOVABLE:
                 continue                        # the next moving joint of the chain
@@ -575,53 +583,74 @@ def _beam(robot, names, link, cluster, T_next, option):
 # -- YAML text -----------------------------------------------------------------------------
 
 
-def _num(x) -> str:
-    x = float(x) + 0.0
-    if not math.isfinite(x):
-        raise UrdfImportError(f"a value of the import is not finite ({x})")
-    return repr(x)                  # shortest text that reads back as the same double
-
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, (float, np.floating)):
-        return _num(v)
-    if isinstance(v, str):
-        return v
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k}: {_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(type(v))
-
-
-def _yaml(robot, spec_name, base, tip, entries, gravity, command, merged, warnings,
-          beams) -> str:
-    lines = [f"# Made by: {command}",
-             f"# from the URDF {robot.source} (robot '{robot.name}'): base frame {base}, end "
+def _header(robot, base, tip, command, merged, warnings, beams) -> list:
+    """The spec's top comment lines (without '# '): where it came from and what was merged."""
+    lines = [f"Made by: {command}",
+             f"from the URDF {robot.source} (robot '{robot.name}'): base frame {base}, end "
              f"effector the frame of {tip};",
-             "# revolute joints as spec joints (rotor inertia 0: URDF has none), the links rigidly "
+             "revolute joints as spec joints (rotor inertia 0: URDF has none), the links rigidly "
              "attached to each",
-             "# moving link merged into one rigid body in its frame (mass, first moment, inertia "
+             "moving link merged into one rigid body in its frame (mass, first moment, inertia "
              "about its origin):"]
     for link, others in merged.items():
         beam = " (a flexible beam; the rest rigid)" if link in beams else ""
-        lines.append(f"#   {link}{beam}: " + (", ".join(others) if others else "alone"))
-    for w in warnings:
-        lines.append("# " + w)
-    lines += [f"name: {spec_name}", "chain:"]
-    for kind, data, comment in entries:
+        lines.append(f"  {link}{beam}: " + (", ".join(others) if others else "alone"))
+    return lines + list(warnings)
+
+
+def spec_text(data: dict, header: list, chain_comments: list) -> str:
+    """The spec `data` as YAML written by PyYAML's emitter (every scalar quoted or escaped as
+    YAML requires), with comment lines: `header` at the top and one per chain entry. The
+    comments hold URDF names, so each goes through shown(): no line break or control character
+    can leave the comment. The text is read back and compared with `data` before it is
+    returned."""
+    def dump(value, flow=None):
+        for number in _floats(value):
+            if not math.isfinite(number):
+                raise UrdfImportError(f"a value of the import is not finite ({number}): "
+                                      f"{shown(value)[:200]}")
+        return yaml.safe_dump(value, default_flow_style=flow, sort_keys=False, width=1 << 30,
+                              allow_unicode=False)
+
+    data = _plain(data)
+    lines = ["# " + shown(line) for line in header]
+    lines.append(dump({"name": data["name"]}, flow=True).rstrip()[1:-1])
+    lines.append("chain:")
+    for entry, comment in zip(data["chain"], chain_comments):
         if comment:
-            lines.append(f"  # {comment}")
-        if kind == "joint":
-            lines.append(f"  - joint: {_value(data)}")
-            continue
-        lines.append("  - body:")
-        for key, value in data.items():
-            lines.append(f"      {key}: {_value(value)}")
-    lines += ["payload: {mass: 0.0}", "end_effector: {offset: [0.0, 0.0, 0.0]}",
-              f"gravity: {_value([float(g) for g in gravity])}", ""]
-    return "\n".join(lines)
+            lines.append("  # " + shown(comment))
+        (kind, body), = entry.items()
+        if kind == "joint":        # one line a joint, as a person writes it
+            lines.append(f"  - joint: {dump(body, flow=True).rstrip()}")
+        else:
+            lines.append("  - body:")
+            lines += ["      " + line for line in dump(body).splitlines()]
+    for key in ("payload", "end_effector", "gravity"):
+        lines.append(dump({key: data[key]}, flow=True).rstrip()[1:-1])
+    text = "\n".join(lines) + "\n"
+    if yaml.safe_load(text) != data:                   # the emitter's promise, checked
+        raise FlexarmError("the imported spec does not read back as the data it was written "
+                           "from (a flexarm bug: please report it with the URDF)")
+    return text
+
+
+def _floats(value):
+    if isinstance(value, dict):
+        for v in value.values():
+            yield from _floats(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _floats(v)
+    elif isinstance(value, float):
+        yield value
+
+
+def _plain(value):
+    """`value` as safe_load returns it: tuples as lists, numpy's floats as floats, no -0.0."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, float) and not isinstance(value, bool):
+        return float(value) + 0.0
+    return value
