@@ -89,17 +89,19 @@ def file_sha256(path) -> str:
     return digest.hexdigest()
 
 
-def write_file_atomically(path, data: bytes):
-    """Write `data` as the whole content of the file `path`: readers see the old file or the new
-    one, never a part."""
+def write_file_atomically(path, data: bytes, mode: int = 0o644):
+    """Write `data` as the whole content of the file `path`, with permission bits `mode`: readers
+    see the old file or the new one, never a part. (A command's output goes through
+    flexarm.outputs.write_output_file, which follows links and writes devices through.)"""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    # the name's start only: a name of NAME_MAX bytes would leave no room for the rest
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:32]}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())   # on disk before it replaces the old: a kill keeps one whole
-        os.chmod(tmp, 0o644)       # as an ordinary file, not mkstemp's 0600
+        os.chmod(tmp, mode)        # an ordinary file by default, not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -38,6 +38,11 @@ that value (or base parameter), at least FLOOR_FRACTION of the arm's own mass M,
 M L or inertia M L^2 (M the total mass, L the sum of the body lengths and the end-effector
 offset): the data then cannot tell the value from zero, or from twice the spec's. Before any of
 this, values that no motion can separate are refused (_check_separable).
+
+Bounds, so that no log ends in an overflow: every cell within MAX_MAGNITUDE, a step within
+[MIN_STEP, MAX_STEP], a filter of at most MAX_WINDOW samples, each regressor entry and filtered
+torque within MAX_REGRESSOR (each a SpecError naming the file, line and column); a least squares
+that still fails is a FlexarmError (exit 1) giving the regressor's condition number.
 """
 from __future__ import annotations
 
@@ -47,7 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import FlexarmError, SpecError
 from .spec.runtime import runtime_slices
 
 DEFAULT_WINDOW_S = 0.05     # s: passes motion below about 1.25 / window = 25 Hz
@@ -57,6 +62,12 @@ TIME_TOLERANCE = 0.01       # of the sample period: the jitter a uniform log may
 MIN_DOF = 10                # equations beyond the unknowns: a Student-t with some support
 FLOOR_FRACTION = 0.01       # of the arm's mass, first moment, inertia: the smallest scale
 MAX_PROBLEMS = 20           # cells reported at once
+MAX_MAGNITUDE = 1e150       # of a log's cell: its square, which the least squares forms, is finite
+MAX_REGRESSOR = 1e100       # of a regressor entry or filtered torque: times the spec's parameters
+                            # (masses up to 1e6, inertias up to 1e9) and squared, still finite
+MIN_STEP, MAX_STEP = 1e-6, 10.0   # s: a 1 MHz to a 0.1 Hz log; beyond, t is not in seconds
+MAX_WINDOW = 100_001        # samples of the filter: 0.1 s at 1 MHz; a longer one is a typo of
+                            # --window or of the step (and its weights are an O(window) build)
 TORQUE_TIMINGS = ("held", "sampled")
 DIMENSION_UNITS = {"mass": "kg", "first_moment": "kg m", "inertia": "kg m^2"}
 
@@ -79,13 +90,14 @@ class ArgumentError(ValueError):
 
 @dataclass(frozen=True)
 class Log:
-    """A log's samples (N rows), each signal N x nj, and the file line of each row."""
+    """A log's samples (N rows), each signal N x nj (views of one array of the log's numbers),
+    and the file line of each row."""
     source: str
     t: np.ndarray
     theta: np.ndarray
     thetadot: np.ndarray
     tau: np.ndarray
-    lines: tuple
+    lines: np.ndarray
 
     @property
     def dt(self) -> float:
@@ -97,28 +109,65 @@ def log_columns(joint_names) -> list:
     return ["t"] + [f"{kind}_{j}" for kind in ("theta", "thetadot", "tau") for j in joint_names]
 
 
-def _records(path, source) -> list:
-    """[(line, cells)] of the CSV file's records that hold something and are not comments."""
+def _records(path, source):
+    """(line, cells) of the CSV file's records that hold something and are not comments, one at
+    a time (the file is never held whole)."""
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:
             reader = csv.reader(f)
-            return [(reader.line_num, row) for row in reader
-                    if any(c.strip() for c in row) and not row[0].lstrip().startswith("#")]
+            for row in reader:
+                if any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
+                    yield reader.line_num, row
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise SpecError([f"{source}: cannot read the log: {exc}"]) from None
+
+
+class _Problems:
+    """The first MAX_PROBLEMS problems of a log and the count of the rest (a log of bad cells
+    is not held as millions of messages)."""
+
+    def __init__(self):
+        self.kept, self.count = [], 0
+
+    def add(self, message: str):
+        self.count += 1
+        if len(self.kept) < MAX_PROBLEMS:
+            self.kept.append(message)
+
+    def raise_any(self):
+        if self.count:
+            extra = [f"... and {self.count - MAX_PROBLEMS} more"] if self.count > MAX_PROBLEMS else []
+            raise SpecError(self.kept + extra)
 
 
 def read_log(path, joint_names) -> Log:
     """The log at `path` (CSV with a header; blank lines and lines starting with # skipped; extra
     columns ignored). Every problem is a SpecError `file:line: column: message`, the cells'
-    all at once (up to MAX_PROBLEMS)."""
+    all at once (up to MAX_PROBLEMS). Read in two passes: the first counts the samples, the
+    second fills one float64 array of them, so that the log in memory is its numbers (8 bytes a
+    cell) and a line number per row."""
     source = str(path)
-    records = _records(path, source)
     wanted = log_columns(joint_names)
-    if not records:
+    records = _records(path, source)
+    first = next(records, None)
+    if first is None:
         raise SpecError([f"{source}: empty log: expected a header row {', '.join(wanted)}"])
-    header_line, header = records[0]
-    header = [h.strip() for h in header]
+    header_line, header = first
+    index = _column_index(source, header_line, [h.strip() for h in header], wanted, joint_names)
+    samples = sum(1 for _ in records)
+    data, lines = _samples(path, source, samples, index, len(header), wanted)
+    if len(data) < 2:
+        raise SpecError([f"{source}: {len(data)} samples: a log needs at least {MIN_WINDOW}"])
+    nj = len(joint_names)
+    log = Log(source, data[:, 0], data[:, 1:1 + nj], data[:, 1 + nj:1 + 2 * nj],
+              data[:, 1 + 2 * nj:], lines)
+    _check_uniform(log)
+    _check_step(log)
+    return log
+
+
+def _column_index(source, header_line, header, wanted, joint_names) -> list:
+    """The header's index of each wanted column; a SpecError for one missing or given twice."""
     missing = [c for c in wanted if c not in header]
     if missing:
         raise SpecError([f"{source}:{header_line}: header: missing column"
@@ -128,35 +177,44 @@ def read_log(path, joint_names) -> Log:
     twice = sorted({c for c in wanted if header.count(c) > 1})
     if twice:
         raise SpecError([f"{source}:{header_line}: header: column {c} appears twice" for c in twice])
-    index = [header.index(c) for c in wanted]
-    values, lines, problems = [], [], []
-    for n, row in records[1:]:
-        if len(row) < len(header):
-            problems.append(f"{source}:{n}: {len(row)} cells, the header has {len(header)}")
+    return [header.index(c) for c in wanted]
+
+
+def _samples(path, source, count, index, width, wanted):
+    """(values, lines): the wanted columns of the log's `count` samples (the records after the
+    header), read into a preallocated count x columns float64 array, and each one's line."""
+    data = np.empty((count, len(wanted)))
+    lines = np.empty(count, dtype=np.int64)
+    problems = _Problems()
+    records = _records(path, source)
+    next(records)                                        # the header, checked
+    k = 0
+    for n, row in records:
+        if k == count:
+            raise SpecError([f"{source}:{n}: the log grew while it was read: read it again"])
+        if len(row) < width:
+            problems.add(f"{source}:{n}: {len(row)} cells, the header has {width}")
             continue
-        values.append([_number(row[i], f"{source}:{n}: {name}", problems)
-                       for name, i in zip(wanted, index)])
-        lines.append(n)
-    if problems:
-        extra = [f"... and {len(problems) - MAX_PROBLEMS} more"] if len(problems) > MAX_PROBLEMS else []
-        raise SpecError(problems[:MAX_PROBLEMS] + extra)
-    if len(values) < 2:
-        raise SpecError([f"{source}: {len(values)} samples: a log needs at least {MIN_WINDOW}"])
-    data = np.array(values, dtype=float)
-    nj = len(joint_names)
-    log = Log(source, data[:, 0], data[:, 1:1 + nj], data[:, 1 + nj:1 + 2 * nj],
-              data[:, 1 + 2 * nj:], tuple(lines))
-    _check_uniform(log)
-    return log
+        data[k] = [_number(row[i], source, n, name, problems) for name, i in zip(wanted, index)]
+        lines[k] = n
+        k += 1
+    problems.raise_any()
+    return data[:k], lines[:k]
 
 
-def _number(cell: str, where: str, problems: list) -> float:
+def _number(cell: str, source: str, line: int, column: str, problems) -> float:
+    """The cell's value; a problem for one that is not a number, not finite, or beyond
+    MAX_MAGNITUDE (the least squares squares the log's values)."""
     try:
         value = float(cell)
     except ValueError:
         value = math.nan
     if not math.isfinite(value):
-        problems.append(f"{where}: {cell.strip()!r} is not a finite number")
+        problems.add(f"{source}:{line}: {column}: {cell.strip()!r} is not a finite number")
+    elif abs(value) > MAX_MAGNITUDE:
+        problems.add(f"{source}:{line}: {column}: {cell.strip()} is beyond {MAX_MAGNITUDE:g} in "
+                     "magnitude: the least squares would overflow on its square (check the "
+                     "column's unit)")
     return value
 
 
@@ -172,6 +230,17 @@ def _check_uniform(log):
                          f"{log.t[k]:.9g} s: the samples must be uniform in time (a step of "
                          f"{dt:.6g} s, within {TIME_TOLERANCE:.0%}; {bad.size} of "
                          f"{steps.size} steps are not)"])
+
+
+def _check_step(log):
+    """A uniform step within [MIN_STEP, MAX_STEP]: the filter's window in samples (its length
+    in seconds over the step) must stay a count a filter can have."""
+    dt = log.dt
+    if not MIN_STEP <= dt <= MAX_STEP:
+        raise SpecError([f"{log.source}:{log.lines[1]}: t: a step of {dt:.6g} s "
+                         f"({1 / dt:.6g} Hz): identify takes logs with a step between "
+                         f"{MIN_STEP:g} s and {MAX_STEP:g} s ({1 / MIN_STEP:g} Hz to "
+                         f"{1 / MAX_STEP:g} Hz): is t in seconds?"])
 
 
 # -- the filter ----------------------------------------------------------------------------
@@ -231,11 +300,16 @@ def design_filter(dt: float, window_s=None, torque: str = "held", longest: int =
     if longest is not None and window_s is not None and samples > longest:
         raise ArgumentError("window", f"{window_s:g} s is {samples:.6g} samples, longer than the "
                             f"log's {longest}")
+    if not samples <= MAX_WINDOW:
+        what = f"{window_s:g} s" if window_s is not None else f"the default {DEFAULT_WINDOW_S:g} s"
+        raise ArgumentError("window", f"{what} is {samples:.3g} samples at a step of {dt:.3g} s: "
+                            f"the filter takes at most {MAX_WINDOW} samples "
+                            f"({MAX_WINDOW * dt:.4g} s at this step)")
     window = max(MIN_WINDOW, int(round(samples)))
     window += 1 - window % 2
-    h = window // 2
     derivative = savgol_coeffs(window, POLYORDER, deriv=1, delta=dt, use="dot")
-    held = dt * np.array([derivative[r + h + 1:].sum() for r in range(-h, h)])
+    # G_r = dt * sum_{m > r} c_m, r = -h .. h-1: the derivative's suffix sums after the first
+    held = dt * np.cumsum(derivative[::-1])[::-1][1:]
     smooth = 0.5 * (np.r_[held, 0.0] + np.r_[0.0, held])
     return Filter(window, dt, torque, derivative, smooth, held)
 
@@ -307,6 +381,42 @@ def solve(X, y, confidence, joints: int = 1):
         return second
     x, std, half, condition, _ = second[0]
     return (x, std, half, condition, y - X @ x), None
+
+
+def _solved(X, y, confidence, joints, log, what):
+    """solve(X, y, ...), or a FlexarmError (exit 1) naming the scaled regressor's condition
+    number when numpy's least squares fails (an SVD that does not converge) or gives values
+    that are not finite."""
+    try:
+        result = solve(X, y, confidence, joints)
+    except np.linalg.LinAlgError as exc:
+        raise FlexarmError(f"{log.source}: the least squares of {what} failed ({exc}): the "
+                           f"regressor's condition number is {_condition_words(X)}") from None
+    solution = result[0]
+    if solution is not None and not all(np.isfinite(v).all() for v in solution[:3]):
+        raise FlexarmError(f"{log.source}: the least squares of {what} gave values that are not "
+                           f"finite: the regressor's condition number is "
+                           f"{_condition_words(X)}")
+    return result
+
+
+def _condition_words(X) -> str:
+    """The condition number of X with unit-norm columns, in words: from its singular values, or
+    where those fail, the ratio of the largest to the smallest |diagonal| of its QR factor R (a
+    lower bound)."""
+    with np.errstate(all="ignore"):
+        Xs = X / np.linalg.norm(X, axis=0)
+        try:
+            S = np.linalg.svd(Xs, compute_uv=False)
+            return (f"{S[0] / S[-1]:.3g} (hopeless beyond 1 / the double precision, "
+                    f"{1 / np.finfo(float).eps:.2g})")
+        except np.linalg.LinAlgError:
+            pass
+        try:
+            d = np.abs(np.diag(np.linalg.qr(Xs, mode="r")))
+            return f"at least {d.max() / d.min():.3g} (from its QR factor)"
+        except np.linalg.LinAlgError:
+            return "unknown: neither its SVD nor its QR factor can be computed"
 
 
 def _ols(X, y, confidence):
@@ -462,7 +572,29 @@ def _stacked(model, log, filt, emitted, unknowns):
         Y = np.asarray(module.rigid_regressor(params, theta, rate, rate, accel), dtype=float)
         W.append(Y.reshape(nj, n_alpha))
         b.append(tau)
-    return np.vstack(W), np.concatenate(b)
+    W, b = np.vstack(W), np.concatenate(b)
+    _check_regressor(model, log, filt, centres, W, b)
+    return W, b
+
+
+def _check_regressor(model, log, filt, centres, W, b):
+    """A SpecError naming the first sample (file:line) whose regressor row or filtered torque is
+    not finite or beyond MAX_REGRESSOR (values the log's cells reach only in the wrong units),
+    before the least squares would overflow on it."""
+    bad = ~(np.abs(W) <= MAX_REGRESSOR).all(axis=1) | ~(np.abs(b) <= MAX_REGRESSOR)
+    if not bad.any():
+        return
+    row = int(np.argmax(bad))
+    k, joint = int(centres[row // model.nj]), model.joint_names[row % model.nj]
+    lines = f"lines {log.lines[k - filt.half]} to {log.lines[k + filt.half]}"
+    if not abs(b[row]) <= MAX_REGRESSOR:
+        what = f"tau_{joint}: the filtered torque is {b[row]:.3g}"
+    else:
+        what = (f"the regressor row of joint {joint} reaches {np.nanmax(np.abs(W[row])):.3g} (from "
+                "the angles and rates and the accelerations derived from them)")
+    raise SpecError([f"{log.source}:{log.lines[k]}: {what} over the filter's {lines}, beyond "
+                     f"{MAX_REGRESSOR:g}: the least squares would overflow ({int(bad.sum())} of "
+                     f"its {bad.size} rows are beyond; check the log's units: rad, rad/s, N m)"])
 
 
 def _scales(model) -> dict:
@@ -520,7 +652,7 @@ def _runtime_fit(model, W, b, chosen, confidence, log) -> Fit:
             held_columns += cols
     alpha_known = fixed + A[:, held_columns] @ p[held_columns]
     X, y = W @ A[:, columns], b - W @ alpha_known
-    result = solve(X, y, confidence, model.nj)
+    result = _solved(X, y, confidence, model.nj, log, "the runtime values")
     refused = _refusals(result, [r[0] for r in rows], [r[5] for r in rows], log,
                         "the runtime values", " (or estimate fewer with --estimate)")
     if refused:
@@ -538,7 +670,7 @@ def _base_fit(model, W, b, confidence, log) -> Fit:
     dims = [_dimension(n) for n in base.names]
     scales = [max(abs(float(v)), FLOOR_FRACTION * floors[d]) for v, d in zip(spec_values, dims)]
     X = W[:, list(base.columns)]
-    result = solve(X, b, confidence, model.nj)
+    result = _solved(X, b, confidence, model.nj, log, "the base parameters")
     refused = _refusals(result, base.names, scales, log, "the base parameters",
                         " (--no-base identifies the runtime values alone)")
     if refused:

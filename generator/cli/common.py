@@ -1,7 +1,8 @@
 """What every `flexarm` command shares: the usage error, the parser that raises it, the pose
 parser, the -v/--verbose and -q/--quiet flags, the warnings, and the output-path checks every
-command makes before any work (a file where a folder goes, or the reverse, or no permission:
-exit 2 with the path and the reason, nothing computed)."""
+command makes before any work (a file where a folder goes, or the reverse, or no permission, or an
+output that is an input: exit 2 with the path and the reason, nothing computed). The single-file
+outputs' rules are flexarm.outputs'."""
 from __future__ import annotations
 
 import argparse
@@ -12,6 +13,8 @@ from pathlib import Path
 
 from ..emit.output import name_problem
 from ..errors import FlexarmError, OutputPathError
+# the commands import the single-file checks from here, with the others
+from ..outputs import check_output_file, check_output_files, writable_parent  # noqa: F401
 
 
 class UsageError(FlexarmError):
@@ -96,28 +99,6 @@ def pose_warnings(args, pose):
     warn(args, [f"{key}: warning: {message}" for key, message in check(pose)])
 
 
-def _writable_parent(path: Path, flag: str):
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputPathError(f"{flag} {path}: {parent} is not a writable folder")
-
-
-def check_output_file(path, flag: str):
-    """A file an option will write: refused before any work if it cannot be (module docstring)."""
-    if path is None:
-        return
-    if name_problem(path):
-        raise OutputPathError(f"{flag} {name_problem(path)}")
-    path = Path(path)
-    if path.is_dir():
-        raise OutputPathError(f"{flag} {path}: is a folder; give a file name")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise OutputPathError(f"{flag} {path}: exists and is not writable")
-    _writable_parent(path, flag)
-
-
 def check_output_folder(path, flag: str):
     """A folder an option will write files into: refused before any work if it cannot be."""
     if path is None:
@@ -129,4 +110,4 @@ def check_output_folder(path, flag: str):
         raise OutputPathError(f"{flag} {path}: exists and is not a folder; give a folder")
     if path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
         raise OutputPathError(f"{flag} {path}: is not writable")
-    _writable_parent(path, flag)
+    writable_parent(path, flag)

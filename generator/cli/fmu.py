@@ -30,7 +30,7 @@ def run(args) -> int:
     from ..spec.scenario import load_scenario
     from ..tuning.defaults import default_scenario
 
-    check_output_file(args.output, "-o")       # refused before any work
+    check_output_file(args.output, "-o", inputs=[args.spec, args.scenario])   # before any work
     stages = progress(args)
     model = load_model(args, stages)
     scenario = load_scenario(args.scenario) if args.scenario else None
@@ -42,7 +42,7 @@ def run(args) -> int:
     except FmuRefused as exc:
         raise UsageError(f"flexarm fmu: {exc}") from None
     stages.stage("compiled the FMU")
-    path = write_fmu(made, args.output)
+    path = write_fmu(made, args.output, "-o")
     print(summary(made, path))
     return EXIT_OK
 
@@ -56,5 +56,7 @@ def summary(made, path) -> str:
     kind = "Model Exchange (the plant)" if layout.kind == "me" else "Co-Simulation (the closed loop)"
     parts = ", ".join(f"{n} {k}" for k, n in counts.items() if k != "independent")
     version = "3.0" if 'fmiVersion="3.0"' in made.model_description else "2.0"
-    return (f"wrote {path} ({path.stat().st_size / 1024:.0f} KiB): FMI {version} {kind}, "
+    # a device or a FIFO has no size to show (/dev/null's would read 0 KiB)
+    size = f" ({path.stat().st_size / 1024:.0f} KiB)" if path.is_file() else ""
+    return (f"wrote {path}{size}: FMI {version} {kind}, "
             f"{len(layout.variables)} variables ({parts})")

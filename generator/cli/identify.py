@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 from . import EXIT_OK
 from .common import UsageError, add_verbose, check_output_file, load_model, progress, warn
@@ -38,7 +37,7 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    from ..cache import write_file_atomically
+    from ..outputs import write_output_file
     from ..identify import ArgumentError, identify
 
     if not (math.isfinite(args.confidence) and 0 < args.confidence < 1):
@@ -48,7 +47,7 @@ def run(args) -> int:
         raise UsageError(f"--window: need a length in seconds > 0, got {args.window}")
     estimate = None if args.estimate is None else [k.strip() for k in args.estimate.split(",")
                                                    if k.strip()]
-    check_output_file(args.json, "--json")
+    check_output_file(args.json, "--json", inputs=[args.spec, args.log])
     stages = progress(args)
     model = load_model(args, stages)
     if model.ne:
@@ -64,8 +63,8 @@ def run(args) -> int:
     stages.stage(f"identified from {len(result.log.t)} samples")
     print(format_identify(result))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        write_file_atomically(args.json, (json.dumps(result.to_json(), indent=2) + "\n").encode())
+        write_output_file(args.json, (json.dumps(result.to_json(), indent=2) + "\n").encode(),
+                          "--json")
         stages.stage(f"wrote {args.json}")
     return EXIT_OK
 

@@ -63,12 +63,12 @@ def command_line(args) -> str:
 
 
 def run(args) -> int:
-    from ..cache import write_file_atomically
+    from ..outputs import write_output_file
     from ..spec import load_spec_text
     from ..spec.urdf import import_urdf, load_urdf, parse_flexible
 
     stages = progress(args)
-    check_output_file(args.output, "-o")
+    check_output_file(args.output, "-o", inputs=[args.urdf])
     gravity = _gravity(args.gravity)
     flexible = [parse_flexible(text) for text in args.flexible]
     robot = load_urdf(args.urdf)
@@ -84,6 +84,6 @@ def run(args) -> int:
     for line in result.warnings:
         print(line, file=sys.stderr)
     warn(args, spec.warnings)
-    write_file_atomically(args.output, result.text.encode("utf-8"))
+    write_output_file(args.output, result.text.encode("utf-8"), "-o")
     stages.stage(f"wrote {args.output}")
     return EXIT_OK

@@ -10,7 +10,8 @@ from . import EXIT_OK
 from .common import (UsageError, add_verbose, check_output_file, check_output_folder,
                      spec_warnings)
 
-EXIT_INTERRUPTED = 130      # 128 + SIGINT, as a shell reports a command stopped by Ctrl-C
+EXIT_INTERRUPTED = 130
+MAX_MU = 10.0               # as sweep's mu: far beyond the tip (mu = 1) the output means nothing      # 128 + SIGINT, as a shell reports a command stopped by Ctrl-C
 
 
 def register(subparsers):
@@ -30,8 +31,10 @@ def register(subparsers):
 
 
 def _check_numbers(args):
-    if args.mu is not None and not math.isfinite(args.mu):
-        raise UsageError(f"flexarm simulate: --mu must be a finite number, not {args.mu}")
+    from ..spec.scenario import MAX_MU
+    if args.mu is not None and not (math.isfinite(args.mu) and abs(args.mu) <= MAX_MU):
+        raise UsageError(f"flexarm simulate: --mu must be a number in [-{MAX_MU:g}, {MAX_MU:g}] "
+                         f"(the paper's is 0.92; 0 is the joint output, 1 the tip), not {args.mu}")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"flexarm simulate: --duration must be a finite number of seconds > 0, "
                          f"not {args.duration}")
@@ -39,7 +42,7 @@ def _check_numbers(args):
 
 def run(args) -> int:
     _check_numbers(args)
-    check_output_file(args.json, "--json")
+    check_output_file(args.json, "--json", inputs=[args.spec, args.scenario])
     check_output_folder(args.plots, "--plots")
     try:
         return _run(args)
@@ -67,6 +70,7 @@ def _run(args) -> int:
     progress.stage(f"derived {model.name}" + (f": {model.nj} joints, {model.ne} elastic "
                                               "coordinates" if args.verbose else ""))
     _step_warning(model, scenario)
+    _time_warning(args, model, scenario)
     progress.step(0, 1, f"simulating {scenario.name} ({args.backend})")
     try:
         run = simulate(model, scenario, backend=args.backend, mu=args.mu, duration=args.duration)
@@ -92,6 +96,18 @@ def _step_warning(model, scenario):
         print(f"flexarm: {line}", file=sys.stderr)
 
 
+def _time_warning(args, model, scenario):
+    """One line on stderr, before the run, when it is predicted to take more than an hour (a
+    warning, and the run goes on: as sim.setup's step bound, which refuses only what could never
+    finish, the choice of a long run is the user's, and Ctrl-C stops it keeping what ran)."""
+    from ..sim.run import LONG_RUN_S, predict_wall_time
+
+    prediction = predict_wall_time(model, scenario, args.backend, mu=args.mu,
+                                   duration=args.duration)
+    if prediction is not None and prediction.seconds > LONG_RUN_S:
+        print(f"flexarm: warning: {prediction.words()}", file=sys.stderr)
+
+
 def _report(args, run, progress=None) -> int:
     """The stage line, the JSON, the figures and the summary of `run` (complete, stopped early
     or interrupted), and the exit code."""
@@ -104,10 +120,9 @@ def _report(args, run, progress=None) -> int:
     progress.stage(f"simulated {result['steps']} samples ({args.backend}"
                    + (f", {_speed(speed)}x real time" if speed is not None else "") + ")")
     if args.json:
-        from pathlib import Path
-        from ..cache import write_file_atomically  # the whole file or the old one, never a part
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        write_file_atomically(args.json, (json.dumps(result, indent=2, sort_keys=True) + "\n").encode())
+        from ..outputs import write_output_file  # the whole file or the old one, never a part
+        write_output_file(args.json, (json.dumps(result, indent=2, sort_keys=True) + "\n").encode(),
+                          "--json")
         if args.verbose or run.interrupted:
             progress.stage(f"wrote the metrics to {args.json}")
     if args.plots:

@@ -9,6 +9,7 @@ keeping the finished rows (exit 130, 143), and `--resume` runs only the points s
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -16,7 +17,8 @@ import threading
 from . import EXIT_OK
 from .common import UsageError, add_verbose, progress, spec_warnings
 
-MAX_SAMPLES = 100_000   # Monte Carlo points: days of runs on a cluster; more is a typo
+WORKERS_PER_CORE = 4    # local processes beyond this many per core only compete for the cores
+                        # (and each holds its own copy of the arm's model and library)
 
 DASK_CONNECT_TIMEOUT = 10.0    # s, to reach the scheduler of --dask before any point runs
 
@@ -66,14 +68,20 @@ def run(args) -> int:
 
 def check_arguments(args):
     """Every check that needs no file read and no point run: a UsageError (exit 2)."""
-    from ..sim.sweep import output_problem
+    from ..sim.sweep import MAX_POINTS, MAX_SEED, output_problem
 
     if bool(args.grid) == bool(args.ranges):
         raise UsageError("give exactly one of --grid and --ranges")
-    if not 1 <= args.samples <= MAX_SAMPLES:
-        raise UsageError(f"--samples {args.samples}: must be between 1 and {MAX_SAMPLES}")
+    if not 1 <= args.samples <= MAX_POINTS:
+        raise UsageError(f"--samples {args.samples}: must be between 1 and {MAX_POINTS}")
+    if not 0 <= args.seed <= MAX_SEED:
+        raise UsageError(f"--seed {args.seed}: must be an integer between 0 and {MAX_SEED}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
+    cores = os.cpu_count() or 1
+    if args.workers is not None and args.workers > WORKERS_PER_CORE * cores:
+        raise UsageError(f"--workers {args.workers}: must be at most {WORKERS_PER_CORE * cores} "
+                         f"({WORKERS_PER_CORE} per core; this machine has {cores})")
     if args.dask:
         try:
             import dask.distributed  # noqa: F401
@@ -199,7 +207,9 @@ def format_sweep(rows) -> str:
              f"{'residual (mm)':>13s} {'max err (mm)':>12s} {'max defl (mm)':>13s}"]
     for r in rows:
         def mm(v):
-            return f"{1e3 * v:.3f}" if v is not None else "n/a"
+            if v is None:
+                return "n/a"
+            return f"{1e3 * v:.3f}" if abs(v) < 1e3 else f"{1e3 * v:.3g}"   # not 300 digits
         lines.append(f"{r['mu']:6.3g} {r['payload_scale']:8.3g} {r['parameter_error']:9.3g} "
                      f"{r['gain_scale']:6.3g}  {str(r['completed']):>9s} "
                      f"{mm(r['residual_position_error']):>13s} {mm(r['max_tracking_position_error']):>12s} "

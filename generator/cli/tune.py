@@ -7,7 +7,7 @@ import math
 import sys
 
 from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_file, progress, spec_warnings
+from .common import UsageError, add_verbose, check_output_files, progress, spec_warnings
 
 
 def register(subparsers):
@@ -43,8 +43,8 @@ def parse_payload_range(text: str) -> tuple:
 
 def run(args) -> int:
     from .. import derive, load_spec
-    from ..cache import write_file_atomically
     from ..errors import FlexarmError
+    from ..outputs import write_output_file
     from ..spec.scenario import check_against_model, load_scenario
     from ..tuning.report import passivity_report, scenario_text, tune_report
     from ..tuning.synthesis import NoCertifiedGains, tune
@@ -52,8 +52,7 @@ def run(args) -> int:
     payload_range = parse_payload_range(args.payload_range)
     if args.sample_rate is not None and not (math.isfinite(args.sample_rate) and 0.1 <= args.sample_rate <= 1e5):
         raise UsageError(f"--sample-rate: need a rate in 0.1 .. 100000 Hz, got {args.sample_rate}")
-    check_output_file(args.output, "-o")
-    check_output_file(args.json, "--json")
+    check_output_files({"-o": args.output, "--json": args.json}, inputs=[args.spec, args.scenario])
     stages = progress(args)
     spec = load_spec(args.spec)
     stages.stage(f"loaded {args.spec}")
@@ -76,11 +75,11 @@ def run(args) -> int:
     passivity = passivity_report(spec, model, tuned.trajectory.start, tuned.gains.mu, payload_range)
     name = f"{model.name}_tuned_{args.mode}"
     if args.output:
-        write_file_atomically(args.output, scenario_text(model, tuned, name, base).encode())
+        write_output_file(args.output, scenario_text(model, tuned, name, base).encode(), "-o")
         stages.stage(f"wrote {args.output}")
     report = tune_report(model, tuned, passivity, base.sensing if base is not None else None)
     if args.json:
-        write_file_atomically(args.json, (json.dumps(report, indent=2) + "\n").encode())
+        write_output_file(args.json, (json.dumps(report, indent=2) + "\n").encode(), "--json")
         stages.stage(f"wrote {args.json}")
     print(format_tune(model, tuned, passivity, report["certificate"]["leaves_out"]))
     if not args.output:

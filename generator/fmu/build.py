@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..cache import write_file_atomically
+from ..outputs import write_output_file
 from ..emit.emit import environment, resource_dir
 from ..emit.printer import RealType
 from ..emit.simulate import simulator_sources
@@ -285,11 +285,9 @@ def build_fmu(model, kind="me", version="2", scenario=None, optimization="-O2") 
     return Fmu(files, layout, text, token)
 
 
-def write_fmu(fmu: Fmu, path) -> Path:
-    """The archive at `path`, written whole (cache.write_file_atomically): the old file or the
-    new one, never a part."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+def write_fmu(fmu: Fmu, path, flag=None) -> Path:
+    """The archive at `path` (`flag` names it in messages), written by outputs.write_output_file:
+    a file whole (the old one or the new, never a part), a link's target, a device through."""
     archive = io.BytesIO()
     with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
         for n, data in fmu.files.items():
@@ -297,5 +295,4 @@ def write_fmu(fmu: Fmu, path) -> Path:
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = (0o755 if n.startswith("binaries/") else 0o644) << 16
             z.writestr(info, data)
-    write_file_atomically(path, archive.getvalue())
-    return path
+    return write_output_file(path, archive.getvalue(), flag)

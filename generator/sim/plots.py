@@ -1,6 +1,7 @@
 """Figures of a run in the manner of the paper's figures 2-9 (matplotlib, PNG)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,9 @@ from .setup import last_move_end
 TASK = [("x", "m"), ("y", "m"), ("phi", "rad")]
 SPATIAL_TASK = [("x", "m"), ("y", "m"), ("z", "m"), ("rx", "rad"), ("ry", "rad"), ("rz", "rad")]
 PARAMETER_UNITS = {"m": "kg", "mx": "kg m", "my": "kg m", "mz": "kg m"}   # the rest are inertias
+# points of one plotted line: a figure of a 6e6-sample run then draws in seconds, and a line of
+# more points than a figure has pixels across shows nothing more
+MAX_PLOT_POINTS = 20_000
 
 
 def _parameter_unit(name) -> str:
@@ -48,11 +52,45 @@ def _mark_events(ax, setup):
                    label="payload event" if k == 0 else None)
 
 
-def _true_parameters(run):
-    """The rigid parameters of the plant at every sample (they change at the payload events)."""
-    alpha = np.zeros((len(run.t), len(run.model.parameter_names)))
+def thinned(t, y, limit=None):
+    """(t, y) of one line with at most `limit` (default MAX_PLOT_POINTS) points: all of them
+    when they fit, else the smallest and the largest y of each run of consecutive samples, in
+    time order (a vibration's envelope stays, where taking every k-th sample would alias it)."""
+    limit = limit or MAX_PLOT_POINTS
+    if len(y) <= limit:
+        return t, y
+    index = _envelope(y, math.ceil(len(y) / (limit // 2 - 1)))
+    return t[index], y[index]
+
+
+def _envelope(y, size) -> np.ndarray:
+    """The indices of the smallest and the largest value of each run of `size` samples of y (the
+    last run may be shorter), in order."""
+    full = len(y) // size * size
+    runs = y[:full].reshape(-1, size)
+    starts = np.arange(0, full, size)[:, None]
+    pairs = [starts + np.stack([runs.argmin(axis=1), runs.argmax(axis=1)], axis=1)]
+    if full < len(y):
+        tail = y[full:]
+        pairs.append(np.array([[full + tail.argmin(), full + tail.argmax()]]))
+    return np.sort(np.concatenate(pairs), axis=1).ravel()
+
+
+def spread(n, limit=None) -> np.ndarray:
+    """At most `limit` (default MAX_PLOT_POINTS) sample indices spread evenly over n samples,
+    the first and the last among them: where a curve is computed per sample for the figure."""
+    limit = limit or MAX_PLOT_POINTS
+    if n <= limit:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, limit).round().astype(int))
+
+
+def _true_parameters(run, index):
+    """The rigid parameters of the plant at the samples `index` (they change at the payload
+    events)."""
+    alpha = np.zeros((len(index), len(run.model.parameter_names)))
     for start, plant, _, _ in phases(run.setup):
-        alpha[start:] = run.model.rigid_parameters(plant)
+        alpha[index >= start] = run.model.rigid_parameters(plant)
     return alpha
 
 
@@ -64,9 +102,10 @@ def _mark_verdict(ax, verdict, dt):
                label=f"{verdict.kind} (sample {verdict.sample})")
 
 
-def rigid_joint_motion(run: Run):
+def rigid_joint_motion(run: Run, index=None):
     """The joint motion (and rates) the corresponding rigid robot would need for the desired tip
-    path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run."""
+    path, theta = F_r^-1(rho_d), by the emitted inverse kinematics warm-started along the run: at
+    the samples `index` (default every one)."""
     from ..controller import coordinates_transform
     from .backends import python_modules
     from .run import rendered
@@ -77,7 +116,8 @@ def rigid_joint_motion(run: Run):
     theta = np.array(run.setup.theta0, dtype=float)
     angles, rates = [], []
     rows = list(ctl.TASK_ROWS)
-    for rho_d, rhodot_d in zip(run["rho_d"], run["rhodot_d"]):
+    index = np.arange(len(run.t)) if index is None else index
+    for rho_d, rhodot_d in zip(run["rho_d"][index], run["rhodot_d"][index]):
         pose = rho_d if run.model.planar else coordinates_transform(rho_d)
         status, sol = ctl.inverse_kinematics(p, pose, theta)
         theta = sol if status == 0 else theta
@@ -96,7 +136,8 @@ def write_plots(run: Run, directory) -> list:
     nj = m.nj
     x = run["x"]
     theta, thetadot = x[:, :nj], x[:, m.n:m.n + nj]
-    rigid_theta, rigid_rate = rigid_joint_motion(run)
+    some = spread(len(t))          # the samples of the curves computed for the figure alone
+    rigid_theta, rigid_rate = rigid_joint_motion(run, some)
     mus = [mu for _, _, _, mu in phases(run.setup)]
     title = f"{m.name}, {run.scenario.name}, mu = " + " then ".join(
         f"{mu:g}" for k, mu in enumerate(mus) if k == 0 or mu != mus[k - 1])
@@ -122,10 +163,10 @@ def write_plots(run: Run, directory) -> list:
     for k, i in enumerate(rows):
         name, unit = task[i]
         ax = axes[0, k]
-        ax.plot(t, run["rho"][:, i], "-", label="actual")
+        ax.plot(*thinned(t, run["rho"][:, i]), "-", label="actual")
         if realistic:        # what the controller saw: the strain-gauge reconstruction
-            ax.plot(t, run["rho_measured"][:, i], "-", lw=0.8, alpha=0.8, label="measured")
-        ax.plot(t, run["rho_d"][:, i], "--", label="desired")
+            ax.plot(*thinned(t, run["rho_measured"][:, i]), "-", lw=0.8, alpha=0.8, label="measured")
+        ax.plot(*thinned(t, run["rho_d"][:, i]), "--", label="desired")
         _mark_motion_end(ax, t_end)
         _mark_events(ax, run.setup)
         _mark_verdict(ax, verdict, run.setup.dt)
@@ -133,8 +174,8 @@ def write_plots(run: Run, directory) -> list:
         ax.legend(fontsize=8)
     for j in range(nj):
         ax = axes[1, j]
-        ax.plot(t, theta[:, j], "-", label="actual")
-        ax.plot(t, rigid_theta[:, j], "--", label="rigid (same tip path)")
+        ax.plot(*thinned(t, theta[:, j]), "-", label="actual")
+        ax.plot(t[some], rigid_theta[:, j], "--", label="rigid (same tip path)")
         _mark_verdict(ax, verdict, run.setup.dt)
         ax.set(xlabel="time (s)", ylabel=f"theta_{j + 1} (rad)", title=f"joint {m.joint_names[j]}")
         ax.legend(fontsize=8)
@@ -149,9 +190,9 @@ def write_plots(run: Run, directory) -> list:
         name, unit = task[i]
         ax = axes[k, 0]
         shown = "mm" if unit == "m" else "mrad"
-        ax.plot(t, 1e3 * error[:, i], label="actual")
+        ax.plot(*thinned(t, 1e3 * error[:, i]), label="actual")
         if realistic:
-            ax.plot(t, 1e3 * measured_error[:, i], lw=0.8, alpha=0.8, label="measured")
+            ax.plot(*thinned(t, 1e3 * measured_error[:, i]), lw=0.8, alpha=0.8, label="measured")
         ax.axhline(0.0, color="0.6", lw=0.8)
         _mark_motion_end(ax, t_end)
         _mark_events(ax, run.setup)
@@ -166,14 +207,14 @@ def write_plots(run: Run, directory) -> list:
     for k, i in enumerate(rows):
         name, unit = task[i]
         ax = axes[0, k]
-        ax.plot(t, run["rhodot"][:, i], "-", label="actual")
-        ax.plot(t, run["rhodot_d"][:, i], "--", label="desired")
+        ax.plot(*thinned(t, run["rhodot"][:, i]), "-", label="actual")
+        ax.plot(*thinned(t, run["rhodot_d"][:, i]), "--", label="desired")
         ax.set(xlabel="time (s)", ylabel=f"d{name}/dt ({unit}/s)")
         ax.legend(fontsize=8)
     for j in range(nj):
         ax = axes[1, j]
-        ax.plot(t, thetadot[:, j], "-", label="actual")
-        ax.plot(t, rigid_rate[:, j], "--", label="rigid")
+        ax.plot(*thinned(t, thetadot[:, j]), "-", label="actual")
+        ax.plot(t[some], rigid_rate[:, j], "--", label="rigid")
         ax.set(xlabel="time (s)", ylabel=f"thetadot_{j + 1} (rad/s)")
         ax.legend(fontsize=8)
     save(fig, "rates.png")
@@ -186,7 +227,7 @@ def write_plots(run: Run, directory) -> list:
             ax = axes[b, 0]
             families = _tip_families(m, beam, x)
             for label, values, _ in families:
-                ax.plot(t, 1e3 * values, label=label)
+                ax.plot(*thinned(t, 1e3 * values), label=label)
             _mark_motion_end(ax, t_end)
             _mark_events(ax, run.setup)
             _mark_verdict(ax, verdict, run.setup.dt)
@@ -199,8 +240,8 @@ def write_plots(run: Run, directory) -> list:
     if not m.planar:        # the tip's path in space, actual against desired
         fig = plt.figure(figsize=(7, 6))
         ax = fig.add_subplot(projection="3d")
-        ax.plot(*run["rho_d"][:, :3].T, "--", label="desired")
-        ax.plot(*run["rho"][:, :3].T, "-", lw=1.0, label="actual")
+        ax.plot(*run["rho_d"][some, :3].T, "--", label="desired")
+        ax.plot(*run["rho"][some, :3].T, "-", lw=1.0, label="actual")
         ax.scatter(*run["rho"][0, :3], color="tab:green", label="start")
         ax.scatter(*run["rho"][-1, :3], color="tab:red", label="end")
         ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title="tip path")
@@ -211,9 +252,9 @@ def write_plots(run: Run, directory) -> list:
     fig, axes = plt.subplots(nj, 1, figsize=(8, 2.4 * nj), sharex=True, squeeze=False)
     for j in range(nj):
         ax = axes[j, 0]
-        ax.plot(t, run["tau_ff"][:, j], label="feedforward")
-        ax.plot(t, run["tau_fb"][:, j], label="feedback")
-        ax.plot(t, run["tau"][:, j], ":", color="0.3", label="total")
+        ax.plot(*thinned(t, run["tau_ff"][:, j]), label="feedforward")
+        ax.plot(*thinned(t, run["tau_fb"][:, j]), label="feedback")
+        ax.plot(*thinned(t, run["tau"][:, j]), ":", color="0.3", label="total")
         _mark_events(ax, run.setup)
         ax.set(ylabel=f"tau_{j + 1} (N m)")
         ax.legend(fontsize=8, loc="upper right")
@@ -224,14 +265,14 @@ def write_plots(run: Run, directory) -> list:
         from .run import cycle_rms_position_error
         # Fig. 8: parameter estimates (dashed: the arm's values)
         adapted = [i for i, a in enumerate(run.setup.adapt) if a]
-        true = _true_parameters(run)
+        true = _true_parameters(run, some)
         cols = 2
         rows = (len(adapted) + 1) // cols
         fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True, squeeze=False)
         for k, i in enumerate(adapted):
             ax = axes[k // cols, k % cols]
-            ax.plot(t, run["alpha_hat"][:, i], label="estimate")
-            ax.plot(t, true[:, i], ls="--", color="0.5", label="the plant's")
+            ax.plot(*thinned(t, run["alpha_hat"][:, i]), label="estimate")
+            ax.plot(t[some], true[:, i], ls="--", color="0.5", label="the plant's")
             if k == 0:
                 ax.legend(fontsize=8)
             ax.set(ylabel=f"{m.parameter_names[i]} ({_parameter_unit(m.parameter_names[i])})")

@@ -15,10 +15,20 @@ from ..errors import FlexarmError
 from .. import pipeline
 from ..spec.scenario import check_against_model
 from .backends import Interrupted, run_c, run_python
+from .integrators import EVALUATIONS, NAMES
 from .setup import RunRefused, Setup, last_move_end, make_setup  # noqa: F401 (RunRefused)
+from .setup import SECONDS_PER_PLANT_STEP, run_size, too_large
 from .verdict import angle_rows, pose_errors, position_rows
 
 SETTLE_AFTER_MOTION = 1.0   # s: residual error is measured from this long after the last move
+# The wall time of a long run, predicted before it starts (predict_wall_time): a run that the
+# generic step cost (setup.SECONDS_PER_PLANT_STEP, the 3R flexible arm's) puts over
+# PREDICT_ABOVE_S gets a warm-up of WARMUP_S by that cost, whose measured rate predicts its time
+# (so a run past LONG_RUN_S is missed only on an arm 60 times slower a step than the 3R one); a
+# prediction past LONG_RUN_S is said before the run.
+PREDICT_ABOVE_S = 60.0
+WARMUP_S = 0.05
+LONG_RUN_S = 3600.0
 
 # The status codes of a run, in words: the runtime's (flexarm_real.h, from the API table the
 # emitted headers are rendered from) and the controller's (flexarm_control.h,
@@ -162,6 +172,63 @@ def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=N
         stop.run = make_run(stop.status, stop.log, interrupted=True)
         raise
     return make_run(status, log)
+
+
+@dataclass(frozen=True)
+class WallTimePrediction:
+    """A run's wall time from its plant steps and the rate its backend ran a warm-up of the same
+    arm and scenario at."""
+    seconds: float
+    backend: str
+    samples: int
+    substeps: int
+    integrator: str
+    seconds_per_step: float       # a plant step of the scenario's integrator, measured
+    warmup_steps: int             # plant steps of the warm-up
+
+    def words(self) -> str:
+        steps = f"{self.samples * self.substeps:.3g}".replace("e+0", "e").replace("e+", "e")
+        faster = ("--backend c, or a shorter --duration, would be faster" if self.backend == "python"
+                  else "a shorter --duration, or a lower sample_rate or substeps, would be faster")
+        return (f"this run will take about {_long_time(self.seconds)} with the {self.backend} "
+                f"backend: {steps} plant {NAMES[self.integrator]} steps ({self.samples} samples "
+                f"x {self.substeps} substeps) at {1e3 * self.seconds_per_step:.3g} ms a step, as "
+                f"measured on {self.warmup_steps} steps of this arm; {faster} (Ctrl-C stops it, "
+                "keeping what ran)")
+
+
+def _long_time(seconds) -> str:
+    if seconds >= 2 * 86400:
+        return f"{seconds / 86400:.3g} days"
+    return f"{seconds / 3600:.3g} hours" if seconds >= 3600 else f"{seconds / 60:.3g} minutes"
+
+
+def predict_wall_time(model, scenario, backend="c", mu=None, duration=None):
+    """The WallTimePrediction of simulate(model, scenario, backend, mu, duration) from a
+    warm-up of the same arm, scenario and backend; None when the generic step cost puts the run
+    under PREDICT_ABOVE_S (not worth a warm-up), when simulate would refuse it (it says why), or
+    when the warm-up does not complete (the run reports why)."""
+    try:
+        too_large(scenario, model, duration, backend)
+        samples, _, _ = run_size(scenario, model, duration)
+    except FlexarmError:
+        return None
+    # the generic cost is per RK4 step: a DOP853 step costs three
+    generic = SECONDS_PER_PLANT_STEP[backend] * scenario.substeps * \
+        EVALUATIONS[scenario.integrator] / EVALUATIONS["rk4"]          # a control sample
+    if samples * generic <= PREDICT_ABOVE_S:
+        return None
+    warmup = max(2, math.ceil(WARMUP_S / generic))                     # control samples
+    try:
+        run = simulate(model, scenario, backend, mu=mu, duration=warmup / scenario.sample_rate)
+    except FlexarmError:
+        return None
+    if not run.completed or not run.wall_time_s > 0:
+        return None
+    steps = len(run.t) * scenario.substeps
+    rate = run.wall_time_s / steps
+    return WallTimePrediction(samples * scenario.substeps * rate, backend, samples,
+                              scenario.substeps, scenario.integrator, rate, steps)
 
 
 def _finite_or_none(values):

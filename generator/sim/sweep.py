@@ -38,16 +38,37 @@ import numpy as np
 from ..cache import write_file_atomically
 from ..errors import SpecError
 from ..spec import FlexibleBody, Joint, RigidBody
+from ..spec.types import MAX_EI, MAX_FIRST_MOMENT, MAX_INERTIA, MAX_MASS, MIN_EI
 
 DIMENSIONS = {"mu": None, "payload_scale": 1.0, "parameter_error": 0.0, "gain_scale": 1.0}
 COLUMNS = list(DIMENSIONS) + ["completed", "status", "verdict", "residual_position_error",
                               "max_tracking_position_error", "max_tip_deflection", "max_torque",
                               "realtime_factor", "error"]
-# name: (the values that make sense, in words; the test); every value must also be finite
-DOMAINS = {"mu": ("a finite number", lambda v: True),
-           "payload_scale": ("> 0", lambda v: v > 0),
-           "parameter_error": ("> -1", lambda v: v > -1),
-           "gain_scale": (">= 0", lambda v: v >= 0)}
+# name: (the values that make sense, in words; the test); every value must also be finite. The
+# upper bounds are far past any real sweep (the paper's payloads are 0.5 to 10 times its own, and
+# gains 1000 times a scenario's already diverge) and keep a typo such as 1e308 from reaching the
+# runs and the figure's axes.
+DOMAINS = {"mu": ("in [-10, 10]", lambda v: -10 <= v <= 10),
+           "payload_scale": ("> 0 and <= 1000", lambda v: 0 < v <= 1e3),
+           "parameter_error": ("> -1 and <= 1000", lambda v: -1 < v <= 1e3),
+           "gain_scale": (">= 0 and <= 1e6", lambda v: 0 <= v <= 1e6)}
+# the spec's own bounds of each runtime quantity (spec.types), for a sweep's runtime values
+RUNTIME_DOMAINS = {
+    "mass": (f">= 0 and <= {MAX_MASS:g}", lambda v: 0 <= v <= MAX_MASS),
+    "first_moment": (f"in [{-MAX_FIRST_MOMENT:g}, {MAX_FIRST_MOMENT:g}]",
+                     lambda v: abs(v) <= MAX_FIRST_MOMENT),
+    "inertia": (f"in [0, {MAX_INERTIA:g}]", lambda v: 0 <= v <= MAX_INERTIA),
+    "EI": (f"in [{MIN_EI:g}, {MAX_EI:g}]", lambda v: MIN_EI <= v <= MAX_EI),
+    "bending_z.EI": (f"in [{MIN_EI:g}, {MAX_EI:g}]", lambda v: MIN_EI <= v <= MAX_EI),
+    "GJ": (f"in [{MIN_EI:g}, {MAX_EI:g}]", lambda v: MIN_EI <= v <= MAX_EI),
+    "damping_ratio": ("in [0, 1)", lambda v: 0 <= v < 1)}
+# a spatial inertia tensor's components (its products of inertia may be negative)
+TENSOR_DOMAIN = (f"in [{-MAX_INERTIA:g}, {MAX_INERTIA:g}]", lambda v: abs(v) <= MAX_INERTIA)
+MAX_POINTS = 100_000    # a sweep's points, grid or Monte Carlo: days of runs on a cluster; more
+                        # is a typo (and a grid's list of points would not fit the memory)
+MAX_PROBLEMS = 20       # problems of a --grid or --ranges reported at once
+MAX_SEED = 2 ** 32 - 1  # --seed: a 32-bit seed (numpy's SeedSequence takes any integer >= 0,
+                        # but a larger one is a typo and a negative one its traceback)
 # the status codes of the runtime and of NAME_control.h, in words (for a run whose metrics
 # carry no verdict of their own)
 JSONL, CSV, JSON, PNG = "sweep.jsonl", "sweep.csv", "sweep.json", "sweep.png"
@@ -62,11 +83,14 @@ def runtime_dimensions(spec) -> dict:
     sweep can set without a new build: `payload.mass`, a vector's component
     `payload.first_moment.x`, a beam's `b2.EI`, ..."""
     from ..spec.runtime import runtime_values
-    domains = {"mass": (">= 0", lambda v: v >= 0), "EI": ("> 0", lambda v: v > 0),
-               "bending_z.EI": ("> 0", lambda v: v > 0), "GJ": ("> 0", lambda v: v > 0),
-               "damping_ratio": ("in [0, 1)", lambda v: 0 <= v < 1)}
-    return {name: domains.get(r.quantity, ("a finite number", lambda v: True))
-            for r in runtime_values(spec) for name in r.names}
+    return {name: _runtime_domain(r) for r in runtime_values(spec) for name in r.names}
+
+
+def _runtime_domain(value):
+    """(words, test) of a RuntimeValue's components: the spec's bounds of its quantity."""
+    if value.quantity == "inertia" and value.components:
+        return TENSOR_DOMAIN
+    return RUNTIME_DOMAINS.get(value.quantity, (None, None))
 
 
 def runtime_point_values(model, values, base):
@@ -95,8 +119,7 @@ def check_runtime(points, spec, flag):
             bad = value_problem(name, v, runtime)
             if bad:
                 problems.append(f"--{flag}: {name}={v:g}: {bad}")
-    if problems:
-        raise SpecError(problems)
+    _refuse(problems)
 
 
 def columns_of(rows) -> list:
@@ -115,6 +138,7 @@ def parse_grid(text: str, runtime=None) -> list:
     not swept, an empty or non-numeric value, a value outside DOMAINS) is a SpecError."""
     problems = []
     axes = _parse_assignments(text, "grid", problems, runtime)
+    _check_grid_size(axes)
     values = {}
     for name, listed in axes.items():
         values[name] = []
@@ -131,17 +155,35 @@ def parse_grid(text: str, runtime=None) -> list:
             if bad:
                 problems.append(f"--grid: {name}={item}: {bad}")
             values[name].append(v)
-    if problems:
-        raise SpecError(problems)
+    _refuse(problems)
     names = list(values)
     return [dict(zip(names, combo)) for combo in _product([values[n] for n in names])]
+
+
+def _check_grid_size(axes):
+    """A SpecError when the grid of `axes` (name: its listed values, as text) has more than
+    MAX_POINTS points: counted from the commas, before any value is parsed or a point made."""
+    counts = {name: listed.count(",") + 1 for name, listed in axes.items()}
+    total = math.prod(counts.values())
+    if total > MAX_POINTS:
+        product = " x ".join(f"{count} {name}" for name, count in counts.items())
+        raise SpecError([f"--grid: {product} values make {total} points: the limit is "
+                         f"{MAX_POINTS} (as for --samples): list fewer values, or sample the "
+                         "space with --ranges and --samples"])
+
+
+def _refuse(problems):
+    """A SpecError of the problems, the first MAX_PROBLEMS of them and the count of the rest."""
+    if problems:
+        more = len(problems) - MAX_PROBLEMS
+        raise SpecError(problems[:MAX_PROBLEMS] + ([f"... and {more} more"] if more > 0 else []))
 
 
 def parse_ranges(text: str, samples: int, seed: int, runtime=None) -> list:
     """"mu=0.8:1;payload_scale=0.5:2" -> `samples` uniform random points (seeded)."""
     problems = []
-    if samples < 1:
-        problems.append(f"--samples: {samples}: must be >= 1")
+    if not 1 <= samples <= MAX_POINTS:
+        problems.append(f"--samples: {samples}: must be between 1 and {MAX_POINTS}")
     axes = _parse_assignments(text, "ranges", problems, runtime)
     bounds = {}
     for name, r in axes.items():
@@ -156,8 +198,9 @@ def parse_ranges(text: str, samples: int, seed: int, runtime=None) -> list:
         elif not b[0] <= b[1]:
             problems.append(f"--ranges: {name}={r}: needs low:high with low <= high")
         bounds[name] = tuple(b)
-    if problems:
-        raise SpecError(problems)
+    if not 0 <= seed <= MAX_SEED:
+        problems.append(f"--seed: {seed}: must be an integer between 0 and {MAX_SEED}")
+    _refuse(problems)
     rng = np.random.default_rng(seed)
     return [{n: float(rng.uniform(*b)) for n, b in bounds.items()} for _ in range(samples)]
 
@@ -166,11 +209,10 @@ def value_problem(name: str, v: float, runtime=None):
     """Why `v` makes no sense for the dimension `name` (None when it does). A runtime value
     whose spec is not known yet (runtime None) needs only be finite (check_runtime checks it
     against the spec)."""
-    words, ok = DOMAINS[name] if name in DOMAINS else \
-        (runtime or {}).get(name, ("a finite number", lambda v: True))
+    words, ok = DOMAINS[name] if name in DOMAINS else (runtime or {}).get(name, (None, None))
     if not math.isfinite(v):
-        return f"{name} must be finite" + ("" if name == "mu" else f" and {words}")
-    if not ok(v):
+        return f"{name} must be finite" + (f" and {words}" if words else "")
+    if ok and not ok(v):
         return f"{name} must be {words}"
     return None
 
@@ -671,13 +713,15 @@ def plot_sweep(rows, directory, swept=None, monte_carlo=False):
     else:
         fig, axes = plt.subplots(1, len(swept), figsize=(5.5 * len(swept), 4.5), squeeze=False)
         for ax, dim in zip(axes[0], swept):
-            pts = sorted((r[dim], 1e3 * r["residual_position_error"]) for r in ok)
+            pts = sorted((r[dim], _mm(r["residual_position_error"])) for r in ok)
             style = "o-" if len(swept) == 1 and not monte_carlo else "o"
             if pts:
                 ax.semilogy([p[0] for p in pts], [p[1] for p in pts], style, ms=4)
             top = max((p[1] for p in pts), default=1.0)
             if bad:
-                ax.plot([r[dim] for r in bad], [2 * top] * len(bad), "x", color="red", ms=8)
+                ax.plot([r[dim] for r in bad], [min(2 * top, FIGURE_RANGE[1])] * len(bad), "x",
+                        color="red", ms=8)
+            ax.set_xscale(_x_scale([r[dim] for r in rows]))
             ax.set(xlabel=_label(dim), ylabel="residual position error after the motion (mm)")
     fig.suptitle(title)
     fig.tight_layout()
@@ -685,6 +729,31 @@ def plot_sweep(rows, directory, swept=None, monte_carlo=False):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+FIGURE_RANGE = (1e-200, 1e200)   # mm: a log axis over these has margins (5% of its decades)
+                                 # that are still doubles
+LOG_AXIS_RATIO = 1e3    # values > 0 spanning more than this factor get a log axis
+
+
+def _mm(metres):
+    """A residual in mm for the figure's log axis, within FIGURE_RANGE (0 stays 0: a log axis
+    leaves it out)."""
+    mm = 1e3 * metres
+    return mm and min(max(mm, FIGURE_RANGE[0]), FIGURE_RANGE[1])
+
+
+def _x_scale(values) -> str:
+    """The x axis of a dimension's values: "log" when they are all > 0 and span more than
+    LOG_AXIS_RATIO (payload scales 0.001 to 1000); "symlog" when their span is beyond a linear
+    axis (its tick steps overflow near the largest double: matplotlib's "arange: cannot
+    compute length"); else "linear"."""
+    low, high = min(values), max(values)
+    if low > 0 and high > LOG_AXIS_RATIO * low:
+        return "log"
+    if not math.isfinite(high - low) or max(abs(low), abs(high)) > 1e300:
+        return "symlog"
+    return "linear"
 
 
 def _heatmap(ax, rows, swept, fig):
@@ -696,10 +765,11 @@ def _heatmap(ax, rows, swept, fig):
     for r in rows:
         i, j = ys.index(r[swept[1]]), xs.index(r[swept[0]])
         if r["completed"] and r["residual_position_error"] is not None:
-            grid[i, j] = 1e3 * r["residual_position_error"]
+            grid[i, j] = _mm(r["residual_position_error"])
         else:
             failed.append((j, i))
-    image = ax.imshow(np.log10(grid), origin="lower", cmap="viridis", aspect="auto")
+    with np.errstate(divide="ignore"):    # a residual of 0 is a cell at the colour map's end
+        image = ax.imshow(np.log10(grid), origin="lower", cmap="viridis", aspect="auto")
     ax.set_facecolor("0.85")          # cells that did not complete show the background
     for i in range(len(ys)):
         for j in range(len(xs)):

@@ -15,6 +15,8 @@ from ..errors import SpecError
 from .loader import _check_physical, _key_node, _quote, read_document, read_file  # as specs
 from .types import Payload, spec_field
 
+MAX_MU = 10.0     # |mu| of the mu-tip output: 0 is the joints' output, 1 the tip; far beyond, noise
+
 TRAJECTORIES = ("task_quintic", "joint_quintic")
 MODES = ("fixed", "fixed_full", "adaptive")
 SENSING = ("ideal", "realistic")
@@ -40,7 +42,8 @@ class TrajectorySpec:
 class ControllerSpec:
     mode: str = spec_field("string", "fixed: eqs. 27 + 20 with eq. 50; fixed_full: with the q_ed "
                            "estimator of eqs. 12-14; adaptive: eqs. 44-49.", choices=MODES)
-    mu: float = spec_field("number", "The mu of the mu-tip output (eq. 5).", 0.92)
+    mu: float = spec_field("number", "The mu of the mu-tip output (eq. 5).", 0.92, minimum=-MAX_MU,
+                           maximum=MAX_MU)
     Kp: tuple = spec_field("matrix", "Position gain (diagonal list or matrix).", ())
     Kd: tuple = spec_field("matrix", "Rate gain (diagonal list or matrix).", ())
     Lambda: tuple = spec_field("matrix", "Filtered-error weight of eq. 29 (adaptive); default I.", ())
@@ -91,7 +94,7 @@ class PayloadEvent:
     mu: Optional[float] = spec_field(
         "number", "The mu the controller switches to at the event, told or not (a gain schedule "
         "on the gripper's state: mu near 1 needs a payload that dominates the arm, a light one a "
-        "smaller mu); default: unchanged.", None)
+        "smaller mu); default: unchanged.", None, minimum=-MAX_MU, maximum=MAX_MU)
 
 
 @dataclass(frozen=True)
