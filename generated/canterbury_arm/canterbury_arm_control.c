@@ -23,12 +23,12 @@ static const double canterbury_arm_default_Kn[CANTERBURY_ARM_NJ] = { 0.0, 0.0, 0
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double canterbury_arm_K_ee[CANTERBURY_ARM_NE * CANTERBURY_ARM_NE] = {
-    7757.7379157681435, 0.0, 0.0, 0.0, 0.0, 304676.99702553765, 0.0, 0.0, 0.0, 0.0,
-    13364.417874546947, 0.0, 0.0, 0.0, 0.0, 524873.4552807077
+    7757.737915768147,  0.0, 0.0, 0.0, 0.0, 304676.99702553765, 0.0, 0.0, 0.0, 0.0,
+    13364.417874546956, 0.0, 0.0, 0.0, 0.0, 524873.4552807075
 };
 static const double canterbury_arm_D_ee[CANTERBURY_ARM_NE * CANTERBURY_ARM_NE] = {
-    0.767846391928997,  0.0, 0.0, 0.0, 0.0, 4.8120111984430025, 0.0, 0.0, 0.0, 0.0,
-    0.9248366039312053, 0.0, 0.0, 0.0, 0.0, 5.795852063153898
+    0.7678463919289972, 0.0, 0.0, 0.0, 0.0, 4.812011198443006, 0.0, 0.0, 0.0, 0.0,
+    0.9248366039312049, 0.0, 0.0, 0.0, 0.0, 5.795852063153893
 };
 
 /* Inverse kinematics, closed form: wrist point, then the 2R triangle: the rigid chain's geometry. */

@@ -50,10 +50,10 @@ int main(void)
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
-    static const double Kp[PLANAR_2R_NT * PLANAR_2R_NT] = { 136.32487810947484, 86.05782423329953,
-                                                            86.0578242332995, 135.95603340729517 };
-    static const double Kd[PLANAR_2R_NT * PLANAR_2R_NT] = { 30.37548950453225, 19.175139365848363,
-                                                            19.17513936584836, 30.293304663913034 };
+    static const double Kp[PLANAR_2R_NT * PLANAR_2R_NT] = { 136.32487810947484, 86.05782423329954,
+                                                            86.0578242332995, 135.9560334072952 };
+    static const double Kd[PLANAR_2R_NT * PLANAR_2R_NT] = { 30.37548950453225, 19.175139365848366,
+                                                            19.17513936584836, 30.293304663913045 };
     planar_2r_control_default_params(&p);
     p.mode = PLANAR_2R_MODE_FIXED;
     p.mu = (double)0.9;

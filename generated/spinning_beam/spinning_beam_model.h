@@ -83,15 +83,15 @@ extern const spinning_beam_params spinning_beam_params_default;
    spinning_beam_rigid_parameters(p, alpha). */
 extern const char *const spinning_beam_param_names[SPINNING_BEAM_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[11]. Out: M[11x11 row-major]. 5592 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[11]. Out: M[11x11 row-major]. 5581 arithmetic operations. */
 void spinning_beam_mass_matrix(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                                double M[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[11], qd[11]. Out: h[11]. 11803 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[11], qd[11]. Out: h[11]. 11771 arithmetic operations. */
 void spinning_beam_bias(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                         const double qd[SPINNING_BEAM_NQ], double h[SPINNING_BEAM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[11], qd[11]. Out: C[11x11 row-major]. 28638 arithmetic operations. */
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[11], qd[11]. Out: C[11x11 row-major]. 28646 arithmetic operations. */
 void spinning_beam_coriolis(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                             const double qd[SPINNING_BEAM_NQ],
                             double C[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
@@ -172,7 +172,7 @@ void spinning_beam_tip_transform_from_beam_tips(const spinning_beam_params *p,
                                                 const double tips[5 * SPINNING_BEAM_NB],
                                                 double T[4 * 4]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 18198 operations against 18235 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 18155 operations against 18192 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
    In: p, q[11], qd[11], tau[1]. Out: qdd[11] (zero on failure). Returns SPINNING_BEAM_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

@@ -52,10 +52,10 @@ int main(void)
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
     static const double Kp[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
-        208.30379587688256, 65.85892042192812, 65.8589204219282, 147.63623112373347
+        208.30379587688256, 65.85892042192818, 65.8589204219282, 147.63623112373347
     };
     static const double Kd[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
-        46.41361029005544, 14.674481824583888, 14.674481824583905, 32.89585034791959
+        46.41361029005544, 14.674481824583898, 14.674481824583905, 32.89585034791959
     };
     two_link_flexible_control_default_params(&p);
     p.mode = TWO_LINK_FLEXIBLE_MODE_FIXED;
