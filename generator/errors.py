@@ -1,4 +1,6 @@
 """Domain exceptions of flexarm: the CLI turns these into messages and exit codes."""
+from __future__ import annotations
+
 
 
 class FlexarmError(Exception):
@@ -12,6 +14,13 @@ class SpecError(FlexarmError):
     def __init__(self, problems):
         self.problems = list(problems)
         super().__init__("\n".join(self.problems))
+
+
+def capped(problems, limit: int, total: int | None = None) -> list:
+    """The first `limit` of `problems` and a line counting the rest (`total` of them in all,
+    when only the first were kept), so a file of a million bad cells is not a million lines."""
+    total = len(problems) if total is None else total
+    return list(problems[:limit]) + ([f"... and {total - limit} more"] if total > limit else [])
 
 
 class OutputPathError(FlexarmError):

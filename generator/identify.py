@@ -52,7 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import FlexarmError, SpecError
+from .errors import FlexarmError, SpecError, capped
 from .spec.runtime import runtime_slices
 
 DEFAULT_WINDOW_S = 0.05     # s: passes motion below about 1.25 / window = 25 Hz
@@ -136,8 +136,7 @@ class _Problems:
 
     def raise_any(self):
         if self.count:
-            extra = [f"... and {self.count - MAX_PROBLEMS} more"] if self.count > MAX_PROBLEMS else []
-            raise SpecError(self.kept + extra)
+            raise SpecError(capped(self.kept, MAX_PROBLEMS, self.count))
 
 
 def read_log(path, joint_names) -> Log:

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cache import write_file_atomically
-from ..errors import SpecError
+from ..errors import SpecError, capped
 from ..spec import FlexibleBody, Joint, RigidBody
 from ..spec.types import MAX_EI, MAX_FIRST_MOMENT, MAX_INERTIA, MAX_MASS, MIN_EI
 
@@ -175,8 +175,7 @@ def _check_grid_size(axes):
 def _refuse(problems):
     """A SpecError of the problems, the first MAX_PROBLEMS of them and the count of the rest."""
     if problems:
-        more = len(problems) - MAX_PROBLEMS
-        raise SpecError(problems[:MAX_PROBLEMS] + ([f"... and {more} more"] if more > 0 else []))
+        raise SpecError(capped(problems, MAX_PROBLEMS))
 
 
 def parse_ranges(text: str, samples: int, seed: int, runtime=None) -> list:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import re
 
+from ..errors import capped
 from .types import MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_TORQUE
 
 MAX_URDF_BYTES = 64 * 1024 * 1024     # a robot with meshes referenced, not inlined, is far smaller
@@ -160,10 +161,7 @@ class _Problems:
 
     def lines(self) -> list:
         ordered = sorted(self.items, key=lambda item: item[0])
-        out = [f"{self.source}:{line}: {text}" for line, text in ordered[:MAX_PROBLEMS]]
-        if len(ordered) > MAX_PROBLEMS:
-            out.append(f"{self.source}: ... and {len(ordered) - MAX_PROBLEMS} more problems")
-        return out
+        return capped([f"{self.source}:{line}: {text}" for line, text in ordered], MAX_PROBLEMS)
 
 
 def _named(root, tag, problems) -> dict:
