@@ -16,7 +16,9 @@ for a Cortex-M4F with arm-none-eabi-gcc, and three figures beside their goals:
   function's frame and its call edges); the library functions they call (sinf, cosf, memcpy...)
   were not compiled here, so theirs come from the disassembly of the linked image (every push,
   vpush and sub sp of the function summed: an upper bound of its frame, checked against the .su
-  figures of our own functions). The goal (1 KB) is the worst entry's chain.
+  figures of our own functions). The goal (1 KB) is the worst entry's chain. The step's arrays
+  are in the caller's workspace (NAME_control_work), not on this stack: its size on the target,
+  and the controller state's, are reported beside it (static memory the caller owns).
 * time: instructions per control_step call, counted by qemu-system-arm (machine mps2-an386, a
   Cortex-M4 with its FPU) with -icount: every instruction advances the virtual clock by
   2^ICOUNT_SHIFT ns and the guest reads SysTick around each call, calibrated by a loop of known
@@ -284,6 +286,22 @@ def cross_compile(out, name, work):
     return objects
 
 
+def static_bytes(out, name, work):
+    """{structure: bytes on the target} of the caller-owned NAME_control_work and
+    NAME_control_state: the symbol sizes of an object defining one of each."""
+    source, obj = work / "sizes.c", work / "sizes.o"
+    source.write_text(f'#include "{name}_control.h"\n{name}_control_work bench_work;\n'
+                      f'{name}_control_state bench_state;\n')
+    run([tool("gcc"), *CPU, "-std=c99", "-fno-common", "-I", out, "-c", source, "-o", obj], cwd=work)
+    sizes = {}
+    for line in run([tool("readelf"), "-sW", obj]).stdout.splitlines():
+        cols = line.split()
+        if len(cols) >= 8 and cols[3] == "OBJECT" and cols[7] in ("bench_work", "bench_state"):
+            sizes[{"bench_work": "control_work", "bench_state": "control_state"}[cols[7]]] = \
+                int(cols[2], 0)
+    return sizes
+
+
 def text_bytes(paths):
     """{path name: Berkeley text} of objects or images."""
     lines = run([tool("size"), *paths]).stdout.splitlines()[1:]
@@ -434,6 +452,7 @@ static int run_mode(int mode, int periods)
     {p}_measurement m;
     {p}_desired d;
     static {R} x[2 * {P}_NQ], work[5 * 2 * {P}_NQ];
+    static {p}_control_work cw;   /* the controller's workspace */
     {R} u[{P}_NJ];
     long sum = 0, lo = 0x7FFFFFFF, hi = 0;
     int i, k, status = 0, calls = 0;
@@ -494,7 +513,7 @@ static int run_mode(int mode, int periods)
             break;
         }}
         t0 = SYST_CVR;
-        status = {p}_control_step(&par, &st, t, &m, &d, u);
+        status = {p}_control_step(&par, &st, &cw, t, &m, &d, u);
         t1 = SYST_CVR;
         if (status != 0) {{
             break;
@@ -699,6 +718,7 @@ def _bench_embedded(quick, work):
                                    "(up to 104 B with the FPU context) and the caller's frame not "
                                    "included"})
     result["library_frames"] = [c for c in worst["chain"] if c["from"] == "disassembly"]
+    result["static_bytes"] = static_bytes(out, name, work)
     operations = reached_operations(graph, entry, kernels)
     result["operations"] = sum(operations.values())
     result["operations_by_kernel"] = operations
@@ -741,6 +761,11 @@ def report(r):
     rows.append(["stack, the same without the library functions",
                  f"{r['stack_bytes_without_libraries']} B",
                  " -> ".join(r["entries"][r["entry"]]["chain_without_libraries"])])
+    ram = r.get("static_bytes", {})
+    if ram:
+        rows.append(["static memory the caller owns (the step's arrays, its state)",
+                     f"{sum(ram.values())} B",
+                     ", ".join(f"{r['arm']}_{k} {v}" for k, v in ram.items())])
     if r.get("instructions_per_control_step") is not None:
         for mode, v in r["instructions"]["modes"].items():
             rows.append([f"instructions per control_step, {mode} (qemu, no cycle model)",

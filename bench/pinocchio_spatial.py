@@ -1,29 +1,33 @@
 #!/usr/bin/env python3
-"""Pinocchio peers on spatial arms (issue 17, item 3): `python bench/pinocchio_spatial.py`.
+"""Pinocchio peers on spatial arms (issue 17, item 3; issue 27): `python bench/pinocchio_spatial.py`.
 
-Pinocchio's C++ algorithms (crba, nonLinearEffects, aba) on two rigid spatial arms, the UR5 of
-example-robot-data's URDF and a seeded random 7-joint arm (bench/specs/random7.urdf), against
-flexarm's emitted C kernels of the same arms (M, h + g, forward dynamics); and the forward
-dynamics of two flexible arms (the flexible UR5 of robot_specs/ur5_flexible.yaml, 16
-coordinates, and the 33-coordinate planar bench arm bench/specs/six_joint_33.yaml) against
-Pinocchio's aba on the rigid UR5 and on the random 7-joint arm. Everything is timed in one
-process (bench/harness/pinocchio_spatial.cpp), in rounds, each of flexarm's kernels right after
-its Pinocchio peer; a ratio is the median over the rounds of that round's ratio.
+Pinocchio's C++ algorithms (crba, nonLinearEffects, aba) on three rigid spatial arms, the UR5
+and the xArm7 of example-robot-data's URDFs and a seeded random 7-joint arm
+(bench/specs/random7.urdf), against flexarm's emitted C kernels of the same arms (M, h + g,
+forward dynamics); and the forward dynamics of two flexible arms (the flexible UR5 of
+robot_specs/ur5_flexible.yaml, 16 coordinates, and the 33-coordinate planar bench arm
+bench/specs/six_joint_33.yaml) against Pinocchio's aba on the rigid UR5 and on the random
+7-joint arm. Everything is timed in one process (bench/harness/pinocchio_spatial.cpp), in
+rounds, each of flexarm's kernels right after its Pinocchio peer; a ratio is the median over the
+rounds of that round's ratio. Beside the times, the instructions per call of every timing, the
+same calls on the same states counted by valgrind --tool=callgrind (the harness's "count" mode):
+on a shared machine, whose load moves the times by tens of per cent, they repeat exactly.
 
 Both sides are the same arm: flexarm's spec is `flexarm import-urdf` of the URDF (committed as
-bench/specs/ur5_rigid.yaml and bench/specs/random7.yaml, checked here to be what the command
-writes today), Pinocchio's model is pinocchio.buildModelFromUrdf of the same file, rebuilt joint
-by joint in the C++ harness from the numbers written into its bench_config.h. Before anything is
-timed, the emitted Python model is checked against pin (crba = M, nonLinearEffects = h + g,
-aba = forward dynamics, the tip frame = the tip transform) on the sample states, and the C++
-harness checks its own Pinocchio model against the emitted C kernels on the same states.
+bench/specs/ur5_rigid.yaml, xarm7_rigid.yaml and random7.yaml, checked here to be what the
+command writes today), Pinocchio's model is pinocchio.buildModelFromUrdf of the same file,
+rebuilt joint by joint in the C++ harness from the numbers written into its bench_config.h.
+Before anything is timed, the emitted Python model is checked against pin (crba = M,
+nonLinearEffects = h + g, aba = forward dynamics, the tip frame = the tip transform) on the
+sample states, and the C++ harness checks its own Pinocchio model against the emitted C kernels
+on the same states.
 
-h + g: flexarm's `bias` is h = C(q, qd) qd alone and its `gravity` g(q); both imported specs have
+h + g: flexarm's `bias` is h = C(q, qd) qd alone and its `gravity` g(q); the imported specs have
 gravity (URDF's z-up -9.81), so Pinocchio's nonLinearEffects (h + g) is set against flexarm's
 bias and gravity called back to back (flexarm's bias alone is timed beside it, for reference).
 
-`python bench/pinocchio_spatial.py --write-specs` writes random7.urdf (numpy default_rng(7)) and
-the two imported specs again.
+`--quick`: the rigid arms alone, fewer calls and rounds. `python bench/pinocchio_spatial.py
+--write-specs` writes random7.urdf (numpy default_rng(7)) and the three imported specs again.
 """
 from __future__ import annotations
 
@@ -33,6 +37,8 @@ import importlib.metadata
 import importlib.util
 import io
 import json
+import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -53,10 +59,15 @@ UR5_URDF_SHELL = ('"$(python -c "import importlib.metadata as m; print(m.distrib
                   ".locate_file('cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/"
                   "ur5_robot.urdf'))\")\"")
 RANDOM7_URDF = SPECS / "random7.urdf"
+XARM7_URDF = Path(str(importlib.metadata.distribution("example-robot-data").locate_file(
+    "cmeel.prefix/share/example-robot-data/robots/xarm_description/urdf/xarm7.urdf")))
+XARM7_URDF_SHELL = UR5_URDF_SHELL.replace("ur_description/urdf/ur5_robot.urdf",
+                                          "xarm_description/urdf/xarm7.urdf")
 
 # the rigid arms: spec, URDF, URDF as the spec's header names it, tip link
 RIGID = {
     "ur5_rigid": (SPECS / "ur5_rigid.yaml", UR5_URDF, UR5_URDF_SHELL, "tool0"),
+    "xarm7_rigid": (SPECS / "xarm7_rigid.yaml", XARM7_URDF, XARM7_URDF_SHELL, "link7"),
     "random7": (SPECS / "random7.yaml", RANDOM7_URDF, "bench/specs/random7.urdf", "tool"),
 }
 # the flexible arms, each with the rigid arm whose Pinocchio aba it is set against, and the goal
@@ -114,8 +125,9 @@ def random7_urdf(seed=7) -> str:
             axis = axis + 0.25 * rng.standard_normal(3)
             axes.append(np.round(axis / np.linalg.norm(axis), 9))
     lines = ["<?xml version=\"1.0\"?>",
-             "<!-- Made by: python bench/pinocchio_spatial.py --write-specs (random7_urdf, numpy",
-             "     default_rng(7)): a random 7-joint spatial arm for the Pinocchio benchmark. -->",
+             "<!-- Made by: python bench/pinocchio_spatial.py, option write-specs (random7_urdf,",
+             "     numpy default_rng(7)): a random 7-joint spatial arm for the Pinocchio benchmark",
+             "     (no double hyphen: XML comments may not hold one). -->",
              "<robot name=\"random7\">", "  <link name=\"base\"/>"]
     for i in range(n):
         mass = round(rng.uniform(0.5, 3.0), 4)
@@ -182,8 +194,8 @@ def write_specs():
     with tempfile.TemporaryDirectory() as folder:
         for arm, (spec, *_) in RIGID.items():
             text = imported_text(arm, Path(folder) / spec.name)
-            if arm == "ur5_rigid":
-                text = text.replace("\nname: ur5_rigid", UR5_NOTE + "name: ur5_rigid", 1)
+            if arm in NOTES:
+                text = text.replace(f"\nname: {arm}", NOTES[arm] + f"name: {arm}", 1)
             spec.write_text(text, encoding="utf-8")
             print(f"wrote {spec.relative_to(ROOT)}")
     print(f"wrote {RANDOM7_URDF.relative_to(ROOT)}")
@@ -195,6 +207,14 @@ UR5_NOTE = """
 # it where pip put it. Run it from the repository's top folder. The rigid UR5 of the Pinocchio
 # benchmark (bench/pinocchio_spatial.py), checked there to be what the command writes.
 """
+XARM7_NOTE = """
+#
+# The URDF is pip's example-robot-data (pip install example-robot-data): the command above finds
+# it where pip put it. Run it from the repository's top folder. The rigid xArm7 of the Pinocchio
+# benchmark (bench/pinocchio_spatial.py), checked there to be what the command writes. Its
+# joints' rpy are the URDF's 1.5708, not pi/2: the axes are 3.7e-6 rad off perpendicular.
+"""
+NOTES = {"ur5_rigid": UR5_NOTE, "xarm7_rigid": XARM7_NOTE}   # put above the spec's name
 
 
 def check_specs(work):
@@ -214,7 +234,8 @@ def check_specs(work):
 
 def emit(spec_path, out):
     """The emitted model files of the spec (no controller: its gains are not needed) into `out`,
-    its C compiled to out/model.o; returns (derived model, emitted Python module, compile s)."""
+    its C compiled to out/model.o; returns (what the pipeline made: model, kernels, files; the
+    emitted Python module; compile s)."""
     import flexarm
     from flexarm.pipeline import render
     made = render(flexarm.load_spec(spec_path), real="double", model_only=True)
@@ -226,7 +247,7 @@ def emit(spec_path, out):
     module_spec = importlib.util.spec_from_file_location(f"{name}_model", out / f"{name}_model.py")
     module = importlib.util.module_from_spec(module_spec)
     module_spec.loader.exec_module(module)
-    return made.model, module, compile_s
+    return made, module, compile_s
 
 
 def sample_states(model, seed):
@@ -298,12 +319,12 @@ def pinocchio_numbers(pmodel):
             "armature": np.array(pmodel.armature)}
 
 
-def turns():
+def turns(flexible):
     """The arms in their turn in a round: each rigid arm, then the flexible arms set against it."""
-    return [a for rigid in RIGID for a in [rigid] + [f for f, v in FLEXIBLE.items() if v[1] == rigid]]
+    return [a for rigid in RIGID for a in [rigid] + [f for f, v in flexible.items() if v[1] == rigid]]
 
 
-def write_config(out, arms, calls, rounds):
+def write_config(out, arms, calls, rounds, flexible=FLEXIBLE):
     """out/bench_config.h of bench/harness/pinocchio_spatial.cpp: the arms' headers, the lists
     BENCH_RIGID_ARMS, BENCH_FLEXIBLE_ARMS and BENCH_TURNS, each arm's sample states and each rigid arm's
     Pinocchio model. `arms`: {prefix: {"states": (q, qd, tau), "pinocchio": numbers or None}}."""
@@ -316,9 +337,9 @@ def write_config(out, arms, calls, rounds):
               "/* X(prefix, PREFIX) of each rigid arm */",
               "#define BENCH_RIGID_ARMS(X) " + " ".join(f"X({a}, {a.upper()})" for a in RIGID),
               "/* X(prefix, PREFIX) of each flexible arm */",
-              "#define BENCH_FLEXIBLE_ARMS(X) " + " ".join(f"X({a}, {a.upper()})" for a in FLEXIBLE),
+              "#define BENCH_FLEXIBLE_ARMS(X) " + " ".join(f"X({a}, {a.upper()})" for a in flexible),
               "/* every arm in its turn in a round: each flexible arm after the rigid peer of its aba */",
-              "#define BENCH_TURNS(X) " + " ".join(f"X({a}, {a.upper()})" for a in turns())]
+              "#define BENCH_TURNS(X) " + " ".join(f"X({a}, {a.upper()})" for a in turns(flexible))]
     for arm, values in arms.items():
         A = arm.upper()
         q, qd, tau = values["states"]
@@ -342,9 +363,10 @@ def write_config(out, arms, calls, rounds):
 
 # -- the benchmark --------------------------------------------------------------------------
 
-def build(calls, repeats, work):
-    """Check the specs and the models, emit and compile every arm, write bench_config.h and
-    build the harness; returns (harness binary, {arm: emitted model info}, seconds by step)."""
+def build(calls, repeats, work, flexible=FLEXIBLE):
+    """Check the specs and the models, emit and compile every arm (the rigid ones and
+    `flexible`), write bench_config.h and build the harness; returns (harness binary, {arm:
+    emitted model info}, seconds by step)."""
     import cmeel
     prefix = Path(cmeel.__file__).resolve().parents[1] / "cmeel.prefix"
     work = Path(work) / "pinocchio_spatial"
@@ -354,15 +376,21 @@ def build(calls, repeats, work):
     check_specs(work)
     seconds["specs checked"] = time.perf_counter() - t0
     seed = 0
-    for arm, spec in [(a, v[0]) for a, v in RIGID.items()] + [(a, v[0]) for a, v in FLEXIBLE.items()]:
+    for arm, spec in [(a, v[0]) for a, v in RIGID.items()] + [(a, v[0]) for a, v in flexible.items()]:
         t0 = time.perf_counter()
-        model, module, compile_s = emit(spec, work / arm)
+        made, module, compile_s = emit(spec, work / arm)
+        model = made.model
         seconds[f"{arm}: generated"] = time.perf_counter() - t0 - compile_s
         seconds[f"{arm}: cc -O2"] = compile_s
         seed += 1
         states = sample_states(model, seed)
         arms[arm] = {"states": states}
-        info[arm] = {"coordinates": model.n, "joints": model.nj, "compile_seconds": compile_s}
+        info[arm] = {"coordinates": model.n, "joints": model.nj, "compile_seconds": compile_s,
+                     "mass_matrix_route": made.kernels.mass_matrix.description,
+                     "forward_dynamics_route": made.kernels.forward_dynamics.description,
+                     "operations": {k.name: k.n_operations for k in made.kernels.kernels
+                                    if k.name in ("mass_matrix", "bias", "gravity",
+                                                  "forward_dynamics_kernel")}}
         if arm in RIGID:
             t0 = time.perf_counter()
             pmodel, frame = pinocchio_model(arm)
@@ -372,7 +400,7 @@ def build(calls, repeats, work):
             arms[arm]["pinocchio"] = pinocchio_numbers(pmodel)
             info[arm]["pinocchio_joints"] = [pmodel.joints[j].shortname() for j in range(1, pmodel.njoints)]
             seconds[f"{arm}: checked against pin"] = time.perf_counter() - t0
-    write_config(work, arms, calls, repeats)
+    write_config(work, arms, calls, repeats, flexible)
     t0 = time.perf_counter()
     includes = [w for arm in arms for w in ("-I", str(work / arm))]
     subprocess.run(["g++", "-std=c++17", "-O3", *PINOCCHIO_FLAGS, "-I", str(prefix / "include"),
@@ -407,23 +435,52 @@ def harness_check(binary, info):
     return checks
 
 
-def bench_pinocchio_spatial(calls, repeats, work):
+def count_instructions(binary):
+    """{"arm/timing": instructions per call} from one run of the harness's "count" mode under
+    valgrind --tool=callgrind (each dump the calls of one timing over the SETS states, after a
+    warm-up pass); None without valgrind. Deterministic: the load of a shared machine, which
+    moves the times by tens of per cent, does not change it."""
+    if shutil.which("valgrind") is None:
+        return None
+    with tempfile.TemporaryDirectory(prefix="flexarm-callgrind-") as folder:
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={folder}/cg.%p",
+                        str(binary), "count"], check=True, capture_output=True)
+        counts = {}
+        for dump in Path(folder).iterdir():
+            text = dump.read_text(errors="replace")
+            name = re.search(r"^desc: Trigger: Client Request: (\S+)$", text, re.M)
+            total = re.search(r"^(?:summary|totals): (\d+)", text, re.M)
+            if name and total:
+                counts[name.group(1)] = int(total.group(1)) / SETS
+    if not counts:
+        raise RuntimeError("callgrind dumped no counts: the harness was built without "
+                           "valgrind/callgrind.h")
+    return counts
+
+
+def bench_pinocchio_spatial(calls, repeats, work, quick=False):
     """Build and run the section (see the module's docstring): `repeats` rounds of `calls` calls
-    per timing. Returns {"ns": {timing: spread}, "ratios": {...}, "goals": [[goal, measured,
+    per timing (quick: the rigid arms alone). Returns {"ns": {timing: spread}, "instructions":
+    {timing: callgrind's instructions per call}, "ratios": {...}, "goals": [[goal, measured,
     target, met]], "arms": {...}, "seconds": {...}}: ratios["ur5_rigid"]["crba"] is Pinocchio's crba over flexarm's M (the
     median over the rounds; above 1: flexarm faster), ratios["ur5_flexible"] flexarm's flexible
     forward dynamics over Pinocchio's aba on its rigid peer (below 1: the flexible arm faster)."""
     start = time.perf_counter()
-    binary, info, seconds = build(calls, repeats, work)
-    return run(binary, info, seconds, calls, repeats, start)
+    flexible = {} if quick else FLEXIBLE
+    binary, info, seconds = build(calls, repeats, work, flexible)
+    return run(binary, info, seconds, calls, repeats, start, flexible)
 
 
-def run(binary, info, seconds, calls, repeats, start):
-    """The harness's check, then its timings; the results of bench_pinocchio_spatial."""
+def run(binary, info, seconds, calls, repeats, start, flexible=FLEXIBLE):
+    """The harness's check, then its timings and callgrind's counts; the results of
+    bench_pinocchio_spatial."""
     harness_check(binary, info)
     t0 = time.perf_counter()
     lines = subprocess.run([str(binary)], check=True, capture_output=True, text=True).stdout
     seconds["timing"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    counts = count_instructions(binary)
+    seconds["callgrind"] = time.perf_counter() - t0
     rounds = {}
     for line in lines.splitlines():
         r, name, ns = line.split()
@@ -432,12 +489,18 @@ def run(binary, info, seconds, calls, repeats, start):
     def ratio(top, bottom):
         return statistics.median(rounds[top][r] / rounds[bottom][r] for r in rounds[top])
 
+    def instructions(timing):
+        return f"{counts[timing]:.0f}" if counts else ""
+
+    def instruction_ratio(top, bottom):
+        return f"{counts[top] / counts[bottom]:.2f}x" if counts else ""
+
     ratios, goals, rows = {}, [], []
 
-    def row(arm, quantity, ours, peer, peer_ns, value, target, met):
+    def row(arm, quantity, ours, peer, peer_ns, value, target, met, ours_ir, peer_ir, ir_ratio):
         goals.append([f"{arm}: {quantity} vs Pinocchio {peer}", value, target, bool(met)])
-        rows.append([arm, quantity, f"{ours:.0f}", peer, f"{peer_ns:.0f}", value, target,
-                     "yes" if met else "NO"])
+        rows.append([arm, quantity, f"{ours:.0f}", ours_ir, peer, f"{peer_ns:.0f}", peer_ir, value,
+                     ir_ratio, target, "yes" if met else "NO"])
 
     for arm in RIGID:
         ratios[arm] = {peer: ratio(f"{arm}/{peer}", f"{arm}/{ours}") for peer, ours in PEERS.items()}
@@ -446,26 +509,35 @@ def run(binary, info, seconds, calls, repeats, start):
             row(f"{arm} ({info[arm]['coordinates']})", ours.removeprefix("flexarm_"),
                 rounds_median(rounds, arm, ours), peer, rounds_median(rounds, arm, peer),
                 f"{value:.2f}x faster" if value >= 1 else f"{1 / value:.2f}x slower",
-                f">= {RIGID_GOAL:g}x faster", value >= RIGID_GOAL)
+                f">= {RIGID_GOAL:g}x faster", value >= RIGID_GOAL, instructions(f"{arm}/{ours}"),
+                instructions(f"{arm}/{peer}"), instruction_ratio(f"{arm}/{peer}", f"{arm}/{ours}"))
         rows.append(["", "(bias: h alone)", f"{rounds_median(rounds, arm, 'flexarm_bias'):.0f}",
-                     "", "", "", "", ""])
-    for arm, (_, peer_arm, target) in FLEXIBLE.items():
+                     instructions(f"{arm}/flexarm_bias"), "", "", "", "", "", "", ""])
+    for arm, (_, peer_arm, target) in flexible.items():
         value = ratio(f"{arm}/flexarm_forward_dynamics", f"{peer_arm}/aba")
         ratios[arm] = {f"{peer_arm}/aba": value}
         row(f"{arm} ({info[arm]['coordinates']})", "forward_dynamics",
             rounds_median(rounds, arm, "flexarm_forward_dynamics"), f"aba on {peer_arm}",
             rounds_median(rounds, peer_arm, "aba"), f"{value:.2f}x aba's time",
-            f"<= {target:g}x", value <= target)
+            f"<= {target:g}x", value <= target, instructions(f"{arm}/flexarm_forward_dynamics"),
+            instructions(f"{peer_arm}/aba"),
+            instruction_ratio(f"{arm}/flexarm_forward_dynamics", f"{peer_arm}/aba").replace("x", "x aba's"))
     seconds["section"] = time.perf_counter() - start
     table(f"Spatial arms (issue 17, item 3): emitted C against Pinocchio (C++, -O3), ns per call, "
           f"medians of {repeats} rounds of {calls} calls over {SETS} states; a ratio is the median "
-          "over the rounds of each round's ratio",
-          ["arm (coordinates)", "flexarm", "ns", "Pinocchio", "ns", "ratio", "goal", "met"], rows)
-    build_s = sum(v for k, v in seconds.items() if k not in ("timing", "section"))
+          "over the rounds of each round's ratio; Ir: instructions per call (valgrind "
+          "--tool=callgrind, the same states), with their ratio",
+          ["arm (coordinates)", "flexarm", "ns", "Ir", "Pinocchio", "ns", "Ir", "ratio", "Ir ratio",
+           "goal", "met"], rows)
+    for arm in info:
+        print(f"  {arm}: mass matrix by {info[arm]['mass_matrix_route']}")
+    build_s = sum(v for k, v in seconds.items() if k not in ("timing", "callgrind", "section"))
     print(f"  build {build_s:.0f} s (specs, generation, cc, checks, g++), timing "
-          f"{seconds['timing']:.0f} s, section {seconds['section']:.0f} s")
-    return {"ns": {name: spread(list(v.values())) for name, v in rounds.items()}, "ratios": ratios,
-            "goals": goals, "arms": info, "seconds": seconds, "calls": calls, "rounds": repeats}
+          f"{seconds['timing']:.0f} s, callgrind {seconds['callgrind']:.0f} s, section "
+          f"{seconds['section']:.0f} s")
+    return {"ns": {name: spread(list(v.values())) for name, v in rounds.items()},
+            "instructions": counts, "ratios": ratios, "goals": goals, "arms": info,
+            "seconds": seconds, "calls": calls, "rounds": repeats}
 
 
 def rounds_median(rounds, arm, name):
@@ -476,15 +548,22 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=50000, help="calls per timing (default 50000)")
     parser.add_argument("--rounds", type=int, default=11, help="rounds of all timings (default 11)")
+    parser.add_argument("--quick", action="store_true",
+                        help="the rigid arms alone, 20000 calls, 3 rounds (unless given)")
     parser.add_argument("--output", help="write the results as JSON here")
     parser.add_argument("--write-specs", action="store_true",
-                        help="write bench/specs/random7.urdf, random7.yaml and ur5_rigid.yaml again")
+                        help="write bench/specs/random7.urdf, random7.yaml, ur5_rigid.yaml and "
+                             "xarm7_rigid.yaml again")
     args = parser.parse_args(argv)
     if args.write_specs:
         write_specs()
         return 0
+    if args.quick:
+        given = set(argv if argv is not None else sys.argv[1:])
+        args.calls = args.calls if "--calls" in given else 20000
+        args.rounds = args.rounds if "--rounds" in given else 3
     with tempfile.TemporaryDirectory(prefix="flexarm-bench-spatial-") as work:
-        results = bench_pinocchio_spatial(args.calls, args.rounds, Path(work))
+        results = bench_pinocchio_spatial(args.calls, args.rounds, Path(work), args.quick)
     if args.output:
         Path(args.output).write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
         print(f"wrote {args.output}")

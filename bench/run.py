@@ -31,6 +31,7 @@ import casadi_peer          # noqa: E402  (the bench's sections in their own fil
 import crossover            # noqa: E402
 import embedded             # noqa: E402
 import pinocchio_spatial    # noqa: E402
+import startup              # noqa: E402
 ARMS = {
     "paper (7)": ROOT / "robot_specs" / "canterbury_arm.yaml",
     "five_joint (14)": ROOT / "robot_specs" / "five_joint_arm.yaml",
@@ -523,6 +524,15 @@ def goals(r):
 
     paper_gen = gen["paper (7)"]["seconds"]["median"]
     goal("generation, paper's arm", f"{paper_gen:.2f} s", "<= 5 s", paper_gen <= 5)
+    s = r["startup"]
+    for key, text in (("generate paper warm", "`flexarm generate` of the paper's arm, fresh process, warm cache"),
+                      ("generate planar_4f warm", "`flexarm generate` of a 4-joint flexible arm (12), fresh process, warm cache"),
+                      ("help", "`flexarm --help`, fresh process"),
+                      ("check", "`flexarm check` of the pendulum, fresh process")):
+        wall, target = s[key]["median"], startup.GOALS[key]
+        cold = s.get(key.replace("warm", "cold"), {}).get("median") if "warm" in key else None
+        goal(text, f"{wall:.2f} s" + (f" ({cold:.2f} s with an empty cache)" if cold else ""),
+             f"<= {target:g} s", wall <= target)
     big = gen["six_joint (33)"]["seconds"]["median"]
     goal("generation, 33-coordinate arm", f"{big:.2f} s", "<= 60 s", big <= 60)
     ratio = gen["ratio_pydy_over_flexarm_4r"]
@@ -652,6 +662,7 @@ def main(argv=None):
     print(f"flexarm benchmarks on {results['machine']['cpu']} ({results['machine']['cores']} cores)"
           + (" -- quick smoke run" if args.quick else ""))
     results["generation"] = bench_generation(1 if args.quick else 5)
+    results["startup"] = startup.bench_startup(args.quick)
     compiled, binaries, work = build_emitted_c(calls, QUICK_ARMS if args.quick else tuple(ARMS),
                                                OVERHEAD_ARMS[:1] if args.quick else OVERHEAD_ARMS)
     pairs = [a for a in binaries if a.endswith(FOLDED)]

@@ -23,6 +23,7 @@ script), so the pages cannot silently drift from flexarm.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import dataclasses
 import re
 import sys
@@ -511,12 +512,14 @@ CONTROL_FUNCTIONS = (
      "a Gamma < 0 or an adapt flag other than 0 and 1); CONTROL_ERR_NONFINITE_INPUT (theta0). "
      "On error s is not written."),
     ("control_step",
-     "int NAME_control_step(const NAME_control_params *p, NAME_control_state *s, real t, "
-     "const NAME_measurement *m, const NAME_desired *d, real tau[NAME_NJ])",
+     "int NAME_control_step(const NAME_control_params *p, NAME_control_state *s, "
+     "NAME_control_work *w, real t, const NAME_measurement *m, const NAME_desired *d, "
+     "real tau[NAME_NJ])",
      "One control period: the joint torques tau from the measurement m and the desired point d "
      "(the law of p->mode: see Modes), and the state advanced (estimates, estimator, warm "
-     "start, logged torques and errors, steps). t is the sample instant; the control laws do "
-     "not depend on it.",
+     "start, logged torques and errors, steps). w is the caller's workspace (see "
+     "NAME_control_work), where every array of the step lives: its contents before and after "
+     "the call mean nothing. t is the sample instant; the control laws do not depend on it.",
      "CONTROL_OK, or an error code: CONTROL_ERR_NONFINITE_INPUT, CONTROL_ERR_IK_UNREACHABLE, "
      "CONTROL_ERR_IK_NOT_CONVERGED, CONTROL_ERR_SINGULAR_JACOBIAN, CONTROL_ERR_NONFINITE_RESULT, "
      "CONTROL_ERR_BAD_PARAMETERS (MODE_FIXED_FULL on a rigid arm). On any error tau is zero and "
@@ -667,6 +670,7 @@ EMITTED_FILES = {
     "NAME_model.py": "the model in Python (numpy), the same functions",
     "NAME_control.py": "the controllers in Python, on flexarm_controller.py",
     "flexarm_controller.py": "the Python controller library",
+    "flexarm_status.py": "the status codes' table the Python controller library reads",
     "flexarm_real.h": "runtime: the real type, math functions, status codes",
     "flexarm_linalg.h": "runtime: small dense LU solves and products",
     "flexarm_rk4.h": "runtime: RK4 and DOP853, the zero-order hold, the sampled-data closed loop",
@@ -749,6 +753,30 @@ def check_runtime_functions():
             raise DocsError(f"c_api.md: {header} no longer declares {head}(...)")
 
 
+def work_section(ks) -> list:
+    """NAME_control_work: what it is for and how big, not its members (the library's)."""
+    from flexarm.sim.cstructs import control_work_struct
+    size = {real: ctypes.sizeof(control_work_struct(ks, real)) for real in ("double", "float")}
+    return [
+        "#### NAME_control_work", "",
+        "The workspace of `NAME_control_step`: every array of one control period, and of the "
+        "functions the step calls, lives here instead of on the stack, so that the step's deepest "
+        "call chain needs a few hundred bytes of stack (the paper's arm in float on a Cortex-M4F: "
+        "see `bench/embedded.py`). The caller owns it: one structure whose size is known at "
+        "compile time (`sizeof(NAME_control_work)`: for " + ks.name + f" {size['double']} bytes "
+        f"in double, {size['float']} in float), aligned as its members (as `real`), so declare "
+        "it as an object of its type (a `static`, or a member of your own structure) rather than "
+        "in a `char` buffer. It carries nothing from one call to the next: it needs no "
+        "initialisation, and the step's results are the same whatever it held. Its members are "
+        "the library's, named after its variables (with `NAME_jfactor` and `NAME_ik_work` inside "
+        "it), and only those the arm's kind of controller uses are there: read none of them. "
+        "Re-entrancy: the step touches only its arguments, so controllers that may run at the "
+        "same time (one in an interrupt, or in two threads) need a workspace each, and "
+        "controllers that never overlap may share one.", "",
+        fenced("static NAME_control_work w;   /* one per controller that may run concurrently */\n"
+               "status = NAME_control_step(&p, &s, &w, t, &m, &d, tau);", "c"), ""]
+
+
 def c_api_page() -> str:
     import flexarm.pipeline
     from flexarm.emit import api
@@ -776,7 +804,7 @@ def c_api_page() -> str:
         raise DocsError(f"c_api.md: {prefix}_control.h declares "
                         f"{sorted(declared_functions(control_h, prefix))}, documented "
                         f"{sorted(documented_control)}")
-    for s in api.STRUCTS:
+    for s in api.STRUCTS + api.WORK_STRUCTS:
         if f"}} {prefix}_{s.name};" not in control_h:
             raise DocsError(f"c_api.md: {prefix}_control.h has no structure {prefix}_{s.name}")
     check_runtime_functions()
@@ -910,12 +938,13 @@ def c_api_page() -> str:
                 table(["field", "declaration", "meaning"],
                       [[code(f.name), code(api.c_declaration(f, DOC_PREFIX, "real")), cell(f.doc)]
                        for f in s.fields]), ""]
+    out += work_section(ks)
     out += ["#### NAME_loop", "",
-            "The context of `NAME_loop_controller`: three pointers, to the caller's parameters, "
-            "state and trajectory.", "",
+            "The context of `NAME_loop_controller`: four pointers, to the caller's parameters, "
+            "state, workspace and trajectory.", "",
             fenced("typedef struct {\n    const NAME_control_params *params;\n"
-                   "    NAME_control_state *state;\n    const NAME_trajectory *trajectory;\n"
-                   "} NAME_loop;", "c"), "",
+                   "    NAME_control_state *state;\n    NAME_control_work *work;\n"
+                   "    const NAME_trajectory *trajectory;\n} NAME_loop;", "c"), "",
             "### Functions", "",
             table(["function", "what it does", "returns"],
                   [[code(f"NAME_{n}"), cell(what), cell(returns)]

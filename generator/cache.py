@@ -1,7 +1,8 @@
 """flexarm's cache directory: $FLEXARM_CACHE, default ~/.cache/flexarm. It holds only what can be
-rebuilt (compiled simulation libraries, compiled templates, the emitted Python modules), keyed by
-content hashes, and nothing in it is trusted: each entry is checked against a digest before use
-and rebuilt when it does not match (flexarm.sim.backends, flexarm.emit.emit._TemplateCache).
+rebuilt (compiled simulation libraries, compiled templates, the emitted Python modules, the tuned
+default gains of an arm and clang-format's output), keyed by content hashes, and nothing in it is
+trusted: each entry is checked against a digest before use and rebuilt when it does not match
+(flexarm.sim.backends, flexarm.emit.emit._TemplateCache, read_entry below).
 
 When the directory cannot be created or written (a read-only home, a full disk, a path under a
 file), flexarm warns once on stderr and uses a private temporary cache instead, removed at exit:
@@ -109,3 +110,60 @@ def write_file_atomically(path, data: bytes, mode: int = 0o644):
         except OSError:
             pass
         raise
+
+
+# -- results kept by content: small JSON entries ------------------------------------------------
+
+def source_fingerprint() -> str:
+    """sha256 of flexarm's own Python sources: a result computed by one version of the code is
+    never read back by another, released or not."""
+    if not _fingerprint:
+        digest = hashlib.sha256()
+        package = Path(__file__).resolve().parent
+        for path in sorted(package.rglob("*.py")):
+            digest.update(path.relative_to(package).as_posix().encode() + b"\0")
+            digest.update(path.read_bytes())
+        _fingerprint.append(digest.hexdigest())
+    return _fingerprint[0]
+
+
+_fingerprint: list = []
+
+
+def _entry_path(kind: str, key: str) -> Path:
+    return cache_root() / kind / f"{key}.json"
+
+
+def read_entry(kind: str, key: str):
+    """The data stored under (kind, key), or None when there is none or it does not check (the
+    key it was stored under and the digest of its data are in the entry)."""
+    import json
+
+    try:
+        entry = json.loads(_entry_path(kind, key).read_text())
+        data = entry["data"]
+        if entry["key"] != key or entry["digest"] != _digest(data):
+            return None
+        return data
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def write_entry(kind: str, key: str, data) -> None:
+    """Store JSON-able `data` under (kind, key); a cache that cannot be written is only a warning
+    (use_fallback), never a failure."""
+    import json
+
+    path = _entry_path(kind, key)
+    text = json.dumps({"key": key, "digest": _digest(data), "data": data}, sort_keys=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_file_atomically(path, text.encode())
+    except OSError as exc:
+        use_fallback(cache_root(), exc.strerror or exc)
+
+
+def _digest(data) -> str:
+    import json
+
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

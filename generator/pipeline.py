@@ -1,6 +1,8 @@
 """The one pipeline from a spec to emitted code, in its four stages:
 `load_spec(path) -> Spec`, `derive(spec) -> Model`, `lower(model) -> KernelSet`,
-`render(kernels) -> files`, and, for `generate`, the atomic write of the output folder.
+`render(kernels) -> files`, with the controller's tuned default gains (flexarm.tuning) composed
+in here (the model knows nothing of tuning), and, for `generate`, the atomic write of the output
+folder.
 The command line, the simulation, `verify`, the benchmarks and the tests all go through here.
 """
 from __future__ import annotations
@@ -45,32 +47,48 @@ def model_of(spec, progress=None) -> Model:
 
 def render(spec, real: str = "double", progress=None,
            section_operations: int = C_SECTION_OPERATIONS, model_only: bool = False,
-           kernels: Optional[KernelSet] = None, forward_dynamics: str = "auto") -> Generated:
+           kernels: Optional[KernelSet] = None, forward_dynamics: str = "auto",
+           mass_matrix: str = "auto") -> Generated:
     """Every output file of `spec` (path, Spec or Model), in memory; model_only: the model's
     files alone (a simulated plant: no controller, so no gain tuning). kernels: the model's,
-    when they were lowered already; forward_dynamics: the route of its kernel (lower)."""
+    when they were lowered already; forward_dynamics, mass_matrix: the routes of those kernels
+    (lower)."""
     model = model_of(spec, progress)
     step = (lambda i, n, what: progress.step(i, n, f"lowering {what}")) if progress else None
-    kernels = kernels or lower(model, progress=step, forward_dynamics=forward_dynamics)
+    kernels = kernels or lower(model, progress=step, forward_dynamics=forward_dynamics,
+                               mass_matrix=mass_matrix)
     if progress:
         progress.stage(f"lowered {len(kernels.kernels)} kernels, "
                        f"{sum(k.n_operations for k in kernels.kernels)} operations")
         progress.stage(f"forward dynamics: {kernels.forward_dynamics.description}")
-    defaults = None if model_only else model.controller_defaults
+        for what, route in (("mass matrix", kernels.mass_matrix), ("bias", kernels.bias),
+                            ("gravity", kernels.gravity)):
+            if route is not None:
+                progress.stage(f"{what}: {route.description}")
+    defaults = None if model_only else default_gains(model)
     if progress and defaults is not None:
         progress.stage("tuned the controller's default gains")
     files = render_files(kernels, real, section_operations, defaults, model_only)
     return Generated(model, kernels, files)
 
 
+def default_gains(model):
+    """The gains the emitted controller defaults to (flexarm.tuning.defaults): tuned for the arm's
+    default motion, read back from the cache when this spec was tuned before."""
+    from .tuning.defaults import tuned_defaults   # SciPy's and the certificate's, only if emitted
+    return tuned_defaults(model)
+
+
 def generate(spec, outdir, real: str = "double", progress=None,
              section_operations: int = C_SECTION_OPERATIONS,
-             forward_dynamics: str = "auto") -> Generated:
+             forward_dynamics: str = "auto", mass_matrix: str = "auto") -> Generated:
     """Emit the code of `spec` (path, Spec or Model) into `outdir`, replaced atomically and only
     once complete; returns what was written. `real` is "double" or "float"; forward_dynamics
-    "auto" (the route of fewer operations), "articulated" or "mass_matrix"."""
+    "auto" (the route of fewer operations), "articulated" or "mass_matrix"; mass_matrix "auto",
+    "composite" or "energy"."""
     check_output(outdir)          # a path that cannot be written is refused before any work
-    made = render(spec, real, progress, section_operations, forward_dynamics=forward_dynamics)
+    made = render(spec, real, progress, section_operations, forward_dynamics=forward_dynamics,
+                  mass_matrix=mass_matrix)
     write_atomically(outdir, made.files)
     if progress:
         progress.stage(f"wrote {len(made.files)} files to {outdir}")

@@ -232,9 +232,11 @@ static void sim_reset_channel(flexarm_rate_filter *c)
 /* A run in pieces: everything that carries from one control period to the next besides the
    plant state x (the controller's state, the sensor filters, the periods done), caller-owned so
    that a run can be advanced a chunk at a time (e.g. to answer an interrupt between chunks) with
-   exactly the operations of one call of NAME_simulate. */
+   exactly the operations of one call of NAME_simulate; and the controller's workspace, which
+   carries nothing but is the run's to own. */
 typedef struct {
     FX(control_state) control;
+    FX(control_work) work;
     sim_sensor_state sensors;
     long done; /* control periods completed */
 } FX(sim_state);
@@ -284,7 +286,7 @@ static int sim_sample(const FX(control_params) *p, const FX(trajectory) *tr,
     if ((status = FX(trajectory_point)(tr, t, &d)) != 0) {
         return status;
     }
-    if ((status = FX(control_step)(p, &st->control, t, &m, &d, tau)) != 0) {
+    if ((status = FX(control_step)(p, &st->control, &st->work, t, &m, &d, tau)) != 0) {
         return status;
     }
     true_tip(x, rho, rhodot);

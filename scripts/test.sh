@@ -12,4 +12,6 @@ if ! command -v arm-none-eabi-gcc >/dev/null 2>&1 || ! command -v cmake >/dev/nu
         gcc-arm-none-eabi libnewlib-arm-none-eabi cmake qemu-system-arm >/dev/null
 fi
 python3 -m pip install --quiet -e ".[test]"
-python3 -m pytest -q "$@"
+# on every core (pytest-xdist); a file's tests stay on one worker, so that the arms a file builds
+# once (its module fixtures) are built once, and the compiled libraries are shared by the cache
+python3 -m pytest -q -n auto --dist loadfile "$@"

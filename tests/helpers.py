@@ -15,6 +15,7 @@ import sympy as sp
 
 import flexarm
 from flexarm.sim.cstructs import control_structs as _structs
+from flexarm.sim.cstructs import control_work_struct
 from flexarm.sim.cstructs import fill
 from flexarm.verify.clib import STRICT, CModel, compile_shared  # noqa: F401  (for the tests)
 
@@ -144,13 +145,15 @@ class CControl:
         self.ks, self.p = ks, ks.name
         (self.Params, self.State, self.Measurement, self.Desired,
          self.Trajectory) = control_structs(ks, real)
+        self.Work = control_work_struct(ks, real)
+        self.work = self.Work()     # the workspace of step() without one (the calls never overlap)
         self.R = ctypes.c_double if real == "double" else ctypes.c_float
         self.dtype = np.float64 if real == "double" else np.float32
         for name in ("control_init", "control_step", "inverse_kinematics", "trajectory_point",
                      "plant_dynamics"):
             getattr(self.lib, f"{self.p}_{name}").restype = ctypes.c_int
         getattr(self.lib, f"{self.p}_control_step").argtypes = [
-            ctypes.POINTER(self.Params), ctypes.POINTER(self.State), self.R,
+            ctypes.POINTER(self.Params), ctypes.POINTER(self.State), ctypes.POINTER(self.Work), self.R,
             ctypes.POINTER(self.Measurement), ctypes.POINTER(self.Desired),
             ctypes.POINTER(self.R)]
         getattr(self.lib, f"{self.p}_trajectory_point").argtypes = [
@@ -174,10 +177,11 @@ class CControl:
             ctypes.byref(params), ctypes.byref(state), self.array(theta0))
         return status, state
 
-    def step(self, params, state, t, meas, des):
+    def step(self, params, state, t, meas, des, work=None):
         tau = (self.R * self.ks.nj)()
         status = getattr(self.lib, f"{self.p}_control_step")(
-            ctypes.byref(params), ctypes.byref(state), t, ctypes.byref(meas), ctypes.byref(des), tau)
+            ctypes.byref(params), ctypes.byref(state), ctypes.byref(self.work if work is None else work),
+            t, ctypes.byref(meas), ctypes.byref(des), tau)
         return status, get(tau)
 
     def inverse_kinematics(self, params, rho, warm):
@@ -210,6 +214,7 @@ int main(int argc, char **argv)
     double duration;
     {p}_control_params par;
     {p}_control_state st;
+    static {p}_control_work work_c;
     {p}_trajectory tr;
     {p}_loop loop;
     {R} x[2 * {P}_NQ], u[{P}_NJ], work[10 * {P}_NQ];
@@ -270,6 +275,7 @@ int main(int argc, char **argv)
     }}
     loop.params = &par;
     loop.state = &st;
+    loop.work = &work_c;
     loop.trajectory = &tr;
     steps = (int)(duration / (double)par.dt + 0.5);
     for (k = 0; k < steps; ++k) {{

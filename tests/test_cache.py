@@ -6,6 +6,7 @@ replaced, with one warning, by a private temporary one. Runs that load a damaged
 separate processes (a truncated library is a SIGBUS)."""
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -274,6 +275,111 @@ def test_two_processes_building_the_same_entry(tmp_path):
         out, err = child.communicate(timeout=300)
         assert child.returncode == 0, err
         assert "status: completed" in out
-    entries = [p for p in (tmp_path / "cache").iterdir() if p.name != "templates"
-               and not p.name.startswith("py-")]
+    # beside the JSON results (tuned gains, formatted C), the templates and the Python modules:
+    # one library, no half-built entry
+    from flexarm.emit.emit import FORMAT_CACHE_KIND
+    from flexarm.tuning.defaults import CACHE_KIND
+    entries = [p for p in (tmp_path / "cache").iterdir()
+               if p.name not in ("templates", FORMAT_CACHE_KIND, CACHE_KIND) and not p.name.startswith("py-")]
     assert len(entries) == 1 and backends.library_valid(entries[0])
+
+
+# -- results kept by content: the tuned default gains, clang-format's output, the test builds ----
+
+def _entries(cache_dir, kind):
+    return sorted((cache_dir / kind).glob("*.json"))
+
+
+def test_tuned_defaults_are_read_back_and_a_bad_entry_is_tuned_again(tmp_path, monkeypatch, capsys):
+    from flexarm.tuning import defaults
+    monkeypatch.setenv("FLEXARM_CACHE", str(tmp_path / "cache"))
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "a")]) == 0
+    [entry] = _entries(tmp_path / "cache", defaults.CACHE_KIND)
+    # the second generation (a new model of the same spec) does not tune: it reads them back
+    tuned = []
+    real = defaults.controller_defaults
+    monkeypatch.setattr(defaults, "controller_defaults", lambda *a: tuned.append(1) or real(*a))
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "b")]) == 0
+    assert tuned == []
+    # an entry whose data no longer matches its digest, or holds another arm's sizes, is tuned again
+    stored = json.loads(entry.read_text())
+    for bad in ({**stored, "data": {**stored["data"], "mu": 0.5}},
+                {**stored, "digest": "0" * 64},
+                {**stored, "data": {**stored["data"], "Kp": [1.0]},
+                 "digest": cache._digest({**stored["data"], "Kp": [1.0]})}):
+        entry.write_text(json.dumps(bad))
+        assert main(["generate", PLANAR, "-o", str(tmp_path / "c")]) == 0
+        assert len(tuned) == 1 and json.loads(entry.read_text()) == stored    # rewritten whole
+        tuned.clear()
+        for name in os.listdir(tmp_path / "a"):
+            assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "c" / name).read_bytes()
+        shutil.rmtree(tmp_path / "c")
+    entry.write_text("{ truncated")
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "c")]) == 0
+    assert len(tuned) == 1 and "Traceback" not in capsys.readouterr().err
+
+
+def test_the_tuned_defaults_key_is_the_arms_data_not_its_file(tmp_path):
+    from flexarm.spec import load_spec_text
+    from flexarm.tuning.defaults import defaults_key
+    text = (ROOT / "robot_specs" / "planar_2r.yaml").read_text()
+    base = defaults_key(load_spec_text(text, "a.yaml"))
+    # another file name and layout: the same arm, the same gains
+    assert defaults_key(load_spec_text("# a comment\n" + text, "b.yaml")) == base
+    spec = load_spec_text(text, "a.yaml")
+    assert defaults_key(dataclasses.replace(spec, payload=spec.payload.scaled(2.0))) != base
+
+
+def test_formatted_c_is_read_back_and_a_bad_entry_is_formatted_again(tmp_path, monkeypatch):
+    from flexarm.emit import emit
+    monkeypatch.setenv("FLEXARM_CACHE", str(tmp_path / "cache"))
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "a")]) == 0
+    entries = _entries(tmp_path / "cache", emit.FORMAT_CACHE_KIND)
+    assert len(entries) >= 5
+    runs = []
+    real = emit.subprocess.run
+    monkeypatch.setattr(emit.subprocess, "run", lambda cmd, **kw: runs.append(cmd) or real(cmd, **kw))
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "b")]) == 0
+    assert not any("clang-format" in str(c[0]) for c in runs)     # every file read back
+    stored = json.loads(entries[0].read_text())
+    entries[0].write_text(json.dumps({**stored, "data": "int broken;\n"}))   # digest no longer matches
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "c")]) == 0
+    formatted = [c for c in runs if "clang-format" in str(c[0])]
+    assert len(formatted) == 1 and len([a for a in formatted[0] if a.endswith(emit.C_SUFFIXES)]) == 1
+    for name in os.listdir(tmp_path / "a"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "c" / name).read_bytes()
+
+
+def test_a_shared_library_is_built_once_per_content_and_checked(tmp_path, monkeypatch):
+    from flexarm.verify import clib
+    monkeypatch.setenv("FLEXARM_CACHE", str(tmp_path / "cache"))
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "k.h").write_text("#define K 2\n")
+    (src / "f.c").write_text('#include "k.h"\nint f(int x) { return K * x; }\n')
+    compiles = []
+    real = clib.subprocess.run
+    monkeypatch.setattr(clib.subprocess, "run",
+                        lambda cmd, **kw: (compiles.append(cmd) if "-o" in cmd else None) or real(cmd, **kw))
+
+    def built(out):
+        out.mkdir(exist_ok=True)
+        lib = clib.compile_shared(src, ["f.c"], "f", out=out)
+        return ctypes_call(lib)
+
+    assert built(tmp_path / "a") == 6 and built(tmp_path / "b") == 6 and len(compiles) == 1
+    (src / "k.h").write_text("#define K 3\n")              # a header changed: another library
+    assert built(tmp_path / "c") == 9 and len(compiles) == 2
+    latest = (tmp_path / "c" / "libf.so").read_bytes()
+    [entry] = [p for p in (tmp_path / "cache").glob("so-*") if (p / backends.LIBRARY).read_bytes() == latest]
+    library = entry / backends.LIBRARY
+    os.chmod(library, 0o644)
+    library.write_bytes(library.read_bytes()[:100])        # truncated: checked, built again
+    assert built(tmp_path / "d") == 9 and len(compiles) == 3
+
+
+def ctypes_call(lib):
+    """f(3) of the library at `lib`, in a child process (a bad library must not reach this one)."""
+    code = f"import ctypes; print(ctypes.CDLL({str(lib)!r}).f(3))"
+    return int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True).stdout)

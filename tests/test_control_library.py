@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import re
 import subprocess
+import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -142,9 +144,12 @@ def mock(tmp_path_factory):
     subprocess.run(["cc", *STRICT, "-shared", "-fPIC", "-I", str(RUNTIME), "-I", str(ROOT / "tests" / "c"),
                     str(ROOT / "tests" / "c" / "mock2r.c"), "-o", str(lib), "-lm"],
                    check=True, capture_output=True, text=True)
-    ks = types.SimpleNamespace(name="mock2r", nj=2, ne=0, np=10,
+    ks = types.SimpleNamespace(name="mock2r", nq=2, nj=2, ne=0, np=10,
                                arm=types.SimpleNamespace(task=types.SimpleNamespace(rows=(0, 1)), runtime=(),
-                                                         trajectory_size=3, task_dimension=3, pose_size=3))
+                                                         trajectory_size=3, task_dimension=3, pose_size=3,
+                                                         nj=2, ne=0, gravity=False, planar=True,
+                                                         ik=types.SimpleNamespace(kind="planar2"),
+                                                         runtime_elastic=False))
     model = _mock_model()
     geometry = dict(bx=0.0, by=0.0, d1x=L1, d1y=0.0, d2x=L2, d2y=0.0, d3x=0.0, d3y=0.0,
                     l1sq=L1 * L1, l2sq=L2 * L2, two_l1l2=2 * L1 * L2, a1=0.0, a2=0.0,
@@ -237,13 +242,46 @@ def test_library_inverse_kinematics_on_a_hand_written_arm(mock):
 
 def test_the_api_tables_agree_with_the_c_library_and_the_python_one():
     """generator/emit/api.py renders NAME_control.h and the C API reference: its codes are the
-    library's FLEXARM_* values and flexarm.controller's constants."""
+    library's FLEXARM_* values and flexarm.controller's constants. The hand-written runtime header
+    defines the status codes of flexarm.status's table, no more and no fewer."""
     from flexarm.emit import api
     header = (RUNTIME / "flexarm_control.h").read_text()
     for code in api.CONTROL_STATUS + api.MODES + api.TRAJECTORIES:
         assert re.search(rf"#define FLEXARM_{code.name} {code.value}\b", header), code.name
         python_name = code.name.replace("CONTROL_", "")
         assert getattr(flexarm_controller, python_name) == code.value, code.name
+    defined = set(re.findall(r"#define FLEXARM_(CONTROL_\w+) \d+", header))
+    assert defined == {code.name for code in api.CONTROL_STATUS}
+
+
+def test_the_status_codes_are_one_table_read_by_everyone(tmp_path):
+    """flexarm.status holds the status codes: importing it loads no numerical library; an emitted
+    folder's Python controller reads the copy beside it; a simulated run's words cover every code
+    a run can end with, and the statuses the verdict takes for the consequence of a growing motion
+    are the table's caused-by-the-motion ones (those of where the arm went, not the caller's
+    inputs or parameters)."""
+    from helpers import import_module
+    from flexarm import status
+    from flexarm.sim import run, verdict
+    out = generate(model_of("pendulum"), tmp_path / "out").outdir
+    assert (out / "flexarm_status.py").read_bytes() == Path(status.__file__).read_bytes()
+    library = import_module(out / "pendulum_control.py", "pendulum_status_probe")._library
+    assert library.__spec__ is not None and not library.__spec__.parent   # loaded by path
+    assert library._CONTROL_STATUS[-1].__module__.endswith("_status")
+    assert (library.ERR_PLANT, library.OK) == (status.control_value("CONTROL_ERR_PLANT"), 0)
+    probe = ("import sys, flexarm.status; "
+             "print(sorted({'numpy', 'sympy', 'scipy', 'casadi', 'jinja2'} & set(sys.modules)))")
+    loaded = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True,
+                            text=True).stdout.strip()
+    assert loaded == "[]"
+    codes = status.RUNTIME_STATUS + status.CONTROL_STATUS
+    assert set(run.STATUS_TEXT) == {c.value for c in codes}
+    assert run.status_text(0) == "completed"
+    by_name = {c.name: c.value for c in status.CONTROL_STATUS}
+    assert {by_name["CONTROL_ERR_PLANT"], by_name["CONTROL_ERR_NONFINITE_RESULT"],
+            by_name["CONTROL_ERR_SINGULAR_JACOBIAN"]} <= verdict.GROWTH_STATUSES
+    assert not {by_name["CONTROL_OK"], by_name["CONTROL_ERR_NONFINITE_INPUT"],
+                by_name["CONTROL_ERR_BAD_PARAMETERS"]} & verdict.GROWTH_STATUSES
 
 
 def test_every_status_code_has_its_words_in_c(tmp_path):

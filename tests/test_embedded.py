@@ -4,6 +4,7 @@ bounded stack use, and the float build tracks the double build in closed loop; a
 bench/embedded.py's embedded budget (stack summed along the call graph, frames from a disassembly)."""
 from __future__ import annotations
 
+import ctypes
 import re
 import shutil
 import subprocess
@@ -12,8 +13,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from helpers import STRICT, closed_loop_driver, generate
-from helpers import model_of
+from helpers import STRICT, CControl, closed_loop_driver, compile_shared, generate, get
+from helpers import import_module, model_of, set_fields
 
 CORTEX_M4 = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
 PAPER_ALPHA = ["link2.m", "link3.m", "link1.Izz", "link2.Izz", "link3.Izz", "link2.mx", "link3.mx",
@@ -100,6 +101,142 @@ def test_paper_arm_cross_compiles_for_cortex_m4(root):
     sizes = subprocess.run([gcc.replace("gcc", "size"), *map(str, objects)], check=True,
                            capture_output=True, text=True).stdout
     assert re.search(r"canterbury_arm_control\.arm\.o", sizes)
+
+
+# -- the controller's workspace (NAME_control_work): the step's arrays, nothing between steps ---
+
+@lru_cache(maxsize=None)
+def host_controller(root):
+    """The paper's arm in double through ctypes, and its Python module: (CControl, py, model)."""
+    m = model_of("canterbury_arm")
+    made = generate(m, f"{root}/canterbury_host")
+    lib = compile_shared(made.outdir, ["canterbury_arm_model.c", "canterbury_arm_control.c"],
+                         "canterbury_host")
+    return CControl(lib, made.kernels), import_module(made.outdir / "canterbury_arm_control.py",
+                                                      "canterbury_host_control"), m
+
+
+def _controllers(c, py, m):
+    """Two controllers of the paper's arm: the full form (the estimator: the most workspace) and
+    the paper's adaptive law, each (params, theta0)."""
+    full = set_fields(c.default_params(), mode=py.MODE_FIXED_FULL, mu=0.92, dt=0.005,
+                      Kp=np.diag([420.0, 560.0, 16.8]), Kd=np.diag([12.0, 16.0, 0.48]))
+    adapt = [1 if n in PAPER_ALPHA else 0 for n in m.parameter_names]
+    gamma = [PAPER_GAMMA[PAPER_ALPHA.index(n)] if a else 0.0 for n, a in zip(m.parameter_names, adapt)]
+    adaptive = set_fields(c.default_params(), mode=py.MODE_ADAPTIVE, mu=0.92, dt=0.005,
+                          Kp=np.zeros((3, 3)), Kd=np.diag([22.7, 35.2, 0.97]), Lambda=np.eye(3),
+                          Gamma=gamma, adapt=adapt,
+                          alpha0=[0.0 if a else v for a, v in zip(adapt, m.parameter_values)])
+    return [(full, np.array([-np.pi / 8, np.pi / 4, 0.0])), (adaptive, np.array([np.pi / 4, np.pi / 4, 0.0]))]
+
+
+def _samples(c, py, theta0, n=120):
+    """(t, measurement, desired) of a joint quintic from theta0, the arm a little behind it with
+    its beams vibrating: the same inputs for every run of a controller."""
+    delta, move = np.array([0.3, 0.25, 0.4]), 0.4
+    traj = py.Trajectory(py.TRAJ_JOINT_QUINTIC, theta0, theta0 + delta, move)
+    out = []
+    for k in range(n):
+        t = 0.005 * k
+        _, des = py.trajectory_point(traj, t)
+        u = min(max((t - 0.01) / move, 0.0), 1.0)
+        theta = theta0 + (10 * u**3 - 15 * u**4 + 6 * u**5) * delta
+        thetadot = (30 * u**2 - 60 * u**3 + 30 * u**4) / move * delta
+        w = np.array([9.0, 14.0, 11.0, 17.0])
+        x = np.concatenate([theta, 1e-3 * np.sin(w * t), thetadot, 1e-3 * w * np.cos(w * t)])
+        meas = py.measure_ideal(x)
+        out.append((t, set_fields(c.Measurement(), theta=meas.theta, thetadot=meas.thetadot,
+                                  rho=meas.rho, rhodot=meas.rhodot, q_e=meas.q_e, q_edot=meas.q_edot),
+                    set_fields(c.Desired(), rho=des.rho, rhodot=des.rhodot, rhoddot=des.rhoddot)))
+    return out
+
+
+def _run(c, runs, workspaces, before_step=None):
+    """Step each controller of `runs` [(params, theta0, samples)] through its samples, the
+    controllers taking turns sample by sample, controller i in workspaces[i]; the torques and
+    the final estimates of each."""
+    states = []
+    for params, theta0, _ in runs:
+        status, state = c.init(params, theta0)
+        assert status == 0
+        states.append(state)
+    taus = [[] for _ in runs]
+    for k in range(len(runs[0][2])):
+        for i, (params, _, samples) in enumerate(runs):
+            if before_step:
+                before_step(workspaces[i])
+            t, meas, des = samples[k]
+            status, tau = c.step(params, states[i], t, meas, des, workspaces[i])
+            assert status == 0, (i, k, status)
+            taus[i].append(tau)
+    return [np.array(t) for t in taus], [get(s.alpha_hat) for s in states]
+
+
+def test_two_controllers_in_two_workspaces_interleaved_step_as_each_alone(tmp_path):
+    """The workspace is scratch for one call: two controllers taking turns, each in its own
+    workspace, give bit for bit the torques and estimates each gives alone; so do they sharing one
+    (nothing is carried between calls), and so does a workspace filled with NaN before every
+    step (nothing is read before the step writes it), which every step then overwrites (the
+    step's arrays are there)."""
+    c, py, m = host_controller(str(tmp_path))
+    runs = [(params, theta0, _samples(c, py, theta0)) for params, theta0 in _controllers(c, py, m)]
+    alone = [_run(c, [run], [c.Work()]) for run in runs]
+    apart = _run(c, runs, [c.Work(), c.Work()])
+    shared = c.Work()
+    together = _run(c, runs, [shared, shared])
+    nan = b"\xff" * ctypes.sizeof(c.Work)     # every double of it a NaN
+    written = []
+
+    def poison(work):
+        if written and bytes(work) == nan:
+            raise AssertionError("the step wrote nothing into its workspace")
+        ctypes.memmove(ctypes.addressof(work), nan, len(nan))
+        written.append(True)
+    poisoned = _run(c, runs, [c.Work(), c.Work()], before_step=poison)
+    for i in range(len(runs)):
+        tau_alone, alpha_alone = alone[i][0][0], alone[i][1][0]
+        assert np.abs(tau_alone).max() > 1.0    # the runs do work
+        for taus, alphas in (apart, together, poisoned):
+            assert np.array_equal(taus[i], tau_alone) and np.array_equal(alphas[i], alpha_alone)
+    # and the C is the Python controller's law along the same samples (which needs no workspace)
+    params, theta0, samples = runs[0]
+    p_py = py.ControlParams()
+    for name in ("mode", "mu", "dt"):
+        setattr(p_py, name, getattr(params, name))
+    p_py.Kp, p_py.Kd = get(params.Kp).reshape(3, 3), get(params.Kd).reshape(3, 3)
+    s_py = py.ControlState()
+    assert py.control_init(p_py, s_py, theta0) == 0
+    for k, (t, meas, des) in enumerate(samples):
+        _, tau_py = py.control_step(p_py, s_py, t, py.Measurement(
+            theta=get(meas.theta), thetadot=get(meas.thetadot), rho=get(meas.rho),
+            rhodot=get(meas.rhodot), q_e=get(meas.q_e), q_edot=get(meas.q_edot)),
+            py.Desired(get(des.rho), get(des.rhodot), get(des.rhoddot)))
+        assert np.abs(alone[0][0][0][k] - tau_py).max() <= 1e-12 * np.abs(tau_py).max()
+
+
+def test_the_control_step_chain_fits_the_stack_budget_on_a_cortex_m4(root):
+    """With its arrays in the workspace, control_step's deepest call chain on the Cortex-M4F (our
+    frames from GCC's .su and .ci, newlib's from the linked image, as bench/embedded.py sums them)
+    is within the benchmark's budget, and its own frame is smaller than its workspace by far."""
+    from helpers import ROOT
+    embedded = import_module(ROOT / "bench" / "embedded.py", "bench_embedded_budget")
+    out, _ = build(root, "float")
+    work = out / "cortex_m4"
+    work.mkdir(exist_ok=True)
+    objects = embedded.cross_compile(out, "canterbury_arm", work)
+    graph = embedded.CallGraph()
+    for ci in sorted(work.glob("*.ci")):
+        graph.add_ci(ci)
+    entry = "canterbury_arm_control_step"
+    image, _ = embedded.link(objects, work, [entry], work / "step.elf")
+    graph.add_disassembled(embedded.disassembly_frames(image))
+    size, path, problems = graph.deepest(entry)
+    assert not problems and size <= embedded.STACK_BUDGET, [(graph.name(t), graph.frames[t][0]) for t in path]
+    own = embedded.stack_usage(work.glob("*.su"))[entry][0]
+    # the workspace's size in float on the target: the same layout as the host's float mirror
+    from flexarm.sim.cstructs import control_work_struct
+    made = generate(model_of("canterbury_arm"), f"{root}/canterbury_float_sizes", real="float")
+    assert 4 * own < ctypes.sizeof(control_work_struct(made.kernels, "float"))
 
 
 # -- the measuring of bench/embedded.py (the budget itself is the benchmark's) ------------------

@@ -22,9 +22,10 @@ import flexarm
 from flexarm.cli import main
 from flexarm.fmu import build_fmu, write_fmu
 from flexarm.fmu.variables import task_names
-from flexarm.sim.run import plant_variant, simulate
+from flexarm.sim.run import simulate
+from flexarm.spec.variants import plant_variant
 from flexarm.spec.scenario import load_scenario
-from flexarm.tuning.defaults import default_scenario
+from flexarm.tuning.report import default_scenario
 
 from helpers import ALL_SPEC_IDS, ROOT, model_of
 

@@ -895,7 +895,7 @@ def test_fuzz_finding_3_tiny_beam_divides_by_zero(tmp_path, capsys):
 
 def test_fuzz_finding_4_isolated_modes_of_an_extreme_beam(tmp_path, capsys):
     """A flexible link of mass 1e308 (or length 5e-324): ValueError "array must not contain infs
-    or NaNs" from scipy in model.shapes.isolated_modes (mass 1e200: LinAlgError there): `check`
+    or NaNs" from scipy in the isolated beam's modes (model.shapes; mass 1e200: LinAlgError there): `check`
     and `generate` crash."""
     _spec_contract(tmp_path, capsys, _beam(mass="1e308"))
 

@@ -94,6 +94,7 @@ int main(void)
             {{
                 {p}_control_params par;
                 {p}_control_state st;
+                static {p}_control_work work;
                 {p}_measurement me;
                 {p}_desired de;
                 double theta0[{P}_NJ], tau[{P}_NJ];
@@ -120,7 +121,7 @@ int main(void)
                     fill(de.rho, 3, 0.2, 1);
                     fill(de.rhodot, 3, 0.0, 0);
                     fill(de.rhoddot, 3, 0.0, 0);
-                    status = {p}_control_step(&par, &st, 0.0, &me, &de, tau);
+                    status = {p}_control_step(&par, &st, &work, 0.0, &me, &de, tau);
                     if (!finite_all(tau, {P}_NJ) || (!isfinite(hostile) && status == 0)
                         || (status != 0 && st.steps != 0) || !finite_all(st.alpha_hat, {P}_NP)) {{
                         printf("control_step: x=%g mode=%d ctrl=%d status=%d\\n", hostile, mode, m, status);
@@ -183,6 +184,7 @@ int main(void)
     for (k = 0; k < 2; ++k) {
         canterbury_arm_control_params par;
         canterbury_arm_control_state st;
+        static canterbury_arm_control_work work;
         canterbury_arm_measurement me;
         canterbury_arm_desired de;
         double x[2 * CANTERBURY_ARM_NQ] = {0}, tau[3];
@@ -198,7 +200,7 @@ int main(void)
             de.rhodot[i] = 0;
             de.rhoddot[i] = 0;
         }
-        status = canterbury_arm_control_step(&par, &st, 0.0, &me, &de, tau);
+        status = canterbury_arm_control_step(&par, &st, &work, 0.0, &me, &de, tau);
         if (status != CANTERBURY_ARM_CONTROL_ERR_SINGULAR_JACOBIAN || tau[0] != 0 || tau[1] != 0 || tau[2] != 0) {
             printf("pose %d: status %d\\n", k, status);
             ++failures;

@@ -108,25 +108,36 @@ def _gravity_potential(m):
     return lambda q: float(f(q))
 
 
+def _accelerations(m, damping):
+    """One CasADi function (q, qd, tau) -> (qdd, dE/dt claimed by the energy balance) of the
+    model's own M, h, K, D and g: one call per right-hand side instead of four and a numpy solve
+    (the suite's slowest tests were the interpreter's, not the model's)."""
+    sx, n, nj = m.sx, m.n, m.nj
+    D = ca.DM(m.numeric().damping()) if damping else ca.DM.zeros(n, n)
+    q, qd, tau = ca.MX.sym("q", n), ca.MX.sym("qd", n), ca.MX.sym("tau", nj)
+    terms = ca.Function("terms", [sx.q, sx.qd], [sx.M, sx.h, sx.g])
+    M, h, g = terms(q, qd)
+    force = -h - ca.mtimes(D, qd) - ca.mtimes(ca.DM(m.numeric().stiffness()), q) - g
+    force = force + ca.vertcat(tau, ca.MX(n - nj, 1))
+    qdd = ca.solve(M, force)   # LU with partial pivoting at each call: M as evaluated, not simplified
+    power = -ca.dot(qd, ca.mtimes(D, qd)) + ca.dot(qd[:nj], tau)
+    return ca.Function("rhs", [q, qd, tau], [qdd, power])
+
+
 def _simulate(m, torque, damping, t_end, seed):
     num = m.numeric()
     K = num.stiffness()
-    D = num.damping() if damping else np.zeros((m.n, m.n))
     Vg = _gravity_potential(m)
     rng = np.random.default_rng(seed)
     q0 = np.concatenate([rng.uniform(-1, 1, m.nj), 0.01 * rng.standard_normal(m.ne)])
     qd0 = 0.5 * rng.standard_normal(m.n)
     n = m.n
+    accelerations = _accelerations(m, damping)
 
     def rhs(t, x):
         q, qd = x[:n], x[n:2 * n]
-        tau = torque(t)
-        M = num.mass_matrix(q)
-        force = -num.bias(q, qd) - D @ qd - K @ q - num.gravity(q)
-        force[:m.nj] += tau
-        qdd = np.linalg.solve(M, force)
-        power = -qd @ D @ qd + qd[:m.nj] @ tau    # dE/dt claimed by the energy balance
-        return np.concatenate([qd, qdd, [power]])
+        qdd, power = accelerations(q, qd, torque(t))
+        return np.concatenate([qd, np.asarray(qdd).ravel(), [float(power)]])
 
     x0 = np.concatenate([q0, qd0, [0.0]])
     sol = solve_ivp(rhs, (0.0, t_end), x0, method="DOP853", rtol=1e-12, atol=1e-12,

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import json
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -130,9 +131,15 @@ def _sympy_against_reference(m, with_bias):
             assert np.linalg.norm(h[0].ravel() - ref.bias(q, qd)) < VS_REFERENCE * _bias_scale(want_M, qd)
 
 
+@lru_cache(maxsize=1)
+def small_spatial():
+    """The small chain, derived once: its sympy model (M, C: half a minute) serves two tests."""
+    return flexarm.derive(load_spec_text(SMALL_SPATIAL))
+
+
 def test_sympy_path_equals_the_independent_reference():
     """Every term of the sympy path, and its regressor against the CasADi path's."""
-    m = flexarm.derive(load_spec_text(SMALL_SPATIAL))
+    m = small_spatial()
     _sympy_against_reference(m, with_bias=True)
     theta, thetadot, v, a, _ = m.rigid_symbols
     Y = sp.lambdify([list(theta), list(thetadot), list(v), list(a)], m.Y, cse=True)
@@ -144,7 +151,7 @@ def test_sympy_path_equals_the_independent_reference():
 
 def test_sympy_mdot_minus_2c_is_skew():
     """On the sympy model of the small chain: Mdot from sympy's diff of M, C from model.C."""
-    m = flexarm.derive(load_spec_text(SMALL_SPATIAL))
+    m = small_spatial()
     q, qd = m.symbols
     Mdot = sum((m.M.diff(q[k]) * qd[k] for k in range(1, m.n)), m.M.diff(q[0]) * qd[0])
     f = sp.lambdify([list(q), list(qd)], [Mdot, m.C], cse=True)

@@ -391,9 +391,10 @@ def test_output_that_is_not_writable_exits_2(tmp_path, capsys, no_work, monkeypa
 
 def _rows_before(spec, scenario, points):
     """The rows of the payload points as the sweep made them before runtime parameters: one arm
-    derived and built per payload (sim.run.plant_variant, the payload folded into its code)."""
+    derived and built per payload (spec.variants.plant_variant, the payload folded into its code)."""
     from flexarm.model import derive
-    from flexarm.sim.run import metrics, plant_variant, simulate
+    from flexarm.sim.run import metrics, simulate
+    from flexarm.spec.variants import plant_variant
     out = []
     for point in points:
         arm = derive(plant_variant(spec, point["payload_scale"], name=spec.name))

@@ -29,6 +29,7 @@ from flexarm.sim.verdict import energy_scale
 from flexarm.spec.scenario import load_scenario, load_scenario_text
 from flexarm.tuning import motion
 from flexarm.tuning.certificate import Grid, closed_loop, grid_point, spectral_radius
+from flexarm.tuning.defaults import tuned_defaults
 from flexarm.tuning.report import gains_of_scenario
 from flexarm.tuning.synthesis import tune
 
@@ -234,7 +235,7 @@ def test_the_spectral_radius_is_the_growth_rate_of_the_simulation(case):
 
 def test_generate_emits_the_tuned_gains_as_defaults(tmp_path):
     model = model_of("canterbury_arm")
-    d = model.controller_defaults
+    d = tuned_defaults(model)
     expected = tune(model.spec, model, 200.0, trajectory=motion.default_trajectory(model))
     assert d.certified
     assert np.allclose(np.reshape(d.Kp, (3, 3)), expected.gains.Kp)

@@ -26,7 +26,7 @@ from helpers import ROOT
 import flexarm
 from flexarm.cli import main
 from flexarm.cli.verify import format_verify
-from flexarm.sim.run import plant_variant
+from flexarm.spec.variants import plant_variant
 from flexarm.verify import checks
 from flexarm.verify.reference_spatial import SpatialReferenceModel
 

@@ -51,6 +51,7 @@ int main(void) {
     static ARM(desired) des[SETS];
     ARM(control_params) fixed, adaptive;
     ARM(control_state) sf, sa;
+    static ARM(control_work) work;   /* the controllers' workspace: the calls never overlap */
     const ARM(params) *P = &ARM(params_default);   /* the runtime parameters: the spec's */
     long k, N = BENCH_CALLS;
     int s, i;
@@ -76,7 +77,7 @@ int main(void) {
     TIME("jacobians", (ARM(jacobians)(P, bench_q[s], Jt, Je), sink = Jt[0]))
     TIME("rigid_regressor", (ARM(rigid_regressor)(P, bench_theta[s], bench_qd[s], bench_qd[(s + 1) & (SETS - 1)], bench_qd[(s + 2) & (SETS - 1)], Y), sink = Y[0]))
     TIME("forward_dynamics", (sink = ARM(forward_dynamics)(P, bench_q[s], bench_qd[s], bench_qd[(s + 3) & (SETS - 1)], qdd) + qdd[0]))
-    TIME("control_step_fixed", (sink = ARM(control_step)(&fixed, &sf, 0.0, &meas[s], &des[s], tau) + tau[0]))
-    TIME("control_step_adaptive", (sink = ARM(control_step)(&adaptive, &sa, 0.0, &meas[s], &des[s], tau) + tau[0]))
+    TIME("control_step_fixed", (sink = ARM(control_step)(&fixed, &sf, &work, 0.0, &meas[s], &des[s], tau) + tau[0]))
+    TIME("control_step_adaptive", (sink = ARM(control_step)(&adaptive, &sa, &work, 0.0, &meas[s], &des[s], tau) + tau[0]))
     return 0;
 }

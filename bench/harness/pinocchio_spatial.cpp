@@ -25,7 +25,11 @@
 // With the argument "check" it times nothing and prints "check arm quantity value" lines: the
 // worst difference over the sample states, relative to max(1, |Pinocchio's largest entry|), of
 // M - crba, h + g - nonLinearEffects and forward dynamics - aba on each rigid arm, and the
-// number of failed forward dynamics of every arm.
+// number of failed forward dynamics of every arm. With the argument "count", run under
+// valgrind --tool=callgrind, it times nothing: each timing's calls, once over the BENCH_SETS
+// states after a warm-up pass, are bracketed by callgrind's client requests (zero the counters,
+// then dump them named "arm/timing"), so that each dump holds the instructions of exactly those
+// calls, the same on a loaded machine as on an idle one.
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -40,12 +44,32 @@
 
 #include "bench_config.h"
 
+#if defined(__has_include)
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define BENCH_HAVE_CALLGRIND 1
+#endif
+#endif
+#ifndef BENCH_HAVE_CALLGRIND   // no valgrind headers: "count" counts nothing
+#define CALLGRIND_ZERO_STATS
+#define CALLGRIND_DUMP_STATS_AT(name) ((void)(name))
+#endif
+
 using namespace pinocchio;
 
 static volatile double sink;
+static bool counting = false;   // "count": callgrind's counters around each timing's calls
 
 template <class F>
 static void bench(int round, const std::string &arm, const char *name, F &&call) {
+    if (counting) {
+        for (int s = 0; s < BENCH_SETS; ++s) call(s);   // the warm-up pass: caches, first-call paths
+        const std::string label = arm + "/" + name;   // alive until the dump has read it
+        CALLGRIND_ZERO_STATS;
+        for (int s = 0; s < BENCH_SETS; ++s) call(s);
+        CALLGRIND_DUMP_STATS_AT(label.c_str());
+        return;
+    }
     const long N = BENCH_CALLS;
     auto t0 = std::chrono::steady_clock::now();
     for (long k = 0; k < N; ++k) call(int(k & (BENCH_SETS - 1)));
@@ -201,6 +225,12 @@ int main(int argc, char **argv) {
     if (argc > 1 && std::strcmp(argv[1], "check") == 0) {
         BENCH_RIGID_ARMS(CHECK)
         BENCH_FLEXIBLE_ARMS(CHECK)
+        return 0;
+    }
+    if (argc > 1 && std::strcmp(argv[1], "count") == 0) {
+        counting = true;
+        int r = 0;
+        BENCH_TURNS(ROUND)
         return 0;
     }
     // round after round, every arm in turn: the ratios of a round are measured under one load

@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
-<!-- Made by: python bench/pinocchio_spatial.py --write-specs (random7_urdf, numpy
-     default_rng(7)): a random 7-joint spatial arm for the Pinocchio benchmark. -->
+<!-- Made by: python bench/pinocchio_spatial.py, option write-specs (random7_urdf,
+     numpy default_rng(7)): a random 7-joint spatial arm for the Pinocchio benchmark
+     (no double hyphen: XML comments may not hold one). -->
 <robot name="random7">
   <link name="base"/>
   <link name="link1">

@@ -23,12 +23,12 @@ static const double canterbury_arm_default_Kn[CANTERBURY_ARM_NJ] = { 0.0, 0.0, 0
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double canterbury_arm_K_ee[CANTERBURY_ARM_NE * CANTERBURY_ARM_NE] = {
-    7757.737915768147,  0.0, 0.0, 0.0, 0.0, 304676.99702553765, 0.0, 0.0, 0.0, 0.0,
-    13364.417874546956, 0.0, 0.0, 0.0, 0.0, 524873.4552807075
+    7757.737915768148, 0.0, 0.0, 0.0, 0.0, 304676.99702553754, 0.0, 0.0, 0.0, 0.0,
+    13364.41787454695, 0.0, 0.0, 0.0, 0.0, 524873.4552807075
 };
 static const double canterbury_arm_D_ee[CANTERBURY_ARM_NE * CANTERBURY_ARM_NE] = {
-    0.7678463919289972, 0.0, 0.0, 0.0, 0.0, 4.812011198443006, 0.0, 0.0, 0.0, 0.0,
-    0.9248366039312049, 0.0, 0.0, 0.0, 0.0, 5.795852063153893
+    0.7678463919289973, 0.0, 0.0, 0.0, 0.0, 4.812011198443002, 0.0, 0.0, 0.0, 0.0,
+    0.9248366039312051, 0.0, 0.0, 0.0, 0.0, 5.795852063153896
 };
 
 /* Inverse kinematics, closed form: wrist point, then the 2R triangle: the rigid chain's geometry. */
@@ -58,16 +58,17 @@ const double canterbury_arm_gauge_positions[CANTERBURY_ARM_NB > 0 ? CANTERBURY_A
 
 /* Per beam, the least-squares fit of eq. 51: (u(L), u'(L)) = G curvature. */
 static const double canterbury_arm_gauge_fit[CANTERBURY_ARM_NB][2][CANTERBURY_ARM_GAUGES] = {
-    { { 0.051221333333333355, 0.025610666666666674, -2.7236550393734765e-17 },
-      { 0.13066666666666665, 0.13066666666666668, 0.1306666666666666 } }, /* b2 */
-    { { 0.035643, 0.017821499999999994, -5.460680125092168e-18 },
-      { 0.1090000000000001, 0.10899999999999996, 0.10899999999999989 } }, /* b5 */
+    { { 0.051221333333333334, 0.02561066666666667, -1.2089095157029479e-18 },
+      { 0.13066666666666668, 0.13066666666666668, 0.13066666666666665 } }, /* b2 */
+    { { 0.035643, 0.017821500000000004, -5.042262903505919e-19 },
+      { 0.10900000000000001, 0.109, 0.109 } }, /* b5 */
 };
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define CANTERBURY_ARM_IK FLEXARM_IK_PLANAR3
 #define CANTERBURY_ARM_RUNTIME_ELASTIC 0
 #define CANTERBURY_ARM_GRAVITY 0
+#define CANTERBURY_ARM_TASK_ALL 1 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) canterbury_arm_##name
 #define FLEXARM_ARM_MACRO(name) CANTERBURY_ARM_##name
 #include "flexarm_control.c"

@@ -151,6 +151,142 @@ typedef struct {
     int moves;
 } canterbury_arm_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside canterbury_arm_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[CANTERBURY_ARM_NT * CANTERBURY_ARM_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT];
+    /* their row order */
+    int perm[CANTERBURY_ARM_NT];
+} canterbury_arm_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in canterbury_arm_control_work for canterbury_arm_control_step, on the stack of canterbury_arm_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[CANTERBURY_ARM_NPOSE];
+    /* its pose error */
+    double err[CANTERBURY_ARM_NV];
+    /* the error's task rows */
+    double r[CANTERBURY_ARM_NT];
+    /* J_theta(theta, 0) */
+    double J3[CANTERBURY_ARM_NV * CANTERBURY_ARM_NJ];
+    /* its task rows */
+    double J[CANTERBURY_ARM_NT * CANTERBURY_ARM_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[CANTERBURY_ARM_NT];
+    /* the LU solve's */
+    double work[CANTERBURY_ARM_NT];
+    /* J^T y */
+    double step[CANTERBURY_ARM_NJ];
+    /* the LU's row order */
+    int perm[CANTERBURY_ARM_NT];
+} canterbury_arm_ik_work;
+
+/* The workspace of canterbury_arm_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(canterbury_arm_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside canterbury_arm_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[CANTERBURY_ARM_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[CANTERBURY_ARM_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[CANTERBURY_ARM_NT];
+    /* mu-tip position error */
+    double e[CANTERBURY_ARM_NT];
+    /* mu-tip rate error */
+    double edot[CANTERBURY_ARM_NT];
+    /* task-space feedback */
+    double fb[CANTERBURY_ARM_NT];
+    /* J_t^+T u */
+    double z[CANTERBURY_ARM_NT];
+    /* desired (or reference) task rate */
+    double rd_task[CANTERBURY_ARM_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[CANTERBURY_ARM_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[CANTERBURY_ARM_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[CANTERBURY_ARM_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[CANTERBURY_ARM_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[CANTERBURY_ARM_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[CANTERBURY_ARM_NJ];
+    /* feedforward torque */
+    double tau_ff[CANTERBURY_ARM_NJ];
+    /* feedback torque */
+    double tau_fb[CANTERBURY_ARM_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[CANTERBURY_ARM_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[CANTERBURY_ARM_NPOSE];
+    /* its rate */
+    double rhodot_r[CANTERBURY_ARM_NV];
+    /* the estimator's next q_ed */
+    double q_next[CANTERBURY_ARM_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[CANTERBURY_ARM_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[CANTERBURY_ARM_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[CANTERBURY_ARM_NPOSE];
+    /* its rate */
+    double rhodot_mu[CANTERBURY_ARM_NV];
+    /* J_e q_ed */
+    double shift[CANTERBURY_ARM_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[CANTERBURY_ARM_NV];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[CANTERBURY_ARM_NT * CANTERBURY_ARM_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[CANTERBURY_ARM_NT * CANTERBURY_ARM_NJ];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[CANTERBURY_ARM_NT * CANTERBURY_ARM_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    canterbury_arm_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    canterbury_arm_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[CANTERBURY_ARM_NP];
+    /* the adapted estimates */
+    double alpha_next[CANTERBURY_ARM_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[CANTERBURY_ARM_NJ * CANTERBURY_ARM_NP];
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[CANTERBURY_ARM_NJ * CANTERBURY_ARM_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[CANTERBURY_ARM_NJ];
+    /* the LU solves' */
+    double lu_work[CANTERBURY_ARM_NQ];
+    /* M_tt^-1 M_te */
+    double X[CANTERBURY_ARM_NJ * CANTERBURY_ARM_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[CANTERBURY_ARM_NE1 * CANTERBURY_ARM_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[CANTERBURY_ARM_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[CANTERBURY_ARM_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[CANTERBURY_ARM_NE1];
+    /* the row order of M_tt's LU */
+    int perm_t[CANTERBURY_ARM_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[CANTERBURY_ARM_NE1];
+} canterbury_arm_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *canterbury_arm_status_string(int status);
 
@@ -174,10 +310,12 @@ int canterbury_arm_control_init(const canterbury_arm_control_params *p,
                                 canterbury_arm_control_state *s,
                                 const double theta0[CANTERBURY_ARM_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int canterbury_arm_control_step(const canterbury_arm_control_params *p,
-                                canterbury_arm_control_state *s, double t,
-                                const canterbury_arm_measurement *m,
+                                canterbury_arm_control_state *s, canterbury_arm_control_work *w,
+                                double t, const canterbury_arm_measurement *m,
                                 const canterbury_arm_desired *d, double tau[CANTERBURY_ARM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (closed form: wrist point, then the 2R triangle), the solution
@@ -204,6 +342,7 @@ int canterbury_arm_plant_dynamics(void *context, double t, const double *x, cons
 typedef struct {
     const canterbury_arm_control_params *params;
     canterbury_arm_control_state *state;
+    canterbury_arm_control_work *work;
     const canterbury_arm_trajectory *trajectory;
 } canterbury_arm_loop;
 int canterbury_arm_loop_controller(void *context, double t, const double *x, double *u);

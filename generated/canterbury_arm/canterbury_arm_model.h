@@ -71,20 +71,20 @@ extern const canterbury_arm_params canterbury_arm_params_default;
    canterbury_arm_rigid_parameters(p, alpha). */
 extern const char *const canterbury_arm_param_names[CANTERBURY_ARM_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[7]. Out: M[7x7 row-major]. 649 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[7]. Out: M[7x7 row-major]. 376 arithmetic operations. By the composite-inertia recursion (O(n^2)), 376 operations against 649 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void canterbury_arm_mass_matrix(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
                                 double M[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[7], qd[7]. Out: h[7]. 418 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[7], qd[7]. Out: h[7]. 418 arithmetic operations. By automatic differentiation of the kinetic energy, 418 operations: the only route of this chain. */
 void canterbury_arm_bias(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
                          const double qd[CANTERBURY_ARM_NQ], double h[CANTERBURY_ARM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[7], qd[7]. Out: C[7x7 row-major]. 2274 arithmetic operations. */
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[7], qd[7]. Out: C[7x7 row-major]. 2246 arithmetic operations. */
 void canterbury_arm_coriolis(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
                              const double qd[CANTERBURY_ARM_NQ],
                              double C[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[7]. Out: g[7]. 0 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[7]. Out: g[7]. 0 arithmetic operations. By automatic differentiation of the gravity potential, 0 operations: the only route of this chain. */
 void canterbury_arm_gravity(const canterbury_arm_params *p, const double q[CANTERBURY_ARM_NQ],
                             double g[CANTERBURY_ARM_NQ]);
 
@@ -161,7 +161,7 @@ void canterbury_arm_tip_pose_from_beam_tips(const canterbury_arm_params *p,
                                             const double tips[2 * CANTERBURY_ARM_NB],
                                             double rho[3]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 1116 operations against 1343 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the mass matrix's LDL^T factorisation (O(n^3)), 1070 operations against 1116 for the articulated-body recursion (O(n)): chosen for fewer operations.
    In: p, q[7], qd[7], tau[3]. Out: qdd[7] (zero on failure). Returns CANTERBURY_ARM_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

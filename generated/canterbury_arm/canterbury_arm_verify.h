@@ -12,7 +12,7 @@ extern "C" {
    the paper's section 3 and Theorem 1's storage, where the task Jacobian is square. */
 #define CANTERBURY_ARM_HAS_PAYLOAD_DOMINATED 1
 
-/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: p (the runtime parameters), x[14], tau[3]. Out: xdot[14]. 1955 arithmetic operations. */
+/* payload-dominated model, eqs. 6 and 8-9: xdot(x, tau). In: p (the runtime parameters), x[14], tau[3]. Out: xdot[14]. 1945 arithmetic operations. */
 void canterbury_arm_payload_dominated_dynamics(const canterbury_arm_params *p,
                                                const double x[2 * CANTERBURY_ARM_NQ],
                                                const double tau[CANTERBURY_ARM_NJ],

@@ -17,6 +17,10 @@
 #define RK4_WORK                                                                                   \
     (5 * 2 * CANTERBURY_ARM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static canterbury_arm_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * CANTERBURY_ARM_NQ], canterbury_arm_measurement *m)
 {
@@ -54,14 +58,12 @@ int main(void)
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
     static const double Kp[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
-        889.0281938937081,  307.01295011447326, 1.3734029945873028,
-        307.0129501144732,  662.109468306934,   21.49090650801318,
-        1.3734029945872863, 21.49090650801318,  22.543511501535267
+        889.0281939, 307.0129501, 1.373402995, 307.0129501, 662.1094683,
+        21.49090651, 1.373402995, 21.49090651, 22.5435115
     };
     static const double Kd[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
-        198.09052424874105,  68.40768004552145, 0.3060174256240931,
-        68.40768004552145,   147.5291926485932, 4.788537603186513,
-        0.30601742562408946, 4.788537603186513, 5.023075806165667
+        198.0905242, 68.40768005,  0.3060174256, 68.40768005, 147.5291926,
+        4.788537603, 0.3060174256, 4.788537603,  5.023075806
     };
     canterbury_arm_control_default_params(&p);
     p.mode = CANTERBURY_ARM_MODE_FIXED;
@@ -91,7 +93,7 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = canterbury_arm_trajectory_point(&tr, t, &d)) != CANTERBURY_ARM_CONTROL_OK
-            || (status = canterbury_arm_control_step(&p, &s, t, &m, &d, tau))
+            || (status = canterbury_arm_control_step(&p, &s, &control_work, t, &m, &d, tau))
                    != CANTERBURY_ARM_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != CANTERBURY_ARM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, canterbury_arm_status_string(status));

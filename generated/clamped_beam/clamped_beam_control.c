@@ -17,10 +17,10 @@ static const double clamped_beam_default_Kn[CLAMPED_BEAM_NJ] = { 0.0 };
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double clamped_beam_K_ee[CLAMPED_BEAM_NE * CLAMPED_BEAM_NE] = {
-    3738.3786825818374, 0.0, 0.0, 0.0, 146820.8907184434, 0.0, 0.0, 0.0, 1151099.5909567745
+    3738.3786825818397, 0.0, 0.0, 0.0, 146820.89071844338, 0.0, 0.0, 0.0, 1151099.5909567748
 };
 static const double clamped_beam_D_ee[CLAMPED_BEAM_NE * CLAMPED_BEAM_NE] = {
-    0.6028021300119585, 0.0, 0.0, 0.0, 3.777696464491649, 0.0, 0.0, 0.0, 10.577659487854511
+    0.602802130011959, 0.0, 0.0, 0.0, 3.777696464491648, 0.0, 0.0, 0.0, 10.57765948785451
 };
 
 const double clamped_beam_gauge_positions[CLAMPED_BEAM_NB > 0 ? CLAMPED_BEAM_NB : 1]
@@ -30,14 +30,15 @@ const double clamped_beam_gauge_positions[CLAMPED_BEAM_NB > 0 ? CLAMPED_BEAM_NB 
 
 /* Per beam, the least-squares fit of eq. 51: (u(L), u'(L)) = G curvature. */
 static const double clamped_beam_gauge_fit[CLAMPED_BEAM_NB][2][CLAMPED_BEAM_GAUGES] = {
-    { { 0.08333333333333337, 0.04166666666666666, -1.3877787807814457e-17 },
-      { 0.16666666666666674, 0.16666666666666663, 0.16666666666666663 } }, /* beam */
+    { { 0.08333333333333333, 0.041666666666666664, 6.018531076210112e-36 },
+      { 0.16666666666666666, 0.16666666666666666, 0.16666666666666666 } }, /* beam */
 };
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define CLAMPED_BEAM_IK FLEXARM_IK_ANGLE
 #define CLAMPED_BEAM_RUNTIME_ELASTIC 0
 #define CLAMPED_BEAM_GRAVITY 0
+#define CLAMPED_BEAM_TASK_ALL 0 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) clamped_beam_##name
 #define FLEXARM_ARM_MACRO(name) CLAMPED_BEAM_##name
 #include "flexarm_control.c"

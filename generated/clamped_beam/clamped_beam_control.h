@@ -151,6 +151,150 @@ typedef struct {
     int moves;
 } clamped_beam_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside clamped_beam_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[CLAMPED_BEAM_NT * CLAMPED_BEAM_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT];
+    /* their row order */
+    int perm[CLAMPED_BEAM_NT];
+} clamped_beam_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in clamped_beam_control_work for clamped_beam_control_step, on the stack of clamped_beam_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[CLAMPED_BEAM_NPOSE];
+    /* its pose error */
+    double err[CLAMPED_BEAM_NV];
+    /* the error's task rows */
+    double r[CLAMPED_BEAM_NT];
+    /* J_theta(theta, 0) */
+    double J3[CLAMPED_BEAM_NV * CLAMPED_BEAM_NJ];
+    /* its task rows */
+    double J[CLAMPED_BEAM_NT * CLAMPED_BEAM_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[CLAMPED_BEAM_NT];
+    /* the LU solve's */
+    double work[CLAMPED_BEAM_NT];
+    /* J^T y */
+    double step[CLAMPED_BEAM_NJ];
+    /* the LU's row order */
+    int perm[CLAMPED_BEAM_NT];
+} clamped_beam_ik_work;
+
+/* The workspace of clamped_beam_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(clamped_beam_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside clamped_beam_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[CLAMPED_BEAM_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[CLAMPED_BEAM_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[CLAMPED_BEAM_NT];
+    /* mu-tip position error */
+    double e[CLAMPED_BEAM_NT];
+    /* mu-tip rate error */
+    double edot[CLAMPED_BEAM_NT];
+    /* task-space feedback */
+    double fb[CLAMPED_BEAM_NT];
+    /* J_t^+T u */
+    double z[CLAMPED_BEAM_NT];
+    /* desired (or reference) task rate */
+    double rd_task[CLAMPED_BEAM_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[CLAMPED_BEAM_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[CLAMPED_BEAM_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[CLAMPED_BEAM_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[CLAMPED_BEAM_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[CLAMPED_BEAM_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[CLAMPED_BEAM_NJ];
+    /* feedforward torque */
+    double tau_ff[CLAMPED_BEAM_NJ];
+    /* feedback torque */
+    double tau_fb[CLAMPED_BEAM_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[CLAMPED_BEAM_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[CLAMPED_BEAM_NPOSE];
+    /* its rate */
+    double rhodot_r[CLAMPED_BEAM_NV];
+    /* the estimator's next q_ed */
+    double q_next[CLAMPED_BEAM_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[CLAMPED_BEAM_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[CLAMPED_BEAM_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[CLAMPED_BEAM_NPOSE];
+    /* its rate */
+    double rhodot_mu[CLAMPED_BEAM_NV];
+    /* J_e q_ed */
+    double shift[CLAMPED_BEAM_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[CLAMPED_BEAM_NV];
+    /* J_theta(theta_t, 0), then J_theta(theta, 0) */
+    double J3[CLAMPED_BEAM_NV * CLAMPED_BEAM_NJ];
+    /* d/dt J_theta(theta_t, 0) */
+    double Jdot3[CLAMPED_BEAM_NV * CLAMPED_BEAM_NJ];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[CLAMPED_BEAM_NT * CLAMPED_BEAM_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[CLAMPED_BEAM_NT * CLAMPED_BEAM_NJ];
+    /* the full form's J_theta(theta, q_e) */
+    double Jth3[CLAMPED_BEAM_NV * CLAMPED_BEAM_NJ];
+    /* J_e(theta, q_e) */
+    double Je_full[CLAMPED_BEAM_NV * CLAMPED_BEAM_NE1];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[CLAMPED_BEAM_NT * CLAMPED_BEAM_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    clamped_beam_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    clamped_beam_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[CLAMPED_BEAM_NP];
+    /* the adapted estimates */
+    double alpha_next[CLAMPED_BEAM_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[CLAMPED_BEAM_NJ * CLAMPED_BEAM_NP];
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[CLAMPED_BEAM_NJ * CLAMPED_BEAM_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[CLAMPED_BEAM_NJ];
+    /* the LU solves' */
+    double lu_work[CLAMPED_BEAM_NQ];
+    /* M_tt^-1 M_te */
+    double X[CLAMPED_BEAM_NJ * CLAMPED_BEAM_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[CLAMPED_BEAM_NE1 * CLAMPED_BEAM_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[CLAMPED_BEAM_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[CLAMPED_BEAM_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[CLAMPED_BEAM_NE1];
+    /* the row order of M_tt's LU */
+    int perm_t[CLAMPED_BEAM_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[CLAMPED_BEAM_NE1];
+} clamped_beam_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *clamped_beam_status_string(int status);
 
@@ -172,10 +316,13 @@ void clamped_beam_control_default_params(clamped_beam_control_params *p);
 int clamped_beam_control_init(const clamped_beam_control_params *p, clamped_beam_control_state *s,
                               const double theta0[CLAMPED_BEAM_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int clamped_beam_control_step(const clamped_beam_control_params *p, clamped_beam_control_state *s,
-                              double t, const clamped_beam_measurement *m,
-                              const clamped_beam_desired *d, double tau[CLAMPED_BEAM_NJ]);
+                              clamped_beam_control_work *w, double t,
+                              const clamped_beam_measurement *m, const clamped_beam_desired *d,
+                              double tau[CLAMPED_BEAM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (phi = theta_1), the solution
    nearest theta_warm. */
@@ -201,6 +348,7 @@ int clamped_beam_plant_dynamics(void *context, double t, const double *x, const 
 typedef struct {
     const clamped_beam_control_params *params;
     clamped_beam_control_state *state;
+    clamped_beam_control_work *work;
     const clamped_beam_trajectory *trajectory;
 } clamped_beam_loop;
 int clamped_beam_loop_controller(void *context, double t, const double *x, double *u);

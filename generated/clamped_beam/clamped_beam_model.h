@@ -58,20 +58,20 @@ extern const clamped_beam_params clamped_beam_params_default;
    clamped_beam_rigid_parameters(p, alpha). */
 extern const char *const clamped_beam_param_names[CLAMPED_BEAM_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[4]. Out: M[4x4 row-major]. 139 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[4]. Out: M[4x4 row-major]. 133 arithmetic operations. By the composite-inertia recursion (O(n^2)), 133 operations against 136 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void clamped_beam_mass_matrix(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                               double M[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[4], qd[4]. Out: h[4]. 137 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[4], qd[4]. Out: h[4]. 137 arithmetic operations. By automatic differentiation of the kinetic energy, 137 operations: the only route of this chain. */
 void clamped_beam_bias(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                        const double qd[CLAMPED_BEAM_NQ], double h[CLAMPED_BEAM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[4], qd[4]. Out: C[4x4 row-major]. 435 arithmetic operations. */
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[4], qd[4]. Out: C[4x4 row-major]. 420 arithmetic operations. */
 void clamped_beam_coriolis(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                            const double qd[CLAMPED_BEAM_NQ],
                            double C[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[4]. Out: g[4]. 0 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[4]. Out: g[4]. 0 arithmetic operations. By automatic differentiation of the gravity potential, 0 operations: the only route of this chain. */
 void clamped_beam_gravity(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                           double g[CLAMPED_BEAM_NQ]);
 
@@ -90,7 +90,7 @@ void clamped_beam_rigid_parameters(const clamped_beam_params *p, double alpha[CL
 void clamped_beam_tip_pose(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                            double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[4]. Out: J_theta[3x1 row-major], J_e[3x3 row-major]. 49 arithmetic operations. */
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[4]. Out: J_theta[3x1 row-major], J_e[3x3 row-major]. 43 arithmetic operations. */
 void clamped_beam_jacobians(const clamped_beam_params *p, const double q[CLAMPED_BEAM_NQ],
                             double J_theta[3 * CLAMPED_BEAM_NJ], double J_e[3 * CLAMPED_BEAM_NE]);
 
@@ -141,7 +141,7 @@ void clamped_beam_tip_pose_from_beam_tips(const clamped_beam_params *p,
                                           const double theta[CLAMPED_BEAM_NJ],
                                           const double tips[2 * CLAMPED_BEAM_NB], double rho[3]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 339 operations against 342 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 331 operations against 337 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
    In: p, q[4], qd[4], tau[1]. Out: qdd[4] (zero on failure). Returns CLAMPED_BEAM_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

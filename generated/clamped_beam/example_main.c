@@ -17,6 +17,10 @@
 #define RK4_WORK                                                                                   \
     (5 * 2 * CLAMPED_BEAM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static clamped_beam_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * CLAMPED_BEAM_NQ], clamped_beam_measurement *m)
 {
@@ -51,8 +55,8 @@ int main(void)
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
-    static const double Kp[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT] = { 19.709599988975448 };
-    static const double Kd[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT] = { 4.391632370453172 };
+    static const double Kp[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT] = { 19.70959999 };
+    static const double Kd[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT] = { 4.39163237 };
     clamped_beam_control_default_params(&p);
     p.mode = CLAMPED_BEAM_MODE_FIXED;
     p.mu = (double)0.9;
@@ -81,7 +85,7 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = clamped_beam_trajectory_point(&tr, t, &d)) != CLAMPED_BEAM_CONTROL_OK
-            || (status = clamped_beam_control_step(&p, &s, t, &m, &d, tau))
+            || (status = clamped_beam_control_step(&p, &s, &control_work, t, &m, &d, tau))
                    != CLAMPED_BEAM_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != CLAMPED_BEAM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, clamped_beam_status_string(status));

@@ -17,6 +17,10 @@
 #define RK4_WORK                                                                                   \
     (5 * 2 * FIVE_JOINT_ARM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static five_joint_arm_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * FIVE_JOINT_ARM_NQ], five_joint_arm_measurement *m)
 {
@@ -56,14 +60,12 @@ int main(void)
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
     static const double Kp[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
-        207.2375090712445,  -14.153890728620478, 1.5795483965198585,
-        -14.15389072862051, 234.81891818021296,  2.3843052688726045,
-        1.5795483965198511, 2.3843052688726023,  4.838694689788756
+        207.2375091, -14.15389073, 1.579548397, -14.15389073, 234.8189182,
+        2.384305269, 1.579548397,  2.384305269, 4.83869469
     };
     static const double Kd[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
-        46.17602354783608,   -3.153726342819496, 0.35195010922261766,
-        -3.1537263428195033, 52.32162818382111,  0.5312635571335759,
-        0.351950109222616,   0.5312635571335753, 1.07814304918934
+        46.17602355,  -3.153726343, 0.3519501092, -3.153726343, 52.32162818,
+        0.5312635571, 0.3519501092, 0.5312635571, 1.078143049
     };
     five_joint_arm_control_default_params(&p);
     p.mode = FIVE_JOINT_ARM_MODE_FIXED;
@@ -93,7 +95,7 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = five_joint_arm_trajectory_point(&tr, t, &d)) != FIVE_JOINT_ARM_CONTROL_OK
-            || (status = five_joint_arm_control_step(&p, &s, t, &m, &d, tau))
+            || (status = five_joint_arm_control_step(&p, &s, &control_work, t, &m, &d, tau))
                    != FIVE_JOINT_ARM_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != FIVE_JOINT_ARM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, five_joint_arm_status_string(status));

@@ -24,7 +24,7 @@ static const double five_joint_arm_default_Kn[FIVE_JOINT_ARM_NJ] = { 22.91, 13.3
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] = {
-    4578.65309938007,
+    4578.653099380071,
     0.0,
     0.0,
     0.0,
@@ -34,7 +34,7 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    179821.7846345818,
+    179821.78463458188,
     0.0,
     0.0,
     0.0,
@@ -44,7 +44,7 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    1409831.9505153527,
+    1409831.9505153524,
     0.0,
     0.0,
     0.0,
@@ -54,7 +54,7 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    7168.460129426748,
+    7168.460129426644,
     0.0,
     0.0,
     0.0,
@@ -64,7 +64,7 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    15882.615845388058,
+    15882.615845388184,
     0.0,
     0.0,
     0.0,
@@ -74,7 +74,7 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    203340.51950423434,
+    203340.51950423903,
     0.0,
     0.0,
     0.0,
@@ -84,9 +84,9 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    1874.9999999999993,
+    1874.9999999999998,
     2812.4999999999995,
-    3749.9999999999886,
+    3749.9999999999995,
     0.0,
     0.0,
     0.0,
@@ -94,20 +94,20 @@ static const double five_joint_arm_K_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     2812.4999999999995,
-    5624.999999999985,
-    8437.499999999947,
+    5624.999999999999,
+    8437.499999999998,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    3749.9999999999886,
-    8437.499999999947,
-    13499.999999999885
+    3749.9999999999995,
+    8437.499999999998,
+    13499.999999999998
 };
 static const double five_joint_arm_D_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] = {
-    0.8006318966374062,
+    0.800631896637406,
     0.0,
     0.0,
     0.0,
@@ -117,7 +117,7 @@ static const double five_joint_arm_D_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    5.017474449246499,
+    5.0174744492464995,
     0.0,
     0.0,
     0.0,
@@ -127,7 +127,7 @@ static const double five_joint_arm_D_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    14.049073744277576,
+    14.049073744277567,
     0.0,
     0.0,
     0.0,
@@ -137,27 +137,27 @@ static const double five_joint_arm_D_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    0.7302062366033217,
-    0.6358382454583386,
-    0.1823697001261173,
+    0.730206236603317,
+    0.6358382454583393,
+    0.1823697001261121,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.6358382454583386,
-    0.8025591698038625,
-    0.787219316569254,
+    0.6358382454583393,
+    0.8025591698038614,
+    0.787219316569264,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.18236970012611736,
-    0.787219316569254,
-    3.384762014538747,
+    0.1823697001261121,
+    0.787219316569264,
+    3.384762014538783,
     0.0,
     0.0,
     0.0,
@@ -167,27 +167,27 @@ static const double five_joint_arm_D_ee[FIVE_JOINT_ARM_NE * FIVE_JOINT_ARM_NE] =
     0.0,
     0.0,
     0.0,
-    0.2479663934803378,
-    0.22600303681676334,
-    0.20877548217134834,
+    0.2479663934803425,
+    0.22600303681676984,
+    0.20877548217135936,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.22600303681676334,
-    0.2406280825807867,
-    0.2474501228292006,
+    0.22600303681676984,
+    0.24062808258079244,
+    0.24745012282921053,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.20877548217134834,
-    0.2474501228292006,
-    0.27467764489472746
+    0.20877548217135936,
+    0.24745012282921053,
+    0.27467764489474716
 };
 
 const double five_joint_arm_gauge_positions[FIVE_JOINT_ARM_NB > 0 ? FIVE_JOINT_ARM_NB : 1]
@@ -199,18 +199,19 @@ const double five_joint_arm_gauge_positions[FIVE_JOINT_ARM_NB > 0 ? FIVE_JOINT_A
 
 /* Per beam, the least-squares fit of eq. 51: (u(L), u'(L)) = G curvature. */
 static const double five_joint_arm_gauge_fit[FIVE_JOINT_ARM_NB][2][FIVE_JOINT_ARM_GAUGES] = {
-    { { 0.12000000000000009, 0.060000000000000005, -1.1170077208867548e-16 },
-      { 0.20000000000000018, 0.2, 0.1999999999999998 } }, /* beam1 */
-    { { 0.08333333333333337, 0.04166666666666666, -1.3877787807814457e-17 },
-      { 0.16666666666666674, 0.16666666666666663, 0.16666666666666663 } }, /* beam2 */
-    { { 0.053333333333333385, 0.026666666666666665, -2.984649564533962e-17 },
-      { 0.13333333333333341, 0.13333333333333333, 0.13333333333333328 } }, /* beam4 */
+    { { 0.12, 0.05999999999999999, 1.8503717077085946e-18 },
+      { 0.19999999999999998, 0.19999999999999998, 0.2 } }, /* beam1 */
+    { { 0.08333333333333333, 0.041666666666666664, 6.018531076210112e-36 },
+      { 0.16666666666666666, 0.16666666666666666, 0.16666666666666666 } }, /* beam2 */
+    { { 0.05333333333333334, 0.026666666666666672, -1.2335811384723958e-18 },
+      { 0.13333333333333336, 0.13333333333333333, 0.13333333333333333 } }, /* beam4 */
 };
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define FIVE_JOINT_ARM_IK FLEXARM_IK_NEWTON
 #define FIVE_JOINT_ARM_RUNTIME_ELASTIC 0
 #define FIVE_JOINT_ARM_GRAVITY 0
+#define FIVE_JOINT_ARM_TASK_ALL 1 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) five_joint_arm_##name
 #define FLEXARM_ARM_MACRO(name) FIVE_JOINT_ARM_##name
 #include "flexarm_control.c"

@@ -151,6 +151,158 @@ typedef struct {
     int moves;
 } five_joint_arm_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside five_joint_arm_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT];
+    /* their row order */
+    int perm[FIVE_JOINT_ARM_NT];
+} five_joint_arm_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in five_joint_arm_control_work for five_joint_arm_control_step, on the stack of five_joint_arm_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[FIVE_JOINT_ARM_NPOSE];
+    /* its pose error */
+    double err[FIVE_JOINT_ARM_NV];
+    /* the error's task rows */
+    double r[FIVE_JOINT_ARM_NT];
+    /* J_theta(theta, 0) */
+    double J3[FIVE_JOINT_ARM_NV * FIVE_JOINT_ARM_NJ];
+    /* its task rows */
+    double J[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[FIVE_JOINT_ARM_NT];
+    /* the LU solve's */
+    double work[FIVE_JOINT_ARM_NT];
+    /* J^T y */
+    double step[FIVE_JOINT_ARM_NJ];
+    /* the LU's row order */
+    int perm[FIVE_JOINT_ARM_NT];
+} five_joint_arm_ik_work;
+
+/* The workspace of five_joint_arm_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(five_joint_arm_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside five_joint_arm_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[FIVE_JOINT_ARM_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[FIVE_JOINT_ARM_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[FIVE_JOINT_ARM_NT];
+    /* mu-tip position error */
+    double e[FIVE_JOINT_ARM_NT];
+    /* mu-tip rate error */
+    double edot[FIVE_JOINT_ARM_NT];
+    /* task-space feedback */
+    double fb[FIVE_JOINT_ARM_NT];
+    /* J_t^+T u */
+    double z[FIVE_JOINT_ARM_NT];
+    /* desired (or reference) task rate */
+    double rd_task[FIVE_JOINT_ARM_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[FIVE_JOINT_ARM_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[FIVE_JOINT_ARM_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[FIVE_JOINT_ARM_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[FIVE_JOINT_ARM_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[FIVE_JOINT_ARM_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[FIVE_JOINT_ARM_NJ];
+    /* feedforward torque */
+    double tau_ff[FIVE_JOINT_ARM_NJ];
+    /* feedback torque */
+    double tau_fb[FIVE_JOINT_ARM_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[FIVE_JOINT_ARM_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[FIVE_JOINT_ARM_NPOSE];
+    /* its rate */
+    double rhodot_r[FIVE_JOINT_ARM_NV];
+    /* J_t^T z, the part of u the task forces carry */
+    double task_part[FIVE_JOINT_ARM_NJ];
+    /* the estimator's next q_ed */
+    double q_next[FIVE_JOINT_ARM_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[FIVE_JOINT_ARM_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[FIVE_JOINT_ARM_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[FIVE_JOINT_ARM_NPOSE];
+    /* its rate */
+    double rhodot_mu[FIVE_JOINT_ARM_NV];
+    /* J_e q_ed */
+    double shift[FIVE_JOINT_ARM_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[FIVE_JOINT_ARM_NV];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NJ];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    five_joint_arm_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    five_joint_arm_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[FIVE_JOINT_ARM_NP];
+    /* the adapted estimates */
+    double alpha_next[FIVE_JOINT_ARM_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[FIVE_JOINT_ARM_NJ * FIVE_JOINT_ARM_NP];
+    /* the inverse kinematics' */
+    five_joint_arm_ik_work ik;
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[FIVE_JOINT_ARM_NJ * FIVE_JOINT_ARM_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[FIVE_JOINT_ARM_NJ];
+    /* the LU solves' */
+    double lu_work[FIVE_JOINT_ARM_NQ];
+    /* M_tt^-1 M_te */
+    double X[FIVE_JOINT_ARM_NJ * FIVE_JOINT_ARM_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[FIVE_JOINT_ARM_NE1 * FIVE_JOINT_ARM_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[FIVE_JOINT_ARM_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[FIVE_JOINT_ARM_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[FIVE_JOINT_ARM_NE1];
+    /* M_tt^-1 J^T (the null space) */
+    double X_n[FIVE_JOINT_ARM_NJ * FIVE_JOINT_ARM_NT];
+    /* J M_tt^-1 J^T, then its LU */
+    double A_n[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT];
+    /* M_tt^-1 Kn thetadot */
+    double y_n[FIVE_JOINT_ARM_NJ];
+    /* (J M^-1 J^T)^-1 J M^-1 Kn thetadot */
+    double r_n[FIVE_JOINT_ARM_NT];
+    /* Kn thetadot */
+    double w_n[FIVE_JOINT_ARM_NJ];
+    /* the row order of M_tt's LU */
+    int perm_t[FIVE_JOINT_ARM_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[FIVE_JOINT_ARM_NE1];
+    /* the row order of A_n's LU */
+    int perm_n[FIVE_JOINT_ARM_NT];
+} five_joint_arm_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *five_joint_arm_status_string(int status);
 
@@ -176,10 +328,12 @@ int five_joint_arm_control_init(const five_joint_arm_control_params *p,
                                 five_joint_arm_control_state *s,
                                 const double theta0[FIVE_JOINT_ARM_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int five_joint_arm_control_step(const five_joint_arm_control_params *p,
-                                five_joint_arm_control_state *s, double t,
-                                const five_joint_arm_measurement *m,
+                                five_joint_arm_control_state *s, five_joint_arm_control_work *w,
+                                double t, const five_joint_arm_measurement *m,
                                 const five_joint_arm_desired *d, double tau[FIVE_JOINT_ARM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (damped least squares from the warm start (redundant arm)), the solution
@@ -206,6 +360,7 @@ int five_joint_arm_plant_dynamics(void *context, double t, const double *x, cons
 typedef struct {
     const five_joint_arm_control_params *params;
     five_joint_arm_control_state *state;
+    five_joint_arm_control_work *work;
     const five_joint_arm_trajectory *trajectory;
 } five_joint_arm_loop;
 int five_joint_arm_loop_controller(void *context, double t, const double *x, double *u);

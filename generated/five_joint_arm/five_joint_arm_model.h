@@ -88,20 +88,20 @@ extern const five_joint_arm_params five_joint_arm_params_default;
    five_joint_arm_rigid_parameters(p, alpha). */
 extern const char *const five_joint_arm_param_names[FIVE_JOINT_ARM_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[14]. Out: M[14x14 row-major]. 1761 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[14]. Out: M[14x14 row-major]. 969 arithmetic operations. By the composite-inertia recursion (O(n^2)), 969 operations against 1752 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void five_joint_arm_mass_matrix(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                                 double M[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[14], qd[14]. Out: h[14]. 772 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[14], qd[14]. Out: h[14]. 772 arithmetic operations. By automatic differentiation of the kinetic energy, 772 operations: the only route of this chain. */
 void five_joint_arm_bias(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                          const double qd[FIVE_JOINT_ARM_NQ], double h[FIVE_JOINT_ARM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[14], qd[14]. Out: C[14x14 row-major]. 6994 arithmetic operations. */
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[14], qd[14]. Out: C[14x14 row-major]. 6904 arithmetic operations. */
 void five_joint_arm_coriolis(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                              const double qd[FIVE_JOINT_ARM_NQ],
                              double C[FIVE_JOINT_ARM_NQ * FIVE_JOINT_ARM_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[14]. Out: g[14]. 0 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[14]. Out: g[14]. 0 arithmetic operations. By automatic differentiation of the gravity potential, 0 operations: the only route of this chain. */
 void five_joint_arm_gravity(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                             double g[FIVE_JOINT_ARM_NQ]);
 
@@ -121,7 +121,7 @@ void five_joint_arm_rigid_parameters(const five_joint_arm_params *p,
 void five_joint_arm_tip_pose(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                              double rho[3]);
 
-/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major]. 475 arithmetic operations. */
+/* rigid and elastic Jacobians, rhodot = J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[14]. Out: J_theta[3x5 row-major], J_e[3x9 row-major]. 469 arithmetic operations. */
 void five_joint_arm_jacobians(const five_joint_arm_params *p, const double q[FIVE_JOINT_ARM_NQ],
                               double J_theta[3 * FIVE_JOINT_ARM_NJ],
                               double J_e[3 * FIVE_JOINT_ARM_NE]);
@@ -178,7 +178,7 @@ void five_joint_arm_tip_pose_from_beam_tips(const five_joint_arm_params *p,
                                             const double tips[2 * FIVE_JOINT_ARM_NB],
                                             double rho[3]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 2246 operations against 4397 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 2226 operations against 3603 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
    In: p, q[14], qd[14], tau[5]. Out: qdd[14] (zero on failure). Returns FIVE_JOINT_ARM_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

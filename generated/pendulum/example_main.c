@@ -16,6 +16,10 @@
 #define DURATION_S 3.0
 #define RK4_WORK (5 * 2 * PENDULUM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static pendulum_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * PENDULUM_NQ], pendulum_measurement *m)
 {
@@ -50,8 +54,8 @@ int main(void)
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
-    static const double Kp[PENDULUM_NT * PENDULUM_NT] = { 8.303627169449847 };
-    static const double Kd[PENDULUM_NT * PENDULUM_NT] = { 1.8501886334541486 };
+    static const double Kp[PENDULUM_NT * PENDULUM_NT] = { 8.303627169 };
+    static const double Kd[PENDULUM_NT * PENDULUM_NT] = { 1.850188633 };
     pendulum_control_default_params(&p);
     p.mode = PENDULUM_MODE_FIXED;
     p.mu = (double)0.9;
@@ -80,7 +84,8 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = pendulum_trajectory_point(&tr, t, &d)) != PENDULUM_CONTROL_OK
-            || (status = pendulum_control_step(&p, &s, t, &m, &d, tau)) != PENDULUM_CONTROL_OK
+            || (status = pendulum_control_step(&p, &s, &control_work, t, &m, &d, tau))
+                   != PENDULUM_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != PENDULUM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, pendulum_status_string(status));
             return 1;

@@ -23,6 +23,7 @@ const double pendulum_gauge_positions[PENDULUM_NB > 0 ? PENDULUM_NB : 1][PENDULU
 #define PENDULUM_IK FLEXARM_IK_ANGLE
 #define PENDULUM_RUNTIME_ELASTIC 0
 #define PENDULUM_GRAVITY 1
+#define PENDULUM_TASK_ALL 0 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) pendulum_##name
 #define FLEXARM_ARM_MACRO(name) PENDULUM_##name
 #include "flexarm_control.c"

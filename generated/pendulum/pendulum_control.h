@@ -151,6 +151,106 @@ typedef struct {
     int moves;
 } pendulum_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside pendulum_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[PENDULUM_NT * PENDULUM_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[PENDULUM_NT * PENDULUM_NT];
+    /* their row order */
+    int perm[PENDULUM_NT];
+} pendulum_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in pendulum_control_work for pendulum_control_step, on the stack of pendulum_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[PENDULUM_NPOSE];
+    /* its pose error */
+    double err[PENDULUM_NV];
+    /* the error's task rows */
+    double r[PENDULUM_NT];
+    /* J_theta(theta, 0) */
+    double J3[PENDULUM_NV * PENDULUM_NJ];
+    /* its task rows */
+    double J[PENDULUM_NT * PENDULUM_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[PENDULUM_NT * PENDULUM_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[PENDULUM_NT];
+    /* the LU solve's */
+    double work[PENDULUM_NT];
+    /* J^T y */
+    double step[PENDULUM_NJ];
+    /* the LU's row order */
+    int perm[PENDULUM_NT];
+} pendulum_ik_work;
+
+/* The workspace of pendulum_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(pendulum_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside pendulum_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[PENDULUM_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[PENDULUM_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[PENDULUM_NT];
+    /* mu-tip position error */
+    double e[PENDULUM_NT];
+    /* mu-tip rate error */
+    double edot[PENDULUM_NT];
+    /* task-space feedback */
+    double fb[PENDULUM_NT];
+    /* J_t^+T u */
+    double z[PENDULUM_NT];
+    /* desired (or reference) task rate */
+    double rd_task[PENDULUM_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[PENDULUM_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[PENDULUM_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[PENDULUM_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[PENDULUM_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[PENDULUM_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[PENDULUM_NJ];
+    /* feedforward torque */
+    double tau_ff[PENDULUM_NJ];
+    /* feedback torque */
+    double tau_fb[PENDULUM_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[PENDULUM_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[PENDULUM_NPOSE];
+    /* its rate */
+    double rhodot_r[PENDULUM_NV];
+    /* J_theta(theta_t, 0), then J_theta(theta, 0) */
+    double J3[PENDULUM_NV * PENDULUM_NJ];
+    /* d/dt J_theta(theta_t, 0) */
+    double Jdot3[PENDULUM_NV * PENDULUM_NJ];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[PENDULUM_NT * PENDULUM_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[PENDULUM_NT * PENDULUM_NJ];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    pendulum_jfactor ft;
+    /* the parameters of this step's feedforward */
+    double alpha[PENDULUM_NP];
+    /* the adapted estimates */
+    double alpha_next[PENDULUM_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[PENDULUM_NJ * PENDULUM_NP];
+} pendulum_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *pendulum_status_string(int status);
 
@@ -172,10 +272,12 @@ void pendulum_control_default_params(pendulum_control_params *p);
 int pendulum_control_init(const pendulum_control_params *p, pendulum_control_state *s,
                           const double theta0[PENDULUM_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
-int pendulum_control_step(const pendulum_control_params *p, pendulum_control_state *s, double t,
-                          const pendulum_measurement *m, const pendulum_desired *d,
-                          double tau[PENDULUM_NJ]);
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
+int pendulum_control_step(const pendulum_control_params *p, pendulum_control_state *s,
+                          pendulum_control_work *w, double t, const pendulum_measurement *m,
+                          const pendulum_desired *d, double tau[PENDULUM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (phi = theta_1), the solution
    nearest theta_warm. */
@@ -198,6 +300,7 @@ int pendulum_plant_dynamics(void *context, double t, const double *x, const doub
 typedef struct {
     const pendulum_control_params *params;
     pendulum_control_state *state;
+    pendulum_control_work *work;
     const pendulum_trajectory *trajectory;
 } pendulum_loop;
 int pendulum_loop_controller(void *context, double t, const double *x, double *u);

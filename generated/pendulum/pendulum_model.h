@@ -55,11 +55,11 @@ extern const pendulum_params pendulum_params_default;
    pendulum_rigid_parameters(p, alpha). */
 extern const char *const pendulum_param_names[PENDULUM_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[1]. Out: M[1x1 row-major]. 4 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[1]. Out: M[1x1 row-major]. 4 arithmetic operations. By automatic differentiation of the kinetic energy, 4 operations against 4 for the composite-inertia recursion (O(n^2)): kept on a tie. */
 void pendulum_mass_matrix(const pendulum_params *p, const double q[PENDULUM_NQ],
                           double M[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[1], qd[1]. Out: h[1]. 0 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[1], qd[1]. Out: h[1]. 0 arithmetic operations. By automatic differentiation of the kinetic energy, 0 operations: the only route of this chain. */
 void pendulum_bias(const pendulum_params *p, const double q[PENDULUM_NQ],
                    const double qd[PENDULUM_NQ], double h[PENDULUM_NQ]);
 
@@ -67,7 +67,7 @@ void pendulum_bias(const pendulum_params *p, const double q[PENDULUM_NQ],
 void pendulum_coriolis(const pendulum_params *p, const double q[PENDULUM_NQ],
                        const double qd[PENDULUM_NQ], double C[PENDULUM_NQ * PENDULUM_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[1]. Out: g[1]. 10 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[1]. Out: g[1]. 10 arithmetic operations. By automatic differentiation of the gravity potential, 10 operations: the only route of this chain. */
 void pendulum_gravity(const pendulum_params *p, const double q[PENDULUM_NQ], double g[PENDULUM_NQ]);
 
 /* stiffness matrix K. In: p (the runtime parameters). Out: K[1x1 row-major]. 0 arithmetic operations. */

@@ -16,6 +16,10 @@
 #define DURATION_S 3.0
 #define RK4_WORK (5 * 2 * PLANAR_2R_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static planar_2r_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * PLANAR_2R_NQ], planar_2r_measurement *m)
 {
@@ -50,10 +54,10 @@ int main(void)
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
-    static const double Kp[PLANAR_2R_NT * PLANAR_2R_NT] = { 136.32487810947484, 86.05782423329954,
-                                                            86.0578242332995, 135.9560334072952 };
-    static const double Kd[PLANAR_2R_NT * PLANAR_2R_NT] = { 30.37548950453225, 19.175139365848366,
-                                                            19.17513936584836, 30.293304663913045 };
+    static const double Kp[PLANAR_2R_NT * PLANAR_2R_NT] = { 136.3248781, 86.05782423, 86.05782423,
+                                                            135.9560334 };
+    static const double Kd[PLANAR_2R_NT * PLANAR_2R_NT] = { 30.3754895, 19.17513937, 19.17513937,
+                                                            30.29330466 };
     planar_2r_control_default_params(&p);
     p.mode = PLANAR_2R_MODE_FIXED;
     p.mu = (double)0.9;
@@ -82,7 +86,8 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = planar_2r_trajectory_point(&tr, t, &d)) != PLANAR_2R_CONTROL_OK
-            || (status = planar_2r_control_step(&p, &s, t, &m, &d, tau)) != PLANAR_2R_CONTROL_OK
+            || (status = planar_2r_control_step(&p, &s, &control_work, t, &m, &d, tau))
+                   != PLANAR_2R_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != PLANAR_2R_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, planar_2r_status_string(status));
             return 1;

@@ -45,6 +45,7 @@ const double planar_2r_gauge_positions[PLANAR_2R_NB > 0 ? PLANAR_2R_NB : 1][PLAN
 #define PLANAR_2R_IK FLEXARM_IK_PLANAR2
 #define PLANAR_2R_RUNTIME_ELASTIC 0
 #define PLANAR_2R_GRAVITY 1
+#define PLANAR_2R_TASK_ALL 0 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) planar_2r_##name
 #define FLEXARM_ARM_MACRO(name) PLANAR_2R_##name
 #include "flexarm_control.c"

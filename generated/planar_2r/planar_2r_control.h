@@ -151,6 +151,106 @@ typedef struct {
     int moves;
 } planar_2r_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside planar_2r_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[PLANAR_2R_NT * PLANAR_2R_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[PLANAR_2R_NT * PLANAR_2R_NT];
+    /* their row order */
+    int perm[PLANAR_2R_NT];
+} planar_2r_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in planar_2r_control_work for planar_2r_control_step, on the stack of planar_2r_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[PLANAR_2R_NPOSE];
+    /* its pose error */
+    double err[PLANAR_2R_NV];
+    /* the error's task rows */
+    double r[PLANAR_2R_NT];
+    /* J_theta(theta, 0) */
+    double J3[PLANAR_2R_NV * PLANAR_2R_NJ];
+    /* its task rows */
+    double J[PLANAR_2R_NT * PLANAR_2R_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[PLANAR_2R_NT * PLANAR_2R_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[PLANAR_2R_NT];
+    /* the LU solve's */
+    double work[PLANAR_2R_NT];
+    /* J^T y */
+    double step[PLANAR_2R_NJ];
+    /* the LU's row order */
+    int perm[PLANAR_2R_NT];
+} planar_2r_ik_work;
+
+/* The workspace of planar_2r_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(planar_2r_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside planar_2r_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[PLANAR_2R_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[PLANAR_2R_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[PLANAR_2R_NT];
+    /* mu-tip position error */
+    double e[PLANAR_2R_NT];
+    /* mu-tip rate error */
+    double edot[PLANAR_2R_NT];
+    /* task-space feedback */
+    double fb[PLANAR_2R_NT];
+    /* J_t^+T u */
+    double z[PLANAR_2R_NT];
+    /* desired (or reference) task rate */
+    double rd_task[PLANAR_2R_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[PLANAR_2R_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[PLANAR_2R_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[PLANAR_2R_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[PLANAR_2R_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[PLANAR_2R_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[PLANAR_2R_NJ];
+    /* feedforward torque */
+    double tau_ff[PLANAR_2R_NJ];
+    /* feedback torque */
+    double tau_fb[PLANAR_2R_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[PLANAR_2R_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[PLANAR_2R_NPOSE];
+    /* its rate */
+    double rhodot_r[PLANAR_2R_NV];
+    /* J_theta(theta_t, 0), then J_theta(theta, 0) */
+    double J3[PLANAR_2R_NV * PLANAR_2R_NJ];
+    /* d/dt J_theta(theta_t, 0) */
+    double Jdot3[PLANAR_2R_NV * PLANAR_2R_NJ];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[PLANAR_2R_NT * PLANAR_2R_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[PLANAR_2R_NT * PLANAR_2R_NJ];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    planar_2r_jfactor ft;
+    /* the parameters of this step's feedforward */
+    double alpha[PLANAR_2R_NP];
+    /* the adapted estimates */
+    double alpha_next[PLANAR_2R_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[PLANAR_2R_NJ * PLANAR_2R_NP];
+} planar_2r_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *planar_2r_status_string(int status);
 
@@ -172,10 +272,12 @@ void planar_2r_control_default_params(planar_2r_control_params *p);
 int planar_2r_control_init(const planar_2r_control_params *p, planar_2r_control_state *s,
                            const double theta0[PLANAR_2R_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
-int planar_2r_control_step(const planar_2r_control_params *p, planar_2r_control_state *s, double t,
-                           const planar_2r_measurement *m, const planar_2r_desired *d,
-                           double tau[PLANAR_2R_NJ]);
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
+int planar_2r_control_step(const planar_2r_control_params *p, planar_2r_control_state *s,
+                           planar_2r_control_work *w, double t, const planar_2r_measurement *m,
+                           const planar_2r_desired *d, double tau[PLANAR_2R_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (closed form (2R)), the solution
    nearest theta_warm. */
@@ -199,6 +301,7 @@ int planar_2r_plant_dynamics(void *context, double t, const double *x, const dou
 typedef struct {
     const planar_2r_control_params *params;
     planar_2r_control_state *state;
+    planar_2r_control_work *work;
     const planar_2r_trajectory *trajectory;
 } planar_2r_loop;
 int planar_2r_loop_controller(void *context, double t, const double *x, double *u);

@@ -61,11 +61,11 @@ extern const planar_2r_params planar_2r_params_default;
    planar_2r_rigid_parameters(p, alpha). */
 extern const char *const planar_2r_param_names[PLANAR_2R_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[2]. Out: M[2x2 row-major]. 55 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[2]. Out: M[2x2 row-major]. 28 arithmetic operations. By the composite-inertia recursion (O(n^2)), 28 operations against 55 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void planar_2r_mass_matrix(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
                            double M[PLANAR_2R_NQ * PLANAR_2R_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[2], qd[2]. Out: h[2]. 67 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[2], qd[2]. Out: h[2]. 67 arithmetic operations. By automatic differentiation of the kinetic energy, 67 operations: the only route of this chain. */
 void planar_2r_bias(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
                     const double qd[PLANAR_2R_NQ], double h[PLANAR_2R_NQ]);
 
@@ -73,7 +73,7 @@ void planar_2r_bias(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
 void planar_2r_coriolis(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
                         const double qd[PLANAR_2R_NQ], double C[PLANAR_2R_NQ * PLANAR_2R_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[2]. Out: g[2]. 24 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[2]. Out: g[2]. 24 arithmetic operations. By automatic differentiation of the gravity potential, 24 operations: the only route of this chain. */
 void planar_2r_gravity(const planar_2r_params *p, const double q[PLANAR_2R_NQ],
                        double g[PLANAR_2R_NQ]);
 
@@ -132,7 +132,7 @@ void planar_2r_rigid_jacobian_dot(const planar_2r_params *p, const double theta[
 void planar_2r_tip_pose_from_beam_tips(const planar_2r_params *p, const double theta[PLANAR_2R_NJ],
                                        const double *tips, double rho[3]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the mass matrix's LDL^T factorisation (O(n^3)), 150 operations against 169 for the articulated-body recursion (O(n)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the mass matrix's LDL^T factorisation (O(n^3)), 123 operations against 169 for the articulated-body recursion (O(n)): chosen for fewer operations.
    In: p, q[2], qd[2], tau[2]. Out: qdd[2] (zero on failure). Returns PLANAR_2R_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

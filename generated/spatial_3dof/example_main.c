@@ -17,6 +17,10 @@
 #define RK4_WORK                                                                                   \
     (5 * 2 * SPATIAL_3DOF_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static spatial_3dof_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * SPATIAL_3DOF_NQ], spatial_3dof_measurement *m)
 {
@@ -54,14 +58,12 @@ int main(void)
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
     static const double Kp[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT] = {
-        175.1822270502207,  -4.208997754764748, -12.557037215943959,
-        -4.208997754764756, 166.76423154069118, 5.201295118067685,
-        -12.55703721594396, 5.201295118067685,  162.27688751468455
+        175.1822271, -4.208997755, -12.55703722, -4.208997755, 166.7642315,
+        5.201295118, -12.55703722, 5.201295118,  162.2768875
     };
     static const double Kd[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT] = {
-        39.03356432764511,   -0.9378359173868981, -2.797920360908922,
-        -0.9378359173869,    37.15789249287131,   1.1589365599283017,
-        -2.7979203609089223, 1.1589365599283017,  36.15803631654133
+        39.03356433, -0.9378359174, -2.797920361, -0.9378359174, 37.15789249,
+        1.15893656,  -2.797920361,  1.15893656,   36.15803632
     };
     spatial_3dof_control_default_params(&p);
     p.mode = SPATIAL_3DOF_MODE_FIXED;
@@ -91,7 +93,7 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = spatial_3dof_trajectory_point(&tr, t, &d)) != SPATIAL_3DOF_CONTROL_OK
-            || (status = spatial_3dof_control_step(&p, &s, t, &m, &d, tau))
+            || (status = spatial_3dof_control_step(&p, &s, &control_work, t, &m, &d, tau))
                    != SPATIAL_3DOF_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != SPATIAL_3DOF_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, spatial_3dof_status_string(status));

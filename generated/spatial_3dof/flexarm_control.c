@@ -31,10 +31,15 @@
      static const flexarm_real NAME_gauge_twist_fit[NB][GAUGES], static const int
      NAME_gauge_families[NB][3]                               (if NB > 0 and the arm is spatial)
    Why a prefix instead of a table of function pointers: every size is a compile-time constant,
-   so every array is fixed-size on the stack (no allocation, no variable-length arrays, no work
-   arguments), every kernel call is direct (the call graph that -fstack-usage sums and static
-   analysers follow is known), and the loops over the task's rows compile as they did when this
-   code was written out per arm. CasADi's generated code names its runtime the same way.
+   so every array is fixed-size (no allocation, no variable-length arrays), every kernel call is
+   direct (the call graph that -fstack-usage sums and static analysers follow is known), and the
+   loops over the task's rows compile as they did when this code was written out per arm.
+   CasADi's generated code names its runtime the same way.
+
+   Where the arrays are: NAME_control_step's, and those of every function it calls, in the
+   caller's NAME_control_work (its members, declared by NAME_control.h from generator/emit/api.py's
+   WORK_STRUCTS, are named after the variables here), so that its stack frames hold scalars and
+   registers only; the other functions', not on the control period's path, on the stack.
 
    A spatial arm's task coordinates are the position and the rotation vector: a pose error is
    (p - p_d, log(R R_d^T)) (flexarm_so3.h), its rate error the twists' difference (the first-order
@@ -66,6 +71,7 @@
 #define FX_NV FLEXARM_ARM_MACRO(NV)
 #define FX_NPOSE FLEXARM_ARM_MACRO(NPOSE)
 #define FX_SPATIAL FLEXARM_ARM_MACRO(SPATIAL)
+#define FX_TASK_ALL FLEXARM_ARM_MACRO(TASK_ALL)
 #if FX_SPATIAL
 #define FX_TIP_POSE FX(tip_transform)
 #define FX_RIGID_TIP_POSE FX(rigid_tip_transform)
@@ -91,10 +97,21 @@ static void FX(task_vector)(const flexarm_real full[FX_NV], flexarm_real out[FX_
     }
 }
 
-/* The task rows of an NV x cols row-major matrix. */
+#if FX_TASK_ALL
+/* Every task coordinate is controlled, in order: a full NV-row matrix is its own task rows, so it
+   is computed straight into the array of its task rows (which task_rows_of then leaves as it is). */
+#define FX_ROWS(full, task) (task)
+#else
+#define FX_ROWS(full, task) (full)
+#endif
+
+/* The task rows of an NV x cols row-major matrix (nothing to do when out is full itself). */
 static void FX(task_rows_of)(const flexarm_real *full, int cols, flexarm_real *out)
 {
     int i, j;
+    if (out == full) {
+        return;
+    }
     for (i = 0; i < FX_NT; ++i) {
         for (j = 0; j < cols; ++j) {
             out[i * cols + j] = full[FX(task_rows)[i] * cols + j];
@@ -129,47 +146,37 @@ void FX(pose_error)(const flexarm_real a[FX_NPOSE], const flexarm_real b[FX_NPOS
    phi_r. */
 static void FX(blended_error)(flexarm_real mu, const flexarm_real measured[16],
                               const flexarm_real rigid[16], const flexarm_real desired[16],
-                              flexarm_real e[6])
+                              flexarm_real e[6], FX(control_work) *ws)
 {
-    flexarm_real Rm[9], Rr[9], pm[3], pr[3], D[9], w[3], Rmu[9], pose[16];
     int i;
-    flexarm_transform_split(measured, Rm, pm);
-    flexarm_transform_split(rigid, Rr, pr);
-    flexarm_so3_mul_transposed(Rm, Rr, D);
-    flexarm_so3_log(D, w);
+    flexarm_transform_split(measured, ws->blend_Rm, ws->blend_pm);
+    flexarm_transform_split(rigid, ws->blend_Rr, ws->blend_pr);
+    flexarm_so3_mul_transposed(ws->blend_Rm, ws->blend_Rr, ws->blend_D);
+    flexarm_so3_log(ws->blend_D, ws->blend_w);
     for (i = 0; i < 3; ++i) {
-        w[i] *= mu;
-        pm[i] = mu * pm[i] + (1 - mu) * pr[i];
+        ws->blend_w[i] *= mu;
+        ws->blend_pm[i] = mu * ws->blend_pm[i] + (1 - mu) * ws->blend_pr[i];
     }
-    flexarm_so3_exp(w, D);
-    flexarm_so3_mul(D, Rr, Rmu);
-    flexarm_transform_join(Rmu, pm, pose);
-    flexarm_transform_error(pose, desired, e);
+    flexarm_so3_exp(ws->blend_w, ws->blend_D);
+    flexarm_so3_mul(ws->blend_D, ws->blend_Rr, ws->blend_Rmu);
+    flexarm_transform_join(ws->blend_Rmu, ws->blend_pm, ws->blend_pose);
+    flexarm_transform_error(ws->blend_pose, desired, e);
 }
 #endif
 
-/* An NT x NJ Jacobian factored once for x = J^+ b and z = (J^+)^T y: J^-1 when square, the
-   right pseudo-inverse J^T (J J^T)^-1 of a redundant arm. */
-typedef struct {
-    flexarm_real J[FX_NT * FX_NJ];
-    flexarm_real LU[FX_NT * FX_NT];
-    int perm[FX_NT];
-} FX(jfactor);
-
-static int FX(jfactor_init)(FX(jfactor) *f, const flexarm_real J[FX_NT * FX_NJ],
-                            flexarm_real rcond_min)
+/* An NT x NJ Jacobian f->J (the caller's) factored once (FX(jfactor), NAME_control.h) for
+   x = J^+ b and z = (J^+)^T y: J^-1 when square, the right pseudo-inverse J^T (J J^T)^-1 of a
+   redundant arm. */
+static int FX(jfactor_init)(FX(jfactor) *f, flexarm_real rcond_min)
 {
     int i;
 #if FX_NT < FX_NJ
     int j, k;
-    for (i = 0; i < FX_NT * FX_NJ; ++i) {
-        f->J[i] = J[i];
-    }
     for (i = 0; i < FX_NT; ++i) {
         for (j = 0; j < FX_NT; ++j) {
             flexarm_real sum = 0;
             for (k = 0; k < FX_NJ; ++k) {
-                sum += J[i * FX_NJ + k] * J[j * FX_NJ + k];
+                sum += f->J[i * FX_NJ + k] * f->J[j * FX_NJ + k];
             }
             f->LU[i * FX_NT + j] = sum;
         }
@@ -178,8 +185,7 @@ static int FX(jfactor_init)(FX(jfactor) *f, const flexarm_real J[FX_NT * FX_NJ],
     rcond_min = rcond_min * rcond_min;
 #else
     for (i = 0; i < FX_NT * FX_NJ; ++i) {
-        f->J[i] = J[i];
-        f->LU[i] = J[i];
+        f->LU[i] = f->J[i];
     }
 #endif
     if (flexarm_lu(FX_NT, f->LU, f->perm, rcond_min) != FLEXARM_OK) {
@@ -330,21 +336,27 @@ int FX(control_init)(const FX(control_params) *p, FX(control_state) *s,
     return FLEXARM_CONTROL_OK;
 }
 
-int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[FX_NPOSE],
-                           const flexarm_real theta_warm[FX_NJ], flexarm_real theta[FX_NJ])
+/* NAME_inverse_kinematics; the damped least squares' arrays in *ik (the closed forms, which have
+   a few scalars, take a null pointer). */
+static int FX(ik_solve)(const FX(control_params) *p, const flexarm_real rho[FX_NPOSE],
+                        const flexarm_real theta_warm[FX_NJ], flexarm_real theta[FX_NJ],
+                        FX(ik_work) *ik)
 {
 #if FX_IK == FLEXARM_IK_ANGLE
     /* one joint tracking the end-effector angle: phi = theta_1 */
     (void)p;
+    (void)ik;
     if (!flexarm_all_finite(rho, 3) || !flexarm_all_finite(theta_warm, 1)) {
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
     }
     theta[0] = rho[2];
     return FLEXARM_CONTROL_OK;
 #elif FX_IK == FLEXARM_IK_NEWTON
-    flexarm_real full[FX_NPOSE], err[FX_NV], r[FX_NT], J3[FX_NV * FX_NJ], J[FX_NT * FX_NJ];
-    flexarm_real A[FX_NT * FX_NT], y[FX_NT], work[FX_NT], step[FX_NJ];
-    int perm[FX_NT], it, i, j, k;
+    flexarm_real *const full = ik->full, *const err = ik->err, *const r = ik->r;
+    flexarm_real *const J3 = ik->J3, *const J = ik->J, *const A = ik->A, *const y = ik->y;
+    flexarm_real *const work = ik->work, *const step = ik->step;
+    int *const perm = ik->perm;
+    int it, i, j, k;
     if (!flexarm_all_finite(rho, FX_NPOSE) || !flexarm_all_finite(theta_warm, FX_NJ)) {
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
     }
@@ -399,6 +411,7 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[F
     flexarm_real tx, ty, c2, beta, best = 0, cand[FX_NJ];
     int branch, i, have = 0;
     (void)p;
+    (void)ik;
     if (!flexarm_all_finite(rho, 3) || !flexarm_all_finite(theta_warm, FX_NJ)) {
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
     }
@@ -450,6 +463,17 @@ int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[F
 #endif
 }
 
+int FX(inverse_kinematics)(const FX(control_params) *p, const flexarm_real rho[FX_NPOSE],
+                           const flexarm_real theta_warm[FX_NJ], flexarm_real theta[FX_NJ])
+{
+#if FX_IK == FLEXARM_IK_NEWTON
+    FX(ik_work) ik; /* on this caller's stack; NAME_control_step uses its workspace's */
+    return FX(ik_solve)(p, rho, theta_warm, theta, &ik);
+#else
+    return FX(ik_solve)(p, rho, theta_warm, theta, (FX(ik_work) *)0);
+#endif
+}
+
 #if FX_NE > 0 || FX_NT < FX_NJ
 /* M = M(q) and the LU factors of its joint block M_tt, in Mtt and perm. */
 static int FX(joint_inertia_lu)(const FX(params) *model, const flexarm_real q[FX_NQ],
@@ -473,29 +497,32 @@ static int FX(joint_inertia_lu)(const FX(params) *model, const flexarm_real q[FX
 /* Eq. 12 without C_e: Mhat_ee q_edd + D_ee q_ed_dot + K_ee q_ed = -J_e^T J_theta^-T tau_d, by one
    backward-Euler step (stable at any sample time, unlike an explicit step against the stiff
    elastic modes), with Mhat_ee = M_ee - M_te^T M_tt^-1 M_te at the measured q (eq. 9). */
-/* K_ee and D_ee: the arm's tables, or from p->model where a runtime parameter changes them. */
-static void FX(elastic_blocks)(const FX(control_params) *p, flexarm_real K_ee[FX_NE * FX_NE],
-                               flexarm_real D_ee[FX_NE * FX_NE])
+/* K_ee and D_ee (NE x NE): the arm's tables, or where a runtime parameter changes them computed
+   from p->model into ws->K_ee and ws->D_ee (through ws->M, which must be free). */
+static void FX(elastic_blocks)(const FX(control_params) *p, FX(control_work) *ws,
+                               const flexarm_real **K_ee, const flexarm_real **D_ee)
 {
-    int i, j;
 #if FX_RUNTIME_ELASTIC
-    flexarm_real K_full[FX_NQ * FX_NQ], D_full[FX_NQ * FX_NQ];
-    FX(stiffness)(&p->model, K_full);
-    FX(damping)(&p->model, D_full);
+    int i, j;
+    FX(stiffness)(&p->model, ws->M);
     for (i = 0; i < FX_NE; ++i) {
         for (j = 0; j < FX_NE; ++j) {
-            K_ee[i * FX_NE + j] = K_full[(FX_NJ + i) * FX_NQ + FX_NJ + j];
-            D_ee[i * FX_NE + j] = D_full[(FX_NJ + i) * FX_NQ + FX_NJ + j];
+            ws->K_ee[i * FX_NE + j] = ws->M[(FX_NJ + i) * FX_NQ + FX_NJ + j];
         }
     }
+    FX(damping)(&p->model, ws->M);
+    for (i = 0; i < FX_NE; ++i) {
+        for (j = 0; j < FX_NE; ++j) {
+            ws->D_ee[i * FX_NE + j] = ws->M[(FX_NJ + i) * FX_NQ + FX_NJ + j];
+        }
+    }
+    *K_ee = ws->K_ee;
+    *D_ee = ws->D_ee;
 #else
     (void)p;
-    for (i = 0; i < FX_NE; ++i) {
-        for (j = 0; j < FX_NE; ++j) {
-            K_ee[i * FX_NE + j] = FX(K_ee)[i * FX_NE + j];
-            D_ee[i * FX_NE + j] = FX(D_ee)[i * FX_NE + j];
-        }
-    }
+    (void)ws;
+    *K_ee = FX(K_ee);
+    *D_ee = FX(D_ee);
 #endif
 }
 #if FX_GRAVITY
@@ -505,22 +532,25 @@ static void FX(elastic_blocks)(const FX(control_params) *p, flexarm_real K_ee[FX
    arm at rest has its mu-tip output at its real tip for every mu (the rigid tip F_r(theta) would
    leave (1 - mu) times the static sag as a steady error). */
 static int FX(static_deflection)(const FX(control_params) *p, const flexarm_real theta[FX_NJ],
-                                 flexarm_real q[FX_NQ])
+                                 flexarm_real q[FX_NQ], FX(control_work) *ws)
 {
-    flexarm_real g[FX_NQ], K_ee[FX_NE * FX_NE], D_ee[FX_NE * FX_NE], rhs[FX_NE], work[FX_NE];
-    int perm[FX_NE], i;
+    const flexarm_real *K_ee, *D_ee;
+    int i;
     for (i = 0; i < FX_NQ; ++i) {
         q[i] = (i < FX_NJ) ? theta[i] : 0;
     }
-    FX(gravity)(&p->model, q, g);
-    FX(elastic_blocks)(p, K_ee, D_ee);
-    for (i = 0; i < FX_NE; ++i) {
-        rhs[i] = -g[FX_NJ + i];
+    FX(gravity)(&p->model, q, ws->g);
+    FX(elastic_blocks)(p, ws, &K_ee, &D_ee);
+    for (i = 0; i < FX_NE * FX_NE; ++i) {
+        ws->A_e[i] = K_ee[i]; /* factored in place */
     }
-    if (flexarm_lu(FX_NE, K_ee, perm, 0) != FLEXARM_OK) {
+    for (i = 0; i < FX_NE; ++i) {
+        ws->rhs[i] = -ws->g[FX_NJ + i];
+    }
+    if (flexarm_lu(FX_NE, ws->A_e, ws->perm_e, 0) != FLEXARM_OK) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
     }
-    flexarm_lu_solve(FX_NE, K_ee, perm, rhs, q + FX_NJ, work);
+    flexarm_lu_solve(FX_NE, ws->A_e, ws->perm_e, ws->rhs, q + FX_NJ, ws->lu_work);
     return FLEXARM_CONTROL_OK;
 }
 
@@ -533,26 +563,24 @@ static int FX(static_deflection)(const FX(control_params) *p, const flexarm_real
 static void FX(rest_gravity)(const FX(control_params) *p, const flexarm_real q_static[FX_NQ],
                              const flexarm_real theta_t[FX_NJ], const FX(jfactor) *ft,
                              const flexarm_real J[FX_NT * FX_NJ], const flexarm_real alpha[FX_NP],
-                             flexarm_real tau[FX_NJ])
+                             flexarm_real tau[FX_NJ], FX(control_work) *ws)
 {
-    flexarm_real g[FX_NQ], zero[FX_NJ], g_r[FX_NJ], z[FX_NT], mapped[FX_NJ];
     int i;
-    FX(gravity)(&p->model, q_static, g);
-    flexarm_zero(zero, FX_NJ);
-    FX(rigid_regressor_product)(&p->model, theta_t, zero, zero, zero, alpha, g_r);
-    FX(jsolve_transposed)(ft, g_r, z);
-    flexarm_matvec_transposed(FX_NT, FX_NJ, J, z, mapped);
+    FX(gravity)(&p->model, q_static, ws->g);
+    flexarm_zero(ws->zero, FX_NJ);
+    FX(rigid_regressor_product)(&p->model, theta_t, ws->zero, ws->zero, ws->zero, alpha, ws->g_r);
+    FX(jsolve_transposed)(ft, ws->g_r, ws->z_g);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, J, ws->z_g, ws->mapped);
 #if FX_NT < FX_NJ
     {
-        flexarm_real task_part[FX_NJ];
-        flexarm_matvec_transposed(FX_NT, FX_NJ, ft->J, z, task_part);
+        flexarm_matvec_transposed(FX_NT, FX_NJ, ft->J, ws->z_g, ws->task_part);
         for (i = 0; i < FX_NJ; ++i) {
-            mapped[i] += g_r[i] - task_part[i];
+            ws->mapped[i] += ws->g_r[i] - ws->task_part[i];
         }
     }
 #endif
     for (i = 0; i < FX_NJ; ++i) {
-        tau[i] += g[i] - mapped[i];
+        tau[i] += ws->g[i] - ws->mapped[i];
     }
 }
 #endif
@@ -560,49 +588,50 @@ static void FX(rest_gravity)(const FX(control_params) *p, const flexarm_real q_s
 static int FX(estimator_step)(const FX(control_params) *p, const FX(control_state) *s,
                               const FX(measurement) *m, const FX(jfactor) *fj,
                               const flexarm_real Je[FX_NT * FX_NE], const flexarm_real tau_d[FX_NJ],
-                              flexarm_real q_next[FX_NE], flexarm_real qd_next[FX_NE])
+                              flexarm_real q_next[FX_NE], flexarm_real qd_next[FX_NE],
+                              FX(control_work) *ws)
 {
-    flexarm_real q[FX_NQ], M[FX_NQ * FX_NQ], Mtt[FX_NJ * FX_NJ], X[FX_NJ * FX_NE];
-    flexarm_real col[FX_NJ], work[FX_NQ], A[FX_NE * FX_NE], rhs[FX_NE], z[FX_NT];
-    flexarm_real f[FX_NE], dt = p->dt, K_ee[FX_NE * FX_NE], D_ee[FX_NE * FX_NE];
-    int perm_t[FX_NJ], perm_a[FX_NE], i, j, k;
-    FX(elastic_blocks)(p, K_ee, D_ee);
+    const flexarm_real *K_ee, *D_ee;
+    flexarm_real dt = p->dt;
+    int i, j, k;
+    FX(elastic_blocks)(p, ws, &K_ee, &D_ee); /* before M holds the mass matrix */
     for (i = 0; i < FX_NJ; ++i) {
-        q[i] = m->theta[i];
+        ws->q[i] = m->theta[i];
     }
     for (i = 0; i < FX_NE; ++i) {
-        q[FX_NJ + i] = m->q_e[i];
+        ws->q[FX_NJ + i] = m->q_e[i];
     }
-    if (FX(joint_inertia_lu)(&p->model, q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
+    if (FX(joint_inertia_lu)(&p->model, ws->q, ws->M, ws->Mtt, ws->perm_t) != FLEXARM_CONTROL_OK) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
     }
     for (j = 0; j < FX_NE; ++j) {
         for (i = 0; i < FX_NJ; ++i) {
-            col[i] = M[i * FX_NQ + FX_NJ + j];
+            ws->col[i] = ws->M[i * FX_NQ + FX_NJ + j];
         }
-        flexarm_lu_solve(FX_NJ, Mtt, perm_t, col, col, work);
+        flexarm_lu_solve(FX_NJ, ws->Mtt, ws->perm_t, ws->col, ws->col, ws->lu_work);
         for (i = 0; i < FX_NJ; ++i) {
-            X[i * FX_NE + j] = col[i];
+            ws->X[i * FX_NE + j] = ws->col[i];
         }
     }
-    FX(jsolve_transposed)(fj, tau_d, z);
-    flexarm_matvec_transposed(FX_NT, FX_NE, Je, z, f);
+    FX(jsolve_transposed)(fj, tau_d, ws->z_e);
+    flexarm_matvec_transposed(FX_NT, FX_NE, Je, ws->z_e, ws->f);
     for (i = 0; i < FX_NE; ++i) {
         flexarm_real r = 0;
         for (j = 0; j < FX_NE; ++j) {
-            flexarm_real mhat = M[(FX_NJ + i) * FX_NQ + FX_NJ + j];
+            flexarm_real mhat = ws->M[(FX_NJ + i) * FX_NQ + FX_NJ + j];
             for (k = 0; k < FX_NJ; ++k) {
-                mhat -= M[k * FX_NQ + FX_NJ + i] * X[k * FX_NE + j];
+                mhat -= ws->M[k * FX_NQ + FX_NJ + i] * ws->X[k * FX_NE + j];
             }
-            A[i * FX_NE + j] = mhat + dt * D_ee[i * FX_NE + j] + dt * dt * K_ee[i * FX_NE + j];
+            ws->A_e[i * FX_NE + j] =
+                mhat + dt * D_ee[i * FX_NE + j] + dt * dt * K_ee[i * FX_NE + j];
             r += mhat * s->q_ed_dot[j] - dt * K_ee[i * FX_NE + j] * s->q_ed[j];
         }
-        rhs[i] = r - dt * f[i];
+        ws->rhs[i] = r - dt * ws->f[i];
     }
-    if (flexarm_lu(FX_NE, A, perm_a, 0) != FLEXARM_OK) {
+    if (flexarm_lu(FX_NE, ws->A_e, ws->perm_e, 0) != FLEXARM_OK) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
     }
-    flexarm_lu_solve(FX_NE, A, perm_a, rhs, qd_next, work);
+    flexarm_lu_solve(FX_NE, ws->A_e, ws->perm_e, ws->rhs, qd_next, ws->lu_work);
     for (i = 0; i < FX_NE; ++i) {
         q_next[i] = s->q_ed[i] + dt * qd_next[i];
     }
@@ -617,90 +646,85 @@ static int FX(estimator_step)(const FX(control_params) *p, const FX(control_stat
    null space of the task (Khatib 1987): tau_n = -(I - J^T Jbar^T) Kn thetadot with
    Jbar^T = (J M^-1 J^T)^-1 J M^-1, M = M_tt(theta, 0), so that tau_n accelerates no task row. */
 static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measurement) *m,
-                                   const flexarm_real J[FX_NT * FX_NJ], flexarm_real tau_n[FX_NJ])
+                                   const flexarm_real J[FX_NT * FX_NJ], flexarm_real tau_n[FX_NJ],
+                                   FX(control_work) *ws)
 {
-    flexarm_real q[FX_NQ], M[FX_NQ * FX_NQ], Mtt[FX_NJ * FX_NJ], X[FX_NJ * FX_NT];
-    flexarm_real A[FX_NT * FX_NT], col[FX_NJ], y[FX_NJ], r[FX_NT], w[FX_NJ], work[FX_NJ];
-    int perm_t[FX_NJ], perm_a[FX_NT], i, j, k;
+    int i, j, k;
     for (i = 0; i < FX_NQ; ++i) {
-        q[i] = (i < FX_NJ) ? m->theta[i] : 0;
+        ws->q[i] = (i < FX_NJ) ? m->theta[i] : 0;
     }
-    if (FX(joint_inertia_lu)(&p->model, q, M, Mtt, perm_t) != FLEXARM_CONTROL_OK) {
+    if (FX(joint_inertia_lu)(&p->model, ws->q, ws->M, ws->Mtt, ws->perm_t) != FLEXARM_CONTROL_OK) {
         return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
     }
     for (j = 0; j < FX_NT; ++j) { /* X = M^-1 J^T */
         for (i = 0; i < FX_NJ; ++i) {
-            col[i] = J[j * FX_NJ + i];
+            ws->col[i] = J[j * FX_NJ + i];
         }
-        flexarm_lu_solve(FX_NJ, Mtt, perm_t, col, col, work);
+        flexarm_lu_solve(FX_NJ, ws->Mtt, ws->perm_t, ws->col, ws->col, ws->lu_work);
         for (i = 0; i < FX_NJ; ++i) {
-            X[i * FX_NT + j] = col[i];
+            ws->X_n[i * FX_NT + j] = ws->col[i];
         }
     }
     for (i = 0; i < FX_NT; ++i) { /* A = J M^-1 J^T */
         for (j = 0; j < FX_NT; ++j) {
             flexarm_real sum = 0;
             for (k = 0; k < FX_NJ; ++k) {
-                sum += J[i * FX_NJ + k] * X[k * FX_NT + j];
+                sum += J[i * FX_NJ + k] * ws->X_n[k * FX_NT + j];
             }
-            A[i * FX_NT + j] = sum;
+            ws->A_n[i * FX_NT + j] = sum;
         }
     }
-    if (flexarm_lu(FX_NT, A, perm_a, p->rcond_min * p->rcond_min) != FLEXARM_OK) {
+    if (flexarm_lu(FX_NT, ws->A_n, ws->perm_n, p->rcond_min * p->rcond_min) != FLEXARM_OK) {
         return FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN; /* like J J^T: the condition squared */
     }
     for (i = 0; i < FX_NJ; ++i) {
-        w[i] = p->Kn[i] * m->thetadot[i];
+        ws->w_n[i] = p->Kn[i] * m->thetadot[i];
     }
-    flexarm_lu_solve(FX_NJ, Mtt, perm_t, w, y, work);
-    flexarm_matvec(FX_NT, FX_NJ, J, y, r);
-    flexarm_lu_solve(FX_NT, A, perm_a, r, r, work);
-    flexarm_matvec_transposed(FX_NT, FX_NJ, J, r, y);
+    flexarm_lu_solve(FX_NJ, ws->Mtt, ws->perm_t, ws->w_n, ws->y_n, ws->lu_work);
+    flexarm_matvec(FX_NT, FX_NJ, J, ws->y_n, ws->r_n);
+    flexarm_lu_solve(FX_NT, ws->A_n, ws->perm_n, ws->r_n, ws->r_n, ws->lu_work);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, J, ws->r_n, ws->y_n);
     for (i = 0; i < FX_NJ; ++i) {
-        tau_n[i] = y[i] - w[i];
+        tau_n[i] = ws->y_n[i] - ws->w_n[i];
     }
     return FLEXARM_CONTROL_OK;
 }
 #endif
 
-int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_real t,
-                     const FX(measurement) *m, const FX(desired) *d, flexarm_real tau[FX_NJ])
+int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, FX(control_work) *ws,
+                     flexarm_real t, const FX(measurement) *m, const FX(desired) *d,
+                     flexarm_real tau[FX_NJ])
 {
-    flexarm_real theta_t[FX_NJ], thetadot_t[FX_NJ], J3[FX_NV * FX_NJ], Jt[FX_NT * FX_NJ];
-    flexarm_real Jdot3[FX_NV * FX_NJ], Jdot_t[FX_NT * FX_NJ], J[FX_NT * FX_NJ];
-    flexarm_real rhodot_t[FX_NT], e[FX_NT], edot[FX_NT], fb[FX_NT], z[FX_NT];
-    flexarm_real rd_task[FX_NT], rdd_task[FX_NT], tmp[FX_NT];
-    flexarm_real u[FX_NJ], v[FX_NJ], a[FX_NJ], tau_ff[FX_NJ], tau_fb[FX_NJ];
-    flexarm_real alpha[FX_NP], alpha_next[FX_NP], Y[FX_NJ * FX_NP], w[FX_NJ], smu[FX_NT];
+    /* every array in the caller's workspace (the names of its members) */
+    flexarm_real *const theta_t = ws->theta_t, *const thetadot_t = ws->thetadot_t;
+    flexarm_real *const Jdot_t = ws->Jdot_t, *const rhodot_t = ws->rhodot_t;
+    const flexarm_real *J; /* the J_theta of tau = J_theta^T [...]: fj's, or ws->J */
+    flexarm_real *const e = ws->e, *const edot = ws->edot, *const fb = ws->fb, *const z = ws->z;
+    flexarm_real *const rd_task = ws->rd_task, *const rdd_task = ws->rdd_task, *const tmp = ws->tmp;
+    flexarm_real *const u = ws->u, *const v = ws->v, *const a = ws->a, *const tau_ff = ws->tau_ff;
+    flexarm_real *const tau_fb = ws->tau_fb, *const alpha = ws->alpha;
+    flexarm_real *const alpha_next = ws->alpha_next, *const Y = ws->Y, *const w = ws->w49;
+    flexarm_real *const smu = ws->smu;
 #if FX_NT < FX_NJ
-    flexarm_real task_part[FX_NJ];
+    flexarm_real *const task_part = ws->task_part;
 #endif
 #if FX_SPATIAL
-    flexarm_real err[FX_NV]; /* the pose error in every task coordinate */
+    flexarm_real *const err = ws->err; /* the pose error in every task coordinate */
 #endif
 #if FX_GRAVITY && FX_NE > 0
-    flexarm_real q_static[FX_NQ]; /* the arm at the measured joints, sagging under its weight */
+    flexarm_real *const q_static = ws->q_static; /* the arm at the measured joints, sagging */
 #endif
 #if FX_NE > 0
-    flexarm_real Je_full[FX_NV * FX_NE], Je[FX_NT * FX_NE], q_next[FX_NE], qd_next[FX_NE];
+    flexarm_real *const Je = ws->Je, *const q_next = ws->q_next, *const qd_next = ws->qd_next;
+    FX(jfactor) *const fj = &ws->fj;
 #endif
-    FX(jfactor) ft;
-#if FX_NE > 0
-    FX(jfactor) fj;
-#endif
+    FX(jfactor) *const ft = &ws->ft;
     int status, i, j;
     int full = p->mode == FLEXARM_MODE_FIXED_FULL, adaptive = p->mode == FLEXARM_MODE_ADAPTIVE;
     (void)t;
     for (i = 0; i < FX_NJ; ++i) {
         tau[i] = 0;
     }
-    flexarm_zero(smu,
-                 FX_NT); /* set in the adaptive mode only; zeroed so every path reads a value */
-#if FX_NE > 0
-    for (i = 0; i < FX_NT * FX_NE; ++i) {
-        Je[i] = 0; /* set in the full form; zeroed so every path reads a value */
-    }
-#endif
     if (!flexarm_all_finite(m->theta, FX_NJ) || !flexarm_all_finite(m->thetadot, FX_NJ)
         || !flexarm_all_finite(m->rho, FX_NPOSE) || !flexarm_all_finite(m->rhodot, FX_NV)
         || !flexarm_all_finite(d->rho, FX_NPOSE) || !flexarm_all_finite(d->rhodot, FX_NV)
@@ -710,34 +734,36 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
     }
 #if FX_GRAVITY && FX_NE > 0
-    if ((status = FX(static_deflection)(p, m->theta, q_static)) != FLEXARM_CONTROL_OK) {
+    if ((status = FX(static_deflection)(p, m->theta, q_static, ws)) != FLEXARM_CONTROL_OK) {
         return status;
     }
 #endif
 
     /* theta_t = F_r^-1(rho) of the measured tip, thetadot_t = J_t^-1 rhodot (section 4.2) */
-    status = FX(inverse_kinematics)(p, m->rho, s->theta_warm, theta_t);
+#if FX_IK == FLEXARM_IK_NEWTON
+    status = FX(ik_solve)(p, m->rho, s->theta_warm, theta_t, &ws->ik);
+#else
+    status = FX(ik_solve)(p, m->rho, s->theta_warm, theta_t, (FX(ik_work) *)0);
+#endif
     if (status != FLEXARM_CONTROL_OK) {
         return status;
     }
-    FX(rigid_jacobian)(&p->model, theta_t, J3);
-    FX(task_matrix)(J3, Jt);
-    if ((status = FX(jfactor_init)(&ft, Jt, p->rcond_min)) != FLEXARM_CONTROL_OK) {
+    FX(rigid_jacobian)(&p->model, theta_t, FX_ROWS(ws->J3, ft->J));
+    FX(task_matrix)(FX_ROWS(ws->J3, ft->J), ft->J); /* J_t */
+    if ((status = FX(jfactor_init)(ft, p->rcond_min)) != FLEXARM_CONTROL_OK) {
         return status;
     }
-#if FX_NE > 0
-    fj = ft; /* replaced by the factor of J_theta(theta, q_e) in the full form */
-#endif
     FX(task_vector)(m->rhodot, rhodot_t);
-    FX(jsolve)(&ft, rhodot_t, thetadot_t);
-    FX(rigid_jacobian_dot)(&p->model, theta_t, thetadot_t, Jdot3);
-    FX(task_matrix)(Jdot3, Jdot_t);
+    FX(jsolve)(ft, rhodot_t, thetadot_t);
+    FX(rigid_jacobian_dot)(&p->model, theta_t, thetadot_t, FX_ROWS(ws->Jdot3, Jdot_t));
+    FX(task_matrix)(FX_ROWS(ws->Jdot3, Jdot_t), Jdot_t);
 
     /* mu-tip errors rho~_mu, rhodot~_mu and the J_theta of tau = J_theta^T [...] */
     if (full) {
 #if FX_NE > 0
-        flexarm_real q[FX_NQ], rho_mu[FX_NPOSE], rhodot_mu[FX_NV], Jth3[FX_NV * FX_NJ];
-        flexarm_real shift[FX_NV], shift_dot[FX_NV];
+        flexarm_real *const q = ws->q, *const rho_mu = ws->rho_mu, *const rhodot_mu = ws->rhodot_mu;
+        flexarm_real *const Jth3 = FX_ROWS(ws->Jth3, fj->J), *const shift = ws->shift;
+        flexarm_real *const Je_full = FX_ROWS(ws->Je_full, Je), *const shift_dot = ws->shift_dot;
         for (i = 0; i < FX_NJ; ++i) {
             q[i] = m->theta[i];
         }
@@ -768,9 +794,10 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #endif
             edot[i] = rhodot_mu[r] - (d->rhodot[r] - (1 - p->mu) * shift_dot[r]); /* eqs. 13-14 */
         }
-        FX(task_matrix)(Jth3, J);
+        FX(task_matrix)(Jth3, fj->J);
+        J = fj->J;
         FX(task_rows_of)(Je_full, FX_NE, Je);
-        if ((status = FX(jfactor_init)(&fj, J, p->rcond_min)) != FLEXARM_CONTROL_OK) {
+        if ((status = FX(jfactor_init)(fj, p->rcond_min)) != FLEXARM_CONTROL_OK) {
             return status;
         }
 #else
@@ -778,7 +805,8 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #endif
     } else {
         /* eq. 50: J_theta(theta, 0), rho_mu ~ mu rho + (1 - mu) F_r(theta) */
-        flexarm_real rho_r[FX_NPOSE], rhodot_r[FX_NV];
+        flexarm_real *const rho_r = ws->rho_r, *const rhodot_r = ws->rhodot_r;
+        flexarm_real *const J3 = FX_ROWS(ws->J3, ws->J); /* J_theta(theta, 0) */
 #if FX_GRAVITY && FX_NE > 0
         FX_TIP_POSE(&p->model, q_static, rho_r);
 #else
@@ -787,7 +815,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         FX(rigid_jacobian)(&p->model, m->theta, J3);
         flexarm_matvec(FX_NV, FX_NJ, J3, m->thetadot, rhodot_r);
 #if FX_SPATIAL
-        FX(blended_error)(p->mu, m->rho, rho_r, d->rho, err);
+        FX(blended_error)(p->mu, m->rho, rho_r, d->rho, err, ws);
 #endif
         for (i = 0; i < FX_NT; ++i) {
             int r = FX(task_rows)[i];
@@ -798,7 +826,8 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #endif
             edot[i] = p->mu * m->rhodot[r] + (1 - p->mu) * rhodot_r[r] - d->rhodot[r];
         }
-        FX(task_matrix)(J3, J);
+        FX(task_matrix)(J3, ws->J);
+        J = ws->J;
     }
     FX(task_vector)(d->rhodot, rd_task);
     FX(task_vector)(d->rhoddot, rdd_task);
@@ -817,12 +846,12 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         }
     }
     /* fictitious joint rates at theta_t: eqs. 25-26 (fixed) or 44-45 (adaptive, reference rates) */
-    FX(jsolve)(&ft, rd_task, v);
+    FX(jsolve)(ft, rd_task, v);
     flexarm_matvec(FX_NT, FX_NJ, Jdot_t, v, tmp);
     for (i = 0; i < FX_NT; ++i) {
         tmp[i] = rdd_task[i] - tmp[i];
     }
-    FX(jsolve)(&ft, tmp, a);
+    FX(jsolve)(ft, tmp, a);
     /* the rigid robot through its regressor in every mode, M_tt a + C_t v = Y alpha (eq. 47):
        alpha holds the estimates of the adapted parameters and, read at every step, the run-time
        values p->alpha0 of the known ones. The fixed modes need only the product, one kernel; the
@@ -834,7 +863,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         FX(rigid_regressor)(&p->model, theta_t, thetadot_t, v, a, Y);
         flexarm_matvec(FX_NJ, FX_NP, Y, alpha, u);
         flexarm_matvec(FX_NT, FX_NT, p->Kd, smu, fb);
-        FX(jsolve)(&ft, smu, w); /* eq. 49 */
+        FX(jsolve)(ft, smu, w); /* eq. 49 */
         for (j = 0; j < FX_NP; ++j) {
             flexarm_real g = 0;
             for (i = 0; i < FX_NJ; ++i) {
@@ -859,7 +888,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
         }
     }
     /* tau_d = J_theta^T J_t^-T u, tau_fb = -J_theta^T fb */
-    FX(jsolve_transposed)(&ft, u, z);
+    FX(jsolve_transposed)(ft, u, z);
     flexarm_matvec_transposed(FX_NT, FX_NJ, J, z, tau_ff);
     flexarm_matvec_transposed(FX_NT, FX_NJ, J, fb, tau_fb);
     for (i = 0; i < FX_NJ; ++i) {
@@ -869,12 +898,12 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     /* a redundant arm: the part of u that no task force carries (its component in the null space
        of J_t, (I - J_t^T J_t^+T) u) is applied as it is, so that the rigid robot gets the joint
        acceleration a that u was computed for; with a square J_t that part is zero */
-    flexarm_matvec_transposed(FX_NT, FX_NJ, Jt, z, task_part);
+    flexarm_matvec_transposed(FX_NT, FX_NJ, ft->J, z, task_part);
     for (i = 0; i < FX_NJ; ++i) {
         tau_ff[i] += u[i] - task_part[i];
     }
     if (!flexarm_all_zero(p->Kn, FX_NJ)) {
-        if ((status = FX(self_motion_damping)(p, m, J, task_part)) != FLEXARM_CONTROL_OK) {
+        if ((status = FX(self_motion_damping)(p, m, J, task_part, ws)) != FLEXARM_CONTROL_OK) {
             return status;
         }
         for (i = 0; i < FX_NJ; ++i) {
@@ -884,7 +913,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
 #endif
 #if FX_GRAVITY && FX_NE > 0
     if (!adaptive) {
-        FX(rest_gravity)(p, q_static, theta_t, &ft, J, alpha, tau_ff);
+        FX(rest_gravity)(p, q_static, theta_t, ft, J, alpha, tau_ff, ws);
     }
 #endif
     if (!flexarm_all_finite(tau_ff, FX_NJ) || !flexarm_all_finite(tau_fb, FX_NJ)
@@ -893,7 +922,7 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, flexarm_
     }
 #if FX_NE > 0
     if (full) {
-        status = FX(estimator_step)(p, s, m, &fj, Je, tau_ff, q_next, qd_next);
+        status = FX(estimator_step)(p, s, m, fj, Je, tau_ff, q_next, qd_next, ws);
         if (status != FLEXARM_CONTROL_OK) {
             return status;
         }
@@ -1028,7 +1057,7 @@ int FX(loop_controller)(void *context, flexarm_real t, const flexarm_real *x, fl
         return status;
     }
     FX(measure_ideal)(x, &m);
-    return FX(control_step)(loop->params, loop->state, t, &m, &d, u);
+    return FX(control_step)(loop->params, loop->state, loop->work, t, &m, &d, u);
 }
 
 void FX(measure_ideal)(const flexarm_real x[2 * FX_NQ], FX(measurement) *m)
@@ -1118,6 +1147,8 @@ static void FX(gauge_tip_spatial)(int beam, const flexarm_real *readings, flexar
 #undef FX_RIGID_TIP_POSE
 #undef FX_DEFAULT_IK_TOLERANCE
 #undef FX_DEFAULT_RCOND
+#undef FX_TASK_ALL
+#undef FX_ROWS
 
 #else
 /* No arm is bound: ISO C wants at least one declaration in a translation unit. */

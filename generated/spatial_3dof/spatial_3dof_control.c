@@ -23,19 +23,19 @@ static const double spatial_3dof_default_Kn[SPATIAL_3DOF_NJ] = { 0.0, 0.0, 0.0 }
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double spatial_3dof_K_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = {
-    40443.440970843665, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    110754.29159624949, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    60665.16145626545,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    166131.43739437428, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    1498.1439837984678, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    25329.46528896829,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    635577.6608038425,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    37994.19793345241,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    953366.4912057642,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    999.2023490284149
+    40443.44097084348,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    110754.2915962506,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    60665.161456265225, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    166131.43739437588, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    1498.1439837984901, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    25329.465288967993, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    635577.6608038528,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    37994.197933451986, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    953366.4912057793,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    999.2023490284037
 };
-static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.913723610011985,
-                                                                             3.3490066971202492,
+static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9137236100119823,
+                                                                             3.3490066971202435,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -44,8 +44,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             3.3490066971202497,
-                                                                             4.737877785992574,
+                                                                             3.3490066971202435,
+                                                                             4.737877785992601,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -56,8 +56,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             4.793312919406352,
-                                                                             4.101678776554105,
+                                                                             4.793312919406351,
+                                                                             4.101678776554103,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -66,8 +66,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             4.101678776554105,
-                                                                             5.8026915196745525,
+                                                                             4.101678776554103,
+                                                                             5.802691519674575,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -78,7 +78,7 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             0.011992573637241108,
+                                                                             0.0119925736372413,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -89,8 +89,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             2.8147269317226042,
-                                                                             2.141359222887604,
+                                                                             2.8147269317225847,
+                                                                             2.1413592228875955,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -99,8 +99,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             2.141359222887604,
-                                                                             9.39816841698212,
+                                                                             2.1413592228875955,
+                                                                             9.398168416982244,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -111,8 +111,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             3.4473223739950427,
-                                                                             2.622618726038671,
+                                                                             3.4473223739950187,
+                                                                             2.6226187260386613,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -121,8 +121,8 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             2.622618726038671,
-                                                                             11.510358569173267,
+                                                                             2.6226187260386613,
+                                                                             11.510358569173414,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -133,7 +133,7 @@ static const double spatial_3dof_D_ee[SPATIAL_3DOF_NE * SPATIAL_3DOF_NE] = { 3.9
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             0.007586438907948655 };
+                                                                             0.007586438907948581 };
 
 const double spatial_3dof_gauge_positions[SPATIAL_3DOF_NB > 0 ? SPATIAL_3DOF_NB : 1]
                                          [SPATIAL_3DOF_GAUGES] = {
@@ -144,16 +144,15 @@ const double spatial_3dof_gauge_positions[SPATIAL_3DOF_NB > 0 ? SPATIAL_3DOF_NB 
 /* Per beam, the least-squares fit of eq. 51 in each bending plane: (v(L), v'(L)) = G v'' and
    (w(L), w'(L)) = G w''. */
 static const double spatial_3dof_gauge_fit[SPATIAL_3DOF_NB][2][SPATIAL_3DOF_GAUGES] = {
-    { { 0.08333333333333337, 0.04166666666666666, -1.3877787807814457e-17 },
-      { 0.16666666666666674, 0.16666666666666663, 0.16666666666666663 } }, /* upper */
-    { { 0.06749999999999999, 0.03375, 2.5525363715699023e-17 },
-      { 0.15, 0.15, 0.15000000000000002 } }, /* fore */
+    { { 0.08333333333333333, 0.041666666666666664, 6.018531076210112e-36 },
+      { 0.16666666666666666, 0.16666666666666666, 0.16666666666666666 } }, /* upper */
+    { { 0.0675, 0.03375, -6.938893903907228e-19 }, { 0.15000000000000002, 0.15, 0.15 } }, /* fore */
 };
 
 /* Per beam, the least-squares fit of the twist b1 x + b2 x^2: phi(L) = T phi'. */
 static const double spatial_3dof_gauge_twist_fit[SPATIAL_3DOF_NB][SPATIAL_3DOF_GAUGES] = {
-    { 0.16666666666666674, 0.16666666666666666, 0.16666666666666657 }, /* upper */
-    { 0.15000000000000002, 0.14999999999999997, 0.1499999999999999 }, /* fore */
+    { 0.16666666666666666, 0.16666666666666666, 0.16666666666666666 }, /* upper */
+    { 0.15000000000000002, 0.15, 0.15 }, /* fore */
 };
 
 /* Per beam, 1 where it has gauges of the family: bending along y, along z, torsion. */
@@ -166,6 +165,7 @@ static const int spatial_3dof_gauge_families[SPATIAL_3DOF_NB][3] = {
 #define SPATIAL_3DOF_IK FLEXARM_IK_NEWTON
 #define SPATIAL_3DOF_RUNTIME_ELASTIC 0
 #define SPATIAL_3DOF_GRAVITY 1
+#define SPATIAL_3DOF_TASK_ALL 0 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) spatial_3dof_##name
 #define FLEXARM_ARM_MACRO(name) SPATIAL_3DOF_##name
 #include "flexarm_control.c"

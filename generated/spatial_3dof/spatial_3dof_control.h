@@ -153,6 +153,182 @@ typedef struct {
     int moves;
 } spatial_3dof_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside spatial_3dof_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[SPATIAL_3DOF_NT * SPATIAL_3DOF_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT];
+    /* their row order */
+    int perm[SPATIAL_3DOF_NT];
+} spatial_3dof_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in spatial_3dof_control_work for spatial_3dof_control_step, on the stack of spatial_3dof_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[SPATIAL_3DOF_NPOSE];
+    /* its pose error */
+    double err[SPATIAL_3DOF_NV];
+    /* the error's task rows */
+    double r[SPATIAL_3DOF_NT];
+    /* J_theta(theta, 0) */
+    double J3[SPATIAL_3DOF_NV * SPATIAL_3DOF_NJ];
+    /* its task rows */
+    double J[SPATIAL_3DOF_NT * SPATIAL_3DOF_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[SPATIAL_3DOF_NT];
+    /* the LU solve's */
+    double work[SPATIAL_3DOF_NT];
+    /* J^T y */
+    double step[SPATIAL_3DOF_NJ];
+    /* the LU's row order */
+    int perm[SPATIAL_3DOF_NT];
+} spatial_3dof_ik_work;
+
+/* The workspace of spatial_3dof_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(spatial_3dof_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside spatial_3dof_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[SPATIAL_3DOF_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[SPATIAL_3DOF_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[SPATIAL_3DOF_NT];
+    /* mu-tip position error */
+    double e[SPATIAL_3DOF_NT];
+    /* mu-tip rate error */
+    double edot[SPATIAL_3DOF_NT];
+    /* task-space feedback */
+    double fb[SPATIAL_3DOF_NT];
+    /* J_t^+T u */
+    double z[SPATIAL_3DOF_NT];
+    /* desired (or reference) task rate */
+    double rd_task[SPATIAL_3DOF_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[SPATIAL_3DOF_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[SPATIAL_3DOF_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[SPATIAL_3DOF_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[SPATIAL_3DOF_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[SPATIAL_3DOF_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[SPATIAL_3DOF_NJ];
+    /* feedforward torque */
+    double tau_ff[SPATIAL_3DOF_NJ];
+    /* feedback torque */
+    double tau_fb[SPATIAL_3DOF_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[SPATIAL_3DOF_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[SPATIAL_3DOF_NPOSE];
+    /* its rate */
+    double rhodot_r[SPATIAL_3DOF_NV];
+    /* the pose error in every task coordinate */
+    double err[SPATIAL_3DOF_NV];
+    /* the arm at the measured joints sagging under its weight */
+    double q_static[SPATIAL_3DOF_NQ];
+    /* the estimator's next q_ed */
+    double q_next[SPATIAL_3DOF_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[SPATIAL_3DOF_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[SPATIAL_3DOF_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[SPATIAL_3DOF_NPOSE];
+    /* its rate */
+    double rhodot_mu[SPATIAL_3DOF_NV];
+    /* J_e q_ed */
+    double shift[SPATIAL_3DOF_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[SPATIAL_3DOF_NV];
+    /* J_theta(theta_t, 0), then J_theta(theta, 0) */
+    double J3[SPATIAL_3DOF_NV * SPATIAL_3DOF_NJ];
+    /* d/dt J_theta(theta_t, 0) */
+    double Jdot3[SPATIAL_3DOF_NV * SPATIAL_3DOF_NJ];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[SPATIAL_3DOF_NT * SPATIAL_3DOF_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[SPATIAL_3DOF_NT * SPATIAL_3DOF_NJ];
+    /* the full form's J_theta(theta, q_e) */
+    double Jth3[SPATIAL_3DOF_NV * SPATIAL_3DOF_NJ];
+    /* J_e(theta, q_e) */
+    double Je_full[SPATIAL_3DOF_NV * SPATIAL_3DOF_NE1];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[SPATIAL_3DOF_NT * SPATIAL_3DOF_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    spatial_3dof_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    spatial_3dof_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[SPATIAL_3DOF_NP];
+    /* the adapted estimates */
+    double alpha_next[SPATIAL_3DOF_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[SPATIAL_3DOF_NJ * SPATIAL_3DOF_NP];
+    /* the inverse kinematics' */
+    spatial_3dof_ik_work ik;
+    /* the eq. 50 blend: the measured orientation */
+    double blend_Rm[9];
+    /* the rigid one */
+    double blend_Rr[9];
+    /* the blended position */
+    double blend_pm[3];
+    /* the rigid position */
+    double blend_pr[3];
+    /* R R_r^T, then its fraction exp(mu log(R R_r^T)) */
+    double blend_D[9];
+    /* mu log(R R_r^T) */
+    double blend_w[3];
+    /* the blended orientation */
+    double blend_Rmu[9];
+    /* the blended pose */
+    double blend_pose[16];
+    /* gravity g(q) at rest */
+    double g[SPATIAL_3DOF_NQ];
+    /* zeros */
+    double zero[SPATIAL_3DOF_NJ];
+    /* the rigid robot's gravity at theta_t */
+    double g_r[SPATIAL_3DOF_NJ];
+    /* J_t^+T g_r */
+    double z_g[SPATIAL_3DOF_NT];
+    /* g_r as the feedforward maps it */
+    double mapped[SPATIAL_3DOF_NJ];
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[SPATIAL_3DOF_NJ * SPATIAL_3DOF_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[SPATIAL_3DOF_NJ];
+    /* the LU solves' */
+    double lu_work[SPATIAL_3DOF_NQ];
+    /* M_tt^-1 M_te */
+    double X[SPATIAL_3DOF_NJ * SPATIAL_3DOF_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[SPATIAL_3DOF_NE1 * SPATIAL_3DOF_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[SPATIAL_3DOF_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[SPATIAL_3DOF_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[SPATIAL_3DOF_NE1];
+    /* the row order of M_tt's LU */
+    int perm_t[SPATIAL_3DOF_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[SPATIAL_3DOF_NE1];
+} spatial_3dof_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *spatial_3dof_status_string(int status);
 
@@ -175,10 +351,13 @@ void spatial_3dof_control_default_params(spatial_3dof_control_params *p);
 int spatial_3dof_control_init(const spatial_3dof_control_params *p, spatial_3dof_control_state *s,
                               const double theta0[SPATIAL_3DOF_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int spatial_3dof_control_step(const spatial_3dof_control_params *p, spatial_3dof_control_state *s,
-                              double t, const spatial_3dof_measurement *m,
-                              const spatial_3dof_desired *d, double tau[SPATIAL_3DOF_NJ]);
+                              spatial_3dof_control_work *w, double t,
+                              const spatial_3dof_measurement *m, const spatial_3dof_desired *d,
+                              double tau[SPATIAL_3DOF_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (damped least squares from the warm start), the solution
    nearest theta_warm. */
@@ -204,6 +383,7 @@ int spatial_3dof_plant_dynamics(void *context, double t, const double *x, const 
 typedef struct {
     const spatial_3dof_control_params *params;
     spatial_3dof_control_state *state;
+    spatial_3dof_control_work *work;
     const spatial_3dof_trajectory *trajectory;
 } spatial_3dof_loop;
 int spatial_3dof_loop_controller(void *context, double t, const double *x, double *u);

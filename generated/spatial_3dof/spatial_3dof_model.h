@@ -107,20 +107,20 @@ extern const spatial_3dof_params spatial_3dof_params_default;
    spatial_3dof_rigid_parameters(p, alpha). */
 extern const char *const spatial_3dof_param_names[SPATIAL_3DOF_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[13]. Out: M[13x13 row-major]. 4355 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[13]. Out: M[13x13 row-major]. 3067 arithmetic operations. By the composite-inertia recursion (O(n^2)), 3067 operations against 4347 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void spatial_3dof_mass_matrix(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
                               double M[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[13], qd[13]. Out: h[13]. 4933 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[13], qd[13]. Out: h[13]. 4835 arithmetic operations. By automatic differentiation of the kinetic energy, 4835 operations: the only route of this chain. */
 void spatial_3dof_bias(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
                        const double qd[SPATIAL_3DOF_NQ], double h[SPATIAL_3DOF_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[13], qd[13]. Out: C[13x13 row-major]. 22902 arithmetic operations. */
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[13], qd[13]. Out: C[13x13 row-major]. 22649 arithmetic operations. */
 void spatial_3dof_coriolis(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
                            const double qd[SPATIAL_3DOF_NQ],
                            double C[SPATIAL_3DOF_NQ * SPATIAL_3DOF_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[13]. Out: g[13]. 467 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[13]. Out: g[13]. 466 arithmetic operations. By automatic differentiation of the gravity potential, 466 operations: the only route of this chain. */
 void spatial_3dof_gravity(const spatial_3dof_params *p, const double q[SPATIAL_3DOF_NQ],
                           double g[SPATIAL_3DOF_NQ]);
 
@@ -191,7 +191,7 @@ void spatial_3dof_tip_transform_from_beam_tips(const spatial_3dof_params *p,
                                                const double tips[5 * SPATIAL_3DOF_NB],
                                                double T[4 * 4]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 9754 operations against 10675 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the mass matrix's LDL^T factorisation (O(n^3)), 9302 operations against 9650 for the articulated-body recursion (O(n)): chosen for fewer operations.
    In: p, q[13], qd[13], tau[3]. Out: qdd[13] (zero on failure). Returns SPATIAL_3DOF_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

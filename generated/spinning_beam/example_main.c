@@ -17,6 +17,10 @@
 #define RK4_WORK                                                                                   \
     (5 * 2 * SPINNING_BEAM_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static spinning_beam_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * SPINNING_BEAM_NQ], spinning_beam_measurement *m)
 {
@@ -51,24 +55,12 @@ int main(void)
 
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
-    static const double Kp[SPINNING_BEAM_NT * SPINNING_BEAM_NT] = { 4.403560906876232,
-                                                                    10.63113646411656,
-                                                                    0.0,
-                                                                    10.63113646411656,
-                                                                    25.665833835109346,
-                                                                    0.0,
-                                                                    0.0,
-                                                                    0.0,
-                                                                    0.0 };
-    static const double Kd[SPINNING_BEAM_NT * SPINNING_BEAM_NT] = { 0.9811878797498143,
-                                                                    2.3687970865281023,
-                                                                    0.0,
-                                                                    2.3687970865281023,
-                                                                    5.718782052806017,
-                                                                    0.0,
-                                                                    0.0,
-                                                                    0.0,
-                                                                    0.0 };
+    static const double Kp[SPINNING_BEAM_NT * SPINNING_BEAM_NT] = { 4.403560907, 10.63113646, 0.0,
+                                                                    10.63113646, 25.66583384, 0.0,
+                                                                    0.0,         0.0,         0.0 };
+    static const double Kd[SPINNING_BEAM_NT * SPINNING_BEAM_NT] = {
+        0.9811878797, 2.368797087, 0.0, 2.368797087, 5.718782053, 0.0, 0.0, 0.0, 0.0
+    };
     spinning_beam_control_default_params(&p);
     p.mode = SPINNING_BEAM_MODE_FIXED;
     p.mu = (double)0.9;
@@ -97,7 +89,7 @@ int main(void)
         double t = (double)k * p.dt;
         measure(x, &m);
         if ((status = spinning_beam_trajectory_point(&tr, t, &d)) != SPINNING_BEAM_CONTROL_OK
-            || (status = spinning_beam_control_step(&p, &s, t, &m, &d, tau))
+            || (status = spinning_beam_control_step(&p, &s, &control_work, t, &m, &d, tau))
                    != SPINNING_BEAM_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != SPINNING_BEAM_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t, spinning_beam_status_string(status));

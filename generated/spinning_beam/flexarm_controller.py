@@ -21,15 +21,32 @@ ry, rz) the position and the rotation vector: a pose error is (p - p_d, log(R R_
 planar formula holds row for row (flexarm_so3.h of the C runtime).
 
 Needs the standard library and numpy only: the same file is copied beside every emitted arm as
-flexarm_controller.py and loaded by path from there.
+flexarm_controller.py and loaded by path from there, with the status table (flexarm.status) as
+flexarm_status.py.
 """
 import functools
 import math
 
 import numpy as np
 
+try:
+    from .status import CONTROL_STATUS as _CONTROL_STATUS     # flexarm.controller
+except ImportError:     # flexarm_controller.py, loaded by path: the table's copy beside it
+    import importlib.util as _importlib_util
+    import pathlib as _pathlib
+    _spec = _importlib_util.spec_from_file_location(
+        __name__ + "_status", _pathlib.Path(__file__).with_name("flexarm_status.py"))
+    _status = _importlib_util.module_from_spec(_spec)
+    _spec.loader.exec_module(_status)
+    _CONTROL_STATUS = _status.CONTROL_STATUS
+
+# the status codes, NAME_CONTROL_<name> of NAME_control.h
+_CODE = {c.name.removeprefix("CONTROL_"): c.value for c in _CONTROL_STATUS}
 (OK, ERR_NONFINITE_INPUT, ERR_BAD_PARAMETERS, ERR_IK_UNREACHABLE, ERR_IK_NOT_CONVERGED,
- ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT) = (0, 17, 18, 19, 20, 21, 22, 23)
+ ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT) = (
+    _CODE["OK"], _CODE["ERR_NONFINITE_INPUT"], _CODE["ERR_BAD_PARAMETERS"],
+    _CODE["ERR_IK_UNREACHABLE"], _CODE["ERR_IK_NOT_CONVERGED"], _CODE["ERR_SINGULAR_JACOBIAN"],
+    _CODE["ERR_NONFINITE_RESULT"], _CODE["ERR_PLANT"])
 MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = 0, 1, 2
 TRAJ_TASK_QUINTIC = 0    # rho_d: quintic in task space between two poses (eq. 52)
 TRAJ_JOINT_QUINTIC = 1   # rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54)

@@ -23,16 +23,16 @@ static const double spinning_beam_default_Kn[SPINNING_BEAM_NJ] = { 0.0 };
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double spinning_beam_K_ee[SPINNING_BEAM_NE * SPINNING_BEAM_NE] = {
-    2060.435102598923,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    80921.4214816235,   0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    634437.0662194638,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    2436260.9417641493, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    6657438.442524173,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    2060.435102598923,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    80921.4214816235,   0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    634437.0662194638,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    2436260.9417641493, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    6657438.442524173
+    2060.435102598926, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    80921.42148162355, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    634437.0662194631, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    2436260.941764147, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    6657438.442524172, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    2060.435102598926, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    80921.42148162355, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    634437.0662194631, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    2436260.941764147, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    6657438.442524172
 };
 static const double spinning_beam_D_ee[SPINNING_BEAM_NE * SPINNING_BEAM_NE] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -51,13 +51,13 @@ const double spinning_beam_gauge_positions[SPINNING_BEAM_NB > 0 ? SPINNING_BEAM_
 /* Per beam, the least-squares fit of eq. 51 in each bending plane: (v(L), v'(L)) = G v'' and
    (w(L), w'(L)) = G w''. */
 static const double spinning_beam_gauge_fit[SPINNING_BEAM_NB][2][SPINNING_BEAM_GAUGES] = {
-    { { 0.3333333333333333, 0.16666666666666666, -5.551115123125783e-17 },
-      { 0.3333333333333333, 0.3333333333333333, 0.3333333333333332 } }, /* bar */
+    { { 0.3333333333333333, 0.16666666666666666, 2.407412430484045e-35 },
+      { 0.3333333333333333, 0.3333333333333333, 0.3333333333333333 } }, /* bar */
 };
 
 /* Per beam, the least-squares fit of the twist b1 x + b2 x^2: phi(L) = T phi'. */
 static const double spinning_beam_gauge_twist_fit[SPINNING_BEAM_NB][SPINNING_BEAM_GAUGES] = {
-    { 0.33333333333333326, 0.33333333333333337, 0.33333333333333326 }, /* bar */
+    { 0.3333333333333333, 0.3333333333333333, 0.3333333333333333 }, /* bar */
 };
 
 /* Per beam, 1 where it has gauges of the family: bending along y, along z, torsion. */
@@ -69,6 +69,7 @@ static const int spinning_beam_gauge_families[SPINNING_BEAM_NB][3] = {
 #define SPINNING_BEAM_IK FLEXARM_IK_NEWTON
 #define SPINNING_BEAM_RUNTIME_ELASTIC 0
 #define SPINNING_BEAM_GRAVITY 0
+#define SPINNING_BEAM_TASK_ALL 0 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) spinning_beam_##name
 #define FLEXARM_ARM_MACRO(name) SPINNING_BEAM_##name
 #include "flexarm_control.c"

@@ -153,6 +153,170 @@ typedef struct {
     int moves;
 } spinning_beam_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside spinning_beam_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[SPINNING_BEAM_NT * SPINNING_BEAM_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[SPINNING_BEAM_NT * SPINNING_BEAM_NT];
+    /* their row order */
+    int perm[SPINNING_BEAM_NT];
+} spinning_beam_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in spinning_beam_control_work for spinning_beam_control_step, on the stack of spinning_beam_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[SPINNING_BEAM_NPOSE];
+    /* its pose error */
+    double err[SPINNING_BEAM_NV];
+    /* the error's task rows */
+    double r[SPINNING_BEAM_NT];
+    /* J_theta(theta, 0) */
+    double J3[SPINNING_BEAM_NV * SPINNING_BEAM_NJ];
+    /* its task rows */
+    double J[SPINNING_BEAM_NT * SPINNING_BEAM_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[SPINNING_BEAM_NT * SPINNING_BEAM_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[SPINNING_BEAM_NT];
+    /* the LU solve's */
+    double work[SPINNING_BEAM_NT];
+    /* J^T y */
+    double step[SPINNING_BEAM_NJ];
+    /* the LU's row order */
+    int perm[SPINNING_BEAM_NT];
+} spinning_beam_ik_work;
+
+/* The workspace of spinning_beam_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(spinning_beam_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside spinning_beam_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[SPINNING_BEAM_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[SPINNING_BEAM_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[SPINNING_BEAM_NT];
+    /* mu-tip position error */
+    double e[SPINNING_BEAM_NT];
+    /* mu-tip rate error */
+    double edot[SPINNING_BEAM_NT];
+    /* task-space feedback */
+    double fb[SPINNING_BEAM_NT];
+    /* J_t^+T u */
+    double z[SPINNING_BEAM_NT];
+    /* desired (or reference) task rate */
+    double rd_task[SPINNING_BEAM_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[SPINNING_BEAM_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[SPINNING_BEAM_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[SPINNING_BEAM_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[SPINNING_BEAM_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[SPINNING_BEAM_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[SPINNING_BEAM_NJ];
+    /* feedforward torque */
+    double tau_ff[SPINNING_BEAM_NJ];
+    /* feedback torque */
+    double tau_fb[SPINNING_BEAM_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[SPINNING_BEAM_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[SPINNING_BEAM_NPOSE];
+    /* its rate */
+    double rhodot_r[SPINNING_BEAM_NV];
+    /* the pose error in every task coordinate */
+    double err[SPINNING_BEAM_NV];
+    /* the estimator's next q_ed */
+    double q_next[SPINNING_BEAM_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[SPINNING_BEAM_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[SPINNING_BEAM_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[SPINNING_BEAM_NPOSE];
+    /* its rate */
+    double rhodot_mu[SPINNING_BEAM_NV];
+    /* J_e q_ed */
+    double shift[SPINNING_BEAM_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[SPINNING_BEAM_NV];
+    /* J_theta(theta_t, 0), then J_theta(theta, 0) */
+    double J3[SPINNING_BEAM_NV * SPINNING_BEAM_NJ];
+    /* d/dt J_theta(theta_t, 0) */
+    double Jdot3[SPINNING_BEAM_NV * SPINNING_BEAM_NJ];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[SPINNING_BEAM_NT * SPINNING_BEAM_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[SPINNING_BEAM_NT * SPINNING_BEAM_NJ];
+    /* the full form's J_theta(theta, q_e) */
+    double Jth3[SPINNING_BEAM_NV * SPINNING_BEAM_NJ];
+    /* J_e(theta, q_e) */
+    double Je_full[SPINNING_BEAM_NV * SPINNING_BEAM_NE1];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[SPINNING_BEAM_NT * SPINNING_BEAM_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    spinning_beam_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    spinning_beam_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[SPINNING_BEAM_NP];
+    /* the adapted estimates */
+    double alpha_next[SPINNING_BEAM_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[SPINNING_BEAM_NJ * SPINNING_BEAM_NP];
+    /* the inverse kinematics' */
+    spinning_beam_ik_work ik;
+    /* the eq. 50 blend: the measured orientation */
+    double blend_Rm[9];
+    /* the rigid one */
+    double blend_Rr[9];
+    /* the blended position */
+    double blend_pm[3];
+    /* the rigid position */
+    double blend_pr[3];
+    /* R R_r^T, then its fraction exp(mu log(R R_r^T)) */
+    double blend_D[9];
+    /* mu log(R R_r^T) */
+    double blend_w[3];
+    /* the blended orientation */
+    double blend_Rmu[9];
+    /* the blended pose */
+    double blend_pose[16];
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[SPINNING_BEAM_NJ * SPINNING_BEAM_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[SPINNING_BEAM_NJ];
+    /* the LU solves' */
+    double lu_work[SPINNING_BEAM_NQ];
+    /* M_tt^-1 M_te */
+    double X[SPINNING_BEAM_NJ * SPINNING_BEAM_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[SPINNING_BEAM_NE1 * SPINNING_BEAM_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[SPINNING_BEAM_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[SPINNING_BEAM_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[SPINNING_BEAM_NE1];
+    /* the row order of M_tt's LU */
+    int perm_t[SPINNING_BEAM_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[SPINNING_BEAM_NE1];
+} spinning_beam_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *spinning_beam_status_string(int status);
 
@@ -169,11 +333,13 @@ int spinning_beam_control_init(const spinning_beam_control_params *p,
                                spinning_beam_control_state *s,
                                const double theta0[SPINNING_BEAM_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int spinning_beam_control_step(const spinning_beam_control_params *p,
-                               spinning_beam_control_state *s, double t,
-                               const spinning_beam_measurement *m, const spinning_beam_desired *d,
-                               double tau[SPINNING_BEAM_NJ]);
+                               spinning_beam_control_state *s, spinning_beam_control_work *w,
+                               double t, const spinning_beam_measurement *m,
+                               const spinning_beam_desired *d, double tau[SPINNING_BEAM_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (damped least squares from the warm start), the solution
    nearest theta_warm. */
@@ -199,6 +365,7 @@ int spinning_beam_plant_dynamics(void *context, double t, const double *x, const
 typedef struct {
     const spinning_beam_control_params *params;
     spinning_beam_control_state *state;
+    spinning_beam_control_work *work;
     const spinning_beam_trajectory *trajectory;
 } spinning_beam_loop;
 int spinning_beam_loop_controller(void *context, double t, const double *x, double *u);

@@ -83,20 +83,20 @@ extern const spinning_beam_params spinning_beam_params_default;
    spinning_beam_rigid_parameters(p, alpha). */
 extern const char *const spinning_beam_param_names[SPINNING_BEAM_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[11]. Out: M[11x11 row-major]. 5581 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[11]. Out: M[11x11 row-major]. 5567 arithmetic operations. By the composite-inertia recursion (O(n^2)), 5567 operations against 5585 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void spinning_beam_mass_matrix(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                                double M[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[11], qd[11]. Out: h[11]. 11771 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[11], qd[11]. Out: h[11]. 12197 arithmetic operations. By automatic differentiation of the kinetic energy, 12197 operations: the only route of this chain. */
 void spinning_beam_bias(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                         const double qd[SPINNING_BEAM_NQ], double h[SPINNING_BEAM_NQ]);
 
-/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[11], qd[11]. Out: C[11x11 row-major]. 28646 arithmetic operations. */
+/* Coriolis matrix C(q, qd) (Christoffel; Mdot - 2C skew). In: p (the runtime parameters), q[11], qd[11]. Out: C[11x11 row-major]. 28402 arithmetic operations. */
 void spinning_beam_coriolis(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                             const double qd[SPINNING_BEAM_NQ],
                             double C[SPINNING_BEAM_NQ * SPINNING_BEAM_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[11]. Out: g[11]. 0 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[11]. Out: g[11]. 0 arithmetic operations. By automatic differentiation of the gravity potential, 0 operations: the only route of this chain. */
 void spinning_beam_gravity(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                            double g[SPINNING_BEAM_NQ]);
 
@@ -115,12 +115,12 @@ void spinning_beam_rigid_parameters(const spinning_beam_params *p, double alpha[
 void spinning_beam_tip_transform(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                                  double T[4 * 4]);
 
-/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[11]. Out: J_theta[6x1 row-major], J_e[6x10 row-major]. 536 arithmetic operations. */
+/* rigid and elastic Jacobians: the linear then angular velocity of the end effector in the base frame is J_theta thetadot + J_e q_edot (eq. 3). In: p (the runtime parameters), q[11]. Out: J_theta[6x1 row-major], J_e[6x10 row-major]. 534 arithmetic operations. */
 void spinning_beam_jacobians(const spinning_beam_params *p, const double q[SPINNING_BEAM_NQ],
                              double J_theta[6 * SPINNING_BEAM_NJ],
                              double J_e[6 * SPINNING_BEAM_NE]);
 
-/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[11], qd[11]. Out: Jdot_theta[6x1 row-major]. 454 arithmetic operations. */
+/* time derivative of J_theta(q) along qd. In: p (the runtime parameters), q[11], qd[11]. Out: Jdot_theta[6x1 row-major]. 451 arithmetic operations. */
 void spinning_beam_jacobian_dot_theta(const spinning_beam_params *p,
                                       const double q[SPINNING_BEAM_NQ],
                                       const double qd[SPINNING_BEAM_NQ],
@@ -172,7 +172,7 @@ void spinning_beam_tip_transform_from_beam_tips(const spinning_beam_params *p,
                                                 const double tips[5 * SPINNING_BEAM_NB],
                                                 double T[4 * 4]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 18155 operations against 18192 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 18585 operations against 18605 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
    In: p, q[11], qd[11], tau[1]. Out: qdd[11] (zero on failure). Returns SPINNING_BEAM_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

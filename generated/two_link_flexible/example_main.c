@@ -17,6 +17,10 @@
 #define RK4_WORK                                                                                   \
     (5 * 2 * TWO_LINK_FLEXIBLE_NQ) /* flexarm_rk4_step's work memory for the state (q, qd) */
 
+/* the controller's workspace: static, so that the control step's stack stays small (on a
+   target, one per controller that may run at the same time as another) */
+static two_link_flexible_control_work control_work;
+
 /* the stand-in robot: its state x = (q, qd), measured ideally */
 static void measure(const double x[2 * TWO_LINK_FLEXIBLE_NQ], two_link_flexible_measurement *m)
 {
@@ -52,10 +56,10 @@ int main(void)
     /* a 1 Hz task-space PD with damping ratio 0.7 on the arm's task-space inertia at the start
        pose: a starting point that runs, not a tuned or certified controller */
     static const double Kp[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
-        208.30379587688256, 65.85892042192818, 65.8589204219282, 147.63623112373347
+        208.3037959, 65.85892042, 65.85892042, 147.6362311
     };
     static const double Kd[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
-        46.41361029005544, 14.674481824583898, 14.674481824583905, 32.89585034791959
+        46.41361029, 14.67448182, 14.67448182, 32.89585035
     };
     two_link_flexible_control_default_params(&p);
     p.mode = TWO_LINK_FLEXIBLE_MODE_FIXED;
@@ -87,7 +91,7 @@ int main(void)
         measure(x, &m);
         if ((status = two_link_flexible_trajectory_point(&tr, t, &d))
                 != TWO_LINK_FLEXIBLE_CONTROL_OK
-            || (status = two_link_flexible_control_step(&p, &s, t, &m, &d, tau))
+            || (status = two_link_flexible_control_step(&p, &s, &control_work, t, &m, &d, tau))
                    != TWO_LINK_FLEXIBLE_CONTROL_OK
             || (status = apply(&robot, x, tau, t, p.dt, work)) != TWO_LINK_FLEXIBLE_CONTROL_OK) {
             printf("stopped at t = %.3f s: %s\n", (double)t,

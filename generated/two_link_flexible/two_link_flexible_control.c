@@ -23,26 +23,26 @@ static const double two_link_flexible_default_Kn[TWO_LINK_FLEXIBLE_NJ] = { 0.0, 
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double two_link_flexible_K_ee[TWO_LINK_FLEXIBLE_NE * TWO_LINK_FLEXIBLE_NE] = {
-    7769.067068743815, 0.0, 0.0, 0.0, 0.0, 24938.300295349807, 0.0, 0.0, 0.0, 0.0,
-    6029.35392499921,  0.0, 0.0, 0.0, 0.0, 138909.61256316604
+    7769.067068743758, 0.0, 0.0, 0.0, 0.0, 24938.300295350025, 0.0, 0.0, 0.0, 0.0,
+    6029.353924999193, 0.0, 0.0, 0.0, 0.0, 138909.61256316758
 };
 static const double two_link_flexible_D_ee[TWO_LINK_FLEXIBLE_NE * TWO_LINK_FLEXIBLE_NE] = {
-    1.7418412765006592,
-    1.4937760501387305,
+    1.7418412765006557,
+    1.4937760501387265,
     0.0,
     0.0,
-    1.4937760501387307,
-    2.19267251334539,
+    1.4937760501387265,
+    2.192672513345393,
     0.0,
     0.0,
     0.0,
     0.0,
-    1.3714422307137972,
-    1.057494819242448,
+    1.3714422307137963,
+    1.0574948192424414,
     0.0,
     0.0,
-    1.057494819242448,
-    4.322822631791347
+    1.0574948192424414,
+    4.322822631791399
 };
 
 /* Inverse kinematics, closed form (2R): the rigid chain's geometry. */
@@ -73,16 +73,17 @@ const double two_link_flexible_gauge_positions[TWO_LINK_FLEXIBLE_NB > 0 ? TWO_LI
 /* Per beam, the least-squares fit of eq. 51: (u(L), u'(L)) = G curvature. */
 static const double
     two_link_flexible_gauge_fit[TWO_LINK_FLEXIBLE_NB][2][TWO_LINK_FLEXIBLE_GAUGES] = {
-        { { 0.08333333333333337, 0.04166666666666666, -1.3877787807814457e-17 },
-          { 0.16666666666666674, 0.16666666666666663, 0.16666666666666663 } }, /* link1 */
-        { { 0.053333333333333385, 0.026666666666666665, -2.984649564533962e-17 },
-          { 0.13333333333333341, 0.13333333333333333, 0.13333333333333328 } }, /* link2 */
+        { { 0.08333333333333333, 0.041666666666666664, 6.018531076210112e-36 },
+          { 0.16666666666666666, 0.16666666666666666, 0.16666666666666666 } }, /* link1 */
+        { { 0.05333333333333334, 0.026666666666666672, -1.2335811384723958e-18 },
+          { 0.13333333333333336, 0.13333333333333333, 0.13333333333333333 } }, /* link2 */
     };
 
 /* The binding (see flexarm_control.c): this arm's identifiers and sizes. */
 #define TWO_LINK_FLEXIBLE_IK FLEXARM_IK_PLANAR2
 #define TWO_LINK_FLEXIBLE_RUNTIME_ELASTIC 0
 #define TWO_LINK_FLEXIBLE_GRAVITY 0
+#define TWO_LINK_FLEXIBLE_TASK_ALL 0 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) two_link_flexible_##name
 #define FLEXARM_ARM_MACRO(name) TWO_LINK_FLEXIBLE_##name
 #include "flexarm_control.c"

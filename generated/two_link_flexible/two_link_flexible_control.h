@@ -151,6 +151,150 @@ typedef struct {
     int moves;
 } two_link_flexible_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside two_link_flexible_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT];
+    /* their row order */
+    int perm[TWO_LINK_FLEXIBLE_NT];
+} two_link_flexible_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in two_link_flexible_control_work for two_link_flexible_control_step, on the stack of two_link_flexible_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[TWO_LINK_FLEXIBLE_NPOSE];
+    /* its pose error */
+    double err[TWO_LINK_FLEXIBLE_NV];
+    /* the error's task rows */
+    double r[TWO_LINK_FLEXIBLE_NT];
+    /* J_theta(theta, 0) */
+    double J3[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NJ];
+    /* its task rows */
+    double J[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[TWO_LINK_FLEXIBLE_NT];
+    /* the LU solve's */
+    double work[TWO_LINK_FLEXIBLE_NT];
+    /* J^T y */
+    double step[TWO_LINK_FLEXIBLE_NJ];
+    /* the LU's row order */
+    int perm[TWO_LINK_FLEXIBLE_NT];
+} two_link_flexible_ik_work;
+
+/* The workspace of two_link_flexible_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(two_link_flexible_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside two_link_flexible_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[TWO_LINK_FLEXIBLE_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[TWO_LINK_FLEXIBLE_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[TWO_LINK_FLEXIBLE_NT];
+    /* mu-tip position error */
+    double e[TWO_LINK_FLEXIBLE_NT];
+    /* mu-tip rate error */
+    double edot[TWO_LINK_FLEXIBLE_NT];
+    /* task-space feedback */
+    double fb[TWO_LINK_FLEXIBLE_NT];
+    /* J_t^+T u */
+    double z[TWO_LINK_FLEXIBLE_NT];
+    /* desired (or reference) task rate */
+    double rd_task[TWO_LINK_FLEXIBLE_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[TWO_LINK_FLEXIBLE_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[TWO_LINK_FLEXIBLE_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[TWO_LINK_FLEXIBLE_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[TWO_LINK_FLEXIBLE_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[TWO_LINK_FLEXIBLE_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[TWO_LINK_FLEXIBLE_NJ];
+    /* feedforward torque */
+    double tau_ff[TWO_LINK_FLEXIBLE_NJ];
+    /* feedback torque */
+    double tau_fb[TWO_LINK_FLEXIBLE_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[TWO_LINK_FLEXIBLE_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[TWO_LINK_FLEXIBLE_NPOSE];
+    /* its rate */
+    double rhodot_r[TWO_LINK_FLEXIBLE_NV];
+    /* the estimator's next q_ed */
+    double q_next[TWO_LINK_FLEXIBLE_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[TWO_LINK_FLEXIBLE_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[TWO_LINK_FLEXIBLE_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[TWO_LINK_FLEXIBLE_NPOSE];
+    /* its rate */
+    double rhodot_mu[TWO_LINK_FLEXIBLE_NV];
+    /* J_e q_ed */
+    double shift[TWO_LINK_FLEXIBLE_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[TWO_LINK_FLEXIBLE_NV];
+    /* J_theta(theta_t, 0), then J_theta(theta, 0) */
+    double J3[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NJ];
+    /* d/dt J_theta(theta_t, 0) */
+    double Jdot3[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NJ];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NJ];
+    /* the full form's J_theta(theta, q_e) */
+    double Jth3[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NJ];
+    /* J_e(theta, q_e) */
+    double Je_full[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NE1];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    two_link_flexible_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    two_link_flexible_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[TWO_LINK_FLEXIBLE_NP];
+    /* the adapted estimates */
+    double alpha_next[TWO_LINK_FLEXIBLE_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[TWO_LINK_FLEXIBLE_NJ * TWO_LINK_FLEXIBLE_NP];
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[TWO_LINK_FLEXIBLE_NJ * TWO_LINK_FLEXIBLE_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[TWO_LINK_FLEXIBLE_NJ];
+    /* the LU solves' */
+    double lu_work[TWO_LINK_FLEXIBLE_NQ];
+    /* M_tt^-1 M_te */
+    double X[TWO_LINK_FLEXIBLE_NJ * TWO_LINK_FLEXIBLE_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[TWO_LINK_FLEXIBLE_NE1 * TWO_LINK_FLEXIBLE_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[TWO_LINK_FLEXIBLE_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[TWO_LINK_FLEXIBLE_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[TWO_LINK_FLEXIBLE_NE1];
+    /* the row order of M_tt's LU */
+    int perm_t[TWO_LINK_FLEXIBLE_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[TWO_LINK_FLEXIBLE_NE1];
+} two_link_flexible_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *two_link_flexible_status_string(int status);
 
@@ -174,9 +318,12 @@ int two_link_flexible_control_init(const two_link_flexible_control_params *p,
                                    two_link_flexible_control_state *s,
                                    const double theta0[TWO_LINK_FLEXIBLE_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int two_link_flexible_control_step(const two_link_flexible_control_params *p,
-                                   two_link_flexible_control_state *s, double t,
+                                   two_link_flexible_control_state *s,
+                                   two_link_flexible_control_work *w, double t,
                                    const two_link_flexible_measurement *m,
                                    const two_link_flexible_desired *d,
                                    double tau[TWO_LINK_FLEXIBLE_NJ]);
@@ -206,6 +353,7 @@ int two_link_flexible_plant_dynamics(void *context, double t, const double *x, c
 typedef struct {
     const two_link_flexible_control_params *params;
     two_link_flexible_control_state *state;
+    two_link_flexible_control_work *work;
     const two_link_flexible_trajectory *trajectory;
 } two_link_flexible_loop;
 int two_link_flexible_loop_controller(void *context, double t, const double *x, double *u);

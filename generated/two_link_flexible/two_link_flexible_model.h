@@ -65,12 +65,12 @@ extern const two_link_flexible_params two_link_flexible_params_default;
    two_link_flexible_rigid_parameters(p, alpha). */
 extern const char *const two_link_flexible_param_names[TWO_LINK_FLEXIBLE_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[6]. Out: M[6x6 row-major]. 424 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[6]. Out: M[6x6 row-major]. 291 arithmetic operations. By the composite-inertia recursion (O(n^2)), 291 operations against 424 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void two_link_flexible_mass_matrix(const two_link_flexible_params *p,
                                    const double q[TWO_LINK_FLEXIBLE_NQ],
                                    double M[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[6], qd[6]. Out: h[6]. 344 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[6], qd[6]. Out: h[6]. 344 arithmetic operations. By automatic differentiation of the kinetic energy, 344 operations: the only route of this chain. */
 void two_link_flexible_bias(const two_link_flexible_params *p, const double q[TWO_LINK_FLEXIBLE_NQ],
                             const double qd[TWO_LINK_FLEXIBLE_NQ], double h[TWO_LINK_FLEXIBLE_NQ]);
 
@@ -80,7 +80,7 @@ void two_link_flexible_coriolis(const two_link_flexible_params *p,
                                 const double qd[TWO_LINK_FLEXIBLE_NQ],
                                 double C[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[6]. Out: g[6]. 0 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[6]. Out: g[6]. 0 arithmetic operations. By automatic differentiation of the gravity potential, 0 operations: the only route of this chain. */
 void two_link_flexible_gravity(const two_link_flexible_params *p,
                                const double q[TWO_LINK_FLEXIBLE_NQ],
                                double g[TWO_LINK_FLEXIBLE_NQ]);
@@ -159,7 +159,7 @@ void two_link_flexible_tip_pose_from_beam_tips(const two_link_flexible_params *p
                                                const double tips[2 * TWO_LINK_FLEXIBLE_NB],
                                                double rho[3]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 895 operations against 963 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the mass matrix's LDL^T factorisation (O(n^3)), 828 operations against 895 for the articulated-body recursion (O(n)): chosen for fewer operations.
    In: p, q[6], qd[6], tau[2]. Out: qdd[6] (zero on failure). Returns TWO_LINK_FLEXIBLE_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

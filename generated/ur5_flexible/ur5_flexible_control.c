@@ -29,19 +29,19 @@ static const double ur5_flexible_default_Kn[UR5_FLEXIBLE_NJ] = { 0.0, 0.0, 0.0, 
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */
 static const double ur5_flexible_K_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = {
-    6780757.169514187,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    19942280.926579524, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    6488926.417689871,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    22970990.412923414, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    165484.97427771628, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    4273511.295216888,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    11485103.802708913, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    3889444.244273459,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    15619087.194393553, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    87003.56241401442
+    6780757.169514139,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    19942280.926579732, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    6488926.417689833,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    22970990.41292366,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    165484.97427771665, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    4273511.295216872,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    11485103.802709032, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    3889444.244273437,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    15619087.19439371,  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    87003.56241401403
 };
-static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270.5105472020661,
-                                                                             229.32425843763392,
+static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270.5105472020657,
+                                                                             229.32425843763355,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -50,8 +50,8 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             229.32425843763397,
-                                                                             336.3543789948069,
+                                                                             229.32425843763355,
+                                                                             336.35437899480786,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -62,8 +62,8 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             269.0669159152001,
-                                                                             228.4410376831751,
+                                                                             269.06691591519996,
+                                                                             228.4410376831746,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -72,8 +72,8 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             228.4410376831751,
-                                                                             351.7603041773658,
+                                                                             228.4410376831746,
+                                                                             351.7603041773666,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -84,7 +84,7 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             1.9987013981743378,
+                                                                             1.9987013981743444,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -95,8 +95,8 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             110.72164411991984,
-                                                                             94.12138512222619,
+                                                                             110.7216441199196,
+                                                                             94.1213851222263,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -105,8 +105,8 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             94.12138512222619,
-                                                                             134.15502576429824,
+                                                                             94.1213851222263,
+                                                                             134.15502576429887,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -117,7 +117,7 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             109.48151740604341,
+                                                                             109.48151740604317,
                                                                              93.37947024819222,
                                                                              0.0,
                                                                              0.0,
@@ -128,7 +128,7 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              93.37947024819222,
-                                                                             147.77389642577936,
+                                                                             147.7738964257797,
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
@@ -139,7 +139,7 @@ static const double ur5_flexible_D_ee[UR5_FLEXIBLE_NE * UR5_FLEXIBLE_NE] = { 270
                                                                              0.0,
                                                                              0.0,
                                                                              0.0,
-                                                                             0.7535752995014964 };
+                                                                             0.7535752995014938 };
 
 const double ur5_flexible_gauge_positions[UR5_FLEXIBLE_NB > 0 ? UR5_FLEXIBLE_NB : 1]
                                          [UR5_FLEXIBLE_GAUGES] = {
@@ -150,16 +150,16 @@ const double ur5_flexible_gauge_positions[UR5_FLEXIBLE_NB > 0 ? UR5_FLEXIBLE_NB 
 /* Per beam, the least-squares fit of eq. 51 in each bending plane: (v(L), v'(L)) = G v'' and
    (w(L), w'(L)) = G w''. */
 static const double ur5_flexible_gauge_fit[UR5_FLEXIBLE_NB][2][UR5_FLEXIBLE_GAUGES] = {
-    { { 0.060208333333333384, 0.030104166666666664, -4.2702735410918567e-17 },
-      { 0.14166666666666697, 0.14166666666666666, 0.1416666666666664 } }, /* upper_arm_link */
-    { { 0.051286687499999956, 0.025643343749999988, 2.924986678503248e-17 },
-      { 0.13074999999999992, 0.13074999999999998, 0.13075000000000006 } }, /* forearm_link */
+    { { 0.06020833333333333, 0.030104166666666664, 6.553399798134605e-19 },
+      { 0.14166666666666666, 0.14166666666666666, 0.14166666666666666 } }, /* upper_arm_link */
+    { { 0.0512866875, 0.02564334375, 5.901922036608541e-36 },
+      { 0.13075, 0.13075, 0.13075 } }, /* forearm_link */
 };
 
 /* Per beam, the least-squares fit of the twist b1 x + b2 x^2: phi(L) = T phi'. */
 static const double ur5_flexible_gauge_twist_fit[UR5_FLEXIBLE_NB][UR5_FLEXIBLE_GAUGES] = {
-    { 0.14166666666666666, 0.1416666666666667, 0.14166666666666672 }, /* upper_arm_link */
-    { 0.13074999999999998, 0.13074999999999998, 0.13074999999999998 }, /* forearm_link */
+    { 0.14166666666666666, 0.14166666666666666, 0.14166666666666666 }, /* upper_arm_link */
+    { 0.13075, 0.13075, 0.13075 }, /* forearm_link */
 };
 
 /* Per beam, 1 where it has gauges of the family: bending along y, along z, torsion. */
@@ -172,6 +172,7 @@ static const int ur5_flexible_gauge_families[UR5_FLEXIBLE_NB][3] = {
 #define UR5_FLEXIBLE_IK FLEXARM_IK_NEWTON
 #define UR5_FLEXIBLE_RUNTIME_ELASTIC 0
 #define UR5_FLEXIBLE_GRAVITY 1
+#define UR5_FLEXIBLE_TASK_ALL 1 /* 1: the task rows are every row, in order */
 #define FLEXARM_ARM(name) ur5_flexible_##name
 #define FLEXARM_ARM_MACRO(name) UR5_FLEXIBLE_##name
 #include "flexarm_control.c"

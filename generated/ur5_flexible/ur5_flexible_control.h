@@ -153,6 +153,174 @@ typedef struct {
     int moves;
 } ur5_flexible_trajectory;
 
+/* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside ur5_flexible_control_work). */
+typedef struct {
+    /* the Jacobian */
+    double J[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NJ];
+    /* the LU factors of J (square) or of J J^T (redundant) */
+    double LU[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NT];
+    /* their row order */
+    int perm[UR5_FLEXIBLE_NT];
+} ur5_flexible_jfactor;
+
+/* The arrays of the damped least-squares inverse kinematics (the library's: in ur5_flexible_control_work for ur5_flexible_control_step, on the stack of ur5_flexible_inverse_kinematics). */
+typedef struct {
+    /* F_r(theta) */
+    double full[UR5_FLEXIBLE_NPOSE];
+    /* its pose error */
+    double err[UR5_FLEXIBLE_NV];
+    /* the error's task rows */
+    double r[UR5_FLEXIBLE_NT];
+    /* J_theta(theta, 0) */
+    double J3[UR5_FLEXIBLE_NV * UR5_FLEXIBLE_NJ];
+    /* its task rows */
+    double J[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NJ];
+    /* J J^T + lambda^2 I, then its LU factors */
+    double A[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NT];
+    /* (J J^T + lambda^2 I)^-1 r */
+    double y[UR5_FLEXIBLE_NT];
+    /* the LU solve's */
+    double work[UR5_FLEXIBLE_NT];
+    /* J^T y */
+    double step[UR5_FLEXIBLE_NJ];
+    /* the LU's row order */
+    int perm[UR5_FLEXIBLE_NT];
+} ur5_flexible_ik_work;
+
+/* The workspace of ur5_flexible_control_step: every array of one control period (and of the
+   functions the step calls) is here, not on the stack, whose frames along the step then hold
+   scalars and registers only. Caller-owned, of a size known at compile time
+   (sizeof(ur5_flexible_control_work)), aligned as its members (as double): declare it as an
+   object of its type (a static, or a member of your own structure), not in a char buffer.
+   Nothing in it carries from one call to the next: it needs no initialisation, and its members
+   are the library's (read none of them). One workspace per controller that may run while another
+   is inside ur5_flexible_control_step (in an interrupt or another thread); controllers that never
+   overlap may share one. */
+typedef struct {
+    /* fictitious joint angles theta_t = F_r^-1(rho) */
+    double theta_t[UR5_FLEXIBLE_NJ];
+    /* their rates J_t^-1 rhodot */
+    double thetadot_t[UR5_FLEXIBLE_NJ];
+    /* the measured tip rate's task rows */
+    double rhodot_t[UR5_FLEXIBLE_NT];
+    /* mu-tip position error */
+    double e[UR5_FLEXIBLE_NT];
+    /* mu-tip rate error */
+    double edot[UR5_FLEXIBLE_NT];
+    /* task-space feedback */
+    double fb[UR5_FLEXIBLE_NT];
+    /* J_t^+T u */
+    double z[UR5_FLEXIBLE_NT];
+    /* desired (or reference) task rate */
+    double rd_task[UR5_FLEXIBLE_NT];
+    /* desired (or reference) task acceleration */
+    double rdd_task[UR5_FLEXIBLE_NT];
+    /* rdd_task - Jdot_t v */
+    double tmp[UR5_FLEXIBLE_NT];
+    /* filtered error s_mu (adaptive) */
+    double smu[UR5_FLEXIBLE_NT];
+    /* the rigid robot's torque Y alpha */
+    double u[UR5_FLEXIBLE_NJ];
+    /* fictitious joint rates (eqs. 25, 44) */
+    double v[UR5_FLEXIBLE_NJ];
+    /* fictitious joint accelerations (eqs. 26, 45) */
+    double a[UR5_FLEXIBLE_NJ];
+    /* feedforward torque */
+    double tau_ff[UR5_FLEXIBLE_NJ];
+    /* feedback torque */
+    double tau_fb[UR5_FLEXIBLE_NJ];
+    /* J_t^+ s_mu of the adaptive law (eq. 49) */
+    double w49[UR5_FLEXIBLE_NJ];
+    /* the eq. 50 blend's rigid (or statically deflected) tip */
+    double rho_r[UR5_FLEXIBLE_NPOSE];
+    /* its rate */
+    double rhodot_r[UR5_FLEXIBLE_NV];
+    /* the pose error in every task coordinate */
+    double err[UR5_FLEXIBLE_NV];
+    /* the arm at the measured joints sagging under its weight */
+    double q_static[UR5_FLEXIBLE_NQ];
+    /* the estimator's next q_ed */
+    double q_next[UR5_FLEXIBLE_NE1];
+    /* the estimator's next q_ed_dot */
+    double qd_next[UR5_FLEXIBLE_NE1];
+    /* the measured q (the full form, the estimator, the null space) */
+    double q[UR5_FLEXIBLE_NQ];
+    /* the full form's mu-tip */
+    double rho_mu[UR5_FLEXIBLE_NPOSE];
+    /* its rate */
+    double rhodot_mu[UR5_FLEXIBLE_NV];
+    /* J_e q_ed */
+    double shift[UR5_FLEXIBLE_NV];
+    /* J_e q_ed_dot */
+    double shift_dot[UR5_FLEXIBLE_NV];
+    /* the task rows of d/dt J_theta(theta_t, 0) */
+    double Jdot_t[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NJ];
+    /* the J_theta of tau = J_theta^T [...] */
+    double J[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NJ];
+    /* the task rows of J_e(theta, q_e) */
+    double Je[UR5_FLEXIBLE_NT * UR5_FLEXIBLE_NE1];
+    /* J_t (the task rows of J_theta(theta_t, 0)) factored */
+    ur5_flexible_jfactor ft;
+    /* J_theta(theta, q_e) factored (the full form) */
+    ur5_flexible_jfactor fj;
+    /* the parameters of this step's feedforward */
+    double alpha[UR5_FLEXIBLE_NP];
+    /* the adapted estimates */
+    double alpha_next[UR5_FLEXIBLE_NP];
+    /* the rigid regressor (adaptive) */
+    double Y[UR5_FLEXIBLE_NJ * UR5_FLEXIBLE_NP];
+    /* the inverse kinematics' */
+    ur5_flexible_ik_work ik;
+    /* the eq. 50 blend: the measured orientation */
+    double blend_Rm[9];
+    /* the rigid one */
+    double blend_Rr[9];
+    /* the blended position */
+    double blend_pm[3];
+    /* the rigid position */
+    double blend_pr[3];
+    /* R R_r^T, then its fraction exp(mu log(R R_r^T)) */
+    double blend_D[9];
+    /* mu log(R R_r^T) */
+    double blend_w[3];
+    /* the blended orientation */
+    double blend_Rmu[9];
+    /* the blended pose */
+    double blend_pose[16];
+    /* gravity g(q) at rest */
+    double g[UR5_FLEXIBLE_NQ];
+    /* zeros */
+    double zero[UR5_FLEXIBLE_NJ];
+    /* the rigid robot's gravity at theta_t */
+    double g_r[UR5_FLEXIBLE_NJ];
+    /* J_t^+T g_r */
+    double z_g[UR5_FLEXIBLE_NT];
+    /* g_r as the feedforward maps it */
+    double mapped[UR5_FLEXIBLE_NJ];
+    /* M(q); before it, K or D of the runtime parameters */
+    double M[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ];
+    /* the LU factors of M_tt */
+    double Mtt[UR5_FLEXIBLE_NJ * UR5_FLEXIBLE_NJ];
+    /* a column of M_tt^-1 M_te or of M_tt^-1 J^T */
+    double col[UR5_FLEXIBLE_NJ];
+    /* the LU solves' */
+    double lu_work[UR5_FLEXIBLE_NQ];
+    /* M_tt^-1 M_te */
+    double X[UR5_FLEXIBLE_NJ * UR5_FLEXIBLE_NE1];
+    /* the estimator's backward-Euler matrix (or the static deflection's K_ee), then its LU */
+    double A_e[UR5_FLEXIBLE_NE1 * UR5_FLEXIBLE_NE1];
+    /* its right-hand side (or -g_e) */
+    double rhs[UR5_FLEXIBLE_NE1];
+    /* J_theta^-T tau_d */
+    double z_e[UR5_FLEXIBLE_NT];
+    /* J_e^T J_theta^-T tau_d */
+    double f[UR5_FLEXIBLE_NE1];
+    /* the row order of M_tt's LU */
+    int perm_t[UR5_FLEXIBLE_NJ];
+    /* the row order of an NE x NE LU */
+    int perm_e[UR5_FLEXIBLE_NE1];
+} ur5_flexible_control_work;
+
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *ur5_flexible_status_string(int status);
 
@@ -175,10 +343,13 @@ void ur5_flexible_control_default_params(ur5_flexible_control_params *p);
 int ur5_flexible_control_init(const ur5_flexible_control_params *p, ur5_flexible_control_state *s,
                               const double theta0[UR5_FLEXIBLE_NJ]);
 
-/* One control period at time t: tau[NJ] from the measurement and the desired point. */
+/* One control period at time t: tau[NJ] from the measurement and the desired point, the state
+   advanced; w is the caller's workspace (scratch, overlapping no other argument: its contents
+   before and after the call mean nothing). */
 int ur5_flexible_control_step(const ur5_flexible_control_params *p, ur5_flexible_control_state *s,
-                              double t, const ur5_flexible_measurement *m,
-                              const ur5_flexible_desired *d, double tau[UR5_FLEXIBLE_NJ]);
+                              ur5_flexible_control_work *w, double t,
+                              const ur5_flexible_measurement *m, const ur5_flexible_desired *d,
+                              double tau[UR5_FLEXIBLE_NJ]);
 
 /* Rigid inverse kinematics theta = F_r^-1(rho) of the task rows (damped least squares from the warm start), the solution
    nearest theta_warm. */
@@ -204,6 +375,7 @@ int ur5_flexible_plant_dynamics(void *context, double t, const double *x, const 
 typedef struct {
     const ur5_flexible_control_params *params;
     ur5_flexible_control_state *state;
+    ur5_flexible_control_work *work;
     const ur5_flexible_trajectory *trajectory;
 } ur5_flexible_loop;
 int ur5_flexible_loop_controller(void *context, double t, const double *x, double *u);

@@ -143,11 +143,11 @@ extern const ur5_flexible_params ur5_flexible_params_default;
    ur5_flexible_rigid_parameters(p, alpha). */
 extern const char *const ur5_flexible_param_names[UR5_FLEXIBLE_NP];
 
-/* mass matrix M(q). In: p (the runtime parameters), q[16]. Out: M[16x16 row-major]. 6455 arithmetic operations. */
+/* mass matrix M(q). In: p (the runtime parameters), q[16]. Out: M[16x16 row-major]. 3214 arithmetic operations. By the composite-inertia recursion (O(n^2)), 3214 operations against 6455 for automatic differentiation of the kinetic energy: chosen for fewer operations. */
 void ur5_flexible_mass_matrix(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
                               double M[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[16], qd[16]. Out: h[16]. 2735 arithmetic operations. */
+/* bias h = C(q, qd) qd. In: p (the runtime parameters), q[16], qd[16]. Out: h[16]. 2735 arithmetic operations. By automatic differentiation of the kinetic energy, 2735 operations: the only route of this chain. */
 void ur5_flexible_bias(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
                        const double qd[UR5_FLEXIBLE_NQ], double h[UR5_FLEXIBLE_NQ]);
 
@@ -156,7 +156,7 @@ void ur5_flexible_coriolis(const ur5_flexible_params *p, const double q[UR5_FLEX
                            const double qd[UR5_FLEXIBLE_NQ],
                            double C[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* gravity vector g(q). In: p (the runtime parameters), q[16]. Out: g[16]. 436 arithmetic operations. */
+/* gravity vector g(q). In: p (the runtime parameters), q[16]. Out: g[16]. 436 arithmetic operations. By automatic differentiation of the gravity potential, 436 operations: the only route of this chain. */
 void ur5_flexible_gravity(const ur5_flexible_params *p, const double q[UR5_FLEXIBLE_NQ],
                           double g[UR5_FLEXIBLE_NQ]);
 
@@ -168,7 +168,7 @@ void ur5_flexible_stiffness(const ur5_flexible_params *p,
 void ur5_flexible_damping(const ur5_flexible_params *p,
                           double D[UR5_FLEXIBLE_NQ * UR5_FLEXIBLE_NQ]);
 
-/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[66]. 39 arithmetic operations. */
+/* the rigid-robot parameters alpha (parameter_names order) of the arm with the runtime values p, the known parameters of the controllers. In: p (the runtime parameters). Out: alpha[66]. 38 arithmetic operations. */
 void ur5_flexible_rigid_parameters(const ur5_flexible_params *p, double alpha[UR5_FLEXIBLE_NP]);
 
 /* end-effector transform T = [R p; 0 0 0 1], row-major. In: p (the runtime parameters), q[16]. Out: T[4x4 row-major]. 382 arithmetic operations. */
@@ -227,7 +227,7 @@ void ur5_flexible_tip_transform_from_beam_tips(const ur5_flexible_params *p,
                                                const double tips[5 * UR5_FLEXIBLE_NB],
                                                double T[4 * 4]);
 
-/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 8450 operations against 12055 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
+/* Forward dynamics: qdd from M qdd = B tau - h - D qd - K q - g (eq. 1), by the articulated-body recursion (O(n)), 8450 operations against 8923 for the mass matrix's LDL^T factorisation (O(n^3)): chosen for fewer operations.
    In: p, q[16], qd[16], tau[6]. Out: qdd[16] (zero on failure). Returns UR5_FLEXIBLE_OK,
    or an error code for a non-finite input (runtime parameters included) or result or a mass
    matrix that is not positive definite. */

@@ -7,18 +7,18 @@ from __future__ import annotations
 
 import sys
 
-from .. import __version__
+from ..version import __version__
 from ..errors import FlexarmError, OutputPathError, SpecError
 
-# Defined before the command modules are imported: they read them from this package.
-EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
-
-from .common import UsageError, _Parser, add_verbose, parse_angle, parse_pose, progress  # noqa: E402
-from . import check, fmu, generate, identify, import_urdf, schema, simulate, sweep, tune, verify  # noqa: E402
-from .check import check_summary, format_check  # noqa: E402
-from .simulate import format_summary  # noqa: E402
-from .sweep import format_sweep  # noqa: E402
-from .verify import format_verify  # noqa: E402
+from .common import (EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, UsageError, _Parser, add_verbose,
+                     parse_angle, parse_pose, progress)
+# each command module imports at its top only what its parser needs; the work's imports (sympy,
+# CasADi, SciPy) wait for its run(), so `flexarm --help` loads none of them
+from . import check, fmu, generate, identify, import_urdf, schema, simulate, sweep, tune, verify
+from .check import check_summary, format_check
+from .simulate import format_summary
+from .sweep import format_sweep
+from .verify import format_verify
 
 COMMANDS = (check, generate, tune, simulate, sweep, verify, fmu, schema, import_urdf, identify)
 

@@ -3,15 +3,9 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
-
-from . import EXIT_OK
 from ..errors import SpecError
-from ..model import analysis
-from ..model.derive import NUMERIC_FAILURES, numeric_failure
-from ..spec.plausibility import mode_warnings
-from .common import (UsageError, add_verbose, load_model, parse_angle, parse_pose, pose_warnings,
-                     progress, warn)
+from .common import (EXIT_OK, UsageError, add_verbose, load_model, parse_angle, parse_pose,
+                     pose_warnings, progress, warn)
 
 
 def register(subparsers):
@@ -31,6 +25,12 @@ def register(subparsers):
 
 
 def run(args) -> int:
+    import numpy as np
+
+    from ..model import analysis
+    from ..model.derive import NUMERIC_FAILURES, numeric_failure
+    from ..spec.plausibility import mode_warnings
+
     stages = progress(args)
     model = load_model(args, stages)
     spec = model.spec

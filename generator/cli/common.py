@@ -17,6 +17,10 @@ from ..errors import FlexarmError, OutputPathError
 from ..outputs import check_output_file, check_output_files, writable_parent  # noqa: F401
 
 
+# The exit codes of every command (cli/__init__.py's docstring says what each means).
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+
+
 class UsageError(FlexarmError):
     pass
 

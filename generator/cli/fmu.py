@@ -2,8 +2,7 @@
 closed loop of a scenario for Co-Simulation."""
 from __future__ import annotations
 
-from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_file, load_model, progress
+from .common import EXIT_OK, UsageError, add_verbose, check_output_file, load_model, progress
 
 
 def register(subparsers):
@@ -28,7 +27,7 @@ def run(args) -> int:
     from ..fmu import build_fmu, write_fmu
     from ..fmu.build import FmuRefused
     from ..spec.scenario import load_scenario
-    from ..tuning.defaults import default_scenario
+    from ..tuning.report import default_scenario
 
     check_output_file(args.output, "-o", inputs=[args.spec, args.scenario])   # before any work
     stages = progress(args)

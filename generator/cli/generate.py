@@ -1,9 +1,7 @@
 """`flexarm generate`: emit C99, C++ and Python for an arm, through the one pipeline."""
 from __future__ import annotations
 
-
-from . import EXIT_OK
-from .common import add_verbose, progress, spec_warnings
+from .common import EXIT_OK, add_verbose, progress, spec_warnings
 
 
 def register(subparsers):
@@ -18,6 +16,10 @@ def register(subparsers):
                           help="route of the emitted forward dynamics: the articulated-body "
                                "recursion, the mass matrix's LDL^T, or (auto) whichever takes "
                                "fewer operations for this arm")
+    generate.add_argument("--mass-matrix", choices=("auto", "composite", "energy"), default="auto",
+                          help="route of the emitted mass matrix: the composite-inertia "
+                               "recursion, automatic differentiation of the kinetic energy, or "
+                               "(auto) whichever takes fewer operations for this arm")
     add_verbose(generate)
     generate.set_defaults(run=run)
     return generate
@@ -34,7 +36,10 @@ def run(args) -> int:
     stages = progress(args)
     stages.stage(f"loaded {args.spec}")
     made = generate(spec, args.output, real=args.real, progress=stages,
-                    forward_dynamics=args.forward_dynamics.replace("-", "_"))
+                    forward_dynamics=args.forward_dynamics.replace("-", "_"),
+                    mass_matrix=args.mass_matrix)
     if not (args.verbose or args.quiet):   # the verbose progress has said it already
         print(f"forward dynamics: {made.kernels.forward_dynamics.description}")
+        print(f"mass matrix: {made.kernels.mass_matrix.description}")
+        print(f"bias: {made.kernels.bias.description}")
     return EXIT_OK

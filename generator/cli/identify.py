@@ -5,8 +5,7 @@ from __future__ import annotations
 import json
 import math
 
-from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_file, load_model, progress, warn
+from .common import EXIT_OK, UsageError, add_verbose, check_output_file, load_model, progress, warn
 
 
 def register(subparsers):

@@ -4,9 +4,8 @@ from __future__ import annotations
 import shlex
 import sys
 
-from . import EXIT_OK
 from ..errors import SpecError
-from .common import UsageError, add_verbose, check_output_file, progress, warn
+from .common import EXIT_OK, UsageError, add_verbose, check_output_file, progress, warn
 
 
 def register(subparsers):

@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from . import EXIT_OK
-from .common import add_verbose, progress
+from .common import EXIT_OK, add_verbose, progress
 
 
 def register(subparsers):

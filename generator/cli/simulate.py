@@ -6,8 +6,7 @@ import math
 import sys
 
 from ..errors import FlexarmError
-from . import EXIT_OK
-from .common import (UsageError, add_verbose, check_output_file, check_output_folder,
+from .common import (EXIT_OK, UsageError, add_verbose, check_output_file, check_output_folder,
                      spec_warnings)
 
 EXIT_INTERRUPTED = 130

@@ -14,8 +14,7 @@ import signal
 import sys
 import threading
 
-from . import EXIT_OK
-from .common import UsageError, add_verbose, progress, spec_warnings
+from .common import EXIT_OK, UsageError, add_verbose, progress, spec_warnings
 
 WORKERS_PER_CORE = 4    # local processes beyond this many per core only compete for the cores
                         # (and each holds its own copy of the arm's model and library)

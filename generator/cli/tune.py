@@ -6,8 +6,7 @@ import json
 import math
 import sys
 
-from . import EXIT_OK
-from .common import UsageError, add_verbose, check_output_files, progress, spec_warnings
+from .common import EXIT_OK, UsageError, add_verbose, check_output_files, progress, spec_warnings
 
 
 def register(subparsers):

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import json
 
-from . import EXIT_FAILURE, EXIT_OK
-from .common import add_verbose, parse_pose, pose_warnings, progress, spec_warnings
+from .common import (EXIT_FAILURE, EXIT_OK, add_verbose, parse_pose, pose_warnings, progress,
+                     spec_warnings)
 
 
 def register(subparsers):

@@ -5,40 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# the status codes: one table each, in flexarm.status (imported without numpy or sympy)
+from ..status import CONTROL_STATUS, MODEL_STATUS, RUNTIME_STATUS, Code  # noqa: F401
 
-@dataclass(frozen=True)
-class Code:
-    name: str        # the suffix of NAME_<name>, e.g. CONTROL_ERR_PLANT
-    value: int
-    meaning: str
-
-
-# values: runtime_c/flexarm_control.h (the library's FLEXARM_CONTROL_*), checked by a test
-CONTROL_STATUS = (
-    Code("CONTROL_OK", 0, "success"),
-    Code("CONTROL_ERR_NONFINITE_INPUT", 17, "a measurement, desired point or argument is NaN or infinite"),
-    Code("CONTROL_ERR_BAD_PARAMETERS", 18, "a parameter is out of range (mode, gains, dt, IK settings, trajectory), "
-         "or the full form was asked of a rigid arm"),
-    Code("CONTROL_ERR_IK_UNREACHABLE", 19, "the measured tip is out of the rigid arm's reach: "
-         "the closed-form inverse kinematics has no solution"),
-    Code("CONTROL_ERR_IK_NOT_CONVERGED", 20, "the damped least-squares inverse kinematics did not reach "
-         "ik_tolerance in ik_max_iterations"),
-    Code("CONTROL_ERR_SINGULAR_JACOBIAN", 21, "J_theta at theta_t (or at the measured q) is singular: "
-         "its reciprocal condition estimate is below rcond_min"),
-    Code("CONTROL_ERR_NONFINITE_RESULT", 22, "a torque, estimate or desired point came out NaN or infinite"),
-    Code("CONTROL_ERR_PLANT", 23, "the plant's forward dynamics failed (inside the closed loop)"),
-)
-MODEL_STATUS = (
-    Code("OK", 0, "success"),
-    Code("ERR_NONFINITE_INPUT", 1, "p, q, qd or tau is NaN or infinite"),
-    Code("ERR_NOT_POSITIVE_DEFINITE", 2, "the mass matrix is not positive definite (a pivot of its LDL^T <= 0)"),
-    Code("ERR_NONFINITE_RESULT", 3, "qdd came out NaN or infinite"),
-)
-RUNTIME_STATUS = (   # runtime_c/flexarm_real.h, returned by the runtime's functions
-    Code("ERR_NONFINITE", 8, "a runtime argument is NaN or infinite"),
-    Code("ERR_SINGULAR", 9, "a matrix of the runtime is singular"),
-    Code("ERR_BAD_ARGUMENT", 10, "a runtime argument is out of range (a filter cutoff, a step count)"),
-)
 MODES = (
     Code("MODE_FIXED", 0, "feedforward (eq. 27) + mu-tip PD (eq. 20), with the simplifications of eq. 50 "
          "(under gravity on a flexible arm: the statically deflected tip and the arm's own gravity at rest)"),
@@ -53,10 +22,11 @@ TRAJECTORIES = (
 
 @dataclass(frozen=True)
 class Field:
-    ctype: str       # "real", "int" or "long"
+    ctype: str       # "real", "int", "long", "params" or a structure of WORK_STRUCTS ("jfactor")
     name: str
     size: str        # "" for a scalar, else an expression of the arm's sizes: "NT*NT", "NP", "3"
     doc: str
+    when: str = ""   # WORK_STRUCTS: the arms that have the field (a key of work_conditions)
 
 
 @dataclass(frozen=True)
@@ -124,14 +94,151 @@ STRUCTS = (
 )
 
 
+# The controller's workspace, NAME_control_work: every array of one NAME_control_step (and of
+# the functions it calls) lives here, in memory the caller owns, so that the step's stack frames
+# hold scalars only. Nothing in it carries from one call to the next. Its members are the
+# library's (runtime_c/flexarm_control.c reads them by name), not an interface; `when` leaves out
+# those the arm's kind of controller never uses. Helpers called one after the other share the
+# arrays they do not hold across a call (the M of NAME_mass_matrix and its joint block's LU).
+WORK_STRUCTS = (
+    Struct("jfactor", "A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, "
+           "inside NAME_control_work).", (
+        Field("real", "J", "NT*NJ", "the Jacobian"),
+        Field("real", "LU", "NT*NT", "the LU factors of J (square) or of J J^T (redundant)"),
+        Field("int", "perm", "NT", "their row order"),
+    )),
+    Struct("ik_work", "The arrays of the damped least-squares inverse kinematics (the library's: "
+           "in NAME_control_work for NAME_control_step, on the stack of NAME_inverse_kinematics).", (
+        Field("real", "full", "NPOSE", "F_r(theta)"),
+        Field("real", "err", "NV", "its pose error"),
+        Field("real", "r", "NT", "the error's task rows"),
+        Field("real", "J3", "NV*NJ", "J_theta(theta, 0)"),
+        Field("real", "J", "NT*NJ", "its task rows"),
+        Field("real", "A", "NT*NT", "J J^T + lambda^2 I, then its LU factors"),
+        Field("real", "y", "NT", "(J J^T + lambda^2 I)^-1 r"),
+        Field("real", "work", "NT", "the LU solve's"),
+        Field("real", "step", "NJ", "J^T y"),
+        Field("int", "perm", "NT", "the LU's row order"),
+    )),
+    Struct("control_work", "The workspace of NAME_control_step: scratch memory for one control "
+           "period, owned by the caller (the library's members: read none of them).", (
+        # the step's vectors, the most used first (short offsets from the workspace's address)
+        Field("real", "theta_t", "NJ", "fictitious joint angles theta_t = F_r^-1(rho)"),
+        Field("real", "thetadot_t", "NJ", "their rates J_t^-1 rhodot"),
+        Field("real", "rhodot_t", "NT", "the measured tip rate's task rows"),
+        Field("real", "e", "NT", "mu-tip position error"),
+        Field("real", "edot", "NT", "mu-tip rate error"),
+        Field("real", "fb", "NT", "task-space feedback"),
+        Field("real", "z", "NT", "J_t^+T u"),
+        Field("real", "rd_task", "NT", "desired (or reference) task rate"),
+        Field("real", "rdd_task", "NT", "desired (or reference) task acceleration"),
+        Field("real", "tmp", "NT", "rdd_task - Jdot_t v"),
+        Field("real", "smu", "NT", "filtered error s_mu (adaptive)"),
+        Field("real", "u", "NJ", "the rigid robot's torque Y alpha"),
+        Field("real", "v", "NJ", "fictitious joint rates (eqs. 25, 44)"),
+        Field("real", "a", "NJ", "fictitious joint accelerations (eqs. 26, 45)"),
+        Field("real", "tau_ff", "NJ", "feedforward torque"),
+        Field("real", "tau_fb", "NJ", "feedback torque"),
+        Field("real", "w49", "NJ", "J_t^+ s_mu of the adaptive law (eq. 49)"),
+        Field("real", "rho_r", "NPOSE", "the eq. 50 blend's rigid (or statically deflected) tip"),
+        Field("real", "rhodot_r", "NV", "its rate"),
+        Field("real", "err", "NV", "the pose error in every task coordinate", "spatial"),
+        Field("real", "task_part", "NJ", "J_t^T z, the part of u the task forces carry", "redundant"),
+        Field("real", "q_static", "NQ", "the arm at the measured joints sagging under its weight",
+              "gravity_elastic"),
+        Field("real", "q_next", "NE1", "the estimator's next q_ed", "elastic"),
+        Field("real", "qd_next", "NE1", "the estimator's next q_ed_dot", "elastic"),
+        Field("real", "q", "NQ", "the measured q (the full form, the estimator, the null space)",
+              "inertia"),
+        Field("real", "rho_mu", "NPOSE", "the full form's mu-tip", "elastic"),
+        Field("real", "rhodot_mu", "NV", "its rate", "elastic"),
+        Field("real", "shift", "NV", "J_e q_ed", "elastic"),
+        Field("real", "shift_dot", "NV", "J_e q_ed_dot", "elastic"),
+        # the step's matrices (the full NV-row ones only where the task rows are not all rows)
+        Field("real", "J3", "NV*NJ", "J_theta(theta_t, 0), then J_theta(theta, 0)", "rows"),
+        Field("real", "Jdot3", "NV*NJ", "d/dt J_theta(theta_t, 0)", "rows"),
+        Field("real", "Jdot_t", "NT*NJ", "the task rows of d/dt J_theta(theta_t, 0)"),
+        Field("real", "J", "NT*NJ", "the J_theta of tau = J_theta^T [...]"),
+        Field("real", "Jth3", "NV*NJ", "the full form's J_theta(theta, q_e)", "elastic_rows"),
+        Field("real", "Je_full", "NV*NE1", "J_e(theta, q_e)", "elastic_rows"),
+        Field("real", "Je", "NT*NE1", "the task rows of J_e(theta, q_e)", "elastic"),
+        Field("jfactor", "ft", "", "J_t (the task rows of J_theta(theta_t, 0)) factored"),
+        Field("jfactor", "fj", "", "J_theta(theta, q_e) factored (the full form)", "elastic"),
+        Field("real", "alpha", "NP", "the parameters of this step's feedforward"),
+        Field("real", "alpha_next", "NP", "the adapted estimates"),
+        Field("real", "Y", "NJ*NP", "the rigid regressor (adaptive)"),
+        # the helpers', each private to one call
+        Field("ik_work", "ik", "", "the inverse kinematics'", "newton"),
+        Field("real", "blend_Rm", "9", "the eq. 50 blend: the measured orientation", "spatial"),
+        Field("real", "blend_Rr", "9", "the rigid one", "spatial"),
+        Field("real", "blend_pm", "3", "the blended position", "spatial"),
+        Field("real", "blend_pr", "3", "the rigid position", "spatial"),
+        Field("real", "blend_D", "9", "R R_r^T, then its fraction exp(mu log(R R_r^T))", "spatial"),
+        Field("real", "blend_w", "3", "mu log(R R_r^T)", "spatial"),
+        Field("real", "blend_Rmu", "9", "the blended orientation", "spatial"),
+        Field("real", "blend_pose", "16", "the blended pose", "spatial"),
+        Field("real", "g", "NQ", "gravity g(q) at rest", "gravity_elastic"),
+        Field("real", "zero", "NJ", "zeros", "gravity_elastic"),
+        Field("real", "g_r", "NJ", "the rigid robot's gravity at theta_t", "gravity_elastic"),
+        Field("real", "z_g", "NT", "J_t^+T g_r", "gravity_elastic"),
+        Field("real", "mapped", "NJ", "g_r as the feedforward maps it", "gravity_elastic"),
+        Field("real", "M", "NQ*NQ", "M(q); before it, K or D of the runtime parameters", "inertia"),
+        Field("real", "Mtt", "NJ*NJ", "the LU factors of M_tt", "inertia"),
+        Field("real", "col", "NJ", "a column of M_tt^-1 M_te or of M_tt^-1 J^T", "inertia"),
+        Field("real", "lu_work", "NQ", "the LU solves'", "inertia"),
+        Field("real", "X", "NJ*NE1", "M_tt^-1 M_te", "elastic"),
+        Field("real", "A_e", "NE1*NE1", "the estimator's backward-Euler matrix (or the static "
+              "deflection's K_ee), then its LU", "elastic"),
+        Field("real", "rhs", "NE1", "its right-hand side (or -g_e)", "elastic"),
+        Field("real", "z_e", "NT", "J_theta^-T tau_d", "elastic"),
+        Field("real", "f", "NE1", "J_e^T J_theta^-T tau_d", "elastic"),
+        Field("real", "K_ee", "NE1*NE1", "K_ee of the runtime parameters", "runtime_elastic"),
+        Field("real", "D_ee", "NE1*NE1", "D_ee of the runtime parameters", "runtime_elastic"),
+        Field("real", "X_n", "NJ*NT", "M_tt^-1 J^T (the null space)", "redundant"),
+        Field("real", "A_n", "NT*NT", "J M_tt^-1 J^T, then its LU", "redundant"),
+        Field("real", "y_n", "NJ", "M_tt^-1 Kn thetadot", "redundant"),
+        Field("real", "r_n", "NT", "(J M^-1 J^T)^-1 J M^-1 Kn thetadot", "redundant"),
+        Field("real", "w_n", "NJ", "Kn thetadot", "redundant"),
+        Field("int", "perm_t", "NJ", "the row order of M_tt's LU", "inertia"),
+        Field("int", "perm_e", "NE1", "the row order of an NE x NE LU", "elastic"),
+        Field("int", "perm_n", "NT", "the row order of A_n's LU", "redundant"),
+    )),
+)
+
+
+def task_all(arm) -> bool:
+    """Every task coordinate controlled, in order (NAME_TASK_ALL of the controller's binding)."""
+    return tuple(arm.task.rows) == tuple(range(arm.task_dimension))
+
+
+def work_conditions(arm) -> dict:
+    """{Field.when: whether the arm has the field} for an ArmData (the controller's kind: its
+    elastic coordinates, a redundant task, gravity, the inverse kinematics, a spatial task)."""
+    elastic, redundant = arm.ne > 0, len(arm.task.rows) < arm.nj
+    rows = not task_all(arm)   # the full NV-row matrices apart from their task rows
+    return {"": True, "elastic": elastic, "redundant": redundant, "inertia": elastic or redundant,
+            "rows": rows, "elastic_rows": elastic and rows,
+            "gravity_elastic": bool(arm.gravity) and elastic, "newton": arm.ik.kind == "newton",
+            "spatial": not arm.planar, "runtime_elastic": elastic and bool(arm.runtime_elastic)}
+
+
 def c_declaration(field: Field, prefix: str, real: str) -> str:
     """`double Kp[NAME_NT * NAME_NT];` for a field of an arm."""
     prefix_upper = prefix.upper()
-    ctype = {"real": real, "params": f"{prefix}_params"}.get(field.ctype, field.ctype)
+    ctype = {"real": real, "params": f"{prefix}_params",
+             **{s.name: f"{prefix}_{s.name}" for s in WORK_STRUCTS}}.get(field.ctype, field.ctype)
     if not field.size:
         return f"{ctype} {field.name};"
     size = " * ".join(part if part.isdigit() else f"{prefix_upper}_{part}" for part in field.size.split("*"))
     return f"{ctype} {field.name}[{size}];"
+
+
+def work_context(prefix: str, real, arm) -> list:
+    """WORK_STRUCTS for the header template: each with the declarations of the arm's fields."""
+    has = work_conditions(arm)
+    return [{"name": s.name, "doc": s.doc,
+             "fields": [{"declaration": c_declaration(f, prefix, real.name), "doc": f.doc}
+                        for f in s.fields if has[f.when]]} for s in WORK_STRUCTS]
 
 
 def api_context(prefix: str, real) -> dict:

@@ -7,6 +7,7 @@ import textwrap
 
 from ..model.arm_data import (GAUGE_POLYNOMIAL_POWERS, GAUGES_PER_BEAM, SPATIAL_FAMILIES,
                               TWIST_POLYNOMIAL_POWERS)
+from .api import task_all, work_context
 from .printer import RealType
 
 # what a spatial beam's gauges of each family read, in the emitted comments
@@ -61,6 +62,7 @@ def control_context(arm, real: RealType, defaults=None) -> dict:
         "py_K_ee": _py_list(K_ee), "py_D_ee": _py_list(D_ee),
         "beams": beams, "gauge_zero_row": zero_row, "single": real.name == "float",
         "runtime_elastic": arm.runtime_elastic, "gravity": arm.gravity,
+        "work_structs": work_context(arm.name, real, arm), "task_all": task_all(arm),
     }
     if defaults is not None:
         d = defaults

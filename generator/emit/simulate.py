@@ -3,7 +3,7 @@ rendered for `flexarm simulate`, not part of `flexarm generate`'s output. The lo
 shared with the Python reader."""
 from __future__ import annotations
 
-from .. import __version__
+from ..version import __version__
 from .emit import environment, resource_dir
 from .printer import RealType
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from ..outputs import write_output_file
 from ..emit.emit import environment, resource_dir
 from ..emit.printer import RealType

@@ -7,7 +7,7 @@ import hashlib
 import uuid
 import xml.etree.ElementTree as ET
 
-from .. import __version__
+from ..version import __version__
 
 TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 LOG_CATEGORIES = (("logStatusError", "an FMI function failed: why, in words"),

@@ -80,6 +80,12 @@ class Kernel:
 
 ROUTE_NAMES = {"articulated": "the articulated-body recursion (O(n))",
                "mass_matrix": "the mass matrix's LDL^T factorisation (O(n^3))"}
+MASS_MATRIX_ROUTE_NAMES = {"energy": "automatic differentiation of the kinetic energy",
+                           "composite": "the composite-inertia recursion (O(n^2))"}
+BIAS_ROUTE_NAMES = {"energy": "automatic differentiation of the kinetic energy",
+                    "newton_euler": "the recursive Newton-Euler algorithm (O(n))"}
+GRAVITY_ROUTE_NAMES = {"energy": "automatic differentiation of the gravity potential",
+                       "newton_euler": "the recursive Newton-Euler algorithm (O(n))"}
 
 
 @dataclass(frozen=True)
@@ -90,14 +96,37 @@ class ForwardDynamicsRoute:
     operations: dict          # route -> arithmetic operations of its lowered kernel
     reason: str               # "chosen for fewer operations" or "asked for"
 
+    names = ROUTE_NAMES       # route -> the words that name it
+
     @property
     def description(self) -> str:
         """One sentence: the route, its operation count and why; the other's count if lowered."""
-        text = f"{ROUTE_NAMES[self.route]}, {self.operations[self.route]} operations"
-        others = [f"{c} for {ROUTE_NAMES[r]}" for r, c in self.operations.items() if r != self.route]
+        text = f"{self.names[self.route]}, {self.operations[self.route]} operations"
+        others = [f"{c} for {self.names[r]}" for r, c in self.operations.items() if r != self.route]
         if others:
             text += f" against {others[0]}"
         return f"{text}: {self.reason}"
+
+
+@dataclass(frozen=True)
+class MassMatrixRoute(ForwardDynamicsRoute):
+    """Which route computes the mass_matrix kernel (and the M of the forward dynamics' mass-matrix
+    route), and why: route "energy" (AD of T) or "composite" (model.composite_inertia.ROUTES)."""
+    names = MASS_MATRIX_ROUTE_NAMES
+
+
+@dataclass(frozen=True)
+class BiasRoute(ForwardDynamicsRoute):
+    """Which route computes the bias kernel h (and h + g in the forward dynamics), and why: route
+    "energy" (AD of T) or "newton_euler" (model.newton_euler.ROUTES)."""
+    names = BIAS_ROUTE_NAMES
+
+
+@dataclass(frozen=True)
+class GravityRoute(ForwardDynamicsRoute):
+    """Which route computes the gravity kernel g, and why: "energy" (AD of the gravity
+    potential) or "newton_euler"."""
+    names = GRAVITY_ROUTE_NAMES
 
 
 @dataclass(frozen=True)
@@ -107,6 +136,9 @@ class KernelSet:
     arm: object                     # flexarm.model.arm_data.ArmData
     kernels: tuple
     forward_dynamics: ForwardDynamicsRoute = None   # the route of forward_dynamics_kernel
+    mass_matrix: MassMatrixRoute = None             # the route of mass_matrix
+    bias: BiasRoute = None                          # the route of bias (and the forward dynamics' h + g)
+    gravity: GravityRoute = None                    # the route of gravity
 
     # the sizes and names the emitter and the simulation read most
     name = property(lambda self: self.arm.name)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import eigh
 
 from ..errors import FlexarmError
+from ..reproducible import MP, generalized_eigenvalues, matrix
 
 from .shapes import exact_tip_loaded_frequencies, loaded_frequencies, tip_loaded_frequencies
 from .spatial_beam import exact_torsion_frequencies
@@ -67,18 +67,27 @@ def _spatial_beam_frequencies(model, beam) -> list:
 def arm_frequencies(model, theta) -> dict:
     """Undamped natural frequencies (Hz) of the arm linearised at q = (theta, 0): with the joints
     locked (K_ee, M_ee) and with the joints free (K_ee on the Schur complement
-    M_ee - M_et M_tt^-1 M_te; the nj rigid-body modes at zero frequency are left out)."""
+    M_ee - M_et M_tt^-1 M_te; the nj rigid-body modes at zero frequency are left out). In MP
+    from the model's M(q) (flexarm.reproducible): they set the emitted example's plant steps
+    and bound the tuned gains."""
     nj = model.nj
     if model.ne == 0:
         return {"joints_locked": [], "joints_free": []}
     q = np.concatenate([theta, np.zeros(model.ne)])
     M = model.numeric().mass_matrix(q)
     K = model.K[nj:, nj:]
-    Mtt, Mte, Mee = M[:nj, :nj], M[:nj, nj:], M[nj:, nj:]
-    locked = eigh(K, Mee, eigvals_only=True)
-    free = eigh(K, Mee - Mte.T @ np.linalg.solve(Mtt, Mte), eigvals_only=True)
-    return {"joints_locked": list(np.sqrt(np.clip(locked, 0, None)) / TWO_PI),
-            "joints_free": list(np.sqrt(np.clip(free, 0, None)) / TWO_PI)}
+    if not np.all(np.isfinite(M)):
+        raise np.linalg.LinAlgError("arm_frequencies: the mass matrix is not finite")
+    Mm = matrix(M)
+    Mtt, Mte, Mee = Mm[:nj, :nj], Mm[:nj, nj:], Mm[nj:, nj:]
+    try:
+        schur = Mee - Mte.T * MP.inverse(Mtt) * Mte
+    except ZeroDivisionError:
+        raise np.linalg.LinAlgError("arm_frequencies: the joints' mass matrix is singular") from None
+    locked = generalized_eigenvalues(K, Mee, "arm_frequencies")
+    free = generalized_eigenvalues(K, schur, "arm_frequencies")
+    return {"joints_locked": [math.sqrt(max(v, 0.0)) / TWO_PI for v in locked],
+            "joints_free": [math.sqrt(max(v, 0.0)) / TWO_PI for v in free]}
 
 
 def payload_dominance(model, theta):

@@ -2,6 +2,9 @@
 typed, frozen data: the controlled task rows, the rigid inverse kinematics' geometry, the
 strain-gauge layout and fit of the paper's rig (section 7.1), the elastic blocks K_ee and D_ee,
 and the names, sizes and parameter values. Lowering and emission read this, never the spec.
+Every number computed here that the emitted code carries (fits, pseudo-inverses, the closed
+forms' geometry, the example's gains) is computed by flexarm.reproducible's routines: the same
+on every machine.
 """
 from __future__ import annotations
 
@@ -10,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.linalg import block_diag
 
+from ..reproducible import MP, matmul, mpf, pinv, to_float
 from ..spec.structure import PLANAR_TASK as TASK_NAMES
 from ..spec.structure import SPATIAL_TASK as SPATIAL_TASK_NAMES   # a spatial twist: v, then omega
 from ..spec.structure import chosen_task_rows
@@ -70,12 +73,12 @@ def inverse_kinematics(nj: int, base_reach, link_reaches, ee_offset) -> InverseK
     d1 = reaches[0]
     d2 = reaches[1] + (ee if nj == 2 else 0.0)
     d3 = reaches[2] + ee if nj == 3 else np.zeros(2)
-    l1, l2 = float(np.hypot(*d1)), float(np.hypot(*d2))
+    l1, l2 = _hypot(d1), _hypot(d2)
     if l1 == 0.0 or l2 == 0.0:
         return InverseKinematics("newton", "damped least squares from the warm start (a zero-length link)")
     bx, by = base_reach
     values = (bx, by, d1[0], d1[1], d2[0], d2[1], d3[0], d3[1], l1 * l1, l2 * l2, 2 * l1 * l2,
-              math.atan2(d1[1], d1[0]), math.atan2(d2[1], d2[0]), 1.0 + REACH_SLACK,
+              _atan2(d1[1], d1[0]), _atan2(d2[1], d2[0]), 1.0 + REACH_SLACK,
               -1.0 - REACH_SLACK)
     if nj == 3:
         return InverseKinematics("planar3", "closed form: wrist point, then the 2R triangle",
@@ -83,37 +86,63 @@ def inverse_kinematics(nj: int, base_reach, link_reaches, ee_offset) -> InverseK
     return InverseKinematics("planar2", "closed form (2R)", tuple(float(v) for v in values))
 
 
+def _hypot(v) -> float:
+    return to_float(MP.sqrt(mpf(v[0]) ** 2 + mpf(v[1]) ** 2))
+
+
+def _atan2(y, x) -> float:
+    return to_float(MP.atan2(mpf(y), mpf(x)))
+
+
 def gauge_positions(length: float) -> np.ndarray:
     """The paper's rig: k gauges evenly spaced, x_i = i L / (k + 1), i = 1..k."""
     return length * np.arange(1, GAUGES_PER_BEAM + 1) / (GAUGES_PER_BEAM + 1)
 
 
+def _fit_matrix(length: float, rows_of, tip_rows) -> np.ndarray:
+    """tip_rows (MP) times the least-squares inverse (A^T A)^-1 A^T of A[i] = rows_of(x_i) at
+    the gauge stations, in MP and rounded once."""
+    A = MP.matrix([rows_of(mpf(x)) for x in gauge_positions(length)])
+    fit = MP.matrix(tip_rows) * MP.inverse(A.T * A) * A.T
+    return np.array([[to_float(fit[i, j]) for j in range(fit.cols)] for i in range(fit.rows)])
+
+
 def tip_from_curvature(length: float) -> np.ndarray:
     """The 2 x k matrix G with (u(L), u'(L)) = G kappa, kappa_i = u''(x_i), of the least-squares
     fit of eq. 51's polynomial to the curvatures (n = 3 <= k + 1)."""
-    x = gauge_positions(length)
-    A = np.column_stack([p * (p - 1) * x ** (p - 2) for p in GAUGE_POLYNOMIAL_POWERS])
-    tip = np.array([[length ** p for p in GAUGE_POLYNOMIAL_POWERS],
-                    [p * length ** (p - 1) for p in GAUGE_POLYNOMIAL_POWERS]])
-    return tip @ np.linalg.pinv(A)
+    L, powers = mpf(length), GAUGE_POLYNOMIAL_POWERS
+    return _fit_matrix(length, lambda x: [p * (p - 1) * x ** (p - 2) for p in powers],
+                       [[L ** p for p in powers], [p * L ** (p - 1) for p in powers]])
 
 
 def twist_from_rate(length: float) -> np.ndarray:
     """The 1 x k row T with phi(L) = T phi', phi'_i = phi'(x_i) the shear gauges' twist rates, of
     the least-squares fit of phi = b1 x + b2 x^2 (TWIST_POLYNOMIAL_POWERS) to them."""
-    x = gauge_positions(length)
-    A = np.column_stack([p * x ** (p - 1) for p in TWIST_POLYNOMIAL_POWERS])
-    return np.array([[length ** p for p in TWIST_POLYNOMIAL_POWERS]]) @ np.linalg.pinv(A)
+    L, powers = mpf(length), TWIST_POLYNOMIAL_POWERS
+    return _fit_matrix(length, lambda x: [p * x ** (p - 1) for p in powers],
+                       [[L ** p for p in powers]])
 
 
 def cubic_foreshortening(length: float) -> np.ndarray:
     """The 2 x 2 Q with int_0^L u'^2 dx = t^T Q t for the cubic of eq. 51 through the tip values
     t = (u(L), u'(L)): how the tip kernel foreshortens a beam from its tips alone."""
-    powers = GAUGE_POLYNOMIAL_POWERS
-    A = np.array([[length ** p for p in powers], [p * length ** (p - 1) for p in powers]])
-    H = np.array([[p * r * length ** (p + r - 1) / (p + r - 1) for r in powers] for p in powers])
-    Ainv = np.linalg.inv(A)
-    return Ainv.T @ H @ Ainv
+    L, powers = mpf(length), GAUGE_POLYNOMIAL_POWERS
+    A = MP.matrix([[L ** p for p in powers], [p * L ** (p - 1) for p in powers]])
+    H = MP.matrix([[MP.mpf(p * r) * L ** (p + r - 1) / (p + r - 1) for r in powers] for p in powers])
+    Ainv = MP.inverse(A)
+    Q = Ainv.T * H * Ainv
+    return np.array([[to_float(Q[i, j]) for j in range(2)] for i in range(2)])
+
+
+def _block_diagonal(blocks) -> np.ndarray:
+    """The blocks (2-D arrays) along the diagonal of one matrix, zero elsewhere."""
+    blocks = [np.atleast_2d(np.asarray(b, dtype=float)) for b in blocks]
+    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
+    r = c = 0
+    for b in blocks:
+        out[r:r + b.shape[0], c:c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return out
 
 
 def _rows(a) -> tuple:
@@ -173,9 +202,9 @@ class SpatialGaugeBeam(GaugeBeam):
 
 def gauge_beam(name, length, coords, shapes) -> GaugeBeam:
     x = gauge_positions(length)
-    psi2 = shapes.evaluate(x, 2).T            # gauges x modes
+    psi2 = shapes.exact(x, 2).T               # gauges x modes
     return GaugeBeam(name, float(length), tuple(coords), tuple(float(v) for v in x),
-                     _rows(tip_from_curvature(length)), _rows(psi2), _rows(np.linalg.pinv(psi2)))
+                     _rows(tip_from_curvature(length)), _rows(psi2), _rows(pinv(psi2)))
 
 
 def spatial_gauge_beam(name, length, coords, shapes: dict) -> SpatialGaugeBeam:
@@ -183,11 +212,11 @@ def spatial_gauge_beam(name, length, coords, shapes: dict) -> SpatialGaugeBeam:
     read as the twist rate), those of the families the beam has."""
     x = gauge_positions(length)
     families = tuple(f for f in SPATIAL_FAMILIES if f in shapes)
-    blocks = [shapes[f].evaluate(x, 1 if f == "t" else 2).T for f in families]   # gauges x modes
+    blocks = [shapes[f].exact(x, 1 if f == "t" else 2).T for f in families]   # gauges x modes
     return SpatialGaugeBeam(
         name, float(length), tuple(coords), tuple(float(v) for v in x),
-        _rows(tip_from_curvature(length)), _rows(block_diag(*blocks)),
-        _rows(block_diag(*(np.linalg.pinv(b) for b in blocks))), families,
+        _rows(tip_from_curvature(length)), _rows(_block_diagonal(blocks)),
+        _rows(_block_diagonal([pinv(b) for b in blocks])), families,
         tuple(float(v) for v in twist_from_rate(length)[0]))
 
 
@@ -280,6 +309,9 @@ class ExampleLoop:
 
 EXAMPLE_SAMPLE_HZ = 200.0
 EXAMPLE_STEPS_PER_PERIOD = 10       # RK4 steps per period of the fastest mode (the project's rule)
+# The example's gains come through CasADi's evaluation of J and M at the start pose, whose sines
+# are the C library's: rounded to this many significant digits they do not move with its last bit
+EXAMPLE_GAIN_DIGITS = 10
 
 
 def spatial_start(nj: int) -> np.ndarray:
@@ -300,12 +332,14 @@ def example_loop(num, nj, ne, rows, fastest_hz=0.0, planar=True) -> ExampleLoop:
     arm's fastest mode at the start pose, which sets the plant's substeps."""
     start = example_start(nj, planar)
     J = num.jacobians(np.concatenate([start, np.zeros(ne)]))[0][list(rows)]
-    J_plus = np.linalg.pinv(J)          # the start pose may be singular for an odd arm
-    L = J_plus.T @ num.rigid_mass_matrix(start) @ J_plus    # the task-space inertia
+    J_plus = pinv(J)                    # the start pose may be singular for an odd arm
+    L = matmul(J_plus.T, num.rigid_mass_matrix(start), J_plus)    # the task-space inertia
     w = 2 * math.pi * EXAMPLE_HZ
     substeps = max(5, math.ceil(EXAMPLE_STEPS_PER_PERIOD * fastest_hz / EXAMPLE_SAMPLE_HZ))
+    def gains(a):
+        return tuple(tuple(float(f"{v:.{EXAMPLE_GAIN_DIGITS}g}") for v in row) for row in _rows(a))
     return ExampleLoop(tuple(start), tuple(start + EXAMPLE_MOVE_RAD), EXAMPLE_MOVE_S,
-                       _rows(w * w * L), _rows(2 * EXAMPLE_ZETA * w * L), substeps)
+                       gains(w * w * L), gains(2 * EXAMPLE_ZETA * w * L), substeps)
 
 
 def source_name(source: str) -> str:

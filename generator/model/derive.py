@@ -23,13 +23,13 @@ from typing import Optional
 
 import casadi as ca
 import numpy as np
-import sympy as sp
 
 from ..errors import SpecError
 from ..spec import Joint, RigidBody, Spec
 from ..spec.geometry import rpy_matrix
 from ..spec.runtime import runtime_slices, runtime_values, with_values
 from . import formulation as fm
+from .formulation import sp   # sympy, loaded on first use
 from . import spatial as sp_fm
 from ..spec.structure import task_rows
 from .analysis import arm_frequencies
@@ -292,13 +292,6 @@ class Model:
             D=tuple(tuple(float(v) for v in row) for row in self.D),
             task=self.task, ik=ik, gauges=gauges, example=example, runtime=self.runtime,
             gravity=self.spec.has_gravity)
-
-    @cached_property
-    def controller_defaults(self):
-        """The gains the emitted controller defaults to: tuned for the arm's default motion
-        (flexarm.tuning.defaults), computed only when the controller is emitted."""
-        from ..tuning.defaults import controller_defaults   # tuning derives payload variants
-        return controller_defaults(self.spec, self)
 
     @cached_property
     def payload_dominated(self):

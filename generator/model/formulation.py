@@ -19,9 +19,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
-import sympy as sp
 
+from ..lazy import lazy_module
 from .shapes import BeamIntegrals
+
+sp = lazy_module("sympy")   # only the symbolic model (SympyOps) needs it
 
 
 @dataclass(frozen=True)
@@ -82,7 +84,13 @@ def merged(elements, rigid_type, merge) -> list:
 
 class SympyOps:
     """Dense sympy matrices."""
-    sin, cos = staticmethod(sp.sin), staticmethod(sp.cos)
+    @staticmethod
+    def sin(x):
+        return sp.sin(x)
+
+    @staticmethod
+    def cos(x):
+        return sp.cos(x)
 
     @staticmethod
     def matrix(rows):

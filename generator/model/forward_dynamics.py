@@ -1,7 +1,8 @@
 """Forward dynamics, qdd = M(q)^-1 (tau - h - D qd - K q - g), by two routes over CasADi SX:
 
-* `mass_matrix`: M by AD of T (sx.py), then an unrolled root-free LDL^T of the whole n x n
-  matrix: O(n^2) for M and O(n^3) for the factorisation.
+* `mass_matrix`: M by AD of T (sx.py) or by composite inertias (composite_inertia.py), whichever
+  lowers to fewer operations, then an unrolled root-free LDL^T of the whole n x n matrix: O(n^2)
+  for M and O(n^3) for the factorisation.
 * `articulated`: the articulated-body recursion (Featherstone's ABA; for flexible links the
   innovations factorisation of Rodriguez and Jain) over the chain's elements: O(n).
 
@@ -16,7 +17,8 @@ A_b, B_b and M_b read off the very expressions the kinetic energy is built of
 (formulation.element_step, spatial.element_step) by differentiating them: T = sum T_b exactly,
 so M = sum J_b^T M_b J_b and the recursion solves the same M as the mass-matrix route. The
 velocity-product, gravity, stiffness and damping forces are those of the mass-matrix route (h and
-g by AD of T and V_g, each O(n)); the recursion replaces only M and its factorisation:
+g by AD of T and V_g, each O(n), or by newton_euler.py's recursion, whichever the bias kernel
+takes); the recursion replaces only M and its factorisation:
 
     tip to base:  D_b = E_b + B^T IA B,  U_b = B^T IA A + G_b^T,  u_b = f_b - B^T pA,
                   IA <- I_b + A^T IA A - U_b^T D_b^-1 U_b,   pA <- A^T pA + U_b^T D_b^-1 u_b
@@ -77,20 +79,23 @@ def ldl_solve(M, b):
     return ca.vertcat(*ldl_substitute(L, Dinv, b)), ca.vertcat(*D)
 
 
-def generalized_forces(sx, nj, ne):
-    """tau - h - D qd - K q - g: what M(q) qdd equals."""
-    rhs = -sx.h - sx.D @ sx.qd - sx.K @ sx.q - sx.g
+def generalized_forces(sx, nj, ne, hg=None):
+    """tau - h - D qd - K q - g: what M(q) qdd equals; hg: h + g's expression (default sx.h +
+    sx.g, AD of T and V_g; or newton_euler's, the same vector)."""
+    rhs = -(sx.h + sx.g if hg is None else hg) - sx.D @ sx.qd - sx.K @ sx.q
     return rhs + ca.vertcat(sx.tau, ca.SX(ne, 1))
 
 
-def mass_matrix_route(sx, nj, ne):
-    """(qdd, pivots of M's LDL^T)."""
-    return ldl_solve(sx.M, generalized_forces(sx, nj, ne))
+def mass_matrix_route(sx, nj, ne, M=None, hg=None):
+    """(qdd, pivots of M's LDL^T); M: the mass matrix's expression (default sx.M, AD of T; or
+    composite_inertia's, the same matrix); hg: as generalized_forces'."""
+    return ldl_solve(sx.M if M is None else M, generalized_forces(sx, nj, ne, hg))
 
 
-def articulated_route(sx, nj, ne, planar):
-    """(qdd, pivots of the D_b's LDL^T, in q's order): the recursion of the module docstring."""
-    f = generalized_forces(sx, nj, ne)
+def articulated_route(sx, nj, ne, planar, hg=None):
+    """(qdd, pivots of the D_b's LDL^T, in q's order): the recursion of the module docstring;
+    hg: as generalized_forces'."""
+    f = generalized_forces(sx, nj, ne, hg)
     nodes = [_node(el, sx.q, planar) for el in sx.elements]
     d = 3 if planar else 6
     IA, pA = ca.SX(d, d), ca.SX(d, 1)

@@ -1,12 +1,14 @@
 """Rigid lumping of consecutive bodies in the straight pose (every beam undeflected, every joint
 angle zero), for the corresponding rigid robot (docs/physics.md) and for the tip load of
-the clamped_mass shapes (docs/physics.md)."""
+the clamped_mass shapes (docs/physics.md). Reproducible on every machine: the planar sums are
+IEEE operations on Python floats, the spatial ones MP's rounded once (flexarm.reproducible)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..reproducible import MP, matrix, mpf, to_array, to_float
 from ..spec import FlexibleBody, Joint, Spec
 from ..spec.geometry import rigid_view
 
@@ -91,17 +93,20 @@ class Lumped3:
 
 
 def lump3(items, payload=None, cross_joints=False) -> Lumped3:
-    """`lump` for a spatial chain: bodies (beams straight, joints at zero) in the first frame."""
-    m, s, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
-    R, o = np.eye(3), np.zeros(3)
+    """`lump` for a spatial chain: bodies (beams straight, joints at zero) in the first frame; in
+    MP and rounded once (flexarm.reproducible: numpy's 3 x 3 products are the BLAS's)."""
+    m, s, inertia = MP.mpf(0), MP.matrix(3, 1), MP.matrix(3, 3)
+    R, o = MP.eye(3), MP.matrix(3, 1)
 
     def add(bm, bs, bI):
         nonlocal m, s, inertia
         # a body whose frame sits at o with axes R: s' = m o + R s, and the parallel-axis shift
         # I' = R I R^T + m (|o|^2 1 - o o^T) + ([o]x [R s]x)^sym terms, written out:
-        ws = R @ bs
-        inertia = inertia + R @ bI @ R.T + bm * (o @ o * np.eye(3) - np.outer(o, o)) \
-            + (2.0 * (o @ ws) * np.eye(3) - np.outer(o, ws) - np.outer(ws, o))
+        bm = mpf(bm)
+        ws = R * matrix(bs)
+        oo, ows = (o.T * o)[0], (o.T * ws)[0]
+        inertia = inertia + R * matrix(bI) * R.T + bm * (oo * MP.eye(3) - o * o.T) \
+            + (2 * ows * MP.eye(3) - o * ws.T - ws * o.T)
         m += bm
         s = s + bm * o + ws
 
@@ -112,12 +117,13 @@ def lump3(items, payload=None, cross_joints=False) -> Lumped3:
             continue
         bm, bs, bI, offset, R_offset = rigid_view(item)
         add(bm, bs, bI)
-        o, R = o + R @ offset, R @ R_offset
+        o, R = o + R * matrix(offset), R * matrix(R_offset)
     else:
         if payload is not None:
             add(payload.mass, np.array(payload.moment3, dtype=float),
                 np.array(payload.tensor, dtype=float))
-    return Lumped3(m, tuple(s), tuple(map(tuple, inertia)), tuple(o), tuple(map(tuple, R)))
+    return Lumped3(to_float(m), tuple(to_array(s)[:, 0]), tuple(map(tuple, to_array(inertia))),
+                   tuple(to_array(o)[:, 0]), tuple(map(tuple, to_array(R))))
 
 
 def rigid_links3(spec: Spec):

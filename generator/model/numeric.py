@@ -3,10 +3,12 @@ Matrices are returned as 2-D row-major numpy arrays, vectors as 1-D arrays."""
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
-from scipy.spatial.transform import Rotation
 
 from ..errors import FlexarmError
+from ..lazy import lazy_module
+
+scipy_linalg = lazy_module("scipy.linalg")
+scipy_rotation = lazy_module("scipy.spatial.transform")
 
 
 class NumericModel:
@@ -53,7 +55,7 @@ class NumericModel:
         if "tip_pose" in self._f:
             return self._f["tip_pose"](q).full().ravel()
         T = self.tip_transform(q)
-        return np.concatenate([T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_rotvec()])
+        return np.concatenate([T[:3, 3], scipy_rotation.Rotation.from_matrix(T[:3, :3]).as_rotvec()])
 
     def tip_transform(self, q):
         """The end effector's 4 x 4 homogeneous transform in the base frame."""
@@ -105,7 +107,7 @@ class NumericModel:
         rhs = -self.bias(q, qd) - self._D @ qd - self._K @ q - self.gravity(q)
         rhs[:self.nj] += tau
         try:
-            factor = scipy.linalg.cho_factor(self.mass_matrix(q))
+            factor = scipy_linalg.cho_factor(self.mass_matrix(q))
         except np.linalg.LinAlgError:
             raise FlexarmError("forward_dynamics: the mass matrix is not positive definite") from None
-        return scipy.linalg.cho_solve(factor, rhs)
+        return scipy_linalg.cho_solve(factor, rhs)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..reproducible import matmul
 from .formulation import scaled
 
 
@@ -77,7 +78,7 @@ def merge_rigid(a: SpatialRigid, b: SpatialRigid) -> SpatialRigid:
         inertia.append(tuple(row))
     s = tuple(a.s[i] + (b.m * o[i] if o[i] else 0.0) + ws[i] for i in range(3))
     offset = tuple(o[i] + _lin(R[i], b.offset) for i in range(3))
-    rotation = rotation_numeric(np.asarray(R) @ np.asarray(b.rotation))
+    rotation = rotation_numeric(matmul(R, b.rotation))   # MP: not the BLAS's product
     return SpatialRigid(a.m + b.m, s, tuple(inertia), offset, rotation)
 
 

@@ -7,40 +7,51 @@ Families of coordinates, in q's order: bending along y (`flexible`), bending alo
 * clamped_mass: chi_k = c_k sin(b_k x), b_k L tan(b_k L) = rhoJ_p L / J_t, the shaft clamped at
   its root with a rigid inertia J_t at its tip (Rao, Mechanical Vibrations, torsion of a shaft
   carrying a disc), normalised so that the integral of chi_k^2 over [0, L] is L.
-The integrals are those spatial.beam_kinetic_energy needs, by Gauss-Legendre quadrature; with
+The integrals are those spatial.beam_kinetic_energy needs. Reproducible on every machine
+(flexarm.reproducible): the roots, the shapes and every integral of one or two shape functions
+are closed forms evaluated in MP and rounded once (shapes.py's exponential polynomials). With
 foreshortening, u_f(x) = -1/2 b^T G(x) b with G(x) = int_0^x blockdiag(psi_y' psi_y'^T,
-psi_z' psi_z'^T), evaluated by a Gauss rule on [0, x] at every node.
+psi_z' psi_z'^T): G(x) is a closed form too, whose coefficients come from MP, evaluated at the
+nodes of a Gauss-Legendre rule on [0, L] from the shapes' basis functions there (MP's, rounded
+once), in IEEE double operations alone, and the integrals of its products are that rule's sums
+by math.fsum.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
-from .shapes import QUADRATURE_POINTS, _quadrature, modal_damping, without_quadrature_noise
-
-FORESHORTENING_POINTS = 80   # the inner rule of G(x): the slopes are smooth, 80 is exact to 1e-15
+from ..reproducible import MP, mpf, to_float
+from .shapes import (QUADRATURE_POINTS, cross_gram_of, modal_damping, poly_derivative,
+                     poly_product, power, refine_root, rounded_matrix, scaled, slope_gram_of,
+                     unit_integrals_of, without_quadrature_noise)
 
 
 @dataclass(frozen=True)
 class TorsionShapes:
-    """chi_k(x) = coefficients[k] sin(b_k x) (b_k = lambdas[k] / L), or (x/L)^k (polynomial)."""
+    """chi_k(x) = coefficients[k] sin(b_k x) (b_k = lambdas[k] / L), or (x/L)^k (polynomial); the
+    doubles nearest the MP values (for the tip ratio rhoJ_p L / J_t, inf for none) that the exact
+    routines use (`polys`)."""
     family: str
     length: float
     n: int
     lambdas: tuple = ()
     coefficients: tuple = ()
+    ratio: float = math.inf
 
     def evaluate(self, x, derivative: int = 0) -> np.ndarray:
+        """By numpy (its sin and cos differ by CPU in the last bit): `exact` for emitted values."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         L = self.length
         out = np.empty((self.n, x.size))
         if self.family == "polynomial":
             for k in range(self.n):
-                power = k + 1
-                coef = np.prod(np.arange(power, power - derivative, -1)) if derivative else 1.0
-                out[k] = 0.0 if power < derivative else coef * x ** (power - derivative) / L ** power
+                power_ = k + 1
+                coef = np.prod(np.arange(power_, power_ - derivative, -1)) if derivative else 1.0
+                out[k] = 0.0 if power_ < derivative else coef * x ** (power_ - derivative) / L ** power_
             return out
         for k, (lam, c) in enumerate(zip(self.lambdas, self.coefficients)):
             b = lam / L
@@ -48,17 +59,48 @@ class TorsionShapes:
             out[k] = c * b ** derivative * phase(b * x)
         return out
 
+    def polys(self) -> tuple:
+        """chi_k(x) = f_k(x / L) as exponential polynomials of xi (shapes.py), in MP."""
+        return _torsion_polys(self.family, self.n, self.ratio)
+
+    def exact(self, x, derivative: int = 0) -> np.ndarray:
+        """evaluate() in MP, each value rounded once."""
+        from .shapes import exact_values
+        return exact_values(self.polys(), self.length, x, derivative)
+
+
+@lru_cache(maxsize=256)
+def _precise_torsion_roots(n: int, ratio: float) -> tuple:
+    """In MP: (2k - 1) pi / 2 for no tip inertia, else the root of lambda sin - ratio cos in
+    ((k-1) pi, (k-1) pi + pi/2)."""
+    if not math.isfinite(ratio):
+        return tuple((2 * k - 1) * MP.pi / 2 for k in range(1, n + 1))
+    r = mpf(ratio)
+    f = lambda lam: lam * MP.sin(lam) - r * MP.cos(lam)   # noqa: E731
+    return tuple(refine_root(f, (k - 1) * MP.pi, (k - 1) * MP.pi + MP.pi / 2) for k in range(1, n + 1))
+
+
+@lru_cache(maxsize=256)
+def _precise_torsion(n: int, ratio: float) -> tuple:
+    """((lambda_k, c_k)) in MP, c_k = (1/2 - sin(2 lambda) / (4 lambda))^(-1/2): int_0^1 chi^2 = 1."""
+    return tuple((lam, 1 / MP.sqrt(MP.mpf(1) / 2 - MP.sin(2 * lam) / (4 * lam)))
+                 for lam in _precise_torsion_roots(n, ratio))
+
+
+@lru_cache(maxsize=256)
+def _torsion_polys(family: str, n: int, ratio: float) -> tuple:
+    if family == "polynomial":
+        return tuple({(k + 1, 0): MP.mpf(1)} for k in range(n))
+    i = MP.mpc(0, 1)
+    return tuple({(0, i * lam): c / (2 * i), (0, -i * lam): -c / (2 * i)}
+                 for lam, c in _precise_torsion(n, ratio))
+
 
 def torsion_roots(n: int, ratio: float) -> tuple:
     """The first n roots of lambda tan(lambda) = ratio (ratio = rhoJ_p L / J_t; infinite for no
     tip inertia, whose roots are (2k - 1) pi / 2), as lambda sin - ratio cos = 0, one per interval
-    ((k-1) pi, (k-1) pi + pi/2)."""
-    if not np.isfinite(ratio):
-        return tuple((2 * k - 1) * np.pi / 2 for k in range(1, n + 1))
-    f = lambda lam: lam * np.sin(lam) - ratio * np.cos(lam)   # noqa: E731
-    return tuple(brentq(f, (k - 1) * np.pi + (1e-300 if k == 1 else 0.0), (k - 1) * np.pi + np.pi / 2,
-                        xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
-                 for k in range(1, n + 1))
+    ((k-1) pi, (k-1) pi + pi/2): each the double nearest the root."""
+    return tuple(to_float(lam) for lam in _precise_torsion_roots(n, float(ratio)))
 
 
 def torsion_shapes(family: str, length: float, n: int, polar_inertia: float = 1.0,
@@ -66,16 +108,16 @@ def torsion_shapes(family: str, length: float, n: int, polar_inertia: float = 1.
     if family == "polynomial":
         return TorsionShapes("polynomial", length, n)
     if family == "clamped_free" or tip_inertia == 0.0:
-        lambdas = torsion_roots(n, np.inf)
+        ratio = math.inf
     elif family == "clamped_mass":
-        lambdas = torsion_roots(n, polar_inertia * length / tip_inertia)
+        ratio = float(polar_inertia * length / tip_inertia)
+        if math.isnan(ratio):
+            raise ValueError("the torsion tip ratio is not a number")
     else:
         raise ValueError(f"unknown shape family {family!r}")
-    coefficients = []
-    for lam in lambdas:
-        mean_square = 0.5 - np.sin(2 * lam) / (4 * lam)      # (1/L) int_0^L sin^2(b x) dx
-        coefficients.append(float(np.sqrt(1.0 / mean_square)))
-    return TorsionShapes(family, length, n, tuple(lambdas), tuple(coefficients))
+    modes = _precise_torsion(n, ratio)
+    return TorsionShapes(family, length, n, tuple(to_float(lam) for lam, _ in modes),
+                         tuple(to_float(c) for _, c in modes), ratio)
 
 
 def exact_torsion_frequencies(n, length, GJ, polar_inertia, tip_inertia):
@@ -134,10 +176,6 @@ class SpatialBeamIntegrals:
         """K_b = blockdiag(K_y, K_z, K_t)."""
         return _blockdiag(self.K_y, self.K_z, self.K_t)
 
-    def family_mass(self) -> tuple:
-        """The isolated beam's mass matrices per family: (M_yy, M_zz, M_tt)."""
-        return self.M_yy, self.M_zz, self.M_tt
-
 
 def _blockdiag(*blocks):
     n = sum(b.shape[0] for b in blocks)
@@ -152,59 +190,41 @@ def _blockdiag(*blocks):
 
 def spatial_beam_integrals(shapes_y, shapes_z, shapes_t, mass, EI_y, EI_z, GJ, polar_inertia,
                            foreshortening) -> SpatialBeamIntegrals:
-    """shapes_z / shapes_t are None for a beam without that family."""
+    """shapes_z / shapes_t are None for a beam without that family. In xi = x / L with
+    psi(x) = f(xi): s = m int f, sx = m L int xi f, M = m int f f^T, K = EI / L^3 int f'' f''^T
+    (GJ / L int f' f'^T for the twist), j_t = rhoJ_p L int chi, M_tt = rhoJ_p L int chi chi^T;
+    closed forms in MP, each rounded once."""
     L = shapes_y.length
-    rho_a = mass / L
-    x, w = _quadrature(L, QUADRATURE_POINTS)
-    empty = np.zeros((0, x.size))
-    psi_y = shapes_y.evaluate(x)
-    psi_z = shapes_z.evaluate(x) if shapes_z is not None else empty
-    chi = shapes_t.evaluate(x) if shapes_t is not None else empty
-    ny, nz, nt = psi_y.shape[0], psi_z.shape[0], chi.shape[0]
+    Lm, m, rho_j = mpf(L), mpf(mass), mpf(polar_inertia)
+    uy = unit_integrals_of(shapes_y)
+    uz = unit_integrals_of(shapes_z) if shapes_z is not None else None
+    ut = unit_integrals_of(shapes_t) if shapes_t is not None else None
+    ny, nz, nt = shapes_y.n, shapes_z.n if uz else 0, shapes_t.n if ut else 0
 
-    def gram(a, b, weight):
-        return weight * (a * w) @ b.T
+    def empty(*shape):
+        return np.zeros(shape)
 
-    def tip(shapes, derivative=0, size=0):
-        return shapes.evaluate([L], derivative)[:, 0] if shapes is not None else np.zeros(size)
-
-    K_y = without_quadrature_noise(gram(shapes_y.evaluate(x, 2), shapes_y.evaluate(x, 2), EI_y))
-    K_z = (without_quadrature_noise(gram(shapes_z.evaluate(x, 2), shapes_z.evaluate(x, 2), EI_z))
-           if nz else np.zeros((0, 0)))
-    K_t = (without_quadrature_noise(gram(shapes_t.evaluate(x, 1), shapes_t.evaluate(x, 1), GJ))
-           if nt else np.zeros((0, 0)))
     out = dict(
         length=L, mass=mass, ny=ny, nz=nz, nt=nt, S1=mass * L / 2.0, J0=mass * L * L / 3.0,
-        s_y=rho_a * psi_y @ w, s_z=rho_a * psi_z @ w,
-        sx_y=rho_a * psi_y @ (w * x), sx_z=rho_a * psi_z @ (w * x),
-        M_yy=without_quadrature_noise(gram(psi_y, psi_y, rho_a)),
-        M_zz=without_quadrature_noise(gram(psi_z, psi_z, rho_a)) if nz else np.zeros((0, 0)),
-        M_yz=gram(psi_y, psi_z, rho_a),
-        psi_y_tip=tip(shapes_y), psi_z_tip=tip(shapes_z),
-        slope_y_tip=tip(shapes_y, 1), slope_z_tip=tip(shapes_z, 1),
+        s_y=scaled(uy.s, m), s_z=scaled(uz.s, m) if uz else empty(0),
+        sx_y=scaled(uy.sx, m * Lm), sx_z=scaled(uz.sx, m * Lm) if uz else empty(0),
+        M_yy=without_quadrature_noise(scaled(uy.gram, m)),
+        M_zz=without_quadrature_noise(scaled(uz.gram, m)) if uz else empty(0, 0),
+        M_yz=scaled(cross_gram_of(shapes_y, shapes_z), m) if uz else empty(ny, 0),
+        psi_y_tip=scaled(uy.tip, 1), psi_z_tip=scaled(uz.tip, 1) if uz else empty(0),
+        slope_y_tip=scaled(uy.slope, 1 / Lm), slope_z_tip=scaled(uz.slope, 1 / Lm) if uz else empty(0),
         polar=(polar_inertia * L if nt else 0.0),
-        j_t=(polar_inertia * chi @ w if nt else np.zeros(0)),
-        M_tt=(without_quadrature_noise(gram(chi, chi, polar_inertia)) if nt else np.zeros((0, 0))),
-        chi_tip=tip(shapes_t), K_y=K_y, K_z=K_z, K_t=K_t, foreshortening=bool(foreshortening))
+        j_t=scaled(ut.s, rho_j * Lm) if ut else empty(0),
+        M_tt=without_quadrature_noise(scaled(ut.gram, rho_j * Lm)) if ut else empty(0, 0),
+        chi_tip=scaled(ut.tip, 1) if ut else empty(0),
+        K_y=without_quadrature_noise(scaled(uy.gram2, mpf(EI_y) / Lm**3)),
+        K_z=without_quadrature_noise(scaled(uz.gram2, mpf(EI_z) / Lm**3)) if uz else empty(0, 0),
+        K_t=(without_quadrature_noise(scaled(slope_gram_of(shapes_t), mpf(GJ) / Lm)) if ut
+             else empty(0, 0)),
+        foreshortening=bool(foreshortening))
     if foreshortening:
-        out.update(_foreshortening_integrals(shapes_y, shapes_z, x, w, rho_a, psi_y, psi_z))
+        out.update(_foreshortening_integrals(shapes_y, shapes_z, mass))
     return SpatialBeamIntegrals(**out)
-
-
-def _slopes(shapes_y, shapes_z, x):
-    """The bending slopes (psi_y', psi_z') stacked: (ny + nz) x len(x)."""
-    rows = [shapes_y.evaluate(x, 1)]
-    if shapes_z is not None:
-        rows.append(shapes_z.evaluate(x, 1))
-    return np.vstack(rows)
-
-
-def _block_mask(ny, nz):
-    """G couples a family's slopes with its own only: v'^2 + w'^2 has no v' w' term."""
-    mask = np.zeros((ny + nz, ny + nz))
-    mask[:ny, :ny] = 1.0
-    mask[ny:, ny:] = 1.0
-    return mask
 
 
 def bending_pairs(ny, nz) -> tuple:
@@ -214,28 +234,114 @@ def bending_pairs(ny, nz) -> tuple:
     return tuple(out + [(ny + i, ny + j) for i in range(nz) for j in range(i, nz)])
 
 
-def _foreshortening_integrals(shapes_y, shapes_z, x, w, rho_a, psi_y, psi_z):
+# a hyperbolic mode's basis v_m(xi) = e^(s_m xi - sigma_m): e^(-lam xi), e^(lam (xi - 1)),
+# e^(i lam xi), e^(-i lam xi); the rates s_m / lam and the offsets sigma_m / lam
+_RATES = ((-1, 0), (1, 0), (0, 1), (0, -1))
+_OFFSETS = (0, 1, 0, 0)
+
+
+def _v_basis(lam, coefficients):
+    """[(alpha_m, s_m, sigma_m)]: f'(xi) = sum_m alpha_m v_m(xi) for f of (a, b, c, d) (MP)."""
+    a, b, c, d = coefficients
+    i = MP.mpc(0, 1)
+    coef = (a, b, (c - i * d) / 2, (c + i * d) / 2)
+    out = []
+    for k, ((re, im), off) in enumerate(zip(_RATES, _OFFSETS)):
+        s = MP.mpc(re * lam, im * lam)
+        out.append((coef[k] * s, s, off * lam))
+    return out
+
+
+def _v_values(basis):
+    """The v_m at the nodes as (real, imaginary) double arrays, from (em, ep, cos, sin)."""
+    em, ep, cos, sin = basis
+    zero = np.zeros_like(em)
+    return ((em, zero), (ep, zero), (cos, sin), (cos, -sin))
+
+
+def _slope_antiderivative(shapes, i, j, nodes) -> np.ndarray:
+    """Ghat_ij(xi) = int_0^xi f_i' f_j' at the nodes. Hyperbolic: the sum over the basis pairs
+    alpha_m alpha_n int_0^xi v_m v_n = K_mn (v_m v_n (xi) - e^(-sigma_m - sigma_n)) with
+    K_mn = alpha_m alpha_n / (s_m + s_n) (the pair times xi where s_m + s_n = 0): K, the xi
+    term and the constant in MP, rounded once; the products of the v's at the nodes in IEEE
+    doubles. Polynomial: (i+2)(j+2) xi^(i+j+3) / (i+j+3)."""
+    xi = nodes.xi
+    if shapes.family == "polynomial":
+        term = poly_product(poly_derivative(shapes.polys()[i]), poly_derivative(shapes.polys()[j]))
+        total = np.zeros_like(xi)
+        for (p, _), c in sorted(term.items(), key=lambda t: t[0][0]):
+            total = total + to_float(c / (p + 1)) * power(xi, p + 1)
+        return total
+    from .shapes import _precise_modes
+    modes = _precise_modes(shapes.n, shapes.mu_t, shapes.j_t)
+    bi, bj = _v_basis(*modes[i]), _v_basis(*modes[j])
+    vi, vj = _v_values(nodes.basis[i]), _v_values(nodes.basis[j])
+    total = np.zeros_like(xi)
+    linear, constant = MP.mpf(0), MP.mpf(0)
+    for m, (am, sm, om) in enumerate(bi):
+        for n, (an, sn, on) in enumerate(bj):
+            pair, rate, e0 = am * an, sm + sn, MP.exp(-(om + on))
+            if rate == 0:
+                linear += pair * e0
+                continue
+            K = pair / rate
+            constant -= K * e0
+            (xr, xim), (yr, yim) = vi[m], vj[n]
+            wr, wi = xr * yr - xim * yim, xr * yim + xim * yr
+            total = total + (to_float(K.real) * wr - to_float(K.imag) * wi)
+    return total + to_float(MP.re(linear)) * xi + to_float(MP.re(constant))
+
+
+def _foreshortening_integrals(shapes_y, shapes_z, mass):
     """With z_p = b_i b_j over bending_pairs and g_p(x) = G_ij(x) (twice off the diagonal),
     u_f(x) = -1/2 g(x)^T z: the integrals are G1 = int rhoA g, Gx = int rhoA x g, G_tip = g(L),
-    Q4 = int rhoA g g^T, C_y = int rhoA g psi_y^T (and C_z), with G_tip_matrix = G(L)."""
-    ny, nz = psi_y.shape[0], psi_z.shape[0]
+    Q4 = int rhoA g g^T, C_y = int rhoA g psi_y^T (and C_z), with G_tip_matrix = G(L).
+    In xi, g_p = weight_p Ghat_ij(xi) / L: G(L) = int_0^1 f' f'^T / L in MP, the rest by the
+    Gauss-Legendre rule on [0, 1] (math.fsum of IEEE products)."""
+    L = shapes_y.length
+    ny, nz = shapes_y.n, shapes_z.n if shapes_z is not None else 0
     pairs = bending_pairs(ny, nz)
-    rows = np.array([i for i, _ in pairs])
-    cols = np.array([j for _, j in pairs])
+    rows = np.array([i for i, _ in pairs], dtype=int)
+    cols = np.array([j for _, j in pairs], dtype=int)
     weight = np.where(rows == cols, 1.0, 2.0)
-    t, tw = np.polynomial.legendre.leggauss(FORESHORTENING_POINTS)
-    g = np.empty((len(pairs), x.size))
-    for k, xk in enumerate(x):                      # G(x_k) by a Gauss rule on [0, x_k]
-        xs, ws = 0.5 * xk * (t + 1.0), 0.5 * xk * tw
-        d = _slopes(shapes_y, shapes_z, xs)
-        g[:, k] = weight * ((d[rows] * d[cols]) @ ws)
-    d = _slopes(shapes_y, shapes_z, x)
-    G_tip_matrix = _block_mask(ny, nz) * ((d * w) @ d.T)
-    wr = rho_a * w
+    families = [(shapes_y, 0)] + ([(shapes_z, ny)] if nz else [])
+    nodes = {start: shapes.nodes(QUADRATURE_POINTS) for shapes, start in families}
+    xi, w = nodes[0].xi, nodes[0].w
+    h = np.empty((len(pairs), xi.size))
+    for p, (i, j) in enumerate(pairs):
+        shapes, start = families[0] if i < ny else families[1]
+        h[p] = _slope_antiderivative(shapes, i - start, j - start, nodes[start])
+    G_tip_matrix = np.zeros((ny + nz, ny + nz))
+    for shapes, start in families:
+        k = slice(start, start + shapes.n)
+        G_tip_matrix[k, k] = rounded_matrix([[v / mpf(L) for v in row] for row in slope_gram_of(shapes)])
+    wx = w * xi
+
+    def integral(*factors):
+        prod = factors[0]
+        for f in factors[1:]:
+            prod = prod * f
+        return math.fsum(prod.tolist())
+
+    P = len(pairs)
+    Q4 = np.empty((P, P))
+    for p in range(P):
+        for q in range(p, P):
+            Q4[p, q] = Q4[q, p] = mass * weight[p] * weight[q] / (L * L) * integral(w, h[p], h[q])
+
+    def coupling(shapes, start):
+        if shapes is None:
+            return np.zeros((P, 0))
+        values = nodes[start].values
+        return np.array([[mass * weight[p] / L * integral(w, h[p], values[k])
+                          for k in range(shapes.n)] for p in range(P)]).reshape(P, shapes.n)
+
     return dict(
-        pairs=pairs, G1=g @ wr, Gx=g @ (wr * x), G_tip=weight * G_tip_matrix[rows, cols],
-        G_tip_matrix=G_tip_matrix, Q4=(g * wr) @ g.T, C_y=(g * wr) @ psi_y.T,
-        C_z=(g * wr) @ psi_z.T if nz else np.zeros((len(pairs), 0)))
+        pairs=pairs,
+        G1=np.array([mass * weight[p] / L * integral(w, h[p]) for p in range(P)]),
+        Gx=np.array([mass * weight[p] * integral(wx, h[p]) for p in range(P)]),
+        G_tip=weight * G_tip_matrix[rows, cols], G_tip_matrix=G_tip_matrix, Q4=Q4,
+        C_y=coupling(shapes_y, 0), C_z=coupling(shapes_z, ny) if nz else np.zeros((P, 0)))
 
 
 def family_damping(bi: SpatialBeamIntegrals, zeta: float) -> np.ndarray:

@@ -30,6 +30,7 @@ from .. import controller as flexarm_controller
 from ..cache import cache_root, file_sha256, in_fallback, use_fallback, write_file_atomically
 from ..emit.simulate import SIMULATOR_RUNTIME, log_columns, log_width, simulator_sources
 from ..errors import FlexarmError
+from ..filters import butter2_design
 from ..model.arm_data import GAUGES_PER_BEAM, SPATIAL_FAMILIES
 from .cstructs import control_structs, fill, model_params_struct, set_model_params
 from .integrators import CODES as INTEGRATOR_CODES
@@ -366,16 +367,6 @@ def params_of(model_module, values):
         out[name] = tuple(float(v) for v in values[k:k + size]) if vector else float(values[k])
         k += size
     return model_module.Params(**out)
-
-
-def butter2_design(cutoff_hz, sample_hz) -> tuple:
-    """(b0, b1, b2, a1, a2) of flexarm_butter2_design (flexarm_filter.h), the same operations."""
-    k = np.tan(np.pi * cutoff_hz / sample_hz)
-    r2 = np.sqrt(2.0)
-    k2 = k * k
-    norm = 1 / (1 + r2 * k + k2)
-    b0 = k2 * norm
-    return b0, 2 * b0, b0, 2 * (k2 - 1) * norm, (1 - r2 * k + k2) * norm
 
 
 class _RateFilter:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import ctypes
 
-from ..emit.api import STRUCTS
+from ..emit.api import STRUCTS, WORK_STRUCTS, work_conditions
 
 
 def model_params_struct(arm, real="double"):
@@ -26,34 +26,50 @@ def set_model_params(struct, runtime, values):
     return struct
 
 
-def control_structs(ks, real="double"):
-    """(Params, State, Measurement, Desired, Trajectory) ctypes Structure classes for `ks`."""
-    R = ctypes.c_double if real == "double" else ctypes.c_float
-    nt, nj, ne1, np_, nj3 = len(ks.arm.task.rows), ks.nj, max(ks.ne, 1), ks.np, ks.arm.trajectory_size
+def _mirror(struct, sizes, types, has=None):
+    """The ctypes class of NAME_<struct.name> from its table (api.STRUCTS or WORK_STRUCTS); `has`:
+    work_conditions, for the fields an arm has."""
+    fields = []
+    for f in struct.fields:
+        if has is not None and not has[f.when]:
+            continue
+        count = 1
+        for factor in filter(None, f.size.split("*")):
+            count *= sizes.get(factor) or int(factor)
+        fields.append((f.name, types[f.ctype] * count if f.size else types[f.ctype]))
+    return type(struct.name, (ctypes.Structure,), {"_fields_": fields})
 
-    sizes = {"NT": nt, "NJ": nj, "NE1": ne1, "NP": np_, "NJ3": nj3, "NV": ks.arm.task_dimension,
-             "NPOSE": ks.arm.pose_size}
+
+def _sizes(ks):
+    return {"NQ": ks.nq, "NT": len(ks.arm.task.rows), "NJ": ks.nj, "NE1": max(ks.ne, 1),
+            "NP": ks.np, "NJ3": ks.arm.trajectory_size, "NV": ks.arm.task_dimension,
+            "NPOSE": ks.arm.pose_size}
+
+
+def control_structs(ks, real="double"):
+    """(Params, State, Measurement, Desired, Trajectory, Sensing) ctypes Structure classes for `ks`."""
+    R = ctypes.c_double if real == "double" else ctypes.c_float
+    sizes = _sizes(ks)
     types = {"real": R, "int": ctypes.c_int, "long": ctypes.c_long,
              "params": model_params_struct(ks.arm, real)}
-
-    def mirror(struct_name):
-        """The ctypes class of NAME_<struct_name>, from the API table the header is rendered from."""
-        struct = next(s for s in STRUCTS if s.name == struct_name)
-        fields = []
-        for f in struct.fields:
-            count = 1
-            for factor in filter(None, f.size.split("*")):
-                count *= sizes.get(factor) or int(factor)
-            fields.append((f.name, types[f.ctype] * count if f.size else types[f.ctype]))
-        return type(struct_name, (ctypes.Structure,), {"_fields_": fields})
-
     Params, State, Measurement, Desired, Trajectory = (
-        mirror(n) for n in ("control_params", "control_state", "measurement", "desired", "trajectory"))
+        _mirror(next(s for s in STRUCTS if s.name == n), sizes, types)
+        for n in ("control_params", "control_state", "measurement", "desired", "trajectory"))
 
     class Sensing(ctypes.Structure):
         _fields_ = [("realistic", ctypes.c_int), ("encoder_step", R), ("cutoff_hz", R)]
 
     return Params, State, Measurement, Desired, Trajectory, Sensing
+
+
+def control_work_struct(ks, real="double"):
+    """The ctypes class of NAME_control_work (the controller's workspace) for `ks`."""
+    R = ctypes.c_double if real == "double" else ctypes.c_float
+    sizes, has = _sizes(ks), work_conditions(ks.arm)
+    types = {"real": R, "int": ctypes.c_int}
+    for struct in WORK_STRUCTS:      # each refers only to those before it
+        types[struct.name] = _mirror(struct, sizes, types, has)
+    return types["control_work"]
 
 
 def fill(struct, **values):

@@ -1,7 +1,6 @@
 """Stage 5: closed-loop simulation of a scenario over the emitted code, and its metrics."""
 from __future__ import annotations
 
-import dataclasses
 import math
 import weakref
 from dataclasses import dataclass
@@ -9,11 +8,12 @@ from functools import cached_property
 
 import numpy as np
 
-from ..emit.api import RUNTIME_STATUS
+from ..status import RUN_TEXT, run_status_text
 from ..emit.simulate import log_columns
 from ..errors import FlexarmError
 from .. import pipeline
 from ..spec.scenario import check_against_model
+from ..spec.variants import plant_variant  # noqa: F401  (callers and tests read it here)
 from .backends import Interrupted, run_c, run_python
 from .integrators import EVALUATIONS, NAMES
 from .setup import RunRefused, Setup, last_move_end, make_setup  # noqa: F401 (RunRefused)
@@ -30,24 +30,9 @@ PREDICT_ABOVE_S = 60.0
 WARMUP_S = 0.05
 LONG_RUN_S = 3600.0
 
-# The status codes of a run, in words: the runtime's (flexarm_real.h, from the API table the
-# emitted headers are rendered from) and the controller's (flexarm_control.h,
-# flexarm.controller) as a simulated run reads them, shared by both backends.
-STATUS_TEXT = {
-    0: "completed",
-    **{code.value: code.meaning for code in RUNTIME_STATUS},
-    17: "a non-finite controller input",
-    18: "bad controller parameters (a gain, mu or the rate is not finite, or out of range)",
-    19: "the desired pose is out of the arm's reach",
-    20: "the inverse kinematics did not converge",
-    21: "a singular task Jacobian (the arm at a singularity)",
-    22: "a non-finite controller output (diverging: are the gains too large?)",
-    23: "the plant's dynamics failed (a non-finite state, or a mass matrix not positive definite)",
-}
-
-
-def status_text(status: int) -> str:
-    return STATUS_TEXT.get(status, "an unknown error")
+# The status codes of a run, in words (flexarm.status, the table the emitted headers are
+# rendered from), read here by both backends and the tests.
+STATUS_TEXT, status_text = RUN_TEXT, run_status_text
 
 
 @dataclass
@@ -97,13 +82,6 @@ class Run:
         return self.columns["t"][:, 0]
 
 
-def plant_variant(spec, payload_scale=1.0, name=None):
-    """The same arm with its payload scaled, by default under its own name (NAME_plant) so that
-    its emitted model links beside the controller's."""
-    return dataclasses.replace(spec, name=name or f"{spec.name}_plant",
-                               payload=spec.payload.scaled(payload_scale))
-
-
 _RENDERED = weakref.WeakKeyDictionary()
 
 
@@ -150,7 +128,7 @@ def simulate(model, scenario, backend="c", mu=None, duration=None, plant_model=N
     if plant_model is not None and plant_model is not model and plant_model.name == model.name:
         # the two emitted models would share their C and Python names: one would stand for both
         raise FlexarmError(f"the plant and the controller's arm are both named {model.name!r}: "
-                           "name the plant's spec otherwise (sim.run.plant_variant does)")
+                           "name the plant's spec otherwise (spec.variants.plant_variant does)")
     setup = make_setup(scenario, model, mu=mu, duration=duration, backend=backend,
                        plant_params=plant_params, model_params=model_params)
     controller = rendered(model, forward_dynamics=forward_dynamics)

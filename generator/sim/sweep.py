@@ -311,7 +311,7 @@ def point_models(spec, values):
     wrong (parameter_error), the arms are derived for the point, as separate builds."""
     from ..spec.scenario import PAYLOAD_KEYS
     from ..spec.runtime import scaled_payload
-    from .run import plant_variant
+    from ..spec.variants import plant_variant
     model = _derived(spec)
     runtime = {r.key for r in model.runtime}
     error, scale = values["parameter_error"], values["payload_scale"]

@@ -7,8 +7,8 @@ of a few words, at a sample, with the reason.
 * not settled        it is above the tolerance there (the row and by how much);
 * diverged           the arm's mechanical energy (or its state) grew without bound: reported at the
                      sample where the growth starts, not where it is detected; a run the controller
-                     or the plant stopped (status 19-23) after its energy grew is diverged too, the
-                     status being the consequence;
+                     or the plant stopped (a status caused by the motion: GROWTH_STATUSES) after its
+                     energy grew is diverged too, the status being the consequence;
 * outside the model  a beam's tip deflection beyond TIP_DEFLECTION_LIMIT of its length (the
                      assumed-mode model is a small-deflection one), or the arm's fastest mode beyond
                      RK4's stability bound at the plant step (the numbers are not the model's);
@@ -32,7 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.analysis import rigid_pose, rotation_errors, task_segment
+from ..status import CONTROL_STATUS
 from .integrators import NAMES, STABILITY, STEPS_PER_PERIOD
+from .resolution import step_resolution
 
 SETTLED, NOT_SETTLED, DIVERGED, OUTSIDE = "settled", "not settled", "diverged", "outside the model"
 TOO_SHORT, STOPPED, INTERRUPTED = "too short to judge", "stopped", "interrupted"
@@ -55,7 +57,8 @@ TIP_DEFLECTION_LIMIT = 0.10         # of the beam's length: the assumed-mode mod
 # the energy test (energy_scale): diverged past DIVERGED_RATIO x the run's scale; the growth
 # starts at the last sample before that with the energy within GROWTH_RATIO x the scale
 DIVERGED_RATIO, GROWTH_RATIO = 1000.0, 10.0
-GROWTH_STATUSES = (19, 20, 21, 22, 23)   # the statuses a diverging arm ends with
+# the statuses a diverging arm ends with: those caused by where the arm moved to
+GROWTH_STATUSES = frozenset(c.value for c in CONTROL_STATUS if c.from_motion)
 FLOOR_RATE = 1e-3                   # m/s and rad/s: the floor of the scale, a 1 mm, 1 s nudge
 ENERGY_CHUNK = 20000                # samples whose mass matrices are evaluated at once
 
@@ -123,28 +126,6 @@ def pose_errors(model, rho, rho_d) -> np.ndarray:
 
 
 # -- the plant step against the arm's modes --------------------------------------------------
-
-def step_resolution(model, theta, sample_rate, substeps) -> dict | None:
-    """The arm's fastest natural frequency at joint angles theta (joints free and locked, the
-    larger), against the plant's step h = 1 / (sample_rate substeps): its omega h and steps
-    per period. None for a rigid arm, or where the frequencies do not exist (a mass matrix that is
-    not positive definite: the run stops on it with its status)."""
-    from ..model.analysis import arm_frequencies
-
-    if model.ne == 0:
-        return None
-    try:
-        freqs = arm_frequencies(model, np.asarray(theta, dtype=float))
-    except (np.linalg.LinAlgError, ValueError):   # no frequencies: M not positive definite there
-        return None
-    fastest, which = max((max(v), k.replace("_", " ")) for k, v in freqs.items() if v)
-    if not math.isfinite(fastest):
-        return None
-    h = 1.0 / (sample_rate * substeps)
-    omega_h = 2 * math.pi * fastest * h
-    return {"hz": float(fastest), "which": which, "h": h, "omega_h": omega_h,
-            "steps_per_period": 2 * math.pi / omega_h if omega_h > 0 else math.inf}
-
 
 def resolution_warning(model, scenario) -> str | None:
     """One line when the plant step resolves the fastest mode at the start pose with fewer than
@@ -338,7 +319,7 @@ def judge(run) -> Verdict:
 
 
 def _judge(run) -> Verdict:
-    from .run import status_text
+    from ..status import run_status_text as status_text
     from .setup import last_move_end
 
     setup, model = run.setup, run.model

@@ -19,13 +19,10 @@ def axis_rotation(axis, angle) -> np.ndarray:
 
 
 def rpy_matrix(rpy) -> np.ndarray:
-    """Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return Rz @ Ry @ Rx
+    """Rz(yaw) Ry(pitch) Rx(roll), in MP and rounded once: it reaches the emitted code, and
+    numpy's products and sines differ by CPU in the last bit (flexarm.reproducible)."""
+    from ..reproducible import rpy_matrix as exact
+    return exact(rpy)
 
 
 def rigid_view(body):

@@ -30,6 +30,16 @@ loop is not certified. With gravity the adaptive law's estimates move at first o
 of the loop (their directions gravity does not see stay at 1, marginal too). With realistic sensing the loop carries the rate filters' states and the
 gauge tip (filtered_loop); the encoders' quantisation and the gauge noise are not linear and are
 left out.
+
+Reproducibility (docs/commands/generate.md): the plant's sampling (expm), the loop's products
+and its eigenvalues go through LAPACK and the BLAS, whose kernels differ by CPU, so a spectral
+radius is known to ~1e-14 only (at worst ~1e-11 on the bundled arms). Each radius is rounded to
+RADIUS_DIGITS significant digits (`canonical_radius`) before it is compared, maximised or
+printed, ties go to the first in the search's order, and the decay rate is the MP logarithm of
+the rounded radius: every decision of the synthesis is then a discrete choice that differs
+between machines only when a radius lies within that noise of a rounding boundary (a chance of
+about 1e-6, 1e-3 for the worst-known radii). The inputs that set the gains themselves (the
+task-space inertia, the bandwidth bound) are computed in MP (flexarm.reproducible).
 """
 from __future__ import annotations
 
@@ -42,8 +52,13 @@ from scipy.linalg import expm
 from ..errors import FlexarmError
 from ..model import derive
 from ..model.analysis import resting_deflection, rigid_pose
+from ..reproducible import MP, matrix, mpf, to_array, to_float
 
 MARGINAL = 1e-7       # |lambda - 1| below which an eigenvalue is a redundant arm's self-motion
+# Spectral radii are rounded to this many significant digits before anything compares or prints
+# them (module docstring, reproducibility): LAPACK's eigenvalues differ by CPU kernel by ~1e-14
+# (at worst ~1e-11 on the bundled arms).
+RADIUS_DIGITS = 8
 DIFFERENCE_STEP = 1e-6  # rad (or modal coordinate) of the central differences of g and tau_ff
 IK_ITERATIONS = 20
 
@@ -105,7 +120,7 @@ class Certificate:
         """The slowest mode's decay rate (1/s) at the worst point, -ln(rho) * sample rate:
         negative when a mode grows."""
         rho = self.max_spectral_radius
-        return -math.log(rho) * self.sample_rate if rho > 0 else math.inf
+        return to_float(-MP.log(mpf(rho)) * mpf(self.sample_rate)) if rho > 0 else math.inf
 
     @property
     def decay_rate_json(self):
@@ -136,7 +151,7 @@ class RateFilter:
 
     @classmethod
     def design(cls, cutoff_hz, sample_hz):
-        from ..sim.backends import butter2_design
+        from ..filters import butter2_design
         return cls(*(float(c) for c in butter2_design(cutoff_hz, sample_hz)))
 
 
@@ -218,10 +233,13 @@ def _central_difference(f, x0, step=DIFFERENCE_STEP):
 def task_inertia(num, theta, rows, alpha=None):
     """Lambda_t = J^+T M_tt(alpha) J^+ of the rigid robot, J^+ the right pseudo-inverse the
     controllers use (J^-1 for a square J): the task-space inertia the feedforward of eqs. 27 and
-    48 applies."""
-    J = num.jacobians(np.concatenate([theta, np.zeros(num.ne)]))[0][rows]
-    J_plus = J.T @ np.linalg.inv(J @ J.T)
-    return J_plus.T @ num.rigid_mass_matrix(theta, alpha) @ J_plus
+    48 applies. In MP, rounded once: it sets the tuned gains."""
+    J = matrix(num.jacobians(np.concatenate([theta, np.zeros(num.ne)]))[0][rows])
+    try:
+        J_plus = J.T * MP.inverse(J * J.T)
+    except ZeroDivisionError:
+        raise np.linalg.LinAlgError("task_inertia: the task Jacobian is singular") from None
+    return to_array(J_plus.T * matrix(num.rigid_mass_matrix(theta, alpha)) * J_plus)
 
 
 def _feedforward_gravity_stiffness(controller_num, plant_num, theta0, rows, alpha):
@@ -454,9 +472,14 @@ def marginal_count(point: GridPoint, gains: Gains) -> int:
     return count
 
 
+def canonical_radius(rho: float) -> float:
+    """rho rounded to RADIUS_DIGITS significant digits (module docstring)."""
+    return float(f"{rho:.{RADIUS_DIGITS - 1}e}") if math.isfinite(rho) else rho
+
+
 def spectral_radius(point: GridPoint, gains: Gains) -> float:
     """The largest |eigenvalue| over the estimates the law may hold, the marginal ones of
-    marginal_count left out."""
+    marginal_count left out, rounded canonically (canonical_radius)."""
     worst = 0.0
     marginal = marginal_count(point, gains)
     for k in range(len(point.feedforwards)):
@@ -466,7 +489,7 @@ def spectral_radius(point: GridPoint, gains: Gains) -> float:
             at_one = int(np.sum(np.abs(eig - 1.0) < MARGINAL))
             eig = eig[order[min(at_one, marginal):]]
         worst = max(worst, float(np.abs(eig).max()))
-    return worst
+    return canonical_radius(worst)
 
 
 class Grid:
@@ -474,7 +497,7 @@ class Grid:
     candidate the synthesis tries."""
 
     def __init__(self, spec, model, sample_rate, poses, payload_scales, mode, sensing=None):
-        from ..sim.run import plant_variant
+        from ..spec.variants import plant_variant
         self.sample_rate = float(sample_rate)
         self.poses = [np.asarray(p, dtype=float) for p in poses]
         self.payload_scales = [float(s) for s in payload_scales]

@@ -3,9 +3,14 @@
 from, in words for the emitted header."""
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..cache import read_entry, source_fingerprint, write_entry
 
 DEFAULT_SAMPLE_RATE = 200.0    # Hz, the paper's
 
@@ -21,6 +26,52 @@ class ControllerDefaults:
     Kn: tuple                   # NJ
     dt: float
     provenance: tuple           # lines of text
+
+
+_TUNED = weakref.WeakKeyDictionary()     # model -> its ControllerDefaults, in this process
+CACHE_KIND = "tuned-defaults"
+
+
+def tuned_defaults(model) -> ControllerDefaults:
+    """controller_defaults(model.spec, model), tuned once per model in a process and kept in the
+    cache directory by the spec's content (with flexarm's sources and the numerical libraries'
+    versions): generating an arm again, in a new process, reads its gains back instead of
+    certifying them again (the tuning is most of a generation's time)."""
+    if model not in _TUNED:
+        key = defaults_key(model.spec)
+        stored = read_entry(CACHE_KIND, key)
+        defaults = _from_data(stored, model) if stored is not None else None
+        if defaults is None:
+            defaults = controller_defaults(model.spec, model)
+            write_entry(CACHE_KIND, key, dataclasses.asdict(defaults))
+        _TUNED[model] = defaults
+    return _TUNED[model]
+
+
+def defaults_key(spec) -> str:
+    """What the tuned defaults depend on: the spec's data (not its file's name or layout),
+    flexarm's sources and the versions of the libraries that compute them."""
+    from importlib.metadata import version
+
+    data = dataclasses.replace(spec, source="", sha256="", warnings=())
+    libraries = ",".join(f"{name}={version(name)}" for name in ("numpy", "scipy", "casadi"))
+    text = "\n".join((repr(data), source_fingerprint(), libraries))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _from_data(data, model):
+    """A stored entry as ControllerDefaults, or None where it does not fit the model."""
+    nt, nj = len(model.task.rows), model.nj
+    try:
+        d = ControllerDefaults(**{f.name: data[f.name] for f in dataclasses.fields(ControllerDefaults)})
+        d = dataclasses.replace(d, **{name: tuple(float(v) for v in getattr(d, name))
+                                      for name in ("Kp", "Kd", "Lambda", "Kn")},
+                                provenance=tuple(str(line) for line in d.provenance),
+                                certified=bool(d.certified), mu=float(d.mu), dt=float(d.dt))
+    except (KeyError, TypeError, ValueError):
+        return None
+    sizes = (len(d.Kp), len(d.Kd), len(d.Lambda), len(d.Kn))
+    return d if sizes == (nt * nt,) * 3 + (nj,) else None
 
 
 def controller_defaults(spec, model) -> ControllerDefaults:
@@ -70,41 +121,3 @@ def controller_defaults(spec, model) -> ControllerDefaults:
     return ControllerDefaults(True, float(g.mu), tuple(float(v) for v in g.Kp.ravel()),
                               tuple(float(v) for v in g.Kd.ravel()), tuple(float(v) for v in Lambda.ravel()),
                               Kn, 1.0 / rate, lines)
-
-
-DEFAULT_SCENARIO_REST = 2.0     # s after the default move: the default closed loop's settling
-
-
-def default_scenario_text(model) -> str:
-    """The YAML of the arm's default closed loop: its default motion (motion.default_trajectory)
-    under the gains its emitted code defaults to (controller_defaults), at DEFAULT_SAMPLE_RATE,
-    with as many plant steps per period as its fastest mode needs and DEFAULT_SCENARIO_REST s
-    of rest; what `flexarm fmu --kind cs` exports without a scenario."""
-    from .motion import default_trajectory
-    from .report import substeps_for
-
-    defaults, trajectory = model.controller_defaults, default_trajectory(model)
-    nt = len(model.task.rows)
-
-    def matrix(values):
-        rows = np.reshape(np.asarray(values, float), (nt, nt))
-        return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in rows) + "]"
-
-    substeps = substeps_for(model, np.array(trajectory.start), DEFAULT_SAMPLE_RATE)
-    lines = [f"name: {model.name}_default",
-             f"duration: {trajectory.move_time + DEFAULT_SCENARIO_REST:g}",
-             f"sample_rate: {DEFAULT_SAMPLE_RATE:g}", f"substeps: {substeps}", "trajectory:",
-             f"  kind: {trajectory.kind}",
-             f"  start: [{', '.join(repr(v) for v in trajectory.start)}]",
-             f"  end: [{', '.join(repr(v) for v in trajectory.end)}]",
-             f"  move_time: {trajectory.move_time!r}", "controller:", "  mode: fixed",
-             f"  mu: {defaults.mu!r}", f"  Kp: {matrix(defaults.Kp)}", f"  Kd: {matrix(defaults.Kd)}"]
-    if any(defaults.Kn):
-        lines.append(f"  null_damping: [{', '.join(repr(v) for v in defaults.Kn)}]")
-    return "\n".join(lines) + "\n"
-
-
-def default_scenario(model):
-    """default_scenario_text, loaded (and so checked) as any scenario is."""
-    from ..spec.scenario import load_scenario_text
-    return load_scenario_text(default_scenario_text(model), f"{model.name}'s default closed loop")

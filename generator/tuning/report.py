@@ -6,22 +6,21 @@ import math
 
 import numpy as np
 
-from ..sim.integrators import STEPS_PER_PERIOD as RULES
-from ..verify.checks import passivity_deficit_at
+from ..model.passivity import passivity_deficit_at
+from ..sim.resolution import substeps_for
 from .certificate import Gains
 from .motion import SETTLE_TIME
 from .synthesis import Tuned, payload_scales
 
-STEPS_PER_PERIOD = RULES["rk4"]    # RK4 steps per period of the fastest mode (simulate's own check)
 SETTLE_DECAYS = 7.0       # ln(1000): the rest lets the slowest certified mode shrink 1000-fold
 PASSIVE_WORDS = "passive"
 
 
 def passivity_report(spec, model, theta, mu, payload_range) -> dict:
     """The passivity deficit of tauhat -> rhodot_mu at mu, pose theta, over the payload range
-    (verify.checks.passivity_deficit_at: 0 where passive, negative where not), with words."""
+    (model.passivity.passivity_deficit_at: 0 where passive, negative where not), with words."""
     from ..model import derive
-    from ..sim.run import plant_variant
+    from ..spec.variants import plant_variant
     scales = payload_scales(payload_range)
     if model.ne == 0:
         return {"mu": float(mu), "pose": [float(v) for v in theta], "payload_scales": scales,
@@ -41,16 +40,6 @@ def passivity_report(spec, model, theta, mu, payload_range) -> dict:
                  "so the theory's guarantee does not hold; the certificate above is what holds")
     return {"mu": float(mu), "pose": [float(v) for v in theta], "payload_scales": scales,
             "deficit": deficits, "passive": worst == 0.0, "verdict": words}
-
-
-def substeps_for(model, theta, sample_rate) -> int:
-    """The fewest plant RK4 steps per control period that give the arm's fastest mode
-    STEPS_PER_PERIOD (RK4's rule) steps per period."""
-    from ..sim.verdict import step_resolution
-    r = step_resolution(model, theta, sample_rate, 1)
-    if r is None:
-        return 1
-    return max(1, math.ceil(STEPS_PER_PERIOD * r["hz"] / sample_rate))
 
 
 def _number(x: float) -> str:
@@ -171,3 +160,43 @@ def tune_report(model, tuned: Tuned, passivity: dict, sensing=None) -> dict:
     out["certificate"]["leaves_out"] = limits(model, tuned.gains.mode, sensing)
     out["passivity_deficit"] = passivity
     return out
+
+
+# -- the arm's default closed loop ---------------------------------------------------------------
+
+DEFAULT_SCENARIO_REST = 2.0     # s after the default move: the default closed loop's settling
+
+
+def default_scenario_text(model) -> str:
+    """The YAML of the arm's default closed loop: its default motion (motion.default_trajectory)
+    under the gains its emitted code defaults to (controller_defaults), at DEFAULT_SAMPLE_RATE,
+    with as many plant steps per period as its fastest mode needs and DEFAULT_SCENARIO_REST s
+    of rest; what `flexarm fmu --kind cs` exports without a scenario."""
+    from .defaults import DEFAULT_SAMPLE_RATE, tuned_defaults
+    from .motion import default_trajectory
+
+    defaults, trajectory = tuned_defaults(model), default_trajectory(model)
+    nt = len(model.task.rows)
+
+    def matrix(values):
+        rows = np.reshape(np.asarray(values, float), (nt, nt))
+        return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in rows) + "]"
+
+    substeps = substeps_for(model, np.array(trajectory.start), DEFAULT_SAMPLE_RATE)
+    lines = [f"name: {model.name}_default",
+             f"duration: {trajectory.move_time + DEFAULT_SCENARIO_REST:g}",
+             f"sample_rate: {DEFAULT_SAMPLE_RATE:g}", f"substeps: {substeps}", "trajectory:",
+             f"  kind: {trajectory.kind}",
+             f"  start: [{', '.join(repr(v) for v in trajectory.start)}]",
+             f"  end: [{', '.join(repr(v) for v in trajectory.end)}]",
+             f"  move_time: {trajectory.move_time!r}", "controller:", "  mode: fixed",
+             f"  mu: {defaults.mu!r}", f"  Kp: {matrix(defaults.Kp)}", f"  Kd: {matrix(defaults.Kd)}"]
+    if any(defaults.Kn):
+        lines.append(f"  null_damping: [{', '.join(repr(v) for v in defaults.Kn)}]")
+    return "\n".join(lines) + "\n"
+
+
+def default_scenario(model):
+    """default_scenario_text, loaded (and so checked) as any scenario is."""
+    from ..spec.scenario import load_scenario_text
+    return load_scenario_text(default_scenario_text(model), f"{model.name}'s default closed loop")

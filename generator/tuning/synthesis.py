@@ -18,6 +18,10 @@
    grid spans [0, 1).
 4. Round: gains to GAIN_DIGITS significant digits (what a user reads and types) and certify the
    rounded gains themselves.
+Reproducible on every machine (docs/commands/generate.md): the gains are the rounded products of the
+bandwidth bound and the task-space inertia, both computed in MP (flexarm.reproducible); the
+choice among candidates compares spectral radii rounded canonically (certificate.py), the
+first in the search's order winning a tie.
 A redundant arm's self-motion, which no task error sees, gets a joint damping c w_max M_tt,ii in
 the task's dynamically consistent null space, c searched over NULL_DAMPINGS with the rest (with
 none it drifts, and the certificate, which leaves its marginal modes out, would not see it).
@@ -34,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..reproducible import MP, matmul, mpf, to_float
 from . import motion
 from .certificate import Certificate, Gains, Grid, task_inertia
 
@@ -105,7 +110,8 @@ def bandwidth_bound(spec, grid: Grid, model, theta, sample_rate):
         rows = list(model.task.rows)
         L = task_inertia(num, theta, rows, model.parameter_values)
         J = num.jacobians(np.concatenate([theta, np.zeros(model.ne)]))[0][rows]
-        per_w2 = np.abs(J.T @ L).max(axis=1) * ERROR_FOR_LIMIT   # |tau_i| / w^2 for |e| = ERROR_FOR_LIMIT
+        # |tau_i| / w^2 for |e| = ERROR_FOR_LIMIT
+        per_w2 = np.abs(matmul(J.T, L)).max(axis=1) * ERROR_FOR_LIMIT
         for joint, limit, k in zip(spec.joints, limits, per_w2):
             if limit and k > 0 and math.sqrt(limit / k) < bound:
                 bound = math.sqrt(limit / k)
@@ -162,7 +168,8 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
                     cert = grid.certify(g, stop_above=bar)
                     if cert is not None and cert.certified:
                         certified.append((cert, g, fraction * top, zeta))
-                        bar = min(bar, cert.max_spectral_radius ** DECAY_SLACK)
+                        slack = MP.power(mpf(cert.max_spectral_radius), mpf(DECAY_SLACK))
+                        bar = min(bar, to_float(slack))
     if not certified:
         raise NoCertifiedGains(
             f"no gains of the search certify on {model.name} at {sample_rate:g} Hz over payloads "
@@ -191,7 +198,8 @@ def adaptation_gains(model, theta, speed=ADAPTATION_SPEED):
     rng = np.random.default_rng(3)
     Y = np.vstack([num.rigid_regressor(theta, rng.standard_normal(model.nj), rng.standard_normal(model.nj),
                                        rng.standard_normal(model.nj)) for _ in range(20)])
-    energy = (Y ** 2).mean(axis=0)
+    # the mean square by math.fsum, not numpy's reduction
+    energy = np.array([math.fsum((c * c).tolist()) / Y.shape[0] for c in Y.T])
     alpha = np.abs(model.parameter_values)
     typical = np.median(alpha[alpha > 0]) if np.any(alpha > 0) else 1.0
     size = np.where(alpha > 0, alpha, typical)

@@ -3,6 +3,10 @@ numpy in and out."""
 from __future__ import annotations
 
 import ctypes
+import functools
+import hashlib
+import os
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -13,13 +17,51 @@ STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 def compile_shared(outdir, sources, name, flags=(), cc="cc", out=None):
     """Compile `sources` (in outdir) into a shared library with the strict flags, written into
-    `out` (default: outdir); returns its path."""
+    `out` (default: outdir); returns its path. Built once per content (the sources, every header
+    the -I folders hold, the flags and the compiler): an identical build is copied from the cache
+    (flexarm.sim.backends.cache_entry, its sha256 checked before use)."""
+    from ..sim.backends import LIBRARY, cache_entry, library_valid
     outdir = Path(outdir)
     lib = Path(out or outdir) / f"lib{name}.so"
-    cmd = [cc, *STRICT, *flags, "-shared", "-fPIC", "-I", str(outdir),
-           *[str(outdir / s) for s in sources], "-o", str(lib), "-lm"]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    args = [*STRICT, *flags, "-shared", "-fPIC", "-I", str(outdir)]
+    paths = [outdir / s for s in sources]
+    key = _build_key(cc, args, paths)
+    entry = cache_entry(f"so-{key}", lambda d: _compile(cc, args, paths, d / LIBRARY), library_valid)
+    partial = lib.with_name(f".{lib.name}.partial")
+    shutil.copyfile(entry / LIBRARY, partial)
+    os.replace(partial, lib)    # a new file: one loaded before at this path stays intact
     return lib
+
+
+def _compile(cc, args, paths, library: Path):
+    from ..cache import file_sha256, write_file_atomically
+    from ..sim.backends import LIBRARY_DIGEST
+    subprocess.run([cc, *args, *map(str, paths), "-o", str(library), "-lm"], check=True,
+                   capture_output=True, text=True)
+    write_file_atomically(library.parent / LIBRARY_DIGEST,
+                          f"{file_sha256(library)}  {library.name}\n".encode())
+
+
+def _build_key(cc, args, paths) -> str:
+    """sha256 of what the library is made of: compiler, flags, sources and the headers of every
+    -I folder (the order of the sources kept: it is the link order)."""
+    digest = hashlib.sha256()
+    digest.update(_compiler_identity(cc).encode() + b"\0" + "\0".join(args).encode())
+    for path in paths:
+        digest.update(b"\0source\0" + path.name.encode() + b"\0" + path.read_bytes())
+    folders = [Path(args[i + 1]) for i, a in enumerate(args[:-1]) if a == "-I"]
+    for folder in folders:
+        for header in sorted(folder.glob("*.h*")):
+            digest.update(b"\0header\0" + header.name.encode() + b"\0" + header.read_bytes())
+    return digest.hexdigest()[:32]
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_identity(cc) -> str:
+    """The compiler's path and its --version banner: another compiler builds another library."""
+    path = shutil.which(cc) or cc
+    banner = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
+    return f"{path}\n{banner}"
 
 
 class CModel:

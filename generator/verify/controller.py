@@ -25,11 +25,12 @@ def scenario_gains(model, scenario):
     """(Gains, trajectory, sample rate) of a scenario, or the emitted defaults' with the default
     motion at their rate when scenario is None."""
     from ..tuning.certificate import Gains
+    from ..tuning.defaults import tuned_defaults
     from ..tuning.motion import default_trajectory
     from ..tuning.report import gains_of_scenario
     if scenario is not None:
         return gains_of_scenario(model, scenario), scenario.trajectory, scenario.sample_rate
-    d = model.controller_defaults
+    d = tuned_defaults(model)
     nt = len(model.task.rows)
     gains = Gains("fixed", d.mu, np.reshape(d.Kp, (nt, nt)), np.reshape(d.Kd, (nt, nt)),
                   np.reshape(d.Lambda, (nt, nt)), np.array(d.Kn, dtype=float))

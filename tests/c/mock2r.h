@@ -27,6 +27,7 @@
 #define MOCK2R_SPATIAL 0
 #define MOCK2R_NPOSE 3
 #define MOCK2R_NV 3
+#define MOCK2R_TASK_ALL 0 /* task rows (x, y) of (x, y, phi) */
 
 /* no runtime parameters: every value is a constant of the hand-written code */
 typedef struct {
@@ -88,9 +89,61 @@ typedef struct {
     int moves;
 } mock2r_trajectory;
 
+/* the controller's workspace, as an emitted header declares it for this kind of arm (rigid, square,
+   a subset of the task rows, closed-form inverse kinematics) */
+typedef struct {
+    double J[MOCK2R_NT * MOCK2R_NJ];
+    double LU[MOCK2R_NT * MOCK2R_NT];
+    int perm[MOCK2R_NT];
+} mock2r_jfactor;
+
+typedef struct {
+    double full[MOCK2R_NPOSE];
+    double err[MOCK2R_NV];
+    double r[MOCK2R_NT];
+    double J3[MOCK2R_NV * MOCK2R_NJ];
+    double J[MOCK2R_NT * MOCK2R_NJ];
+    double A[MOCK2R_NT * MOCK2R_NT];
+    double y[MOCK2R_NT];
+    double work[MOCK2R_NT];
+    double step[MOCK2R_NJ];
+    int perm[MOCK2R_NT];
+} mock2r_ik_work;
+
+typedef struct {
+    double theta_t[MOCK2R_NJ];
+    double thetadot_t[MOCK2R_NJ];
+    double rhodot_t[MOCK2R_NT];
+    double e[MOCK2R_NT];
+    double edot[MOCK2R_NT];
+    double fb[MOCK2R_NT];
+    double z[MOCK2R_NT];
+    double rd_task[MOCK2R_NT];
+    double rdd_task[MOCK2R_NT];
+    double tmp[MOCK2R_NT];
+    double smu[MOCK2R_NT];
+    double u[MOCK2R_NJ];
+    double v[MOCK2R_NJ];
+    double a[MOCK2R_NJ];
+    double tau_ff[MOCK2R_NJ];
+    double tau_fb[MOCK2R_NJ];
+    double w49[MOCK2R_NJ];
+    double rho_r[MOCK2R_NPOSE];
+    double rhodot_r[MOCK2R_NV];
+    double J3[MOCK2R_NV * MOCK2R_NJ];
+    double Jdot3[MOCK2R_NV * MOCK2R_NJ];
+    double Jdot_t[MOCK2R_NT * MOCK2R_NJ];
+    double J[MOCK2R_NT * MOCK2R_NJ];
+    mock2r_jfactor ft;
+    double alpha[MOCK2R_NP];
+    double alpha_next[MOCK2R_NP];
+    double Y[MOCK2R_NJ * MOCK2R_NP];
+} mock2r_control_work;
+
 typedef struct {
     const mock2r_control_params *params;
     mock2r_control_state *state;
+    mock2r_control_work *work;
     const mock2r_trajectory *trajectory;
 } mock2r_loop;
 
@@ -113,8 +166,9 @@ const char *mock2r_status_string(int status);
 void mock2r_control_default_params(mock2r_control_params *p);
 int mock2r_control_init(const mock2r_control_params *p, mock2r_control_state *s,
                         const double theta0[2]);
-int mock2r_control_step(const mock2r_control_params *p, mock2r_control_state *s, double t,
-                        const mock2r_measurement *m, const mock2r_desired *d, double tau[2]);
+int mock2r_control_step(const mock2r_control_params *p, mock2r_control_state *s,
+                        mock2r_control_work *w, double t, const mock2r_measurement *m,
+                        const mock2r_desired *d, double tau[2]);
 int mock2r_inverse_kinematics(const mock2r_control_params *p, const double rho[3],
                               const double theta_warm[2], double theta[2]);
 int mock2r_trajectory_point(const mock2r_trajectory *tr, double t, mock2r_desired *d);
