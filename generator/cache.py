@@ -167,3 +167,25 @@ def _digest(data) -> str:
     import json
 
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def read_blob(kind: str, key: str):
+    """The bytes stored under (kind, key), or None when there are none or they do not match the
+    sha256 stored before them."""
+    try:
+        data = (cache_root() / kind / key).read_bytes()
+    except OSError:
+        return None
+    digest, payload = data[:32], data[32:]
+    return payload if len(data) > 32 and hashlib.sha256(payload).digest() == digest else None
+
+
+def write_blob(kind: str, key: str, payload: bytes) -> None:
+    """Store `payload` under (kind, key), its sha256 first; a cache that cannot be written is only
+    a warning (use_fallback)."""
+    path = cache_root() / kind / key
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_file_atomically(path, hashlib.sha256(payload).digest() + payload)
+    except OSError as exc:
+        use_fallback(cache_root(), exc.strerror or exc)

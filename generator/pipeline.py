@@ -7,10 +7,12 @@ The command line, the simulation, `verify`, the benchmarks and the tests all go 
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
+from .cache import read_blob, source_fingerprint, write_blob
 from .emit import render as render_files
 from .emit import write_atomically
 from .emit.output import check_output
@@ -55,8 +57,7 @@ def render(spec, real: str = "double", progress=None,
     (lower)."""
     model = model_of(spec, progress)
     step = (lambda i, n, what: progress.step(i, n, f"lowering {what}")) if progress else None
-    kernels = kernels or lower(model, progress=step, forward_dynamics=forward_dynamics,
-                               mass_matrix=mass_matrix)
+    kernels = kernels or lowered(model, step, forward_dynamics, mass_matrix)
     if progress:
         progress.stage(f"lowered {len(kernels.kernels)} kernels, "
                        f"{sum(k.n_operations for k in kernels.kernels)} operations")
@@ -70,6 +71,33 @@ def render(spec, real: str = "double", progress=None,
         progress.stage("tuned the controller's default gains")
     files = render_files(kernels, real, section_operations, defaults, model_only)
     return Generated(model, kernels, files)
+
+
+LOWERED_KIND = "lowered"
+
+
+def lowered(model, progress=None, forward_dynamics="auto", mass_matrix="auto") -> KernelSet:
+    """lower(model) with those routes, kept in the cache directory by the content it is made of
+    (the spec, its file's name and text hash, which the banners name; flexarm's sources; CasADi's
+    version): an arm generated before is read back (a digest-checked pickle) instead of lowered
+    again, in a new process too."""
+    import casadi
+    import pickle
+    text = "\n".join((repr(model.spec), source_fingerprint(), casadi.__version__, forward_dynamics,
+                      mass_matrix))
+    key = hashlib.sha256(text.encode()).hexdigest()
+    stored = read_blob(LOWERED_KIND, key)
+    if stored is not None:
+        try:
+            kernels = pickle.loads(stored)
+            if isinstance(kernels, KernelSet) and kernels.name == model.name:
+                return kernels
+        except Exception:      # an entry of another layout: lowered again, and replaced
+            pass
+    kernels = lower(model, progress=progress, forward_dynamics=forward_dynamics,
+                    mass_matrix=mass_matrix)
+    write_blob(LOWERED_KIND, key, pickle.dumps(kernels, protocol=pickle.HIGHEST_PROTOCOL))
+    return kernels
 
 
 def default_gains(model):

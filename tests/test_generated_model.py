@@ -172,7 +172,9 @@ int main() {{
 }}
 """)
     exe = tmp_path / "main"
-    subprocess.run(["g++", "-std=c++17", "-Wall", "-Wextra", "-Werror", "-O2", "-I", str(out),
+    # -O0: what is checked is that the wrapper and the model compile as C++ and agree with the C
+    # (no -ffast-math, no FMA contraction on x86-64: the same IEEE operations at any -O)
+    subprocess.run(["g++", "-std=c++17", "-Wall", "-Wextra", "-Werror", "-O0", "-I", str(out),
                     "-I", eigen_include(), str(program), str(out / f"{name}_model.c"), "-o", str(exe)],
                    check=True, capture_output=True, text=True)
     printed = [float(x) for x in subprocess.run([str(exe)], check=True, capture_output=True,

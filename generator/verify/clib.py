@@ -80,9 +80,12 @@ class CModel:
         self.runtime = kernels.arm.runtime
         self.params = np.array([v for r in self.runtime for v in r.values], dtype=float)
         self._struct = model_params_struct(kernels.arm, real)
+        self._last = None      # (the values' bytes, their NAME_params)
 
     def _ptr(self, array):
-        return array.ctypes.data_as(ctypes.POINTER(self.ctype))
+        # numpy's ctypes view (its _as_parameter_ is the data pointer): a third of data_as's
+        # cost, which the integrations of `verify` pay a million times
+        return array.ctypes
 
     def params_struct(self, values=None):
         """A NAME_params holding the flat runtime vector `values` (default self.params)."""
@@ -90,13 +93,22 @@ class CModel:
         values = self.params if values is None else values
         return set_model_params(self._struct(), self.runtime, np.asarray(values, dtype=float))
 
+    def _kernel_params(self, values):
+        """The NAME_params a kernel reads (never writes), built again only when the values
+        change: an integration calls the kernels hundreds of thousands of times with the same."""
+        values = np.asarray(self.params if values is None else values, dtype=float)
+        key = values.tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self.params_struct(values))
+        return self._last[1]
+
     def _arguments(self, k, inputs):
         if k.inputs and k.inputs[0].params and len(inputs) == len(k.inputs) - 1:
             inputs = (None,) + tuple(inputs)
         out, keep = [], []
         for arg, x in zip(k.inputs, inputs):
             if arg.params:
-                struct = self.params_struct(x)
+                struct = self._kernel_params(x)
                 keep.append(struct)
                 out.append(ctypes.byref(struct))
             else:
@@ -119,6 +131,6 @@ class CModel:
         qdd = np.full(self.nq, np.nan, dtype=self.dtype)
         fn = getattr(self.lib, f"{self.prefix}_forward_dynamics")
         fn.restype = ctypes.c_int
-        struct = self.params_struct(params)
+        struct = self._kernel_params(params)
         status = fn(ctypes.byref(struct), *[self._ptr(a) for a in ins + [qdd]])
         return status, qdd
