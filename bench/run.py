@@ -13,6 +13,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -92,16 +93,23 @@ def run_python(code, *args, env=None):
 def bench_generation(repeats):
     """Each arm generated in a fresh process, and PyDy's 4R, in turn `repeats` times (so that
     the machine's drift falls on all alike). The template cache (compiled Jinja2 templates,
-    emit.py) starts empty: the first run of all is reported apart as the cold start."""
-    env = dict(os.environ, FLEXARM_CACHE=tempfile.mkdtemp(prefix="flexarm-bench-cache-"))
+    emit.py) starts empty: the first run of all is reported apart as the cold start; every later
+    run starts from a cache holding those templates alone, so each is a whole generation."""
+    cache = Path(tempfile.mkdtemp(prefix="flexarm-bench-cache-"))
+    env = dict(os.environ, FLEXARM_CACHE=str(cache / "first"))
     cold, _ = run_python(GENERATE, str(ARMS["planar_4r (4)"]), "all", env=env)
     jobs = {arm: (GENERATE, str(path), "all") for arm, path in ARMS.items()}
     jobs["planar_4r (4) derivation only"] = (GENERATE, str(ARMS["planar_4r (4)"]), "derive")
     jobs["pydy planar_4r (M, forcing)"] = (PYDY_4R,)
     measured = {name: [] for name in jobs}
-    for _ in range(repeats):
-        for name, job in jobs.items():
-            measured[name].append(run_python(*job, env=env))
+    for k in range(repeats):
+        for i, (name, job) in enumerate(jobs.items()):
+            # every run a new arm to flexarm: a cache holding only the compiled templates (the
+            # lowered kernels, tuned gains and formatted C that it keeps by content would make a
+            # second run a read-back: bench/startup.py times that)
+            fresh = cache / f"run-{k}-{i}"
+            shutil.copytree(cache / "first" / "templates", fresh / "templates")
+            measured[name].append(run_python(*job, env=dict(os.environ, FLEXARM_CACHE=str(fresh))))
     results = {"planar_4r (4) cold template cache": {"seconds": cold}}
     rows = []
     for name, runs in measured.items():

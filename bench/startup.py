@@ -10,9 +10,9 @@ import included), in turn with its peers so that the machine's drift falls on al
   bare interpreter (`python -c pass`) and of importing the libraries a derivation needs (NumPy and
   CasADi: `python -c "import numpy, casadi"`);
 * `flexarm generate` of the paper's arm and of a 4-joint flexible arm (bench/specs/planar_4f.yaml,
-  12 coordinates) with a warm cache (the arm generated once before: its tuned default gains and
-  its formatted C are read back; the goal's condition) and with a cold one (a fresh, empty cache
-  each run: what a changed geometry costs).
+  12 coordinates) with a warm cache (the arm generated once before: its lowered kernels, tuned
+  default gains and formatted C are read back; the goal's condition) and with a cold one (a
+  fresh, empty cache each run: what a changed geometry costs).
 
 The medians are the figures; nothing is asserted here (bench/run.py's goals table judges them).
 """
@@ -77,7 +77,7 @@ def bench_startup(quick=False) -> dict:
     rows = [[name, f"{statistics.median(t):.3f} s", f"{min(t):.3f}-{max(t):.3f}",
              f"<= {GOALS[name]:g} s" if name in GOALS else ""] for name, t in times.items()]
     table(f"Commands in a fresh process, wall time, median of {repeats} (warm: the cache holds the "
-          "arm's tuned gains and formatted C; cold: an empty cache)",
+          "arm's lowered kernels, tuned gains and formatted C; cold: an empty cache)",
           ["command", "median", "min-max", "goal"], rows)
     return results
 

@@ -275,12 +275,14 @@ def test_two_processes_building_the_same_entry(tmp_path):
         out, err = child.communicate(timeout=300)
         assert child.returncode == 0, err
         assert "status: completed" in out
-    # beside the JSON results (tuned gains, formatted C), the templates and the Python modules:
-    # one library, no half-built entry
+    # beside the results kept by content (lowered kernels, tuned gains, formatted C), the
+    # templates and the Python modules: one library, no half-built entry
     from flexarm.emit.emit import FORMAT_CACHE_KIND
+    from flexarm.pipeline import LOWERED_KIND
     from flexarm.tuning.defaults import CACHE_KIND
+    kept = ("templates", FORMAT_CACHE_KIND, CACHE_KIND, LOWERED_KIND)
     entries = [p for p in (tmp_path / "cache").iterdir()
-               if p.name not in ("templates", FORMAT_CACHE_KIND, CACHE_KIND) and not p.name.startswith("py-")]
+               if p.name not in kept and not p.name.startswith("py-")]
     assert len(entries) == 1 and backends.library_valid(entries[0])
 
 
@@ -383,3 +385,21 @@ def ctypes_call(lib):
     code = f"import ctypes; print(ctypes.CDLL({str(lib)!r}).f(3))"
     return int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                               check=True).stdout)
+
+
+def test_lowered_kernels_are_read_back_and_a_bad_entry_is_lowered_again(tmp_path, monkeypatch):
+    monkeypatch.setenv("FLEXARM_CACHE", str(tmp_path / "cache"))
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "a")]) == 0
+    [entry] = (tmp_path / "cache" / pipeline.LOWERED_KIND).iterdir()
+    calls = []
+    real = pipeline.lower
+    monkeypatch.setattr(pipeline, "lower", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "b")]) == 0
+    assert calls == []                                     # read back, not lowered
+    data = entry.read_bytes()
+    entry.write_bytes(data[:32] + b"not a pickle" + data[44:])     # no longer its digest
+    assert main(["generate", PLANAR, "-o", str(tmp_path / "c")]) == 0
+    assert len(calls) == 1 and entry.read_bytes() == data             # lowered again, rewritten
+    for name in os.listdir(tmp_path / "a"):
+        for other in ("b", "c"):
+            assert (tmp_path / "a" / name).read_bytes() == (tmp_path / other / name).read_bytes()

@@ -94,10 +94,7 @@ def test_fmpy_validation_finds_no_problem(fmu_dir, spec, kind, version):
     step = float(md.defaultExperiment.stepSize) if kind == "cs" else 1e-3
     run = lambda: fmpy.simulate_fmu(str(path), stop_time=3 * step if kind == "cs" else 0.01,  # noqa: E731
                                     output_interval=step, output=["tip.x"])
-    # whether the default loop's first periods complete, from flexarm simulate (its Python backend:
-    # no compile of the whole simulation for three periods; C = Python is test_simulate's)
-    if kind == "cs" and not simulate(model, default_scenario(model), backend="python",
-                                     duration=3 * step).completed:
+    if kind == "cs" and not simulate(model, default_scenario(model), duration=3 * step).completed:
         # spinning_beam: one joint cannot move the three rows of its default task (the position),
         # and flexarm simulate stops at the first sample; the FMU stops there too, with an error
         with pytest.raises(fmpy.fmi1.FMICallException):
