@@ -154,11 +154,15 @@ def write_entry(kind: str, key: str, data) -> None:
     (use_fallback), never a failure."""
     import json
 
-    path = _entry_path(kind, key)
     text = json.dumps({"key": key, "digest": _digest(data), "data": data}, sort_keys=True)
+    _store(_entry_path(kind, key), text.encode())
+
+
+def _store(path: Path, data: bytes) -> None:
+    """`data` as the cache file `path`, whole; a cache that cannot be written is only a warning."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_file_atomically(path, text.encode())
+        write_file_atomically(path, data)
     except OSError as exc:
         use_fallback(cache_root(), exc.strerror or exc)
 
@@ -183,9 +187,4 @@ def read_blob(kind: str, key: str):
 def write_blob(kind: str, key: str, payload: bytes) -> None:
     """Store `payload` under (kind, key), its sha256 first; a cache that cannot be written is only
     a warning (use_fallback)."""
-    path = cache_root() / kind / key
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_file_atomically(path, hashlib.sha256(payload).digest() + payload)
-    except OSError as exc:
-        use_fallback(cache_root(), exc.strerror or exc)
+    _store(cache_root() / kind / key, hashlib.sha256(payload).digest() + payload)

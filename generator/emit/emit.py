@@ -283,7 +283,8 @@ def format_c(files: dict) -> dict:
     process per file was half the time of generating a small arm)."""
     import tempfile
     style = resource_dir("templates") / "flexarm.clang-format"
-    keys = {name: _format_key(name, data, style) for name, data in files.items()
+    style_text = style.read_bytes()
+    keys = {name: _format_key(name, data, style_text) for name, data in files.items()
             if name.endswith(C_SUFFIXES)}
     out = dict(files)
     todo = []
@@ -317,11 +318,11 @@ def _formatter_version() -> str:
     return version("clang-format")
 
 
-def _format_key(name, data: bytes, style: Path) -> str:
+def _format_key(name, data: bytes, style: bytes) -> str:
     """What clang-format's output depends on: the text, the language (from the name's suffix),
-    the style file and the formatter's version (pinned in pyproject.toml)."""
+    the style file's text and the formatter's version (pinned in pyproject.toml)."""
     digest = hashlib.sha256()
-    for part in (Path(name).suffix.encode(), style.read_bytes(), _formatter_version().encode(), data):
+    for part in (Path(name).suffix.encode(), style, _formatter_version().encode(), data):
         digest.update(hashlib.sha256(part).digest())
     return digest.hexdigest()
 
