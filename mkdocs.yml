@@ -32,6 +32,7 @@ nav:
   - Home: index.md
   - Tutorial: tutorial.md
   - Physics: physics.md
+  - Choosing a basis: basis.md
   - Reference:
       - Spec language: spec.md
       - Scenario language: scenario.md

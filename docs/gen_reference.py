@@ -466,9 +466,13 @@ def scenario_page() -> str:
              "u(x) = c2 x^2 + c3 x^3, whose tip deflection and slope give the end-effector pose "
              "by forward kinematics, and the modal coordinates by least squares.",
              "",
-             "The default cutoff, 3 Hz, is deliberate: on the paper's arm a faster filter lets "
-             "the second assumed mode, which the curvature reconstruction amplifies near the "
-             "100 Hz Nyquist rate, destabilise the mu-tip rate feedback.",
+             "The default cutoff is 3 Hz. It was chosen when the paper's arm was modelled in "
+             "clamped-free shapes, where a faster filter let the second assumed mode destabilise "
+             "the mu-tip rate feedback. In the paper's own basis no cutoff makes the paper's "
+             "fixed gains robust: at the end pose of the fixed-gain motion the loop is slowly "
+             "unstable at 3 and 8 Hz (spectral radius 1.0017) and stable at 12 Hz (0.99976). "
+             "`flexarm verify --scenario` and `flexarm tune --scenario` give the certificate of a "
+             "scenario's own filters.",
              ""]
     check_notes_used(notes, "scenario.md")
     return "\n".join(parts)

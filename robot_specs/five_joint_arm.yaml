@@ -1,5 +1,7 @@
 # A larger planar arm to show scaling: 5 joints and 3 flexible links of 3 modes each
-# (14 coordinates), one link per shape family.
+# (14 coordinates), in the two families that carry a link's outboard load (clamped_mass and the
+# paper's polynomials). With clamped_free modes on beam1, whose tip carries the rest of the arm,
+# its frequencies would be up to 4 % off (flexarm check).
 name: five_joint_arm
 chain:
   - joint: {name: j1, rotor_inertia: 0.3}
@@ -8,7 +10,7 @@ chain:
       name: beam1
       length: 0.6
       mass: 0.35
-      flexible: {EI: 80.0, modes: 3, shape: clamped_free, damping_ratio: 0.01}
+      flexible: {EI: 80.0, modes: 3, shape: clamped_mass, damping_ratio: 0.01}
   - joint: {name: j2, rotor_inertia: 0.2}
   - body:
       name: beam2

@@ -47,7 +47,9 @@ payload: {mass: 2.0, first_moment: 0.1, inertia: 0.05}
 
 # the new user's arm of the hardening and tuning issues: two 0.5 m flexible links of 0.1 kg,
 # EI 1 N m^2, a 1 kg rigid elbow body between them, a 0.1 kg payload; its second joint is light
-# (a high-frequency inertia of 0.00023 kg m^2): no gains certify at 200 Hz
+# (a high-frequency inertia of 0.00023 kg m^2): no gains certify at 200 Hz. Its shapes are the
+# clamped-free ones the user got by default when those issues were filed (the default is now
+# clamped_mass), so that the cases found on it stay the same arm
 NEW_USER_ARM = """\
 name: new_user
 chain:
@@ -56,14 +58,14 @@ chain:
       name: link1
       length: 0.5
       mass: 0.1
-      flexible: {EI: 1.0, modes: 2}
+      flexible: {EI: 1.0, modes: 2, shape: clamped_free}
   - body: {name: elbow, length: 0.0, mass: 1.0}
   - joint: {name: j2}
   - body:
       name: link2
       length: 0.5
       mass: 0.1
-      flexible: {EI: 1.0, modes: 2}
+      flexible: {EI: 1.0, modes: 2, shape: clamped_free}
 payload: {mass: 0.1}
 """
 

@@ -43,7 +43,13 @@ def test_folding_keeps_every_kernels_values(name):
     m = model_of(name)
     num = m.numeric()
     rng = np.random.default_rng(51)
-    for plain, folded in zip(lower(m, fold=False).kernels, lower(m).kernels):
+    # the plain kernels by the folded ones' routes: the forward dynamics' pivots are those of the
+    # route's factorisation (M's LDL^T or the articulated D_b's), and folding can change which
+    # route has fewer operations
+    folded_set = lower(m)
+    plain_set = lower(m, fold=False, forward_dynamics=folded_set.forward_dynamics.route,
+                      mass_matrix=folded_set.mass_matrix.route)
+    for plain, folded in zip(plain_set.kernels, folded_set.kernels):
         assert folded.n_operations <= plain.n_operations
         sizes = [a.size for a in plain.outputs]
         for _ in range(5):

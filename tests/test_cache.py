@@ -275,12 +275,14 @@ def test_two_processes_building_the_same_entry(tmp_path):
         out, err = child.communicate(timeout=300)
         assert child.returncode == 0, err
         assert "status: completed" in out
-    # beside the results kept by content (lowered kernels, tuned gains, formatted C), the
+    # beside the results kept by content (lowered kernels, tuned gains, formatted C, the basis
+    # check), the
     # templates and the Python modules: one library, no half-built entry
     from flexarm.emit.emit import FORMAT_CACHE_KIND
+    from flexarm.model.basis_check import CACHE_KIND as BASIS_KIND
     from flexarm.pipeline import LOWERED_KIND
     from flexarm.tuning.defaults import CACHE_KIND
-    kept = ("templates", FORMAT_CACHE_KIND, CACHE_KIND, LOWERED_KIND)
+    kept = ("templates", FORMAT_CACHE_KIND, CACHE_KIND, LOWERED_KIND, BASIS_KIND)
     entries = [p for p in (tmp_path / "cache").iterdir()
                if p.name not in kept and not p.name.startswith("py-")]
     assert len(entries) == 1 and backends.library_valid(entries[0])

@@ -38,10 +38,11 @@ def test_c_and_python_backends_agree(scenario, duration):
         assert relative_error(c[key], py[key]) < BACKENDS_AGREE, key
 
 
-def _realistic(counts, noise):
+def _realistic(counts, noise, cutoff_hz=None):
+    cutoff = "" if cutoff_hz is None else f", rate_cutoff_hz: {cutoff_hz}"
     text = FIXED.read_text().replace("sensing: {model: ideal}",
                                      f"sensing: {{model: realistic, encoder_counts: {counts}, "
-                                     f"curvature_noise: {noise}, seed: 3}}")
+                                     f"curvature_noise: {noise}, seed: 3{cutoff}}}")
     return load_scenario_text(text, "realistic.yaml")
 
 
@@ -57,15 +58,22 @@ def test_realistic_sensing_backends_agree():
     assert relative_error(c["rho_measured"], py["rho_measured"]) < BACKENDS_AGREE
 
 
-def test_realistic_sensing_still_settles_below_a_millimetre():
-    """Quantised encoders, gauge noise, the cubic fit of eq. 51 and filtered differencing (at the
-    default 3 Hz cutoff): the measured tip is off by millimetres during the motion (the cubic
-    cannot follow the second mode), yet the fixed-gain loop settles below 1 mm."""
-    r = simulate(model_of("canterbury_arm"), _realistic(65536, 0.0005), "c", duration=8.0)
-    assert r.status == 0
+def test_realistic_sensing_settles_with_the_filters_that_certify():
+    """Quantised encoders, gauge noise, the cubic fit of eq. 51 and filtered differencing. The
+    cubic is the bundled arm's own basis (x^2, x^3), so the measured tip follows the true one to
+    the noise and the quantisation (a fraction of a millimetre). With 12 Hz rate filters, at
+    which the paper's gains certify at the end pose (README, "Scenarios"), the fixed-gain loop
+    settles below 1 mm; at the default 3 Hz, where the certificate finds the loop slowly
+    unstable, it does not settle within the scenario's 6 s."""
+    model = model_of("canterbury_arm")
+    r = simulate(model, _realistic(65536, 0.0005, 12.0), "c", duration=8.0)
+    assert r.status == 0 and r.verdict.kind == "settled"
     gap = np.abs(r["rho_measured"] - r["rho"])[:, :2].max()
-    assert 1e-4 < gap < 1.5e-2
+    assert 1e-5 < gap < 1e-3
     assert max(metrics(r)["residual_error_after_motion"][:2]) < 1e-3
+    slow = simulate(model, _realistic(65536, 0.0005), "c")
+    assert slow.status == 0 and slow.verdict.kind == "not settled"
+    assert max(metrics(slow)["residual_error_after_motion"][:2]) > 1e-3
 
 
 @pytest.mark.parametrize("scenario", [FIXED, ADAPTIVE], ids=["fixed", "adaptive"])
@@ -195,8 +203,8 @@ def test_the_readme_figures_of_backend_agreement_under_realistic_sensing():
     """README: with the rig's 65536-count encoders the backends agree until quantisation first
     rounds a count differently (rounding-level differences in the plant decide it), then their
     tip paths differ by up to 0.2 mm and their residual errors by up to 0.05 mm (observed on the
-    paper's fixed run: 0.10 mm and 0.013 mm); with 2^40 counts they agree to 1e-9 m (observed
-    1.2e-11 m)."""
+    paper's fixed run: 0.045 mm and 0.007 mm); with 2^40 counts they agree to 1e-9 m (observed
+    1.4e-11 m)."""
     m = model_of("canterbury_arm")
     fine = simulate(m, _realistic(2**40, 0.0005), "c"), simulate(m, _realistic(2**40, 0.0005), "python")
     assert np.abs(fine[0]["rho"] - fine[1]["rho"]).max() < 1e-9

@@ -23,6 +23,10 @@ from flexarm.spec.scenario import load_scenario, load_scenario_text
 
 PAPER = ROOT / "robot_specs" / "canterbury_arm.yaml"
 FIXED = ROOT / "robot_specs" / "scenarios" / "paper_fixed.yaml"
+# the paper's arm in the clamped-free shapes flexarm shipped it with before the paper's own
+# (its fastest mode 95 Hz with the joints free, against 70 Hz): the slow growth and the coarse
+# plant steps below were found on it, and they test the verdict, not the arm
+PAPER_CLAMPED_FREE = PAPER.read_text().replace("shape: polynomial", "shape: clamped_free")
 
 # the new user's move on helpers.NEW_USER_ARM: with Kp [20, 20], Kd [4, 4], mu 0.9 at 200 Hz it
 # diverged within 35 ms on the old code, reported as a stop with status 19 half a second later
@@ -58,9 +62,9 @@ def _fixed(*replacements):
 # the measured tip out of reach (status 19)
 GAINS_40 = (("Kp: [420.0, 560.0, 16.8]", "Kp: [16800.0, 22400.0, 672.0]"),
             ("Kd: [12.0, 16.0, 0.48]", "Kd: [480.0, 640.0, 19.2]"))
-# realistic sensing with an 8 Hz rate filter (the scenario reference: above 5 Hz the second mode
-# destabilises the mu-tip rate feedback): a slow, oscillating growth over seconds, never 1000x,
-# stopped by status 19 once the energy is 10x to 80x the scale
+# realistic sensing with an 8 Hz rate filter on PAPER_CLAMPED_FREE (there, above 5 Hz the second
+# mode destabilises the mu-tip rate feedback): a slow, oscillating growth over seconds, never
+# 1000x, stopped by status 19 once the energy is 10x to 80x the scale
 FAST_FILTER = (("sensing: {model: ideal}", "sensing: {model: realistic, rate_cutoff_hz: 8.0}"),
                ("duration: 6.0", "duration: 10.0"))
 
@@ -83,6 +87,7 @@ def files(tmp_path_factory):
         "gains40": _write(d, "gains40.yaml", _fixed(*GAINS_40)),
         "soft": _write(d, "soft.yaml", PAPER.read_text().replace("EI: 37.8", "EI: 1.0")),
         "mu0": _write(d, "mu0.yaml", _fixed(("mu: 0.92", "mu: 0.0"))),
+        "paper_cf": _write(d, "paper_clamped_free.yaml", PAPER_CLAMPED_FREE),
         "substeps1": _write(d, "substeps1.yaml", _fixed(("substeps: 5 ", "substeps: 1 "))),
         "substeps2": _write(d, "substeps2.yaml", _fixed(("substeps: 5 ", "substeps: 2 "))),
         "dir": d,
@@ -154,9 +159,13 @@ def test_a_tolerance_of_1e_6_is_not_settled_exit_1(files, tmp_path, capsys):
     assert code == 1
     assert r["verdict"] == "not settled" and r["status"] == 0 and r["completed"]
     assert r["verdict_sample"] * 0.005 >= 4.0            # in the settling window
-    # the row and by how much: phi is the worst relative to 1e-6 (2.1 mrad)
-    assert re.search(r"the phi error is 2\.1\d mrad .* above its tolerance of 0\.001 mrad",
-                     r["verdict_reason"])
+    # the row and by how much: phi is the worst relative to 1e-6, its largest error in the window
+    found = re.search(r"the phi error is ([0-9.]+) mrad .* above its tolerance of 0\.001 mrad",
+                      r["verdict_reason"])
+    run = simulate(model_of("canterbury_arm"), load_scenario(files["tight"]), "c")
+    window = run.t >= 4.0
+    phi = np.abs(run["rho"] - run["rho_d"])[window, 2].max()
+    assert found and float(found[1]) == pytest.approx(1e3 * phi, rel=5e-3)
     assert _last_line(out).startswith("verdict: not settled at sample ")
     assert err.strip().splitlines()[-1].startswith("flexarm: not settled at sample ")
 
@@ -223,7 +232,7 @@ def test_a_slow_growth_stopped_by_a_status_is_diverged_at_its_start(files, tmp_p
     stop is the consequence; the growth starts where E first passed 10x the scale, not at a
     later dip below 10x."""
     scenario = _write(tmp_path, "fast_filter.yaml", _fixed(*FAST_FILTER))
-    run = simulate(model_of("canterbury_arm"), load_scenario(scenario), "c")
+    run = simulate(derive(load_spec(files["paper_cf"])), load_scenario(scenario), "c")
     assert run.status == 19
     k, ratio = _check_growth_start(run, hard=False)
     assert (ratio[:k + 1] <= V.GROWTH_RATIO).all()          # the first rise past 10x
@@ -249,7 +258,7 @@ def test_a_soft_beam_bent_past_10_percent_is_outside_the_model(files, tmp_path, 
 
 
 def test_a_plant_step_past_rk4s_bound_is_outside_the_model(files, tmp_path, capsys):
-    code, out, err, r = _cli(capsys, PAPER, files["substeps1"], json_path=tmp_path / "m.json")
+    code, out, err, r = _cli(capsys, files["paper_cf"], files["substeps1"], json_path=tmp_path / "m.json")
     assert code == 1 and r["verdict"] == "outside the model" and r["verdict_sample"] == 0
     assert "RK4's stability bound" in r["verdict_reason"] and "omega h = 3.00" in r["verdict_reason"]
     warnings = [line for line in err.splitlines() if "warning: the plant step" in line]
@@ -258,9 +267,10 @@ def test_a_plant_step_past_rk4s_bound_is_outside_the_model(files, tmp_path, caps
 
 def test_a_coarse_step_within_rk4s_bound_is_a_warning_only(files, tmp_path, capsys):
     """2 substeps: 4.2 steps per period of the 95 Hz mode, under the rule of 10 (a warning on
-    stderr, one line) but within RK4's stability bound: the verdict is the run's."""
-    code, out, err, r = _cli(capsys, PAPER, files["substeps2"], json_path=tmp_path / "m.json")
-    warnings = [line for line in err.splitlines() if "warning" in line]
+    stderr, one line; the clamped-free basis's warning aside) but within RK4's stability bound:
+    the verdict is the run's."""
+    code, out, err, r = _cli(capsys, files["paper_cf"], files["substeps2"], json_path=tmp_path / "m.json")
+    warnings = [line for line in err.splitlines() if "warning" in line and "warning: basis" not in line]
     assert len(warnings) == 1 and "4.19 steps per period" in warnings[0]
     assert "95.43 Hz, joints free, at the start pose" in warnings[0]
     assert code == 0 and r["verdict"] == "settled"

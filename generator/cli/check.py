@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import json
+import math
 
 from ..errors import SpecError
-from .common import (EXIT_OK, UsageError, add_verbose, load_model, parse_angle, parse_pose,
-                     pose_warnings, progress, warn)
+from .common import (EXIT_OK, UsageError, add_verbose, basis_poses, basis_warnings, load_model,
+                     parse_angle, parse_pose, pose_warnings, progress, warn)
 
 
 def register(subparsers):
@@ -19,6 +20,12 @@ def register(subparsers):
                        help="also the elastic modes about a steady spin of JOINT at RATE rad/s "
                        "(the other joints held at --pose, the beams at their deflected equilibrium): "
                        "the centrifugal stiffening and spin softening of a rotating beam")
+    check.add_argument("--sample-rate", type=float, metavar="HZ",
+                       help="the controller's rate: the basis check covers the arm's frequencies "
+                       "up to its Nyquist frequency (default: the --scenario's rate, else a band "
+                       "to 100 Hz)")
+    check.add_argument("--scenario", metavar="S.yaml",
+                       help="also check the basis at the motion's start and end poses")
     add_verbose(check)
     check.set_defaults(run=run)
     return check
@@ -28,22 +35,36 @@ def run(args) -> int:
     import numpy as np
 
     from ..model import analysis
+    from ..model.basis_check import band_of, basis_check
     from ..model.derive import NUMERIC_FAILURES, numeric_failure
     from ..spec.plausibility import mode_warnings
 
+    if args.sample_rate is not None and not (math.isfinite(args.sample_rate)
+                                             and 0.1 <= args.sample_rate <= 1e5):
+        raise UsageError(f"--sample-rate: need a rate in 0.1 .. 100000 Hz, got {args.sample_rate}")
     stages = progress(args)
     model = load_model(args, stages)
     spec = model.spec
     theta = parse_pose(args.pose, model.nj, model.joint_names)
     pose_warnings(args, theta)
     spin = parse_spin(args.spin, model.joint_names)
+    scenario = None
+    if args.scenario:
+        from ..spec.scenario import check_against_model, load_scenario
+        scenario = load_scenario(args.scenario)
+        check_against_model(scenario, model, len(model.task.rows))
+    rate = args.sample_rate or (scenario.sample_rate if scenario is not None else None)
+    poses = basis_poses(model, scenario.trajectory if scenario is not None else None,
+                        theta if args.pose is not None else None)
     try:
         with np.errstate(all="ignore"):
             summary = check_summary(model, theta, spin)
+            summary["basis"] = basis_check(model, poses, band_of(rate))
     except NUMERIC_FAILURES as exc:
         raise SpecError([numeric_failure(spec.source, exc)]) from None
     stages.stage(f"analysed {model.name}")
     warn(args, [f"{spec.source}: warning: {message}" for _, message in mode_warnings(summary["beams"])])
+    basis_warnings(args, model, basis=summary["basis"])
     if analysis.rigid_jacobian_condition(model, theta) > analysis.SINGULAR_CONDITION:
         warn(args, [f"--pose: warning: the pose ({', '.join(f'{t:.4g}' for t in theta)}) is "
                      "kinematically singular (J_theta has no inverse there): the payload-dominance "
@@ -132,9 +153,36 @@ def format_check(model, s) -> str:
     lines.append("payload-dominance residual ||M_tt J_t^-1 J_e - M_te|| / ||M_te||: "
                  + ("n/a (rigid arm)" if model.ne == 0 else
                     "n/a (J_theta singular at this pose)" if pd is None else f"{pd:.4g}"))
+    if "basis" in s and model.ne:
+        lines += _basis_lines(s["basis"])
     if "spin" in s:
         lines += _spin_lines(s["spin"])
     return "\n".join(lines)
+
+
+def _basis_lines(basis) -> list:
+    """The basis check's table: each frequency against the converged reference's."""
+    from ..model.basis_check import TOLERANCE
+
+    ref = basis["reference"]
+    lines = [f"basis check: the arm's natural frequencies against a converged basis "
+             f"({ref['shape']}, {ref['modes_per_family']} modes a family, within "
+             f"{ref['largest_change_from_fewer_modes']:.1g} of the next smaller; "
+             f"band to {basis['band_hz']:.4g} Hz):",
+             f"  {'pose':<16} {'joints':<7} {'mode':>4} {'Hz':>10} {'reference Hz':>13} "
+             f"{'error':>9}  carried by"]
+    for r in basis["frequencies"]:
+        error = "missing" if r["relative_error"] is None else f"{100 * r['relative_error']:.3g} %"
+        hz = "-" if r["hz"] is None else f"{r['hz']:.5g}"
+        band = "" if r["in_band"] else "  (above the band)"
+        lines.append(f"  {r['pose']:<16} {r['joints']:<7} {r['mode']:>4} {hz:>10} "
+                     f"{r['reference_hz']:>13.5g} {error:>9}  {r['family']}{band}")
+    missing = (f", {basis['missing_modes']} of its modes missing from the basis"
+               if basis["missing_modes"] else "")
+    lines.append(f"  {'ok' if basis['ok'] else 'NOT ok'}: worst error in the band "
+                 f"{100 * basis['worst_relative_error']:.3g} %{missing} (the check allows "
+                 f"{100 * TOLERANCE:g} %)")
+    return lines
 
 
 def _spin_lines(spin) -> list:

@@ -36,7 +36,8 @@ def add_verbose(parser):
     """The -v/--verbose and -q/--quiet flags every command takes."""
     parser.add_argument("-v", "--verbose", action="store_true", help="show each stage and its time")
     parser.add_argument("-q", "--quiet", action="store_true",
-                        help="do not print plausibility warnings (values far from real arms')")
+                        help="do not print warnings (values far from real arms', a basis that "
+                        "misses the arm's frequencies)")
     return parser
 
 
@@ -64,7 +65,7 @@ def parse_pose(text, nj, joint_names):
     import numpy as np
 
     if text is None:
-        return np.array([0.0] + [math.pi / 4] * (nj - 1))
+        return home_pose(nj)
     parts = text.split(",")
     if len(parts) != nj:
         raise UsageError(f"--pose: expected {nj} angles ({', '.join(joint_names)}), got {len(parts)}")
@@ -84,6 +85,37 @@ def warn(args, lines):
 def spec_warnings(args, spec):
     """The warnings the loader found in `spec` (file:line: warning: key: message)."""
     warn(args, spec.warnings)
+
+
+def home_pose(nj):
+    """The pose `check` analyses by default: 0 for the first joint, pi/4 for the others (the
+    straight arm is kinematically singular)."""
+    import numpy as np
+
+    return np.array([0.0] + [math.pi / 4] * (nj - 1))
+
+
+def basis_poses(model, trajectory=None, pose=None) -> list:
+    """[(label, theta)] the basis check looks at: the given pose or the home pose, and the
+    motion's start and end where a trajectory is given."""
+    poses = [("given pose", list(pose)) if pose is not None
+             else ("home pose", list(home_pose(model.nj)))]
+    if trajectory is not None:
+        poses += [("motion's start", list(trajectory.start)), ("motion's end", list(trajectory.end))]
+    return poses
+
+
+def basis_warnings(args, model, trajectory=None, sample_rate=None, basis=None):
+    """The basis check's warnings (model.basis_check) on stderr, unless --quiet; returns the
+    check (computed here unless given)."""
+    from ..model.basis_check import band_of, basis_check, basis_warnings as words
+
+    if basis is None:
+        if getattr(args, "quiet", False):
+            return None
+        basis = basis_check(model, basis_poses(model, trajectory), band_of(sample_rate))
+    warn(args, words(model.spec.source, basis))
+    return basis
 
 
 def load_model(args, stages):

@@ -1,7 +1,7 @@
 """`flexarm generate`: emit C99, C++ and Python for an arm, through the one pipeline."""
 from __future__ import annotations
 
-from .common import EXIT_OK, add_verbose, progress, spec_warnings
+from .common import EXIT_OK, add_verbose, basis_warnings, progress, spec_warnings
 
 
 def register(subparsers):
@@ -38,6 +38,7 @@ def run(args) -> int:
     made = generate(spec, args.output, real=args.real, progress=stages,
                     forward_dynamics=args.forward_dynamics.replace("-", "_"),
                     mass_matrix=args.mass_matrix)
+    basis_warnings(args, made.model)
     if not (args.verbose or args.quiet):   # the verbose progress has said it already
         print(f"forward dynamics: {made.kernels.forward_dynamics.description}")
         print(f"mass matrix: {made.kernels.mass_matrix.description}")

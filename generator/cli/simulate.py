@@ -6,8 +6,8 @@ import math
 import sys
 
 from ..errors import FlexarmError
-from .common import (EXIT_OK, UsageError, add_verbose, check_output_file, check_output_folder,
-                     spec_warnings)
+from .common import (EXIT_OK, UsageError, add_verbose, basis_warnings, check_output_file,
+                     check_output_folder, spec_warnings)
 
 EXIT_INTERRUPTED = 130
 MAX_MU = 10.0               # as sweep's mu: far beyond the tip (mu = 1) the output means nothing      # 128 + SIGINT, as a shell reports a command stopped by Ctrl-C
@@ -54,7 +54,7 @@ def _run(args) -> int:
     from .. import derive, load_spec
     from ..progress import Progress
     from ..sim.run import Interrupted, RunRefused, simulate
-    from ..spec.scenario import load_scenario
+    from ..spec.scenario import check_against_model, load_scenario
 
     # simulate always shows its derived/simulated/wrote stage lines; -v adds the loading stages
     progress = Progress(True)
@@ -68,6 +68,8 @@ def _run(args) -> int:
     model = derive(spec)
     progress.stage(f"derived {model.name}" + (f": {model.nj} joints, {model.ne} elastic "
                                               "coordinates" if args.verbose else ""))
+    check_against_model(scenario, model, len(model.task.rows))   # before its poses are used
+    basis_warnings(args, model, scenario.trajectory, scenario.sample_rate)
     _step_warning(model, scenario)
     _time_warning(args, model, scenario)
     progress.step(0, 1, f"simulating {scenario.name} ({args.backend})")

@@ -6,7 +6,8 @@ import json
 import math
 import sys
 
-from .common import EXIT_OK, UsageError, add_verbose, check_output_files, progress, spec_warnings
+from .common import (EXIT_OK, UsageError, add_verbose, basis_warnings, check_output_files,
+                     progress, spec_warnings)
 
 
 def register(subparsers):
@@ -62,6 +63,7 @@ def run(args) -> int:
     if base is not None:
         check_against_model(base, model, len(model.task.rows))
     rate = args.sample_rate or (base.sample_rate if base is not None else 200.0)
+    basis_warnings(args, model, base.trajectory if base is not None else None, rate)
     if base is not None and base.sensing.model == "realistic" and not base.sensing.rate_cutoff_hz < rate / 2:
         raise UsageError(f"--sample-rate {rate:g}: the scenario's rate filters ({base.sensing.rate_cutoff_hz:g} "
                          f"Hz) must stay below half the sample rate")

@@ -150,7 +150,7 @@ def _transform(el, q, planar):
         qb = [q[c] for c in el.coords]
         u_tip = sum(float(a) * b for a, b in zip(bi.psi_tip, qb))
         slope = sum(float(a) * b for a, b in zip(bi.slope_tip, qb))
-        return (ops.cos(slope), ops.sin(slope)), [float(bi.length), u_tip]
+        return (ops.cos(slope), ops.sin(slope)), [bi.length + fm.axial_tip(bi, qb), u_tip]
     if isinstance(el, sp_fm.SpatialJoint):
         return sp_fm.axis_rotation(ops, el.axis, q[el.index]), [0.0, 0.0, 0.0]
     if isinstance(el, sp_fm.SpatialRigid):

@@ -16,6 +16,7 @@ n^3). Mdot - 2C = (dp/dq)^T - dp/dq is skew-symmetric by construction.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from functools import cached_property
@@ -39,7 +40,8 @@ from .lumping import beam_tip_load, beam_tip_load3, rigid_links, rigid_links3
 from .payload_dominated import payload_dominated
 from .parameters import base_parameters, link_values, parameter_names, parameter_values
 from .shapes import beam_integrals, damping_matrix, modal_damping, mode_shapes
-from .spatial_beam import family_damping, spatial_beam_integrals, torsion_shapes
+from .spatial_beam import (family_damping, planar_foreshortening, spatial_beam_integrals,
+                           torsion_shapes)
 from .sx import build_sx
 
 BASE_PARAMETER_SAMPLES = 40
@@ -83,6 +85,8 @@ class Model:
                 shapes = mode_shapes(beam.flexible.shape, beam.length, beam.modes,
                                      tip_mass=load.m, tip_inertia=load.Izz, beam_mass=shaped.mass)
                 bi = beam_integrals(shapes, beam.mass, beam.flexible.EI)
+                if beam.foreshortening:
+                    bi = dataclasses.replace(bi, **planar_foreshortening(shapes, beam.mass))
                 Kb, Db = bi.Kb, damping_matrix(bi, zeta)
                 families = [(0, beam.modes, bi.Mpp, bi.Kb, "EI", beam.flexible.EI, True)]
             else:

@@ -9,6 +9,7 @@ symbolic expressions small:
     joint j:   J_v <- R(theta_j)^T J_v,  J_w <- J_w + e_j
     offset o:  J_v <- J_v + [-o_y; o_x] J_w
     beam tip:  J_v <- R(u'_L)^T (J_v + [-u_L; L] J_w + [0; psi_L^T] E_b),  J_w <- J_w + psi'_L^T E_b
+               (with foreshortening L + u_f(L) for L and d u_f(L)/dt in the first row)
 
 where (J_v, J_w) map qd to the frame origin's velocity (in the frame) and the frame's angular
 rate. With w_i = col(v_b, omega, qd_b) = J_i qd, each body's kinetic energy is 1/2 w_i^T M_i w_i
@@ -210,11 +211,13 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0)) -> ChainKinemati
             qb = [q[c] for c in el.coords]
             u_tip = sum(float(a) * b for a, b in zip(bi.psi_tip, qb))
             slope = sum(float(a) * b for a, b in zip(bi.slope_tip, qb))
-            J_tip = J_v + ops.matrix([[-u_tip], [bi.length]]) @ J_w \
-                + ops.vstack(ops.zeros(1, n), _selector(ops, n, el.coords, row=bi.psi_tip))
+            x_tip = bi.length + axial_tip(bi, qb)
+            J_tip = J_v + ops.matrix([[-u_tip], [x_tip]]) @ J_w \
+                + ops.vstack(_axial_rate_row(ops, n, bi, el.coords, qb),
+                             _selector(ops, n, el.coords, row=bi.psi_tip))
             J_v = _rotate_t(ops, slope, J_tip)
             J_w = J_w + _selector(ops, n, el.coords, row=bi.slope_tip)
-            p = p + _rotate(ops, phi, ops.matrix([[bi.length], [u_tip]]))
+            p = p + _rotate(ops, phi, ops.matrix([[x_tip], [u_tip]]))
             phi = phi + slope
             moving = True
     ex, ey = ee_offset
@@ -224,10 +227,57 @@ def chain_kinematics(ops, elements, q, n, ee_offset=(0.0, 0.0)) -> ChainKinemati
     return ChainKinematics(bodies, rotors, p_ee, phi, J_world)
 
 
+def _pair_products(bi, qb, qdb=None):
+    """Foreshortening's variables z_p = q_i q_j over the beam's pairs, or with qdb their rates."""
+    if qdb is None:
+        return [qb[i] * qb[j] for i, j in bi.pairs]
+    return [qdb[i] * qb[j] + qb[i] * qdb[j] for i, j in bi.pairs]
+
+
+def linear_form(coefficients, values):
+    """sum c_k x_k for numbers c_k, skipping the zeros (no 0 * x operations)."""
+    out = 0
+    for c, x in zip(coefficients, values):
+        c = float(c)
+        if c != 0.0:
+            out = out + c * x
+    return out
+
+
+def bilinear_form(A, x, y):
+    """x^T A y for a numeric A, skipping its zeros."""
+    out = 0
+    for i in range(len(x)):
+        for j in range(len(y)):
+            c = float(A[i][j])
+            if c != 0.0:
+                out = out + c * x[i] * y[j]
+    return out
+
+
+
+def axial_tip(bi, qb):
+    """The tip's axial displacement u_f(L) = -1/2 g(L)^T z (0 without foreshortening)."""
+    return -linear_form(bi.G_tip, _pair_products(bi, qb)) / 2 if bi.foreshortening else 0
+
+
+def _axial_rate_row(ops, n, bi, coords, qb):
+    """d u_f(L)/dt as a 1 x n row in the beam's rates: -q_b^T G(L)."""
+    out = ops.zeros(1, n)
+    if not bi.foreshortening:
+        return out
+    for j, k in enumerate(coords):
+        entry = -sum(float(bi.G_tip_matrix[i, j]) * qb[i] for i in range(len(coords))
+                     if float(bi.G_tip_matrix[i, j]) != 0.0)
+        if not (isinstance(entry, (int, float)) and entry == 0):
+            out[0, k] = entry
+    return out
+
+
 def body_mass_matrix(ops, body: BodyState, q):
     """(J_i, M_i): w_i = J_i qd and T_i = 1/2 w_i^T M_i w_i, with w_i = col(v_x, v_y, omega[, qd_b])
     in the body frame. Rigid: M_i = [[m, 0, -c_y], [0, m, c_x], [-c_y, c_x, I]]. Beam
-    (u = psi^T q_b, axial shortening neglected):
+    (u = psi^T q_b; with foreshortening, the Hessian of element_step's energy instead):
         [[m,        0,  -s^T q_b,              0   ],
          [0,        m,   S1,                   s^T ],
          [-s^T q_b, S1,  J0 + q_b^T Mpp q_b,   sx^T],
@@ -245,6 +295,12 @@ def _beam_mass_matrix(ops, el, body, q):
     n = ops.size(body.J_v)[1]
     bi = el.integrals
     nb = len(el.coords)
+    if bi.foreshortening:   # the Hessian of element_step's energy in (v_x, v_y, omega, qd_b)
+        J = ops.vstack(body.J_v, body.J_w, _selector(ops, n, el.coords))
+        rates = sp.symbols(f"v_x v_y omega qd_b0:{nb}", real=True)
+        qd = dict(zip(el.coords, rates[3:]))
+        (T,), _ = element_step(ops, BeamElement(bi, el.coords), q, qd, rates[:3])
+        return J, ops.hessian(T, rates)
     qb = [q[c] for c in el.coords]
     s_q = sum(float(a) * b for a, b in zip(bi.s, qb))
     qMq = sum(float(bi.Mpp[i, j]) * qb[i] * qb[j] for i in range(nb) for j in range(nb))
@@ -296,13 +352,23 @@ def element_step(ops, el, q, qd, velocity):
         + w * (vy * bi.S1 - vx * dot(bi.s, qb)) + vy * dot(bi.s, qdb) + w * dot(bi.sx, qdb)
     u_tip, slope = dot(bi.psi_tip, qb), dot(bi.slope_tip, qb)
     tx, ty = vx - w * u_tip, vy + w * bi.length + dot(bi.psi_tip, qdb)
+    if bi.foreshortening:
+        # the spatial beam's energy (spatial.beam_kinetic_energy) in its plane: the axis moved
+        # by u_f = -1/2 g^T z adds to S_x, P_xx, the relative angular momentum and |rdot|^2
+        z, zd = _pair_products(bi, qb), _pair_products(bi, qb, qdb)
+        lin, quad = linear_form, bilinear_form
+        T_beam = T_beam + vx * (-lin(bi.G1, zd) / 2) + w * vy * (-lin(bi.G1, z) / 2) \
+            + w * w * (quad(bi.Q4, z, z) / 4 - lin(bi.Gx, z)) / 2 \
+            + w * (quad(bi.C_y, zd, qb) - quad(bi.C_y, z, qdb)) / 2 + quad(bi.Q4, zd, zd) / 8
+        tx, ty = tx - lin(bi.G_tip, zd) / 2, ty + w * (-lin(bi.G_tip, z) / 2)
     c, s = ops.cos(slope), ops.sin(slope)
     return (scaled(el.mass_scale, T_beam),), (c * tx + s * ty, -s * tx + c * ty,
                                            w + dot(bi.slope_tip, qdb))
 
 
 def gravity_potential(ops, kin: ChainKinematics, q, gravity):
-    """V_g = -g . (sum of world first moments): rigid m p + R c, beam m p + R (S1, s^T q_b)."""
+    """V_g = -g . (sum of world first moments): rigid m p + R c, beam m p + R (S1, s^T q_b)
+    (S1 - 1/2 G1^T z with foreshortening)."""
     gx, gy = gravity
     if gx == 0 and gy == 0:
         return 0
@@ -314,8 +380,11 @@ def gravity_potential(ops, kin: ChainKinematics, q, gravity):
         else:
             bi = el.integrals
             m = scaled(el.mass_scale, bi.mass)
+            qb = [q[k] for k in el.coords]
+            S_x = (bi.S1 - linear_form(bi.G1, _pair_products(bi, qb)) / 2 if bi.foreshortening
+                   else bi.S1)
             c = scaled(el.mass_scale, ops.matrix(
-                [[bi.S1], [sum(float(a) * q[k] for a, k in zip(bi.s, el.coords))]]))
+                [[S_x], [sum(float(a) * x for a, x in zip(bi.s, qb))]]))
         first = m * body.p + _rotate(ops, body.phi, c)
         V = V - (gx * first[0] + gy * first[1])
     return V

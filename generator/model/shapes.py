@@ -382,7 +382,10 @@ def mode_shapes(family: str, length: float, n: int, tip_mass: float = 0.0,
 class BeamIntegrals:
     """The constants a uniform beam's kinetic, elastic and gravity energy need (per unit basis):
     mass m, S1 = int rhoA x, J0 = int rhoA x^2, s = int rhoA psi, sx = int rhoA x psi,
-    Mpp = int rhoA psi psi^T, Kb = int EI psi'' psi''^T, psi(L) and psi'(L)."""
+    Mpp = int rhoA psi psi^T, Kb = int EI psi'' psi''^T, psi(L) and psi'(L). With
+    foreshortening (u_f(x) = -1/2 g(x)^T z over the products z_p = q_i q_j of `pairs`), its
+    integrals G1, Gx, Q4, C_y and the tip's G_tip, G_tip_matrix, as a spatial beam's
+    (spatial_beam._foreshortening_integrals)."""
     length: float
     mass: float
     S1: float
@@ -393,6 +396,14 @@ class BeamIntegrals:
     Kb: np.ndarray
     psi_tip: np.ndarray
     slope_tip: np.ndarray
+    foreshortening: bool = False
+    pairs: tuple = ()
+    G1: np.ndarray = None
+    Gx: np.ndarray = None
+    Q4: np.ndarray = None
+    C_y: np.ndarray = None
+    G_tip: np.ndarray = None
+    G_tip_matrix: np.ndarray = None
 
 
 # An off-diagonal entry of a modal Gram matrix below this fraction of sqrt(A_ii A_jj) is zero in

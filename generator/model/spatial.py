@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..reproducible import matmul
+from .formulation import bilinear_form as _quad
+from .formulation import linear_form as _lin
 from .formulation import scaled
 
 
@@ -114,27 +116,6 @@ def _matmul(A, B):
 
 def _is_zero(x):
     return isinstance(x, (int, float)) and x == 0
-
-
-def _lin(coefficients, values):
-    """sum c_k x_k, skipping zero coefficients (no 0 * x operations)."""
-    out = 0
-    for c, x in zip(coefficients, values):
-        c = float(c)
-        if c != 0.0:
-            out = out + c * x
-    return out
-
-
-def _quad(A, x, y):
-    """x^T A y for a numeric A."""
-    out = 0
-    for i in range(len(x)):
-        for j in range(len(y)):
-            c = float(A[i][j])
-            if c != 0.0:
-                out = out + c * x[i] * y[j]
-    return out
 
 
 def axis_rotation(ops, axis, angle):

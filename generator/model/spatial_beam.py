@@ -344,6 +344,15 @@ def _foreshortening_integrals(shapes_y, shapes_z, mass):
         C_y=coupling(shapes_y, 0), C_z=coupling(shapes_z, ny) if nz else np.zeros((P, 0)))
 
 
+def planar_foreshortening(shapes_y, mass) -> dict:
+    """The foreshortening integrals of a planar beam (bending along y alone), as the fields of
+    shapes.BeamIntegrals: the spatial beam's with no z family, so that the planar model of a
+    beam is the spatial model's restricted to its plane."""
+    out = _foreshortening_integrals(shapes_y, None, mass)
+    del out["C_z"]
+    return dict(out, foreshortening=True)
+
+
 def family_damping(bi: SpatialBeamIntegrals, zeta: float) -> np.ndarray:
     """D_b = blockdiag over the families of M Phi diag(2 zeta w) Phi^T M, each family damped as an
     isolated clamped beam (docs/physics.md)."""

@@ -45,13 +45,18 @@ def inverse_dynamics(T, q, qd, v, a):
 def _tip_from_beam_tips(model, theta):
     """(tips, rho): the end-effector pose from the joint angles and each beam's tip deflection
     and slope tips = (u_L, u'_L) per beam, as strain gauges measure them (section 7.1): every
-    beam becomes a two-coordinate element whose tip is its own coordinates."""
+    beam becomes a two-coordinate element whose tip is its own coordinates (its foreshortening
+    that of the cubic through them, as _tip_integrals')."""
     nj, nb = model.nj, len(model.beam_names)
     tips = ca.SX.sym("tips", 2 * nb)
     elements, k = [], 0
     for el in model.elements():
         if isinstance(el, fm.BeamElement):
             bi = dataclasses.replace(el.integrals, psi_tip=[1.0, 0.0], slope_tip=[0.0, 1.0])
+            if bi.foreshortening:   # that of eq. 51's cubic through the tip values, as spatial
+                Q = cubic_foreshortening(bi.length)
+                bi = dataclasses.replace(bi, pairs=bending_pairs(2, 0), G_tip_matrix=Q,
+                                         G_tip=np.array([Q[0, 0], 2 * Q[0, 1], Q[1, 1]]))
             el = fm.BeamElement(bi, (nj + 2 * k, nj + 2 * k + 1))
             k += 1
         elements.append(el)

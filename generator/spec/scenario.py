@@ -67,9 +67,10 @@ class SensingSpec:
     model: str = spec_field("string", "Sensing model.", "ideal", choices=SENSING)
     encoder_counts: int = spec_field("integer", "Encoder counts per output revolution.", 65536,
                                      minimum=16)
-    # 3 Hz: on the paper's arm a faster filter lets the second assumed mode, which the gauge
-    # reconstruction amplifies (curvature ~ lambda^2) near the 100 Hz Nyquist rate, destabilise
-    # the mu-tip rate feedback (5 Hz grows slowly over 8 s, 6 Hz and above diverge).
+    # 3 Hz: chosen on the paper's arm in the clamped-free basis flexarm used to ship, where faster
+    # filters let the second assumed mode destabilise the mu-tip rate feedback. In the paper's
+    # own basis the paper's gains are slowly unstable at the end pose for most cutoffs (spectral
+    # radius 1.0017 at 3 and 8 Hz, 0.99976 at 12 Hz: README, "Scenarios").
     rate_cutoff_hz: float = spec_field("number", "Butterworth cutoff of the rate filters (Hz).",
                                        3.0, exclusive_minimum=0.0)
     curvature_noise: float = spec_field("number", "Std of the gauge curvature noise (1/m).", 0.0,

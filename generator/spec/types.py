@@ -86,8 +86,10 @@ class Flexible:
     modes: int = spec_field("integer", "Number of assumed modes.", minimum=1, maximum=MAX_MODES)
     shape: str = spec_field("string", "Shape-function family: polynomial (x^2, x^3, ...), "
                             "clamped_free (the clamped-free beam's modes) or clamped_mass (the "
-                            "modes of the beam clamped with everything outboard lumped at its tip).",
-                            "clamped_free", choices=SHAPES)
+                            "modes of the beam clamped with everything outboard lumped at its tip: "
+                            "the clamped-free modes when nothing is outboard). The default, "
+                            "clamped_mass, converges fastest for a beam that carries a load.",
+                            "clamped_mass", choices=SHAPES)
     damping_ratio: float = spec_field(
         "number", "Modal damping ratio zeta of the isolated clamped beam's modes.", 0.0,
         minimum=0.0, exclusive_maximum=1.0)
@@ -100,7 +102,7 @@ class Bending:
                            minimum=MIN_EI, maximum=MAX_EI)
     modes: int = spec_field("integer", "Number of assumed modes.", minimum=1, maximum=MAX_MODES)
     shape: str = spec_field("string", "Shape-function family, as for `flexible.shape`.",
-                            "clamped_free", choices=SHAPES)
+                            "clamped_mass", choices=SHAPES)
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,7 @@ class Torsion:
     shape: str = spec_field("string", "Shape-function family: polynomial ((x/L)^k), clamped_free "
                             "(the clamped-free shaft's sin((2k-1) pi x / 2L)) or clamped_mass (the "
                             "shaft with everything outboard lumped at its tip).",
-                            "clamped_free", choices=SHAPES)
+                            "clamped_mass", choices=SHAPES)
 
 
 @dataclass(frozen=True)
@@ -313,17 +315,17 @@ class Spec:
     @property
     def is_planar(self) -> bool:
         """True when the chain is the planar arm of docs/physics.md: every joint about +z, nothing
-        out of the x-y plane, no rotated frames, no out-of-plane bending, torsion or
-        foreshortening. Such a chain keeps the planar model (task (x, y, phi), five rigid-robot
-        parameters per joint); every other is spatial."""
+        out of the x-y plane, no rotated frames, no out-of-plane bending or torsion
+        (foreshortening lives in the plane: a planar beam may have it). Such a chain keeps the
+        planar model (task (x, y, phi), five rigid-robot parameters per joint); every other is
+        spatial."""
         for e in self.chain:
             if isinstance(e, Joint) and e.unit_axis != PLANAR_AXIS:
                 return False
             if isinstance(e, RigidBody) and (e.attachment3[2] != 0.0 or e.first_moment_z != 0.0
                                              or any(e.rotation3)):
                 return False
-            if isinstance(e, FlexibleBody) and (e.bending_z is not None or e.torsion is not None
-                                                or e.foreshortening):
+            if isinstance(e, FlexibleBody) and (e.bending_z is not None or e.torsion is not None):
                 return False
         return (self.payload.first_moment_z == 0.0 and self.gravity3[2] == 0.0
                 and self.end_effector.offset3[2] == 0.0)

@@ -5,8 +5,9 @@ It shares no derivation code with flexarm.model: it reads the Spec dataclasses a
   (docs/physics.md), roots of the frequency equation found here with scipy, s from the
   tip-moment condition, N by quadrature; the polynomial family x^(k+1)/L^(k+1). (Adequate for the
   few modes of the bundled specs: bL < 20, where the textbook form does not yet cancel.)
-* Every material point's world position by direct forward kinematics; velocities by CasADi's
-  forward-mode AD; each beam's kinetic energy by Gauss-Legendre quadrature of 1/2 rhoA |v|^2,
+* Every material point's world position by direct forward kinematics (a beam's axis shortened
+  by u_f(x) = -1/2 int_0^x u'^2 where the spec asks for foreshortening, by a nested quadrature);
+  velocities by CasADi's forward-mode AD; each beam's kinetic energy by Gauss-Legendre quadrature of 1/2 rhoA |v|^2,
   each rigid body's from its (m, c, I) in the world frame.
 * M = Hessian of T in qd, h = d/dt(dT/dqd)|qdd=0 - dT/dq by AD, K = Hessian of the quadrature
   of 1/2 EI u''^2, g = gradient of the gravity potential, J = Jacobian of rho.
@@ -73,6 +74,18 @@ def _nodes(L):
     return 0.5 * L * (t + 1), 0.5 * L * w
 
 
+def _axial_shortening(d1, qb):
+    """x -> u_f(x) = -1/2 int_0^x u'^2 ds = -1/2 q_b^T G(x) q_b, u' = psi'(s)^T q_b: the
+    foreshortening of the beam's axis, G(x) = int_0^x psi' psi'^T by a Gauss-Legendre rule on
+    [0, x] (the integrand is smooth on it)."""
+    def u_f(x):
+        s, w = _nodes(x)
+        slopes = [np.array(d1(si)).ravel() for si in s]
+        G = sum(wi * np.outer(sl, sl) for wi, sl in zip(w, slopes))
+        return -0.5 * ca.dot(qb, ca.DM(G) @ qb)
+    return u_f
+
+
 def _rot(phi):
     return ca.vertcat(ca.horzcat(ca.cos(phi), -ca.sin(phi)), ca.horzcat(ca.sin(phi), ca.cos(phi)))
 
@@ -136,10 +149,11 @@ class ReferenceModel:
                 d1 = ca.Function("psi1", [xsym], [ca.jacobian(psi_expr, xsym)])
                 Mb = np.zeros((e.modes, e.modes))
                 Kb = np.zeros((e.modes, e.modes))
+                axial = _axial_shortening(d1, qb) if e.foreshortening else (lambda x: 0)
                 for xg, wg in zip(xs, ws):
                     psi = psi_fn(xg)
                     u = ca.dot(psi, qb)
-                    r = p + R @ ca.vertcat(xg, u)
+                    r = p + R @ ca.vertcat(xg + axial(xg), u)
                     v = ca.jtimes(r, q, qd)
                     T += 0.5 * rho_a * wg * ca.dot(v, v)
                     first_moment += rho_a * wg * r
@@ -154,7 +168,7 @@ class ReferenceModel:
                 self.beam_blocks.append((slice(ei, ei + e.modes), Kb, Db))
                 uL = ca.dot(psi_fn(e.length), qb)
                 slope = ca.dot(d1(e.length), qb)
-                p = p + R @ ca.vertcat(e.length, uL)
+                p = p + R @ ca.vertcat(e.length + axial(e.length), uL)
                 phi = phi + slope
                 ei += e.modes
             else:

@@ -4,8 +4,8 @@
 name: paper_adaptive
 duration: 48.0
 sample_rate: 200.0
-integrator: dop853  # one 8th-order step a 5 ms period: 2.1 steps per period of the
-substeps: 1         # fastest mode (95 Hz, joints free); DOP853's rule is 2, RK4's 10 (5 substeps)
+integrator: dop853  # one 8th-order step a 5 ms period: 2.9 steps per period of the
+substeps: 1         # fastest mode (70 Hz, joints free); DOP853's rule is 2, RK4's 10 (4 substeps)
 trajectory:
   kind: joint_quintic
   start: [pi/4, pi/4, 0]
