@@ -361,3 +361,57 @@ def test_ideal_measurement_is_the_plant(root):
     Jt, Je = num.jacobians(q)
     assert relative_error(meas.rho, num.tip_pose(q)) < AGREE
     assert relative_error(meas.rhodot, Jt @ qd[:3] + Je @ qd[3:]) < AGREE
+
+
+def test_self_motion_damping_is_passive_and_moves_no_task_row(root):
+    """A redundant arm's self-motion damping tau_n = -N^T Kn N thetadot (N = I - Jbar J, Jbar the
+    M_tt-weighted pseudo-inverse): at random poses its gain D (recovered from the emitted
+    controllers by varying the measured thetadot alone, which nothing else of the fixed law
+    reads) equals N^T Kn N computed here from model.numeric(), its symmetric part has no
+    negative eigenvalue (it only takes energy out; the damping of before did not), it
+    accelerates no task row (J M_tt^-1 D = 0), and C equals Python. D is the torque's slope in
+    the measured thetadot with Kn less the one with Kn = 0 (eq. 50's rigid rate J thetadot is in
+    the PD's rate error), by central differences of +-1e-4 rad/s."""
+    m, ks, c, py = built("five_joint_arm", root)
+    num, nj = m.numeric(), m.nj
+    rows = list(m.task.rows)
+    rng = np.random.default_rng(29)
+    Kn = rng.uniform(0.5, 3.0, nj)
+    p_c, p_py = paper_params(c, py, m, 0)
+    for _ in range(6):
+        theta = rng.uniform(-1.2, 1.2, nj)
+        q = np.concatenate([theta, np.zeros(m.ne)])
+        meas = py.measure_ideal(np.concatenate([q, np.zeros(m.n)]))
+        des = py.Desired(meas.rho)
+
+        def tau_of(thetadot, backend):
+            meas.thetadot = np.asarray(thetadot, dtype=float)
+            if backend == "python":
+                s = py.ControlState()
+                py.control_init(p_py, s, meas.theta)
+                status, tau = py.control_step(p_py, s, 0.0, meas, des)
+            else:
+                _, s = c.init(p_c, meas.theta)
+                status, tau = c.step(p_c, s, 0.0, c_measurement(c, meas), c_desired(c, des))
+            assert status == 0
+            return np.array(tau, dtype=float)
+
+        def slope(backend, gains):
+            p_py.Kn = gains.copy()
+            for i in range(nj):
+                p_c.Kn[i] = gains[i]
+            return -np.column_stack([tau_of(h * e, backend) - tau_of(-h * e, backend)
+                                     for e in np.eye(nj)]) / (2 * h)
+
+        D, h = {}, 1e-4
+        for backend in ("python", "c"):
+            D[backend] = slope(backend, Kn) - slope(backend, np.zeros(nj))
+        assert relative_error(D["c"], D["python"]) < 1e-8   # differences of nearly equal torques
+        Mtt = num.mass_matrix(q)[:nj, :nj]
+        J = num.jacobians(q)[0][rows]
+        Jbar = np.linalg.solve(Mtt, J.T) @ np.linalg.inv(J @ np.linalg.solve(Mtt, J.T))
+        N = np.eye(nj) - Jbar @ J
+        expected = N.T @ np.diag(Kn) @ N
+        assert np.allclose(D["python"], expected, rtol=0, atol=1e-7 * np.abs(expected).max())
+        assert np.linalg.eigvalsh((D["python"] + D["python"].T) / 2).min() > -1e-7 * Kn.max()
+        assert np.abs(J @ np.linalg.solve(Mtt, D["python"])).max() < 1e-7 * np.abs(D["python"]).max()

@@ -380,3 +380,17 @@ def test_with_gravity_the_adaptive_estimates_are_states_of_the_certified_loop(tm
         assert grid.certify(gains_of_scenario(model, scenario)).certified == stable
         verdict = metrics(simulate(model, scenario))["verdict"]
         assert verdict == ("settled" if stable else "diverged")
+
+
+def test_every_bundled_arm_tunes_or_is_refused_in_words(tmp_path, capsys):
+    """The spinning beam (one joint, a spatial arm's default task: the tip's position, three rows)
+    ended in numpy's traceback; it is refused in words that name the task and its fix, with
+    exit 1, and its emitted defaults say the same. (The other bundled arms tune: the table of
+    the README and test_tuned_gains_certify_and_settle.)"""
+    spec = ROOT / "robot_specs" / "spinning_beam.yaml"
+    assert main(["tune", str(spec), "-o", str(tmp_path / "t.yaml")]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and not (tmp_path / "t.yaml").exists()
+    assert "1 joint(s) and its task 3 rows (x, y, z)" in err and "`task:`" in err
+    defaults = tuned_defaults(model_of("spinning_beam"))
+    assert not defaults.certified and any("task 3 rows" in line for line in defaults.provenance)

@@ -65,7 +65,7 @@ typedef struct {
     double Lambda[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT];
     /* the mu of the mu-tip output (eq. 5): 0 the rigid tip, 1 the real tip */
     double mu;
-    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's null space; unused when NT = NJ */
+    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's dynamically consistent null space as -N^T Kn N thetadot (it only takes energy out); unused when NT = NJ */
     double Kn[FIVE_JOINT_ARM_NJ];
     /* diagonal adaptation gains (eq. 49) */
     double Gamma[FIVE_JOINT_ARM_NP];
@@ -310,13 +310,13 @@ const char *five_joint_arm_status_string(int status);
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a joint quintic from
    theta = (-0.3927, 0.7854, 0.7854, 0.7854, 0) to (0.3927, 1.374, 1.374, 1.374, 1.047) rad:
-   task bandwidth 1.716 rad/s (the first elastic mode (4.55 Hz, joints free) / 5 bounds it at
-   5.719), damping ratio 0.7, mu = 0.85; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t
+   task bandwidth 1.144 rad/s (the first elastic mode (4.55 Hz, joints free) / 5 bounds it at
+   5.719), damping ratio 1, mu = 0.8; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t
    the rigid robot's task-space inertia at the start.
    Certified: the sampled closed loop linearised at rest at 25 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.997355 (slowest decay 0.53 1/s, at theta
+   x payloads x0.5 to x2 has spectral radius at most 0.997476 (slowest decay 0.505 1/s, at theta
    = (-0.393, 0.585, 1.57, 1.57, 1.25) rad, payload x2).
-   Lambda = Kd^-1 Kp = 1.225 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
+   Lambda = Kd^-1 Kp = 0.5719 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
    The self-motion of this redundant arm is damped by Kn = (22.06, 12.87, 6.405, 3.771, 0.3683)
    N m s/rad in the task's null space.

@@ -725,9 +725,11 @@ class Controller:
 
     def _self_motion_damping(self, p, m, J):
         """(status, tau_n): a redundant arm's self-motion, which no task error sees, damped in the
-        dynamically consistent null space of the task (Khatib 1987), tau_n = -(I - J^T Jbar^T)
-        Kn thetadot with Jbar^T = (J M^-1 J^T)^-1 J M^-1, M = M_tt(theta, 0): tau_n accelerates no
-        task row."""
+        dynamically consistent null space of the task (Khatib 1987), tau_n = -N^T Kn N thetadot
+        with N = I - Jbar J, Jbar = M^-1 J^T (J M^-1 J^T)^-1, M = M_tt(theta, 0): tau_n
+        accelerates no task row, and its symmetric part N^T Kn N is positive semidefinite at
+        every pose, so it only takes energy out (-(I - J^T Jbar^T) Kn thetadot, the damping of
+        before, fed a 13.5 Hz elastic mode at poses where its symmetric part was indefinite)."""
         NJ, NT = self.NJ, self.NT
         q = np.concatenate([np.asarray(m.theta, dtype=float), np.zeros(self.NE)])
         M = _rows(self.model.mass_matrix(p.model, q), self.NQ, self.NQ)
@@ -739,7 +741,10 @@ class Controller:
         status, LUa, perm_a = _lu(A, p.rcond_min * p.rcond_min)   # like J J^T: squared condition
         if status:
             return ERR_SINGULAR_JACOBIAN, None
-        w = [float(p.Kn[i]) * float(m.thetadot[i]) for i in range(NJ)]
+        thetadot = [float(v) for v in m.thetadot]
+        r = _lu_solve(LUa, perm_a, _matvec(J, thetadot))            # N thetadot = thetadot - Jbar J thetadot
+        w = [float(p.Kn[i]) * (thetadot[i] - sum(X[j][i] * r[j] for j in range(NT)))
+             for i in range(NJ)]
         y = _lu_solve(LU, perm, w)
         y = _matvec_t(J, _lu_solve(LUa, perm_a, _matvec(J, y)))
         return OK, [y[i] - w[i] for i in range(NJ)]

@@ -67,7 +67,7 @@ typedef struct {
     double Lambda[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT];
     /* the mu of the mu-tip output (eq. 5): 0 the rigid tip, 1 the real tip */
     double mu;
-    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's null space; unused when NT = NJ */
+    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's dynamically consistent null space as -N^T Kn N thetadot (it only takes energy out); unused when NT = NJ */
     double Kn[SPATIAL_3DOF_NJ];
     /* diagonal adaptation gains (eq. 49) */
     double Gamma[SPATIAL_3DOF_NP];

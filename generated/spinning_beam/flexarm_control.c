@@ -643,8 +643,9 @@ static int FX(estimator_step)(const FX(control_params) *p, const FX(control_stat
 
 #if FX_NT < FX_NJ
 /* A redundant arm's self-motion, which no task error sees, damped in the dynamically consistent
-   null space of the task (Khatib 1987): tau_n = -(I - J^T Jbar^T) Kn thetadot with
-   Jbar^T = (J M^-1 J^T)^-1 J M^-1, M = M_tt(theta, 0), so that tau_n accelerates no task row. */
+   null space of the task (Khatib 1987): tau_n = -N^T Kn N thetadot with N = I - Jbar J,
+   Jbar = M^-1 J^T (J M^-1 J^T)^-1, M = M_tt(theta, 0), so that tau_n accelerates no task row and
+   its symmetric part N^T Kn N is positive semidefinite: it only takes energy out. */
 static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measurement) *m,
                                    const flexarm_real J[FX_NT * FX_NJ], flexarm_real tau_n[FX_NJ],
                                    FX(control_work) *ws)
@@ -677,8 +678,12 @@ static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measure
     if (flexarm_lu(FX_NT, ws->A_n, ws->perm_n, p->rcond_min * p->rcond_min) != FLEXARM_OK) {
         return FLEXARM_CONTROL_ERR_SINGULAR_JACOBIAN; /* like J J^T: the condition squared */
     }
+    /* N thetadot = thetadot - X A^-1 J thetadot */
+    flexarm_matvec(FX_NT, FX_NJ, J, m->thetadot, ws->r_n);
+    flexarm_lu_solve(FX_NT, ws->A_n, ws->perm_n, ws->r_n, ws->r_n, ws->lu_work);
+    flexarm_matvec(FX_NJ, FX_NT, ws->X_n, ws->r_n, ws->y_n);
     for (i = 0; i < FX_NJ; ++i) {
-        ws->w_n[i] = p->Kn[i] * m->thetadot[i];
+        ws->w_n[i] = p->Kn[i] * (m->thetadot[i] - ws->y_n[i]);
     }
     flexarm_lu_solve(FX_NJ, ws->Mtt, ws->perm_t, ws->w_n, ws->y_n, ws->lu_work);
     flexarm_matvec(FX_NT, FX_NJ, J, ws->y_n, ws->r_n);

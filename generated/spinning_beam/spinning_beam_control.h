@@ -67,7 +67,7 @@ typedef struct {
     double Lambda[SPINNING_BEAM_NT * SPINNING_BEAM_NT];
     /* the mu of the mu-tip output (eq. 5): 0 the rigid tip, 1 the real tip */
     double mu;
-    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's null space; unused when NT = NJ */
+    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's dynamically consistent null space as -N^T Kn N thetadot (it only takes energy out); unused when NT = NJ */
     double Kn[SPINNING_BEAM_NJ];
     /* diagonal adaptation gains (eq. 49) */
     double Gamma[SPINNING_BEAM_NP];
@@ -322,9 +322,10 @@ const char *spinning_beam_status_string(int status);
 
 /* Fill params with this arm's defaults: MODE_FIXED with the tuned gains below, nothing adapted
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
-   No gains could be certified for this arm at 200 Hz over payloads x0.5 to x2: the defaults are
-   zero (feedforward only).
-   Run `flexarm tune` with a higher --sample-rate or a narrower --payload-range.
+   No gains: the defaults are zero (feedforward only).
+   spinning_beam has 1 joint(s) and its task 3 rows (x, y, z): a task-space controller moves at
+   most one task row per joint, so no gains can hold it; give the spec a `task:` of at most 1
+   row(s) the joints move (e.g. task: [y])
 */
 void spinning_beam_control_default_params(spinning_beam_control_params *p);
 

@@ -65,7 +65,7 @@ typedef struct {
     double Lambda[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT];
     /* the mu of the mu-tip output (eq. 5): 0 the rigid tip, 1 the real tip */
     double mu;
-    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's null space; unused when NT = NJ */
+    /* joint damping of a redundant arm's self-motion (N m s/rad), applied in the task's dynamically consistent null space as -N^T Kn N thetadot (it only takes energy out); unused when NT = NJ */
     double Kn[TWO_LINK_FLEXIBLE_NJ];
     /* diagonal adaptation gains (eq. 49) */
     double Gamma[TWO_LINK_FLEXIBLE_NP];

@@ -44,7 +44,8 @@ STRUCTS = (
         Field("real", "Lambda", "NT*NT", "filtered-error weight of eq. 29 (adaptive)"),
         Field("real", "mu", "", "the mu of the mu-tip output (eq. 5): 0 the rigid tip, 1 the real tip"),
         Field("real", "Kn", "NJ", "joint damping of a redundant arm's self-motion (N m s/rad), applied "
-              "in the task's null space; unused when NT = NJ"),
+              "in the task's dynamically consistent null space as -N^T Kn N thetadot (it only "
+              "takes energy out); unused when NT = NJ"),
         Field("real", "Gamma", "NP", "diagonal adaptation gains (eq. 49)"),
         Field("int", "adapt", "NP", "1: adapted, 0: known"),
         Field("params", "model", "", "the runtime parameters the controller knows (its mass matrix, K "

@@ -49,8 +49,8 @@ class ControllerSpec:
     Lambda: tuple = spec_field("matrix", "Filtered-error weight of eq. 29 (adaptive); default I.", ())
     null_damping: tuple = spec_field(
         "vector", "Joint damping of a redundant arm's self-motion (N m s/rad), one per joint, "
-        "applied in the task's dynamically consistent null space (it accelerates no task row); "
-        "default 0.", ())
+        "applied in the task's dynamically consistent null space as -N^T Kn N thetadot (it "
+        "accelerates no task row and only takes energy out); default 0.", ())
     adapt: tuple = spec_field("names", "Parameters to adapt (adaptive mode).", ())
     Gamma: tuple = spec_field("vector", "Adaptation gains, one per adapted parameter.", ())
     initial: str = spec_field("string", "Initial estimates of the adapted parameters.", "zero",

@@ -5,7 +5,7 @@ At rest at joint angles theta0 (q0 = (theta0, 0), qd = 0, the desired point held
 linearises to
     M0 dqdd + D dqd + (K + dg/dq) dq = B dtau,           B = [1 0]^T,
 and every mode's controller to a static linear feedback of the sampled state dtau = -F (dq, dqd),
-a redundant arm's self-motion damping -(I - J^T Jbar^T) Kn thetadot included:
+a redundant arm's self-motion damping -N^T Kn N thetadot (N = I - Jbar J) included:
 * fixed (eqs. 27 and 20 with eq. 50; the full form with its estimator held at rest): the PD
   -J^T (K_p e + K_d edot) with e = C_mu dq, edot = C_mu dqd, C_mu = [J_t, mu J_e] (the task rows,
   J_t = J_theta(theta0, 0), J_e = J_e(theta0, 0)), and the feedforward's gravity term
@@ -213,7 +213,7 @@ class GridPoint:
     feedforwards: list           # (Lambda_t, G_ff, null-space inertia): per estimate the law may hold
     self_motion: int             # eigenvalue pairs of a redundant arm's self-motion
     dt: float                    # s, the sample period
-    null_projector: np.ndarray = None   # I - J^T Jbar^T, the self-motion damping's (redundant)
+    null_projector: np.ndarray = None   # N^T = I - J^T Jbar^T, the self-motion damping's (redundant)
     gravity_regressor: np.ndarray = None  # Y(theta0, 0, 0, 0) = Y_g, nj x np, with gravity
     rate_filter: RateFilter = None      # realistic sensing, None for ideal
     Jg: np.ndarray = None               # task rows of the gauge tip's d rho_m / d q_e (realistic)
@@ -364,10 +364,17 @@ def feedback_matrix(point: GridPoint, gains: Gains, feedforward) -> np.ndarray:
     if null_inertia is not None:
         F[:, G.shape[1]:] += null_inertia @ gains.Lambda @ C_mu
     F[:, :G.shape[1]] -= G
-    if point.self_motion and gains.Kn.size:   # -(I - J^T Jbar^T) Kn thetadot
+    if point.self_motion and gains.Kn.size:   # -N^T Kn N thetadot
         nj, n = point.Jt.shape[1], G.shape[1]
-        F[:, n:n + nj] += point.null_projector @ np.diag(gains.Kn)
+        F[:, n:n + nj] += null_damping(point, gains)
     return F
+
+
+def null_damping(point: GridPoint, gains: Gains) -> np.ndarray:
+    """N^T Kn N, the self-motion damping's gain on thetadot (tau_n = -N^T Kn N thetadot): positive
+    semidefinite, as the emitted controller's."""
+    P = point.null_projector
+    return P @ np.diag(gains.Kn) @ P.T
 
 
 def closed_loop(point: GridPoint, gains: Gains, feedforward_index=-1) -> np.ndarray:
@@ -436,7 +443,7 @@ def filtered_loop(point: GridPoint, gains: Gains, feedforward) -> np.ndarray:
     if null_inertia is not None:
         Tout -= null_inertia @ gains.Lambda @ rate_of
     if point.self_motion and gains.Kn.size:
-        Tout[:, :nj] -= point.null_projector @ np.diag(gains.Kn)
+        Tout[:, :nj] -= null_damping(point, gains)
     # out = (b0/dt) Cy x - (b0/dt) prev + z1; state (x, prev, z1, z2)
     I = np.eye(channels)
     out_x, out_prev, out_z1 = f.b0 / dt * Cy, -f.b0 / dt * I, I

@@ -88,12 +88,15 @@ def controller_defaults(spec, model) -> ControllerDefaults:
     trajectory = default_trajectory(model)
     start = ", ".join(f"{v:.4g}" for v in trajectory.start)
     end = ", ".join(f"{v:.4g}" for v in trajectory.end)
+    zero = tuple([0.0] * (nt * nt))
     try:
         tuned = tune(spec, model, rate, "fixed", DEFAULT_PAYLOAD_RANGE, trajectory)
-    except (NoCertifiedGains, CertificateError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+    except CertificateError as exc:   # the task itself cannot be held (it says why)
+        return ControllerDefaults(False, 0.0, zero, zero, zero, tuple([0.0] * model.nj), 1.0 / rate, (
+            "No gains: the defaults are zero (feedforward only).", str(exc)))
+    except (NoCertifiedGains, ArithmeticError, ValueError, np.linalg.LinAlgError):
         # no gains certify, or the arm's numbers leave the linearisation no meaning (a payload
         # variant scaled negative, say): the defaults say so
-        zero = tuple([0.0] * (nt * nt))
         return ControllerDefaults(False, 0.0, zero, zero, zero, tuple([0.0] * model.nj), 1.0 / rate, (
             f"No gains could be certified for this arm at {rate:g} Hz over payloads x{lo:g} to x{hi:g}: the "
             "defaults are zero (feedforward only).",

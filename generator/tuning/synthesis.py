@@ -40,7 +40,7 @@ import numpy as np
 
 from ..reproducible import MP, matmul, mpf, to_float
 from . import motion
-from .certificate import Certificate, Gains, Grid, task_inertia
+from .certificate import Certificate, CertificateError, Gains, Grid, task_inertia
 
 MUS = (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.92, 0.95, 0.97, 0.98)
 ZETAS = (0.3, 0.5, 0.7, 1.0)
@@ -145,6 +145,14 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
     """The gains of the module docstring for `spec` (derived as `model`) at `sample_rate` Hz,
     certified over the workspace of `trajectory` (default: motion.default_trajectory) with the
     scenario's `sensing` (None: ideal)."""
+    rows = model.task.rows
+    if len(rows) > model.nj:
+        names = ", ".join(model.task.names)
+        raise CertificateError(
+            f"{model.name} has {model.nj} joint(s) and its task {len(rows)} rows ({names}): a "
+            "task-space controller moves at most one task row per joint, so no gains can hold it; "
+            f"give the spec a `task:` of at most {model.nj} row(s) the joints move (e.g. "
+            f"task: [{model.task.names[min(1, len(rows) - 1)]}])")
     trajectory = trajectory or motion.default_trajectory(model)
     theta0 = np.array(trajectory.start, dtype=float)
     grid = Grid(spec, model, sample_rate, motion.workspace_poses(model, trajectory),
