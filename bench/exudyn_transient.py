@@ -8,7 +8,8 @@ none after, 2 s in all. flexarm integrates M qdd = [tau; 0] - h - K q with scipy
 1e-10, atol 1e-12) on model.numeric(); Exudyn is the independent model of tests/exudyn_arm.py
 (ANCF cable elements clamped to rigid bodies, generalized-alpha). Writes
 docs/figures/exudyn_transient.png (joint angles and tip deflections of both codes over time, and
-their differences) and prints the largest differences.
+their differences) and prints the largest differences, and those of flexarm's run without
+foreshortening.
 """
 from __future__ import annotations
 
@@ -99,6 +100,16 @@ def main(argv=None):
         k = int(np.argmax(diff))
         print(f"  beam {name}: largest tip difference {diff[k] * 1e6:.3f} um at t = {exu['t'][k]:.3f} s, "
               f"{100 * diff[k] / peak:.3f} % of its peak {peak * 1e3:.3f} mm")
+    # the same flexarm run without foreshortening: what the term is worth on this motion
+    import flexarm
+    plain_spec = flexarm.spec.load_spec_text(
+        ea.transient_spec_text(args.modes).replace("      foreshortening: true\n", ""),
+        f"{spec.name}_without_foreshortening.yaml")
+    plain = ea.flexarm_transient(flexarm.derive(plain_spec), ea.transient_torques, ea.TRANSIENT_END,
+                                 np.zeros(len(plain_spec.joints)), exu["t"])
+    worst = np.abs(plain["theta"] - exu["theta"]).max(axis=0)
+    print("  without foreshortening: largest joint angle differences "
+          + ", ".join(f"{j.name} {w:.3e}" for j, w in zip(plain_spec.joints, worst)) + " rad")
     print(f"wrote {args.output}")
 
 

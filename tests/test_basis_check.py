@@ -76,12 +76,16 @@ def test_too_few_modes_for_the_band_is_missing_not_passed():
 
 
 def test_band_follows_the_sample_rate():
-    """At 20 Hz the band ends at 10 Hz: only the modes below it count, and the clamped-free
-    basis's 60 % error at 17 Hz is no longer in it (its first modes still fail: 7-13 %)."""
+    """At 20 Hz the band ends at 10 Hz: only the modes below it count, so the clamped-free
+    basis's worst error there is the worst of the 100 Hz check's rows below 10 Hz, not its 60 %
+    at 17 Hz."""
     _, narrow = _check(CLAMPED_FREE, band=bc.band_of(20.0))
+    _, wide = _check(CLAMPED_FREE)
     assert narrow["band_hz"] == 10.0
     assert all(r["reference_hz"] <= 10.0 for r in narrow["frequencies"] if r["in_band"])
-    assert 0.05 < narrow["worst_relative_error"] < 0.2
+    below = [r["relative_error"] for r in wide["frequencies"] if r["reference_hz"] <= 10.0]
+    assert narrow["worst_relative_error"] == max(below) < wide["worst_relative_error"]
+    assert not narrow["ok"]
 
 
 def _frequency_equation_roots(n, mu, j):
@@ -153,3 +157,58 @@ def test_simulate_and_tune_warn(capsys, tmp_path):
     assert main(["tune", str(beam), "--sample-rate", "100"]) == 0
     err = capsys.readouterr().err
     assert "warning: basis: beam (clamped_free, 3 modes)" in err and "band to 50 Hz" in err
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in SPEC_DIR.glob("*.yaml")))
+def test_every_bundled_spec_passes_the_check(name):
+    """The bundled specs were reviewed with the check and fixed where they failed: each passes at
+    its home pose in the default band (its scenarios' poses are in test_basis_check's CLI runs
+    for the paper's arm)."""
+    model = flexarm.derive(flexarm.load_spec(SPEC_DIR / f"{name}.yaml"))
+    from flexarm.cli.common import basis_poses
+    basis = bc.basis_check(model, basis_poses(model))
+    assert basis["ok"], bc.basis_warnings(name, basis)
+
+
+def test_a_reference_that_does_not_converge_vouches_for_nothing(monkeypatch):
+    """Where the reference's band still moves between its two largest sizes, `ok` is false and
+    the warning says the check cannot vouch for the basis (here forced: no change counts as
+    converged)."""
+    monkeypatch.setattr(bc, "CONVERGED", -1.0)
+    monkeypatch.setattr(bc, "REFERENCE_MODES", (6, 8))
+    monkeypatch.setattr(bc, "read_entry", lambda kind, key: None)    # not the cached check
+    monkeypatch.setattr(bc, "write_entry", lambda kind, key, data: None)
+    model, basis = _check(PAPER, name="unconverged.yaml")
+    assert not basis["reference"]["converged"] and not basis["ok"]
+    assert basis["failing"] == [] and basis["worst_relative_error"] < bc.TOLERANCE
+    lines = bc.basis_warnings("arm.yaml", basis)
+    assert len(lines) == 1 and "did not converge" in lines[0] and "cannot vouch" in lines[0]
+
+
+def test_the_fix_names_only_what_it_changes():
+    """On the paper's arm with b5 alone in clamped-free shapes, the fix changes b5 (b2's
+    polynomial basis passes as it is, so it is not listed even when the search changed every
+    family)."""
+    text = PAPER.replace("mass: 0.16\n      flexible: {EI: 37.8, modes: 2, shape: polynomial",
+                         "mass: 0.16\n      flexible: {EI: 37.8, modes: 2, shape: clamped_free")
+    _, basis = _check(text, name="one_link.yaml")
+    assert not basis["ok"]
+    keys = [c["key"] for c in basis["fix"]["changes"]]
+    assert "b5.flexible" in keys
+    spec = flexarm.spec.load_spec_text(text, "one_link.yaml")
+    written = {b.name: (b.flexible.shape, b.flexible.modes) for b in spec.beams}
+    for change in basis["fix"]["changes"]:
+        assert (change["shape"], change["modes"]) != written[change["key"].split(".")[0]]
+
+
+def test_extreme_values_are_words_not_a_traceback(tmp_path, capsys):
+    """generate runs the check too, so an arm at the edge of double precision (the paper's arm
+    with 1 mg links under a 1000 t payload) must end there as in `check`: the check's warning in
+    words, no traceback (a numeric failure would be the same file-named error as `check`'s)."""
+    path = tmp_path / "heavy.yaml"
+    path.write_text(PAPER.replace("payload: {mass: 8.66", "payload: {mass: 1e6")
+                    .replace("mass: 0.19", "mass: 1e-6").replace("mass: 0.16", "mass: 1e-6"))
+    for argv in (["check", str(path)], ["generate", str(path), "-o", str(tmp_path / "out")]):
+        assert main(argv) == 0
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and f"{path}: warning: basis:" in err

@@ -324,8 +324,8 @@ const char *spinning_beam_status_string(int status);
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    No gains: the defaults are zero (feedforward only).
    spinning_beam has 1 joint(s) and its task 3 rows (x, y, z): a task-space controller moves at
-   most one task row per joint, so no gains can hold it; give the spec a `task:` of at most 1
-   row(s) the joints move (e.g. task: [y])
+   most one task row per joint, so no gains can hold it; give the spec a `task:` of at most 1 of
+   the rows its joints move
 */
 void spinning_beam_control_default_params(spinning_beam_control_params *p);
 

@@ -165,9 +165,10 @@ def _basis_lines(basis) -> list:
     from ..model.basis_check import TOLERANCE
 
     ref = basis["reference"]
-    lines = [f"basis check: the arm's natural frequencies against a converged basis "
-             f"({ref['shape']}, {ref['modes_per_family']} modes a family, within "
-             f"{ref['largest_change_from_fewer_modes']:.1g} of the next smaller; "
+    state = "converged" if ref["converged"] else "NOT converged"
+    lines = [f"basis check: the arm's natural frequencies against a reference basis "
+             f"({ref['shape']}, {ref['modes_per_family']} modes a family, {state}: its band moved "
+             f"by {100 * ref['largest_change_from_fewer_modes']:.1g} % from 4 modes fewer; "
              f"band to {basis['band_hz']:.4g} Hz):",
              f"  {'pose':<16} {'joints':<7} {'mode':>4} {'Hz':>10} {'reference Hz':>13} "
              f"{'error':>9}  carried by"]

@@ -108,12 +108,20 @@ def basis_poses(model, trajectory=None, pose=None) -> list:
 def basis_warnings(args, model, trajectory=None, sample_rate=None, basis=None):
     """The basis check's warnings (model.basis_check) on stderr, unless --quiet; returns the
     check (computed here unless given)."""
+    import numpy as np
+
+    from ..errors import SpecError
     from ..model.basis_check import band_of, basis_check, basis_warnings as words
+    from ..model.derive import NUMERIC_FAILURES, numeric_failure
 
     if basis is None:
         if getattr(args, "quiet", False):
             return None
-        basis = basis_check(model, basis_poses(model, trajectory), band_of(sample_rate))
+        try:
+            with np.errstate(all="ignore"):
+                basis = basis_check(model, basis_poses(model, trajectory), band_of(sample_rate))
+        except NUMERIC_FAILURES as exc:   # as `check` reports it: the arm's numbers, not a bug
+            raise SpecError([numeric_failure(model.spec.source, exc)]) from None
     warn(args, words(model.spec.source, basis))
     return basis
 

@@ -47,6 +47,7 @@ def run(args) -> int:
     from ..outputs import write_output_file
     from ..spec.scenario import check_against_model, load_scenario
     from ..tuning.report import passivity_report, scenario_text, tune_report
+    from ..tuning.motion import default_trajectory
     from ..tuning.synthesis import NoCertifiedGains, tune
 
     payload_range = parse_payload_range(args.payload_range)
@@ -63,10 +64,12 @@ def run(args) -> int:
     if base is not None:
         check_against_model(base, model, len(model.task.rows))
     rate = args.sample_rate or (base.sample_rate if base is not None else 200.0)
-    basis_warnings(args, model, base.trajectory if base is not None else None, rate)
     if base is not None and base.sensing.model == "realistic" and not base.sensing.rate_cutoff_hz < rate / 2:
         raise UsageError(f"--sample-rate {rate:g}: the scenario's rate filters ({base.sensing.rate_cutoff_hz:g} "
                          f"Hz) must stay below half the sample rate")
+    # the basis at the poses the gains are certified over: the scenario's motion, or the default
+    basis_warnings(args, model, base.trajectory if base is not None else default_trajectory(model),
+                   rate)
     try:
         tuned = tune(spec, model, rate, args.mode, payload_range,
                      trajectory=base.trajectory if base is not None else None, progress=stages.stage,

@@ -3,9 +3,9 @@ reference that does not depend on them.
 
 The reference is the same arm with every deformation family in `clamped_mass` shapes and as many
 modes as it takes for the band to converge (REFERENCE_MODES, raised until two sizes agree to
-CONVERGED): a Rayleigh-Ritz basis that carries the tip load exactly converges fast (6 modes a link
-reach 0.003 % of a finite-element model on the paper's arm), so its frequencies stand for the
-beam's. At each pose both models are linearised at q = (theta, 0), joints locked (K_ee, M_ee) and
+CONVERGED): a Rayleigh-Ritz basis that carries the tip load exactly converges fast (from 4 modes
+a link within 0.001 % of a finite-element model on the paper's arm, docs/basis.md), so its
+frequencies stand for the beam's. At each pose both models are linearised at q = (theta, 0), joints locked (K_ee, M_ee) and
 free (K_ee on the Schur complement M_ee - M_et M_tt^-1 M_te), as analysis.arm_frequencies; the
 k-th frequency of the spec's basis is compared with the reference's k-th. The band is what a
 controller sees: up to the Nyquist frequency of its sample rate (DEFAULT_BAND_HZ without one).
@@ -34,6 +34,7 @@ DEFAULT_BAND_HZ = 100.0     # the Nyquist frequency of a 200 Hz controller, flex
 REFERENCE_MODES = (8, 12, 16, 20)   # the reference's modes a family, raised until the band converges
 CONVERGED = 1e-4            # relative change of the band's frequencies between two reference sizes
 FIX_EXTRA_MODES = 6         # the fix search adds at most this many modes a failing family
+FREQUENCY_FLOOR = 1e-6      # Hz: a relative error's denominator at least this (a mode at 0 Hz)
 FAMILY_KEYS = {"y": "flexible", "z": "bending_z", "t": "torsion"}
 FAMILY_WORDS = {"y": "bending y", "z": "bending z", "t": "torsion"}
 CACHE_KIND = "basis-check"
@@ -81,8 +82,9 @@ def _check(model, poses, band_hz) -> dict:
     table = _compare(model, reference, poses, band_hz)
     out["frequencies"] = table
     out["worst_relative_error"], out["missing_modes"] = _worst(table)
-    out["ok"] = _passes(table)
-    if not out["ok"]:
+    # a reference that has not converged cannot vouch for a basis
+    out["ok"] = _passes(table) and out["reference"]["converged"]
+    if not _passes(table):
         failing = sorted({row["family"] for row in table if row["in_band"] and _fails(row)})
         out["failing"] = [_family_entry(model.spec, name) for name in failing]
         out["fix"] = _find_fix(model.spec, reference, failing, poses, band_hz)
@@ -107,12 +109,16 @@ def _passes(table) -> bool:
 
 # -- the models ----------------------------------------------------------------------------
 
-def with_families(spec, changes) -> object:
+def with_families(spec, changes, foreshortening=True) -> object:
     """The spec with each family {(beam name, family): (shape, modes)} replaced; a family not named
-    keeps its own."""
+    keeps its own. foreshortening=False drops the term: the check's linearisation at q = (theta, 0)
+    does not see it (M(theta, 0) and K are the same without it), and it costs most of a large
+    basis's derivation."""
     chain = []
     for entry in spec.chain:
         if isinstance(entry, FlexibleBody):
+            if not foreshortening:
+                entry = dataclasses.replace(entry, foreshortening=False)
             for family, key in FAMILY_KEYS.items():
                 value = getattr(entry, key)
                 change = changes.get((entry.name, family))
@@ -130,7 +136,8 @@ def _families(spec) -> list:
 
 def reference_spec(spec, modes: int):
     """The same arm with every family clamped_mass, `modes` modes each."""
-    return with_families(spec, {family: ("clamped_mass", modes) for family in _families(spec)})
+    return with_families(spec, {family: ("clamped_mass", modes) for family in _families(spec)},
+                         foreshortening=False)
 
 
 def _converged_reference(model, poses, band_hz):
@@ -156,7 +163,8 @@ def _band_change(before, after, band_hz) -> float:
         old, new = before[joints][0], after[joints][0]
         count = min(int(np.sum(new <= band_hz)) + 1, len(old), len(new))
         if count:
-            worst = max(worst, float(np.max(np.abs(old[:count] - new[:count]) / new[:count])))
+            change = np.abs(old[:count] - new[:count]) / np.maximum(new[:count], FREQUENCY_FLOOR)
+            worst = max(worst, float(np.max(change)))
     return worst
 
 
@@ -203,7 +211,7 @@ def _compare(model, reference, poses, band_hz) -> list:
             count = max(int(np.sum(ref_hz <= band_hz)), min(3, len(ref_hz)))
             for k in range(count):
                 have = k < len(own_hz)
-                error = abs(own_hz[k] - ref_hz[k]) / ref_hz[k] if have and ref_hz[k] > 0 else None
+                error = abs(own_hz[k] - ref_hz[k]) / max(ref_hz[k], FREQUENCY_FLOOR) if have else None
                 rows.append({"pose": label, "joints": joints, "mode": k + 1,
                              "hz": float(own_hz[k]) if have else None,
                              "reference_hz": float(ref_hz[k]),
@@ -247,10 +255,12 @@ def _find_fix(spec, reference, failing, poses, band_hz):
                        for f in group}
             if all(changes[f] == (entries[f]["shape"], entries[f]["modes"]) for f in group):
                 continue                                  # the spec itself
-            table = _compare(derive(with_families(spec, changes)), reference, poses, band_hz)
+            table = _compare(derive(with_families(spec, changes, foreshortening=False)),
+                             reference, poses, band_hz)
             if _passes(table):
                 return {"changes": [{"key": entries[f]["key"], "shape": shape, "modes": modes}
-                                    for f, (shape, modes) in changes.items()],
+                                    for f, (shape, modes) in changes.items()
+                                    if (shape, modes) != (entries[f]["shape"], entries[f]["modes"])],
                         "worst_relative_error": _worst(table)[0]}
     return None
 
@@ -259,11 +269,20 @@ def _find_fix(spec, reference, failing, poses, band_hz):
 
 def basis_warnings(source, basis) -> list:
     """The check's warnings, 'FILE: warning: basis: ...': one per failing family, then the fix
-    (none if the check passed)."""
+    (none if the check passed); a reference that did not converge says so."""
     if basis["ok"]:
         return []
     band = f"{basis['band_hz']:.4g} Hz"
     lines = []
+    reference = basis["reference"]
+    if reference is not None and not reference["converged"]:
+        lines.append(
+            f"{source}: warning: basis: the reference ({reference['shape']}, "
+            f"{reference['modes_per_family']} modes a family) did not converge in the band to {band} "
+            f"(its frequencies still moved by {100 * reference['largest_change_from_fewer_modes']:.2g} % "
+            "from the size before): the check cannot vouch for this basis")
+        if not basis["failing"]:
+            return lines
     for entry in basis["failing"]:
         rows = [r for r in basis["frequencies"] if r["in_band"] and r["family"] == entry["family"]
                 and _fails(r)]
@@ -278,18 +297,27 @@ def basis_warnings(source, basis) -> list:
         if missing:
             parts.append(f"without {missing} of the arm's modes below {band} (too few modes)")
         lines.append(f"{source}: warning: basis: {entry['family']} ({entry['shape']}, "
-                     f"{entry['modes']} modes) puts the arm's natural frequencies in the band to "
-                     f"{band} " + " and ".join(parts))
+                     f"{_modes_words(entry['modes'])}) puts the arm's natural frequencies in the "
+                     f"band to {band} " + " and ".join(parts))
     lines.append(f"{source}: warning: basis: {_fix_words(basis['fix'])}")
     return lines
 
 
+def _modes_words(count) -> str:
+    return f"{count} mode" if count == 1 else f"{count} modes"
+
+
+def _percent(fraction) -> str:
+    return "< 0.001 %" if fraction < 1e-5 else f"{100 * fraction:.2g} %"
+
+
 def _fix_words(fix) -> str:
     if fix is None:
-        return (f"no clamped_mass basis of up to {FIX_EXTRA_MODES} more modes on these links "
-                "passes the check; check the arm's values")
+        return (f"no clamped_mass basis of up to {FIX_EXTRA_MODES} more modes on these links, or "
+                "on all of them, passes the check: raise the modes further (every family a mode "
+                "of the band couples into), or check the band (--sample-rate)")
     changes = ", ".join(f"{c['key']}: {{shape: {c['shape']}, modes: {c['modes']}}}"
                         for c in fix["changes"])
     return (f"fix: with {changes} every frequency of the band is within "
-            f"{100 * fix['worst_relative_error']:.2g} % of the converged basis's (the check allows "
+            f"{_percent(fix['worst_relative_error'])} of the converged basis's (the check allows "
             f"{100 * TOLERANCE:g} %)")

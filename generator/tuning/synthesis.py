@@ -151,8 +151,7 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
         raise CertificateError(
             f"{model.name} has {model.nj} joint(s) and its task {len(rows)} rows ({names}): a "
             "task-space controller moves at most one task row per joint, so no gains can hold it; "
-            f"give the spec a `task:` of at most {model.nj} row(s) the joints move (e.g. "
-            f"task: [{model.task.names[min(1, len(rows) - 1)]}])")
+            f"give the spec a `task:` of at most {model.nj} of the rows its joints move")
     trajectory = trajectory or motion.default_trajectory(model)
     theta0 = np.array(trajectory.start, dtype=float)
     grid = Grid(spec, model, sample_rate, motion.workspace_poses(model, trajectory),
