@@ -297,9 +297,11 @@ const char *canterbury_arm_status_string(int status);
    first elastic mode (4.31 Hz, joints free) / 5 bounds it at 5.415), damping ratio 1, mu =
    0.92; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid robot's task-space
    inertia at the start.
-   Certified: the sampled closed loop linearised at rest at 13 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.994332 (slowest decay 1.14 1/s, at theta
-   = (0.393, 1.37, 1.05) rad, payload x2).
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.994552
+   (slowest decay 1.09 1/s, at theta = (-0.486, 1.23, 0.114) rad, payload x0.5), its worst case
+   searched over the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad
+   (j2 in [0.585, 1.8], j3 in [-0.2, 1.25] rad; j1 = -0.393 (without gravity it does not change
+   the dynamics)) x payloads x0.5 to x2 (540 evaluations).
    Lambda = Kd^-1 Kp = 2.166 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */

@@ -304,9 +304,11 @@ const char *clamped_beam_status_string(int status);
    theta = (-0.3927) to (0.3927) rad: task bandwidth 9.924 rad/s (the first elastic mode (7.9
    Hz, joints free) / 5 bounds it at 9.924), damping ratio 1, mu = 0.3; Kp = w^2 Lambda_t, Kd =
    2 zeta w Lambda_t with Lambda_t the rigid robot's task-space inertia at the start.
-   Certified: the sampled closed loop linearised at rest at 10 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.971177 (slowest decay 5.85 1/s, at theta
-   = (-0.393) rad, payload x0.5).
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.971868
+   (slowest decay 5.71 1/s, at theta = (-0.393) rad, payload x0.5), its worst case searched over
+   the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad ( rad; j1 =
+   -0.393 (without gravity it does not change the dynamics)) x payloads x0.5 to x2 (258
+   evaluations).
    Lambda = Kd^-1 Kp = 4.962 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */

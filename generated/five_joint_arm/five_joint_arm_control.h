@@ -313,9 +313,12 @@ const char *five_joint_arm_status_string(int status);
    task bandwidth 1.144 rad/s (the first elastic mode (4.55 Hz, joints free) / 5 bounds it at
    5.719), damping ratio 1, mu = 0.8; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t
    the rigid robot's task-space inertia at the start.
-   Certified: the sampled closed loop linearised at rest at 25 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.997476 (slowest decay 0.505 1/s, at theta
-   = (-0.393, 0.585, 1.57, 1.57, 1.25) rad, payload x2).
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.997476
+   (slowest decay 0.505 1/s, at theta = (-0.393, 0.585, 1.57, 1.55, 1.25) rad, payload x2), its
+   worst case searched over the motion's path (joint quintic, 65 poses) and its joint box
+   widened by 0.2 rad (j2 in [0.585, 1.57], j3 in [0.585, 1.57], j4 in [0.585, 1.57], j5 in
+   [-0.2, 1.25] rad; j1 = -0.393 (without gravity it does not change the dynamics)) x payloads
+   x0.5 to x2 (412 evaluations).
    Lambda = Kd^-1 Kp = 0.5719 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
    The self-motion of this redundant arm is damped by Kn = (22.06, 12.87, 6.405, 3.771, 0.3683)

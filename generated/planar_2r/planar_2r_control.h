@@ -260,9 +260,11 @@ const char *planar_2r_status_string(int status);
    theta = (-0.3927, 0.7854) to (0.3927, 1.374) rad: task bandwidth 20 rad/s (w dt <= 0.1 at 200
    Hz bounds it at 20), damping ratio 1, mu = 0; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with
    Lambda_t the rigid robot's task-space inertia at the start.
-   Certified: the sampled closed loop linearised at rest at 13 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.980950 (slowest decay 3.85 1/s, at theta
-   = (0.593, 0.585) rad, payload x2).
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.980950
+   (slowest decay 3.85 1/s, at theta = (0.593, 0.585) rad, payload x2), its worst case searched
+   over the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad
+   (shoulder in [-0.631, 0.593], elbow in [0.585, 1.75] rad) x payloads x0.5 to x2 (352
+   evaluations).
    Lambda = Kd^-1 Kp = 10 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For another
    motion, rate or payload range, run `flexarm tune`.
 */

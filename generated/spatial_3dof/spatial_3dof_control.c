@@ -15,7 +15,7 @@ static const double spatial_3dof_default_Kd[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT] =
     14.36, -0.3449, -1.029, -0.3449, 13.67, 0.4262, -1.029, 0.4262, 13.3
 };
 static const double spatial_3dof_default_Lambda[SPATIAL_3DOF_NT * SPATIAL_3DOF_NT] = {
-    8.986318, 0.0, 0.0, 0.0, 8.986318, 0.0, 0.0, 0.0, 8.986318
+    8.986326, 0.0, 0.0, 0.0, 8.986326, 0.0, 0.0, 0.0, 8.986326
 };
 static const double spatial_3dof_default_Kn[SPATIAL_3DOF_NJ] = { 0.0, 0.0, 0.0 };
 #define SPATIAL_3DOF_DEFAULT_MU 0.5

@@ -339,9 +339,11 @@ const char *spatial_3dof_status_string(int status);
    (the first elastic mode (6.81 Hz, joints free) / 5 bounds it at 8.558), damping ratio 0.3, mu
    = 0.5; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid robot's task-space
    inertia at the start.
-   Certified: the sampled closed loop linearised at rest at 17 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.998383 (slowest decay 0.324 1/s, at theta
-   = (0.593, -1.41, 1.86) rad, payload x2).
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.998454
+   (slowest decay 0.309 1/s, at theta = (0.59, -1.41, 1.86) rad, payload x1.4691), its worst
+   case searched over the motion's path (task quintic, 65 poses) and its joint box widened by
+   0.2 rad (j1 in [-0.593, 0.593], j2 in [-1.41, -0.585], j3 in [0.978, 1.86] rad) x payloads
+   x0.5 to x2 (455 evaluations).
    Lambda = Kd^-1 Kp = 8.986 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */

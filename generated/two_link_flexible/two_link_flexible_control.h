@@ -305,9 +305,11 @@ const char *two_link_flexible_status_string(int status);
    elastic mode (6.73 Hz, joints free) / 5 bounds it at 8.455), damping ratio 1, mu = 0; Kp =
    w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid robot's task-space inertia at
    the start.
-   Certified: the sampled closed loop linearised at rest at 11 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.994223 (slowest decay 1.16 1/s, at theta
-   = (-0.393, 0.585) rad, payload x2).
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.994299
+   (slowest decay 1.14 1/s, at theta = (-0.393, 0.585) rad, payload x1.65648), its worst case
+   searched over the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad
+   (j2 in [0.585, 1.73] rad; j1 = -0.393 (without gravity it does not change the dynamics)) x
+   payloads x0.5 to x2 (525 evaluations).
    Lambda = Kd^-1 Kp = 2.663 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */

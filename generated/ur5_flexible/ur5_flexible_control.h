@@ -328,13 +328,17 @@ const char *ur5_flexible_status_string(int status);
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
    theta = (-0.3927, -0.7854, 1.571, 1.571, 1.571, 1.571) to (0.3927, -1.178, 1.178, 1.178,
-   1.178, 1.178) rad: task bandwidth 8 rad/s (w dt <= 0.1 at 200 Hz bounds it at 20), damping
-   ratio 0.7, mu = 0.92; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid
+   1.178, 1.178) rad: task bandwidth 6 rad/s (w dt <= 0.1 at 200 Hz bounds it at 20), damping
+   ratio 0.7, mu = 0.9; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid
    robot's task-space inertia at the start.
-   Certified: the sampled closed loop linearised at rest at 25 poses of that motion's workspace
-   x payloads x0.5 to x2 has spectral radius at most 0.998475 (slowest decay 0.305 1/s, at theta
-   = (0.162, -1.17, 1.01, 0.991, 1.62, 1.7) rad, payload x0.5).
-   Lambda = Kd^-1 Kp = 5.714 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.999076
+   (slowest decay 0.185 1/s, at theta = (0.593, -1.33, 1, 0.978, 1.77, 1.02) rad, payload
+   x0.806526), its worst case searched over the motion's path (task quintic, 65 poses) and its
+   joint box widened by 0.2 rad (shoulder_pan_joint in [-0.593, 0.593], shoulder_lift_joint in
+   [-1.39, -0.585], elbow_joint in [0.978, 1.81], wrist_1_joint in [0.978, 1.77], wrist_2_joint
+   in [0.978, 1.77], wrist_3_joint in [0.978, 1.77] rad) x payloads x0.5 to x2 (509
+   evaluations).
+   Lambda = Kd^-1 Kp = 4.286 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */
 void ur5_flexible_control_default_params(ur5_flexible_control_params *p);

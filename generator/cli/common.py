@@ -82,6 +82,27 @@ def warn(args, lines):
             print(line, file=sys.stderr)
 
 
+def add_region_flags(parser):
+    """--region and --margin: the region a controller's certificate claims (tuning.search)."""
+    parser.add_argument("--region", choices=("box", "path"), default="box",
+                        help="the region the certificate claims: the motion's path and its joint "
+                        "box widened by --margin (box, the default), or the path alone")
+    parser.add_argument("--margin", default="0.2", metavar="RAD",
+                        help="how far the joint box reaches beyond the motion's joint range on "
+                        "every side, rad (default 0.2)")
+
+
+def parse_margin(text) -> float:
+    """--margin's value: a finite angle in [0, pi] rad."""
+    try:
+        margin = float(text)
+    except ValueError:
+        raise UsageError(f"--margin: expected an angle in rad, got {text!r}") from None
+    if not (math.isfinite(margin) and 0.0 <= margin <= math.pi):
+        raise UsageError(f"--margin: need 0 <= RAD <= pi (3.14159), got {text!r}")
+    return margin
+
+
 def spec_warnings(args, spec):
     """The warnings the loader found in `spec` (file:line: warning: key: message)."""
     warn(args, spec.warnings)

@@ -6,8 +6,8 @@ import json
 import math
 import sys
 
-from .common import (EXIT_OK, UsageError, add_verbose, basis_warnings, check_output_files,
-                     progress, spec_warnings)
+from .common import (EXIT_OK, UsageError, add_region_flags, add_verbose, basis_warnings,
+                     check_output_files, parse_margin, progress, spec_warnings, warn)
 
 
 def register(subparsers):
@@ -24,6 +24,7 @@ def register(subparsers):
     tune.add_argument("--scenario", metavar="S.yaml",
                       help="keep this scenario's trajectory, sensing and duration (default: the "
                       "paper's motion, generalised to the arm)")
+    add_region_flags(tune)
     tune.add_argument("-o", "--output", metavar="SCENARIO.yaml", help="write the tuned scenario")
     tune.add_argument("--json", metavar="OUT.json", help="write the gains and the certificate as JSON")
     add_verbose(tune)
@@ -46,11 +47,12 @@ def run(args) -> int:
     from ..errors import FlexarmError
     from ..outputs import write_output_file
     from ..spec.scenario import check_against_model, load_scenario
-    from ..tuning.report import passivity_report, scenario_text, tune_report
+    from ..tuning.report import passivity_report, scenario_text, settle_warning, tune_report
     from ..tuning.motion import default_trajectory
     from ..tuning.synthesis import NoCertifiedGains, tune
 
     payload_range = parse_payload_range(args.payload_range)
+    margin = parse_margin(args.margin)
     if args.sample_rate is not None and not (math.isfinite(args.sample_rate) and 0.1 <= args.sample_rate <= 1e5):
         raise UsageError(f"--sample-rate: need a rate in 0.1 .. 100000 Hz, got {args.sample_rate}")
     check_output_files({"-o": args.output, "--json": args.json}, inputs=[args.spec, args.scenario])
@@ -73,15 +75,21 @@ def run(args) -> int:
     try:
         tuned = tune(spec, model, rate, args.mode, payload_range,
                      trajectory=base.trajectory if base is not None else None, progress=stages.stage,
-                     sensing=base.sensing if base is not None else None)
+                     sensing=base.sensing if base is not None else None, region=args.region,
+                     margin=margin)
     except NoCertifiedGains as exc:
-        raise FlexarmError(f"{exc}{_faster_rate_hint(spec, model, rate, args.mode, payload_range, base)}") from None
+        hint = _faster_rate_hint(spec, model, rate, args.mode, payload_range, base, args.region, margin)
+        raise FlexarmError(f"{exc}{hint}") from None
+    settling = settle_warning(tuned, base)
+    if settling:
+        warn(args, [f"{args.scenario}: warning: settle_time: {settling}"])
     passivity = passivity_report(spec, model, tuned.trajectory.start, tuned.gains.mu, payload_range)
     name = f"{model.name}_tuned_{args.mode}"
     if args.output:
         write_output_file(args.output, scenario_text(model, tuned, name, base).encode(), "-o")
         stages.stage(f"wrote {args.output}")
     report = tune_report(model, tuned, passivity, base.sensing if base is not None else None)
+    report["settle_warning"] = settling
     if args.json:
         write_output_file(args.json, (json.dumps(report, indent=2) + "\n").encode(), "--json")
         stages.stage(f"wrote {args.json}")
@@ -91,14 +99,14 @@ def run(args) -> int:
     return EXIT_OK
 
 
-def _faster_rate_hint(spec, model, rate, mode, payload_range, base) -> str:
+def _faster_rate_hint(spec, model, rate, mode, payload_range, base, region, margin) -> str:
     """Where the search fails at `rate`, the first of 2, 5 and 10 times it at which it succeeds."""
     from ..tuning.synthesis import NoCertifiedGains, tune
     for factor in (2, 5, 10):
         try:
             tune(spec, model, factor * rate, mode, payload_range,
                  trajectory=base.trajectory if base is not None else None,
-                 sensing=base.sensing if base is not None else None)
+                 sensing=base.sensing if base is not None else None, region=region, margin=margin)
         except NoCertifiedGains:
             continue
         return f" (at {factor * rate:g} Hz gains certify: --sample-rate {factor * rate:g})"
@@ -125,10 +133,10 @@ def format_tune(model, tuned, passivity, leaves_out=()) -> str:
         lines += _gain_lines("Kp", g.Kp, "") + _gain_lines("Kd", g.Kd, "")
         lines.append(f"  units by task row: {gain_units(model)}")
     lines += [f"  certified: largest spectral radius {cert.max_spectral_radius:.6f} < 1 over "
-              f"{len(cert.poses)} poses of the motion's workspace x payloads "
-              f"x{', x'.join(f'{s:g}' for s in cert.payload_scales)} (slowest decay "
-              f"{cert.decay_rate:.3g} 1/s at theta = ({', '.join(f'{v:.3g}' for v in pose)}) rad, "
-              f"payload x{scale:g}; the fastest candidate's {tuned.fastest_decay:.3g} 1/s)",
+              f"{cert.region.words()} (slowest decay {cert.decay_rate:.3g} 1/s at theta = "
+              f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}; the fastest "
+              f"screened candidate's {tuned.fastest_decay:.3g} 1/s)",
+              f"  searched: {cert.method['words']}",
               f"  {passivity['verdict']}"]
     lines[-1:-1] = [f"  the certificate leaves out: {item}" for item in leaves_out]
     if passivity["deficit"] is not None:

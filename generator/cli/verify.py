@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import json
 
-from .common import (EXIT_FAILURE, EXIT_OK, add_verbose, parse_pose, pose_warnings, progress,
-                     spec_warnings)
+from .common import (EXIT_FAILURE, EXIT_OK, add_region_flags, add_verbose, parse_margin, parse_pose,
+                     pose_warnings, progress, spec_warnings)
 
 
 def register(subparsers):
@@ -15,6 +15,7 @@ def register(subparsers):
                         "a leading minus")
     verify.add_argument("--scenario", metavar="S.yaml", help="certify this scenario's controller "
                         "(default: the emitted defaults on the default motion)")
+    add_region_flags(verify)
     verify.add_argument("--json", action="store_true", help="print the report as one JSON object")
     add_verbose(verify)
     verify.set_defaults(run=run)
@@ -26,6 +27,7 @@ def run(args) -> int:
     from ..spec.scenario import check_against_model, load_scenario
     from ..verify.checks import verify
 
+    margin = parse_margin(args.margin)
     stages = progress(args)
     spec = load_spec(args.spec)
     stages.stage(f"loaded {args.spec}")
@@ -37,7 +39,7 @@ def run(args) -> int:
         scenario = load_scenario(args.scenario)
         model = derive(spec)
         check_against_model(scenario, model, len(model.task.rows))
-    report = verify(spec, theta, scenario=scenario)
+    report = verify(spec, theta, scenario=scenario, region=args.region, margin=margin)
     stages.stage(f"verified {report['name']}: " + ("passed" if report["passed"] else "FAILED"))
     if args.json:
         print(json.dumps(report, indent=2))
@@ -92,6 +94,8 @@ def _controller_lines(c) -> list:
                 (">= 1: NOT certified" if not cert["undamped_self_motion"] else
                  "; NOT certified: the redundant arm's self-motion is undamped (no null_damping), it drifts"))
              + f" (worst at theta = ({worst}) rad, payload x{cert['worst_payload_scale']:g})",
+             f"    region: {cert['region']['words']}",
+             f"    searched: {cert['method']['words']}; the path and the corners:",
              "    pose (rad)" + " " * 22 + "".join(f"{'payload x' + format(s, 'g'):>14s}" for s in scales)]
     for pose, row in zip(cert["poses"], cert["spectral_radii"]):
         label = "(" + ", ".join(f"{v:.3g}" for v in pose) + ")"

@@ -1,5 +1,7 @@
 """The stability certificate of a controller on an arm: its sampled-data closed loop, linearised
-about rest, at a grid of poses and payloads; certified when every spectral radius is below 1.
+about rest at a pose and a payload (grid_point, spectral_radius); certified over a region when
+the largest spectral radius there is below 1. The region and the search for its worst case are
+search.py's; a Grid is the table of points a synthesis screens its candidates on.
 
 At rest at joint angles theta0 (q0 = (theta0, 0), qd = 0, the desired point held there) the plant
 linearises to
@@ -50,7 +52,6 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import FlexarmError
-from ..model import derive
 from ..model.analysis import resting_deflection, rigid_pose
 from ..reproducible import MP, matrix, mpf, to_array, to_float
 
@@ -92,28 +93,38 @@ class Gains:
 @dataclass
 class Certificate:
     """The spectral radius of the linearised sampled-data closed loop at every pose and payload
-    scale (radii[pose][payload]); certified when the largest is below 1."""
+    scale of a table (radii[pose][payload]) and, where a search went beyond it (search.py), its
+    worst point there; certified when the largest is below 1. region and method: what a search
+    covered and how (None for a table alone)."""
     radii: list
     poses: list
     payload_scales: list
     sample_rate: float
     marginal_modes: int = 0          # eigenvalues at 1 left out (self-motion, unseen estimates)
     undamped_self_motion: bool = False   # a redundant arm without null_damping: it drifts
+    beyond_table: tuple = None       # (pose, payload scale, radius): the worst point off the table
+    region: object = None            # search.Region
+    method: dict = None              # search's counts and words
 
     @property
     def max_spectral_radius(self) -> float:
-        return float(max(max(row) for row in self.radii))
+        table = max((max(row) for row in self.radii), default=0.0)
+        return float(max(table, self.beyond_table[2]) if self.beyond_table else table)
 
     @property
     def certified(self) -> bool:
-        return self.max_spectral_radius < 1.0 and not self.undamped_self_motion
+        complete = self.method is None or self.method.get("complete", True)
+        return self.max_spectral_radius < 1.0 and not self.undamped_self_motion and complete
 
     @property
     def worst(self):
-        """(pose, payload scale) of the largest spectral radius."""
-        i, j = max(((i, j) for i in range(len(self.poses)) for j in range(len(self.payload_scales))),
-                   key=lambda ij: self.radii[ij[0]][ij[1]])
-        return self.poses[i], self.payload_scales[j]
+        """(pose, payload scale) of the largest spectral radius (the table's first on a tie)."""
+        cells = [(i, j) for i in range(len(self.poses)) for j in range(len(self.payload_scales))]
+        if cells:
+            i, j = max(cells, key=lambda ij: self.radii[ij[0]][ij[1]])
+            if not self.beyond_table or self.radii[i][j] >= self.beyond_table[2]:
+                return self.poses[i], self.payload_scales[j]
+        return self.beyond_table[0], self.beyond_table[1]
 
     @property
     def decay_rate(self) -> float:
@@ -136,7 +147,9 @@ class Certificate:
                 "payload_scales": [float(s) for s in self.payload_scales],
                 "spectral_radii": [[float(r) for r in row] for row in self.radii],
                 "marginal_modes": self.marginal_modes,
-                "undamped_self_motion": self.undamped_self_motion}
+                "undamped_self_motion": self.undamped_self_motion,
+                "region": self.region.as_dict() if self.region is not None else None,
+                "method": self.method}
 
 
 @dataclass(frozen=True)
@@ -499,43 +512,80 @@ def spectral_radius(point: GridPoint, gains: Gains) -> float:
     return canonical_radius(worst)
 
 
-class Grid:
-    """The grid points of a certificate (poses x payload scales), built once and shared by every
-    candidate the synthesis tries."""
+class Linearisation:
+    """grid_point of the controller `model` in `mode` at any pose and payload scale, on the plant
+    of that scale (plants.PayloadFamily), each point built once and shared by every candidate
+    gain a synthesis or a search tries."""
 
-    def __init__(self, spec, model, sample_rate, poses, payload_scales, mode, sensing=None):
-        from ..spec.variants import plant_variant
+    def __init__(self, spec, model, sample_rate, mode, sensing=None):
+        self.spec, self.model, self.mode = spec, model, mode
         self.sample_rate = float(sample_rate)
+        self.rate_filter = rate_filter_of(sensing, self.sample_rate)
+        self._family = None
+        self._points = {}
+
+    def plant(self, scale):
+        """The plant at payload `scale` (the model itself at 1)."""
+        from .plants import PayloadFamily
+        if scale == 1.0:
+            return self.model
+        if self._family is None:
+            self._family = PayloadFamily(self.spec, self.model)
+        return self._family.at(scale)
+
+    def point(self, theta, scale) -> GridPoint:
+        theta = np.asarray(theta, dtype=float)
+        key = (theta.tobytes(), float(scale))
+        if key not in self._points:
+            self._points[key] = grid_point(self.model, self.plant(float(scale)), theta, scale,
+                                           1.0 / self.sample_rate, self.mode, self.rate_filter)
+        return self._points[key]
+
+
+class Grid:
+    """A table of points (poses x payload scales) and points added beyond it (add): what a
+    synthesis screens its candidates on before it searches the chosen one's worst case."""
+
+    def __init__(self, spec, model, sample_rate, poses, payload_scales, mode, sensing=None,
+                 linearisation=None):
+        self.linearisation = linearisation or Linearisation(spec, model, sample_rate, mode, sensing)
+        self.sample_rate = self.linearisation.sample_rate
         self.poses = [np.asarray(p, dtype=float) for p in poses]
         self.payload_scales = [float(s) for s in payload_scales]
-        dt = 1.0 / self.sample_rate
-        self.rate_filter = rate_filter_of(sensing, self.sample_rate)
-        self.points = []          # [pose][payload]
-        plants = {s: model if s == 1.0 else derive(plant_variant(spec, s, name=spec.name))
-                  for s in self.payload_scales}
-        self.plants = list(plants.values())
-        for theta in self.poses:
-            self.points.append([grid_point(model, plants[s], theta, s, dt, mode, self.rate_filter)
-                                for s in self.payload_scales])
         if not self.poses:
             raise CertificateError("no pose of the motion's workspace is regular (every one is a "
                                    "kinematic singularity of the task)")
+        self.points = [[self.linearisation.point(theta, s) for s in self.payload_scales]
+                       for theta in self.poses]
+        self.plants = [self.linearisation.plant(s) for s in self.payload_scales]
+        self.extra = []           # GridPoints beyond the table
+
+    def add(self, theta, payload_scale):
+        """Screen every later candidate at this point too (a search's worst)."""
+        self.extra.append(self.linearisation.point(theta, payload_scale))
 
     def certify(self, gains: Gains, stop_above=None) -> Certificate | None:
-        """The certificate of `gains`; None as soon as one radius exceeds stop_above (a search
-        that only wants candidates better than one it has)."""
+        """The certificate of `gains` on the table and the added points; None as soon as one
+        radius exceeds stop_above (a search that only wants candidates better than one it has)."""
         radii = []
         point = self.points[0][0]
         undamped = bool(point.self_motion and not np.any(gains.Kn))
         for row in self.points:
             radii.append([])
-            for point in row:
-                rho = spectral_radius(point, gains)
+            for p in row:
+                rho = spectral_radius(p, gains)
                 if stop_above is not None and rho > stop_above:
                     return None
                 radii[-1].append(rho)
+        beyond = None
+        for p in self.extra:
+            rho = spectral_radius(p, gains)
+            if stop_above is not None and rho > stop_above:
+                return None
+            if beyond is None or rho > beyond[2]:
+                beyond = (list(map(float, p.theta)), p.payload_scale, rho)
         return Certificate(radii, [list(map(float, p)) for p in self.poses], list(self.payload_scales),
-                           self.sample_rate, marginal_count(point, gains), undamped)
+                           self.sample_rate, marginal_count(point, gains), undamped, beyond)
 
 
 def limits(model, mode, sensing=None) -> list:

@@ -111,10 +111,10 @@ def controller_defaults(spec, model) -> ControllerDefaults:
         f"{tuned.omega:.4g} rad/s ({tuned.bound_reason} bounds it at {tuned.bandwidth_bound:.4g}), "
         f"damping ratio {tuned.zeta:g}, mu = {g.mu:g}; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t "
         "with Lambda_t the rigid robot's task-space inertia at the start.",
-        f"Certified: the sampled closed loop linearised at rest at {len(cert.poses)} poses of that "
-        f"motion's workspace x payloads x{lo:g} to x{hi:g} has spectral radius at most "
+        f"Certified: the sampled closed loop linearised at rest has spectral radius at most "
         f"{cert.max_spectral_radius:.6f} (slowest decay {cert.decay_rate:.3g} 1/s, at theta = "
-        f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}).",
+        f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}), its worst case "
+        f"searched over {cert.region.words()} ({cert.method['evaluations']} evaluations).",
         f"Lambda = Kd^-1 Kp = {lam:.4g} I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For "
         "another motion, rate or payload range, run `flexarm tune`.")
     Kn = tuple(float(v) for v in g.Kn) if g.Kn.size else tuple([0.0] * model.nj)

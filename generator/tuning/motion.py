@@ -83,14 +83,25 @@ def joint_path(model, trajectory: TrajectorySpec, samples=PATH_SAMPLES) -> list:
     return path
 
 
-def workspace_poses(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, seed=0) -> list:
-    """The certificate's poses: the motion's start, end and path, and the corners of its joint
-    range widened by `margin` (random points of that box when it has more than MAX_CORNERS corners).
-    Without gravity theta_1 does not change a planar arm's dynamics and stays at the start's."""
-    path = joint_path(model, trajectory)
+def workspace_box(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, path=None):
+    """(lo, hi, free): the motion's joint range widened by `margin` on every side, and the joints
+    it varies; without gravity a turn of the first joint turns the whole arm rigidly and changes
+    none of its dynamics, and theta_1 is held at the start's value (lo = hi there)."""
+    path = joint_path(model, trajectory) if path is None else path
+    start = np.array(trajectory.start, float)
     lo = np.min(path, axis=0) - margin
     hi = np.max(path, axis=0) + margin
     free = list(range(model.nj)) if model.spec.has_gravity else list(range(1, model.nj))
+    held = [k for k in range(model.nj) if k not in free]
+    lo[held] = hi[held] = start[held]
+    return lo, hi, free
+
+
+def workspace_poses(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, seed=0) -> list:
+    """A table of the motion's workspace: its start, end and path, and the corners of its joint
+    box (workspace_box; random points of the box when it has more than MAX_CORNERS corners)."""
+    path = joint_path(model, trajectory)
+    lo, hi, free = workspace_box(model, trajectory, margin, path)
     poses = list(path)
     base = np.array(trajectory.start, float)
     if 2 ** len(free) <= MAX_CORNERS:
@@ -104,10 +115,10 @@ def workspace_poses(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, 
             theta = base.copy()
             theta[free] = rng.uniform(lo[free], hi[free])
             poses.append(theta)
-    return [p for p in poses if _regular(model, p)]
+    return [p for p in poses if regular(model, p)]
 
 
-def _regular(model, theta, condition_limit=1e6) -> bool:
+def regular(model, theta, condition_limit=1e6) -> bool:
     """A pose where the task Jacobian is invertible (the controllers need J_t^-1 there)."""
     J = model.numeric().jacobians(np.concatenate([theta, np.zeros(model.ne)]))[0][list(model.task.rows)]
-    return bool(np.linalg.cond(J) < condition_limit)
+    return bool(np.all(np.isfinite(J)) and np.linalg.cond(J) < condition_limit)

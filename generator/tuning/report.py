@@ -42,6 +42,29 @@ def passivity_report(spec, model, theta, mu, payload_range) -> dict:
             "deficit": deficits, "passive": worst == 0.0, "verdict": words}
 
 
+def needed_settle_time(cert) -> float:
+    """s after the move for the slowest certified mode to shrink 1000-fold: ln(1000) / its decay."""
+    return SETTLE_DECAYS / cert.decay_rate if cert.decay_rate > 0 else math.inf
+
+
+def settle_warning(tuned, base):
+    """Where a given scenario's settle_time (or its rest after the move) is shorter than the
+    certified decay needs, that in words; None where it is long enough."""
+    if base is None:
+        return None
+    needed = needed_settle_time(tuned.certificate)
+    tr = base.trajectory
+    rest = base.duration - (tr.move_time * tr.moves + tr.rest_time * (tr.moves - 1))
+    judged = min(base.settle_time, rest)
+    if judged >= needed:
+        return None
+    return (f"the scenario judges the settling {judged:g} s after the move (settle_time "
+            f"{base.settle_time:g} s, duration {base.duration:g} s), but what certifies decays at "
+            f"{tuned.certificate.decay_rate:.3g} 1/s at its slowest: an error shrinks 1000-fold only "
+            f"after {needed:.3g} s; the run may read as not settled (lengthen settle_time and "
+            "duration, or raise --sample-rate)")
+
+
 def _number(x: float) -> str:
     """A gain as typed: the rounded value's shortest form."""
     return repr(float(x)) if x != int(x) or abs(x) >= 1e15 else f"{int(x)}.0"
@@ -84,7 +107,7 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
         integrator = base.integrator
     else:
         # the slowest certified mode shrinks 1000-fold by the settle time; one more second to judge
-        settle_time = max(1.0, round(SETTLE_DECAYS / cert.decay_rate, 1))
+        settle_time = max(1.0, round(needed_settle_time(cert), 1))
         rest = max(SETTLE_TIME, settle_time + 1.0)
         duration = round(tr.move_time * tr.moves + tr.rest_time * (tr.moves - 1) + rest, 1)
         substeps = substeps_for(model, np.array(tr.start, float), tuned.sample_rate)
@@ -93,11 +116,10 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
         f"# Tuned by `flexarm tune` for {model.name} at {tuned.sample_rate:g} Hz: task bandwidth "
         f"{tuned.omega:.4g} rad/s (at most {tuned.bandwidth_bound:.4g}: {tuned.bound_reason}), "
         f"damping ratio {tuned.zeta:g}, mu = {g.mu:g}.",
-        f"# Certificate: the sampled closed loop linearised at rest at {len(cert.poses)} poses over "
-        f"the motion's workspace x payloads x{', x'.join(f'{s:g}' for s in cert.payload_scales)}: "
-        f"largest spectral radius {cert.max_spectral_radius:.6f} (< 1: certified), slowest decay "
-        f"{cert.decay_rate:.3g} 1/s, at theta = ({', '.join(f'{v:.3g}' for v in pose)}) rad, payload "
-        f"x{scale:g}.",
+        f"# Certificate: the sampled closed loop linearised at rest, its worst case searched over "
+        f"{cert.region.words()} ({cert.method['words']}): largest spectral radius "
+        f"{cert.max_spectral_radius:.6f} (< 1: certified), slowest decay {cert.decay_rate:.3g} 1/s, "
+        f"at theta = ({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}.",
         f"# Gains are matrices over the task rows ({gain_units(model)}).",
         f"name: {name}",
         f"duration: {duration:g}",

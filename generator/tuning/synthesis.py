@@ -8,16 +8,18 @@
    by PLACEMENT ("well below" it), w dt at most NYQUIST_FRACTION, and, where the spec gives
    `torque_limit`s, small enough that a task error of ERROR_FOR_LIMIT asks no joint for more
    than its limit. Candidates span BANDWIDTH_FRACTIONS of that bound.
-3. Decay: every candidate (w, zeta, mu in [0, 1)) is certified over the grid of poses over the
-   motion's workspace (motion.py) x payloads over the range (certificate.py); its worst decay rate
-   is -ln(max spectral radius) x the sample rate. The worst-case decay is flat in mu near its
+3. Decay: every candidate (w, zeta, mu in [0, 1)) is screened on a table of poses of the
+   region (search.screening_poses) x payloads over the range (certificate.Grid); its worst decay
+   rate there is -ln(max spectral radius) x the sample rate. The worst-case decay is flat in mu near its
    best, while the tip's tracking error is not (the mu-tip output leaves (1 - mu) of the
    deflection uncontrolled): among the candidates within DECAY_SLACK of the fastest worst-case
    decay the most tip-like one (largest mu) is taken, the fastest of those. mu >= 1 is not
    passive even when the payload dominates, mu = 0 leaves the modes undamped by the feedback: the
    grid spans [0, 1).
-4. Round: gains to GAIN_DIGITS significant digits (what a user reads and types) and certify the
-   rounded gains themselves.
+4. Round: gains to GAIN_DIGITS significant digits (what a user reads and types); the chosen
+   rounded gains are certified by the worst-case search over the whole region (search.py). Where
+   the search finds them unstable, its worst point joins the table and the choice is made again
+   (SEARCH_ROUNDS at most): the certificate reported is always the search's, never the table's.
 Reproducible on every machine (docs/commands/generate.md): the gains are the rounded products of the
 bandwidth bound and the task-space inertia, both computed in MP (flexarm.reproducible); the
 choice among candidates compares spectral radii rounded canonically (certificate.py), the
@@ -39,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..reproducible import MP, matmul, mpf, to_float
-from . import motion
-from .certificate import Certificate, CertificateError, Gains, Grid, task_inertia
+from . import motion, search
+from .certificate import Certificate, CertificateError, Gains, Grid, Linearisation, task_inertia
 
 MUS = (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.92, 0.95, 0.97, 0.98)
 ZETAS = (0.3, 0.5, 0.7, 1.0)
@@ -54,6 +56,7 @@ DEFAULT_PAYLOAD_RANGE = (0.5, 2.0)
 NULL_DAMPINGS = (0.05, 0.1, 0.2, 0.5)   # x w_max M_tt,ii, a redundant arm's (0 would let it drift)
 DECAY_SLACK = 0.5          # candidates whose worst decay is at least half the fastest one
 ADAPTATION_SPEED = 1.0     # 1/s: an estimate's rate of change, relative to its own size
+SEARCH_ROUNDS = 5          # choose, search the chosen gains' worst case, screen there too: at most
 
 
 class NoCertifiedGains(Exception):
@@ -141,10 +144,11 @@ def shaped_gains(mode, mu, omega, zeta, L, Kn=None) -> Gains:
 
 
 def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_RANGE,
-         trajectory=None, progress=None, sensing=None) -> Tuned:
+         trajectory=None, progress=None, sensing=None, region="box",
+         margin=motion.WORKSPACE_MARGIN) -> Tuned:
     """The gains of the module docstring for `spec` (derived as `model`) at `sample_rate` Hz,
-    certified over the workspace of `trajectory` (default: motion.default_trajectory) with the
-    scenario's `sensing` (None: ideal)."""
+    certified over the `region` ("box" or "path", search.Region) of `trajectory` (default:
+    motion.default_trajectory) with the scenario's `sensing` (None: ideal)."""
     rows = model.task.rows
     if len(rows) > model.nj:
         names = ", ".join(model.task.names)
@@ -154,8 +158,10 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
             f"give the spec a `task:` of at most {model.nj} of the rows its joints move")
     trajectory = trajectory or motion.default_trajectory(model)
     theta0 = np.array(trajectory.start, dtype=float)
-    grid = Grid(spec, model, sample_rate, motion.workspace_poses(model, trajectory),
-                payload_scales(payload_range), mode, sensing)
+    lin = Linearisation(spec, model, sample_rate, mode, sensing)
+    claimed = search.region_of(model, trajectory, payload_range, region, margin)
+    grid = Grid(spec, model, sample_rate, search.screening_poses(model, claimed),
+                payload_scales(payload_range), mode, linearisation=lin)
     if progress:
         progress(f"linearised the sampled plant at {len(grid.poses)} poses x "
                  f"{len(grid.payload_scales)} payloads")
@@ -164,6 +170,44 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
     redundant = len(model.task.rows) < model.nj
     inertia = np.diag(model.numeric().rigid_mass_matrix(theta0))
     dampings = [c * top * inertia for c in NULL_DAMPINGS] if redundant else [None]
+    Gamma = adaptation_gains(model, theta0) if mode == "adaptive" else None
+    tried = 0
+    for _ in range(SEARCH_ROUNDS):
+        certified, count = _screen(grid, mode, model, top, L, dampings)
+        tried += count
+        if not certified:
+            break
+        fastest = max(c[0].decay_rate for c in certified)
+        near = [c for c in certified if c[0].decay_rate >= DECAY_SLACK * fastest]
+        screened, g, omega, zeta = max(near, key=lambda c: (c[1].mu, c[0].decay_rate))
+        if Gamma is not None:   # the estimates are loop states where gravity moves them
+            g = dataclasses.replace(g, Gamma=Gamma)
+        cert = search.worst_case(lin, g, claimed)
+        if progress:
+            progress(f"searched the worst case of the chosen gains: {cert.method['evaluations']} "
+                     f"evaluations, largest spectral radius {cert.max_spectral_radius:.6f}")
+        if cert.certified:
+            return Tuned(g, omega, zeta, top, reason, cert, float(sample_rate), tuple(payload_range),
+                         trajectory, Gamma, tried, fastest)
+        # the screening table missed where the chosen gains fail: screen every candidate there too
+        pose, scale = cert.worst
+        grid.add(pose, scale)
+    else:
+        raise NoCertifiedGains(
+            f"on {model.name} at {sample_rate:g} Hz the search found each of {SEARCH_ROUNDS} chosen "
+            f"gains unstable somewhere in {claimed.words(model.joint_names)} (the last at theta = "
+            f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}, spectral radius "
+            f"{cert.max_spectral_radius:.6f}): try a higher --sample-rate, a narrower "
+            "--payload-range or --region path")
+    raise NoCertifiedGains(
+        f"no gains of the search certify on {model.name} at {sample_rate:g} Hz over payloads "
+        f"x{payload_range[0]:g} to x{payload_range[1]:g}: try a higher --sample-rate or a "
+        "narrower --payload-range")
+
+
+def _screen(grid, mode, model, top, L, dampings):
+    """(certified candidates as (certificate, gains, w, zeta), candidates tried) on the screening
+    table: a candidate slower than DECAY_SLACK x the fastest so far is dropped at once."""
     certified, tried, bar = [], 0, 1.0
     for fraction in BANDWIDTH_FRACTIONS:
         for zeta in (ADAPTIVE_ZETAS if mode == "adaptive" else ZETAS):
@@ -171,30 +215,12 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
                 for Kn in dampings:
                     tried += 1
                     g = rounded(shaped_gains(mode, mu, fraction * top, zeta, L, Kn))
-                    # a candidate slower than DECAY_SLACK x the fastest so far can never be chosen
                     cert = grid.certify(g, stop_above=bar)
                     if cert is not None and cert.certified:
                         certified.append((cert, g, fraction * top, zeta))
                         slack = MP.power(mpf(cert.max_spectral_radius), mpf(DECAY_SLACK))
                         bar = min(bar, to_float(slack))
-    if not certified:
-        raise NoCertifiedGains(
-            f"no gains of the search certify on {model.name} at {sample_rate:g} Hz over payloads "
-            f"x{payload_range[0]:g} to x{payload_range[1]:g}: try a higher --sample-rate or a "
-            "narrower --payload-range")
-    fastest = max(c[0].decay_rate for c in certified)
-    near = [c for c in certified if c[0].decay_rate >= DECAY_SLACK * fastest]
-    cert, g, omega, zeta = max(near, key=lambda c: (c[1].mu, c[0].decay_rate))
-    Gamma = adaptation_gains(model, theta0) if mode == "adaptive" else None
-    if Gamma is not None:   # the estimates are loop states where gravity moves them: certify with them
-        g = dataclasses.replace(g, Gamma=Gamma)
-        cert = grid.certify(g)
-        if not cert.certified:
-            raise NoCertifiedGains(
-                f"the adaptive gains of {model.name} certify with the estimates held but not with "
-                f"their adaptation (largest spectral radius {cert.max_spectral_radius:.6f})")
-    return Tuned(g, omega, zeta, top, reason, cert, float(sample_rate), tuple(payload_range),
-                 trajectory, Gamma, tried, fastest)
+    return certified, tried
 
 
 def adaptation_gains(model, theta, speed=ADAPTATION_SPEED):

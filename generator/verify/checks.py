@@ -263,9 +263,9 @@ def check_pose(model, theta):
                            "(J_theta is not invertible there): pick another --pose")
 
 
-def verify(spec, theta, directory=None, scenario=None) -> dict:
+def verify(spec, theta, directory=None, scenario=None, region="box", margin=None) -> dict:
     """Every check of the module docstring, and the controller's of verify/controller.py (the
-    scenario's gains, or the emitted defaults without one)."""
+    scenario's gains, or the emitted defaults without one, certified over `region`)."""
     from .controller import controller_certificate, mode_convergence
     model = derive(spec)
     check_pose(model, np.asarray(theta, float))
@@ -281,7 +281,7 @@ def verify(spec, theta, directory=None, scenario=None) -> dict:
             "storage_identity": storage_identity(b, theta=np.asarray(theta, float)),
         }
     report["passivity_deficit"] = passivity_table(spec, np.asarray(theta, float))
-    report["controller"] = controller_certificate(spec, model, scenario)
+    report["controller"] = controller_certificate(spec, model, scenario, region=region, margin=margin)
     report["mode_convergence"] = mode_convergence(spec, model, np.asarray(theta, float))
     report["passed"] = bool(all(report[k]["passed"] for k in ("codegen", "mass_matrix", "energy_balance"))
                             and report["controller"]["passed"] is not False

@@ -1,8 +1,8 @@
 """`flexarm verify`'s checks of the controller and of the discretisation:
 
-* the certificate of a scenario's gains (or the emitted defaults): the spectral radius of the
-  sampled closed loop linearised at rest over the motion's workspace and the payload range
-  (flexarm.tuning.certificate);
+* the certificate of a scenario's gains (or the emitted defaults): the largest spectral radius of
+  the sampled closed loop linearised at rest, searched over the motion's region and the payload
+  range (flexarm.tuning.certificate, flexarm.tuning.search);
 * the passivity deficit of tauhat -> rhodot_mu at the scenario's mu, in words;
 * the convergence of the arm's natural frequencies in the number of assumed modes: each one
   again with one more mode per beam, and whether the spec's modes resolve it.
@@ -37,12 +37,14 @@ def scenario_gains(model, scenario):
     return gains, default_trajectory(model), 1.0 / d.dt
 
 
-def controller_certificate(spec, model, scenario=None, payload_range=None) -> dict:
-    """The certificate and the passivity verdict of the scenario's controller (module docstring)."""
-    from ..tuning import motion
-    from ..tuning.certificate import Grid, limits
+def controller_certificate(spec, model, scenario=None, payload_range=None, region="box",
+                           margin=None) -> dict:
+    """The certificate and the passivity verdict of the scenario's controller (module docstring),
+    its worst case searched over the `region` ("box" or "path") of the motion."""
+    from ..tuning import motion, search
+    from ..tuning.certificate import Linearisation, limits
     from ..tuning.report import passivity_report
-    from ..tuning.synthesis import DEFAULT_PAYLOAD_RANGE, payload_scales
+    from ..tuning.synthesis import DEFAULT_PAYLOAD_RANGE
     payload_range = payload_range or DEFAULT_PAYLOAD_RANGE
     gains, trajectory, rate = scenario_gains(model, scenario)
     realistic = scenario is not None and scenario.sensing.model == "realistic"
@@ -53,10 +55,10 @@ def controller_certificate(spec, model, scenario=None, payload_range=None) -> di
                 "reason": "the full form's estimator under " + ("gravity" if spec.has_gravity else
                                                                 "realistic sensing")
                 + " is not modelled by the certificate: certify the fixed mode, or simulate"}
-    grid = Grid(spec, model, rate, motion.workspace_poses(model, trajectory),
-                payload_scales(payload_range), gains.mode,
-                scenario.sensing if scenario is not None else None)
-    cert = grid.certify(gains)
+    lin = Linearisation(spec, model, rate, gains.mode, scenario.sensing if scenario is not None else None)
+    claimed = search.region_of(model, trajectory, payload_range, region,
+                               motion.WORKSPACE_MARGIN if margin is None else margin)
+    cert = search.worst_case(lin, gains, claimed)
     out = {"source": scenario.source if scenario is not None else "the emitted defaults",
            "gains": gains.as_dict(), "available": True, "certificate": cert.as_dict(),
            "passed": cert.certified,
