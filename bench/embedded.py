@@ -448,7 +448,7 @@ static int run_mode(int mode, int periods)
 {{
     {p}_control_params par;
     {p}_control_state st;
-    {p}_trajectory tr;
+    {p}_trajectory tr = {{0}};   /* zero first: no input shaper */
     {p}_measurement m;
     {p}_desired d;
     static {R} x[2 * {P}_NQ], work[5 * 2 * {P}_NQ];

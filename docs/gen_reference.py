@@ -375,6 +375,9 @@ def scenario_page() -> str:
     entities = [
         Entity(s.Scenario, "top-level", "Top level", "The keys of the document itself."),
         Entity(s.TrajectorySpec, "trajectory", "Trajectory", "The `trajectory:` mapping."),
+        Entity(s.ShaperSpec, "input-shaper", "Input shaper", "The `trajectory.shaper:` mapping: the "
+               "motion's timing law convolved with a shaper's impulses (`flexarm tune --shaper` "
+               "designs one for the loop it certifies; see [tune](commands/tune.md#input-shaping))."),
         Entity(s.ControllerSpec, "controller", "Controller", "The `controller:` mapping."),
         Entity(s.SensingSpec, "sensing", "Sensing", "The `sensing:` mapping."),
         Entity(s.PayloadEvent, "events", "Events", "Each entry of the `events:` list: a change of "
@@ -552,10 +555,14 @@ CONTROL_FUNCTIONS = (
      "int NAME_trajectory_point(const NAME_trajectory *tr, real t, NAME_desired *d)",
      "The desired pose, rate and acceleration of trajectory tr at time t (s, from the start of "
      "the first move): a rest-to-rest quintic, then back and forth with rests when "
-     "tr->moves > 1. Before t = 0 the start point holds, after the last move the point it "
-     "ended at.",
+     "tr->moves > 1; with tr->shaper_impulses > 0 the quintic's timing law is convolved with "
+     "the input shaper's impulses (sum_i A_i lam(t - t_i)), so every move ends the last "
+     "impulse's time later on the same path. Before t = 0 the start point holds, after the last "
+     "move the point it ended at.",
      "CONTROL_OK; CONTROL_ERR_BAD_PARAMETERS (an unknown kind, move_time <= 0, rest_time < 0, "
-     "moves < 1, a non-finite t or end point); CONTROL_ERR_NONFINITE_RESULT (d is then zero)."),
+     "moves < 1, a non-finite t or end point, a shaper of more than NAME_SHAPER impulses, "
+     "non-finite ones, times before 0 or out of order, amplitudes not summing to 1 within "
+     "1e-6); CONTROL_ERR_NONFINITE_RESULT (d is then zero)."),
     ("plant_dynamics",
      "int NAME_plant_dynamics(void *context, real t, const real *x, const real *u, real *xdot)",
      "The arm as an ODE for the runtime's RK4 (a flexarm_dynamics): x = (q, qd) of 2 NQ "

@@ -505,6 +505,7 @@ static int fmu_start_loop(fmu_instance *c, const char *function)
     c->trajectory.moves = FMU_MOVES;
     c->trajectory.move_time = c->v[FMU_VR_MOVE_TIME];
     c->trajectory.rest_time = c->v[FMU_VR_REST_TIME];
+    c->trajectory.shaper_impulses = 0; /* unshaped: flexarm fmu refuses a shaped scenario */
     /* where the parameters they come from keep their start values: the scenario's own end
        points and start state, as `flexarm simulate` computes them (to the last bit: a
        quantising encoder would round a count differently), else computed here */

@@ -217,7 +217,7 @@ int main(int argc, char **argv)
     {p}_control_params par;
     {p}_control_state st;
     static {p}_control_work work_c;
-    {p}_trajectory tr;
+    {p}_trajectory tr = {{0}};
     {p}_loop loop;
     {R} x[2 * {P}_NQ], u[{P}_NJ], work[10 * {P}_NQ];
     static const {R} gamma[{P}_NP] = {{ {gamma} }};

@@ -116,11 +116,13 @@ def test_tune_reports_the_region_and_the_method(tmp_path, capsys):
     cert = json.loads(js.read_text())["certificate"]
     region, method = cert["region"], cert["method"]
     assert region["kind"] == "box" and region["joint_box"]["margin_rad"] == 0.3
-    assert region["payload_range"] == [0.5, 2.0] and region["joint_box"]["free_joints"] == [1, 2]
+    # every joint varies, the first too: the gains are matrices in the base frame, so turning
+    # the whole arm changes the loop
+    assert region["payload_range"] == [0.5, 2.0] and region["joint_box"]["free_joints"] == [0, 1, 2]
     counts = sum(method[k] for k in ("path_evaluations", "corner_evaluations", "random_evaluations",
                                      "local_evaluations"))
     assert method["complete"] and method["evaluations"] == counts
-    assert method["corner_evaluations"] == 4 * 3 and method["random_evaluations"] == search.RANDOM_POINTS
+    assert method["corner_evaluations"] == 8 * 3 and method["random_evaluations"] == search.RANDOM_POINTS
     assert region["words"] in text and method["words"] in text
     header = out.read_text().splitlines()[1]
     assert region["words"] in header and method["words"] in header
@@ -128,8 +130,8 @@ def test_tune_reports_the_region_and_the_method(tmp_path, capsys):
     lo, hi = np.array(region["joint_box"]["lo_rad"]), np.array(region["joint_box"]["hi_rad"])
     path = np.array(motion.joint_path(model_of("canterbury_arm"),
                                       motion.default_trajectory(model_of("canterbury_arm")), search.PATH_POSES))
-    np.testing.assert_allclose(lo[1:], path.min(axis=0)[1:] - 0.3)
-    np.testing.assert_allclose(hi[1:], path.max(axis=0)[1:] + 0.3)
+    np.testing.assert_allclose(lo, path.min(axis=0) - 0.3)
+    np.testing.assert_allclose(hi, path.max(axis=0) + 0.3)
     assert max(cert["spectral_radii"][0]) <= cert["max_spectral_radius"] < 1
 
 
@@ -143,6 +145,23 @@ def test_bad_region_flags_are_errors_in_words(tmp_path, capsys, argv, words):
     err = capsys.readouterr().err
     assert code == 2 and words in err and "Traceback" not in err
     assert not (tmp_path / "t.yaml").exists()
+    # verify takes the same flags, refused before any work
+    code = main(["verify", str(spec), "--pose=-pi/8,pi/4,0", *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and "Traceback" not in err
+
+
+def test_verify_certifies_over_the_region_it_is_given():
+    """The controller part of verify (its certificate) over the path alone and over a wider box:
+    the wider region's worst case is at least the path's, and each report names its region."""
+    from flexarm.verify.controller import controller_certificate
+    model = model_of("canterbury_arm")
+    path = controller_certificate(model.spec, model, region="path")
+    wide = controller_certificate(model.spec, model, region="box", margin=0.4)
+    assert path["certificate"]["region"]["kind"] == "path"
+    assert wide["certificate"]["region"]["joint_box"]["margin_rad"] == 0.4
+    assert wide["certificate"]["max_spectral_radius"] >= path["certificate"]["max_spectral_radius"]
+    assert "joint box widened by 0.4 rad" in wide["certificate"]["region_words"]
 
 
 def test_a_settle_time_shorter_than_the_certified_decay_is_said(tmp_path, capsys):
@@ -163,3 +182,42 @@ def test_a_settle_time_shorter_than_the_certified_decay_is_said(tmp_path, capsys
     assert needed > 0.5
     assert "warning: settle_time: the scenario judges the settling 0.5 s after the move" in err
     assert report["settle_warning"] and f"{needed:.3g} s" in report["settle_warning"]
+
+
+def test_a_first_joint_turn_changes_the_loop():
+    """Why the box varies the first joint even without gravity: the same gains at the same pose
+    turned by theta_1 have another spectral radius (K_p, K_d are base-frame matrices)."""
+    model = model_of("canterbury_arm")
+    gains, trajectory, rate = scenario_gains(model, None)
+    lin = Linearisation(model.spec, model, rate, gains.mode)
+    start = np.array(trajectory.start)
+    radii = {spectral_radius(lin.point(start + [turn, 0, 0], 1.0), gains) for turn in (0.0, 0.5, 1.0)}
+    assert len(radii) == 3
+
+
+def test_when_every_choice_fails_the_search_tune_says_so_in_words(tmp_path, capsys, monkeypatch):
+    """The search finding each chosen gain unstable (forced here: it stops at a radius of 0.5)
+    ends in words with exit 1, not a traceback, and the same gains are never searched twice."""
+    from flexarm.tuning import synthesis
+    real, searched = search.worst_case, []
+
+    def failing(lin, gains, region, stop_at=None, seed=0):
+        searched.append(gains)
+        return real(lin, gains, region, stop_at=0.5, seed=seed)
+
+    monkeypatch.setattr(synthesis.search, "worst_case", failing)
+    spec = ROOT / "robot_specs" / "canterbury_arm.yaml"
+    assert main(["tune", str(spec), "-o", str(tmp_path / "t.yaml")]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "the search found each of" in err and "unstable somewhere in" in err
+    assert not (tmp_path / "t.yaml").exists()
+    assert 1 <= len(searched) <= synthesis.SEARCH_ROUNDS
+
+
+def test_an_empty_certificate_is_an_error_not_a_pass():
+    from flexarm.tuning.certificate import Certificate, CertificateError
+    empty = Certificate([], [], [1.0], 200.0)
+    with pytest.raises(CertificateError):
+        empty.certified
+    with pytest.raises(CertificateError):
+        empty.worst

@@ -128,7 +128,7 @@ int main(void)
                         ++failures;
                     }}
                     {{
-                        {p}_trajectory tr;
+                        {p}_trajectory tr = {{0}};
                         {p}_desired d2;
                         tr.kind = {P}_TRAJ_JOINT_QUINTIC;
                         fill(tr.start, {P}_NJ3, 0.1, 1);

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -128,20 +129,27 @@ def test_tuned_gains_certify_and_settle(tmp_path, arm):
     assert run["verdict"] == "settled", run["verdict_reason"]
 
 
+LIGHT_JOINT_RATE = 2000.0   # Hz: the first of 2, 5, 10 x 200 Hz at which the light-joint arm tunes
+
+
 def test_no_certified_gains_is_an_error_in_words_with_a_rate_that_works(tmp_path, capsys):
     spec = tmp_path / "new_user.yaml"
     spec.write_text(NEW_USER_ARM)
     code, scenario, _ = _tune(tmp_path, spec)
     err = capsys.readouterr().err
     assert code == 1 and not scenario.exists()
-    assert "no gains of the search certify" in err and "--sample-rate 1000" in err
-    assert "Traceback" not in err
+    assert "no gains of the search certify" in err and "Traceback" not in err
+    # the rate the hint names does certify
+    hinted = re.search(r"--sample-rate (\d+)", err)
+    assert hinted and float(hinted.group(1)) == LIGHT_JOINT_RATE
+    code, scenario, report = _tune(tmp_path, spec, "--sample-rate", hinted.group(1))
+    assert code == 0 and report["certificate"]["certified"]
 
 
 def test_ten_times_the_tuned_kd_on_the_light_joint_arm_is_refused_and_diverges(tmp_path, capsys):
     spec_path = tmp_path / "new_user.yaml"
     spec_path.write_text(NEW_USER_ARM)
-    code, scenario_path, report = _tune(tmp_path, spec_path, "--sample-rate", 1000)
+    code, scenario_path, report = _tune(tmp_path, spec_path, "--sample-rate", LIGHT_JOINT_RATE)
     assert code == 0 and report["certificate"]["certified"]
     model = derive(load_spec(spec_path))
     tuned = load_scenario(scenario_path)
@@ -205,10 +213,13 @@ controller: {{mode: fixed, mu: {mu}, Kp: {Kp}, Kd: {Kd}}}
 
 @pytest.mark.parametrize("case", ["tuned", "unstable"])
 def test_the_spectral_radius_is_the_growth_rate_of_the_simulation(case):
-    """A 1 urad move on the paper's arm, then holding still: the deviation from the end point
-    (joint angles, elastic coordinates and their rates) grows or decays as rho^k, rho the
-    certificate's spectral radius at the end pose (the tuned gains, and the same with mu = 0.99,
-    past the edge)."""
+    """A 1 urad move on the paper's arm, then holding still: from the end of the move on, the
+    sampled deviation from the end point (joint angles, elastic coordinates and their rates) of
+    the nonlinear simulation is the certificate's linear loop x_{k+1} = A x_k run from the same
+    sample, to 1e-3 of its size while it stays within 20 times its start (beyond, the quadratic
+    terms of the dynamics show), so that it grows or decays as A's eigenvalues, rho the largest
+    (the tuned gains, and the same with mu = 0.99, past the edge; several modes of these gains
+    have nearly the same rho, so no single envelope shows it alone)."""
     model = model_of("canterbury_arm")
     tuned = tune(model.spec, model, 200.0, trajectory=load_scenario(FIXED).trajectory).gains
     g = tuned if case == "tuned" else dataclasses.replace(tuned, mu=0.99)
@@ -216,21 +227,26 @@ def test_the_spectral_radius_is_the_growth_rate_of_the_simulation(case):
     point = grid_point(model, model, end, 1.0, 1 / 200.0, "fixed")
     rho = spectral_radius(point, g)
     assert (rho < 1.0) == (case == "tuned")
-    eig = np.linalg.eigvals(closed_loop(point, g))
-    period = 2 * math.pi / abs(np.angle(eig[np.argmax(np.abs(eig))]))   # samples
-    text = HOLD.format(duration=10.0, mu=g.mu, Kp=g.Kp.tolist(), Kd=g.Kd.tolist())
+    A = closed_loop(point, g)
+    text = HOLD.format(duration=6.0, mu=g.mu, Kp=g.Kp.tolist(), Kd=g.Kd.tolist())
     run = simulate(model, load_scenario_text(text))
     x = run["x"]
-    dev = np.abs(np.concatenate([x[:, :model.nj] - end, x[:, model.nj:]], axis=1)).max(axis=1)
-    # the envelope over windows of two periods of the dominant mode, from 1 s on (past the other
-    # modes' transient), above rounding, until the run stops (the unstable one at status 19)
-    window = 2 * math.ceil(period)
-    k = np.arange(200, len(dev) - window, window)
-    peaks = np.array([dev[i:i + window].max() for i in k])
-    inside = peaks > 1e-12
-    assert inside.sum() >= 5
-    slope = np.polyfit(k[inside], np.log(peaks[inside]), 1)[0]
-    assert abs(slope - math.log(rho)) < 0.1 * abs(math.log(rho))
+    n, nj = model.n, model.nj
+    dev = np.concatenate([x[:, :nj] - end, x[:, nj:n], x[:, n:]], axis=1)
+    k0 = 100                                   # the move ends at 0.5 s
+    predicted, worst, size = dev[k0].copy(), 0.0, 0.0
+    start = np.abs(dev[k0]).max()
+    for k in range(k0 + 1, len(dev)):
+        predicted = A @ predicted
+        if np.abs(predicted).max() > 20 * start:     # the linear range (the unstable one) ends
+            break
+        worst = max(worst, np.abs(dev[k] - predicted).max())
+        size = max(size, np.abs(predicted).max())
+    assert k - k0 > 300
+    assert worst < 1e-3 * size, (worst, size)
+    # the deviation grows or decays at A's rate: over the run at most rho^k times its start
+    growth = np.abs(dev[k - 1]).max() / start
+    assert (growth > 10) if case == "unstable" else (growth < 1e-2)
 
 
 def test_generate_emits_the_tuned_gains_as_defaults(tmp_path):

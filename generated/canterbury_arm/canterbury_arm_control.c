@@ -9,13 +9,13 @@ static const int canterbury_arm_task_rows[CANTERBURY_ARM_NT] = { 0, 1, 2 };
 /* The defaults of canterbury_arm_control_default_params (NT x NT row-major; canterbury_arm_control.h
    says where they come from). */
 static const double canterbury_arm_default_Kp[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
-    510.1, 65.07, -1.159, 65.07, 227.4, 14.23, -1.159, 14.23, 9.703
+    797.0, 101.7, -1.811, 101.7, 355.3, 22.23, -1.811, 22.23, 15.16
 };
 static const double canterbury_arm_default_Kd[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
-    235.5, 30.04, -0.5352, 30.04, 105.0, 6.568, -0.5352, 6.568, 4.48
+    206.0, 26.28, -0.4683, 26.28, 91.84, 5.747, -0.4683, 5.747, 3.92
 };
 static const double canterbury_arm_default_Lambda[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT] = {
-    2.16614, 0.0, 0.0, 0.0, 2.16614, 0.0, 0.0, 0.0, 2.16614
+    3.868107, 0.0, 0.0, 0.0, 3.868107, 0.0, 0.0, 0.0, 3.868107
 };
 static const double canterbury_arm_default_Kn[CANTERBURY_ARM_NJ] = { 0.0, 0.0, 0.0 };
 #define CANTERBURY_ARM_DEFAULT_MU 0.92

@@ -18,6 +18,7 @@ extern "C" {
 #define CANTERBURY_ARM_NT 3
 #define CANTERBURY_ARM_NE1 4 /* NE, or 1 where an array would be empty */
 #define CANTERBURY_ARM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
+#define CANTERBURY_ARM_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define CANTERBURY_ARM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -135,7 +136,7 @@ typedef struct {
     double rhoddot[CANTERBURY_ARM_NV];
 } canterbury_arm_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -149,6 +150,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[CANTERBURY_ARM_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[CANTERBURY_ARM_SHAPER];
 } canterbury_arm_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside canterbury_arm_control_work). */
@@ -293,16 +300,16 @@ const char *canterbury_arm_status_string(int status);
 /* Fill params with this arm's defaults: MODE_FIXED with the tuned gains below, nothing adapted
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
-   theta = (-0.3927, 0.7854, 0) to (0.3927, 1.374, 1.047) rad: task bandwidth 4.332 rad/s (the
-   first elastic mode (4.31 Hz, joints free) / 5 bounds it at 5.415), damping ratio 1, mu =
+   theta = (-0.3927, 0.7854, 0) to (0.3927, 1.374, 1.047) rad: task bandwidth 5.415 rad/s (the
+   first elastic mode (4.31 Hz, joints free) / 5 bounds it at 5.415), damping ratio 0.7, mu =
    0.92; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid robot's task-space
    inertia at the start.
-   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.994552
-   (slowest decay 1.09 1/s, at theta = (-0.486, 1.23, 0.114) rad, payload x0.5), its worst case
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.995368
+   (slowest decay 0.928 1/s, at theta = (0.593, 0.585, 1.25) rad, payload x2), its worst case
    searched over the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad
-   (j2 in [0.585, 1.8], j3 in [-0.2, 1.25] rad; j1 = -0.393 (without gravity it does not change
-   the dynamics)) x payloads x0.5 to x2 (540 evaluations).
-   Lambda = Kd^-1 Kp = 2.166 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
+   (j1 in [-0.687, 0.593], j2 in [0.585, 1.8], j3 in [-0.2, 1.25] rad) x payloads x0.5 to x2
+   (390 evaluations).
+   Lambda = Kd^-1 Kp = 3.868 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */
 void canterbury_arm_control_default_params(canterbury_arm_control_params *p);

@@ -48,7 +48,7 @@ int main(void)
     canterbury_arm_params robot = canterbury_arm_params_default;
     canterbury_arm_control_params p;
     canterbury_arm_control_state s;
-    canterbury_arm_trajectory tr;
+    canterbury_arm_trajectory tr = { 0 }; /* zero: no input shaper */
     canterbury_arm_measurement m;
     canterbury_arm_desired d;
     double x[2 * CANTERBURY_ARM_NQ], work[RK4_WORK], tau[CANTERBURY_ARM_NJ],

@@ -18,6 +18,7 @@ extern "C" {
 #define CLAMPED_BEAM_NT 1
 #define CLAMPED_BEAM_NE1 3 /* NE, or 1 where an array would be empty */
 #define CLAMPED_BEAM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
+#define CLAMPED_BEAM_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define CLAMPED_BEAM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -135,7 +136,7 @@ typedef struct {
     double rhoddot[CLAMPED_BEAM_NV];
 } clamped_beam_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -149,6 +150,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[CLAMPED_BEAM_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[CLAMPED_BEAM_SHAPER];
 } clamped_beam_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside clamped_beam_control_work). */
@@ -306,9 +313,8 @@ const char *clamped_beam_status_string(int status);
    2 zeta w Lambda_t with Lambda_t the rigid robot's task-space inertia at the start.
    Certified: the sampled closed loop linearised at rest has spectral radius at most 0.971868
    (slowest decay 5.71 1/s, at theta = (-0.393) rad, payload x0.5), its worst case searched over
-   the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad ( rad; j1 =
-   -0.393 (without gravity it does not change the dynamics)) x payloads x0.5 to x2 (258
-   evaluations).
+   the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad (j1 in
+   [-0.593, 0.593] rad) x payloads x0.5 to x2 (401 evaluations).
    Lambda = Kd^-1 Kp = 4.962 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */

@@ -46,7 +46,7 @@ int main(void)
     clamped_beam_params robot = clamped_beam_params_default;
     clamped_beam_control_params p;
     clamped_beam_control_state s;
-    clamped_beam_trajectory tr;
+    clamped_beam_trajectory tr = { 0 }; /* zero: no input shaper */
     clamped_beam_measurement m;
     clamped_beam_desired d;
     double x[2 * CLAMPED_BEAM_NQ], work[RK4_WORK], tau[CLAMPED_BEAM_NJ],

@@ -50,7 +50,7 @@ int main(void)
     five_joint_arm_params robot = five_joint_arm_params_default;
     five_joint_arm_control_params p;
     five_joint_arm_control_state s;
-    five_joint_arm_trajectory tr;
+    five_joint_arm_trajectory tr = { 0 }; /* zero: no input shaper */
     five_joint_arm_measurement m;
     five_joint_arm_desired d;
     double x[2 * FIVE_JOINT_ARM_NQ], work[RK4_WORK], tau[FIVE_JOINT_ARM_NJ],

@@ -9,17 +9,17 @@ static const int five_joint_arm_task_rows[FIVE_JOINT_ARM_NT] = { 0, 1, 2 };
 /* The defaults of five_joint_arm_control_default_params (NT x NT row-major; five_joint_arm_control.h
    says where they come from). */
 static const double five_joint_arm_default_Kp[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
-    6.669, -0.008509, -0.01459, -0.008509, 7.978, 0.08945, -0.01459, 0.08945, 0.1569
+    15.0, -0.01915, -0.03284, -0.01915, 17.95, 0.2013, -0.03284, 0.2013, 0.3531
 };
 static const double five_joint_arm_default_Kd[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
-    11.66, -0.01488, -0.02552, -0.01488, 13.95, 0.1564, -0.02552, 0.1564, 0.2744
+    17.49, -0.02232, -0.03828, -0.02232, 20.93, 0.2346, -0.03828, 0.2346, 0.4116
 };
 static const double five_joint_arm_default_Lambda[FIVE_JOINT_ARM_NT * FIVE_JOINT_ARM_NT] = {
-    0.571853, 0.0, 0.0, 0.0, 0.571853, 0.0, 0.0, 0.0, 0.571853
+    0.85778, 0.0, 0.0, 0.0, 0.85778, 0.0, 0.0, 0.0, 0.85778
 };
 static const double five_joint_arm_default_Kn[FIVE_JOINT_ARM_NJ] = { 22.06, 12.87, 6.405, 3.771,
                                                                      0.3683 };
-#define FIVE_JOINT_ARM_DEFAULT_MU 0.8
+#define FIVE_JOINT_ARM_DEFAULT_MU 0.7
 #define FIVE_JOINT_ARM_DEFAULT_DT 0.005
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */

@@ -18,6 +18,7 @@ extern "C" {
 #define FIVE_JOINT_ARM_NT 3
 #define FIVE_JOINT_ARM_NE1 9 /* NE, or 1 where an array would be empty */
 #define FIVE_JOINT_ARM_NJ3 5 /* max(NJ, NV): a trajectory's end points */
+#define FIVE_JOINT_ARM_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define FIVE_JOINT_ARM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -135,7 +136,7 @@ typedef struct {
     double rhoddot[FIVE_JOINT_ARM_NV];
 } five_joint_arm_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -149,6 +150,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[FIVE_JOINT_ARM_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[FIVE_JOINT_ARM_SHAPER];
 } five_joint_arm_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside five_joint_arm_control_work). */
@@ -310,16 +317,15 @@ const char *five_joint_arm_status_string(int status);
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a joint quintic from
    theta = (-0.3927, 0.7854, 0.7854, 0.7854, 0) to (0.3927, 1.374, 1.374, 1.374, 1.047) rad:
-   task bandwidth 1.144 rad/s (the first elastic mode (4.55 Hz, joints free) / 5 bounds it at
-   5.719), damping ratio 1, mu = 0.8; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t
+   task bandwidth 1.716 rad/s (the first elastic mode (4.55 Hz, joints free) / 5 bounds it at
+   5.719), damping ratio 1, mu = 0.7; Kp = w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t
    the rigid robot's task-space inertia at the start.
-   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.997476
-   (slowest decay 0.505 1/s, at theta = (-0.393, 0.585, 1.57, 1.55, 1.25) rad, payload x2), its
-   worst case searched over the motion's path (joint quintic, 65 poses) and its joint box
-   widened by 0.2 rad (j2 in [0.585, 1.57], j3 in [0.585, 1.57], j4 in [0.585, 1.57], j5 in
-   [-0.2, 1.25] rad; j1 = -0.393 (without gravity it does not change the dynamics)) x payloads
-   x0.5 to x2 (412 evaluations).
-   Lambda = Kd^-1 Kp = 0.5719 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.997163
+   (slowest decay 0.568 1/s, at theta = (0.195, 1.25, 1.57, 0.876, -0.185) rad, payload
+   x0.503073), its worst case searched over the motion's path (joint quintic, 65 poses) and its
+   joint box widened by 0.2 rad (j1 in [-0.593, 0.593], j2 in [0.585, 1.57], j3 in [0.585,
+   1.57], j4 in [0.585, 1.57], j5 in [-0.2, 1.25] rad) x payloads x0.5 to x2 (442 evaluations).
+   Lambda = Kd^-1 Kp = 0.8578 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
    The self-motion of this redundant arm is damped by Kn = (22.06, 12.87, 6.405, 3.771, 0.3683)
    N m s/rad in the task's null space.

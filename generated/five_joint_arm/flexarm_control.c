@@ -63,6 +63,7 @@
 #define FX_NT FLEXARM_ARM_MACRO(NT)
 #define FX_NE1 FLEXARM_ARM_MACRO(NE1)
 #define FX_NJ3 FLEXARM_ARM_MACRO(NJ3)
+#define FX_SHAPER FLEXARM_ARM_MACRO(SHAPER)
 #define FX_GAUGES FLEXARM_ARM_MACRO(GAUGES)
 #define FX_IK FLEXARM_ARM_MACRO(IK)
 #define FX_MODEL_OK FLEXARM_ARM_MACRO(OK)
@@ -975,10 +976,13 @@ int FX(trajectory_point)(const FX(trajectory) *tr, flexarm_real t, FX(desired) *
     flexarm_real lam, lamd, lamdd;
     int i;
     if (!(tr->move_time > 0) || !(tr->rest_time >= 0) || tr->moves < 1 || !isfinite(t)
-        || !flexarm_all_finite(tr->start, FX_NJ3) || !flexarm_all_finite(tr->end, FX_NJ3)) {
+        || !flexarm_all_finite(tr->start, FX_NJ3) || !flexarm_all_finite(tr->end, FX_NJ3)
+        || !flexarm_shaper_valid(tr->shaper_impulses, FX_SHAPER, tr->shaper_amplitude,
+                                 tr->shaper_time)) {
         return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
     }
-    flexarm_back_and_forth(t, tr->move_time, tr->rest_time, tr->moves, &lam, &lamd, &lamdd);
+    flexarm_shaped_back_and_forth(t, tr->move_time, tr->rest_time, tr->moves, tr->shaper_impulses,
+                                  tr->shaper_amplitude, tr->shaper_time, &lam, &lamd, &lamdd);
     if (tr->kind == FLEXARM_TRAJ_TASK_QUINTIC) {
 #if FX_SPATIAL
         /* the position a quintic line, the orientation R_0 exp(lam w) with w = log(R_0^T R_1) (a

@@ -45,7 +45,7 @@ int main(void)
     pendulum_params robot = pendulum_params_default;
     pendulum_control_params p;
     pendulum_control_state s;
-    pendulum_trajectory tr;
+    pendulum_trajectory tr = { 0 }; /* zero: no input shaper */
     pendulum_measurement m;
     pendulum_desired d;
     double x[2 * PENDULUM_NQ], work[RK4_WORK], tau[PENDULUM_NJ], rho_end[PENDULUM_NPOSE],

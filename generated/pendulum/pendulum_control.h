@@ -18,6 +18,7 @@ extern "C" {
 #define PENDULUM_NT 1
 #define PENDULUM_NE1 1 /* NE, or 1 where an array would be empty */
 #define PENDULUM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
+#define PENDULUM_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define PENDULUM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -135,7 +136,7 @@ typedef struct {
     double rhoddot[PENDULUM_NV];
 } pendulum_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -149,6 +150,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[PENDULUM_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[PENDULUM_SHAPER];
 } pendulum_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside pendulum_control_work). */

@@ -45,7 +45,7 @@ int main(void)
     planar_2r_params robot = planar_2r_params_default;
     planar_2r_control_params p;
     planar_2r_control_state s;
-    planar_2r_trajectory tr;
+    planar_2r_trajectory tr = { 0 }; /* zero: no input shaper */
     planar_2r_measurement m;
     planar_2r_desired d;
     double x[2 * PLANAR_2R_NQ], work[RK4_WORK], tau[PLANAR_2R_NJ], rho_end[PLANAR_2R_NPOSE],

@@ -1,9 +1,13 @@
-/* flexarm C runtime: the quintic rest-to-rest profile of eqs. 52 and 54, and its back-and-forth
-   schedule with rests between reversals (the paper's adaptive experiment). */
+/* flexarm C runtime: the quintic rest-to-rest profile of eqs. 52 and 54, its back-and-forth
+   schedule with rests between reversals (the paper's adaptive experiment), and that schedule
+   through an input shaper's impulses. */
 #ifndef FLEXARM_TRAJECTORY_H
 #define FLEXARM_TRAJECTORY_H
 
 #include "flexarm_real.h"
+
+/* impulses of a trajectory's input shaper at most: three modes of three impulses */
+#define FLEXARM_SHAPER_MAX_IMPULSES 27
 
 /* s = 10 r^3 - 15 r^4 + 6 r^5 with r = t / T clamped to [0, 1], and ds/dt, d2s/dt2. */
 static inline void flexarm_quintic(flexarm_real t, flexarm_real T, flexarm_real *s,
@@ -53,6 +57,50 @@ static inline void flexarm_back_and_forth(flexarm_real t, flexarm_real T_move, f
         *lamd = -sd;
         *lamdd = -sdd;
     }
+}
+
+/* The blend of flexarm_back_and_forth convolved with an input shaper's n impulses, amplitudes A
+   at times T (s): lam_s(t) = sum_i A_i lam(t - T_i), and its rates the same way (the impulses
+   in their given order, so that the sums are the Python twin's). n = 0: the blend itself. */
+static inline void flexarm_shaped_back_and_forth(flexarm_real t, flexarm_real T_move,
+                                                 flexarm_real T_rest, int n_moves, int n,
+                                                 const flexarm_real *A, const flexarm_real *T,
+                                                 flexarm_real *lam, flexarm_real *lamd,
+                                                 flexarm_real *lamdd)
+{
+    flexarm_real s, sd, sdd;
+    int i;
+    if (n == 0) {
+        flexarm_back_and_forth(t, T_move, T_rest, n_moves, lam, lamd, lamdd);
+        return;
+    }
+    *lam = 0;
+    *lamd = 0;
+    *lamdd = 0;
+    for (i = 0; i < n; ++i) {
+        flexarm_back_and_forth(t - T[i], T_move, T_rest, n_moves, &s, &sd, &sdd);
+        *lam += A[i] * s;
+        *lamd += A[i] * sd;
+        *lamdd += A[i] * sdd;
+    }
+}
+
+/* 1 when n impulses (A at T) are a shaper: 0 <= n <= max, every value finite, the times from 0
+   on and in order, the amplitudes summing to 1 (to 1e-6, a float build's rounding). */
+static inline int flexarm_shaper_valid(int n, int max, const flexarm_real *A, const flexarm_real *T)
+{
+    flexarm_real sum = 0;
+    int i;
+    if (n < 0 || n > max) {
+        return 0;
+    }
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(A[i]) || !isfinite(T[i]) || !(T[i] >= (i > 0 ? T[i - 1] : 0))) {
+            return 0;
+        }
+        sum += A[i];
+    }
+    return n == 0 || FLEXARM_FABS(sum - 1) <= (flexarm_real)1e-6;
 }
 
 #endif

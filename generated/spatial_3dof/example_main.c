@@ -48,7 +48,7 @@ int main(void)
     spatial_3dof_params robot = spatial_3dof_params_default;
     spatial_3dof_control_params p;
     spatial_3dof_control_state s;
-    spatial_3dof_trajectory tr;
+    spatial_3dof_trajectory tr = { 0 }; /* zero: no input shaper */
     spatial_3dof_measurement m;
     spatial_3dof_desired d;
     double x[2 * SPATIAL_3DOF_NQ], work[RK4_WORK], tau[SPATIAL_3DOF_NJ],

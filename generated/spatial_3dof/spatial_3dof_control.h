@@ -20,6 +20,7 @@ extern "C" {
 #define SPATIAL_3DOF_NT 3
 #define SPATIAL_3DOF_NE1 10 /* NE, or 1 where an array would be empty */
 #define SPATIAL_3DOF_NJ3 6 /* max(NJ, NV): a trajectory's end points */
+#define SPATIAL_3DOF_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define SPATIAL_3DOF_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -137,7 +138,7 @@ typedef struct {
     double rhoddot[SPATIAL_3DOF_NV];
 } spatial_3dof_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -151,6 +152,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[SPATIAL_3DOF_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[SPATIAL_3DOF_SHAPER];
 } spatial_3dof_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside spatial_3dof_control_work). */

@@ -46,7 +46,7 @@ int main(void)
     spinning_beam_params robot = spinning_beam_params_default;
     spinning_beam_control_params p;
     spinning_beam_control_state s;
-    spinning_beam_trajectory tr;
+    spinning_beam_trajectory tr = { 0 }; /* zero: no input shaper */
     spinning_beam_measurement m;
     spinning_beam_desired d;
     double x[2 * SPINNING_BEAM_NQ], work[RK4_WORK], tau[SPINNING_BEAM_NJ],

@@ -46,7 +46,7 @@ int main(void)
     two_link_flexible_params robot = two_link_flexible_params_default;
     two_link_flexible_control_params p;
     two_link_flexible_control_state s;
-    two_link_flexible_trajectory tr;
+    two_link_flexible_trajectory tr = { 0 }; /* zero: no input shaper */
     two_link_flexible_measurement m;
     two_link_flexible_desired d;
     double x[2 * TWO_LINK_FLEXIBLE_NQ], work[RK4_WORK], tau[TWO_LINK_FLEXIBLE_NJ],

@@ -9,16 +9,16 @@ static const int two_link_flexible_task_rows[TWO_LINK_FLEXIBLE_NT] = { 0, 1 };
 /* The defaults of two_link_flexible_control_default_params (NT x NT row-major; two_link_flexible_control.h
    says where they come from). */
 static const double two_link_flexible_default_Kp[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
-    176.8, 18.05, 18.05, 79.02
+    285.1, 29.11, 29.11, 127.4
 };
 static const double two_link_flexible_default_Kd[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT] = {
-    66.38, 6.779, 6.779, 29.67
+    84.29, 8.608, 8.608, 37.68
 };
 static const double two_link_flexible_default_Lambda[TWO_LINK_FLEXIBLE_NT
-                                                     * TWO_LINK_FLEXIBLE_NT] = { 2.663292, 0.0, 0.0,
-                                                                                 2.663292 };
+                                                     * TWO_LINK_FLEXIBLE_NT] = { 3.381958, 0.0, 0.0,
+                                                                                 3.381958 };
 static const double two_link_flexible_default_Kn[TWO_LINK_FLEXIBLE_NJ] = { 0.0, 0.0 };
-#define TWO_LINK_FLEXIBLE_DEFAULT_MU 0.0
+#define TWO_LINK_FLEXIBLE_DEFAULT_MU 0.3
 #define TWO_LINK_FLEXIBLE_DEFAULT_DT 0.005
 
 /* K_ee and D_ee (row-major), for the eq. 12 estimator. */

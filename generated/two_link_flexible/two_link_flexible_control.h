@@ -18,6 +18,7 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_NT 2
 #define TWO_LINK_FLEXIBLE_NE1 6 /* NE, or 1 where an array would be empty */
 #define TWO_LINK_FLEXIBLE_NJ3 3 /* max(NJ, NV): a trajectory's end points */
+#define TWO_LINK_FLEXIBLE_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define TWO_LINK_FLEXIBLE_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -135,7 +136,7 @@ typedef struct {
     double rhoddot[TWO_LINK_FLEXIBLE_NV];
 } two_link_flexible_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -149,6 +150,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[TWO_LINK_FLEXIBLE_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[TWO_LINK_FLEXIBLE_SHAPER];
 } two_link_flexible_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside two_link_flexible_control_work). */
@@ -301,16 +308,15 @@ const char *two_link_flexible_status_string(int status);
 /* Fill params with this arm's defaults: MODE_FIXED with the tuned gains below, nothing adapted
    (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
-   theta = (-0.3927, 0.7854) to (0.3927, 1.374) rad: task bandwidth 5.327 rad/s (the first
-   elastic mode (6.73 Hz, joints free) / 5 bounds it at 8.455), damping ratio 1, mu = 0; Kp =
+   theta = (-0.3927, 0.7854) to (0.3927, 1.374) rad: task bandwidth 6.764 rad/s (the first
+   elastic mode (6.73 Hz, joints free) / 5 bounds it at 8.455), damping ratio 1, mu = 0.3; Kp =
    w^2 Lambda_t, Kd = 2 zeta w Lambda_t with Lambda_t the rigid robot's task-space inertia at
    the start.
-   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.994299
-   (slowest decay 1.14 1/s, at theta = (-0.393, 0.585) rad, payload x1.65648), its worst case
+   Certified: the sampled closed loop linearised at rest has spectral radius at most 0.997512
+   (slowest decay 0.498 1/s, at theta = (0.119, 0.614) rad, payload x1.10929), its worst case
    searched over the motion's path (task quintic, 65 poses) and its joint box widened by 0.2 rad
-   (j2 in [0.585, 1.73] rad; j1 = -0.393 (without gravity it does not change the dynamics)) x
-   payloads x0.5 to x2 (525 evaluations).
-   Lambda = Kd^-1 Kp = 2.663 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
+   (j1 in [-0.618, 0.593], j2 in [0.585, 1.73] rad) x payloads x0.5 to x2 (530 evaluations).
+   Lambda = Kd^-1 Kp = 3.382 I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For
    another motion, rate or payload range, run `flexarm tune`.
 */
 void two_link_flexible_control_default_params(two_link_flexible_control_params *p);

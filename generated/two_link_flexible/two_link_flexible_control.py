@@ -48,8 +48,8 @@ ARM = _library.Arm(
     },
     gauge_positions=[[0.125, 0.25, 0.375], [0.1, 0.2, 0.30000000000000004], ],
     # tuned defaults: two_link_flexible_control.h says where they come from
-    defaults={"Kp": [176.8, 18.05, 18.05, 79.02], "Kd": [66.38, 6.779, 6.779, 29.67],
-              "Lambda": [2.663292, 0.0, 0.0, 2.663292], "Kn": [0.0, 0.0], "mu": 0.0, "dt": 0.005},
+    defaults={"Kp": [285.1, 29.11, 29.11, 127.4], "Kd": [84.29, 8.608, 8.608, 37.68],
+              "Lambda": [3.381958, 0.0, 0.0, 3.381958], "Kn": [0.0, 0.0], "mu": 0.3, "dt": 0.005},
     spatial=False,
     gravity=False,
 )

@@ -50,7 +50,7 @@ int main(void)
     ur5_flexible_params robot = ur5_flexible_params_default;
     ur5_flexible_control_params p;
     ur5_flexible_control_state s;
-    ur5_flexible_trajectory tr;
+    ur5_flexible_trajectory tr = { 0 }; /* zero: no input shaper */
     ur5_flexible_measurement m;
     ur5_flexible_desired d;
     double x[2 * UR5_FLEXIBLE_NQ], work[RK4_WORK], tau[UR5_FLEXIBLE_NJ],

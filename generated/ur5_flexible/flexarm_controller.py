@@ -50,6 +50,7 @@ _CODE = {c.name.removeprefix("CONTROL_"): c.value for c in _CONTROL_STATUS}
 MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = 0, 1, 2
 TRAJ_TASK_QUINTIC = 0    # rho_d: quintic in task space between two poses (eq. 52)
 TRAJ_JOINT_QUINTIC = 1   # rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54)
+SHAPER_MAX = 27          # FLEXARM_SHAPER_MAX_IMPULSES: a trajectory's input shaper impulses at most
 GAUGES = 3               # strain gauges per beam (paper section 7.1)
 
 IK_KINDS = ("angle", "planar2", "planar3", "newton")
@@ -202,12 +203,19 @@ class Trajectory:
     vector of the orientation), or theta (NJ), zero-padded to NJ3; moves > 1 goes back and forth
     with rest_time between the moves."""
 
-    def __init__(self, nj3, kind, start, end, move_time, rest_time=0.0, moves=1):
+    def __init__(self, nj3, kind, start, end, move_time, rest_time=0.0, moves=1,
+                 shaper_amplitude=(), shaper_time=()):
         self.kind, self.move_time, self.rest_time, self.moves = kind, move_time, rest_time, moves
         self.start = np.zeros(nj3)
         self.end = np.zeros(nj3)
         self.start[:len(start)] = start
         self.end[:len(end)] = end
+        # an input shaper's impulses (flexarm_shaped_back_and_forth); none: unshaped
+        self.shaper_impulses = len(shaper_amplitude)
+        self.shaper_amplitude = np.zeros(SHAPER_MAX)
+        self.shaper_time = np.zeros(SHAPER_MAX)
+        self.shaper_amplitude[:len(shaper_amplitude)] = shaper_amplitude
+        self.shaper_time[:len(shaper_time)] = shaper_time
 
 
 def _finite(x):
@@ -470,6 +478,38 @@ def _back_and_forth(t, T_move, T_rest, n_moves):
     return (s, sd, sdd) if k % 2 == 0 else (1.0 - s, -sd, -sdd)
 
 
+def _shaped_back_and_forth(t, tr):
+    """flexarm_shaped_back_and_forth: the blend convolved with the trajectory's shaper, the
+    impulses summed in their order (as the C)."""
+    n = tr.shaper_impulses
+    if n == 0:
+        return _back_and_forth(t, tr.move_time, tr.rest_time, tr.moves)
+    lam = lamd = lamdd = 0.0
+    for i in range(n):
+        a = float(tr.shaper_amplitude[i])
+        s, sd, sdd = _back_and_forth(t - float(tr.shaper_time[i]), tr.move_time, tr.rest_time, tr.moves)
+        lam += a * s
+        lamd += a * sd
+        lamdd += a * sdd
+    return lam, lamd, lamdd
+
+
+def _shaper_valid(tr):
+    """flexarm_shaper_valid: 0 to SHAPER_MAX impulses, finite, times from 0 in order, amplitudes
+    summing to 1 (to 1e-6)."""
+    n = tr.shaper_impulses
+    if not (0 <= n <= SHAPER_MAX):
+        return False
+    total, previous = 0.0, 0.0
+    for i in range(n):
+        a, t = float(tr.shaper_amplitude[i]), float(tr.shaper_time[i])
+        if not (math.isfinite(a) and math.isfinite(t) and t >= previous):
+            return False
+        previous = t
+        total += a
+    return n == 0 or abs(total - 1.0) <= 1e-6
+
+
 def _status_on_arithmetic(status, empty):
     """Where the C computes on with an infinity or a NaN, Python's math raises (cos(inf), x / 0,
     exp overflow): return the status the C returns on that path, with `empty(self)` as the result
@@ -550,8 +590,10 @@ class Controller:
             return transform_error(a, b)
         return [float(a[i]) - float(b[i]) for i in range(3)]
 
-    def Trajectory(self, kind, start, end, move_time, rest_time=0.0, moves=1):
-        return Trajectory(self.NJ3, kind, start, end, move_time, rest_time, moves)
+    def Trajectory(self, kind, start, end, move_time, rest_time=0.0, moves=1, shaper_amplitude=(),
+                   shaper_time=()):
+        return Trajectory(self.NJ3, kind, start, end, move_time, rest_time, moves, shaper_amplitude,
+                          shaper_time)
 
     def control_init(self, p, s, theta0):
         """Check the parameters and start the state at joint angles theta0 (the warm start), with
@@ -906,9 +948,9 @@ class Controller:
         (eq. 52), TRAJ_JOINT_QUINTIC rho_d = F_r(theta_bar) with its rates J theta_bar' and
         J theta_bar'' + Jdot theta_bar' (eqs. 53-54), theta_bar a joint quintic."""
         if not (tr.move_time > 0.0) or not (tr.rest_time >= 0.0) or tr.moves < 1 or not math.isfinite(t) \
-                or not (_finite(tr.start) and _finite(tr.end)):
+                or not (_finite(tr.start) and _finite(tr.end)) or not _shaper_valid(tr):
             return ERR_BAD_PARAMETERS, self.Desired()
-        lam, lamd, lamdd = _back_and_forth(t, tr.move_time, tr.rest_time, tr.moves)
+        lam, lamd, lamdd = _shaped_back_and_forth(t, tr)
         if tr.kind == TRAJ_TASK_QUINTIC and self.SPATIAL:
             # the position a quintic line, the orientation R_0 exp(lam w), w = log(R_0^T R_1),
             # whose angular rate is lam' R_0 w

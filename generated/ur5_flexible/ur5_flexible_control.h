@@ -20,6 +20,7 @@ extern "C" {
 #define UR5_FLEXIBLE_NT 6
 #define UR5_FLEXIBLE_NE1 10 /* NE, or 1 where an array would be empty */
 #define UR5_FLEXIBLE_NJ3 6 /* max(NJ, NV): a trajectory's end points */
+#define UR5_FLEXIBLE_SHAPER 27 /* a trajectory's input shaper impulses at most */
 #define UR5_FLEXIBLE_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -137,7 +138,7 @@ typedef struct {
     double rhoddot[UR5_FLEXIBLE_NV];
 } ur5_flexible_desired;
 
-/* A rest-to-rest quintic, once or back and forth. */
+/* A rest-to-rest quintic, once or back and forth, optionally through an input shaper. */
 typedef struct {
     /* TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC */
     int kind;
@@ -151,6 +152,12 @@ typedef struct {
     double rest_time;
     /* 1: one move; more: back and forth with rests */
     int moves;
+    /* 0: unshaped; else the impulses of an input shaper of the timing law (zero-initialise the structure, = {0}, before filling it) */
+    int shaper_impulses;
+    /* their amplitudes, summing to 1 */
+    double shaper_amplitude[UR5_FLEXIBLE_SHAPER];
+    /* their times (s): the first 0, in order; every move ends the last one later */
+    double shaper_time[UR5_FLEXIBLE_SHAPER];
 } ur5_flexible_trajectory;
 
 /* A task Jacobian factored for x = J^+ b and z = (J^+)^T y (the library's, inside ur5_flexible_control_work). */

@@ -184,6 +184,10 @@ def format_summary(r) -> str:
     deflection = ", ".join(f"{k} " + ("n/a" if v is None else f"{1e3 * v:.2f} mm")
                            for k, v in r["max_tip_deflection"].items())
     lines.append(f"  max tip deflection: {deflection or 'n/a (rigid arm)'}")
+    if r.get("shaper"):
+        sh = r["shaper"]
+        lines.append(f"  input shaper: {sh['kind']}, {sh['impulses']} impulses: every move ends "
+                     f"{sh['extra_move_time_s']:.3f} s later (the residual error is taken after it)")
     torque = r["max_torque"]
     lines.append("  max torque: " + ("n/a" if torque is None else
                                      ", ".join(number(v, ".3f") for v in torque) + " N m"))

@@ -25,6 +25,9 @@ def register(subparsers):
                       help="keep this scenario's trajectory, sensing and duration (default: the "
                       "paper's motion, generalised to the arm)")
     add_region_flags(tune)
+    tune.add_argument("--shaper", choices=("none", "zv", "zvd", "ei"), default="none",
+                      help="design an input shaper of this kind for the certified loop's ringing "
+                      "modes over the region and write it into the scenario (default none)")
     tune.add_argument("-o", "--output", metavar="SCENARIO.yaml", help="write the tuned scenario")
     tune.add_argument("--json", metavar="OUT.json", help="write the gains and the certificate as JSON")
     add_verbose(tune)
@@ -76,7 +79,7 @@ def run(args) -> int:
         tuned = tune(spec, model, rate, args.mode, payload_range,
                      trajectory=base.trajectory if base is not None else None, progress=stages.stage,
                      sensing=base.sensing if base is not None else None, region=args.region,
-                     margin=margin)
+                     margin=margin, shaper=args.shaper)
     except NoCertifiedGains as exc:
         hint = _faster_rate_hint(spec, model, rate, args.mode, payload_range, base, args.region, margin)
         raise FlexarmError(f"{exc}{hint}") from None
@@ -133,10 +136,11 @@ def format_tune(model, tuned, passivity, leaves_out=()) -> str:
         lines += _gain_lines("Kp", g.Kp, "") + _gain_lines("Kd", g.Kd, "")
         lines.append(f"  units by task row: {gain_units(model)}")
     lines += [f"  certified: largest spectral radius {cert.max_spectral_radius:.6f} < 1 over "
-              f"{cert.region.words()} (slowest decay {cert.decay_rate:.3g} 1/s at theta = "
+              f"{cert.claim_words()} (slowest decay {cert.decay_rate:.3g} 1/s at theta = "
               f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}; the fastest "
               f"screened candidate's {tuned.fastest_decay:.3g} 1/s)",
-              f"  searched: {cert.method['words']}",
+              f"  searched: {cert.search_words()}",
+              *([f"  input shaper: {tuned.shaper.words()}"] if tuned.shaper is not None else []),
               f"  {passivity['verdict']}"]
     lines[-1:-1] = [f"  the certificate leaves out: {item}" for item in leaves_out]
     if passivity["deficit"] is not None:

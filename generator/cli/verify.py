@@ -94,8 +94,8 @@ def _controller_lines(c) -> list:
                 (">= 1: NOT certified" if not cert["undamped_self_motion"] else
                  "; NOT certified: the redundant arm's self-motion is undamped (no null_damping), it drifts"))
              + f" (worst at theta = ({worst}) rad, payload x{cert['worst_payload_scale']:g})",
-             f"    region: {cert['region']['words']}",
-             f"    searched: {cert['method']['words']}; the path and the corners:",
+             f"    region: {cert['region_words']}",
+             f"    searched: {cert['method_words']}; the path and the corners:",
              "    pose (rad)" + " " * 22 + "".join(f"{'payload x' + format(s, 'g'):>14s}" for s in scales)]
     for pose, row in zip(cert["poses"], cert["spectral_radii"]):
         label = "(" + ", ".join(f"{v:.3g}" for v in pose) + ")"

@@ -83,7 +83,8 @@ STRUCTS = (
         Field("real", "rhodot", "NV", "rate, as measurement.rhodot"),
         Field("real", "rhoddot", "NV", "acceleration (m/s^2, rad/s^2)"),
     )),
-    Struct("trajectory", "A rest-to-rest quintic, once or back and forth.", (
+    Struct("trajectory", "A rest-to-rest quintic, once or back and forth, optionally through an input "
+           "shaper.", (
         Field("int", "kind", "", "TRAJ_TASK_QUINTIC or TRAJ_JOINT_QUINTIC"),
         Field("real", "start", "NJ3", "the task coordinates (x, y, phi) or (x, y, z, rx, ry, rz) (m, rad; "
               "r the rotation vector of the orientation), or theta (NJ)"),
@@ -91,6 +92,11 @@ STRUCTS = (
         Field("real", "move_time", "", "duration of one move (s)"),
         Field("real", "rest_time", "", "rest between reversals (s)"),
         Field("int", "moves", "", "1: one move; more: back and forth with rests"),
+        Field("int", "shaper_impulses", "", "0: unshaped; else the impulses of an input shaper of the "
+              "timing law (zero-initialise the structure, = {0}, before filling it)"),
+        Field("real", "shaper_amplitude", "SHAPER", "their amplitudes, summing to 1"),
+        Field("real", "shaper_time", "SHAPER", "their times (s): the first 0, in order; every move ends "
+              "the last one later"),
     )),
 )
 

@@ -7,6 +7,7 @@ import textwrap
 
 from ..model.arm_data import (GAUGE_POLYNOMIAL_POWERS, GAUGES_PER_BEAM, SPATIAL_FAMILIES,
                               TWIST_POLYNOMIAL_POWERS)
+from ..shapers import MAX_IMPULSES
 from .api import task_all, work_context
 from .printer import RealType
 
@@ -49,7 +50,7 @@ def control_context(arm, real: RealType, defaults=None) -> dict:
     context = {
         "nt": len(task.rows), "task_rows": ", ".join(map(str, task.rows)),
         "task_text": ", ".join(task.names),
-        "ne1": max(arm.ne, 1), "nj3": arm.trajectory_size, "gauges": GAUGES_PER_BEAM,
+        "ne1": max(arm.ne, 1), "nj3": arm.trajectory_size, "shaper_max": MAX_IMPULSES, "gauges": GAUGES_PER_BEAM,
         "nv": arm.task_dimension, "npose": arm.pose_size, "spatial": not arm.planar,
         "task_coordinates": "(x, y, phi)" if arm.planar else "(x, y, z, rx, ry, rz)",
         "gauge_polynomial": " + ".join(f"c{p} x^{p}" for p in GAUGE_POLYNOMIAL_POWERS),

@@ -248,6 +248,10 @@ def build_fmu(model, kind="me", version="2", scenario=None, optimization="-O2") 
     if kind == "cs" and scenario is None:
         raise FmuRefused("a Co-Simulation FMU is the closed loop of a scenario: give one "
                          "(--scenario S.yaml)")
+    if kind == "cs" and setup.shaper is not None:
+        raise FmuRefused(f"{scenario.source}: trajectory.shaper: the Co-Simulation FMU does not "
+                         "carry an input shaper yet; simulate the shaped scenario with `flexarm "
+                         "simulate`, or export it without the shaper")
     made = rendered(model, model_only=kind == "me")     # once per model: both versions reuse it
     arm = made.kernels.arm
     if kind == "me":

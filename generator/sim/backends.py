@@ -33,6 +33,7 @@ from ..errors import FlexarmError
 from ..filters import butter2_design
 from ..model.arm_data import GAUGES_PER_BEAM, SPATIAL_FAMILIES
 from .cstructs import control_structs, fill, model_params_struct, set_model_params
+from .setup import shaper_arrays
 from .integrators import CODES as INTEGRATOR_CODES
 from .integrators import STEPS
 
@@ -242,9 +243,12 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
                 fill(p, alpha0=event.alpha0)
             if event.mu is not None:
                 p.mu = event.mu
+    amplitudes, times = shaper_arrays(setup)
     tr = fill(Trajectory(), kind=setup.trajectory_kind, start=setup.trajectory_start,
               end=setup.trajectory_end, move_time=setup.move_time, rest_time=setup.rest_time,
-              moves=setup.moves)
+              moves=setup.moves, shaper_impulses=len(amplitudes))
+    if amplitudes:
+        fill(tr, shaper_amplitude=amplitudes, shaper_time=times)
     sensing = fill(Sensing(), realistic=int(setup.realistic), encoder_step=setup.encoder_step,
                    cutoff_hz=setup.cutoff_hz)
     width = log_width(controller_ks.nq, controller_ks.nj, controller_ks.np, controller_ks.arm.task_dimension)
@@ -424,7 +428,7 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
 
     apply_events(0)
     tr = ctl.Trajectory(setup.trajectory_kind, setup.trajectory_start, setup.trajectory_end,
-                        setup.move_time, setup.rest_time, setup.moves)
+                        setup.move_time, setup.rest_time, setup.moves, *shaper_arrays(setup))
     s = ctl.ControlState()
     status = ctl.control_init(p, s, x0[:nj])
     nv = ks.arm.task_dimension

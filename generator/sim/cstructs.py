@@ -4,6 +4,7 @@ from __future__ import annotations
 import ctypes
 
 from ..emit.api import STRUCTS, WORK_STRUCTS, work_conditions
+from ..shapers import MAX_IMPULSES
 
 
 def model_params_struct(arm, real="double"):
@@ -43,7 +44,7 @@ def _mirror(struct, sizes, types, has=None):
 def _sizes(ks):
     return {"NQ": ks.nq, "NT": len(ks.arm.task.rows), "NJ": ks.nj, "NE1": max(ks.ne, 1),
             "NP": ks.np, "NJ3": ks.arm.trajectory_size, "NV": ks.arm.task_dimension,
-            "NPOSE": ks.arm.pose_size}
+            "NPOSE": ks.arm.pose_size, "SHAPER": MAX_IMPULSES}
 
 
 def control_structs(ks, real="double"):

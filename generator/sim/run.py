@@ -255,6 +255,10 @@ def metrics(run: Run) -> dict:
         "max_tracking_error": _abs_max(error),
         "final_tracking_error": _finite_or_none(np.abs(error[-1])) if n else None,
     }
+    shaper = setup.shaper
+    out["shaper"] = None if shaper is None else {
+        "kind": run.scenario.trajectory.shaper.kind, "impulses": len(shaper.times),
+        "extra_move_time_s": shaper.duration}
     settle = last_move_end(setup) + SETTLE_AFTER_MOTION
     after = t >= settle
     out["residual_error_after_motion"] = _abs_max(error[after]) if after.any() else None

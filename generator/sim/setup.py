@@ -12,6 +12,7 @@ from ..errors import FlexarmError
 from ..model.arm_data import GAUGES_PER_BEAM
 from ..model.analysis import resting_deflection
 from ..spec.runtime import with_payload
+from ..shapers import shaper_of
 from .integrators import EVALUATIONS, NAMES
 
 MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
@@ -64,6 +65,7 @@ class Setup:
     plant_params: np.ndarray = None   # the plant's runtime values at the start (Model.runtime)
     model_params: np.ndarray = None   # those the controller knows at the start
     events: tuple = ()                # ParameterEvent per payload event, in time order
+    shaper: object = None             # flexarm.shapers.Shaper of the trajectory, None: unshaped
 
 
 @dataclass(frozen=True)
@@ -198,6 +200,7 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         end = num.tip_pose(np.concatenate([end, resting_deflection(model, end)]))
     dt = 1.0 / scenario.sample_rate
     n_steps = int(round((scenario.duration if duration is None else duration) / dt))
+    shaper = shaper_of(tr.shaper)
     readings = gauge_readings(model)
     rng = np.random.default_rng(sensing.seed)
     realistic = sensing.model == "realistic"
@@ -216,8 +219,18 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         theta0=np.array(tr.start), realistic=realistic,
         encoder_step=2 * np.pi / sensing.encoder_counts, cutoff_hz=sensing.rate_cutoff_hz,
         noise=noise, plant_params=plant_params, model_params=model_params,
-        events=parameter_events(scenario, model, dt, plant_params, zeroed))
+        events=parameter_events(scenario, model, dt, plant_params, zeroed),
+        shaper=shaper if shaper.times != (0.0,) else None)
 
 
 def last_move_end(setup: Setup) -> float:
-    return (setup.moves - 1) * (setup.move_time + setup.rest_time) + setup.move_time
+    """s: when the last move ends, an input shaper's duration after the unshaped one."""
+    extra = setup.shaper.duration if setup.shaper is not None else 0.0
+    return (setup.moves - 1) * (setup.move_time + setup.rest_time) + setup.move_time + extra
+
+
+def shaper_arrays(setup: Setup):
+    """(amplitudes, times) of the setup's input shaper for the runtime's trajectory, () unshaped."""
+    if setup.shaper is None:
+        return (), ()
+    return setup.shaper.amplitudes, setup.shaper.times

@@ -23,6 +23,26 @@ SENSING = ("ideal", "realistic")
 INITIAL = ("zero", "true")
 INTEGRATORS = ("rk4", "dop853")     # sim.integrators
 ACTIONS = ("grasp", "release")
+SHAPERS = ("none", "zv", "zvd", "ei")         # flexarm.shapers.KINDS
+
+
+@dataclass(frozen=True)
+class ShaperSpec:
+    """The impulses the motion's timing law is convolved with, one shaper per frequency."""
+    kind: str = spec_field(
+        "string", "none; zv (zero vibration at each frequency, two impulses half a period apart); "
+        "zvd (zero vibration and zero slope there, three impulses over a period); ei (extra "
+        "insensitive: at most `tolerance` of the vibration over the widest band of frequencies, "
+        "three impulses over a period). One shaper per frequency, convolved.", "none",
+        choices=SHAPERS)
+    frequencies_hz: tuple = spec_field(
+        "vector", "The natural frequencies (Hz) of the closed loop's modes to shape, each > 0 "
+        "(`flexarm tune --shaper` designs them for the loop it certifies).", ())
+    damping_ratios: tuple = spec_field(
+        "vector", "Their damping ratios, each in [0, 1), one per frequency; default 0.", ())
+    tolerance: float = spec_field(
+        "number", "ei: the residual vibration allowed at the design frequency (a fraction of the "
+        "unshaped motion's).", 0.05, exclusive_minimum=0.0, maximum=0.5)
 
 
 @dataclass(frozen=True)
@@ -36,6 +56,9 @@ class TrajectorySpec:
     move_time: float = spec_field("number", "Duration of one move (s).", exclusive_minimum=0.0)
     rest_time: float = spec_field("number", "Rest between reversals (s).", 0.0, minimum=0.0)
     moves: int = spec_field("integer", "Number of moves.", 1, minimum=1, maximum=100000)
+    shaper: ShaperSpec = spec_field(
+        "entity", "An input shaper of the motion: every move ends the shaper's duration later "
+        "(the simulation's summary says how much).", ShaperSpec(), entity=ShaperSpec)
 
 
 @dataclass(frozen=True)
@@ -150,6 +173,7 @@ def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
             _check_physical(event.payload, node, f"events[{i}].payload", problems,
                             planar=event.payload.inertia_products is None)
     problems.raise_if_any()
+    _check_shaper(scenario, reader, source)
     sensing = scenario.sensing
     if sensing.model == "realistic" and not sensing.rate_cutoff_hz < scenario.sample_rate / 2:
         # above the Nyquist rate the Butterworth design does not exist (the rates would be raw)
@@ -157,6 +181,19 @@ def load_scenario_text(text: str, source: str = "<string>") -> Scenario:
         raise SpecError([f"{source}:{line}: sensing.rate_cutoff_hz: {sensing.rate_cutoff_hz:g} Hz "
                          f"must be below half the sample rate ({scenario.sample_rate / 2:g} Hz)"])
     return dataclasses.replace(scenario, source=source, lines=tuple(sorted(reader.lines.items())))
+
+
+def _check_shaper(scenario, reader, source):
+    """The shaper's frequencies and damping ratios build a shaper the runtime can apply."""
+    spec = scenario.trajectory.shaper
+    if spec.kind == "none" and not spec.frequencies_hz:
+        return
+    from ..shapers import ShaperError, shaper_of
+    try:
+        shaper_of(spec)
+    except ShaperError as exc:
+        line = reader.lines.get("trajectory.shaper", reader.lines.get("trajectory", 1))
+        raise SpecError([f"{source}:{line}: trajectory.shaper: {exc}"]) from None
 
 
 def _item_node(node, index):

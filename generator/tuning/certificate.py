@@ -108,6 +108,8 @@ class Certificate:
 
     @property
     def max_spectral_radius(self) -> float:
+        if not self.radii and not self.beyond_table:
+            raise CertificateError("an empty certificate: no point was evaluated")
         table = max((max(row) for row in self.radii), default=0.0)
         return float(max(table, self.beyond_table[2]) if self.beyond_table else table)
 
@@ -120,11 +122,24 @@ class Certificate:
     def worst(self):
         """(pose, payload scale) of the largest spectral radius (the table's first on a tie)."""
         cells = [(i, j) for i in range(len(self.poses)) for j in range(len(self.payload_scales))]
+        if not cells and not self.beyond_table:
+            raise CertificateError("an empty certificate: no point was evaluated")
         if cells:
             i, j = max(cells, key=lambda ij: self.radii[ij[0]][ij[1]])
             if not self.beyond_table or self.radii[i][j] >= self.beyond_table[2]:
                 return self.poses[i], self.payload_scales[j]
         return self.beyond_table[0], self.beyond_table[1]
+
+    def claim_words(self) -> str:
+        """The region the certificate claims, in words: the search's, or the table's points."""
+        if self.region is not None:
+            return self.region.words()
+        return (f"a table of {len(self.poses)} poses x payloads "
+                f"x{', x'.join(f'{s:g}' for s in self.payload_scales)}")
+
+    def search_words(self) -> str:
+        """How the region was searched, in words."""
+        return self.method["words"] if self.method else "the table's points only, no search beyond them"
 
     @property
     def decay_rate(self) -> float:
@@ -149,7 +164,8 @@ class Certificate:
                 "marginal_modes": self.marginal_modes,
                 "undamped_self_motion": self.undamped_self_motion,
                 "region": self.region.as_dict() if self.region is not None else None,
-                "method": self.method}
+                "method": self.method, "region_words": self.claim_words(),
+                "method_words": self.search_words()}
 
 
 @dataclass(frozen=True)

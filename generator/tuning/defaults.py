@@ -114,7 +114,7 @@ def controller_defaults(spec, model) -> ControllerDefaults:
         f"Certified: the sampled closed loop linearised at rest has spectral radius at most "
         f"{cert.max_spectral_radius:.6f} (slowest decay {cert.decay_rate:.3g} 1/s, at theta = "
         f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}), its worst case "
-        f"searched over {cert.region.words()} ({cert.method['evaluations']} evaluations).",
+        f"searched over {cert.claim_words()} ({cert.search_words().split(':')[0]}).",
         f"Lambda = Kd^-1 Kp = {lam:.4g} I (1/s) for the adaptive law; nothing adapted (Gamma = 0). For "
         "another motion, rate or payload range, run `flexarm tune`.")
     Kn = tuple(float(v) for v in g.Kn) if g.Kn.size else tuple([0.0] * model.nj)

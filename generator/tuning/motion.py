@@ -85,16 +85,12 @@ def joint_path(model, trajectory: TrajectorySpec, samples=PATH_SAMPLES) -> list:
 
 def workspace_box(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, path=None):
     """(lo, hi, free): the motion's joint range widened by `margin` on every side, and the joints
-    it varies; without gravity a turn of the first joint turns the whole arm rigidly and changes
-    none of its dynamics, and theta_1 is held at the start's value (lo = hi there)."""
+    it varies: all of them. (Without gravity a turn of the first joint turns the arm rigidly, but
+    not the gains: K_p and K_d are matrices in the base frame, so the loop changes with it.)"""
     path = joint_path(model, trajectory) if path is None else path
-    start = np.array(trajectory.start, float)
     lo = np.min(path, axis=0) - margin
     hi = np.max(path, axis=0) + margin
-    free = list(range(model.nj)) if model.spec.has_gravity else list(range(1, model.nj))
-    held = [k for k in range(model.nj) if k not in free]
-    lo[held] = hi[held] = start[held]
-    return lo, hi, free
+    return lo, hi, list(range(model.nj))
 
 
 def workspace_poses(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, seed=0) -> list:

@@ -42,6 +42,31 @@ def passivity_report(spec, model, theta, mu, payload_range) -> dict:
             "deficit": deficits, "passive": worst == 0.0, "verdict": words}
 
 
+def written_shaper(tuned, base):
+    """The ShaperSpec the tuned scenario carries: the one designed, else the --scenario's."""
+    from ..spec.scenario import ShaperSpec
+    d = tuned.shaper
+    if d is not None:
+        return ShaperSpec(d.kind, tuple(d.flat_frequencies), tuple(d.flat_damping_ratios), d.tolerance)
+    return base.trajectory.shaper if base is not None else ShaperSpec()
+
+
+def shaped_duration(tuned, base) -> float:
+    """s: how much later every move of the tuned scenario ends for its shaper."""
+    from ..shapers import shaper_of
+    return shaper_of(written_shaper(tuned, base)).duration
+
+
+def _shaper_lines(tuned, base) -> list:
+    spec = written_shaper(tuned, base)
+    if spec.kind == "none":
+        return []
+    words = f"   # {tuned.shaper.words()}" if tuned.shaper is not None else ""
+    return [f"  shaper: {{kind: {spec.kind}, frequencies_hz: [{', '.join(repr(float(f)) for f in spec.frequencies_hz)}], "
+            f"damping_ratios: [{', '.join(repr(float(z)) for z in spec.damping_ratios)}], "
+            f"tolerance: {spec.tolerance!r}}}" + words]
+
+
 def needed_settle_time(cert) -> float:
     """s after the move for the slowest certified mode to shrink 1000-fold: ln(1000) / its decay."""
     return SETTLE_DECAYS / cert.decay_rate if cert.decay_rate > 0 else math.inf
@@ -54,7 +79,8 @@ def settle_warning(tuned, base):
         return None
     needed = needed_settle_time(tuned.certificate)
     tr = base.trajectory
-    rest = base.duration - (tr.move_time * tr.moves + tr.rest_time * (tr.moves - 1))
+    rest = base.duration - (tr.move_time * tr.moves + tr.rest_time * (tr.moves - 1)
+                            + shaped_duration(tuned, base))
     judged = min(base.settle_time, rest)
     if judged >= needed:
         return None
@@ -109,7 +135,8 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
         # the slowest certified mode shrinks 1000-fold by the settle time; one more second to judge
         settle_time = max(1.0, round(needed_settle_time(cert), 1))
         rest = max(SETTLE_TIME, settle_time + 1.0)
-        duration = round(tr.move_time * tr.moves + tr.rest_time * (tr.moves - 1) + rest, 1)
+        duration = round(tr.move_time * tr.moves + tr.rest_time * (tr.moves - 1) + rest
+                         + shaped_duration(tuned, base), 1)
         substeps = substeps_for(model, np.array(tr.start, float), tuned.sample_rate)
     pose, scale = cert.worst
     lines = [
@@ -117,7 +144,7 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
         f"{tuned.omega:.4g} rad/s (at most {tuned.bandwidth_bound:.4g}: {tuned.bound_reason}), "
         f"damping ratio {tuned.zeta:g}, mu = {g.mu:g}.",
         f"# Certificate: the sampled closed loop linearised at rest, its worst case searched over "
-        f"{cert.region.words()} ({cert.method['words']}): largest spectral radius "
+        f"{cert.claim_words()} ({cert.search_words()}): largest spectral radius "
         f"{cert.max_spectral_radius:.6f} (< 1: certified), slowest decay {cert.decay_rate:.3g} 1/s, "
         f"at theta = ({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}.",
         f"# Gains are matrices over the task rows ({gain_units(model)}).",
@@ -136,6 +163,7 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
     ]
     if tr.moves > 1:
         lines += [f"  rest_time: {tr.rest_time:g}", f"  moves: {tr.moves}"]
+    lines += _shaper_lines(tuned, base)
     lines += ["controller:", f"  mode: {g.mode}", f"  mu: {g.mu:g}"]
     if g.mode == "adaptive":
         adapted = [(n, v) for n, v in zip(model.parameter_names, tuned.Gamma) if v > 0]

@@ -2,8 +2,8 @@
 
 A region is the motion's joint path (PATH_POSES poses of motion.joint_path, the path between them
 linear in joint space) and, unless narrowed to that path, the joint box it sweeps widened by a
-margin on every side (motion.workspace_box), times a payload range (multiples of the spec's
-payload mass, first moment and inertia). Poses where the task Jacobian is singular (the
+margin on every side (motion.workspace_box, every joint), times a payload range (multiples of
+the spec's payload mass, first moment and inertia). Poses where the task Jacobian is singular (the
 controllers need J_t^-1) are no part of it.
 
 The search (worst_case) looks for the largest spectral radius of the sampled closed loop
@@ -22,10 +22,8 @@ It reports the worst radius found with its pose and payload, and every number of
 a search, not a proof; tests/test_certificate_search.py checks it against independent random
 draws of the same region.
 
-The payload enters the plant affinely (M, the gravity forces and the rigid parameters are linear in
-the payload's mass properties), so the plant at any scale s is exactly the nominal one plus
-(s - 1) times the difference to one heavier variant, in the nominal arm's basis (PayloadFamily):
-one derivation serves the whole range.
+The plant at any payload scale of the range is exact (plants.PayloadFamily: the payload enters
+affinely), so the payload is searched as continuously as the poses.
 """
 from __future__ import annotations
 
@@ -47,15 +45,14 @@ LOCAL_STARTS = 4
 LOCAL_EVALUATIONS = 40
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Region:
-    """What a certificate claims: the path, the box (free joints; the others held at the start's
-    values) and the payload range."""
+    """What a certificate claims: the path, the box and the payload range."""
     kind: str                   # "box" or "path"
     path: tuple                 # PATH_POSES joint poses, np arrays
-    lo: np.ndarray              # the box's corners (held joints: lo = hi)
+    lo: np.ndarray              # the box's corners
     hi: np.ndarray
-    free: tuple                 # joints the box varies
+    free: tuple                 # joints the box varies (all)
     payload_range: tuple        # (lo, hi) multiples of the spec's payload
     margin: float               # rad, the box beyond the path's joint range
     trajectory_kind: str
@@ -74,17 +71,13 @@ class Region:
 
     def words(self) -> str:
         """The region in words (the reports' and the tuned scenario's header's)."""
-        joint_names = self.joint_names
         path = f"the motion's path ({self.trajectory_kind.replace('_', ' ')}, {len(self.path)} poses)"
         payload = f"payloads x{self.payload_range[0]:g} to x{self.payload_range[1]:g}"
         if self.kind == "path":
             return f"{path} x {payload}"
-        ranges = ", ".join(f"{joint_names[k]} in [{self.lo[k]:.3g}, {self.hi[k]:.3g}]" for k in self.free)
-        held = [k for k in range(len(self.lo)) if k not in self.free]
-        held_words = ("; " + ", ".join(f"{joint_names[k]} = {self.lo[k]:.3g}" for k in held)
-                      + " (without gravity it does not change the dynamics)") if held else ""
-        return (f"{path} and its joint box widened by {self.margin:g} rad ({ranges} rad{held_words}) "
-                f"x {payload}")
+        ranges = ", ".join(f"{self.joint_names[k]} in [{self.lo[k]:.3g}, {self.hi[k]:.3g}]"
+                           for k in self.free)
+        return f"{path} and its joint box widened by {self.margin:g} rad ({ranges} rad) x {payload}"
 
 
 def region_of(model, trajectory, payload_range, kind="box", margin=motion.WORKSPACE_MARGIN) -> Region:
@@ -123,6 +116,7 @@ class SearchResult:
     """What worst_case found: every evaluation, and the counts by stage."""
     evaluations: list = field(default_factory=list)
     singular: int = 0            # poses drawn that were singular, left out
+    local_starts: int = 0        # Nelder-Mead runs
     stopped_unstable: bool = False   # the search stopped at the first radius >= stop_at
 
     @property
@@ -150,7 +144,7 @@ def worst_case(lin, gains, region: Region, stop_at=None, seed=0):
     """The Certificate of `gains` over `region` by the search of the module docstring, on the
     Linearisation `lin`; stop_at: end the search at the first radius at or above it (a synthesis
     that only wants to know that a candidate fails)."""
-    from .certificate import Certificate, marginal_count, spectral_radius
+    from .certificate import Certificate, CertificateError, marginal_count, spectral_radius
     rng = np.random.default_rng(seed)
     model = lin.model
     scales = _scan_scales(region.payload_range)
@@ -185,8 +179,11 @@ def worst_case(lin, gains, region: Region, stop_at=None, seed=0):
     rows = [(v[0], v[1]) if isinstance(k, tuple) else (region.path[k], v)
             for k, v in sorted(table.items(), key=lambda kv: _order(kv[0]))]
     rows = [(theta, radii) for theta, radii in rows if None not in radii]
-    point = lin.point(region.path[0], 1.0)
-    worst = found.worst if found.evaluations else None
+    if not found.evaluations:
+        raise CertificateError(f"no pose of {region.words()} is regular: every one is a kinematic "
+                               "singularity of the task, where the controllers cannot run")
+    point = lin.point(found.evaluations[0].theta, 1.0)    # a regular pose: the marginal modes
+    worst = found.worst
     return Certificate([list(r) for _, r in rows], [list(map(float, t)) for t, _ in rows], scales,
                        lin.sample_rate, marginal_count(point, gains),
                        bool(point.self_motion and not np.any(gains.Kn)),
@@ -224,11 +221,13 @@ def _corners(region, rng) -> list:
     base = region.path[0].copy()
     if 2 ** len(free) > MAX_CORNERS:
         return [_random_pose(region, rng) for _ in range(MAX_CORNERS)]
-    out = []
+    out, seen = [], set()
     for corner in itertools.product(*[(region.lo[k], region.hi[k]) for k in free]):
-        theta = base.copy()
-        theta[free] = corner
-        out.append(theta)
+        if corner not in seen:      # a joint of zero range (margin 0, not moved) has one end
+            seen.add(corner)
+            theta = base.copy()
+            theta[free] = corner
+            out.append(theta)
     return out
 
 
@@ -307,6 +306,7 @@ def _maximise(coords, found, evaluate):
         return 0.0 if rho is None else -rho
 
     for u0 in starts:
+        found.local_starts += 1
         simplex = [u0] + [np.clip(u0 + np.where(np.arange(d) == i, 0.1 if u0[i] < 0.5 else -0.1, 0.0), 0, 1)
                           for i in range(d)]
         minimize(objective, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * d,
@@ -318,7 +318,7 @@ def _method(found: SearchResult, region: Region) -> dict:
     counts = found.counts()
     out = {"kind": "worst-case search", "path_resolution": PATH_RESOLUTION,
            "path_evaluations": counts.get("path", 0), "corner_evaluations": counts.get("corner", 0),
-           "random_evaluations": counts.get("random", 0), "local_starts": LOCAL_STARTS,
+           "random_evaluations": counts.get("random", 0), "local_starts": found.local_starts,
            "local_evaluations": counts.get("local", 0), "evaluations": len(found.evaluations),
            "singular_poses_left_out": found.singular, "complete": not found.stopped_unstable}
     out["words"] = method_words(out, region)
@@ -331,9 +331,10 @@ def method_words(method: dict, region: Region) -> str:
     if region.kind == "box":
         parts.append(f"{method['corner_evaluations']} at the box's corners, "
                      f"{method['random_evaluations']} at random points")
-    parts.append(f"{method['local_evaluations']} of Nelder-Mead maximisations from the "
-                 f"{method['local_starts']} worst" + (" (along the path, then in the box)"
-                                                      if region.kind == "box" else ""))
+    if method["local_starts"]:
+        parts.append(f"{method['local_evaluations']} of {method['local_starts']} Nelder-Mead "
+                     "maximisations from the worst points" + (" (along the path, then in the box)"
+                                                              if region.kind == "box" else ""))
     words = f"{method['evaluations']} evaluations: " + ", ".join(parts)
     if method["singular_poses_left_out"]:
         words += f"; {method['singular_poses_left_out']} singular poses left out"

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..reproducible import MP, matmul, mpf, to_float
-from . import motion, search
+from . import motion, search, shaping
 from .certificate import Certificate, CertificateError, Gains, Grid, Linearisation, task_inertia
 
 MUS = (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.92, 0.95, 0.97, 0.98)
@@ -77,6 +77,7 @@ class Tuned:
     Gamma: np.ndarray = None   # adaptive only, per parameter (parameter_names order)
     candidates: int = 0        # candidates tried
     fastest_decay: float = 0.0  # 1/s, the fastest worst-case decay of any candidate
+    shaper: object = None      # shaping.ShaperDesign where one was asked for
 
     def as_dict(self, parameter_names=()) -> dict:
         out = self.gains.as_dict()
@@ -84,7 +85,8 @@ class Tuned:
                     "bandwidth_bound_rad_s": self.bandwidth_bound, "bandwidth_bound_reason": self.bound_reason,
                     "sample_rate_hz": self.sample_rate, "payload_range": list(self.payload_range),
                     "candidates": self.candidates, "fastest_decay_rate_per_s": self.fastest_decay,
-                    "certificate": self.certificate.as_dict()})
+                    "certificate": self.certificate.as_dict(),
+                    "shaper": self.shaper.as_dict() if self.shaper is not None else None})
         if self.Gamma is not None:   # the parameters the regressor sees, as the scenario adapts them
             adapted = [(n, float(g)) for n, g in zip(parameter_names, self.Gamma) if g > 0]
             out["adapt"] = [n for n, _ in adapted]
@@ -145,10 +147,11 @@ def shaped_gains(mode, mu, omega, zeta, L, Kn=None) -> Gains:
 
 def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_RANGE,
          trajectory=None, progress=None, sensing=None, region="box",
-         margin=motion.WORKSPACE_MARGIN) -> Tuned:
+         margin=motion.WORKSPACE_MARGIN, shaper="none") -> Tuned:
     """The gains of the module docstring for `spec` (derived as `model`) at `sample_rate` Hz,
     certified over the `region` ("box" or "path", search.Region) of `trajectory` (default:
-    motion.default_trajectory) with the scenario's `sensing` (None: ideal)."""
+    motion.default_trajectory) with the scenario's `sensing` (None: ideal); `shaper`: the kind of
+    input shaper to design for the certified loop's ringing modes (shaping.design_for_loop)."""
     rows = model.task.rows
     if len(rows) > model.nj:
         names = ", ".join(model.task.names)
@@ -171,31 +174,33 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
     inertia = np.diag(model.numeric().rigid_mass_matrix(theta0))
     dampings = [c * top * inertia for c in NULL_DAMPINGS] if redundant else [None]
     Gamma = adaptation_gains(model, theta0) if mode == "adaptive" else None
-    tried = 0
+    tried, chosen = 0, []
     for _ in range(SEARCH_ROUNDS):
-        certified, count = _screen(grid, mode, model, top, L, dampings)
+        certified, count = _screen(grid, mode, model, top, L, dampings, Gamma)
         tried += count
         if not certified:
             break
         fastest = max(c[0].decay_rate for c in certified)
         near = [c for c in certified if c[0].decay_rate >= DECAY_SLACK * fastest]
         screened, g, omega, zeta = max(near, key=lambda c: (c[1].mu, c[0].decay_rate))
-        if Gamma is not None:   # the estimates are loop states where gravity moves them
-            g = dataclasses.replace(g, Gamma=Gamma)
+        if any(_same(g, other) for other in chosen):    # the table already holds where it fails
+            break
+        chosen.append(g)
         cert = search.worst_case(lin, g, claimed)
         if progress:
             progress(f"searched the worst case of the chosen gains: {cert.method['evaluations']} "
                      f"evaluations, largest spectral radius {cert.max_spectral_radius:.6f}")
         if cert.certified:
+            design = shaping.design_for_loop(lin, g, cert, shaper) if shaper != "none" else None
             return Tuned(g, omega, zeta, top, reason, cert, float(sample_rate), tuple(payload_range),
-                         trajectory, Gamma, tried, fastest)
+                         trajectory, Gamma, tried, fastest, design)
         # the screening table missed where the chosen gains fail: screen every candidate there too
         pose, scale = cert.worst
         grid.add(pose, scale)
-    else:
+    if chosen:
         raise NoCertifiedGains(
-            f"on {model.name} at {sample_rate:g} Hz the search found each of {SEARCH_ROUNDS} chosen "
-            f"gains unstable somewhere in {claimed.words(model.joint_names)} (the last at theta = "
+            f"on {model.name} at {sample_rate:g} Hz the search found each of {len(chosen)} chosen "
+            f"gains unstable somewhere in {claimed.words()} (the last at theta = "
             f"({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}, spectral radius "
             f"{cert.max_spectral_radius:.6f}): try a higher --sample-rate, a narrower "
             "--payload-range or --region path")
@@ -205,9 +210,15 @@ def tune(spec, model, sample_rate, mode="fixed", payload_range=DEFAULT_PAYLOAD_R
         "narrower --payload-range")
 
 
-def _screen(grid, mode, model, top, L, dampings):
+def _same(a: Gains, b: Gains) -> bool:
+    return a.mode == b.mode and a.mu == b.mu and all(
+        np.array_equal(getattr(a, k), getattr(b, k)) for k in ("Kp", "Kd", "Lambda", "Kn", "Gamma"))
+
+
+def _screen(grid, mode, model, top, L, dampings, Gamma=None):
     """(certified candidates as (certificate, gains, w, zeta), candidates tried) on the screening
-    table: a candidate slower than DECAY_SLACK x the fastest so far is dropped at once."""
+    table, with the adaptation gains Gamma where given (their estimates are loop states under
+    gravity): a candidate slower than DECAY_SLACK x the fastest so far is dropped at once."""
     certified, tried, bar = [], 0, 1.0
     for fraction in BANDWIDTH_FRACTIONS:
         for zeta in (ADAPTIVE_ZETAS if mode == "adaptive" else ZETAS):
@@ -215,6 +226,8 @@ def _screen(grid, mode, model, top, L, dampings):
                 for Kn in dampings:
                     tried += 1
                     g = rounded(shaped_gains(mode, mu, fraction * top, zeta, L, Kn))
+                    if Gamma is not None:
+                        g = dataclasses.replace(g, Gamma=Gamma)
                     cert = grid.certify(g, stop_above=bar)
                     if cert is not None and cert.certified:
                         certified.append((cert, g, fraction * top, zeta))

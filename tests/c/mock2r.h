@@ -15,6 +15,7 @@
 #define MOCK2R_NT 2
 #define MOCK2R_NE1 1
 #define MOCK2R_NJ3 3
+#define MOCK2R_SHAPER 27
 #define MOCK2R_GAUGES 3
 #define MOCK2R_OK 0
 #define MOCK2R_ERR_NONFINITE_INPUT 1
@@ -87,6 +88,9 @@ typedef struct {
     double move_time;
     double rest_time;
     int moves;
+    int shaper_impulses;
+    double shaper_amplitude[MOCK2R_SHAPER];
+    double shaper_time[MOCK2R_SHAPER];
 } mock2r_trajectory;
 
 /* the controller's workspace, as an emitted header declares it for this kind of arm (rigid, square,
