@@ -17,7 +17,7 @@ of the residual vibration the unshaped motion leaves (the shaper's residual vibr
   impulses. The damped form is the one printer firmware (Klipper's EI) uses: A = ((1 + V) / 4,
   (1 - V) K / 2, (1 + V) K^2 / 4) / their sum, K = exp(-zeta pi / sqrt(1 - zeta^2)), an
   approximation (at zeta = 0.02 its V at the design mode is 0.047 for a tolerance of 0.05, and
-  its zeros become minima): the design below takes the actual V over each band.
+  its zeros become minima): the design (flexarm.tuning.shaping) takes the actual V over each band.
 Several modes are shaped by the convolution of their shapers (impulse times added, amplitudes
 multiplied), as many impulses as the product of their counts.
 """
