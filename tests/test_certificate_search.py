@@ -49,14 +49,12 @@ def test_the_payload_family_is_the_variant_derived_in_the_same_basis(arm):
 
 
 def _draws(region, rng):
-    """DRAWS random (pose, payload scale) of the region: uniform in the box's free joints (or the
+    """DRAWS random (pose, payload scale) of the region: uniform in the box's joints (or the
     path's parameter) and in the payload's logarithm."""
     lo, hi = region.payload_range
     for _ in range(DRAWS):
         if region.kind == "box":
-            theta = region.path[0].copy()
-            free = list(region.free)
-            theta[free] = rng.uniform(region.lo[free], region.hi[free])
+            theta = rng.uniform(region.lo, region.hi)
         else:
             x = rng.uniform(0, len(region.path) - 1)
             k = min(int(x), len(region.path) - 2)

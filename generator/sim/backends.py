@@ -246,9 +246,8 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
     amplitudes, times = shaper_arrays(setup)
     tr = fill(Trajectory(), kind=setup.trajectory_kind, start=setup.trajectory_start,
               end=setup.trajectory_end, move_time=setup.move_time, rest_time=setup.rest_time,
-              moves=setup.moves, shaper_impulses=len(amplitudes))
-    if amplitudes:
-        fill(tr, shaper_amplitude=amplitudes, shaper_time=times)
+              moves=setup.moves, shaper_impulses=len(amplitudes), shaper_amplitude=amplitudes,
+              shaper_time=times)
     sensing = fill(Sensing(), realistic=int(setup.realistic), encoder_step=setup.encoder_step,
                    cutoff_hz=setup.cutoff_hz)
     width = log_width(controller_ks.nq, controller_ks.nj, controller_ks.np, controller_ks.arm.task_dimension)

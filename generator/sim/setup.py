@@ -200,7 +200,6 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         end = num.tip_pose(np.concatenate([end, resting_deflection(model, end)]))
     dt = 1.0 / scenario.sample_rate
     n_steps = int(round((scenario.duration if duration is None else duration) / dt))
-    shaper = shaper_of(tr.shaper)
     readings = gauge_readings(model)
     rng = np.random.default_rng(sensing.seed)
     realistic = sensing.model == "realistic"
@@ -220,7 +219,7 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         encoder_step=2 * np.pi / sensing.encoder_counts, cutoff_hz=sensing.rate_cutoff_hz,
         noise=noise, plant_params=plant_params, model_params=model_params,
         events=parameter_events(scenario, model, dt, plant_params, zeroed),
-        shaper=shaper if shaper.times != (0.0,) else None)
+        shaper=shaper_of(tr.shaper) if tr.shaper.kind != "none" else None)
 
 
 def last_move_end(setup: Setup) -> float:

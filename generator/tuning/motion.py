@@ -3,7 +3,6 @@ on its own arm, generalised to any number of joints), the joint path a trajector
 certificate's poses over that workspace."""
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -16,7 +15,6 @@ MOVE_TIME = 3.0            # s, the paper's
 SETTLE_TIME = 3.0          # s after the move, the paper's (6 s in all)
 WORKSPACE_MARGIN = 0.2     # rad beyond the motion's joint range on every side
 PATH_SAMPLES = 9
-MAX_CORNERS = 16           # beyond this, random points of the box instead of its corners
 
 
 def default_start(nj: int) -> np.ndarray:
@@ -84,34 +82,11 @@ def joint_path(model, trajectory: TrajectorySpec, samples=PATH_SAMPLES) -> list:
 
 
 def workspace_box(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, path=None):
-    """(lo, hi, free): the motion's joint range widened by `margin` on every side, and the joints
-    it varies: all of them. (Without gravity a turn of the first joint turns the arm rigidly, but
-    not the gains: K_p and K_d are matrices in the base frame, so the loop changes with it.)"""
+    """(lo, hi): the motion's joint range widened by `margin` on every side, every joint. (Without
+    gravity a turn of the first joint turns the arm rigidly, but not the gains: K_p and K_d are
+    matrices in the base frame, so the loop changes with it.)"""
     path = joint_path(model, trajectory) if path is None else path
-    lo = np.min(path, axis=0) - margin
-    hi = np.max(path, axis=0) + margin
-    return lo, hi, list(range(model.nj))
-
-
-def workspace_poses(model, trajectory: TrajectorySpec, margin=WORKSPACE_MARGIN, seed=0) -> list:
-    """A table of the motion's workspace: its start, end and path, and the corners of its joint
-    box (workspace_box; random points of the box when it has more than MAX_CORNERS corners)."""
-    path = joint_path(model, trajectory)
-    lo, hi, free = workspace_box(model, trajectory, margin, path)
-    poses = list(path)
-    base = np.array(trajectory.start, float)
-    if 2 ** len(free) <= MAX_CORNERS:
-        for corner in itertools.product(*[(lo[k], hi[k]) for k in free]):
-            theta = base.copy()
-            theta[free] = corner
-            poses.append(theta)
-    else:
-        rng = np.random.default_rng(seed)
-        for _ in range(MAX_CORNERS):
-            theta = base.copy()
-            theta[free] = rng.uniform(lo[free], hi[free])
-            poses.append(theta)
-    return [p for p in poses if regular(model, p)]
+    return np.min(path, axis=0) - margin, np.max(path, axis=0) + margin
 
 
 def regular(model, theta, condition_limit=1e6) -> bool:

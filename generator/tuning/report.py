@@ -10,7 +10,8 @@ from ..model.passivity import passivity_deficit_at
 from ..sim.resolution import substeps_for
 from .certificate import Gains
 from .motion import SETTLE_TIME
-from .synthesis import Tuned, payload_scales
+from .search import payload_scales
+from .synthesis import Tuned
 
 SETTLE_DECAYS = 7.0       # ln(1000): the rest lets the slowest certified mode shrink 1000-fold
 PASSIVE_WORDS = "passive"

@@ -15,7 +15,7 @@ linearised at rest (certificate.py) over the whole region, not at a list of poin
    RANDOM_POINTS random poses and payloads of it;
 3. local maximisations (bounded Nelder-Mead, LOCAL_EVALUATIONS evaluations each) from the
    LOCAL_STARTS worst points found: along the path (its parameter and the payload's logarithm)
-   after step 1, and in a box region over the box's free joints and the payload after step 2.
+   after step 1, and in a box region over the box's joints and the payload after step 2.
 The path's steps come first and are the same in both kinds of region, so that a box's search
 covers its path's.
 It reports the worst radius found with its pose and payload, and every number of evaluations:
@@ -39,7 +39,7 @@ REGION_KINDS = ("box", "path")
 PATH_POSES = 65           # poses of the path the search moves along (linear in between)
 PATH_STRIDE = 4           # the first scan: every 4th of them (17 poses)
 PATH_RESOLUTION = 1e-4    # neighbours' radii closer than this end the path's refinement
-MAX_CORNERS = motion.MAX_CORNERS
+MAX_CORNERS = 16          # beyond this, random points of the box instead of its corners
 RANDOM_POINTS = 24
 LOCAL_STARTS = 4
 LOCAL_EVALUATIONS = 40
@@ -50,9 +50,8 @@ class Region:
     """What a certificate claims: the path, the box and the payload range."""
     kind: str                   # "box" or "path"
     path: tuple                 # PATH_POSES joint poses, np arrays
-    lo: np.ndarray              # the box's corners
+    lo: np.ndarray              # the box's corners, every joint
     hi: np.ndarray
-    free: tuple                 # joints the box varies (all)
     payload_range: tuple        # (lo, hi) multiples of the spec's payload
     margin: float               # rad, the box beyond the path's joint range
     trajectory_kind: str
@@ -66,7 +65,7 @@ class Region:
             out["joint_box"] = {"lo_rad": [float(v) for v in self.lo],
                                 "hi_rad": [float(v) for v in self.hi],
                                 "margin_rad": float(self.margin),
-                                "free_joints": [int(k) for k in self.free]}
+                                "free_joints": list(range(len(self.lo)))}
         return out
 
     def words(self) -> str:
@@ -75,8 +74,8 @@ class Region:
         payload = f"payloads x{self.payload_range[0]:g} to x{self.payload_range[1]:g}"
         if self.kind == "path":
             return f"{path} x {payload}"
-        ranges = ", ".join(f"{self.joint_names[k]} in [{self.lo[k]:.3g}, {self.hi[k]:.3g}]"
-                           for k in self.free)
+        ranges = ", ".join(f"{name} in [{lo:.3g}, {hi:.3g}]"
+                           for name, lo, hi in zip(self.joint_names, self.lo, self.hi))
         return f"{path} and its joint box widened by {self.margin:g} rad ({ranges} rad) x {payload}"
 
 
@@ -85,8 +84,8 @@ def region_of(model, trajectory, payload_range, kind="box", margin=motion.WORKSP
     if kind not in REGION_KINDS:
         raise ValueError(f"region kind {kind!r}: expected one of {', '.join(REGION_KINDS)}")
     path = tuple(np.asarray(p, float) for p in motion.joint_path(model, trajectory, PATH_POSES))
-    lo, hi, free = motion.workspace_box(model, trajectory, margin, path)
-    return Region(kind, path, lo, hi, tuple(free), tuple(float(v) for v in payload_range),
+    lo, hi = motion.workspace_box(model, trajectory, margin, path)
+    return Region(kind, path, lo, hi, tuple(float(v) for v in payload_range),
                   float(margin), trajectory.kind, tuple(j.name for j in model.spec.joints))
 
 
@@ -135,7 +134,9 @@ class _Stop(Exception):
     """A radius at or above the search's stop_at: the rest cannot change its verdict."""
 
 
-def _scan_scales(payload_range) -> list:
+def payload_scales(payload_range) -> list:
+    """The payload scales of a scan (the path's, the corners', a synthesis' table): the range's
+    ends and its nominal 1 (its geometric middle where 1 is outside it)."""
     lo, hi = payload_range
     return sorted({lo, 1.0, hi}) if lo <= 1.0 <= hi else sorted({lo, math.sqrt(lo * hi), hi})
 
@@ -147,7 +148,7 @@ def worst_case(lin, gains, region: Region, stop_at=None, seed=0):
     from .certificate import Certificate, CertificateError, marginal_count, spectral_radius
     rng = np.random.default_rng(seed)
     model = lin.model
-    scales = _scan_scales(region.payload_range)
+    scales = payload_scales(region.payload_range)
     found = SearchResult()
     regular = {}
 
@@ -217,25 +218,15 @@ def _differ(a, b) -> bool:
 
 
 def _corners(region, rng) -> list:
-    free = list(region.free)
-    base = region.path[0].copy()
-    if 2 ** len(free) > MAX_CORNERS:
+    if 2 ** len(region.lo) > MAX_CORNERS:
         return [_random_pose(region, rng) for _ in range(MAX_CORNERS)]
-    out, seen = [], set()
-    for corner in itertools.product(*[(region.lo[k], region.hi[k]) for k in free]):
-        if corner not in seen:      # a joint of zero range (margin 0, not moved) has one end
-            seen.add(corner)
-            theta = base.copy()
-            theta[free] = corner
-            out.append(theta)
-    return out
+    # a joint of zero range (margin 0, not moved) has one end: each corner once
+    corners = dict.fromkeys(itertools.product(*zip(region.lo, region.hi)))
+    return [np.array(corner) for corner in corners]
 
 
 def _random_pose(region, rng):
-    theta = region.path[0].copy()
-    free = list(region.free)
-    theta[free] = rng.uniform(region.lo[free], region.hi[free])
-    return theta
+    return rng.uniform(region.lo, region.hi)
 
 
 def _random_scale(region, rng) -> float:
@@ -244,26 +235,24 @@ def _random_scale(region, rng) -> float:
 
 
 class _Coordinates:
-    """A region's coordinates in the unit cube: the free joints' (kind "box") or the path's
+    """A region's coordinates in the unit cube: the joints' (kind "box") or the path's
     parameter (kind "path"), then the payload scale's logarithm."""
 
     def __init__(self, region, kind):
         self.region, self.kind = region, kind
         lo, hi = region.payload_range
         self.log_lo, self.log_span = math.log(lo), math.log(hi) - math.log(lo)
-        self.free = list(region.free)
 
     @property
     def dimension(self) -> int:
-        return (len(self.free) if self.kind == "box" else 1) + (1 if self.log_span > 0 else 0)
+        return (len(self.region.lo) if self.kind == "box" else 1) + (1 if self.log_span > 0 else 0)
 
     def point(self, u):
         u = np.clip(np.asarray(u, float), 0.0, 1.0)
         r = self.region
         if self.kind == "box":
-            theta = r.path[0].copy()
-            theta[self.free] = r.lo[self.free] + u[:len(self.free)] * (r.hi[self.free] - r.lo[self.free])
-            rest = u[len(self.free):]
+            nj = len(r.lo)
+            theta, rest = r.lo + u[:nj] * (r.hi - r.lo), u[nj:]
         else:
             x = u[0] * (len(r.path) - 1)
             k = min(int(x), len(r.path) - 2)
@@ -276,7 +265,7 @@ class _Coordinates:
         r = self.region
         if self.kind == "box":
             span = np.where(r.hi > r.lo, r.hi - r.lo, 1.0)
-            u = list(((theta - r.lo) / span)[self.free])
+            u = list((theta - r.lo) / span)
         else:   # the nearest path pose's parameter
             k = int(np.argmin([np.linalg.norm(theta - p) for p in r.path]))
             u = [k / (len(r.path) - 1)]

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..reproducible import MP, matmul, mpf, to_float
 from . import motion, search, shaping
+from .search import payload_scales
 from .certificate import Certificate, CertificateError, Gains, Grid, Linearisation, task_inertia
 
 MUS = (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.92, 0.95, 0.97, 0.98)
@@ -92,11 +93,6 @@ class Tuned:
             out["adapt"] = [n for n, _ in adapted]
             out["Gamma"] = [g for _, g in adapted]
         return out
-
-
-def payload_scales(payload_range) -> list:
-    lo, hi = payload_range
-    return sorted({lo, 1.0, hi}) if lo <= 1.0 <= hi else sorted({lo, math.sqrt(lo * hi), hi})
 
 
 def bandwidth_bound(spec, grid: Grid, model, theta, sample_rate):
