@@ -33,6 +33,7 @@ nav:
   - Tutorial: tutorial.md
   - Physics: physics.md
   - Choosing a basis: basis.md
+  - Controller laws: laws.md
   - Reference:
       - Spec language: spec.md
       - Scenario language: scenario.md

@@ -379,6 +379,9 @@ def scenario_page() -> str:
                "motion's timing law convolved with a shaper's impulses (`flexarm tune --shaper` "
                "designs one for the loop it certifies; see [tune](commands/tune.md#input-shaping))."),
         Entity(s.ControllerSpec, "controller", "Controller", "The `controller:` mapping."),
+        Entity(s.LqgSpec, "lqg-weights", "LQG weights", "The `controller.lqg:` mapping: the "
+               "weights the `lqg` law's gain schedule is designed with (see "
+               "[Controller laws](laws.md))."),
         Entity(s.SensingSpec, "sensing", "Sensing", "The `sensing:` mapping."),
         Entity(s.PayloadEvent, "events", "Events", "Each entry of the `events:` list: a change of "
                "the payload during the run, without a new build (the payload's values are the "

@@ -10,7 +10,11 @@ same order.
 * MODE_FIXED: feedforward (eq. 27) + mu-tip PD (eq. 20) with the simplifications of eq. 50.
 * MODE_FIXED_FULL: eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14).
 * MODE_ADAPTIVE: eqs. 44-49 with the simplifications of eq. 50, any subset of parameters adapted.
-In every mode the feedforward is Y(theta_t, thetadot_t, v, a) alpha with the rigid regressor
+* MODE_LQG: elastic-state feedback, the rigid inverse dynamics of the desired motion plus the LQR
+  feedback of the deviation in joint and elastic states, estimated by a steady-state Kalman filter
+  from the measured joint angles and elastic coordinates; the gains are a schedule over the pose
+  (flexarm.tuning.lqg designs it).
+In the paper's modes the feedforward is Y(theta_t, thetadot_t, v, a) alpha with the rigid regressor
 (eq. 47), so the parameters the fixed modes use are the run-time alpha0, never those of generation.
 Under gravity on a flexible arm, eq. 50's rigid end is the tip statically deflected at the
 measured joints, and the fixed modes add the static correction g_theta(theta, q_es) - J^T J_t^+T
@@ -47,7 +51,8 @@ _CODE = {c.name.removeprefix("CONTROL_"): c.value for c in _CONTROL_STATUS}
     _CODE["OK"], _CODE["ERR_NONFINITE_INPUT"], _CODE["ERR_BAD_PARAMETERS"],
     _CODE["ERR_IK_UNREACHABLE"], _CODE["ERR_IK_NOT_CONVERGED"], _CODE["ERR_SINGULAR_JACOBIAN"],
     _CODE["ERR_NONFINITE_RESULT"], _CODE["ERR_PLANT"])
-MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = 0, 1, 2
+MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE, MODE_LQG = 0, 1, 2, 3
+LQG_MAX = 5              # FLEXARM_LQG_MAX_ENTRIES: MODE_LQG's gain-schedule entries at most
 TRAJ_TASK_QUINTIC = 0    # rho_d: quintic in task space between two poses (eq. 52)
 TRAJ_JOINT_QUINTIC = 1   # rho_d = F_r(theta_bar), theta_bar a joint quintic (eqs. 53-54)
 SHAPER_MAX = 27          # FLEXARM_SHAPER_MAX_IMPULSES: a trajectory's input shaper impulses at most
@@ -135,7 +140,7 @@ class ControlParams:
     Params) and nothing adapted (alpha0 = rigid_parameters(model), which the fixed modes use as
     known)."""
 
-    def __init__(self, defaults, model, alpha0):
+    def __init__(self, defaults, model, alpha0, nq=0):
         self.mode = MODE_FIXED
         self.model = model
         self.Kp = defaults["Kp"].copy()
@@ -151,6 +156,12 @@ class ControlParams:
         self.ik_max_iterations = 50
         self.ik_damping = 1e-06
         self.rcond_min = 1e-06
+        nj, nx = len(defaults["Kn"]), 2 * nq
+        self.lqg_entries = 0                        # MODE_LQG: none until designed
+        self.lqg_theta = np.zeros(LQG_MAX * nj)     # each entry's joints, then its tables,
+        self.lqg_K = np.zeros(LQG_MAX * nj * nx)    # row-major as the C's: K (NJ x 2 NQ),
+        self.lqg_L = np.zeros(LQG_MAX * nx * nx)    # L (2 NQ x 2 NQ),
+        self.lqg_A = np.zeros(LQG_MAX * nx * nx)    # A = Phi - Gamma K (2 NQ x 2 NQ)
 
 
 class ControlState:
@@ -166,6 +177,7 @@ class ControlState:
         self.tau_fb = np.zeros(nj)
         self.s_mu = np.zeros(nt)
         self.error_mu = np.zeros(nt)
+        self.lqg_dx = np.zeros(0)   # MODE_LQG: the predicted deviation (2 NQ), set by control_init
         self.steps = 0
 
 
@@ -548,7 +560,8 @@ class Controller:
      ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT) = (
         OK, ERR_NONFINITE_INPUT, ERR_BAD_PARAMETERS, ERR_IK_UNREACHABLE, ERR_IK_NOT_CONVERGED,
         ERR_SINGULAR_JACOBIAN, ERR_NONFINITE_RESULT, ERR_PLANT)
-    MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE = MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE
+    MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE, MODE_LQG = MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE, MODE_LQG
+    LQG_MAX = LQG_MAX
     TRAJ_TASK_QUINTIC, TRAJ_JOINT_QUINTIC = TRAJ_TASK_QUINTIC, TRAJ_JOINT_QUINTIC
     GAUGES = GAUGES
 
@@ -572,7 +585,7 @@ class Controller:
 
     def ControlParams(self):
         return ControlParams(self.arm.defaults, self.model.Params(),
-                             self.model.rigid_parameters(self.model.Params()))
+                             self.model.rigid_parameters(self.model.Params()), self.NQ)
 
     def ControlState(self):
         return ControlState(self.NJ, self.NT, self.NE1, self.NP)
@@ -598,7 +611,15 @@ class Controller:
     def control_init(self, p, s, theta0):
         """Check the parameters and start the state at joint angles theta0 (the warm start), with
         alpha_hat = alpha0 and the estimator at rest; a status."""
-        if p.mode not in (MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE):
+        if p.mode not in (MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE, MODE_LQG):
+            return ERR_BAD_PARAMETERS
+        nj, nq = self.NJ, self.NQ
+        entries = p.lqg_entries
+        if p.mode == MODE_LQG and (not 1 <= entries <= LQG_MAX
+                                   or not _finite(np.asarray(p.lqg_theta)[:entries * nj])
+                                   or not _finite(np.asarray(p.lqg_K)[:entries * nj * 2 * nq])
+                                   or not _finite(np.asarray(p.lqg_L)[:entries * 4 * nq * nq])
+                                   or not _finite(np.asarray(p.lqg_A)[:entries * 4 * nq * nq])):
             return ERR_BAD_PARAMETERS
         if not all(_finite(x) for x in (p.Kp, p.Kd, p.Lambda, p.alpha0, p.Gamma, p.Kn)) or not math.isfinite(p.mu) \
                 or not (p.dt > 0.0) or not math.isfinite(p.dt) or not (p.ik_tolerance > 0.0) \
@@ -614,6 +635,7 @@ class Controller:
         s.tau_ff, s.tau_fb = np.zeros(self.NJ), np.zeros(self.NJ)
         s.q_ed, s.q_ed_dot = np.zeros(self.NE1), np.zeros(self.NE1)
         s.s_mu, s.error_mu = np.zeros(self.NT), np.zeros(self.NT)
+        s.lqg_dx = np.zeros(2 * self.NQ)
         s.steps = 0
         return OK
 
@@ -791,6 +813,92 @@ class Controller:
         y = _matvec_t(J, _lu_solve(LUa, perm_a, _matvec(J, y)))
         return OK, [y[i] - w[i] for i in range(NJ)]
 
+    def _motion_rows(self, p, q, qd, thetaddot):
+        """Every row of M(q) (thetaddot, 0) + C(q, qd) qd + g(q) (FX(motion_rows)): the arm's inverse
+        dynamics with the elastic coordinates not accelerating."""
+        NJ, NQ, model = self.NJ, self.NQ, self.model
+        M = _rows(model.mass_matrix(p.model, q), NQ, NQ)
+        h = [float(v) for v in model.bias(p.model, q, qd)]
+        if self.arm.gravity:
+            g = [float(v) for v in model.gravity(p.model, q)]
+            h = [h[i] + g[i] for i in range(NQ)]
+        out = []
+        for i in range(NQ):
+            r = h[i]
+            for j in range(NJ):
+                r += M[i][j] * thetaddot[j]
+            out.append(r)
+        return out
+
+    def _lqg_step(self, p, s, m, d):
+        """MODE_LQG (FX(lqg_step)): theta_r = F_r^-1(rho_d) nearest the last theta_d, its rates by
+        J^+; the quasi-static deflection q_ed of that motion (_motion_rows) and the joints led by
+        its tip offset, theta_d = theta_r - J^+ J_e q_ed, so that F(theta_d, q_ed) = rho_d to first
+        order; the arm's inverse dynamics there as the feedforward; the desired state
+        x_d = (theta_d, q_ed, thetadot_d, 0), and at the schedule's entry nearest theta_d the
+        Kalman correction dx = dx_pred + L (x_m - x_d - dx_pred) of the measured state x_m,
+        tau = tau_ff - K dx and the prediction A dx."""
+        NJ, NE, NQ, NT, rows, model = self.NJ, self.NE, self.NQ, self.NT, self.TASK_ROWS, self.model
+        NX = 2 * NQ
+        zero = np.zeros(NJ)
+        status, theta_d = self.inverse_kinematics(p, d.rho, s.theta_warm)
+        if status:
+            return status, zero
+        theta_d = [float(x) for x in theta_d]
+        ft = _JFactor(_task_matrix(model.rigid_jacobian(p.model, theta_d), rows, self.NV), p.rcond_min)
+        if ft.status:
+            return ERR_SINGULAR_JACOBIAN, zero
+        thetadot_d = ft.solve(_task_vector(d.rhodot, rows))
+        Jdot = _task_matrix(model.rigid_jacobian_dot(p.model, theta_d, thetadot_d), rows, self.NV)
+        rdd = _task_vector(d.rhoddot, rows)
+        tmp = _matvec(Jdot, thetadot_d)
+        thetaddot_d = ft.solve([rdd[i] - tmp[i] for i in range(NT)])
+        theta_r, theta_d = theta_d, list(theta_d)
+        qd = thetadot_d + [0.0] * NE
+        q_ed = []
+        if NE:   # the deflection the motion and the weight bend the links to, quasi-statically
+            r = self._motion_rows(p, theta_r + [0.0] * NE, qd, thetaddot_d)
+            K = _rows(model.stiffness(p.model), self.NQ, self.NQ)
+            status, LU, perm = _lu([row[NJ:] for row in K[NJ:]], 0.0)
+            if status:
+                return ERR_NONFINITE_RESULT, zero
+            q_ed = _lu_solve(LU, perm, [-r[NJ + i] for i in range(NE)])
+            # the joints lead by its tip offset, so that F(theta_d, q_ed) = rho_d to first order
+            Je = _task_matrix(model.jacobians(p.model, theta_r + [0.0] * NE)[1], rows, self.NV)
+            lead = ft.solve(_matvec(Je, q_ed))
+            theta_d = [theta_r[i] - lead[i] for i in range(NJ)]
+        tau_ff = self._motion_rows(p, theta_d + list(q_ed), qd, thetaddot_d)[:NJ]
+        x_d = theta_d + list(q_ed) + thetadot_d + [0.0] * NE
+        best, entry = 0.0, 0
+        for j in range(p.lqg_entries):   # the entry nearest theta_d
+            dist = 0.0
+            for i in range(NJ):
+                delta = theta_d[i] - float(p.lqg_theta[j * NJ + i])
+                dist += delta * delta
+            if j == 0 or dist < best:
+                best, entry = dist, j
+        K = _rows(np.asarray(p.lqg_K)[entry * NJ * NX:(entry + 1) * NJ * NX], NJ, NX)
+        L = _rows(np.asarray(p.lqg_L)[entry * NX * NX:(entry + 1) * NX * NX], NX, NX)
+        A = _rows(np.asarray(p.lqg_A)[entry * NX * NX:(entry + 1) * NX * NX], NX, NX)
+        dx_pred = [float(v) for v in s.lqg_dx]
+        y = [float(v) for v in m.theta] + [float(v) for v in m.q_e[:NE]] \
+            + [float(v) for v in m.thetadot] + [float(v) for v in m.q_edot[:NE]]
+        r = [y[i] - x_d[i] - dx_pred[i] for i in range(NX)]
+        dx = _matvec(L, r)
+        dx = [dx[i] + dx_pred[i] for i in range(NX)]
+        tau_fb = [-v for v in _matvec(K, dx)]
+        if not (_finite(tau_ff) and _finite(tau_fb) and _finite(dx)):
+            return ERR_NONFINITE_RESULT, zero
+        s.lqg_dx = np.array(_matvec(A, dx))
+        err = self.pose_error(m.rho, d.rho)
+        s.error_mu = np.array([err[r_] for r_ in rows])
+        s.s_mu = np.array([float(m.rhodot[r_]) - float(d.rhodot[r_]) for r_ in rows])
+        tau = np.array([tau_ff[i] + tau_fb[i] for i in range(NJ)])
+        s.tau_ff, s.tau_fb = np.array(tau_ff), np.array(tau_fb)
+        s.theta_warm = np.array(theta_r)
+        s.steps += 1
+        return OK, tau
+
     @_status_on_arithmetic(ERR_NONFINITE_RESULT, lambda self: np.zeros(self.NJ))
     def control_step(self, p, s, t, m, d):
         """(status, tau) for one control period at time t; on an error tau is zero and s unchanged.
@@ -813,8 +921,11 @@ class Controller:
         full = p.mode == MODE_FIXED_FULL
         adaptive = p.mode == MODE_ADAPTIVE
         if not all(_finite(x) for x in (m.theta, m.thetadot, m.rho, m.rhodot, d.rho, d.rhodot, d.rhoddot)) \
-                or (full and not (_finite(m.q_e) and _finite(m.q_edot))):
+                or (full and not (_finite(m.q_e) and _finite(m.q_edot))) \
+                or (p.mode == MODE_LQG and not (_finite(m.q_e) and _finite(m.q_edot))):
             return ERR_NONFINITE_INPUT, zero
+        if p.mode == MODE_LQG:
+            return self._lqg_step(p, s, m, d)
         sags = self.arm.gravity and NE > 0
         if sags:
             status, q_static = self._static_deflection(p, m.theta)

@@ -1,5 +1,6 @@
 """One conformance table for the emitted controller: the C library and its Python twin step for
-step, on every bundled arm, under every law the arm's emitted defaults can run (fixed, adaptive),
+step, on every bundled arm, under every law: the paper's fixed and adaptive (with the arm's
+emitted defaults) and the elastic-state feedback (lqg, its schedule designed for the scenario),
 unshaped and through an input shaper, with ideal and realistic sensing.
 
 Expected: the same numbers. Under ideal sensing to 1e-12 of each logged quantity's size (the
@@ -8,7 +9,7 @@ sensing with 2^40-count encoders a quantiser still rounds, and an angle that lan
 rounding of a count boundary may round apart (with the rig's 65536 counts that happens within a
 run: test_simulate's README figures): the coordinates and poses to 1e-9 of their size, the torques
 to what two counts can change them by (the joint stiffness J^T K_p J and the rate gain J^T K_d J
-over a sample, on two counts of 2 pi / 2^40 rad). The gauge noise is the same seeded sequence in
+over a sample, on two counts of 2 pi / 2^40 rad; the lqg law's K on the joints). The gauge noise is the same seeded sequence in
 both. The spinning beam has no controller to conform (its task has more rows than its one
 joint: its defaults are refused, test_tuning).
 """
@@ -23,7 +24,7 @@ from flexarm.spec.scenario import load_scenario_text
 from flexarm.tuning.report import default_scenario_text
 
 ARMS = sorted(p.stem for p in (ROOT / "robot_specs").glob("*.yaml") if p.stem != "spinning_beam")
-LAWS = ("fixed", "adaptive")
+LAWS = ("fixed", "adaptive", "lqg")
 SHAPERS = ("none", "ei")
 SENSING = ("ideal", "realistic")
 DURATION = 0.3            # s: 60 samples at the defaults' 200 Hz
@@ -39,6 +40,8 @@ def scenario(arm, law, shaper, sensing):
         lines = [line for line in text.splitlines() if not line.startswith("  Kp:")]
         text = "\n".join(lines).replace("  mode: fixed", "  mode: adaptive\n  Lambda: "
                                         + _lambda(model)) + "\n"
+    if law == "lqg":
+        text = text.replace("  mode: fixed", "  mode: lqg\n  lqg: {bandwidth: 10, entries: 2}")
     if shaper != "none":
         text = text.replace("  move_time:", "  shaper: {kind: ei, frequencies_hz: [2.0], "
                             "damping_ratios: [0.02]}\n  move_time:", 1)
@@ -84,6 +87,10 @@ COUNT = 2 * np.pi / 2 ** 40      # rad, one count of the realistic encoders here
 def count_gain(model, setup):
     """N m per rad of one joint's count: the largest entry of J^T K_p J + J^T K_d J / dt at the
     start (the adaptive law's K_p is K_d Lambda)."""
+    if setup.mode == 3:     # lqg: K on the joint angles (the realistic filter reads no rates)
+        nj, nx = model.nj, 2 * model.n
+        K = np.reshape(setup.lqg["lqg_K"][:setup.lqg["lqg_entries"] * nj * nx], (-1, nj, nx))
+        return float(np.abs(K[:, :, :nj]).max())
     num = model.numeric()
     q = np.concatenate([setup.theta0, np.zeros(model.ne)])
     J = num.jacobians(q)[0][list(model.task.rows)]

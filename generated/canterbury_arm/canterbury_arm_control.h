@@ -19,6 +19,7 @@ extern "C" {
 #define CANTERBURY_ARM_NE1 4 /* NE, or 1 where an array would be empty */
 #define CANTERBURY_ARM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define CANTERBURY_ARM_SHAPER 27 /* a trajectory's input shaper impulses at most */
+#define CANTERBURY_ARM_LQG FLEXARM_LQG_MAX_ENTRIES /* MODE_LQG's gain-schedule entries at most */
 #define CANTERBURY_ARM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -28,6 +29,8 @@ extern "C" {
 #define CANTERBURY_ARM_MODE_FIXED_FULL FLEXARM_MODE_FIXED_FULL
 /* the adaptive law (eqs. 44-49), eq. 50 simplifications */
 #define CANTERBURY_ARM_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE
+/* elastic-state feedback: the rigid inverse dynamics of the desired motion plus discrete LQR feedback of the joint and elastic deviation, estimated by a steady-state Kalman filter from the joint angles and elastic coordinates, gains scheduled over the pose */
+#define CANTERBURY_ARM_MODE_LQG FLEXARM_MODE_LQG
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
@@ -56,7 +59,7 @@ extern "C" {
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
-    /* MODE_FIXED, MODE_FIXED_FULL or MODE_ADAPTIVE */
+    /* MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE or MODE_LQG */
     int mode;
     /* position gain K_p of eq. 20 */
     double Kp[CANTERBURY_ARM_NT * CANTERBURY_ARM_NT];
@@ -86,13 +89,23 @@ typedef struct {
     double ik_damping;
     /* J_theta(theta_t, 0) counts as singular below this */
     double rcond_min;
+    /* MODE_LQG: the gain schedule's entries in use, 1 to LQG (flexarm tune or simulate designs them; zero-initialise the structure first) */
+    int lqg_entries;
+    /* MODE_LQG: each entry's joint angles (rad); a step uses the entry nearest the desired joints */
+    double lqg_theta[CANTERBURY_ARM_LQG * CANTERBURY_ARM_NJ];
+    /* MODE_LQG: each entry's LQR gain, du = -K dx (NJ x 2 NQ, row-major), dx = x - x_d the deviation of x = (q, qd) from the desired state */
+    double lqg_K[CANTERBURY_ARM_LQG * CANTERBURY_ARM_NJ * CANTERBURY_ARM_NQ * 2];
+    /* MODE_LQG: each entry's Kalman gain (2 NQ x 2 NQ), dx = dx_pred + L (x_m - x_d - dx_pred), x_m = (theta, q_e, thetadot, q_edot) measured (the columns of what the sensing does not give zero) */
+    double lqg_L[CANTERBURY_ARM_LQG * CANTERBURY_ARM_NQ * 2 * CANTERBURY_ARM_NQ * 2];
+    /* MODE_LQG: each entry's Phi - Gamma K (2 NQ x 2 NQ), the prediction dx_pred' = (Phi - Gamma K) dx of the sampled model */
+    double lqg_A[CANTERBURY_ARM_LQG * CANTERBURY_ARM_NQ * 2 * CANTERBURY_ARM_NQ * 2];
 } canterbury_arm_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
     /* parameter estimates (known ones hold their values) */
     double alpha_hat[CANTERBURY_ARM_NP];
-    /* inverse-kinematics warm start: the last theta_t */
+    /* inverse-kinematics warm start: the last theta_t (MODE_LQG: theta_d) */
     double theta_warm[CANTERBURY_ARM_NJ];
     /* eq. 12 estimator: q_ed */
     double q_ed[CANTERBURY_ARM_NE1];
@@ -102,15 +115,17 @@ typedef struct {
     double tau_ff[CANTERBURY_ARM_NJ];
     /* last feedback torque (N m) */
     double tau_fb[CANTERBURY_ARM_NJ];
-    /* last filtered error (adaptive) or mu-tip rate error */
+    /* last filtered error (adaptive), mu-tip rate error, or (MODE_LQG) the tip's rate error */
     double s_mu[CANTERBURY_ARM_NT];
-    /* last mu-tip position error */
+    /* last mu-tip position error (MODE_LQG: the tip's pose error) */
     double error_mu[CANTERBURY_ARM_NT];
+    /* MODE_LQG: the predicted deviation dx_pred of the next step */
+    double lqg_dx[CANTERBURY_ARM_NQ * 2];
     /* control periods completed */
     long steps;
 } canterbury_arm_control_state;
 
-/* What the controller measures; q_e and q_edot are read only in MODE_FIXED_FULL. */
+/* What the controller measures; q_e is read only in MODE_FIXED_FULL and MODE_LQG, q_edot only in MODE_FIXED_FULL. */
 typedef struct {
     /* joint angles (rad) */
     double theta[CANTERBURY_ARM_NJ];
@@ -292,13 +307,42 @@ typedef struct {
     int perm_t[CANTERBURY_ARM_NJ];
     /* the row order of an NE x NE LU */
     int perm_e[CANTERBURY_ARM_NE1];
+    /* MODE_LQG: the desired joint rates J^+ rhodot_d */
+    double thetadot_d[CANTERBURY_ARM_NJ];
+    /* MODE_LQG: the desired joint accelerations */
+    double thetaddot_d[CANTERBURY_ARM_NJ];
+    /* MODE_LQG: the desired state (theta_d, q_ed, thetadot_d, 0) */
+    double x_d[CANTERBURY_ARM_NQ * 2];
+    /* MODE_LQG: the estimated deviation */
+    double dx[CANTERBURY_ARM_NQ * 2];
+    /* MODE_LQG: x_m - x_d - dx_pred */
+    double innovation[CANTERBURY_ARM_NQ * 2];
+    /* MODE_LQG: M at the desired state */
+    double M_d[CANTERBURY_ARM_NQ * CANTERBURY_ARM_NQ];
+    /* MODE_LQG: the rows of the desired motion's inverse dynamics */
+    double h_d[CANTERBURY_ARM_NQ];
+    /* MODE_LQG: the desired coordinates (theta_d, q_ed) */
+    double q_d[CANTERBURY_ARM_NQ];
+    /* MODE_LQG: the desired rates (thetadot_d, 0) */
+    double qd[CANTERBURY_ARM_NQ];
+    /* MODE_LQG: the desired joints, led by the deflection's tip offset */
+    double theta_d[CANTERBURY_ARM_NJ];
+    /* MODE_LQG: the quasi-static deflection of the desired motion */
+    double q_ed[CANTERBURY_ARM_NE1];
+    /* MODE_LQG: the joints' lead J^+ J_e q_ed */
+    double lead[CANTERBURY_ARM_NJ];
+    /* MODE_LQG: J_e at (theta_r, 0) */
+    double Je_d[CANTERBURY_ARM_NV * CANTERBURY_ARM_NE1];
+    /* MODE_LQG: J_theta at (theta_r, 0) */
+    double Jt_d[CANTERBURY_ARM_NV * CANTERBURY_ARM_NJ];
 } canterbury_arm_control_work;
 
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *canterbury_arm_status_string(int status);
 
 /* Fill params with this arm's defaults: MODE_FIXED with the tuned gains below, nothing adapted
-   (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
+   (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones),
+   no MODE_LQG schedule (lqg_entries = 0: flexarm designs one for a scenario).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
    theta = (-0.3927, 0.7854, 0) to (0.3927, 1.374, 1.047) rad: task bandwidth 5.415 rad/s (the
    first elastic mode (4.31 Hz, joints free) / 5 bounds it at 5.415), damping ratio 0.7, mu =

@@ -19,6 +19,7 @@ extern "C" {
 #define CLAMPED_BEAM_NE1 3 /* NE, or 1 where an array would be empty */
 #define CLAMPED_BEAM_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define CLAMPED_BEAM_SHAPER 27 /* a trajectory's input shaper impulses at most */
+#define CLAMPED_BEAM_LQG FLEXARM_LQG_MAX_ENTRIES /* MODE_LQG's gain-schedule entries at most */
 #define CLAMPED_BEAM_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -28,6 +29,8 @@ extern "C" {
 #define CLAMPED_BEAM_MODE_FIXED_FULL FLEXARM_MODE_FIXED_FULL
 /* the adaptive law (eqs. 44-49), eq. 50 simplifications */
 #define CLAMPED_BEAM_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE
+/* elastic-state feedback: the rigid inverse dynamics of the desired motion plus discrete LQR feedback of the joint and elastic deviation, estimated by a steady-state Kalman filter from the joint angles and elastic coordinates, gains scheduled over the pose */
+#define CLAMPED_BEAM_MODE_LQG FLEXARM_MODE_LQG
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
@@ -56,7 +59,7 @@ extern "C" {
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
-    /* MODE_FIXED, MODE_FIXED_FULL or MODE_ADAPTIVE */
+    /* MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE or MODE_LQG */
     int mode;
     /* position gain K_p of eq. 20 */
     double Kp[CLAMPED_BEAM_NT * CLAMPED_BEAM_NT];
@@ -86,13 +89,23 @@ typedef struct {
     double ik_damping;
     /* J_theta(theta_t, 0) counts as singular below this */
     double rcond_min;
+    /* MODE_LQG: the gain schedule's entries in use, 1 to LQG (flexarm tune or simulate designs them; zero-initialise the structure first) */
+    int lqg_entries;
+    /* MODE_LQG: each entry's joint angles (rad); a step uses the entry nearest the desired joints */
+    double lqg_theta[CLAMPED_BEAM_LQG * CLAMPED_BEAM_NJ];
+    /* MODE_LQG: each entry's LQR gain, du = -K dx (NJ x 2 NQ, row-major), dx = x - x_d the deviation of x = (q, qd) from the desired state */
+    double lqg_K[CLAMPED_BEAM_LQG * CLAMPED_BEAM_NJ * CLAMPED_BEAM_NQ * 2];
+    /* MODE_LQG: each entry's Kalman gain (2 NQ x 2 NQ), dx = dx_pred + L (x_m - x_d - dx_pred), x_m = (theta, q_e, thetadot, q_edot) measured (the columns of what the sensing does not give zero) */
+    double lqg_L[CLAMPED_BEAM_LQG * CLAMPED_BEAM_NQ * 2 * CLAMPED_BEAM_NQ * 2];
+    /* MODE_LQG: each entry's Phi - Gamma K (2 NQ x 2 NQ), the prediction dx_pred' = (Phi - Gamma K) dx of the sampled model */
+    double lqg_A[CLAMPED_BEAM_LQG * CLAMPED_BEAM_NQ * 2 * CLAMPED_BEAM_NQ * 2];
 } clamped_beam_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
     /* parameter estimates (known ones hold their values) */
     double alpha_hat[CLAMPED_BEAM_NP];
-    /* inverse-kinematics warm start: the last theta_t */
+    /* inverse-kinematics warm start: the last theta_t (MODE_LQG: theta_d) */
     double theta_warm[CLAMPED_BEAM_NJ];
     /* eq. 12 estimator: q_ed */
     double q_ed[CLAMPED_BEAM_NE1];
@@ -102,15 +115,17 @@ typedef struct {
     double tau_ff[CLAMPED_BEAM_NJ];
     /* last feedback torque (N m) */
     double tau_fb[CLAMPED_BEAM_NJ];
-    /* last filtered error (adaptive) or mu-tip rate error */
+    /* last filtered error (adaptive), mu-tip rate error, or (MODE_LQG) the tip's rate error */
     double s_mu[CLAMPED_BEAM_NT];
-    /* last mu-tip position error */
+    /* last mu-tip position error (MODE_LQG: the tip's pose error) */
     double error_mu[CLAMPED_BEAM_NT];
+    /* MODE_LQG: the predicted deviation dx_pred of the next step */
+    double lqg_dx[CLAMPED_BEAM_NQ * 2];
     /* control periods completed */
     long steps;
 } clamped_beam_control_state;
 
-/* What the controller measures; q_e and q_edot are read only in MODE_FIXED_FULL. */
+/* What the controller measures; q_e is read only in MODE_FIXED_FULL and MODE_LQG, q_edot only in MODE_FIXED_FULL. */
 typedef struct {
     /* joint angles (rad) */
     double theta[CLAMPED_BEAM_NJ];
@@ -300,13 +315,42 @@ typedef struct {
     int perm_t[CLAMPED_BEAM_NJ];
     /* the row order of an NE x NE LU */
     int perm_e[CLAMPED_BEAM_NE1];
+    /* MODE_LQG: the desired joint rates J^+ rhodot_d */
+    double thetadot_d[CLAMPED_BEAM_NJ];
+    /* MODE_LQG: the desired joint accelerations */
+    double thetaddot_d[CLAMPED_BEAM_NJ];
+    /* MODE_LQG: the desired state (theta_d, q_ed, thetadot_d, 0) */
+    double x_d[CLAMPED_BEAM_NQ * 2];
+    /* MODE_LQG: the estimated deviation */
+    double dx[CLAMPED_BEAM_NQ * 2];
+    /* MODE_LQG: x_m - x_d - dx_pred */
+    double innovation[CLAMPED_BEAM_NQ * 2];
+    /* MODE_LQG: M at the desired state */
+    double M_d[CLAMPED_BEAM_NQ * CLAMPED_BEAM_NQ];
+    /* MODE_LQG: the rows of the desired motion's inverse dynamics */
+    double h_d[CLAMPED_BEAM_NQ];
+    /* MODE_LQG: the desired coordinates (theta_d, q_ed) */
+    double q_d[CLAMPED_BEAM_NQ];
+    /* MODE_LQG: the desired rates (thetadot_d, 0) */
+    double qd[CLAMPED_BEAM_NQ];
+    /* MODE_LQG: the desired joints, led by the deflection's tip offset */
+    double theta_d[CLAMPED_BEAM_NJ];
+    /* MODE_LQG: the quasi-static deflection of the desired motion */
+    double q_ed[CLAMPED_BEAM_NE1];
+    /* MODE_LQG: the joints' lead J^+ J_e q_ed */
+    double lead[CLAMPED_BEAM_NJ];
+    /* MODE_LQG: J_e at (theta_r, 0) */
+    double Je_d[CLAMPED_BEAM_NV * CLAMPED_BEAM_NE1];
+    /* MODE_LQG: J_theta at (theta_r, 0) */
+    double Jt_d[CLAMPED_BEAM_NV * CLAMPED_BEAM_NJ];
 } clamped_beam_control_work;
 
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *clamped_beam_status_string(int status);
 
 /* Fill params with this arm's defaults: MODE_FIXED with the tuned gains below, nothing adapted
-   (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
+   (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones),
+   no MODE_LQG schedule (lqg_entries = 0: flexarm designs one for a scenario).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
    theta = (-0.3927) to (0.3927) rad: task bandwidth 9.924 rad/s (the first elastic mode (7.9
    Hz, joints free) / 5 bounds it at 9.924), damping ratio 1, mu = 0.3; Kp = w^2 Lambda_t, Kd =

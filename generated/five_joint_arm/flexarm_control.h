@@ -24,6 +24,11 @@
 #define FLEXARM_MODE_FIXED_FULL 1
 /* eqs. 44-49, eq. 50 simplifications */
 #define FLEXARM_MODE_ADAPTIVE 2
+/* elastic-state feedback: rigid inverse dynamics + LQR on a steady-state Kalman estimate */
+#define FLEXARM_MODE_LQG 3
+
+/* The entries of MODE_LQG's gain schedule at most. */
+#define FLEXARM_LQG_MAX_ENTRIES 5
 
 /* Trajectory kinds. */
 /* rho_d: quintic in task space between two poses (eq. 52) */

@@ -19,6 +19,7 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_NE1 6 /* NE, or 1 where an array would be empty */
 #define TWO_LINK_FLEXIBLE_NJ3 3 /* max(NJ, NV): a trajectory's end points */
 #define TWO_LINK_FLEXIBLE_SHAPER 27 /* a trajectory's input shaper impulses at most */
+#define TWO_LINK_FLEXIBLE_LQG FLEXARM_LQG_MAX_ENTRIES /* MODE_LQG's gain-schedule entries at most */
 #define TWO_LINK_FLEXIBLE_GAUGES 3 /* strain gauges per beam (paper section 7.1) */
 
 /* Controller modes (Christoforou & Damaren 2000, sections 4-6). */
@@ -28,6 +29,8 @@ extern "C" {
 #define TWO_LINK_FLEXIBLE_MODE_FIXED_FULL FLEXARM_MODE_FIXED_FULL
 /* the adaptive law (eqs. 44-49), eq. 50 simplifications */
 #define TWO_LINK_FLEXIBLE_MODE_ADAPTIVE FLEXARM_MODE_ADAPTIVE
+/* elastic-state feedback: the rigid inverse dynamics of the desired motion plus discrete LQR feedback of the joint and elastic deviation, estimated by a steady-state Kalman filter from the joint angles and elastic coordinates, gains scheduled over the pose */
+#define TWO_LINK_FLEXIBLE_MODE_LQG FLEXARM_MODE_LQG
 
 /* Status codes of the controller functions (0 = OK). On any error tau is zero and the state is
    left as it was. */
@@ -56,7 +59,7 @@ extern "C" {
 
 /* Gains and settings; matrices are NT x NT row-major. */
 typedef struct {
-    /* MODE_FIXED, MODE_FIXED_FULL or MODE_ADAPTIVE */
+    /* MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE or MODE_LQG */
     int mode;
     /* position gain K_p of eq. 20 */
     double Kp[TWO_LINK_FLEXIBLE_NT * TWO_LINK_FLEXIBLE_NT];
@@ -86,13 +89,23 @@ typedef struct {
     double ik_damping;
     /* J_theta(theta_t, 0) counts as singular below this */
     double rcond_min;
+    /* MODE_LQG: the gain schedule's entries in use, 1 to LQG (flexarm tune or simulate designs them; zero-initialise the structure first) */
+    int lqg_entries;
+    /* MODE_LQG: each entry's joint angles (rad); a step uses the entry nearest the desired joints */
+    double lqg_theta[TWO_LINK_FLEXIBLE_LQG * TWO_LINK_FLEXIBLE_NJ];
+    /* MODE_LQG: each entry's LQR gain, du = -K dx (NJ x 2 NQ, row-major), dx = x - x_d the deviation of x = (q, qd) from the desired state */
+    double lqg_K[TWO_LINK_FLEXIBLE_LQG * TWO_LINK_FLEXIBLE_NJ * TWO_LINK_FLEXIBLE_NQ * 2];
+    /* MODE_LQG: each entry's Kalman gain (2 NQ x 2 NQ), dx = dx_pred + L (x_m - x_d - dx_pred), x_m = (theta, q_e, thetadot, q_edot) measured (the columns of what the sensing does not give zero) */
+    double lqg_L[TWO_LINK_FLEXIBLE_LQG * TWO_LINK_FLEXIBLE_NQ * 2 * TWO_LINK_FLEXIBLE_NQ * 2];
+    /* MODE_LQG: each entry's Phi - Gamma K (2 NQ x 2 NQ), the prediction dx_pred' = (Phi - Gamma K) dx of the sampled model */
+    double lqg_A[TWO_LINK_FLEXIBLE_LQG * TWO_LINK_FLEXIBLE_NQ * 2 * TWO_LINK_FLEXIBLE_NQ * 2];
 } two_link_flexible_control_params;
 
 /* Caller-owned controller state. */
 typedef struct {
     /* parameter estimates (known ones hold their values) */
     double alpha_hat[TWO_LINK_FLEXIBLE_NP];
-    /* inverse-kinematics warm start: the last theta_t */
+    /* inverse-kinematics warm start: the last theta_t (MODE_LQG: theta_d) */
     double theta_warm[TWO_LINK_FLEXIBLE_NJ];
     /* eq. 12 estimator: q_ed */
     double q_ed[TWO_LINK_FLEXIBLE_NE1];
@@ -102,15 +115,17 @@ typedef struct {
     double tau_ff[TWO_LINK_FLEXIBLE_NJ];
     /* last feedback torque (N m) */
     double tau_fb[TWO_LINK_FLEXIBLE_NJ];
-    /* last filtered error (adaptive) or mu-tip rate error */
+    /* last filtered error (adaptive), mu-tip rate error, or (MODE_LQG) the tip's rate error */
     double s_mu[TWO_LINK_FLEXIBLE_NT];
-    /* last mu-tip position error */
+    /* last mu-tip position error (MODE_LQG: the tip's pose error) */
     double error_mu[TWO_LINK_FLEXIBLE_NT];
+    /* MODE_LQG: the predicted deviation dx_pred of the next step */
+    double lqg_dx[TWO_LINK_FLEXIBLE_NQ * 2];
     /* control periods completed */
     long steps;
 } two_link_flexible_control_state;
 
-/* What the controller measures; q_e and q_edot are read only in MODE_FIXED_FULL. */
+/* What the controller measures; q_e is read only in MODE_FIXED_FULL and MODE_LQG, q_edot only in MODE_FIXED_FULL. */
 typedef struct {
     /* joint angles (rad) */
     double theta[TWO_LINK_FLEXIBLE_NJ];
@@ -300,13 +315,42 @@ typedef struct {
     int perm_t[TWO_LINK_FLEXIBLE_NJ];
     /* the row order of an NE x NE LU */
     int perm_e[TWO_LINK_FLEXIBLE_NE1];
+    /* MODE_LQG: the desired joint rates J^+ rhodot_d */
+    double thetadot_d[TWO_LINK_FLEXIBLE_NJ];
+    /* MODE_LQG: the desired joint accelerations */
+    double thetaddot_d[TWO_LINK_FLEXIBLE_NJ];
+    /* MODE_LQG: the desired state (theta_d, q_ed, thetadot_d, 0) */
+    double x_d[TWO_LINK_FLEXIBLE_NQ * 2];
+    /* MODE_LQG: the estimated deviation */
+    double dx[TWO_LINK_FLEXIBLE_NQ * 2];
+    /* MODE_LQG: x_m - x_d - dx_pred */
+    double innovation[TWO_LINK_FLEXIBLE_NQ * 2];
+    /* MODE_LQG: M at the desired state */
+    double M_d[TWO_LINK_FLEXIBLE_NQ * TWO_LINK_FLEXIBLE_NQ];
+    /* MODE_LQG: the rows of the desired motion's inverse dynamics */
+    double h_d[TWO_LINK_FLEXIBLE_NQ];
+    /* MODE_LQG: the desired coordinates (theta_d, q_ed) */
+    double q_d[TWO_LINK_FLEXIBLE_NQ];
+    /* MODE_LQG: the desired rates (thetadot_d, 0) */
+    double qd[TWO_LINK_FLEXIBLE_NQ];
+    /* MODE_LQG: the desired joints, led by the deflection's tip offset */
+    double theta_d[TWO_LINK_FLEXIBLE_NJ];
+    /* MODE_LQG: the quasi-static deflection of the desired motion */
+    double q_ed[TWO_LINK_FLEXIBLE_NE1];
+    /* MODE_LQG: the joints' lead J^+ J_e q_ed */
+    double lead[TWO_LINK_FLEXIBLE_NJ];
+    /* MODE_LQG: J_e at (theta_r, 0) */
+    double Je_d[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NE1];
+    /* MODE_LQG: J_theta at (theta_r, 0) */
+    double Jt_d[TWO_LINK_FLEXIBLE_NV * TWO_LINK_FLEXIBLE_NJ];
 } two_link_flexible_control_work;
 
 /* Every status code of this arm's functions (the model's and the controllers') in words. */
 const char *two_link_flexible_status_string(int status);
 
 /* Fill params with this arm's defaults: MODE_FIXED with the tuned gains below, nothing adapted
-   (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones).
+   (alpha0 = the arm's parameter values, which every mode's feedforward uses as the known ones),
+   no MODE_LQG schedule (lqg_entries = 0: flexarm designs one for a scenario).
    Tuned by `flexarm tune` (fixed mode, 200 Hz) for the default motion, a task quintic from
    theta = (-0.3927, 0.7854) to (0.3927, 1.374) rad: task bandwidth 6.764 rad/s (the first
    elastic mode (6.73 Hz, joints free) / 5 bounds it at 8.455), damping ratio 1, mu = 0.3; Kp =

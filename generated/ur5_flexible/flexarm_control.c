@@ -64,6 +64,8 @@
 #define FX_NE1 FLEXARM_ARM_MACRO(NE1)
 #define FX_NJ3 FLEXARM_ARM_MACRO(NJ3)
 #define FX_SHAPER FLEXARM_ARM_MACRO(SHAPER)
+#define FX_LQG FLEXARM_ARM_MACRO(LQG)
+#define FX_NX (2 * FX_NQ) /* the state x = (q, qd) of MODE_LQG */
 #define FX_GAUGES FLEXARM_ARM_MACRO(GAUGES)
 #define FX_IK FLEXARM_ARM_MACRO(IK)
 #define FX_MODEL_OK FLEXARM_ARM_MACRO(OK)
@@ -294,7 +296,15 @@ int FX(control_init)(const FX(control_params) *p, FX(control_state) *s,
 {
     int i;
     if (p->mode != FLEXARM_MODE_FIXED && p->mode != FLEXARM_MODE_FIXED_FULL
-        && p->mode != FLEXARM_MODE_ADAPTIVE) {
+        && p->mode != FLEXARM_MODE_ADAPTIVE && p->mode != FLEXARM_MODE_LQG) {
+        return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
+    }
+    if (p->mode == FLEXARM_MODE_LQG
+        && (p->lqg_entries < 1 || p->lqg_entries > FX_LQG
+            || !flexarm_all_finite(p->lqg_theta, p->lqg_entries * FX_NJ)
+            || !flexarm_all_finite(p->lqg_K, p->lqg_entries * FX_NJ * FX_NX)
+            || !flexarm_all_finite(p->lqg_L, p->lqg_entries * FX_NX * FX_NX)
+            || !flexarm_all_finite(p->lqg_A, p->lqg_entries * FX_NX * FX_NX))) {
         return FLEXARM_CONTROL_ERR_BAD_PARAMETERS;
     }
     if (!flexarm_all_finite(p->Kp, FX_NT * FX_NT) || !flexarm_all_finite(p->Kd, FX_NT * FX_NT)
@@ -332,6 +342,9 @@ int FX(control_init)(const FX(control_params) *p, FX(control_state) *s,
     for (i = 0; i < FX_NT; ++i) {
         s->s_mu[i] = 0;
         s->error_mu[i] = 0;
+    }
+    for (i = 0; i < FX_NX; ++i) {
+        s->lqg_dx[i] = 0;
     }
     s->steps = 0;
     return FLEXARM_CONTROL_OK;
@@ -697,6 +710,180 @@ static int FX(self_motion_damping)(const FX(control_params) *p, const FX(measure
 }
 #endif
 
+/* Every row of M(q) (thetaddot, 0) + C(q, qd) qd + g(q): the arm's inverse dynamics with the
+   elastic coordinates not accelerating (MODE_LQG's feedforward and quasi-static deflection). */
+static void FX(motion_rows)(const FX(control_params) *p, const flexarm_real q[FX_NQ],
+                            const flexarm_real qd[FX_NQ], const flexarm_real thetaddot[FX_NJ],
+                            flexarm_real out[FX_NQ], FX(control_work) *ws)
+{
+    int i, j;
+    FX(mass_matrix)(&p->model, q, ws->M_d);
+    FX(bias)(&p->model, q, qd, out);
+#if FX_GRAVITY
+    FX(gravity)(&p->model, q, ws->g_d);
+    for (i = 0; i < FX_NQ; ++i) {
+        out[i] = out[i] + ws->g_d[i];
+    }
+#endif
+    for (i = 0; i < FX_NQ; ++i) {
+        flexarm_real r = out[i];
+        for (j = 0; j < FX_NJ; ++j) {
+            r += ws->M_d[i * FX_NQ + j] * thetaddot[j];
+        }
+        out[i] = r;
+    }
+}
+
+/* MODE_LQG, elastic-state feedback. theta_r = F_r^-1(rho_d) nearest the last one,
+   thetadot_d = J^+ rhodot_d, thetaddot_d = J^+ (rhoddot_d - Jdot thetadot_d) with J = J_theta(theta_r,
+   0)'s task rows; the elastic coordinates quasi-static along that motion, K_ee q_ed = -(the elastic
+   rows of motion_rows at (theta_r, 0)), and the joints led by their tip offset, theta_d = theta_r -
+   J^+ J_e q_ed, so that F(theta_d, q_ed) = rho_d to first order; the feedforward the joints' rows
+   of motion_rows at (theta_d, q_ed); the desired state x_d = (theta_d, q_ed, thetadot_d, 0). The
+   schedule's entry nearest theta_d gives K, L and A = Phi - Gamma K of the sampled model
+   linearised there: dx = dx_pred + L (x_m - x_d - dx_pred) with x_m the measured (theta, q_e,
+   thetadot, q_edot) (L's columns of what the sensing does not give are zero), the torque
+   tau_ff - K dx, and the next prediction A dx. */
+static int FX(lqg_step)(const FX(control_params) *p, FX(control_state) *s, FX(control_work) *ws,
+                        const FX(measurement) *m, const FX(desired) *d, flexarm_real tau[FX_NJ])
+{
+    flexarm_real *const theta_r = ws->theta_t, *const theta_d = ws->theta_d;
+    flexarm_real *const thetadot_d = ws->thetadot_d;
+    flexarm_real *const thetaddot_d = ws->thetaddot_d, *const x_d = ws->x_d, *const dx = ws->dx;
+    flexarm_real *const r = ws->innovation, *const tau_ff = ws->tau_ff, *const tau_fb = ws->tau_fb;
+    flexarm_real *const rd_task = ws->rd_task, *const tmp = ws->tmp, *const Jdot = ws->Jdot_t;
+    FX(jfactor) *const ft = &ws->ft;
+    const flexarm_real *K, *L, *A;
+    flexarm_real best = 0;
+    int status, i, j, entry = 0;
+#if FX_SPATIAL
+    flexarm_real *const err = ws->err;
+#endif
+#if FX_IK == FLEXARM_IK_NEWTON
+    status = FX(ik_solve)(p, d->rho, s->theta_warm, theta_r, &ws->ik);
+#else
+    status = FX(ik_solve)(p, d->rho, s->theta_warm, theta_r, (FX(ik_work) *)0);
+#endif
+    if (status != FLEXARM_CONTROL_OK) {
+        return status;
+    }
+    FX(rigid_jacobian)(&p->model, theta_r, FX_ROWS(ws->J3, ft->J));
+    FX(task_matrix)(FX_ROWS(ws->J3, ft->J), ft->J);
+    if ((status = FX(jfactor_init)(ft, p->rcond_min)) != FLEXARM_CONTROL_OK) {
+        return status;
+    }
+    FX(task_vector)(d->rhodot, rd_task);
+    FX(jsolve)(ft, rd_task, thetadot_d);
+    FX(rigid_jacobian_dot)(&p->model, theta_r, thetadot_d, FX_ROWS(ws->Jdot3, Jdot));
+    FX(task_matrix)(FX_ROWS(ws->Jdot3, Jdot), Jdot);
+    FX(task_vector)(d->rhoddot, rd_task);
+    flexarm_matvec(FX_NT, FX_NJ, Jdot, thetadot_d, tmp);
+    for (i = 0; i < FX_NT; ++i) {
+        tmp[i] = rd_task[i] - tmp[i];
+    }
+    FX(jsolve)(ft, tmp, thetaddot_d);
+    for (i = 0; i < FX_NQ; ++i) {
+        ws->q_d[i] = (i < FX_NJ) ? theta_r[i] : 0;
+        ws->qd[i] = (i < FX_NJ) ? thetadot_d[i] : 0;
+    }
+#if FX_NE > 0
+    {
+        /* the deflection the motion and the weight bend the links to, quasi-statically */
+        const flexarm_real *K_ee, *D_ee;
+        FX(elastic_blocks)(p, ws, &K_ee, &D_ee); /* before M holds the mass matrix */
+        for (i = 0; i < FX_NE * FX_NE; ++i) {
+            ws->A_e[i] = K_ee[i];
+        }
+        FX(motion_rows)(p, ws->q_d, ws->qd, thetaddot_d, ws->h_d, ws);
+        for (i = 0; i < FX_NE; ++i) {
+            ws->rhs[i] = -ws->h_d[FX_NJ + i];
+        }
+        if (flexarm_lu(FX_NE, ws->A_e, ws->perm_e, 0) != FLEXARM_OK) {
+            return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+        }
+        flexarm_lu_solve(FX_NE, ws->A_e, ws->perm_e, ws->rhs, ws->q_ed, ws->lu_work);
+        /* the joints lead by its tip offset, so that F(theta_d, q_ed) = rho_d to first order */
+        FX(jacobians)(&p->model, ws->q_d, ws->Jt_d, ws->Je_d);
+        FX(task_rows_of)(ws->Je_d, FX_NE, ws->Je);
+        flexarm_matvec(FX_NT, FX_NE, ws->Je, ws->q_ed, tmp);
+        FX(jsolve)(ft, tmp, ws->lead);
+        for (i = 0; i < FX_NJ; ++i) {
+            theta_d[i] = theta_r[i] - ws->lead[i];
+            ws->q_d[i] = theta_d[i];
+        }
+        for (i = 0; i < FX_NE; ++i) {
+            ws->q_d[FX_NJ + i] = ws->q_ed[i];
+        }
+    }
+#else
+    for (i = 0; i < FX_NJ; ++i) {
+        theta_d[i] = theta_r[i];
+    }
+#endif
+    FX(motion_rows)(p, ws->q_d, ws->qd, thetaddot_d, ws->h_d, ws);
+    for (i = 0; i < FX_NJ; ++i) {
+        tau_ff[i] = ws->h_d[i];
+    }
+    for (i = 0; i < FX_NQ; ++i) {
+        x_d[i] = ws->q_d[i];
+        x_d[FX_NQ + i] = ws->qd[i];
+    }
+    for (j = 0; j < p->lqg_entries; ++j) { /* the entry nearest theta_d */
+        flexarm_real dist = 0;
+        for (i = 0; i < FX_NJ; ++i) {
+            flexarm_real delta = theta_d[i] - p->lqg_theta[j * FX_NJ + i];
+            dist += delta * delta;
+        }
+        if (j == 0 || dist < best) {
+            best = dist;
+            entry = j;
+        }
+    }
+    K = p->lqg_K + entry * FX_NJ * FX_NX;
+    L = p->lqg_L + entry * FX_NX * FX_NX;
+    A = p->lqg_A + entry * FX_NX * FX_NX;
+    for (i = 0; i < FX_NQ; ++i) { /* x_m - x_d - dx_pred */
+        flexarm_real y = (i < FX_NJ) ? m->theta[i] : m->q_e[i - FX_NJ];
+        flexarm_real yd = (i < FX_NJ) ? m->thetadot[i] : m->q_edot[i - FX_NJ];
+        r[i] = y - x_d[i] - s->lqg_dx[i];
+        r[FX_NQ + i] = yd - x_d[FX_NQ + i] - s->lqg_dx[FX_NQ + i];
+    }
+    flexarm_matvec(FX_NX, FX_NX, L, r, dx);
+    for (i = 0; i < FX_NX; ++i) {
+        dx[i] += s->lqg_dx[i];
+    }
+    flexarm_matvec(FX_NJ, FX_NX, K, dx, tau_fb);
+    for (i = 0; i < FX_NJ; ++i) {
+        tau_fb[i] = -tau_fb[i];
+    }
+    if (!flexarm_all_finite(tau_ff, FX_NJ) || !flexarm_all_finite(tau_fb, FX_NJ)
+        || !flexarm_all_finite(dx, FX_NX)) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+    /* commit: the next prediction, the torques, and the tip's errors for the log */
+    flexarm_matvec(FX_NX, FX_NX, A, dx, s->lqg_dx);
+#if FX_SPATIAL
+    FX(pose_error)(m->rho, d->rho, err);
+#endif
+    for (i = 0; i < FX_NT; ++i) {
+        int row = FX(task_rows)[i];
+#if FX_SPATIAL
+        s->error_mu[i] = err[row];
+#else
+        s->error_mu[i] = m->rho[row] - d->rho[row];
+#endif
+        s->s_mu[i] = m->rhodot[row] - d->rhodot[row];
+    }
+    for (i = 0; i < FX_NJ; ++i) {
+        tau[i] = tau_ff[i] + tau_fb[i];
+        s->tau_ff[i] = tau_ff[i];
+        s->tau_fb[i] = tau_fb[i];
+        s->theta_warm[i] = theta_r[i];
+    }
+    s->steps += 1;
+    return FLEXARM_CONTROL_OK;
+}
+
 int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, FX(control_work) *ws,
                      flexarm_real t, const FX(measurement) *m, const FX(desired) *d,
                      flexarm_real tau[FX_NJ])
@@ -735,9 +922,13 @@ int FX(control_step)(const FX(control_params) *p, FX(control_state) *s, FX(contr
         || !flexarm_all_finite(m->rho, FX_NPOSE) || !flexarm_all_finite(m->rhodot, FX_NV)
         || !flexarm_all_finite(d->rho, FX_NPOSE) || !flexarm_all_finite(d->rhodot, FX_NV)
         || !flexarm_all_finite(d->rhoddot, FX_NV)
-        || (full
+        || (full && (!flexarm_all_finite(m->q_e, FX_NE1) || !flexarm_all_finite(m->q_edot, FX_NE1)))
+        || (p->mode == FLEXARM_MODE_LQG
             && (!flexarm_all_finite(m->q_e, FX_NE1) || !flexarm_all_finite(m->q_edot, FX_NE1)))) {
         return FLEXARM_CONTROL_ERR_NONFINITE_INPUT;
+    }
+    if (p->mode == FLEXARM_MODE_LQG) {
+        return FX(lqg_step)(p, s, ws, m, d, tau);
     }
 #if FX_GRAVITY && FX_NE > 0
     if ((status = FX(static_deflection)(p, m->theta, q_static, ws)) != FLEXARM_CONTROL_OK) {
@@ -1144,6 +1335,9 @@ static void FX(gauge_tip_spatial)(int beam, const flexarm_real *readings, flexar
 #undef FX_NT
 #undef FX_NE1
 #undef FX_NJ3
+#undef FX_SHAPER
+#undef FX_LQG
+#undef FX_NX
 #undef FX_GAUGES
 #undef FX_IK
 #undef FX_MODEL_OK

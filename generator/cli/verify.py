@@ -87,8 +87,11 @@ def _controller_lines(c) -> list:
     cert = c["certificate"]
     worst = ", ".join(f"{v:.3g}" for v in cert["worst_pose"])
     scales = cert["payload_scales"]
-    lines = [f"  [{'pass' if c['passed'] else 'FAIL'}] controller of {c['source']} ({c['gains']['mode']}, "
-             f"mu = {c['gains']['mu']:g}, {cert['sample_rate_hz']:g} Hz): sampled closed loop at rest, "
+    g = c["gains"]
+    law = (f"lqg, bandwidth {g['lqg']['bandwidth']:g} rad/s, {g['lqg']['entries']} schedule entries"
+           if g["mode"] == "lqg" else f"{g['mode']}, mu = {g['mu']:g}")
+    lines = [f"  [{'pass' if c['passed'] else 'FAIL'}] controller of {c['source']} ({law}, "
+             f"{cert['sample_rate_hz']:g} Hz): sampled closed loop at rest, "
              f"largest spectral radius {cert['max_spectral_radius']:.6f} "
              + ("< 1, certified" if c["passed"] else
                 (">= 1: NOT certified" if not cert["undamped_self_motion"] else

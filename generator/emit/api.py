@@ -13,7 +13,12 @@ MODES = (
          "(under gravity on a flexible arm: the statically deflected tip and the arm's own gravity at rest)"),
     Code("MODE_FIXED_FULL", 1, "eqs. 27 and 20 with J_theta(theta, q_e) and the q_ed estimator (eqs. 12-14)"),
     Code("MODE_ADAPTIVE", 2, "the adaptive law (eqs. 44-49), eq. 50 simplifications"),
+    Code("MODE_LQG", 3, "elastic-state feedback: the rigid inverse dynamics of the desired motion plus "
+         "discrete LQR feedback of the joint and elastic deviation, estimated by a steady-state Kalman "
+         "filter from the joint angles and elastic coordinates, gains scheduled over the pose"),
 )
+# FLEXARM_LQG_MAX_ENTRIES of flexarm_control.h: the entries of MODE_LQG's gain schedule at most
+LQG_ENTRIES = 5
 TRAJECTORIES = (
     Code("TRAJ_TASK_QUINTIC", 0, "rho_d a quintic in task space between two poses (eq. 52)"),
     Code("TRAJ_JOINT_QUINTIC", 1, "rho_d = F_r(theta_bar), theta_bar a joint-space quintic (eqs. 53-54)"),
@@ -38,7 +43,7 @@ class Struct:
 
 STRUCTS = (
     Struct("control_params", "Gains and settings; matrices are NT x NT row-major.", (
-        Field("int", "mode", "", "MODE_FIXED, MODE_FIXED_FULL or MODE_ADAPTIVE"),
+        Field("int", "mode", "", "MODE_FIXED, MODE_FIXED_FULL, MODE_ADAPTIVE or MODE_LQG"),
         Field("real", "Kp", "NT*NT", "position gain K_p of eq. 20"),
         Field("real", "Kd", "NT*NT", "rate gain K_d of eqs. 20 and 48"),
         Field("real", "Lambda", "NT*NT", "filtered-error weight of eq. 29 (adaptive)"),
@@ -56,19 +61,33 @@ STRUCTS = (
         Field("int", "ik_max_iterations", "", "inverse kinematics: iteration cap"),
         Field("real", "ik_damping", "", "damped least squares: lambda"),
         Field("real", "rcond_min", "", "J_theta(theta_t, 0) counts as singular below this"),
+        Field("int", "lqg_entries", "", "MODE_LQG: the gain schedule's entries in use, 1 to LQG "
+              "(flexarm tune or simulate designs them; zero-initialise the structure first)"),
+        Field("real", "lqg_theta", "LQG*NJ", "MODE_LQG: each entry's joint angles (rad); a step uses the "
+              "entry nearest the desired joints"),
+        Field("real", "lqg_K", "LQG*NJ*NQ*2", "MODE_LQG: each entry's LQR gain, du = -K dx (NJ x 2 NQ, "
+              "row-major), dx = x - x_d the deviation of x = (q, qd) from the desired state"),
+        Field("real", "lqg_L", "LQG*NQ*2*NQ*2", "MODE_LQG: each entry's Kalman gain (2 NQ x 2 NQ), "
+              "dx = dx_pred + L (x_m - x_d - dx_pred), x_m = (theta, q_e, thetadot, q_edot) measured "
+              "(the columns of what the sensing does not give zero)"),
+        Field("real", "lqg_A", "LQG*NQ*2*NQ*2", "MODE_LQG: each entry's Phi - Gamma K (2 NQ x 2 NQ), "
+              "the prediction dx_pred' = (Phi - Gamma K) dx of the sampled model"),
     )),
     Struct("control_state", "Caller-owned controller state.", (
         Field("real", "alpha_hat", "NP", "parameter estimates (known ones hold their values)"),
-        Field("real", "theta_warm", "NJ", "inverse-kinematics warm start: the last theta_t"),
+        Field("real", "theta_warm", "NJ", "inverse-kinematics warm start: the last theta_t (MODE_LQG: theta_d)"),
         Field("real", "q_ed", "NE1", "eq. 12 estimator: q_ed"),
         Field("real", "q_ed_dot", "NE1", "eq. 12 estimator: its rate"),
         Field("real", "tau_ff", "NJ", "last feedforward torque (N m)"),
         Field("real", "tau_fb", "NJ", "last feedback torque (N m)"),
-        Field("real", "s_mu", "NT", "last filtered error (adaptive) or mu-tip rate error"),
-        Field("real", "error_mu", "NT", "last mu-tip position error"),
+        Field("real", "s_mu", "NT", "last filtered error (adaptive), mu-tip rate error, or (MODE_LQG) "
+              "the tip's rate error"),
+        Field("real", "error_mu", "NT", "last mu-tip position error (MODE_LQG: the tip's pose error)"),
+        Field("real", "lqg_dx", "NQ*2", "MODE_LQG: the predicted deviation dx_pred of the next step"),
         Field("long", "steps", "", "control periods completed"),
     )),
-    Struct("measurement", "What the controller measures; q_e and q_edot are read only in MODE_FIXED_FULL.", (
+    Struct("measurement", "What the controller measures; q_e is read only in MODE_FIXED_FULL and "
+           "MODE_LQG, q_edot only in MODE_FIXED_FULL.", (
         Field("real", "theta", "NJ", "joint angles (rad)"),
         Field("real", "thetadot", "NJ", "joint rates (rad/s)"),
         Field("real", "rho", "NPOSE", "end-effector pose: (x, y, phi) (m, m, rad) on a planar arm, the 4 x 4 "
@@ -209,6 +228,21 @@ WORK_STRUCTS = (
         Field("int", "perm_t", "NJ", "the row order of M_tt's LU", "inertia"),
         Field("int", "perm_e", "NE1", "the row order of an NE x NE LU", "elastic"),
         Field("int", "perm_n", "NT", "the row order of A_n's LU", "redundant"),
+        Field("real", "thetadot_d", "NJ", "MODE_LQG: the desired joint rates J^+ rhodot_d"),
+        Field("real", "thetaddot_d", "NJ", "MODE_LQG: the desired joint accelerations"),
+        Field("real", "x_d", "NQ*2", "MODE_LQG: the desired state (theta_d, q_ed, thetadot_d, 0)"),
+        Field("real", "dx", "NQ*2", "MODE_LQG: the estimated deviation"),
+        Field("real", "innovation", "NQ*2", "MODE_LQG: x_m - x_d - dx_pred"),
+        Field("real", "M_d", "NQ*NQ", "MODE_LQG: M at the desired state"),
+        Field("real", "h_d", "NQ", "MODE_LQG: the rows of the desired motion's inverse dynamics"),
+        Field("real", "g_d", "NQ", "MODE_LQG: g at the desired state", "gravity"),
+        Field("real", "q_d", "NQ", "MODE_LQG: the desired coordinates (theta_d, q_ed)"),
+        Field("real", "qd", "NQ", "MODE_LQG: the desired rates (thetadot_d, 0)"),
+        Field("real", "theta_d", "NJ", "MODE_LQG: the desired joints, led by the deflection's tip offset"),
+        Field("real", "q_ed", "NE1", "MODE_LQG: the quasi-static deflection of the desired motion", "elastic"),
+        Field("real", "lead", "NJ", "MODE_LQG: the joints' lead J^+ J_e q_ed", "elastic"),
+        Field("real", "Je_d", "NV*NE1", "MODE_LQG: J_e at (theta_r, 0)", "elastic"),
+        Field("real", "Jt_d", "NV*NJ", "MODE_LQG: J_theta at (theta_r, 0)", "elastic"),
     )),
 )
 
@@ -225,7 +259,7 @@ def work_conditions(arm) -> dict:
     rows = not task_all(arm)   # the full NV-row matrices apart from their task rows
     return {"": True, "elastic": elastic, "redundant": redundant, "inertia": elastic or redundant,
             "rows": rows, "elastic_rows": elastic and rows,
-            "gravity_elastic": bool(arm.gravity) and elastic, "newton": arm.ik.kind == "newton",
+            "gravity_elastic": bool(arm.gravity) and elastic, "gravity": bool(arm.gravity), "newton": arm.ik.kind == "newton",
             "spatial": not arm.planar, "runtime_elastic": elastic and bool(arm.runtime_elastic)}
 
 

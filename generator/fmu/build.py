@@ -252,6 +252,10 @@ def build_fmu(model, kind="me", version="2", scenario=None, optimization="-O2") 
         raise FmuRefused(f"{scenario.source}: trajectory.shaper: the Co-Simulation FMU does not "
                          "carry an input shaper yet; simulate the shaped scenario with `flexarm "
                          "simulate`, or export it without the shaper")
+    if kind == "cs" and setup.lqg is not None:
+        raise FmuRefused(f"{scenario.source}: controller.mode: the Co-Simulation FMU does not "
+                         "carry the lqg law's gain schedule yet; simulate it with `flexarm "
+                         "simulate`, or export the scenario with a fixed or adaptive law")
     made = rendered(model, model_only=kind == "me")     # once per model: both versions reuse it
     arm = made.kernels.arm
     if kind == "me":

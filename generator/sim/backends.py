@@ -226,7 +226,7 @@ def run_c(controller, plant, setup, x0, timer=None, chunk=None):
     p = Params()
     getattr(lib, f"{name}_control_default_params")(ctypes.byref(p))
     fill(p, mode=setup.mode, Kp=setup.Kp, Kd=setup.Kd, Lambda=setup.Lambda, Kn=setup.Kn, mu=setup.mu,
-         Gamma=setup.Gamma, adapt=setup.adapt, alpha0=setup.alpha0, dt=setup.dt)
+         Gamma=setup.Gamma, adapt=setup.adapt, alpha0=setup.alpha0, dt=setup.dt, **(setup.lqg or {}))
     set_model_params(p.model, controller_ks.arm.runtime, setup.model_params)
     plant_arm = plant.kernels.arm
     plant_params = set_model_params(model_params_struct(plant_arm)(), plant_arm.runtime,
@@ -411,6 +411,8 @@ def _python_loop(ctl, plant, controller_ks, setup, x0):
     p.mode, p.Kp, p.Kd, p.Lambda, p.mu = setup.mode, setup.Kp, setup.Kd, setup.Lambda, setup.mu
     p.Kn = setup.Kn
     p.Gamma, p.adapt, p.alpha0, p.dt = setup.Gamma, setup.adapt, setup.alpha0, setup.dt
+    for name, value in (setup.lqg or {}).items():
+        setattr(p, name, value)
     p.model = params_of(ctl.model, setup.model_params)
     plant_params = params_of(plant, setup.plant_params)
     events = list(setup.events)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import ctypes
 
-from ..emit.api import STRUCTS, WORK_STRUCTS, work_conditions
+from ..emit.api import LQG_ENTRIES, STRUCTS, WORK_STRUCTS, work_conditions
 from ..shapers import MAX_IMPULSES
 
 
@@ -44,7 +44,7 @@ def _mirror(struct, sizes, types, has=None):
 def _sizes(ks):
     return {"NQ": ks.nq, "NT": len(ks.arm.task.rows), "NJ": ks.nj, "NE1": max(ks.ne, 1),
             "NP": ks.np, "NJ3": ks.arm.trajectory_size, "NV": ks.arm.task_dimension,
-            "NPOSE": ks.arm.pose_size, "SHAPER": MAX_IMPULSES}
+            "NPOSE": ks.arm.pose_size, "SHAPER": MAX_IMPULSES, "LQG": LQG_ENTRIES}
 
 
 def control_structs(ks, real="double"):

@@ -15,7 +15,7 @@ from ..spec.runtime import with_payload
 from ..shapers import shaper_of
 from .integrators import EVALUATIONS, NAMES
 
-MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2}
+MODES = {"fixed": 0, "fixed_full": 1, "adaptive": 2, "lqg": 3}
 TRAJECTORIES = {"task_quintic": 0, "joint_quintic": 1}
 
 # What a run may ask for, checked before anything is allocated (too_large). A real use is far
@@ -66,6 +66,7 @@ class Setup:
     model_params: np.ndarray = None   # those the controller knows at the start
     events: tuple = ()                # ParameterEvent per payload event, in time order
     shaper: object = None             # flexarm.shapers.Shaper of the trajectory, None: unshaped
+    lqg: dict = None                  # MODE_LQG: the schedule's control_params fields (LqgDesign.params)
 
 
 @dataclass(frozen=True)
@@ -219,7 +220,18 @@ def make_setup(scenario, model, mu=None, duration=None, backend="c", plant_param
         encoder_step=2 * np.pi / sensing.encoder_counts, cutoff_hz=sensing.rate_cutoff_hz,
         noise=noise, plant_params=plant_params, model_params=model_params,
         events=parameter_events(scenario, model, dt, plant_params, zeroed),
-        shaper=shaper_of(tr.shaper) if tr.shaper.kind != "none" else None)
+        shaper=shaper_of(tr.shaper) if tr.shaper.kind != "none" else None,
+        lqg=lqg_schedule(scenario, model).params() if ctl.mode == "lqg" else None)
+
+
+def lqg_schedule(scenario, model):
+    """The lqg mode's gain schedule for the scenario (flexarm.tuning.lqg), designed on the
+    controller's model along the motion's joint path at the scenario's rate and sensing."""
+    from ..tuning import lqg, motion
+    ctl = scenario.controller.lqg
+    weights = lqg.LqgWeights(ctl.bandwidth, ctl.elastic_weight, ctl.effort, ctl.entries)
+    path = motion.joint_path(model, scenario.trajectory)
+    return lqg.design(model, path, scenario.sample_rate, scenario.sensing, weights)
 
 
 def last_move_end(setup: Setup) -> float:

@@ -18,7 +18,7 @@ from .types import Payload, spec_field
 MAX_MU = 10.0     # |mu| of the mu-tip output: 0 is the joints' output, 1 the tip; far beyond, noise
 
 TRAJECTORIES = ("task_quintic", "joint_quintic")
-MODES = ("fixed", "fixed_full", "adaptive")
+MODES = ("fixed", "fixed_full", "adaptive", "lqg")
 SENSING = ("ideal", "realistic")
 INITIAL = ("zero", "true")
 INTEGRATORS = ("rk4", "dop853")     # sim.integrators
@@ -62,9 +62,29 @@ class TrajectorySpec:
 
 
 @dataclass(frozen=True)
+class LqgSpec:
+    """The weights of MODE_LQG's design (elastic-state feedback): every term of its cost is an
+    energy, so they are pure numbers but the bandwidth."""
+    bandwidth: float = spec_field(
+        "number", "rad/s: the rigid joints' deviation is weighed as a spring of this frequency on "
+        "their inertia.", 5.0, exclusive_minimum=0.0, maximum=1e4)
+    elastic_weight: float = spec_field(
+        "number", "The elastic deviation's strain and kinetic energy against the rigid one's.", 1.0,
+        exclusive_minimum=0.0, maximum=1e8)
+    effort: float = spec_field(
+        "number", "The torque's weight, relative to the joint inertia over the bandwidth squared.",
+        1.0, exclusive_minimum=0.0, maximum=1e8)
+    entries: int = spec_field(
+        "integer", "Gain-schedule entries, spread along the motion's joint path (1: its middle).", 1,
+        minimum=1, maximum=5)
+
+
+@dataclass(frozen=True)
 class ControllerSpec:
     mode: str = spec_field("string", "fixed: eqs. 27 + 20 with eq. 50; fixed_full: with the q_ed "
-                           "estimator of eqs. 12-14; adaptive: eqs. 44-49.", choices=MODES)
+                           "estimator of eqs. 12-14; adaptive: eqs. 44-49; lqg: elastic-state "
+                           "feedback (the rigid inverse dynamics + LQR on a Kalman estimate of the "
+                           "joint and elastic states).", choices=MODES)
     mu: float = spec_field("number", "The mu of the mu-tip output (eq. 5).", 0.92, minimum=-MAX_MU,
                            maximum=MAX_MU)
     Kp: tuple = spec_field("matrix", "Position gain (diagonal list or matrix).", ())
@@ -78,6 +98,8 @@ class ControllerSpec:
     Gamma: tuple = spec_field("vector", "Adaptation gains, one per adapted parameter.", ())
     initial: str = spec_field("string", "Initial estimates of the adapted parameters.", "zero",
                               choices=INITIAL)
+    lqg: LqgSpec = spec_field("entity", "The weights of the lqg mode's design.", LqgSpec(),
+                              entity=LqgSpec)
 
 
 @dataclass(frozen=True)
@@ -233,7 +255,7 @@ def check_against_model(scenario: Scenario, model, task_dimension: int):
         if value and not _gain_shape_ok(value, task_dimension):
             add(f"controller.{key}", f"expected {task_dimension} diagonal values or a "
                 f"{task_dimension}x{task_dimension} matrix")
-    if ctl.mode != "adaptive" and not ctl.Kd:
+    if ctl.mode not in ("adaptive", "lqg") and not ctl.Kd:
         add("controller.Kd", "a fixed-gain controller needs Kd (and Kp)")
     if ctl.mode == "adaptive" and not ctl.Kd:
         add("controller.Kd", "the adaptive controller needs Kd")

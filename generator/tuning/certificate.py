@@ -78,8 +78,11 @@ class Gains:
     Lambda: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     Kn: np.ndarray = field(default_factory=lambda: np.zeros(0))   # NJ, a redundant arm's
     Gamma: np.ndarray = field(default_factory=lambda: np.zeros(0))  # NP, 0 where not adapted
+    lqg: object = None   # lqg.LqgDesign: the lqg mode's schedule
 
     def as_dict(self) -> dict:
+        if self.mode == "lqg":
+            return {"mode": "lqg", "lqg": self.lqg.weights.as_dict()}
         out = {"mode": self.mode, "mu": float(self.mu), "Kd": self.Kd.tolist()}
         if self.Kn.size and np.any(self.Kn):
             out["null_damping"] = self.Kn.tolist()
@@ -320,6 +323,11 @@ def _rest_gravity_stiffness(controller_model, theta0, n):
 def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, rate_filter=None) -> GridPoint:
     """The sampled plant_model at rest at theta, for a controller of controller_model in `mode`
     that measures as `rate_filter` says (None: ideal sensing)."""
+    if mode == "lqg":   # about the actual equilibrium, the static deflection (lqg.py)
+        from .lqg import sampled_plant
+        Phi, Gamma, _ = sampled_plant(plant_model, theta, dt)
+        return GridPoint(np.asarray(theta, dtype=float), float(payload_scale), Phi, Gamma, None, None,
+                         [None], 0, dt)
     cnum, num = controller_model.numeric(), plant_model.numeric()
     n, nj, ne = plant_model.n, plant_model.nj, plant_model.ne
     rows = list(plant_model.task.rows)
@@ -409,6 +417,9 @@ def null_damping(point: GridPoint, gains: Gains) -> np.ndarray:
 def closed_loop(point: GridPoint, gains: Gains, feedforward_index=-1) -> np.ndarray:
     """Phi - Gamma F of the sampled-data loop at the grid point (ideal sensing), or the loop
     augmented with the rate filters' states (realistic sensing, filtered_loop)."""
+    if gains.mode == "lqg":    # exact for that law, whatever the sensing (lqg.py)
+        from .lqg import closed_loop as lqg_loop
+        return lqg_loop(point.Phi, point.Gamma, gains.lqg, gains.lqg.entry_at(point.theta))
     feedforward = point.feedforwards[feedforward_index]
     if point.rate_filter is not None:
         return filtered_loop(point, gains, feedforward)
@@ -608,7 +619,10 @@ def limits(model, mode, sensing=None) -> list:
     """What the certificate of this arm, mode and sensing leaves out, in words (module docstring)."""
     out = []
     realistic = sensing is not None and sensing.model == "realistic"
-    if model.spec.has_gravity and model.ne:
+    if mode == "lqg":
+        out.append("each pose is certified with the schedule entry the controller uses there; the "
+                   "switch between entries during a motion is not in it")
+    if model.spec.has_gravity and model.ne and mode != "lqg":
         out.append("it linearises about the undeflected rest: under gravity the beams' static sag "
                    "is the rest of the plant, not its linearisation point (the controllers' "
                    "static tip and rest gravity are in it, to first order)")

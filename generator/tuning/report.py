@@ -194,6 +194,10 @@ def gains_of_scenario(model, scenario) -> Gains:
     from ..sim.setup import gain_matrix as as_matrix
     ctl = scenario.controller
     nt = len(model.task.rows)
+    if ctl.mode == "lqg":   # the schedule the simulation designs for the scenario
+        from ..sim.setup import lqg_schedule
+        empty = np.zeros((0, 0))
+        return Gains("lqg", 0.0, empty, empty, lqg=lqg_schedule(scenario, model))
     Kp = as_matrix(ctl.Kp, nt, False) if ctl.Kp else np.zeros((nt, nt))
     Kn = np.array(ctl.null_damping, dtype=float) if ctl.null_damping else np.zeros(model.nj)
     Gamma = np.zeros(len(model.parameter_names))

@@ -63,7 +63,7 @@ def controller_certificate(spec, model, scenario=None, payload_range=None, regio
            "gains": gains.as_dict(), "available": True, "certificate": cert.as_dict(),
            "passed": cert.certified,
            "leaves_out": limits(model, gains.mode, scenario.sensing if scenario is not None else None)}
-    if model.ne:
+    if model.ne and gains.mode != "lqg":   # the mu-tip output's passivity: the paper's laws'
         out["passivity"] = passivity_report(spec, model, trajectory.start, gains.mu, payload_range)
     return out
 

@@ -24,6 +24,27 @@ void mock2r_rigid_parameters(const mock2r_params *p, double alpha[MOCK2R_NP])
     }
 }
 
+/* M(q) and the bias C(q, qd) qd of the header comment (MODE_LQG's inverse dynamics). */
+void mock2r_mass_matrix(const mock2r_params *p, const double q[2], double M[4])
+{
+    const double *a = mock2r_param_values;
+    double k = L1 * (a[6] * cos(q[1]) - a[7] * sin(q[1]));
+    (void)p;
+    M[0] = a[3] + a[4] + a[8] + a[5] * L1 * L1 + 2 * k;
+    M[1] = a[8] + k;
+    M[2] = M[1];
+    M[3] = a[8] + a[9];
+}
+
+void mock2r_bias(const mock2r_params *p, const double q[2], const double qd[2], double h[2])
+{
+    const double *a = mock2r_param_values;
+    double b = -L1 * (a[6] * sin(q[1]) + a[7] * cos(q[1]));
+    (void)p;
+    h[0] = b * qd[1] * qd[0] + b * (qd[0] + qd[1]) * qd[1];
+    h[1] = -b * qd[0] * qd[0];
+}
+
 void mock2r_rigid_tip_pose(const mock2r_params *p, const double theta[2], double rho[3])
 {
     (void)p;

@@ -16,6 +16,7 @@
 #define MOCK2R_NE1 1
 #define MOCK2R_NJ3 3
 #define MOCK2R_SHAPER 27
+#define MOCK2R_LQG FLEXARM_LQG_MAX_ENTRIES
 #define MOCK2R_GAUGES 3
 #define MOCK2R_OK 0
 #define MOCK2R_ERR_NONFINITE_INPUT 1
@@ -52,6 +53,11 @@ typedef struct {
     int ik_max_iterations;
     double ik_damping;
     double rcond_min;
+    int lqg_entries;
+    double lqg_theta[MOCK2R_LQG * MOCK2R_NJ];
+    double lqg_K[MOCK2R_LQG * MOCK2R_NJ * MOCK2R_NQ * 2];
+    double lqg_L[MOCK2R_LQG * MOCK2R_NQ * 2 * MOCK2R_NQ * 2];
+    double lqg_A[MOCK2R_LQG * MOCK2R_NQ * 2 * MOCK2R_NQ * 2];
 } mock2r_control_params;
 
 typedef struct {
@@ -63,6 +69,7 @@ typedef struct {
     double tau_fb[MOCK2R_NJ];
     double s_mu[MOCK2R_NT];
     double error_mu[MOCK2R_NT];
+    double lqg_dx[MOCK2R_NQ * 2];
     long steps;
 } mock2r_control_state;
 
@@ -142,6 +149,16 @@ typedef struct {
     double alpha[MOCK2R_NP];
     double alpha_next[MOCK2R_NP];
     double Y[MOCK2R_NJ * MOCK2R_NP];
+    double thetadot_d[MOCK2R_NJ];
+    double thetaddot_d[MOCK2R_NJ];
+    double x_d[MOCK2R_NQ * 2];
+    double dx[MOCK2R_NQ * 2];
+    double innovation[MOCK2R_NQ * 2];
+    double M_d[MOCK2R_NQ * MOCK2R_NQ];
+    double h_d[MOCK2R_NQ];
+    double q_d[MOCK2R_NQ];
+    double qd[MOCK2R_NQ];
+    double theta_d[MOCK2R_NJ];
 } mock2r_control_work;
 
 typedef struct {
@@ -152,6 +169,8 @@ typedef struct {
 } mock2r_loop;
 
 void mock2r_rigid_parameters(const mock2r_params *p, double alpha[MOCK2R_NP]);
+void mock2r_mass_matrix(const mock2r_params *p, const double q[2], double M[4]);
+void mock2r_bias(const mock2r_params *p, const double q[2], const double qd[2], double h[2]);
 void mock2r_rigid_tip_pose(const mock2r_params *p, const double theta[2], double rho[3]);
 void mock2r_rigid_jacobian(const mock2r_params *p, const double theta[2], double J[6]);
 void mock2r_rigid_jacobian_dot(const mock2r_params *p, const double theta[2],
