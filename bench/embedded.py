@@ -444,7 +444,15 @@ static void line(const char *what, long a, long b, long c, long d, long e)
 static const {R} gamma_paper[{P}_NP] = {{ {gamma} }};
 static const int adapt_paper[{P}_NP] = {{ {adapt} }};
 
-static int run_mode(int mode, int periods)
+static const {R} lqg_theta[] = {{ {lqg_theta} }};
+static const {R} lqg_K[] = {{ {lqg_K} }};
+static const {R} lqg_L[] = {{ {lqg_L} }};
+static const {R} lqg_A[] = {{ {lqg_A} }};
+static const {R} shaper_amplitude[] = {{ {shaper_amplitude} }};
+static const {R} shaper_time[] = {{ {shaper_time} }};
+
+/* shaped: the fixed law's reference through the EI shaper */
+static int run_mode(int mode, int shaped, int periods)
 {{
     {p}_control_params par;
     {p}_control_state st;
@@ -495,6 +503,26 @@ static int run_mode(int mode, int periods)
         tr.rest_time = 0;
         tr.moves = 1;
     }}
+    if (mode == {P}_MODE_LQG) {{   /* the schedule flexarm designed for this motion */
+        par.lqg_entries = {lqg_entries};
+        for (i = 0; i < (int)(sizeof lqg_theta / sizeof lqg_theta[0]); ++i) {{
+            par.lqg_theta[i] = lqg_theta[i];
+        }}
+        for (i = 0; i < (int)(sizeof lqg_K / sizeof lqg_K[0]); ++i) {{
+            par.lqg_K[i] = lqg_K[i];
+        }}
+        for (i = 0; i < (int)(sizeof lqg_L / sizeof lqg_L[0]); ++i) {{
+            par.lqg_L[i] = lqg_L[i];
+            par.lqg_A[i] = lqg_A[i];
+        }}
+    }}
+    if (shaped) {{
+        tr.shaper_impulses = (int)(sizeof shaper_time / sizeof shaper_time[0]);
+        for (i = 0; i < tr.shaper_impulses; ++i) {{
+            tr.shaper_amplitude[i] = shaper_amplitude[i];
+            tr.shaper_time[i] = shaper_time[i];
+        }}
+    }}
     for (i = 0; i < 2 * {P}_NQ; ++i) {{
         x[i] = 0;
     }}
@@ -528,7 +556,7 @@ static int run_mode(int mode, int periods)
             break;
         }}
     }}
-    line("mode", mode, calls, sum, lo, hi);
+    line("mode", mode + 10 * shaped, calls, sum, lo, hi);
     put("status "); put_int(status); put("\n");
     return status;
 }}
@@ -549,16 +577,42 @@ int main(void)
     t4 = SYST_CVR;
     t5 = SYST_CVR;
     line("calibration", {n1}, (long)elapsed(t0, t1), {n2}, (long)elapsed(t2, t3), (long)elapsed(t4, t5));
-    failed |= run_mode({P}_MODE_FIXED, {periods});
-    failed |= run_mode({P}_MODE_FIXED_FULL, {periods});
-    failed |= run_mode({P}_MODE_ADAPTIVE, {periods});
+    failed |= run_mode({P}_MODE_FIXED, 0, {periods});
+    failed |= run_mode({P}_MODE_FIXED_FULL, 0, {periods});
+    failed |= run_mode({P}_MODE_ADAPTIVE, 0, {periods});
+    failed |= run_mode({P}_MODE_LQG, 0, {periods});
+    failed |= run_mode({P}_MODE_FIXED, 1, {periods});
     return failed;
 }}
 """
-MODE_NAMES = {0: "fixed", 1: "fixed_full", 2: "adaptive"}
+MODE_NAMES = {0: "fixed", 1: "fixed_full", 2: "adaptive", 3: "lqg"}
+SHAPED = 10              # a run's code: mode + SHAPED with the input-shaped reference
+LQG_BANDWIDTH = 20.0     # rad/s, the lqg run's design (flexarm.tuning.lqg)
+SHAPER = {"kind": "ei", "frequencies_hz": (0.48, 4.47), "damping_ratios": (0.0, 0.02)}
 
 
-def guest_source(kernels, periods, n1=1000, n2=101000):
+def _floats(values):
+    return ", ".join(f"{float(v)!r}f" for v in values)
+
+
+def guest_tables(model):
+    """The lqg schedule (1 entry, the paper's fixed motion at 200 Hz, ideal sensing) and an EI
+    shaper of the arm's first locked and free modes, as the guest's C initialisers."""
+    import numpy as np
+    from flexarm.shapers import shaper_of
+    from flexarm.spec.scenario import ShaperSpec, TrajectorySpec
+    from flexarm.tuning import lqg, motion
+    tr = TrajectorySpec(kind="task_quintic", start=(-np.pi / 8, np.pi / 4, 0.0),
+                        end=(np.pi / 8, 7 * np.pi / 16, np.pi / 3), move_time=3.0)
+    design = lqg.design(model, motion.joint_path(model, tr), 200.0, None, lqg.LqgWeights(LQG_BANDWIDTH))
+    shaper = shaper_of(ShaperSpec(**SHAPER))
+    return {"lqg_entries": len(design.poses), "lqg_theta": _floats(np.ravel(design.poses)),
+            "lqg_K": _floats(np.ravel(design.K)), "lqg_L": _floats(np.ravel(design.L)),
+            "lqg_A": _floats(np.ravel(design.A)), "shaper_amplitude": _floats(shaper.amplitudes),
+            "shaper_time": _floats(shaper.times)}
+
+
+def guest_source(kernels, periods, model, n1=1000, n2=101000):
     gamma = [0.0] * kernels.np
     adapt = [0] * kernels.np
     for name, g in zip(PAPER_ALPHA, PAPER_GAMMA):
@@ -566,21 +620,22 @@ def guest_source(kernels, periods, n1=1000, n2=101000):
         gamma[k], adapt[k] = g, 1
     return GUEST.format(p=kernels.name, P=kernels.name.upper(), R="float", periods=periods,
                         gamma=", ".join(f"{float(g)!r}f" for g in gamma),
-                        adapt=", ".join(map(str, adapt)), n1=n1, n2=n2)
+                        adapt=", ".join(map(str, adapt)), n1=n1, n2=n2, **guest_tables(model))
 
 
 def mode_values(name, out):
     """{mode name: its C value} from the runtime's FLEXARM_MODE_* (flexarm_control.h)."""
     text = (out / "flexarm_control.h").read_text() + (out / f"{name}_control.h").read_text()
     values = {}
-    for mode in ("FIXED", "FIXED_FULL", "ADAPTIVE"):
+    for mode in ("FIXED", "FIXED_FULL", "ADAPTIVE", "LQG"):
         hit = re.search(rf"#define\s+FLEXARM_MODE_{mode}\s+(\d+)", text)
         if hit:
             values[int(hit.group(1))] = mode.lower()
+            values[int(hit.group(1)) + SHAPED] = mode.lower() + " + EI-shaped reference"
     return values or MODE_NAMES
 
 
-def qemu_instructions(objects, out, kernels, work, periods):
+def qemu_instructions(objects, out, kernels, work, periods, model):
     """Instructions per control_step call under qemu (a dict), or raises RuntimeError why not."""
     qemu = shutil.which(QEMU)
     if qemu is None:
@@ -589,7 +644,7 @@ def qemu_instructions(objects, out, kernels, work, periods):
     if QEMU_MACHINE not in machines:
         raise RuntimeError(f"this {QEMU} has no machine {QEMU_MACHINE} (qemu >= 6.0 has it)")
     guest = work / "guest.c"
-    guest.write_text(guest_source(kernels, periods))
+    guest.write_text(guest_source(kernels, periods, model))
     obj = work / "guest.o"
     run([tool("gcc"), *CPU, "-std=c99", "-O2", "-ffunction-sections", "-I", out, "-c", guest,
          "-o", obj], cwd=work)
@@ -726,7 +781,7 @@ def _bench_embedded(quick, work):
     reason = None
     try:
         result["instructions"] = qemu_instructions(objects, out, kernels, work,
-                                                   periods=20 if quick else 100)
+                                                   20 if quick else 100, made.model)
     except (RuntimeError, subprocess.CalledProcessError, subprocess.TimeoutExpired) as e:
         reason = str(getattr(e, "stderr", None) or e).strip()[-400:]
     if reason is None:

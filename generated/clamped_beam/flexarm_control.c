@@ -289,6 +289,7 @@ void FX(control_default_params)(FX(control_params) *p)
     p->ik_max_iterations = 50;
     p->ik_damping = (flexarm_real)1e-6;
     p->rcond_min = FX_DEFAULT_RCOND;
+    p->lqg_entries = 0; /* MODE_LQG needs a schedule, which flexarm designs for a scenario */
 }
 
 int FX(control_init)(const FX(control_params) *p, FX(control_state) *s,

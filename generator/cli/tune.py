@@ -16,8 +16,17 @@ def register(subparsers):
     tune.add_argument("spec", help="the arm's YAML spec")
     tune.add_argument("--sample-rate", type=float, metavar="HZ",
                       help="controller rate (default: the --scenario's, else 200 Hz)")
+    tune.add_argument("--law", choices=("fixed", "adaptive", "lqg", "auto"),
+                      help="fixed: the paper's fixed-gain law (eqs. 27 + 20); adaptive: its "
+                      "adaptive one (eqs. 44-49); lqg: elastic-state feedback; auto: every law, "
+                      "unshaped and with an EI shaper, each certified and simulated, the one that "
+                      "settles soonest within the torque limits kept (default: --mode's)")
     tune.add_argument("--mode", choices=("fixed", "adaptive"), default="fixed",
-                      help="the fixed-gain law (eqs. 27 + 20) or the adaptive one (eqs. 44-49)")
+                      help="the older spelling of --law fixed | adaptive (default fixed)")
+    tune.add_argument("--workers", type=int, metavar="N",
+                      help="--law auto: candidates run on N local processes (default: every core)")
+    tune.add_argument("--dask", metavar="ADDRESS",
+                      help="--law auto: run the candidates on this Dask scheduler instead")
     tune.add_argument("--payload-range", default="0.5:2", metavar="LO:HI",
                       help="payload masses (and moments) the gains must hold, as multiples of the "
                       "spec's (default 0.5:2)")
@@ -56,6 +65,13 @@ def run(args) -> int:
 
     payload_range = parse_payload_range(args.payload_range)
     margin = parse_margin(args.margin)
+    law = args.law or args.mode
+    if law != "auto" and (args.workers is not None or args.dask):
+        raise UsageError("--workers and --dask run the candidates of --law auto")
+    if law == "auto" and args.shaper != "none":
+        raise UsageError("--shaper: --law auto tries every law unshaped and with an EI shaper itself")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers: {args.workers}: must be >= 1")
     if args.sample_rate is not None and not (math.isfinite(args.sample_rate) and 0.1 <= args.sample_rate <= 1e5):
         raise UsageError(f"--sample-rate: need a rate in 0.1 .. 100000 Hz, got {args.sample_rate}")
     check_output_files({"-o": args.output, "--json": args.json}, inputs=[args.spec, args.scenario])
@@ -75,19 +91,28 @@ def run(args) -> int:
     # the basis at the poses the gains are certified over: the scenario's motion, or the default
     basis_warnings(args, model, base.trajectory if base is not None else default_trajectory(model),
                    rate)
+    if law == "auto":
+        return _run_auto(args, spec, model, rate, payload_range, base, margin, stages)
+    trajectory = base.trajectory if base is not None else None
+    sensing = base.sensing if base is not None else None
     try:
-        tuned = tune(spec, model, rate, args.mode, payload_range,
-                     trajectory=base.trajectory if base is not None else None, progress=stages.stage,
-                     sensing=base.sensing if base is not None else None, region=args.region,
-                     margin=margin, shaper=args.shaper)
+        if law == "lqg":
+            from ..tuning.lqg_synthesis import tune_lqg
+            tuned = tune_lqg(spec, model, rate, payload_range, trajectory, stages.stage, sensing,
+                             args.region, margin, args.shaper)
+        else:
+            tuned = tune(spec, model, rate, law, payload_range, trajectory=trajectory,
+                         progress=stages.stage, sensing=sensing, region=args.region,
+                         margin=margin, shaper=args.shaper)
     except NoCertifiedGains as exc:
-        hint = _faster_rate_hint(spec, model, rate, args.mode, payload_range, base, args.region, margin)
+        hint = _faster_rate_hint(spec, model, rate, law, payload_range, base, args.region, margin)
         raise FlexarmError(f"{exc}{hint}") from None
     settling = settle_warning(tuned, base)
     if settling:
         warn(args, [f"{args.scenario}: warning: settle_time: {settling}"])
-    passivity = passivity_report(spec, model, tuned.trajectory.start, tuned.gains.mu, payload_range)
-    name = f"{model.name}_tuned_{args.mode}"
+    passivity = None if law == "lqg" else \
+        passivity_report(spec, model, tuned.trajectory.start, tuned.gains.mu, payload_range)
+    name = f"{model.name}_tuned_{law}"
     if args.output:
         write_output_file(args.output, scenario_text(model, tuned, name, base).encode(), "-o")
         stages.stage(f"wrote {args.output}")
@@ -102,18 +127,71 @@ def run(args) -> int:
     return EXIT_OK
 
 
-def _faster_rate_hint(spec, model, rate, mode, payload_range, base, region, margin) -> str:
+def _faster_rate_hint(spec, model, rate, law, payload_range, base, region, margin) -> str:
     """Where the search fails at `rate`, the first of 2, 5 and 10 times it at which it succeeds."""
+    from ..tuning.lqg_synthesis import tune_lqg
     from ..tuning.synthesis import NoCertifiedGains, tune
+    trajectory = base.trajectory if base is not None else None
+    sensing = base.sensing if base is not None else None
     for factor in (2, 5, 10):
         try:
-            tune(spec, model, factor * rate, mode, payload_range,
-                 trajectory=base.trajectory if base is not None else None,
-                 sensing=base.sensing if base is not None else None, region=region, margin=margin)
+            if law == "lqg":
+                tune_lqg(spec, model, factor * rate, payload_range, trajectory, None, sensing,
+                         region, margin)
+            else:
+                tune(spec, model, factor * rate, law, payload_range, trajectory=trajectory,
+                     sensing=sensing, region=region, margin=margin)
         except NoCertifiedGains:
             continue
         return f" (at {factor * rate:g} Hz gains certify: --sample-rate {factor * rate:g})"
     return f" (nor at 10 x {rate:g} Hz)"
+
+
+def _run_auto(args, spec, model, rate, payload_range, base, margin, stages) -> int:
+    """--law auto: every candidate (tuning.choice), the table, the chosen one's scenario."""
+    from ..errors import FlexarmError
+    from ..outputs import write_output_file
+    from ..tuning import choice
+    rows = choice.compare(spec, base, rate, payload_range, args.region, margin, args.workers,
+                          args.dask, stages.stage)
+    chosen = choice.choose(rows)
+    lines = [f"{model.name} at {rate:g} Hz: every law, certified over the region and simulated "
+             f"on {'the scenario' if base is not None else 'the default motion'} (settle: s after "
+             "the motion until the error stays within the tolerance; residual: the position "
+             "error 1 s after the motion)"] + choice.table(rows, chosen)
+    report = {"arm": model.name, "sample_rate_hz": rate, **choice.summary_json(rows, chosen)}
+    if chosen is None:
+        hint = _settling_rate_hint(spec, base, rate, payload_range, args.region, margin)
+        report["error"] = "no law settles within the torque limits" + hint
+        if args.json:
+            write_output_file(args.json, (json.dumps(report, indent=2) + "\n").encode(), "--json")
+        print("\n".join(lines))
+        reasons = "; ".join(f"{r['law']}/{r['shaper']}: {r['error'] or r['verdict']}" for r in rows)
+        raise FlexarmError(f"no law settles on {model.name} at {rate:g} Hz within the torque limits "
+                           f"({reasons}){hint}")
+    best = rows[chosen]
+    lines.append(f"kept: {best['law']}" + ("" if best["shaper"] == "none" else f" with an {best['shaper']} "
+                 "shaper") + f", settled {best['settle_time_s']:.3g} s after the motion")
+    if args.output:
+        write_output_file(args.output, best["scenario"].encode(), "-o")
+        stages.stage(f"wrote {args.output}")
+    if args.json:
+        write_output_file(args.json, (json.dumps(report, indent=2) + "\n").encode(), "--json")
+        stages.stage(f"wrote {args.json}")
+    print("\n".join(lines))
+    if not args.output:
+        print("(write the kept scenario with -o SCENARIO.yaml)", file=sys.stderr)
+    return EXIT_OK
+
+
+def _settling_rate_hint(spec, base, rate, payload_range, region, margin) -> str:
+    """Where no candidate settles at `rate`: the first of 2 and 5 times it at which one does."""
+    from ..tuning import choice
+    for factor in (2, 5):
+        rows = choice.compare(spec, base, factor * rate, payload_range, region, margin)
+        if choice.choose(rows) is not None:
+            return f" (at {factor * rate:g} Hz one does: --sample-rate {factor * rate:g})"
+    return f" (nor at 5 x {rate:g} Hz)"
 
 
 def _gain_lines(label, m, unit):
@@ -126,10 +204,18 @@ def format_tune(model, tuned, passivity, leaves_out=()) -> str:
     g, cert = tuned.gains, tuned.certificate
     pose, scale = cert.worst
     rows = ", ".join(model.task.names)
-    lines = [f"{model.name}: {g.mode} controller at {tuned.sample_rate:g} Hz, task rows ({rows})",
-             f"  bandwidth {tuned.omega:.4g} rad/s (bound {tuned.bandwidth_bound:.4g} rad/s: "
-             f"{tuned.bound_reason}), damping ratio {tuned.zeta:g}, mu = {g.mu:g}"]
-    if g.mode == "adaptive":
+    lines = [f"{model.name}: {g.mode} controller at {tuned.sample_rate:g} Hz, task rows ({rows})"]
+    if g.mode == "lqg":
+        w = g.lqg.weights
+        lines.append(f"  elastic-state feedback: bandwidth {w.bandwidth:g} rad/s, elastic weight "
+                     f"{w.elastic_weight:g}, effort {w.effort:g}, {w.entries} schedule "
+                     f"entr{'y' if w.entries == 1 else 'ies'} along the motion")
+    else:
+        lines.append(f"  bandwidth {tuned.omega:.4g} rad/s (bound {tuned.bandwidth_bound:.4g} rad/s: "
+                     f"{tuned.bound_reason}), damping ratio {tuned.zeta:g}, mu = {g.mu:g}")
+    if g.mode == "lqg":
+        pass
+    elif g.mode == "adaptive":
         lines += _gain_lines("Kd", g.Kd, "per task row") + _gain_lines("Lambda", g.Lambda, "1/s")
         lines.append("  Gamma: " + ", ".join(f"{n} {v:.3g}" for n, v in zip(model.parameter_names, tuned.Gamma) if v > 0))
     else:
@@ -141,9 +227,10 @@ def format_tune(model, tuned, passivity, leaves_out=()) -> str:
               f"screened candidate's {tuned.fastest_decay:.3g} 1/s)",
               f"  searched: {cert.search_words()}",
               *([f"  input shaper: {tuned.shaper.words()}"] if tuned.shaper is not None else []),
-              f"  {passivity['verdict']}"]
+              f"  {passivity['verdict']}" if passivity is not None else
+              "  no passivity argument: the lqg law's claim is its certificate"]
     lines[-1:-1] = [f"  the certificate leaves out: {item}" for item in leaves_out]
-    if passivity["deficit"] is not None:
+    if passivity is not None and passivity["deficit"] is not None:
         lines.insert(-1, "  passivity deficit of tauhat -> rhodot_mu at the start pose, per payload: "
                      + ", ".join(f"x{s:g} {d:.3g}" for s, d in zip(passivity["payload_scales"],
                                                                    passivity["deficit"])))

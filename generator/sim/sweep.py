@@ -294,8 +294,8 @@ def run_point(spec, scenario, point: dict, backend: str = "c") -> dict:
     row.update({
         "completed": r["completed"], "status": r["status"],
         "verdict": r["verdict"],        # flexarm.sim.verdict's kind (a failed_row has None)
-        "residual_position_error": _position(r["residual_error_after_motion"], r["task_rows"], r["planar"]),
-        "max_tracking_position_error": _position(r["max_tracking_error"], r["task_rows"], r["planar"]),
+        "residual_position_error": position_size(r["residual_error_after_motion"], r["task_rows"], r["planar"]),
+        "max_tracking_position_error": position_size(r["max_tracking_error"], r["task_rows"], r["planar"]),
         "max_tip_deflection": _largest(list(r["max_tip_deflection"].values())),
         "max_torque": _largest(r["max_torque"]),
         "realtime_factor": r["realtime_factor"],
@@ -332,7 +332,7 @@ def _derived(spec):
     return derive(spec)
 
 
-def _position(error, rows, planar):
+def position_size(error, rows, planar):
     """The size of a task-space error [e_x, e_y, e_phi] (a spatial arm's [e_x, e_y, e_z, e_r...])
     in the rows the arm controls: the norm of its controlled position rows (m), else of its angle
     rows (rad; a one-joint arm, or a task of orientations alone); None without one (a run too
@@ -399,51 +399,69 @@ def sweep(spec, scenario, points, backend="c", workers=None, dask_address=None, 
         if progress:
             progress(len(rows), len(points))
 
-    if todo and (client is not None or dask_address):
-        if client is None:
-            from dask.distributed import Client
-            with Client(dask_address) as own:
-                _run_dask(own, spec, scenario, points, todo, backend, finish)
-        else:
-            _run_dask(client, spec, scenario, points, todo, backend, finish)
-    elif todo:
-        workers = workers or os.cpu_count() or 1
-        if workers < 1:
-            raise SpecError([f"--workers: {workers}: must be >= 1"])
-        if workers == 1:
-            for i in todo:
-                finish(i, run_point_isolated(spec, scenario, points[i], backend))
-        else:
-            _run_local(spec, scenario, points, todo, backend, workers, finish)
+    arguments = {i: (spec, scenario, points[i], backend) for i in todo}
+    run_jobs(run_point_isolated, arguments, finish,
+             lambda i, error: failed_row(scenario, points[i], error), workers=workers,
+             dask_address=dask_address, client=client)
     return [rows[i] for i in range(len(points))]
 
 
-def _run_local(spec, scenario, points, todo, backend, workers, finish):
-    """The points `todo` on a local process pool. A worker that dies (a crash inside the C, a
-    kill) breaks the pool: the unfinished points then run on a fresh pool, and after a second
-    break each alone in its own process, so that only the point that kills its process gets the
-    row WORKER_DIED."""
+def run_jobs(job, arguments, finish, failed, workers=None, dask_address=None, client=None):
+    """job(*arguments[i]) for every i, in parallel: on `client` (a dask.distributed Client) or a
+    Client of `dask_address`, else on `workers` local processes (default: every core; 1 runs in
+    this process). `arguments`: a list, or a dict of index -> arguments; finish(i, result) is
+    called here as each ends, in the order they end; failed(i, words) makes the result of a job
+    whose worker died or whose Dask task failed. `job` must be picklable (module level) and
+    turn its own errors into results. The executor of `flexarm sweep` and of `tune --law auto`."""
+    if not isinstance(arguments, dict):
+        arguments = dict(enumerate(arguments))
+    todo = sorted(arguments)
+    if not todo:
+        return
+    if client is not None or dask_address:
+        if client is None:
+            from dask.distributed import Client
+            with Client(dask_address) as own:
+                _run_dask(own, job, arguments, todo, finish, failed)
+        else:
+            _run_dask(client, job, arguments, todo, finish, failed)
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise SpecError([f"--workers: {workers}: must be >= 1"])
+    if workers == 1:
+        for i in todo:
+            finish(i, job(*arguments[i]))
+    else:
+        _run_local(job, arguments, todo, workers, finish, failed)
+
+
+def _run_local(job, arguments, todo, workers, finish, failed):
+    """The jobs `todo` on a local process pool. A worker that dies (a crash inside the C, a
+    kill) breaks the pool: the unfinished jobs then run on a fresh pool, and after a second
+    break each alone in its own process, so that only the job that kills its process gets the
+    result failed(i, WORKER_DIED)."""
     queue = list(todo)
     for _ in range(2):
-        queue = _pool_round(spec, scenario, points, queue, backend, workers, finish)
+        queue = _pool_round(job, arguments, queue, workers, finish, failed)
         if not queue:
             return
     for i in queue:
-        if _pool_round(spec, scenario, points, [i], backend, 1, finish):
-            finish(i, failed_row(scenario, points[i], WORKER_DIED))
+        if _pool_round(job, arguments, [i], 1, finish, failed):
+            finish(i, failed(i, WORKER_DIED))
 
 
-def _pool_round(spec, scenario, points, indices, backend, workers, finish) -> list:
-    """Runs points[indices] on a fresh process pool; returns the indices left unfinished because
-    the pool broke. Any exception here (KeyboardInterrupt, the SIGTERM handler's, an error in
-    finish) cancels the pending points and terminates the workers before it propagates."""
+def _pool_round(job, arguments, indices, workers, finish, failed) -> list:
+    """Runs the jobs `indices` on a fresh process pool; returns the indices left unfinished
+    because the pool broke. Any exception here (KeyboardInterrupt, the SIGTERM handler's, an
+    error in finish) cancels the pending jobs and terminates the workers before it propagates."""
     pool = ProcessPoolExecutor(max_workers=min(workers, len(indices)), mp_context=_FORK,
                                initializer=_worker_init,
                                initargs=(os.getpid() if _FORK else None,))
     futures = {}
     try:
         for i in indices:
-            futures[pool.submit(run_point_isolated, spec, scenario, points[i], backend)] = i
+            futures[pool.submit(job, *arguments[i])] = i
         pending, lost = set(futures), []
         while pending:
             # a timeout, so that this thread wakes up to run the signal handlers
@@ -455,7 +473,7 @@ def _pool_round(spec, scenario, points, indices, backend, workers, finish) -> li
                     lost.append(futures[f])
                     continue
                 except Exception as exc:  # noqa: BLE001 (e.g. a row that would not unpickle)
-                    row = failed_row(scenario, points[futures[f]], describe(exc))
+                    row = failed(futures[f], describe(exc))
                 finish(futures[f], row)
     except BaseException:
         terminate_pool(pool, futures)
@@ -510,13 +528,12 @@ def _worker_init(parent):
             os._exit(1)
 
 
-def _run_dask(client, spec, scenario, points, todo, backend, finish):
-    """The points `todo` on a Dask cluster, each isolated, rows taken as they complete; on any
-    exception or interrupt here the pending tasks are cancelled."""
+def _run_dask(client, job, arguments, todo, finish, failed):
+    """The jobs `todo` on a Dask cluster, results taken as they complete; on any exception or
+    interrupt here the pending tasks are cancelled."""
     from dask.distributed import as_completed
 
-    futures = client.map(run_point_isolated, [spec] * len(todo), [scenario] * len(todo),
-                         [points[i] for i in todo], [backend] * len(todo), pure=False)
+    futures = [client.submit(job, *arguments[i], pure=False) for i in todo]
     index = {f.key: i for f, i in zip(futures, todo)}
     try:
         for f in as_completed(futures, loop=client.loop):
@@ -524,7 +541,7 @@ def _run_dask(client, spec, scenario, points, todo, backend, finish):
             try:
                 row = f.result()
             except Exception as exc:  # noqa: BLE001 (a lost worker, a task that would not run)
-                row = failed_row(scenario, points[i], "the Dask task failed: " + describe(exc))
+                row = failed(i, "the Dask task failed: " + describe(exc))
             finish(i, row)
     except BaseException:
         try:

@@ -25,7 +25,7 @@ def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin
     from ..pipeline import model_of
     from ..sim.run import metrics, simulate
     from ..sim.setup import last_move_end
-    from ..sim.sweep import _position
+    from ..sim.sweep import position_size
     from ..spec.scenario import load_scenario_text
     from .certificate import CertificateError
     from .lqg_synthesis import tune_lqg
@@ -66,8 +66,8 @@ def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin
     if verdict.kind == "settled":
         row["settled"] = True
         row["settle_time_s"] = max(0.0, float(verdict.t) - last_move_end(run.setup))
-    row["residual_position_error_m"] = _position(m["residual_error_after_motion"], m["task_rows"],
-                                                 m["planar"])
+    row["residual_position_error_m"] = position_size(m["residual_error_after_motion"],
+                                                     m["task_rows"], m["planar"])
     torques = [abs(v) for v in m["max_torque"]]
     row["max_torque_nm"] = max(torques)
     limits = [j.torque_limit for j in spec.joints]
@@ -122,7 +122,8 @@ def compare(spec, base, sample_rate, payload_range, region, margin, workers=None
 def table(rows, chosen) -> list:
     """The comparison as text lines (units in the header)."""
     def num(v, fmt):
-        return "-" if v is None else format(v, fmt)
+        width = int(fmt.split(".")[0]) if fmt[0].isdigit() else 0
+        return f"{'-':>{width}s}" if v is None else format(v, fmt)
     lines = [f"  {'law':9s} {'shaper':6s} {'worst radius':>12s} {'decay 1/s':>10s} "
              f"{'settle s':>9s} {'residual mm':>12s} {'max torque N m':>15s}  verdict"]
     for i, r in enumerate(rows):
@@ -134,6 +135,10 @@ def table(rows, chosen) -> list:
         lines.append(f"{mark} {r['law']:9s} {r['shaper']:6s} {num(r['worst_spectral_radius'], '12.6f')} "
                      f"{num(r['slowest_decay_per_s'], '10.3g')} {num(r['settle_time_s'], '9.3g')} "
                      f"{num(residual, '12.3g')} {num(r['max_torque_nm'], '15.4g')}  {verdict}")
+    for r in rows:
+        if r["error"]:
+            words = r["error"] if len(r["error"]) <= 300 else r["error"][:297] + "..."
+            lines.append(f"  {r['law']}/{r['shaper']}: {words}")
     return lines
 
 

@@ -1,13 +1,15 @@
 """Choosing the lqg law's weights for an arm (`flexarm tune --law lqg`), as synthesis.py chooses
 the paper's gains:
 
-1. Candidates: the bandwidths BANDWIDTHS (rad/s) x schedules of ENTRIES entries along the motion
-   (lqg.design; elastic_weight and effort at 1). Where the spec gives `torque_limit`s, a
+1. Candidates: schedules of ENTRIES entries along the motion x the bandwidths BANDWIDTHS (rad/s)
+   x the elastic weights ELASTIC_WEIGHTS (lqg.design; effort 1): a heavier elastic weight damps
+   the modes harder and holds over a wider joint box, more slowly. Where the spec gives `torque_limit`s, a
    candidate whose feedback asks a joint for more than its limit at a tip error of
    ERROR_FOR_LIMIT (synthesis.py's rule) is left out.
 2. Screen: each on the table of poses x payloads (certificate.Grid); its worst decay there.
-3. Choose: among those within DECAY_SLACK of the fastest, the fewest entries, then the lowest
-   bandwidth (the gentlest law that decays about as fast). The chosen one's worst case is searched
+3. Choose: among those within DECAY_SLACK of the fastest (90 %), the fewest entries, then the
+   lightest elastic weight, then the lowest bandwidth (the gentlest law that decays about as
+   fast). The chosen one's worst case is searched
    over the whole region (search.py); where it fails there, that point joins the table and the
    choice is made again (synthesis.SEARCH_ROUNDS at most).
 """
@@ -18,10 +20,12 @@ import numpy as np
 from . import lqg, motion, search, shaping
 from .certificate import Gains, Grid, Linearisation
 from .search import payload_scales
-from .synthesis import DECAY_SLACK, ERROR_FOR_LIMIT, SEARCH_ROUNDS, NoCertifiedGains, Tuned
+from .synthesis import ERROR_FOR_LIMIT, SEARCH_ROUNDS, NoCertifiedGains, Tuned
 
 BANDWIDTHS = (2.0, 5.0, 10.0, 20.0, 50.0)
 ENTRIES = (1, 3, 5)
+ELASTIC_WEIGHTS = (1.0, 10.0)
+DECAY_SLACK = 0.9
 
 
 def lqg_gains(design: lqg.LqgDesign) -> Gains:
@@ -58,15 +62,16 @@ def tune_lqg(spec, model, sample_rate, payload_range, trajectory=None, progress=
     path = motion.joint_path(model, trajectory)
     candidates, refused = [], []
     for entries in ENTRIES:
-        for bandwidth in BANDWIDTHS:
-            weights = lqg.LqgWeights(bandwidth, 1.0, 1.0, entries)
-            try:
-                design = lqg.design(model, path, sample_rate, sensing, weights)
-            except lqg.LqgError as exc:
-                refused.append(str(exc))
-                continue
-            if within_torque_limits(spec, model, design):
-                candidates.append(lqg_gains(design))
+        for elastic_weight in ELASTIC_WEIGHTS:
+            for bandwidth in BANDWIDTHS:
+                weights = lqg.LqgWeights(bandwidth, elastic_weight, 1.0, entries)
+                try:
+                    design = lqg.design(model, path, sample_rate, sensing, weights)
+                except lqg.LqgError as exc:
+                    refused.append(str(exc))
+                    continue
+                if within_torque_limits(spec, model, design):
+                    candidates.append(lqg_gains(design))
     if progress:
         progress(f"designed {len(candidates)} lqg schedules")
     chosen, cert = [], None
@@ -76,7 +81,8 @@ def tune_lqg(spec, model, sample_rate, payload_range, trajectory=None, progress=
         if not certified:
             break
         fastest = max(c.decay_rate for c, _ in certified)
-        # the first within the slack, in the order fewest entries, then lowest bandwidth
+        # the first within the slack, in the order fewest entries, lightest elastic weight,
+        # lowest bandwidth
         g = next(g for c, g in certified if c.decay_rate >= DECAY_SLACK * fastest)
         if any(g is other for other in chosen):
             break

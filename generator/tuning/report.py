@@ -140,15 +140,21 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
                          + shaped_duration(tuned, base), 1)
         substeps = substeps_for(model, np.array(tr.start, float), tuned.sample_rate)
     pose, scale = cert.worst
+    if g.mode == "lqg":
+        w = g.lqg.weights
+        law = (f"the lqg law (elastic-state feedback), bandwidth {w.bandwidth:g} rad/s, "
+               f"{w.entries} schedule entr{'y' if w.entries == 1 else 'ies'} along the motion.")
+    else:
+        law = (f"task bandwidth {tuned.omega:.4g} rad/s (at most {tuned.bandwidth_bound:.4g}: "
+               f"{tuned.bound_reason}), damping ratio {tuned.zeta:g}, mu = {g.mu:g}.")
     lines = [
-        f"# Tuned by `flexarm tune` for {model.name} at {tuned.sample_rate:g} Hz: task bandwidth "
-        f"{tuned.omega:.4g} rad/s (at most {tuned.bandwidth_bound:.4g}: {tuned.bound_reason}), "
-        f"damping ratio {tuned.zeta:g}, mu = {g.mu:g}.",
+        f"# Tuned by `flexarm tune` for {model.name} at {tuned.sample_rate:g} Hz: {law}",
         f"# Certificate: the sampled closed loop linearised at rest, its worst case searched over "
         f"{cert.claim_words()} ({cert.search_words()}): largest spectral radius "
         f"{cert.max_spectral_radius:.6f} (< 1: certified), slowest decay {cert.decay_rate:.3g} 1/s, "
         f"at theta = ({', '.join(f'{v:.3g}' for v in pose)}) rad, payload x{scale:g}.",
-        f"# Gains are matrices over the task rows ({gain_units(model)}).",
+        f"# Gains are matrices over the task rows ({gain_units(model)})." if g.mode != "lqg" else
+        "# The schedule's gains are designed from these weights when the scenario runs.",
         f"name: {name}",
         f"duration: {duration:g}",
         f"settle_time: {settle_time:g}   # s after the move: ln(1000) / the slowest certified decay"
@@ -165,8 +171,16 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
     if tr.moves > 1:
         lines += [f"  rest_time: {tr.rest_time:g}", f"  moves: {tr.moves}"]
     lines += _shaper_lines(tuned, base)
-    lines += ["controller:", f"  mode: {g.mode}", f"  mu: {g.mu:g}"]
-    if g.mode == "adaptive":
+    lines += ["controller:", f"  mode: {g.mode}"]
+    if g.mode == "lqg":
+        w = g.lqg.weights
+        lines.append(f"  lqg: {{bandwidth: {w.bandwidth:g}, elastic_weight: {w.elastic_weight:g}, "
+                     f"effort: {w.effort:g}, entries: {w.entries}}}")
+    else:
+        lines.append(f"  mu: {g.mu:g}")
+    if g.mode == "lqg":
+        pass
+    elif g.mode == "adaptive":
         adapted = [(n, v) for n, v in zip(model.parameter_names, tuned.Gamma) if v > 0]
         lines += [f"  Kd: {_matrix(g.Kd)}", f"  Lambda: {_matrix(g.Lambda)}",
                   f"  adapt: [{', '.join(n for n, _ in adapted)}]",
