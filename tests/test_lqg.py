@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import model_of
+from helpers import ROOT, model_of
 from flexarm.sim.run import simulate
 from flexarm.sim.setup import lqg_schedule
 from flexarm.spec.scenario import load_scenario_text
@@ -159,3 +159,20 @@ def test_verify_certifies_an_lqg_scenario_with_its_own_schedule():
                                                   "effort": 1.0, "entries": 1}}
     assert out["passed"] and "passivity" not in out
     assert any("schedule entry" in words for words in out["leaves_out"])
+
+
+def test_the_laws_page_shows_the_paper_arm_three_ways():
+    """docs/laws.md's table of the paper's gains, the tuned paper law and the tuned lqg law
+    (bench/laws.py), recomputed: each certified by verify's search and simulated here."""
+    import sys
+    sys.path.insert(0, str(ROOT / "bench"))
+    import laws
+    rows, runs = laws.compare(model_of("canterbury_arm"))
+    page = (ROOT / "docs" / "laws.md").read_text()
+    shown = page.split("<!-- laws-table -->\n", 1)[1].split("\n<!-- /laws-table -->", 1)[0]
+    assert shown == laws.table(rows)
+    paper, tuned, chosen = rows
+    assert all(r["verdict"] == "settled" for r in rows)
+    # the lqg law decays fastest and leaves the least residual
+    assert chosen["decay_rate_per_s"] > tuned["decay_rate_per_s"] > paper["decay_rate_per_s"]
+    assert max(chosen["residual_m"]) < max(tuned["residual_m"]) < max(paper["residual_m"])
