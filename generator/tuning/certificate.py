@@ -249,8 +249,9 @@ class GridPoint:
     gravity_regressor: np.ndarray = None  # Y(theta0, 0, 0, 0) = Y_g, nj x np, with gravity
     rate_filter: RateFilter = None      # realistic sensing, None for ideal
     Jg: np.ndarray = None               # task rows of the gauge tip's d rho_m / d q_e (realistic)
-    sag: np.ndarray = None              # task rows of J_e dq_es/dtheta: how the static tip of
-    #                                     eq. 50 (gravity) moves beyond the rigid one, nt x nj
+    sag: np.ndarray = None              # task rows of d/dtheta F(theta, q_es(theta)) - J_t: how the
+    #                                     static tip of eq. 50 (gravity) moves beyond the rigid one,
+    #                                     its Jacobians taken at the sagging arm, nt x nj
 
 
 def _central_difference(f, x0, step=DIFFERENCE_STEP):
@@ -372,8 +373,11 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
     Jg = gauge_jacobian(controller_model, theta)[rows] if rate_filter is not None and ne else None
     zeros = np.zeros(nj)
     Yg = cnum.rigid_regressor(theta, zeros, zeros, zeros) if gravity and mode == "adaptive" else None
-    sag = Je_full[rows] @ _static_sag(controller_model, theta) if sags and mode != "fixed_full" \
-        else None
+    sag = None
+    if sags and mode != "fixed_full":   # d/dtheta F(theta, q_es(theta)) - J_t: at the sagging arm
+        q_static = np.concatenate([theta, resting_deflection(controller_model, theta)])
+        Jt_static, Je_static = cnum.jacobians(q_static)
+        sag = Jt_static[rows] - Jt_full[rows] + Je_static[rows] @ _static_sag(controller_model, theta)
     return GridPoint(theta, float(payload_scale), augmented[:2 * n, :2 * n], augmented[:2 * n, 2 * n:],
                      Jt_full[rows], Je_full[rows], feedforwards, nj - len(rows), dt, null_projector,
                      Yg, rate_filter, Jg, sag)
