@@ -27,7 +27,10 @@
    fmu_null_damping[NJ]; what its start values give, as `flexarm simulate` computes them:
    fmu_alpha0[NP] (the known rigid parameters), fmu_trajectory_start[NJ3], fmu_trajectory_end[NJ3]
    and the start state fmu_x0[2 NQ]; its payload events fmu_events[FMU_NEVENTS] (FMU_NR runtime
-   values each); and its gauge noise fmu_noise, FMU_NOISE_PERIODS samples of it (0: none).
+   values each); its gauge noise fmu_noise, FMU_NOISE_PERIODS samples of it (0: none); the lqg
+   law's schedule, FMU_LQG_ENTRIES entries (0 for the paper's laws) of fmu_lqg_theta, fmu_lqg_K,
+   fmu_lqg_L and fmu_lqg_A (control_params' layout); and the trajectory's input shaper,
+   FMU_SHAPER_IMPULSES impulses (0: unshaped) of fmu_shaper_amplitude and fmu_shaper_time.
    Nothing here allocates: the instance is the wrapper's. */
 #include <math.h>
 #include <stdio.h>
@@ -501,11 +504,19 @@ static int fmu_start_loop(fmu_instance *c, const char *function)
         c->control.Kn[i] = fmu_null_damping[i];
     }
     fmu_gains(c);
+    c->control.lqg_entries = FMU_LQG_ENTRIES;
+    memcpy(c->control.lqg_theta, fmu_lqg_theta, sizeof c->control.lqg_theta);
+    memcpy(c->control.lqg_K, fmu_lqg_K, sizeof c->control.lqg_K);
+    memcpy(c->control.lqg_L, fmu_lqg_L, sizeof c->control.lqg_L);
+    memcpy(c->control.lqg_A, fmu_lqg_A, sizeof c->control.lqg_A);
     c->trajectory.kind = FMU_TRAJECTORY_KIND;
     c->trajectory.moves = FMU_MOVES;
     c->trajectory.move_time = c->v[FMU_VR_MOVE_TIME];
     c->trajectory.rest_time = c->v[FMU_VR_REST_TIME];
-    c->trajectory.shaper_impulses = 0; /* unshaped: flexarm fmu refuses a shaped scenario */
+    c->trajectory.shaper_impulses = FMU_SHAPER_IMPULSES;
+    memcpy(c->trajectory.shaper_amplitude, fmu_shaper_amplitude,
+           sizeof c->trajectory.shaper_amplitude);
+    memcpy(c->trajectory.shaper_time, fmu_shaper_time, sizeof c->trajectory.shaper_time);
     /* where the parameters they come from keep their start values: the scenario's own end
        points and start state, as `flexarm simulate` computes them (to the last bit: a
        quantising encoder would round a count differently), else computed here */

@@ -24,7 +24,7 @@ from flexarm.fmu import build_fmu, write_fmu
 from flexarm.fmu.variables import task_names
 from flexarm.sim.run import simulate
 from flexarm.spec.variants import plant_variant
-from flexarm.spec.scenario import load_scenario
+from flexarm.spec.scenario import load_scenario, load_scenario_text
 from flexarm.tuning.report import default_scenario
 
 from helpers import ALL_SPEC_IDS, ROOT, model_of
@@ -138,6 +138,30 @@ def test_cs_fmu_reproduces_flexarm_simulate(fmu_dir, version):
     angles = np.column_stack([result[f"{j}.angle"] for j in model.joint_names])[:n]
     assert np.abs(angles - run["x"][:, :model.nj]).max() < 1e-9
     # the run moves: these are not zeros compared with zeros
+    assert np.ptp(tip[:, 0]) > 0.1 and np.abs(tau).max() > 1.0
+
+
+def test_cs_fmu_of_the_lqg_law_through_a_shaper_reproduces_flexarm_simulate(fmu_dir):
+    """The paper's motion under the lqg law (its schedule designed for the scenario) through an
+    EI shaper: the FMU carries both, tip path and torques to 1e-9 at every sample."""
+    model = model_of("canterbury_arm")
+    text = (SCENARIOS / "paper_fixed.yaml").read_text().replace(
+        "  mode: fixed", "  mode: lqg\n  lqg: {bandwidth: 20, entries: 3}").replace(
+        "  move_time: 3.0", "  move_time: 3.0\n  shaper: {kind: ei, frequencies_hz: [4.4], "
+        "damping_ratios: [0.02]}")
+    scenario = load_scenario_text(text, "paper_lqg_ei.yaml")
+    run = simulate(model, scenario)
+    assert run.setup.lqg is not None and run.setup.shaper is not None
+    made = build_fmu(model, "cs", "2", scenario)
+    path = write_fmu(made, Path(fmu_dir) / "paper_lqg_ei.fmu")
+    dt = 1 / scenario.sample_rate
+    result = fmpy.simulate_fmu(str(path), stop_time=scenario.duration, output_interval=dt,
+                               output=outputs(path))
+    n = len(run.t)
+    tip = np.column_stack([result[f"tip.{c}"] for c in task_names(model)])[:n]
+    tau = np.column_stack([result[f"tau.{j}"] for j in model.joint_names])[:n]
+    assert np.abs(tip - run["rho"]).max() < 1e-9
+    assert np.abs(tau - run["tau"]).max() < 1e-9
     assert np.ptp(tip[:, 0]) > 0.1 and np.abs(tau).max() > 1.0
 
 

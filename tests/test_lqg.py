@@ -140,14 +140,6 @@ def test_a_schedule_of_bad_size_is_refused_in_words():
         design(model, path, 200.0, None, LqgWeights(BANDWIDTH, entries=6))
 
 
-def test_the_co_simulation_fmu_refuses_the_lqg_law_in_words():
-    from flexarm.fmu.build import FmuRefused, build_fmu
-    model = model_of("canterbury_arm")
-    scenario = load_scenario_text(lqg_text(model), "paper_lqg.yaml")
-    with pytest.raises(FmuRefused, match="lqg law's gain schedule"):
-        build_fmu(model, "cs", "2", scenario)
-
-
 def test_verify_certifies_an_lqg_scenario_with_its_own_schedule():
     """`flexarm verify --scenario` on an lqg scenario: the certificate of the schedule the
     simulation runs (not of the paper's gains), no mu-tip passivity claim."""

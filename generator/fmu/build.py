@@ -119,8 +119,23 @@ def _binding(made, layout, version, token, setup=None, scenario=None) -> bytes:
             "events": [_event(e, setup, r) for e in setup.events],
             "noise_periods": 0 if setup.noise is None else len(setup.noise),
             "noise_size": 1 if setup.noise is None else setup.noise.size,
-            "noise": "0" if setup.noise is None else _c_list(setup.noise.reshape(-1), r.literal)})
+            "noise": "0" if setup.noise is None else _c_list(setup.noise.reshape(-1), r.literal),
+            **_lqg_and_shaper(setup, r)})
     return environment().get_template("fmu.c.jinja").render(context).encode()
+
+
+def _lqg_and_shaper(setup, r) -> dict:
+    """The lqg schedule (LqgDesign.params, padded) and the input shaper as C initialisers."""
+    from ..sim.setup import shaper_arrays
+    lqg = setup.lqg or {}
+    out = {"lqg_entries": lqg.get("lqg_entries", 0)}
+    for key in ("lqg_theta", "lqg_K", "lqg_L", "lqg_A"):
+        out[key] = _c_list(lqg[key], r.literal) if key in lqg else "0"
+    amplitudes, times = shaper_arrays(setup)
+    out.update(shaper_impulses=len(amplitudes),
+               shaper_amplitude=_c_list(amplitudes, r.literal) if len(amplitudes) else "0",
+               shaper_time=_c_list(times, r.literal) if len(times) else "0")
+    return out
 
 
 def _start_state(made, setup):
@@ -248,14 +263,6 @@ def build_fmu(model, kind="me", version="2", scenario=None, optimization="-O2") 
     if kind == "cs" and scenario is None:
         raise FmuRefused("a Co-Simulation FMU is the closed loop of a scenario: give one "
                          "(--scenario S.yaml)")
-    if kind == "cs" and setup.shaper is not None:
-        raise FmuRefused(f"{scenario.source}: trajectory.shaper: the Co-Simulation FMU does not "
-                         "carry an input shaper yet; simulate the shaped scenario with `flexarm "
-                         "simulate`, or export it without the shaper")
-    if kind == "cs" and setup.lqg is not None:
-        raise FmuRefused(f"{scenario.source}: controller.mode: the Co-Simulation FMU does not "
-                         "carry the lqg law's gain schedule yet; simulate it with `flexarm "
-                         "simulate`, or export the scenario with a fixed or adaptive law")
     made = rendered(model, model_only=kind == "me")     # once per model: both versions reuse it
     arm = made.kernels.arm
     if kind == "me":
