@@ -157,6 +157,16 @@ def rotation_errors(a, b) -> np.ndarray:
     return out if a.ndim == 2 else out[0]
 
 
+def central_difference(f, x0, step=1e-6):
+    """The Jacobian of f at x0 by central differences of `step` in each coordinate."""
+    columns = []
+    for k in range(len(x0)):
+        dx = np.zeros(len(x0))
+        dx[k] = step
+        columns.append((f(x0 + dx) - f(x0 - dx)) / (2 * step))
+    return np.column_stack(columns)
+
+
 def resting_deflection(model, theta) -> np.ndarray:
     """The elastic coordinates of the arm at rest at joint angles theta, with the spec's values:
     q_e = -K_ee^-1 g_e(theta, 0), its links sagging under their weight (zero without gravity)."""

@@ -52,7 +52,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import FlexarmError
-from ..model.analysis import resting_deflection, rigid_pose
+from ..model.analysis import central_difference, resting_deflection, rigid_pose
 from ..reproducible import MP, matrix, mpf, to_array, to_float
 
 MARGINAL = 1e-7       # |lambda - 1| below which an eigenvalue is a redundant arm's self-motion
@@ -254,15 +254,6 @@ class GridPoint:
     #                                     its Jacobians taken at the sagging arm, nt x nj
 
 
-def _central_difference(f, x0, step=DIFFERENCE_STEP):
-    columns = []
-    for k in range(len(x0)):
-        dx = np.zeros(len(x0))
-        dx[k] = step
-        columns.append((f(x0 + dx) - f(x0 - dx)) / (2 * step))
-    return np.column_stack(columns)
-
-
 def task_inertia(num, theta, rows, alpha=None):
     """Lambda_t = J^+T M_tt(alpha) J^+ of the rigid robot, J^+ the right pseudo-inverse the
     controllers use (J^-1 for a square J): the task-space inertia the feedforward of eqs. 27 and
@@ -297,13 +288,13 @@ def _feedforward_gravity_stiffness(controller_num, plant_num, theta0, rows, alph
         # a redundant arm's feedforward applies the part of u no task force carries as it is
         return jac(q[:nj]).T @ (Jt_plus.T @ g) + (g - Jt.T @ (Jt_plus.T @ g))
 
-    return _central_difference(tau_ff, np.concatenate([theta0, np.zeros(ne)]))
+    return central_difference(tau_ff, np.concatenate([theta0, np.zeros(ne)]))
 
 
 def _static_sag(controller_model, theta):
     """dq_es/dtheta at theta, q_es the controller's static deflection (analysis.
     resting_deflection), ne x nj, by central differences."""
-    return _central_difference(lambda th: resting_deflection(controller_model, th),
+    return central_difference(lambda th: resting_deflection(controller_model, th),
                                np.asarray(theta, dtype=float))
 
 
@@ -317,7 +308,7 @@ def _rest_gravity_stiffness(controller_model, theta0, n):
         return num.gravity(np.concatenate([th, resting_deflection(controller_model, th)]))[:nj]
 
     G = np.zeros((nj, n))
-    G[:, :nj] = _central_difference(g_rest, np.asarray(theta0, dtype=float))
+    G[:, :nj] = central_difference(g_rest, np.asarray(theta0, dtype=float))
     return G
 
 
@@ -338,7 +329,7 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
     K = plant_model.K.copy()
     gravity = plant_model.spec.has_gravity
     if gravity:
-        K = K + _central_difference(num.gravity, q0)
+        K = K + central_difference(num.gravity, q0)
     A = np.block([[np.zeros((n, n)), np.eye(n)],
                   [-np.linalg.solve(M, K), -np.linalg.solve(M, plant_model.D)]])
     B = np.vstack([np.zeros((n, nj)), np.linalg.solve(M, np.vstack([np.eye(nj), np.zeros((ne, nj))]))])

@@ -68,10 +68,12 @@ def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin
         row["settle_time_s"] = max(0.0, float(verdict.t) - last_move_end(run.setup))
     row["residual_position_error_m"] = position_size(m["residual_error_after_motion"],
                                                      m["task_rows"], m["planar"])
-    torques = [abs(v) for v in m["max_torque"]]
-    row["max_torque_nm"] = max(torques)
-    limits = [j.torque_limit for j in spec.joints]
-    row["within_torque_limits"] = all(not lim or t <= lim for t, lim in zip(torques, limits))
+    torques = m["max_torque"] or []
+    if torques and all(v is not None for v in torques):     # None: not finite (a diverged run)
+        torques = [abs(v) for v in torques]
+        row["max_torque_nm"] = max(torques)
+        limits = [j.torque_limit for j in spec.joints]
+        row["within_torque_limits"] = all(not lim or t <= lim for t, lim in zip(torques, limits))
     if not run.completed:
         row["error"] = verdict.line()
     return row

@@ -7,12 +7,16 @@ deflection under gravity (zero without):
     M dqdd + D dqd + (K + dg/dq) dq = B dtau,      x = (q, qd),
 and sampled exactly with a zero-order hold at the controller's rate: x' = Phi x + Gamma u.
 * LQR (discrete, scipy.linalg.solve_discrete_are): cost sum x^T Q x + u^T R u with
-      Q = blockdiag(w^2 M_tt, e K_ee, M with its elastic block times e),   R = r (m / w^2) I,
-  w the `bandwidth` (rad/s): the rigid deviation weighed as a spring of that frequency on the
-  joint inertia; e the `elastic_weight`: the elastic strain energy and kinetic energy against the
-  rigid one; r the `effort`, m the mean joint inertia (so R carries the units of Q over a torque
-  squared and r is a pure number). Every term is an energy: the design is invariant to the units
-  and scale of the arm.
+      x^T Q x = w^2 (C_tip dq)^T Lambda_t (C_tip dq) + JOINT_WEIGHT w^2 dtheta^T M_tt dtheta
+                + e dq_e^T K_ee dq_e + dqd^T M dqd (its elastic block times e),
+      R = r (m / w^2) I,
+  C_tip = [J_theta, J_e] the real tip's task rows and Lambda_t = (J M_tt^-1 J^T)^-1 the task-space
+  inertia at the entry; w the `bandwidth` (rad/s): the tip's deviation weighed as a spring of that
+  frequency on the task-space inertia (a hundredth of it on the joints themselves, which holds a
+  redundant arm's self-motion); e the `elastic_weight`: the elastic strain and kinetic energy
+  against the rest; r the `effort`, m the mean joint inertia (so R carries the units of Q over a
+  torque squared and r is a pure number). Every term is an energy: the design is invariant to
+  the units and scale of the arm.
 * Kalman (steady state, the current estimator): under ideal sensing the whole state
   (theta, q_e, thetadot, q_edot) is measured without noise, and the filter's gain is L = I (the
   estimate is the measurement: full-state feedback); under realistic sensing the positions (theta, q_e) only (the encoders and the gauges' modal
@@ -38,11 +42,10 @@ from scipy.linalg import expm, solve_discrete_are
 
 from ..emit.api import LQG_ENTRIES
 from ..errors import FlexarmError
-from ..model.analysis import resting_deflection
+from ..model.analysis import central_difference, resting_deflection
 
-DISTURBANCE_ANGLE = 1e-3
+DISTURBANCE_ANGLE = 1e-3     # rad: the Kalman filter's process noise (module docstring)
 MEASUREMENT_FLOOR = 1e-7     # rad (or modal coordinate): a floor under the sensors' own noise
-DIFFERENCE_STEP = 1e-6
 JOINT_WEIGHT = 0.01          # the joints' own deviation, against the tip's: holds a redundant arm's
 #                              self-motion and leaves the tip the thing the feedback controls
 
@@ -90,15 +93,6 @@ class LqgDesign:
                 "lqg_L": padded(self.L), "lqg_A": padded(self.A)}
 
 
-def _central_difference(f, x0, step=DIFFERENCE_STEP):
-    cols = []
-    for k in range(len(x0)):
-        dx = np.zeros(len(x0))
-        dx[k] = step
-        cols.append((f(x0 + dx) - f(x0 - dx)) / (2 * step))
-    return np.column_stack(cols)
-
-
 def equilibrium(model, theta) -> np.ndarray:
     """q0 = (theta, q_es(theta)): the arm at rest at theta, deflected by its weight."""
     theta = np.asarray(theta, dtype=float)
@@ -113,7 +107,7 @@ def sampled_plant(model, theta, dt):
     M = num.mass_matrix(q0)
     K = model.K.copy()
     if model.spec.has_gravity:
-        K = K + _central_difference(num.gravity, q0)
+        K = K + central_difference(num.gravity, q0)
     A = np.block([[np.zeros((n, n)), np.eye(n)],
                   [-np.linalg.solve(M, K), -np.linalg.solve(M, model.D)]])
     B = np.vstack([np.zeros((n, nj)), np.linalg.solve(M, np.eye(n)[:, :nj])])

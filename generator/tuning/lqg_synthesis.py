@@ -96,7 +96,7 @@ def tune_lqg(spec, model, sample_rate, payload_range, trajectory=None, progress=
             design = shaping.design_for_loop(lin, g, cert, shaper) if shaper != "none" else None
             w = g.lqg.weights
             return Tuned(g, w.bandwidth, None, max(BANDWIDTHS),
-                         f"the largest of the lqg candidates' bandwidths", cert, float(sample_rate),
+                         "the largest of the lqg candidates' bandwidths", cert, float(sample_rate),
                          tuple(payload_range), trajectory, None, len(candidates), fastest, design)
         grid.add(*cert.worst)
     why = (f"the chosen schedules were unstable somewhere in {claimed.words()} (the last at "
