@@ -21,16 +21,18 @@ from flexarm.verify.controller import controller_certificate
 
 
 def test_the_rule_prefers_settled_within_limits_then_time_error_torque():
-    def row(settled=True, t=1.0, e=1e-3, tau=1.0, limits=True, error=None):
+    def row(settled=True, t=0.5, e=1e-3, tau=1.0, limits=True, error=None):
         return {"settled": settled, "settle_time_s": t, "residual_position_error_m": e,
                 "max_torque_nm": tau, "within_torque_limits": limits, "error": error}
-    assert choice.choose([row(t=2.0), row(t=1.0)]) == 1
-    assert choice.choose([row(t=1.0, e=2e-3), row(t=1.0, e=1e-3)]) == 1
+    assert choice.choose([row(t=0.8), row(t=0.4)]) == 1
+    assert choice.choose([row(e=2e-3), row(e=1e-3)]) == 1
     assert choice.choose([row(tau=3.0), row(tau=2.0)]) == 1
     assert choice.choose([row(), row()]) == 0                      # a tie: the first
-    assert choice.choose([row(limits=False, t=0.1), row(t=5.0)]) == 1
-    assert choice.choose([row(error="stopped", t=0.1), row(t=5.0)]) == 1
+    assert choice.choose([row(limits=False, t=0.1), row(t=0.9)]) == 1
+    assert choice.choose([row(error="stopped", t=0.1), row(t=0.9)]) == 1
     assert choice.choose([row(settled=False), row(settled=False)]) is None
+    assert choice.choose([row(t=1.5), row(t=1.2)]) is None                # both too late
+    assert choice.choose([row(t=1.5), row(t=1.2)], settle_limit=2.0) == 1
 
 
 def test_tune_law_lqg_writes_a_scenario_that_runs_its_certified_schedule(tmp_path, capsys):

@@ -154,21 +154,23 @@ def _run_auto(args, spec, model, rate, payload_range, base, margin, stages) -> i
     from ..tuning import choice
     rows = choice.compare(spec, base, rate, payload_range, args.region, margin, args.workers,
                           args.dask, stages.stage)
-    chosen = choice.choose(rows)
+    # within the user scenario's settling window, else the default one (1 s after the motion)
+    limit = base.settle_time if base is not None else choice.SETTLE_LIMIT
+    chosen = choice.choose(rows, limit)
     lines = [f"{model.name} at {rate:g} Hz: every law, certified over the region and simulated "
              f"on {'the scenario' if base is not None else 'the default motion'} (settle: s after "
              "the motion until the error stays within the tolerance; residual: the position "
              "error 1 s after the motion)"] + choice.table(rows, chosen)
     report = {"arm": model.name, "sample_rate_hz": rate, **choice.summary_json(rows, chosen)}
     if chosen is None:
-        hint = _settling_rate_hint(spec, base, rate, payload_range, args.region, margin)
-        report["error"] = "no law settles within the torque limits" + hint
+        hint = _settling_rate_hint(spec, base, rate, payload_range, args.region, margin, limit)
+        report["error"] = f"no law settles within {limit:g} s of the motion within the torque limits" + hint
         if args.json:
             write_output_file(args.json, (json.dumps(report, indent=2) + "\n").encode(), "--json")
         print("\n".join(lines))
-        reasons = "; ".join(f"{r['law']}/{r['shaper']}: {r['error'] or r['verdict']}" for r in rows)
-        raise FlexarmError(f"no law settles on {model.name} at {rate:g} Hz within the torque limits "
-                           f"({reasons}){hint}")
+        reasons = "; ".join(f"{r['law']}/{r['shaper']}: {choice.why_not(r)}" for r in rows)
+        raise FlexarmError(f"no law settles on {model.name} at {rate:g} Hz within {limit:g} s of "
+                           f"the motion's end and the torque limits ({reasons}){hint}")
     best = rows[chosen]
     lines.append(f"kept: {best['law']}" + ("" if best["shaper"] == "none" else f" with an {best['shaper']} "
                  "shaper") + f", settled {best['settle_time_s']:.3g} s after the motion")
@@ -184,14 +186,14 @@ def _run_auto(args, spec, model, rate, payload_range, base, margin, stages) -> i
     return EXIT_OK
 
 
-def _settling_rate_hint(spec, base, rate, payload_range, region, margin) -> str:
+def _settling_rate_hint(spec, base, rate, payload_range, region, margin, limit) -> str:
     """Where no candidate settles at `rate`: the first of 2 and 5 times it at which one does."""
     from ..tuning import choice
     for factor in (2, 5):
         rows = choice.compare(spec, base, factor * rate, payload_range, region, margin)
-        if choice.choose(rows) is not None:
+        if choice.choose(rows, limit) is not None:
             return f" (at {factor * rate:g} Hz one does: --sample-rate {factor * rate:g})"
-    return f" (nor at 5 x {rate:g} Hz)"
+    return f" (nor at {2 * rate:g} or {5 * rate:g} Hz)"
 
 
 def _gain_lines(label, m, unit):

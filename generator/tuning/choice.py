@@ -3,10 +3,11 @@ shaper, synthesised and certified (synthesis.tune, lqg_synthesis.tune_lqg), its 
 simulated on the C backend, and the one kept that settles soonest within the torque limits.
 
 The order of preference, for what a user cares about: a run that settled (within the tolerance
-from some sample to the end) and asked no joint for more than its `torque_limit`; then the
-earliest settling after the motion (s); then the smallest residual position error 1 s after the
-motion; then the smallest largest torque. A tie on all of them goes to the first in CANDIDATES'
-order (the simpler law, unshaped first), never to chance.
+from some sample to the end) within SETTLE_LIMIT of the motion's end (or the user scenario's
+settle_time) and asked no joint for more than its `torque_limit`; then the earliest settling
+after the motion (s); then the smallest residual position error 1 s after the motion; then the
+smallest largest torque. A tie on all of them goes to the first in CANDIDATES' order (the
+simpler law, unshaped first), never to chance. Where no candidate is eligible, none is kept.
 
 The candidates run in parallel on sweep's executor (local processes, or a Dask cluster)."""
 from __future__ import annotations
@@ -16,6 +17,7 @@ import math
 LAWS = ("fixed", "adaptive", "lqg")
 SHAPERS = ("none", "ei")
 CANDIDATES = tuple((law, shaper) for law in LAWS for shaper in SHAPERS)
+SETTLE_LIMIT = 1.0   # s after the motion: a scenario's default settle_time
 
 
 def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin) -> dict:
@@ -79,21 +81,37 @@ def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin
     return row
 
 
-def preference(row, order: int):
+def eligible(row, settle_limit=SETTLE_LIMIT) -> bool:
+    """Settled within settle_limit (s) of the motion's end, within the torque limits, no error."""
+    return bool(row["settled"] and row["within_torque_limits"] and row["error"] is None
+                and row["settle_time_s"] is not None and row["settle_time_s"] <= settle_limit)
+
+
+def why_not(row) -> str:
+    """What keeps a candidate out, in words (or how it settled)."""
+    if row["error"]:
+        return row["error"] if len(row["error"]) <= 200 else row["error"][:197] + "..."
+    if not row["settled"]:
+        return row["verdict"] or "not simulated"
+    if row["within_torque_limits"] is False:
+        return "over a torque limit"
+    return f"settled {row['settle_time_s']:.3g} s after the motion"
+
+
+def preference(row, order: int, settle_limit=SETTLE_LIMIT):
     """The sort key of the module docstring (smaller is better)."""
-    eligible = row["settled"] and row["within_torque_limits"] and row["error"] is None
     inf = math.inf
-    return (0 if eligible else 1,
+    return (0 if eligible(row, settle_limit) else 1,
             row["settle_time_s"] if row["settle_time_s"] is not None else inf,
             row["residual_position_error_m"] if row["residual_position_error_m"] is not None else inf,
             row["max_torque_nm"] if row["max_torque_nm"] is not None else inf,
             order)
 
 
-def choose(rows) -> int | None:
-    """The index of the row to keep, None where no candidate settled within the limits."""
-    best = min(range(len(rows)), key=lambda i: preference(rows[i], i))
-    return best if preference(rows[best], best)[0] == 0 else None
+def choose(rows, settle_limit=SETTLE_LIMIT) -> int | None:
+    """The index of the row to keep, None where no candidate is eligible."""
+    best = min(range(len(rows)), key=lambda i: preference(rows[i], i, settle_limit))
+    return best if eligible(rows[best], settle_limit) else None
 
 
 def compare(spec, base, sample_rate, payload_range, region, margin, workers=None,
