@@ -90,3 +90,22 @@ def test_workers_without_auto_is_refused(capsys):
     spec = ROOT / "robot_specs" / "two_link_flexible.yaml"
     assert main(["tune", str(spec), "--law", "fixed", "--workers", "2"]) == 2
     assert "--workers and --dask run the candidates of --law auto" in capsys.readouterr().err
+
+
+def test_auto_says_in_words_when_no_law_settles_and_keeps_none(tmp_path, capsys):
+    """A tolerance no run can meet (1e-12 m): every candidate is out, the exit code is 1, the
+    message gives each one's reason and the rates it tried, and no scenario is written."""
+    from flexarm.tuning.report import default_scenario_text
+    model = model_of("two_link_flexible")
+    base = tmp_path / "strict.yaml"
+    base.write_text(default_scenario_text(model) + "settle_tolerance: [1.0e-12, 1.0e-12]\n")
+    out, js = tmp_path / "kept.yaml", tmp_path / "auto.json"
+    code = main(["tune", str(ROOT / "robot_specs" / "two_link_flexible.yaml"), "--law", "auto",
+                 "--scenario", str(base), "--workers", "1", "-o", str(out), "--json", str(js), "-q"])
+    err = capsys.readouterr().err
+    assert code == 1 and not out.exists()
+    assert "no law settles on two_link_flexible at 200 Hz" in err and "Traceback" not in err
+    assert all(f"{law}/{shaper}:" in err for law, shaper in choice.CANDIDATES)
+    assert "(nor at 400 or 1000 Hz)" in err
+    report = json.loads(js.read_text())
+    assert report["chosen"] is None and "no law settles" in report["error"]

@@ -163,7 +163,8 @@ def _run_auto(args, spec, model, rate, payload_range, base, margin, stages) -> i
              "error 1 s after the motion)"] + choice.table(rows, chosen)
     report = {"arm": model.name, "sample_rate_hz": rate, **choice.summary_json(rows, chosen)}
     if chosen is None:
-        hint = _settling_rate_hint(spec, base, rate, payload_range, args.region, margin, limit)
+        hint = _settling_rate_hint(spec, base, rate, payload_range, args.region, margin, limit,
+                                   args.workers, args.dask)
         report["error"] = f"no law settles within {limit:g} s of the motion within the torque limits" + hint
         if args.json:
             write_output_file(args.json, (json.dumps(report, indent=2) + "\n").encode(), "--json")
@@ -186,11 +187,13 @@ def _run_auto(args, spec, model, rate, payload_range, base, margin, stages) -> i
     return EXIT_OK
 
 
-def _settling_rate_hint(spec, base, rate, payload_range, region, margin, limit) -> str:
+def _settling_rate_hint(spec, base, rate, payload_range, region, margin, limit, workers,
+                        dask) -> str:
     """Where no candidate settles at `rate`: the first of 2 and 5 times it at which one does."""
     from ..tuning import choice
     for factor in (2, 5):
-        rows = choice.compare(spec, base, factor * rate, payload_range, region, margin)
+        rows = choice.compare(spec, base, factor * rate, payload_range, region, margin, workers,
+                              dask)
         if choice.choose(rows, limit) is not None:
             return f" (at {factor * rate:g} Hz one does: --sample-rate {factor * rate:g})"
     return f" (nor at {2 * rate:g} or {5 * rate:g} Hz)"
