@@ -20,12 +20,11 @@ import pytest
 
 from helpers import ROOT, model_of
 from flexarm.sim.run import simulate
-from flexarm.sim.setup import lqg_schedule
 from flexarm.spec.scenario import load_scenario_text
 from flexarm.tuning import motion, search
-from flexarm.tuning.certificate import Gains, Linearisation, spectral_radius
+from flexarm.tuning.certificate import Linearisation, spectral_radius
 from flexarm.tuning.lqg import LqgError, LqgWeights, design, equilibrium
-from flexarm.tuning.report import default_scenario_text
+from flexarm.tuning.report import default_scenario_text, gains_of_scenario
 
 BANDWIDTH = 20.0    # rad/s, the weights these tests design with (LqgSpec's other defaults)
 
@@ -50,10 +49,6 @@ def lqg_text(model, start=None, end=None, move_time=None, extra=""):
     return text + "\n" + extra
 
 
-def lqg_gains(model, scenario):
-    return Gains("lqg", 0.0, np.zeros((0, 0)), np.zeros((0, 0)), lqg=lqg_schedule(scenario, model))
-
-
 def structural_decay(model, theta):
     """1/s: the decay of the arm's first elastic mode with the joints free (module docstring)."""
     num, n = model.numeric(), model.n
@@ -69,7 +64,7 @@ def structural_decay(model, theta):
 def test_certified_decay_is_ten_times_the_structural_damping(arm):
     model = model_of(arm)
     scenario = load_scenario_text(lqg_text(model), f"{arm}_lqg.yaml")
-    gains = lqg_gains(model, scenario)
+    gains = gains_of_scenario(model, scenario)
     lin = Linearisation(model.spec, model, scenario.sample_rate, "lqg")
     region = search.region_of(model, scenario.trajectory, (0.5, 2.0))
     cert = search.worst_case(lin, gains, region)
@@ -97,7 +92,7 @@ def test_simulated_decay_matches_the_certificate(arm):
     end = start + 0.05
     text = lqg_text(model, start, end, 1.0).replace("duration: 5", "duration: 8")
     scenario = load_scenario_text(text, f"{arm}_decay.yaml")
-    gains = lqg_gains(model, scenario)
+    gains = gains_of_scenario(model, scenario)
     lin = Linearisation(model.spec, model, scenario.sample_rate, "lqg")
     certified = -np.log(spectral_radius(lin.point(end, 1.0), gains)) * scenario.sample_rate
     run = simulate(model, scenario, "c")

@@ -723,12 +723,21 @@ class Controller:
         NJ = self.NJ
         q = np.concatenate([np.asarray(theta, dtype=float), np.zeros(self.NE)])
         g = self.model.gravity(p.model, q)
+        status, q_e = self._stiffness_solve(p, [-float(v) for v in g[NJ:]])
+        if status:
+            return status, None
+        q[NJ:] = q_e
+        return OK, q
+
+    def _stiffness_solve(self, p, rhs):
+        """(status, q): K_ee q = rhs (FX(stiffness_solve)): the elastic coordinates that balance
+        the generalised forces -rhs (the static deflection, MODE_LQG's quasi-static one)."""
+        NJ = self.NJ
         K_ee = self.model.stiffness(p.model)[NJ:, NJ:]
         status, LU, perm = _lu([list(map(float, row)) for row in K_ee], 0.0)
         if status:
             return ERR_NONFINITE_RESULT, None
-        q[NJ:] = _lu_solve(LU, perm, [-float(v) for v in g[NJ:]])
-        return OK, q
+        return OK, _lu_solve(LU, perm, rhs)
 
     def _rest_gravity(self, p, q_static, theta_t, ft, J, alpha):
         """The fixed modes' correction making the feedforward's gravity at rest the arm's own:
@@ -858,11 +867,9 @@ class Controller:
         q_ed = []
         if NE:   # the deflection the motion and the weight bend the links to, quasi-statically
             r = self._motion_rows(p, theta_r + [0.0] * NE, qd, thetaddot_d)
-            K = _rows(model.stiffness(p.model), self.NQ, self.NQ)
-            status, LU, perm = _lu([row[NJ:] for row in K[NJ:]], 0.0)
+            status, q_ed = self._stiffness_solve(p, [-r[NJ + i] for i in range(NE)])
             if status:
-                return ERR_NONFINITE_RESULT, zero
-            q_ed = _lu_solve(LU, perm, [-r[NJ + i] for i in range(NE)])
+                return status, zero
             # the joints lead by its tip offset, so that F(theta_d, q_ed) = rho_d to first order
             Je = _task_matrix(model.jacobians(p.model, theta_r + [0.0] * NE)[1], rows, self.NV)
             lead = ft.solve(_matvec(Je, q_ed))

@@ -540,6 +540,23 @@ static void FX(elastic_blocks)(const FX(control_params) *p, FX(control_work) *ws
     *D_ee = FX(D_ee);
 #endif
 }
+/* K_ee q = ws->rhs for q (NE): the elastic coordinates that balance the generalised forces whose
+   negative is in rhs (the static deflection, MODE_LQG's quasi-static one). */
+static int FX(stiffness_solve)(const FX(control_params) *p, FX(control_work) *ws,
+                               flexarm_real q[FX_NE])
+{
+    const flexarm_real *K_ee, *D_ee;
+    int i;
+    FX(elastic_blocks)(p, ws, &K_ee, &D_ee);
+    for (i = 0; i < FX_NE * FX_NE; ++i) {
+        ws->A_e[i] = K_ee[i]; /* factored in place */
+    }
+    if (flexarm_lu(FX_NE, ws->A_e, ws->perm_e, 0) != FLEXARM_OK) {
+        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+    }
+    flexarm_lu_solve(FX_NE, ws->A_e, ws->perm_e, ws->rhs, q, ws->lu_work);
+    return FLEXARM_CONTROL_OK;
+}
 #if FX_GRAVITY
 
 /* The arm at joint angles theta deflected by its own weight: q = (theta, q_es) with
@@ -549,24 +566,15 @@ static void FX(elastic_blocks)(const FX(control_params) *p, FX(control_work) *ws
 static int FX(static_deflection)(const FX(control_params) *p, const flexarm_real theta[FX_NJ],
                                  flexarm_real q[FX_NQ], FX(control_work) *ws)
 {
-    const flexarm_real *K_ee, *D_ee;
     int i;
     for (i = 0; i < FX_NQ; ++i) {
         q[i] = (i < FX_NJ) ? theta[i] : 0;
     }
     FX(gravity)(&p->model, q, ws->g);
-    FX(elastic_blocks)(p, ws, &K_ee, &D_ee);
-    for (i = 0; i < FX_NE * FX_NE; ++i) {
-        ws->A_e[i] = K_ee[i]; /* factored in place */
-    }
     for (i = 0; i < FX_NE; ++i) {
         ws->rhs[i] = -ws->g[FX_NJ + i];
     }
-    if (flexarm_lu(FX_NE, ws->A_e, ws->perm_e, 0) != FLEXARM_OK) {
-        return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
-    }
-    flexarm_lu_solve(FX_NE, ws->A_e, ws->perm_e, ws->rhs, q + FX_NJ, ws->lu_work);
-    return FLEXARM_CONTROL_OK;
+    return FX(stiffness_solve)(p, ws, q + FX_NJ);
 }
 
 /* The fixed modes' gravity at rest made the arm's own: tau += g_theta(q_static) - (the rigid
@@ -790,19 +798,13 @@ static int FX(lqg_step)(const FX(control_params) *p, FX(control_state) *s, FX(co
 #if FX_NE > 0
     {
         /* the deflection the motion and the weight bend the links to, quasi-statically */
-        const flexarm_real *K_ee, *D_ee;
-        FX(elastic_blocks)(p, ws, &K_ee, &D_ee); /* before M holds the mass matrix */
-        for (i = 0; i < FX_NE * FX_NE; ++i) {
-            ws->A_e[i] = K_ee[i];
-        }
         FX(motion_rows)(p, ws->q_d, ws->qd, thetaddot_d, ws->h_d, ws);
         for (i = 0; i < FX_NE; ++i) {
             ws->rhs[i] = -ws->h_d[FX_NJ + i];
         }
-        if (flexarm_lu(FX_NE, ws->A_e, ws->perm_e, 0) != FLEXARM_OK) {
-            return FLEXARM_CONTROL_ERR_NONFINITE_RESULT;
+        if ((status = FX(stiffness_solve)(p, ws, ws->q_ed)) != FLEXARM_CONTROL_OK) {
+            return status;
         }
-        flexarm_lu_solve(FX_NE, ws->A_e, ws->perm_e, ws->rhs, ws->q_ed, ws->lu_work);
         /* the joints lead by its tip offset, so that F(theta_d, q_ed) = rho_d to first order */
         FX(jacobians)(&p->model, ws->q_d, ws->Jt_d, ws->Je_d);
         FX(task_rows_of)(ws->Je_d, FX_NE, ws->Je);

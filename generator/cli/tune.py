@@ -218,12 +218,10 @@ def format_tune(model, tuned, passivity, leaves_out=()) -> str:
     else:
         lines.append(f"  bandwidth {tuned.omega:.4g} rad/s (bound {tuned.bandwidth_bound:.4g} rad/s: "
                      f"{tuned.bound_reason}), damping ratio {tuned.zeta:g}, mu = {g.mu:g}")
-    if g.mode == "lqg":
-        pass
-    elif g.mode == "adaptive":
+    if g.mode == "adaptive":
         lines += _gain_lines("Kd", g.Kd, "per task row") + _gain_lines("Lambda", g.Lambda, "1/s")
         lines.append("  Gamma: " + ", ".join(f"{n} {v:.3g}" for n, v in zip(model.parameter_names, tuned.Gamma) if v > 0))
-    else:
+    elif g.mode != "lqg":
         lines += _gain_lines("Kp", g.Kp, "") + _gain_lines("Kd", g.Kd, "")
         lines.append(f"  units by task row: {gain_units(model)}")
     lines += [f"  certified: largest spectral radius {cert.max_spectral_radius:.6f} < 1 over "

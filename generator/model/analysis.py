@@ -167,6 +167,23 @@ def central_difference(f, x0, step=1e-6):
     return np.column_stack(columns)
 
 
+def sampled_plant(model, q0, dt):
+    """(Phi, Gamma, M): the arm linearised at rest at q0, M dqdd + D dqd + (K + dg/dq) dq = B dtau
+    with B the joint columns, sampled with a zero-order hold of period dt, x = (q, qd):
+    x' = Phi x + Gamma tau; and M = M(q0)."""
+    from scipy.linalg import expm
+    num, n, nj = model.numeric(), model.n, model.nj
+    M = num.mass_matrix(q0)
+    K = model.K.copy()
+    if model.spec.has_gravity:
+        K = K + central_difference(num.gravity, q0)
+    A = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(M, K), -np.linalg.solve(M, model.D)]])
+    B = np.vstack([np.zeros((n, nj)), np.linalg.solve(M, np.eye(n)[:, :nj])])
+    augmented = expm(np.block([[A, B], [np.zeros((nj, 2 * n + nj))]]) * dt)
+    return augmented[:2 * n, :2 * n], augmented[:2 * n, 2 * n:], M
+
+
 def resting_deflection(model, theta) -> np.ndarray:
     """The elastic coordinates of the arm at rest at joint angles theta, with the spec's values:
     q_e = -K_ee^-1 g_e(theta, 0), its links sagging under their weight (zero without gravity)."""

@@ -49,10 +49,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..errors import FlexarmError
-from ..model.analysis import central_difference, resting_deflection, rigid_pose
+from ..model.analysis import central_difference, resting_deflection, rigid_pose, sampled_plant
 from ..reproducible import MP, matrix, mpf, to_array, to_float
 
 MARGINAL = 1e-7       # |lambda - 1| below which an eigenvalue is a redundant arm's self-motion
@@ -79,6 +78,12 @@ class Gains:
     Kn: np.ndarray = field(default_factory=lambda: np.zeros(0))   # NJ, a redundant arm's
     Gamma: np.ndarray = field(default_factory=lambda: np.zeros(0))  # NP, 0 where not adapted
     lqg: object = None   # lqg.LqgDesign: the lqg mode's schedule
+
+    @classmethod
+    def of_lqg(cls, design) -> "Gains":
+        """The lqg law's gains: its schedule (lqg.LqgDesign) and no task-space matrices."""
+        empty = np.zeros((0, 0))
+        return cls("lqg", 0.0, empty, empty, lqg=design)
 
     def as_dict(self) -> dict:
         if self.mode == "lqg":
@@ -316,8 +321,8 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
     """The sampled plant_model at rest at theta, for a controller of controller_model in `mode`
     that measures as `rate_filter` says (None: ideal sensing)."""
     if mode == "lqg":   # about the actual equilibrium, the static deflection (lqg.py)
-        from .lqg import sampled_plant
-        Phi, Gamma, _ = sampled_plant(plant_model, theta, dt)
+        from .lqg import equilibrium
+        Phi, Gamma, _ = sampled_plant(plant_model, equilibrium(plant_model, theta), dt)
         return GridPoint(np.asarray(theta, dtype=float), float(payload_scale), Phi, Gamma, None, None,
                          [None], 0, dt)
     cnum, num = controller_model.numeric(), plant_model.numeric()
@@ -325,15 +330,8 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
     rows = list(plant_model.task.rows)
     theta = np.asarray(theta, dtype=float)
     q0 = np.concatenate([theta, np.zeros(ne)])
-    M = num.mass_matrix(q0)
-    K = plant_model.K.copy()
+    Phi, Gamma, _ = sampled_plant(plant_model, q0, dt)
     gravity = plant_model.spec.has_gravity
-    if gravity:
-        K = K + central_difference(num.gravity, q0)
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-np.linalg.solve(M, K), -np.linalg.solve(M, plant_model.D)]])
-    B = np.vstack([np.zeros((n, nj)), np.linalg.solve(M, np.vstack([np.eye(nj), np.zeros((ne, nj))]))])
-    augmented = expm(np.block([[A, B], [np.zeros((nj, 2 * n + nj))]]) * dt)
     Jt_full, Je_full = num.jacobians(q0)
     estimates = [controller_model.parameter_values]
     if mode == "adaptive":   # the paper's start (no estimate) and converged on this plant's values
@@ -369,7 +367,7 @@ def grid_point(controller_model, plant_model, theta, payload_scale, dt, mode, ra
         q_static = np.concatenate([theta, resting_deflection(controller_model, theta)])
         Jt_static, Je_static = cnum.jacobians(q_static)
         sag = Jt_static[rows] - Jt_full[rows] + Je_static[rows] @ _static_sag(controller_model, theta)
-    return GridPoint(theta, float(payload_scale), augmented[:2 * n, :2 * n], augmented[:2 * n, 2 * n:],
+    return GridPoint(theta, float(payload_scale), Phi, Gamma,
                      Jt_full[rows], Je_full[rows], feedforwards, nj - len(rows), dt, null_projector,
                      Yg, rate_filter, Jg, sag)
 

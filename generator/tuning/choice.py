@@ -20,6 +20,14 @@ CANDIDATES = tuple((law, shaper) for law in LAWS for shaper in SHAPERS)
 SETTLE_LIMIT = 1.0   # s after the motion: a scenario's default settle_time
 
 
+def empty_row(law, shaper, error=None) -> dict:
+    """A candidate's row before (or without) its synthesis and run."""
+    return {"law": law, "shaper": shaper, "certified": False, "worst_spectral_radius": None,
+            "slowest_decay_per_s": None, "settled": False, "settle_time_s": None,
+            "residual_position_error_m": None, "max_torque_nm": None, "within_torque_limits": None,
+            "verdict": None, "error": error, "scenario": None}
+
+
 def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin) -> dict:
     """One candidate (picklable in and out): its synthesis, certificate and simulated run, or
     why it has none. base: the user's scenario (its motion and sensing) or None."""
@@ -34,10 +42,7 @@ def evaluate(spec, base, law, shaper, sample_rate, payload_range, region, margin
     from .report import scenario_text
     from .synthesis import NoCertifiedGains, tune
 
-    row = {"law": law, "shaper": shaper, "certified": False, "worst_spectral_radius": None,
-           "slowest_decay_per_s": None, "settled": False, "settle_time_s": None,
-           "residual_position_error_m": None, "max_torque_nm": None, "within_torque_limits": None,
-           "verdict": None, "error": None, "scenario": None}
+    row = empty_row(law, shaper)
     model = model_of(spec)
     trajectory = base.trajectory if base is not None else None
     sensing = base.sensing if base is not None else None
@@ -129,11 +134,7 @@ def compare(spec, base, sample_rate, payload_range, region, margin, workers=None
                      f"shaper {row['shaper']}")
 
     def failed(i, error):
-        law, shaper = candidates[i]
-        return {"law": law, "shaper": shaper, "certified": False, "settled": False,
-                "settle_time_s": None, "residual_position_error_m": None, "max_torque_nm": None,
-                "within_torque_limits": None, "worst_spectral_radius": None,
-                "slowest_decay_per_s": None, "verdict": None, "error": error, "scenario": None}
+        return empty_row(*candidates[i], error)
 
     run_jobs(evaluate, arguments, finish, failed, workers=workers, dask_address=dask_address)
     return [rows[i] for i in range(len(arguments))]

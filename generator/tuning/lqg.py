@@ -38,11 +38,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_are
+from scipy.linalg import solve_discrete_are
 
 from ..emit.api import LQG_ENTRIES
 from ..errors import FlexarmError
-from ..model.analysis import central_difference, resting_deflection
+from ..model.analysis import resting_deflection, sampled_plant
 
 DISTURBANCE_ANGLE = 1e-3     # rad: the Kalman filter's process noise (module docstring)
 MEASUREMENT_FLOOR = 1e-7     # rad (or modal coordinate): a floor under the sensors' own noise
@@ -99,22 +99,6 @@ def equilibrium(model, theta) -> np.ndarray:
     return np.concatenate([theta, resting_deflection(model, theta)])
 
 
-def sampled_plant(model, theta, dt):
-    """(Phi, Gamma, M) of the arm linearised about its equilibrium at theta, sampled with a
-    zero-order hold of period dt."""
-    num, n, nj = model.numeric(), model.n, model.nj
-    q0 = equilibrium(model, theta)
-    M = num.mass_matrix(q0)
-    K = model.K.copy()
-    if model.spec.has_gravity:
-        K = K + central_difference(num.gravity, q0)
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-np.linalg.solve(M, K), -np.linalg.solve(M, model.D)]])
-    B = np.vstack([np.zeros((n, nj)), np.linalg.solve(M, np.eye(n)[:, :nj])])
-    aug = expm(np.block([[A, B], [np.zeros((nj, 2 * n + nj))]]) * dt)
-    return aug[:2 * n, :2 * n], aug[:2 * n, 2 * n:], M
-
-
 def _measurement(model, sensing):
     """(C, R_y): what the filter reads of x and its noise (module docstring); None for ideal
     sensing, whose filter is the state itself."""
@@ -139,10 +123,11 @@ def _measurement(model, sensing):
 
 def _entry(model, theta, dt, weights, measurement):
     n, nj = model.n, model.nj
-    Phi, Gamma, M = sampled_plant(model, theta, dt)
+    q0 = equilibrium(model, theta)
+    Phi, Gamma, M = sampled_plant(model, q0, dt)
     w, e, r = weights.bandwidth, weights.elastic_weight, weights.effort
     m = float(np.trace(M[:nj, :nj])) / nj
-    Jt, Je = model.numeric().jacobians(equilibrium(model, theta))
+    Jt, Je = model.numeric().jacobians(q0)
     rows = list(model.task.rows)
     C_tip = np.hstack([Jt[rows], Je[rows]])            # the real tip's deviation, task rows
     Mtt = M[:nj, :nj]

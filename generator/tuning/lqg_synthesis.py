@@ -28,11 +28,6 @@ ELASTIC_WEIGHTS = (1.0, 10.0)
 DECAY_SLACK = 0.9
 
 
-def lqg_gains(design: lqg.LqgDesign) -> Gains:
-    empty = np.zeros((0, 0))
-    return Gains("lqg", 0.0, empty, empty, lqg=design)
-
-
 def within_torque_limits(spec, model, design: lqg.LqgDesign) -> bool:
     """No joint asked for more than its limit by a tip error of ERROR_FOR_LIMIT in any task row
     (through the least-norm deviation of the coordinates that makes it), at every entry."""
@@ -71,7 +66,7 @@ def tune_lqg(spec, model, sample_rate, payload_range, trajectory=None, progress=
                     refused.append(str(exc))
                     continue
                 if within_torque_limits(spec, model, design):
-                    candidates.append(lqg_gains(design))
+                    candidates.append(Gains.of_lqg(design))
     if progress:
         progress(f"designed {len(candidates)} lqg schedules")
     chosen, cert = [], None

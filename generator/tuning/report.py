@@ -176,18 +176,15 @@ def scenario_text(model, tuned: Tuned, name: str, base=None) -> str:
         w = g.lqg.weights
         lines.append(f"  lqg: {{bandwidth: {w.bandwidth:g}, elastic_weight: {w.elastic_weight:g}, "
                      f"effort: {w.effort:g}, entries: {w.entries}}}")
-    else:
-        lines.append(f"  mu: {g.mu:g}")
-    if g.mode == "lqg":
-        pass
     elif g.mode == "adaptive":
+        lines.append(f"  mu: {g.mu:g}")
         adapted = [(n, v) for n, v in zip(model.parameter_names, tuned.Gamma) if v > 0]
         lines += [f"  Kd: {_matrix(g.Kd)}", f"  Lambda: {_matrix(g.Lambda)}",
                   f"  adapt: [{', '.join(n for n, _ in adapted)}]",
                   f"  Gamma: [{', '.join(_number(v) for _, v in adapted)}]",
                   "  initial: " + (base.controller.initial if base is not None else "zero")]
     else:
-        lines += [f"  Kp: {_matrix(g.Kp)}", f"  Kd: {_matrix(g.Kd)}"]
+        lines += [f"  mu: {g.mu:g}", f"  Kp: {_matrix(g.Kp)}", f"  Kd: {_matrix(g.Kd)}"]
     if g.Kn.size and np.any(g.Kn):
         lines.append(f"  null_damping: [{', '.join(_number(v) for v in g.Kn)}]   # N m s/rad, the self-motion's")
     if base is not None:
@@ -210,8 +207,7 @@ def gains_of_scenario(model, scenario) -> Gains:
     nt = len(model.task.rows)
     if ctl.mode == "lqg":   # the schedule the simulation designs for the scenario
         from ..sim.setup import lqg_schedule
-        empty = np.zeros((0, 0))
-        return Gains("lqg", 0.0, empty, empty, lqg=lqg_schedule(scenario, model))
+        return Gains.of_lqg(lqg_schedule(scenario, model))
     Kp = as_matrix(ctl.Kp, nt, False) if ctl.Kp else np.zeros((nt, nt))
     Kn = np.array(ctl.null_damping, dtype=float) if ctl.null_damping else np.zeros(model.nj)
     Gamma = np.zeros(len(model.parameter_names))
